@@ -1,0 +1,4 @@
+//! Banks.
+/// A bank (stub).
+#[derive(Debug)]
+pub struct Bank;

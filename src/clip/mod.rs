@@ -1,0 +1,85 @@
+//! Clips — pieces of audio as f32 frames — and banks, the named sets they live in.
+//!
+//! A clip is loaded from a WAV file (`wav`), converted to the engine rate
+//! (`resample`) and, at compile time, laid out with guard samples for the
+//! interpolators (`playback`).
+
+mod bank;
+pub(crate) mod playback;
+mod resample;
+mod wav;
+
+pub use bank::Bank;
+pub use resample::resample;
+pub use wav::{load_wav, read_wav, WavError};
+
+/// Loop region of a clip, in frames: `start` inclusive, `end` exclusive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LoopPoints {
+    /// First frame of the loop.
+    pub start: usize,
+    /// One past the last frame of the loop; `start < end <= frames`.
+    pub end: usize,
+}
+
+impl LoopPoints {
+    /// Length of the loop in frames.
+    pub fn len(&self) -> usize {
+        self.end - self.start
+    }
+
+    /// A loop is never empty once validated; this exists for clippy's sake.
+    pub fn is_empty(&self) -> bool {
+        self.end <= self.start
+    }
+}
+
+/// One piece of audio: planar f32 channels at a sample rate, with optional loop points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clip {
+    /// Name, usually the file stem (`on_3000` for `on_3000.wav`).
+    pub name: String,
+    /// Rate of the content in Hz. After resampling this is the *exact* rate the
+    /// content now has (e.g. 48000.4 when a loop was stretched to a whole number of
+    /// frames), so that pitch computations stay exact.
+    pub sample_rate: f64,
+    /// One `Vec` per channel, all of the same non-zero length. Mono or stereo.
+    pub channels: Vec<Vec<f32>>,
+    /// Loop region, from the behaviour file or the WAV `smpl` chunk.
+    pub loop_points: Option<LoopPoints>,
+}
+
+impl Clip {
+    /// Number of frames (samples per channel).
+    pub fn frames(&self) -> usize {
+        self.channels.first().map_or(0, Vec::len)
+    }
+
+    /// Length in seconds.
+    pub fn seconds(&self) -> f64 {
+        self.frames() as f64 / self.sample_rate
+    }
+
+    /// Largest absolute sample value over all channels.
+    pub fn peak(&self) -> f32 {
+        self.channels
+            .iter()
+            .flatten()
+            .fold(0.0f32, |m, &s| m.max(s.abs()))
+    }
+
+    /// Root-mean-square level over all channels.
+    pub fn rms(&self) -> f32 {
+        let n: usize = self.channels.iter().map(Vec::len).sum();
+        if n == 0 {
+            return 0.0;
+        }
+        let sum: f64 = self
+            .channels
+            .iter()
+            .flatten()
+            .map(|&s| f64::from(s) * f64::from(s))
+            .sum();
+        (sum / n as f64).sqrt() as f32
+    }
+}

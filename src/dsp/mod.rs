@@ -1,0 +1,4 @@
+//! Small DSP building blocks shared by the clip loader, the interpolators and the algorithms.
+
+pub(crate) mod filter;
+pub(crate) mod window;

@@ -1,0 +1,6 @@
+//! animaudio — animated audio for games.
+#![warn(missing_docs)]
+
+pub mod clip;
+mod dsp;
+pub mod interp;
