@@ -1,1 +1,202 @@
-fn main(){}
+//! The `animaudio` command line: a thin layer over the library.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+
+use animaudio::clip::load_wav;
+use animaudio::param::Automation;
+use animaudio::sink::{write_wav, SampleFormat};
+use animaudio::{render_offline, Behavior, BehaviorError, EngineConfig, Program, Quality, RenderOptions};
+
+#[derive(Parser)]
+#[command(name = "animaudio", version, about = "Animated audio for games: render, check and inspect behaviours")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a behaviour to a WAV file, deterministically under a seed.
+    Render(RenderArgs),
+    /// Check behaviour files; prints every problem with file, line and field.
+    Validate {
+        /// Behaviour files (.toml).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+    /// Describe a WAV file (format, length, peak, RMS) or a behaviour (parameters,
+    /// layers and the clips they resolve to).
+    Inspect {
+        /// A .wav or behaviour .toml file.
+        file: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum QualityArg {
+    /// Linear interpolation.
+    Draft,
+    /// Cubic Hermite interpolation.
+    Game,
+    /// Band-limited windowed sinc.
+    Reference,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FormatArg {
+    /// 16-bit PCM.
+    Pcm16,
+    /// 32-bit float.
+    Float32,
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// The behaviour file.
+    behaviour: PathBuf,
+    /// Output WAV file (written atomically).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Length in seconds.
+    #[arg(long, default_value_t = 10.0)]
+    seconds: f64,
+    /// Output sample rate in Hz.
+    #[arg(long, default_value_t = 48_000)]
+    rate: u32,
+    /// Seed of the random stream.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Parameter automation: NAME=V (constant), NAME=A..B (ramp over the render)
+    /// or NAME=T:V,T:V,... (breakpoints, T in seconds). Repeatable.
+    #[arg(long = "param", value_name = "NAME=SPEC")]
+    params: Vec<String>,
+    /// Interpolation quality.
+    #[arg(long, value_enum, default_value = "game")]
+    quality: QualityArg,
+    /// Sample format of the WAV.
+    #[arg(long, value_enum, default_value = "pcm16")]
+    format: FormatArg,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render(args) => render(&args),
+        Command::Validate { files } => validate(&files),
+        Command::Inspect { file } => inspect(&file),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Print a behaviour error's diagnostics one per line, or pass other errors on.
+fn behavior_error(e: BehaviorError) -> anyhow::Error {
+    anyhow::anyhow!("{e}")
+}
+
+fn render(a: &RenderArgs) -> Result<ExitCode> {
+    let automation = a
+        .params
+        .iter()
+        .map(|p| Automation::parse(p))
+        .collect::<Result<Vec<_>, _>>()
+        .context("--param")?;
+    let behavior = Behavior::load(&a.behaviour).map_err(behavior_error)?;
+    let config = EngineConfig {
+        sample_rate: f64::from(a.rate),
+        quality: match a.quality {
+            QualityArg::Draft => Quality::Draft,
+            QualityArg::Game => Quality::Game,
+            QualityArg::Reference => Quality::Reference,
+        },
+    };
+    let program = Program::compile(&behavior, &config).map_err(behavior_error)?;
+    let opts = RenderOptions {
+        seconds: a.seconds,
+        seed: a.seed,
+        automation,
+    };
+    // A bar only where someone watches, and only for renders long enough to wait on.
+    let bar = (std::io::stderr().is_terminal() && a.seconds >= 30.0).then(|| {
+        let b = indicatif::ProgressBar::new((a.seconds * f64::from(a.rate)) as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} rendering [{bar:40}] {percent}% {eta}")
+                .expect("static template")
+                .progress_chars("=> "),
+        );
+        b
+    });
+    let samples = render_offline(&program, &opts, &mut |done, _| {
+        if let Some(b) = &bar {
+            b.set_position(done);
+        }
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let format = match a.format {
+        FormatArg::Pcm16 => SampleFormat::Pcm16,
+        FormatArg::Float32 => SampleFormat::Float32,
+    };
+    write_wav(&a.output, &samples, 2, a.rate, format)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn validate(files: &[PathBuf]) -> Result<ExitCode> {
+    let mut bad = 0;
+    for f in files {
+        let result = Behavior::load(f).and_then(|b| Program::compile(&b, &EngineConfig::default()).map(|_| ()));
+        match result {
+            Ok(()) => println!("{}: ok", f.display()),
+            Err(e) => {
+                bad += 1;
+                for d in e.diagnostics() {
+                    eprintln!("{d}");
+                }
+            }
+        }
+    }
+    if bad > 0 {
+        eprintln!("{bad} of {} file(s) have errors", files.len());
+        return Ok(ExitCode::FAILURE);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn inspect(file: &Path) -> Result<ExitCode> {
+    let is_wav = file.extension().is_some_and(|e| e.eq_ignore_ascii_case("wav"));
+    if is_wav {
+        let clip = load_wav(file)?;
+        if let Ok(r) = hound::WavReader::open(file) {
+            let s = r.spec();
+            println!("{}: WAV, {:?} {}-bit", file.display(), s.sample_format, s.bits_per_sample);
+        } else {
+            println!("{}: WAV", file.display());
+        }
+        println!("  channels     {}", clip.channels.len());
+        println!("  sample rate  {} Hz", clip.sample_rate);
+        println!("  length       {} frames ({:.3} s)", clip.frames(), clip.seconds());
+        let db = |x: f32| 20.0 * f64::from(x.max(1e-10)).log10();
+        println!("  peak         {:.4} ({:.2} dBFS)", clip.peak(), db(clip.peak()));
+        println!("  RMS          {:.4} ({:.2} dBFS)", clip.rms(), db(clip.rms()));
+        match clip.loop_points {
+            Some(l) => println!("  loop         {}..{} ({} frames)", l.start, l.end, l.len()),
+            None => println!("  loop         none"),
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    let behavior = Behavior::load(file).map_err(behavior_error)?;
+    let program = Program::compile(&behavior, &EngineConfig::default()).map_err(behavior_error)?;
+    print!("{}", program.describe());
+    Ok(ExitCode::SUCCESS)
+}

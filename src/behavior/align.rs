@@ -1,0 +1,111 @@
+//! Compile-time analysis of neighbouring crossfader layers: the offset that aligns
+//! the upper layer with the lower one, and how correlated they then are.
+//!
+//! Both layers are played (linear interpolation is plenty for analysis) at the
+//! midpoint between their keys, where the crossfade is deepest, so that their
+//! fundamentals coincide. The upper layer's start is searched over ± half a loop:
+//! first coarsely on box-filtered, decimated copies, then sample-exactly around the
+//! best coarse lag.
+
+use super::crossfader::LayerProgram;
+use crate::interp::PAD;
+
+/// What the analysis found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Analysis {
+    /// Start offset for the upper layer, in frames of its loop.
+    pub(crate) offset: f64,
+    /// Normalised correlation at that offset.
+    pub(crate) best: f64,
+    /// Normalised correlation with no offset.
+    pub(crate) at_zero: f64,
+}
+
+/// Analysis length in output frames.
+const N: usize = 8192;
+/// Decimation of the coarse search.
+const D: usize = 8;
+/// Largest lag searched, in output frames.
+const MAX_LAG: usize = 12_000;
+
+/// Mono mix of a layer's loop, read periodically with linear interpolation.
+fn reader(l: &LayerProgram) -> impl Fn(f64) -> f64 + '_ {
+    let region = l.clip.looped.as_ref().unwrap_or(&l.clip.intro);
+    let len = region.frames();
+    let chans = &region.channels;
+    move |pos: f64| {
+        let p = pos.rem_euclid(len as f64);
+        let i = p.floor() as usize % len;
+        let f = p - p.floor();
+        let j = (i + 1) % len;
+        let mut s = 0.0;
+        for c in chans {
+            let d = c.samples();
+            s += f64::from(d[PAD + i]) * (1.0 - f) + f64::from(d[PAD + j]) * f;
+        }
+        s / chans.len() as f64
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+pub(crate) fn analyse(lo: &LayerProgram, hi: &LayerProgram, pitch_follow: bool) -> Analysis {
+    let mid = 0.5 * (lo.key + hi.key);
+    let (r_lo, r_hi) = if pitch_follow {
+        (mid / lo.key * lo.rate_scale, mid / hi.key * hi.rate_scale)
+    } else {
+        (lo.rate_scale, hi.rate_scale)
+    };
+    let out_len = |l: &LayerProgram, r: f64| (l.loop_frames / r) as usize;
+    let max_lag = (out_len(lo, r_lo).min(out_len(hi, r_hi)) / 2).min(MAX_LAG);
+    let (read_lo, read_hi) = (reader(lo), reader(hi));
+    let a: Vec<f64> = (0..N).map(|n| read_lo(lo.offset + n as f64 * r_lo)).collect();
+    // b[k] is the upper layer at output frame k − max_lag.
+    let b: Vec<f64> = (0..N + 2 * max_lag)
+        .map(|k| read_hi((k as f64 - max_lag as f64) * r_hi))
+        .collect();
+    let ea = dot(&a, &a);
+    let corr = |lag: isize| -> f64 {
+        let s = (lag + max_lag as isize) as usize;
+        let w = &b[s..s + N];
+        let den = (ea * dot(w, w)).sqrt();
+        if den > 0.0 {
+            dot(&a, w) / den
+        } else {
+            0.0
+        }
+    };
+    let decimate = |x: &[f64]| -> Vec<f64> { x.chunks_exact(D).map(|c| c.iter().sum::<f64>()).collect() };
+    let (ad, bd) = (decimate(&a), decimate(&b));
+    let (nd, lag_d) = (ad.len(), (max_lag / D) as isize);
+    let ead = dot(&ad, &ad);
+    let mut coarse = (0isize, f64::NEG_INFINITY);
+    for l in -lag_d..=lag_d {
+        let s = (l + lag_d) as usize;
+        let Some(w) = bd.get(s..s + nd) else { continue };
+        let den = (ead * dot(w, w)).sqrt();
+        let c = if den > 0.0 { dot(&ad, w) / den } else { 0.0 };
+        if c > coarse.1 {
+            coarse = (l, c);
+        }
+    }
+    let centre = coarse.0 * D as isize;
+    let mut best = (0isize, corr(0));
+    let at_zero = best.1;
+    for lag in (centre - D as isize)..=(centre + D as isize) {
+        if lag.unsigned_abs() > max_lag {
+            continue;
+        }
+        let c = corr(lag);
+        if c > best.1 {
+            best = (lag, c);
+        }
+    }
+    Analysis {
+        offset: (best.0 as f64 * r_hi).rem_euclid(hi.loop_frames),
+        best: best.1,
+        at_zero,
+    }
+}

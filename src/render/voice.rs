@@ -1,0 +1,221 @@
+//! A voice: one playback of a [`PlaybackClip`], with a rate, a gain ramp per channel
+//! and its position carried exactly between calls.
+
+use std::sync::Arc;
+
+use crate::clip::playback::{PlaybackClip, Region};
+use crate::interp::{Interpolator, Ramp, Span, FRAC_BITS, FRAC_ONE, MAX_RATE, MAX_SPAN, PAD};
+
+/// The fixed-point step for a playback rate, clamped to `0 ..= MAX_RATE`.
+pub fn step_for(rate: f64) -> u32 {
+    (rate.clamp(0.0, MAX_RATE) * f64::from(FRAC_ONE)).round() as u32
+}
+
+/// One playback of a clip: intro, then loop (forever) or end.
+///
+/// `render` is real-time safe: it never allocates, locks or blocks.
+#[derive(Debug, Clone)]
+pub struct Voice {
+    clip: Arc<PlaybackClip>,
+    in_loop: bool,
+    /// Position within the current region, in 2^-FRAC_BITS frames.
+    pos: u64,
+    gain: [f32; 2],
+    finished: bool,
+}
+
+impl Voice {
+    /// A voice at the start of `clip`, silent (its gains ramp from 0).
+    pub fn new(clip: Arc<PlaybackClip>) -> Self {
+        let in_loop = clip.intro.frames() == 0 && clip.looped.is_some();
+        Self {
+            clip,
+            in_loop,
+            pos: 0,
+            gain: [0.0; 2],
+            finished: false,
+        }
+    }
+
+    /// The clip.
+    pub fn clip(&self) -> &Arc<PlaybackClip> {
+        &self.clip
+    }
+
+    /// Whether a one-shot has played to its end.
+    pub fn is_finished(&self) -> bool {
+        self.finished
+    }
+
+    /// Current gains (left, right) — the end of the last ramp.
+    pub fn gain(&self) -> [f32; 2] {
+        self.gain
+    }
+
+    /// Position in frames within the current region (intro or loop).
+    pub fn position(&self) -> f64 {
+        self.pos as f64 / f64::from(FRAC_ONE)
+    }
+
+    /// Jump into the loop at `frames` (wrapped into the loop). No effect on a one-shot.
+    pub fn seek_loop(&mut self, frames: f64) {
+        if let Some(len) = self.clip.loop_frames() {
+            let f = frames.rem_euclid(len as f64);
+            self.in_loop = true;
+            self.finished = false;
+            self.pos = ((f * f64::from(FRAC_ONE)).round() as u64) % ((len as u64) << FRAC_BITS);
+        }
+    }
+
+    fn region(&self) -> &Region {
+        match (&self.clip.looped, self.in_loop) {
+            (Some(l), true) => l,
+            _ => &self.clip.intro,
+        }
+    }
+
+    /// Move past the end of the current region: into (or around) the loop, or finish.
+    fn wrap(&mut self) {
+        loop {
+            let end = (self.region().frames() as u64) << FRAC_BITS;
+            if self.pos < end {
+                return;
+            }
+            match self.clip.loop_frames() {
+                Some(len) if len > 0 => {
+                    if self.in_loop {
+                        self.pos %= end;
+                    } else {
+                        self.pos -= end;
+                        self.in_loop = true;
+                    }
+                    let _ = len;
+                }
+                _ => {
+                    self.finished = true;
+                    self.pos = end;
+                    return;
+                }
+            }
+        }
+    }
+
+    /// Advance `frames` at `step` without producing sound (an inaudible voice).
+    pub fn skip(&mut self, step: u32, frames: usize) {
+        if self.finished {
+            return;
+        }
+        self.pos += u64::from(step) * frames as u64;
+        self.wrap();
+    }
+
+    /// Add `out_l.len()` frames into `out_l`/`out_r` at fixed-point `step` (see
+    /// [`step_for`]), ramping the gains linearly from their current values to
+    /// `gain`. A mono clip is panned by the two gains; a stereo clip sends its left
+    /// channel through the left gain and its right through the right.
+    ///
+    /// Real-time safe. A voice whose gains are and stay zero only advances.
+    pub fn render(&mut self, interp: &Interpolator, step: u32, gain: [f32; 2], out_l: &mut [f32], out_r: &mut [f32]) {
+        let frames = out_l.len().min(out_r.len());
+        if frames == 0 {
+            return;
+        }
+        if self.finished || (self.gain == [0.0; 2] && gain == [0.0; 2]) {
+            self.skip(step, frames);
+            self.gain = gain;
+            return;
+        }
+        let inv = 1.0 / frames as f32;
+        let d = [(gain[0] - self.gain[0]) * inv, (gain[1] - self.gain[1]) * inv];
+        let max_frames = if step == 0 {
+            usize::MAX
+        } else {
+            ((u64::from(MAX_SPAN) << FRAC_BITS) / u64::from(step)) as usize
+        };
+        let mut done = 0;
+        while done < frames && !self.finished {
+            let region = self.region();
+            let end = (region.frames() as u64) << FRAC_BITS;
+            let mut n = (frames - done).min(max_frames);
+            if step > 0 {
+                let to_end = (end - self.pos).div_ceil(u64::from(step));
+                n = n.min(to_end as usize);
+            }
+            let span = Span {
+                start: PAD + (self.pos >> FRAC_BITS) as usize,
+                frac: (self.pos & u64::from(FRAC_ONE - 1)) as u32,
+                step,
+            };
+            let k = done as f32;
+            let rl = Ramp { start: self.gain[0] + d[0] * k, step: d[0] };
+            let rr = Ramp { start: self.gain[1] + d[1] * k, step: d[1] };
+            let (ol, or) = (&mut out_l[done..done + n], &mut out_r[done..done + n]);
+            match region.channels.as_slice() {
+                [mono] => interp.mix_pan(mono.samples(), span, rl, rr, ol, or),
+                [left, right, ..] => {
+                    interp.mix(left.samples(), span, rl, ol);
+                    interp.mix(right.samples(), span, rr, or);
+                }
+                [] => {}
+            }
+            self.pos += u64::from(step) * n as u64;
+            done += n;
+            self.wrap();
+        }
+        self.gain = gain;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::clip::{Clip, LoopPoints};
+    use crate::interp::Interpolation;
+
+    fn looped(data: Vec<f32>) -> Arc<PlaybackClip> {
+        let n = data.len();
+        PlaybackClip::new(
+            &Clip {
+                name: "t".into(),
+                sample_rate: 48_000.0,
+                channels: vec![data],
+                loop_points: Some(LoopPoints { start: 0, end: n }),
+            },
+            0,
+        )
+    }
+
+    #[test]
+    fn a_loop_plays_round_and_round_at_unit_rate() {
+        let clip = looped((0..10).map(|i| i as f32).collect());
+        let mut v = Voice::new(clip);
+        v.gain = [1.0, 1.0];
+        let interp = Interpolator::new(Interpolation::Linear);
+        let (mut l, mut r) = (vec![0.0; 25], vec![0.0; 25]);
+        v.render(&interp, FRAC_ONE, [1.0, 1.0], &mut l, &mut r);
+        let want: Vec<f32> = (0..25).map(|i| (i % 10) as f32).collect();
+        assert_eq!(l, want);
+        assert_eq!(r, want);
+    }
+
+    #[test]
+    fn a_one_shot_finishes_and_then_costs_nothing() {
+        let clip = PlaybackClip::new(
+            &Clip {
+                name: "t".into(),
+                sample_rate: 48_000.0,
+                channels: vec![vec![1.0; 10]],
+                loop_points: None,
+            },
+            0,
+        );
+        let mut v = Voice::new(clip);
+        v.gain = [1.0, 1.0];
+        let interp = Interpolator::new(Interpolation::Nearest);
+        let (mut l, mut r) = (vec![0.0; 16], vec![0.0; 16]);
+        v.render(&interp, FRAC_ONE, [1.0, 1.0], &mut l, &mut r);
+        assert!(v.is_finished());
+        assert_eq!(&l[..10], &[1.0; 10]);
+        assert_eq!(&l[10..], &[0.0; 6]);
+    }
+}

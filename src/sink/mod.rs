@@ -1,0 +1,5 @@
+//! Sinks: where rendered audio goes. For now, WAV files.
+
+mod wav;
+
+pub use wav::{write_wav, SampleFormat, SinkError};
