@@ -450,7 +450,7 @@ impl CrossfaderProgram {
                     loop_frames,
                     offset: 0.0,
                     filtered: s.route.iter().any(|r| r.target == RouteTarget::Cutoff && route_applies(r, l)),
-                    free_running: !s.pitch_follow || route_pitch[i],
+                    free_running: route_pitch[i],
                 }
             })
             .collect();
@@ -493,7 +493,7 @@ impl CrossfaderProgram {
                 } else {
                     None
                 };
-                if let (true, Some(a)) = (s.align && s.pitch_follow, &analysis) {
+                if let (true, Some(a)) = (s.align, &analysis) {
                     program.layers[hi].offset = a.offset;
                 }
                 pairs.push(match s.law {
@@ -543,8 +543,9 @@ struct LayerState {
 #[derive(Debug, Clone)]
 pub(crate) struct CrossfaderState {
     prog: Arc<CrossfaderProgram>,
-    /// Integral of the drive value over output frames: every phase-locked layer's
-    /// position is `offset + tau / key · rate_scale` (mod its loop).
+    /// The shared clock: the integral of the drive value over output frames (or of
+    /// 1 without pitch-follow). Every phase-locked layer's position is
+    /// `offset + tau / key · rate_scale` (mod its loop).
     tau: f64,
     layers: Vec<LayerState>,
     weights: Vec<f64>,
@@ -582,7 +583,7 @@ impl CrossfaderState {
             .prog
             .layers
             .iter()
-            .map(|l| l.loop_frames * l.key.abs().max(1.0) / l.rate_scale)
+            .map(|l| l.loop_frames * if self.prog.pitch_follow { l.key } else { 1.0 } / l.rate_scale)
             .fold(0.0, f64::max);
         self.tau = unit(rng) * span;
         for (l, p) in self.layers.iter_mut().zip(&self.prog.layers) {
@@ -606,8 +607,9 @@ impl CrossfaderState {
             Some((_, law)) if s_lo != s_hi => law.gains(s_t),
             _ => (1.0, 0.0),
         };
-        for (si, sg) in [(s_lo, g_lo), (s_hi, g_hi)] {
-            if sg == 0.0 || (si == s_hi && s_lo == s_hi) {
+        let pair = [(s_lo, g_lo), (s_hi, g_hi)];
+        for &(si, sg) in &pair[..if s_lo == s_hi { 1 } else { 2 }] {
+            if sg == 0.0 {
                 continue;
             }
             let set = &prog.sets[si];
@@ -630,7 +632,10 @@ impl CrossfaderState {
         let a = self.prog.axis.as_ref().map_or(0.0, |(p, _)| params[*p]);
         self.compute_weights(v, a);
         let tau_start = self.tau;
-        self.tau += v * frames as f64;
+        // The shared clock runs at the drive value with pitch-follow (so that every
+        // layer's phase is `tau / key`), else at one per frame.
+        let speed = if self.prog.pitch_follow { v } else { 1.0 };
+        self.tau += speed * frames as f64;
         let prog = Arc::clone(&self.prog);
         for (i, lp) in prog.layers.iter().enumerate() {
             let (mut db, mut semis, mut cutoff) = (0.0, 0.0, f64::INFINITY);
@@ -664,7 +669,8 @@ impl CrossfaderState {
             }
             let mut step = step_for(rate);
             if locked {
-                let phase = |tau: f64| lp.offset + tau / lp.key * lp.rate_scale;
+                let per_key = if prog.pitch_follow { lp.key } else { 1.0 };
+                let phase = |tau: f64| lp.offset + tau / per_key * lp.rate_scale;
                 if !state.audible {
                     state.voice.seek_loop(phase(tau_start));
                 }

@@ -1,0 +1,111 @@
+//! Shared helpers for the integration tests: temporary directories, fixture WAVs and
+//! measurements of what a listener would hear.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use animaudio::{Behavior, EngineConfig, Program};
+
+/// A directory removed when dropped.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    pub fn new(tag: &str) -> Self {
+        static N: AtomicUsize = AtomicUsize::new(0);
+        let p = std::env::temp_dir().join(format!(
+            "animaudio-test-{tag}-{}-{}",
+            std::process::id(),
+            N.fetch_add(1, Ordering::Relaxed)
+        ));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).expect("create temp dir");
+        Self(p)
+    }
+
+    pub fn path(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Write a mono 32-bit float WAV.
+pub fn write_mono(path: &Path, data: &[f32], rate: u32) {
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: rate,
+        bits_per_sample: 32,
+        sample_format: hound::SampleFormat::Float,
+    };
+    let mut w = hound::WavWriter::create(path, spec).expect("create wav");
+    for &s in data {
+        w.write_sample(s).expect("write");
+    }
+    w.finalize().expect("finalize");
+}
+
+/// A sine of `cycles` whole periods over `frames` frames.
+pub fn sine_loop(frames: usize, cycles: usize, amp: f32) -> Vec<f32> {
+    (0..frames)
+        .map(|n| amp * (2.0 * std::f64::consts::PI * (cycles * n) as f64 / frames as f64).sin() as f32)
+        .collect()
+}
+
+/// Deterministic white noise in ±amp (xorshift; tests need no quality beyond that).
+pub fn noise(frames: usize, seed: u64, amp: f32) -> Vec<f32> {
+    let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    (0..frames)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            amp * ((x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) as f32
+        })
+        .collect()
+}
+
+/// Compile the behaviour `toml` written into `dir` as `name.toml`.
+pub fn compile(dir: &TempDir, name: &str, toml: &str, config: &EngineConfig) -> Program {
+    let path = dir.path(&format!("{name}.toml"));
+    std::fs::write(&path, toml).expect("write behaviour");
+    let b = Behavior::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    Program::compile(&b, config).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// One channel of interleaved stereo.
+pub fn channel(x: &[f32], ch: usize) -> Vec<f32> {
+    x.iter().skip(ch).step_by(2).copied().collect()
+}
+
+/// Root-mean-square.
+pub fn rms(x: &[f32]) -> f64 {
+    (x.iter().map(|&s| f64::from(s) * f64::from(s)).sum::<f64>() / x.len().max(1) as f64).sqrt()
+}
+
+/// Largest absolute sample-to-sample difference.
+pub fn max_jump(x: &[f32]) -> f32 {
+    x.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f32::max)
+}
+
+/// Frequency of a steady tone from its rising zero crossings (linearly
+/// interpolated), averaged over the whole signal.
+pub fn frequency(x: &[f32], rate: f64) -> f64 {
+    let mut crossings = Vec::new();
+    for (i, w) in x.windows(2).enumerate() {
+        if w[0] <= 0.0 && w[1] > 0.0 {
+            crossings.push(i as f64 + f64::from(w[0] / (w[0] - w[1])));
+        }
+    }
+    assert!(crossings.len() > 2, "no tone found");
+    let periods = (crossings.len() - 1) as f64;
+    rate * periods / (crossings[crossings.len() - 1] - crossings[0])
+}
+
+pub fn db(x: f64) -> f64 {
+    20.0 * x.max(1e-30).log10()
+}
