@@ -10,10 +10,16 @@ use clap::{Parser, Subcommand, ValueEnum};
 use animaudio::clip::load_wav;
 use animaudio::param::Automation;
 use animaudio::sink::{write_wav, SampleFormat};
-use animaudio::{render_offline, Behavior, BehaviorError, EngineConfig, Program, Quality, RenderOptions};
+use animaudio::{
+    render_offline, Behavior, BehaviorError, EngineConfig, Program, Quality, RenderOptions,
+};
 
 #[derive(Parser)]
-#[command(name = "animaudio", version, about = "Animated audio for games: render, check and inspect behaviours")]
+#[command(
+    name = "animaudio",
+    version,
+    about = "Animated audio for games: render, check and inspect behaviours"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -130,9 +136,11 @@ fn render(a: &RenderArgs) -> Result<ExitCode> {
     let bar = (std::io::stderr().is_terminal() && a.seconds >= 30.0).then(|| {
         let b = indicatif::ProgressBar::new((a.seconds * f64::from(a.rate)) as u64);
         b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} rendering [{bar:40}] {percent}% {eta}")
-                .expect("static template")
-                .progress_chars("=> "),
+            indicatif::ProgressStyle::with_template(
+                "{spinner} rendering [{bar:40}] {percent}% {eta}",
+            )
+            .expect("static template")
+            .progress_chars("=> "),
         );
         b
     });
@@ -155,7 +163,8 @@ fn render(a: &RenderArgs) -> Result<ExitCode> {
 fn validate(files: &[PathBuf]) -> Result<ExitCode> {
     let mut bad = 0;
     for f in files {
-        let result = Behavior::load(f).and_then(|b| Program::compile(&b, &EngineConfig::default()).map(|_| ()));
+        let result = Behavior::load(f)
+            .and_then(|b| Program::compile(&b, &EngineConfig::default()).map(|_| ()));
         match result {
             Ok(()) => println!("{}: ok", f.display()),
             Err(e) => {
@@ -174,21 +183,40 @@ fn validate(files: &[PathBuf]) -> Result<ExitCode> {
 }
 
 fn inspect(file: &Path) -> Result<ExitCode> {
-    let is_wav = file.extension().is_some_and(|e| e.eq_ignore_ascii_case("wav"));
+    let is_wav = file
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("wav"));
     if is_wav {
         let clip = load_wav(file)?;
         if let Ok(r) = hound::WavReader::open(file) {
             let s = r.spec();
-            println!("{}: WAV, {:?} {}-bit", file.display(), s.sample_format, s.bits_per_sample);
+            println!(
+                "{}: WAV, {:?} {}-bit",
+                file.display(),
+                s.sample_format,
+                s.bits_per_sample
+            );
         } else {
             println!("{}: WAV", file.display());
         }
         println!("  channels     {}", clip.channels.len());
         println!("  sample rate  {} Hz", clip.sample_rate);
-        println!("  length       {} frames ({:.3} s)", clip.frames(), clip.seconds());
+        println!(
+            "  length       {} frames ({:.3} s)",
+            clip.frames(),
+            clip.seconds()
+        );
         let db = |x: f32| 20.0 * f64::from(x.max(1e-10)).log10();
-        println!("  peak         {:.4} ({:.2} dBFS)", clip.peak(), db(clip.peak()));
-        println!("  RMS          {:.4} ({:.2} dBFS)", clip.rms(), db(clip.rms()));
+        println!(
+            "  peak         {:.4} ({:.2} dBFS)",
+            clip.peak(),
+            db(clip.peak())
+        );
+        println!(
+            "  RMS          {:.4} ({:.2} dBFS)",
+            clip.rms(),
+            db(clip.rms())
+        );
         match clip.loop_points {
             Some(l) => println!("  loop         {}..{} ({} frames)", l.start, l.end, l.len()),
             None => println!("  loop         none"),

@@ -64,18 +64,31 @@ impl Program {
     pub fn compile(behavior: &Behavior, config: &EngineConfig) -> Result<Self, BehaviorError> {
         let mut report = behavior.report();
         if !(8_000.0..=384_000.0).contains(&config.sample_rate) {
-            report.error(&FieldPath::default(), format!("engine sample rate {} Hz is outside 8000..=384000", config.sample_rate));
+            report.error(
+                &FieldPath::default(),
+                format!(
+                    "engine sample rate {} Hz is outside 8000..=384000",
+                    config.sample_rate
+                ),
+            );
             return Err(BehaviorError::Invalid(report.diagnostics));
         }
-        let params: Vec<(String, ParamSpec)> = behavior.file.parameters.clone().into_iter().collect();
-        let index = |name: &str| params.iter().position(|(n, _)| n == name).expect("validated");
+        let params: Vec<(String, ParamSpec)> =
+            behavior.file.parameters.clone().into_iter().collect();
+        let index = |name: &str| {
+            params
+                .iter()
+                .position(|(n, _)| n == name)
+                .expect("validated")
+        };
         let bank = Bank::new(behavior.bank_dir());
         let mut sources = BTreeMap::new();
         let algorithm = match behavior.file.algorithm {
             AlgorithmKind::Crossfader => {
                 let s = behavior.file.crossfader.as_ref().expect("validated");
                 let xf_frames = (s.loop_crossfade_ms * 1e-3 * config.sample_rate).round() as usize;
-                let mut cache: BTreeMap<(String, Option<[u64; 2]>), Arc<PlaybackClip>> = BTreeMap::new();
+                let mut cache: BTreeMap<(String, Option<[u64; 2]>), Arc<PlaybackClip>> =
+                    BTreeMap::new();
                 let mut layers = Vec::with_capacity(s.layer.len());
                 for (i, l) in s.layer.iter().enumerate() {
                     let at = FieldPath::key("crossfader").k("layer").i(i);
@@ -107,7 +120,12 @@ impl Program {
                 if !report.diagnostics.is_empty() {
                     return Err(BehaviorError::Invalid(report.diagnostics));
                 }
-                AlgorithmProgram::Crossfader(Arc::new(CrossfaderProgram::build(s, &index, layers, config.sample_rate)))
+                AlgorithmProgram::Crossfader(Arc::new(CrossfaderProgram::build(
+                    s,
+                    &index,
+                    layers,
+                    config.sample_rate,
+                )))
             }
         };
         Ok(Self {
@@ -146,7 +164,12 @@ impl Program {
             .map(ParamId)
             .ok_or_else(|| ParamError::Unknown {
                 name: name.to_owned(),
-                known: self.params.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", "),
+                known: self
+                    .params
+                    .iter()
+                    .map(|(n, _)| n.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
             })
     }
 
@@ -159,15 +182,27 @@ impl Program {
     /// and the crossfade laws chosen.
     pub fn describe(&self) -> String {
         let mut s = String::new();
-        let _ = writeln!(s, "behaviour {} — compiled for {} Hz, quality {:?}", self.name, self.config.sample_rate, self.config.quality);
+        let _ = writeln!(
+            s,
+            "behaviour {} — compiled for {} Hz, quality {:?}",
+            self.name, self.config.sample_rate, self.config.quality
+        );
         let _ = writeln!(s, "parameters:");
         for (n, p) in &self.params {
-            let _ = writeln!(s, "  {n:<12} {} ..= {}  default {}  smoothing {} ms", p.min, p.max, p.default, p.smoothing_ms);
+            let _ = writeln!(
+                s,
+                "  {n:<12} {} ..= {}  default {}  smoothing {} ms",
+                p.min, p.max, p.default, p.smoothing_ms
+            );
         }
         match &self.algorithm {
             AlgorithmProgram::Crossfader(c) => {
                 let drive = &self.params[c.drive].0;
-                let _ = writeln!(s, "algorithm: crossfader driven by {drive}{}", if c.pitch_follow { ", pitch-follow" } else { "" });
+                let _ = writeln!(
+                    s,
+                    "algorithm: crossfader driven by {drive}{}",
+                    if c.pitch_follow { ", pitch-follow" } else { "" }
+                );
                 if let Some((p, law)) = &c.axis {
                     let _ = writeln!(s, "second axis: {} ({})", self.params[*p].0, law.describe());
                 }
@@ -181,7 +216,13 @@ impl Program {
                         let _ = writeln!(
                             s,
                             "  key {:>8}  {:<14} loop {} frames  offset {:.1}  rate {}..{}  {}",
-                            l.key, l.clip.name, l.loop_frames, l.offset, l.rate_limits[0], l.rate_limits[1], src
+                            l.key,
+                            l.clip.name,
+                            l.loop_frames,
+                            l.offset,
+                            l.rate_limits[0],
+                            l.rate_limits[1],
+                            src
                         );
                         if let Some(pair) = set.pairs.get(j) {
                             let _ = writeln!(s, "      └ crossfade to next: {}", pair.describe());
@@ -189,7 +230,13 @@ impl Program {
                     }
                 }
                 for r in &c.routes {
-                    let _ = writeln!(s, "route: {} → {:?} ({} layers)", self.params[r.param].0, r.target, r.layers.iter().filter(|&&b| b).count());
+                    let _ = writeln!(
+                        s,
+                        "route: {} → {:?} ({} layers)",
+                        self.params[r.param].0,
+                        r.target,
+                        r.layers.iter().filter(|&&b| b).count()
+                    );
                 }
             }
         }
@@ -202,7 +249,9 @@ fn set_loop(mut clip: Clip, frames: Option<[u64; 2]>) -> Result<Clip, String> {
     match frames {
         Some([start, end]) => {
             if end > n {
-                return Err(format!("loop end {end} is past the end of the clip ({n} frames)"));
+                return Err(format!(
+                    "loop end {end} is past the end of the clip ({n} frames)"
+                ));
             }
             clip.loop_points = Some(LoopPoints {
                 start: start as usize,
@@ -210,7 +259,10 @@ fn set_loop(mut clip: Clip, frames: Option<[u64; 2]>) -> Result<Clip, String> {
             });
         }
         None if clip.loop_points.is_none() => {
-            clip.loop_points = Some(LoopPoints { start: 0, end: n as usize });
+            clip.loop_points = Some(LoopPoints {
+                start: 0,
+                end: n as usize,
+            });
         }
         None => {}
     }

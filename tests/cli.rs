@@ -26,10 +26,22 @@ fn render_writes_the_requested_wav_deterministically() {
     let dir = TempDir::new("cli-render");
     let (a, b, c) = (dir.path("a.wav"), dir.path("b.wav"), dir.path("c.wav"));
     let args = |out: &Path, seed: &str| -> Vec<String> {
-        [ENGINE, "-o", out.to_str().unwrap(), "--seconds", "1.5", "--seed", seed, "--param", "rpm=800..7000", "--param", "load=0:1,1:0"]
-            .iter()
-            .map(ToString::to_string)
-            .collect()
+        [
+            ENGINE,
+            "-o",
+            out.to_str().unwrap(),
+            "--seconds",
+            "1.5",
+            "--seed",
+            seed,
+            "--param",
+            "rpm=800..7000",
+            "--param",
+            "load=0:1,1:0",
+        ]
+        .iter()
+        .map(ToString::to_string)
+        .collect()
     };
     for (out, seed) in [(&a, "1"), (&b, "1"), (&c, "2")] {
         let mut v = vec!["render".to_string()];
@@ -38,13 +50,28 @@ fn render_writes_the_requested_wav_deterministically() {
         assert!(o.status.success(), "{}", text(&o.stderr));
         assert!(o.stderr.is_empty(), "quiet when piped: {}", text(&o.stderr));
     }
-    let (ba, bb, bc) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), std::fs::read(&c).unwrap());
+    let (ba, bb, bc) = (
+        std::fs::read(&a).unwrap(),
+        std::fs::read(&b).unwrap(),
+        std::fs::read(&c).unwrap(),
+    );
     assert_eq!(ba, bb, "same arguments, byte-identical file");
     assert_ne!(ba, bc, "another seed differs");
     let r = hound::WavReader::open(&a).unwrap();
-    assert_eq!((r.spec().channels, r.spec().sample_rate, r.spec().bits_per_sample), (2, 48_000, 16));
+    assert_eq!(
+        (
+            r.spec().channels,
+            r.spec().sample_rate,
+            r.spec().bits_per_sample
+        ),
+        (2, 48_000, 16)
+    );
     assert_eq!(r.duration(), 72_000);
-    let leftovers: Vec<_> = std::fs::read_dir(&dir.0).unwrap().filter_map(Result::ok).filter(|e| e.file_name().to_string_lossy().contains("tmp")).collect();
+    let leftovers: Vec<_> = std::fs::read_dir(&dir.0)
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|e| e.file_name().to_string_lossy().contains("tmp"))
+        .collect();
     assert!(leftovers.is_empty(), "no temporary files left behind");
 }
 
@@ -52,10 +79,32 @@ fn render_writes_the_requested_wav_deterministically() {
 fn render_float_at_another_rate_and_quality() {
     let dir = TempDir::new("cli-float");
     let out = dir.path("f.wav");
-    let o = animaudio(&["render", ENGINE, "-o", out.to_str().unwrap(), "--seconds", "0.5", "--rate", "44100", "--format", "float32", "--quality", "reference", "--param", "rpm=3000"]);
+    let o = animaudio(&[
+        "render",
+        ENGINE,
+        "-o",
+        out.to_str().unwrap(),
+        "--seconds",
+        "0.5",
+        "--rate",
+        "44100",
+        "--format",
+        "float32",
+        "--quality",
+        "reference",
+        "--param",
+        "rpm=3000",
+    ]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let r = hound::WavReader::open(&out).unwrap();
-    assert_eq!((r.spec().sample_rate, r.spec().bits_per_sample, r.spec().sample_format), (44_100, 32, hound::SampleFormat::Float));
+    assert_eq!(
+        (
+            r.spec().sample_rate,
+            r.spec().bits_per_sample,
+            r.spec().sample_format
+        ),
+        (44_100, 32, hound::SampleFormat::Float)
+    );
     assert_eq!(r.duration(), 22_050);
 }
 
@@ -65,12 +114,31 @@ fn render_refuses_bad_arguments_with_a_clear_message() {
     let out = dir.path("x.wav");
     let o = out.to_str().unwrap();
     for (args, expect) in [
-        (vec!["render", ENGINE, "-o", o, "--param", "rpm=nan"], "not a finite number"),
-        (vec!["render", ENGINE, "-o", o, "--param", "speed=3"], "no parameter named \"speed\""),
-        (vec!["render", ENGINE, "-o", o, "--param", "rpm"], "expected NAME=V"),
+        (
+            vec!["render", ENGINE, "-o", o, "--param", "rpm=nan"],
+            "not a finite number",
+        ),
+        (
+            vec!["render", ENGINE, "-o", o, "--param", "speed=3"],
+            "no parameter named \"speed\"",
+        ),
+        (
+            vec!["render", ENGINE, "-o", o, "--param", "rpm"],
+            "expected NAME=V",
+        ),
         (vec!["render", ENGINE, "-o", o, "--seconds=0"], "--seconds"),
         (vec!["render", "behaviors/nope.toml", "-o", o], "nope.toml"),
-        (vec!["render", ENGINE, "-o", "/nonexistent-dir/x.wav", "--seconds", "0.1"], "/nonexistent-dir"),
+        (
+            vec![
+                "render",
+                ENGINE,
+                "-o",
+                "/nonexistent-dir/x.wav",
+                "--seconds",
+                "0.1",
+            ],
+            "/nonexistent-dir",
+        ),
     ] {
         let r = animaudio(&args);
         assert!(!r.status.success(), "{args:?} should fail");
@@ -124,8 +192,14 @@ fn validate_accepts_good_files_and_lists_every_error_with_line_and_field() {
     )
     .unwrap();
     let err = text(&animaudio(&["validate", clips.to_str().unwrap()]).stderr);
-    assert!(err.contains("clips.toml:11: crossfader.layer[0].clip") && err.contains("junk.wav"), "{err}");
-    assert!(err.contains("clips.toml:14: crossfader.layer[1].clip") && err.contains("gone.wav"), "{err}");
+    assert!(
+        err.contains("clips.toml:11: crossfader.layer[0].clip") && err.contains("junk.wav"),
+        "{err}"
+    );
+    assert!(
+        err.contains("clips.toml:14: crossfader.layer[1].clip") && err.contains("gone.wav"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -133,13 +207,28 @@ fn inspect_describes_wavs_and_behaviours() {
     let o = animaudio(&["inspect", "samples/car_engine/on_3000.wav"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let s = text(&o.stdout);
-    for want in ["Int 16-bit", "channels     1", "48000 Hz", "23040 frames", "peak", "RMS"] {
+    for want in [
+        "Int 16-bit",
+        "channels     1",
+        "48000 Hz",
+        "23040 frames",
+        "peak",
+        "RMS",
+    ] {
         assert!(s.contains(want), "missing {want:?} in {s}");
     }
     let o = animaudio(&["inspect", ENGINE]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let s = text(&o.stdout);
-    for want in ["rpm", "load", "set on", "set off", "on_7000", "samples/car_engine/off_1000.wav", "measured ρ"] {
+    for want in [
+        "rpm",
+        "load",
+        "set on",
+        "set off",
+        "on_7000",
+        "samples/car_engine/off_1000.wav",
+        "measured ρ",
+    ] {
         assert!(s.contains(want), "missing {want:?} in {s}");
     }
     let o = animaudio(&["inspect", "samples/nothing.wav"]);

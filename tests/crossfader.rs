@@ -34,7 +34,10 @@ fn run(program: &Program, seconds: f64, automation: &[&str]) -> Vec<f32> {
     let opts = RenderOptions {
         seconds,
         seed: 1,
-        automation: automation.iter().map(|a| Automation::parse(a).unwrap()).collect(),
+        automation: automation
+            .iter()
+            .map(|a| Automation::parse(a).unwrap())
+            .collect(),
     };
     render_offline(program, &opts, &mut |_, _| {}).unwrap()
 }
@@ -45,12 +48,26 @@ fn pitch_follow_doubles_the_frequency_at_twice_the_key() {
     // 1 kHz: 48 whole cycles in a 2304-frame loop.
     write_mono(&dir.path("tone.wav"), &sine_loop(2304, 48, 0.5), RATE);
     for quality in [Quality::Draft, Quality::Game, Quality::Reference] {
-        let p = compile(&dir, "b", &behaviour((500.0, 4000.0), "", &[("tone", 1000.0)], ""), &config(quality));
+        let p = compile(
+            &dir,
+            "b",
+            &behaviour((500.0, 4000.0), "", &[("tone", 1000.0)], ""),
+            &config(quality),
+        );
         let out = run(&p, 1.0, &["x=2000"]);
         let f = frequency(&channel(&out, 0)[4800..], f64::from(RATE));
-        assert!((f / 2000.0 - 1.0).abs() < 1e-3, "{quality:?}: {f} Hz, want 2000 Hz ± 0.1 %");
-        let f = frequency(&channel(&run(&p, 1.0, &["x=1370"]), 1)[4800..], f64::from(RATE));
-        assert!((f / 1370.0 - 1.0).abs() < 1e-3, "{quality:?}: {f} Hz, want 1370 Hz");
+        assert!(
+            (f / 2000.0 - 1.0).abs() < 1e-3,
+            "{quality:?}: {f} Hz, want 2000 Hz ± 0.1 %"
+        );
+        let f = frequency(
+            &channel(&run(&p, 1.0, &["x=1370"]), 1)[4800..],
+            f64::from(RATE),
+        );
+        assert!(
+            (f / 1370.0 - 1.0).abs() < 1e-3,
+            "{quality:?}: {f} Hz, want 1370 Hz"
+        );
     }
 }
 
@@ -74,16 +91,44 @@ fn uncorrelated_layers_keep_constant_power_across_the_crossfade() {
     write_mono(&dir.path("b.wav"), &noise(96_000, 2, 0.5), RATE);
     for law in ["equal-power", "auto"] {
         let settings = format!("law = \"{law}\"\npitch_follow = false");
-        let p = compile(&dir, law, &behaviour((1000.0, 2000.0), &settings, &[("a", 1000.0), ("b", 2000.0)], ""), &config(Quality::Game));
+        let p = compile(
+            &dir,
+            law,
+            &behaviour(
+                (1000.0, 2000.0),
+                &settings,
+                &[("a", 1000.0), ("b", 2000.0)],
+                "",
+            ),
+            &config(Quality::Game),
+        );
         let out = run(&p, 4.0, &["x=1000..2000"]);
         let prof = power_profile(&out);
-        let (lo, hi) = prof.iter().fold((0.0f64, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
-        assert!(lo > -0.5 && hi < 0.5, "{law}: power wanders {lo:.2}..{hi:.2} dB");
+        let (lo, hi) = prof
+            .iter()
+            .fold((0.0f64, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
+        assert!(
+            lo > -0.5 && hi < 0.5,
+            "{law}: power wanders {lo:.2}..{hi:.2} dB"
+        );
     }
     // And the equal-gain law on the same material would not: that is what the test sees.
-    let p = compile(&dir, "eg", &behaviour((1000.0, 2000.0), "law = \"equal-gain\"\npitch_follow = false", &[("a", 1000.0), ("b", 2000.0)], ""), &config(Quality::Game));
+    let p = compile(
+        &dir,
+        "eg",
+        &behaviour(
+            (1000.0, 2000.0),
+            "law = \"equal-gain\"\npitch_follow = false",
+            &[("a", 1000.0), ("b", 2000.0)],
+            "",
+        ),
+        &config(Quality::Game),
+    );
     let prof = power_profile(&run(&p, 4.0, &["x=1000..2000"]));
-    assert!(prof.iter().any(|&v| v < -2.0), "equal-gain should dip ~3 dB on uncorrelated layers");
+    assert!(
+        prof.iter().any(|&v| v < -2.0),
+        "equal-gain should dip ~3 dB on uncorrelated layers"
+    );
 }
 
 #[test]
@@ -94,14 +139,42 @@ fn correlated_layers_keep_constant_amplitude_with_equal_gain_and_auto() {
     write_mono(&dir.path("b.wav"), &tone, RATE);
     for law in ["equal-gain", "auto"] {
         let settings = format!("law = \"{law}\"\npitch_follow = false");
-        let p = compile(&dir, law, &behaviour((1000.0, 2000.0), &settings, &[("a", 1000.0), ("b", 2000.0)], ""), &config(Quality::Game));
+        let p = compile(
+            &dir,
+            law,
+            &behaviour(
+                (1000.0, 2000.0),
+                &settings,
+                &[("a", 1000.0), ("b", 2000.0)],
+                "",
+            ),
+            &config(Quality::Game),
+        );
         let prof = power_profile(&run(&p, 4.0, &["x=1000..2000"]));
-        let (lo, hi) = prof.iter().fold((0.0f64, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
-        assert!(lo > -0.5 && hi < 0.5, "{law}: amplitude wanders {lo:.2}..{hi:.2} dB");
+        let (lo, hi) = prof
+            .iter()
+            .fold((0.0f64, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
+        assert!(
+            lo > -0.5 && hi < 0.5,
+            "{law}: amplitude wanders {lo:.2}..{hi:.2} dB"
+        );
     }
-    let p = compile(&dir, "ep", &behaviour((1000.0, 2000.0), "law = \"equal-power\"\npitch_follow = false", &[("a", 1000.0), ("b", 2000.0)], ""), &config(Quality::Game));
+    let p = compile(
+        &dir,
+        "ep",
+        &behaviour(
+            (1000.0, 2000.0),
+            "law = \"equal-power\"\npitch_follow = false",
+            &[("a", 1000.0), ("b", 2000.0)],
+            "",
+        ),
+        &config(Quality::Game),
+    );
     let prof = power_profile(&run(&p, 4.0, &["x=1000..2000"]));
-    assert!(prof.iter().any(|&v| v > 2.0), "equal-power should bulge ~3 dB on identical layers");
+    assert!(
+        prof.iter().any(|&v| v > 2.0),
+        "equal-power should bulge ~3 dB on identical layers"
+    );
 }
 
 #[test]
@@ -115,7 +188,10 @@ fn misaligned_recordings_are_aligned_so_the_crossfade_does_not_comb_filter() {
         (0..4800)
             .map(|n| {
                 let t = n as f64 / 4800.0 * periods + shift;
-                (1..6).map(|h| (2.0 * std::f64::consts::PI * h as f64 * t).sin() / h as f64).sum::<f64>() as f32 * 0.3
+                (1..6)
+                    .map(|h| (2.0 * std::f64::consts::PI * h as f64 * t).sin() / h as f64)
+                    .sum::<f64>() as f32
+                    * 0.3
             })
             .collect()
     };
@@ -123,15 +199,31 @@ fn misaligned_recordings_are_aligned_so_the_crossfade_does_not_comb_filter() {
     write_mono(&dir.path("b.wav"), &harmonic(40.0, 1.0 / 3.0), RATE);
     let level_at_mid = |align: bool| {
         let settings = format!("law = \"equal-gain\"\nalign = {align}\nrate_limits = [0.25, 4.0]");
-        let p = compile(&dir, &format!("al{align}"), &behaviour((1000.0, 2000.0), &settings, &[("a", 1000.0), ("b", 2000.0)], ""), &config(Quality::Game));
+        let p = compile(
+            &dir,
+            &format!("al{align}"),
+            &behaviour(
+                (1000.0, 2000.0),
+                &settings,
+                &[("a", 1000.0), ("b", 2000.0)],
+                "",
+            ),
+            &config(Quality::Game),
+        );
         let ends = rms(&channel(&run(&p, 1.0, &["x=1000"]), 0)[4800..]);
         let mid = rms(&channel(&run(&p, 1.0, &["x=1500"]), 0)[4800..]);
         db(mid / ends)
     };
     let unaligned = level_at_mid(false);
     let aligned = level_at_mid(true);
-    assert!(unaligned < -2.0, "the fixture must comb-filter when unaligned: {unaligned:.2} dB");
-    assert!(aligned.abs() < 0.5, "aligned midpoint level {aligned:.2} dB, want within ±0.5 dB");
+    assert!(
+        unaligned < -2.0,
+        "the fixture must comb-filter when unaligned: {unaligned:.2} dB"
+    );
+    assert!(
+        aligned.abs() < 0.5,
+        "aligned midpoint level {aligned:.2} dB, want within ±0.5 dB"
+    );
 }
 
 #[test]
@@ -142,26 +234,52 @@ fn loop_seams_jump_no_more_than_the_loop_itself() {
     for rpm in [1000, 4000, 7000] {
         for load in ["on", "off"] {
             let name = format!("{load}_{rpm}");
-            let clip = animaudio::clip::load_wav(&root.join(format!("samples/car_engine/{name}.wav"))).unwrap();
+            let clip =
+                animaudio::clip::load_wav(&root.join(format!("samples/car_engine/{name}.wav")))
+                    .unwrap();
             let inside = max_jump(&clip.channels[0]);
             let dir = TempDir::new("seam");
-            std::fs::copy(root.join(format!("samples/car_engine/{name}.wav")), dir.path("l.wav")).unwrap();
-            let p = compile(&dir, "b", &behaviour((500.0, 8000.0), "", &[("l", f64::from(rpm))], ""), &config(Quality::Game));
+            std::fs::copy(
+                root.join(format!("samples/car_engine/{name}.wav")),
+                dir.path("l.wav"),
+            )
+            .unwrap();
+            let p = compile(
+                &dir,
+                "b",
+                &behaviour((500.0, 8000.0), "", &[("l", f64::from(rpm))], ""),
+                &config(Quality::Game),
+            );
             // At the key the pan law scales a mono layer by 1/√2 per channel.
             let out = channel(&run(&p, 2.0, &[&format!("x={rpm}")]), 0);
             let jump = max_jump(&out) * std::f32::consts::SQRT_2;
-            assert!(jump <= inside * 1.0001, "{name}: jump {jump} > largest inside the loop {inside}");
+            assert!(
+                jump <= inside * 1.0001,
+                "{name}: jump {jump} > largest inside the loop {inside}"
+            );
         }
     }
     // A pure tone loop played at a fractional rate: no output step exceeds the
     // steepest step of the shifted sine itself.
     let dir = TempDir::new("seam-sine");
     write_mono(&dir.path("t.wav"), &sine_loop(4800, 50, 0.5), RATE);
-    let p = compile(&dir, "b", &behaviour((500.0, 8000.0), "", &[("t", 1000.0)], ""), &config(Quality::Reference));
+    let p = compile(
+        &dir,
+        "b",
+        &behaviour((500.0, 8000.0), "", &[("t", 1000.0)], ""),
+        &config(Quality::Reference),
+    );
     let out = channel(&run(&p, 2.0, &["x=1371"]), 0);
     let f = 500.0 * 1.371;
-    let bound = 0.5 * std::f32::consts::FRAC_1_SQRT_2 * 2.0 * (std::f32::consts::PI * f / RATE as f32).sin();
-    assert!(max_jump(&out[1000..]) <= bound * 1.001, "{} > {bound}", max_jump(&out[1000..]));
+    let bound = 0.5
+        * std::f32::consts::FRAC_1_SQRT_2
+        * 2.0
+        * (std::f32::consts::PI * f / RATE as f32).sin();
+    assert!(
+        max_jump(&out[1000..]) <= bound * 1.001,
+        "{} > {bound}",
+        max_jump(&out[1000..])
+    );
 }
 
 #[test]
@@ -170,7 +288,17 @@ fn a_full_range_parameter_step_moves_no_faster_than_its_smoothing_allows() {
     write_mono(&dir.path("dc.wav"), &vec![0.5; 4800], RATE);
     // level drives gain from −40 dB to 0 dB; smoothing 50 ms.
     let route = "[[crossfader.route]]\nparameter = \"level\"\ntarget = \"gain\"\ncurve = { from = [0.0, 1.0], to = [-40.0, 0.0] }\n";
-    let p = compile(&dir, "b", &behaviour((500.0, 2000.0), "pitch_follow = false", &[("dc", 1000.0)], route), &config(Quality::Game));
+    let p = compile(
+        &dir,
+        "b",
+        &behaviour(
+            (500.0, 2000.0),
+            "pitch_follow = false",
+            &[("dc", 1000.0)],
+            route,
+        ),
+        &config(Quality::Game),
+    );
     let level = p.param_id("level").unwrap();
     let mut inst: Instance = p.instance(3);
     inst.jump_param(level, 0.0).unwrap();
@@ -187,8 +315,14 @@ fn a_full_range_parameter_step_moves_no_faster_than_its_smoothing_allows() {
     let slope = std::f64::consts::LN_10 / 20.0 * 40.0;
     let bound = 0.5 * std::f64::consts::FRAC_1_SQRT_2 * slope * per_frame;
     let jump = f64::from(max_jump(&l));
-    assert!(jump <= bound * 1.02, "jump {jump:.3e} exceeds bound {bound:.3e}");
-    assert!((f64::from(l[l.len() - 1]) - 0.5 * std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-4, "reaches the target");
+    assert!(
+        jump <= bound * 1.02,
+        "jump {jump:.3e} exceeds bound {bound:.3e}"
+    );
+    assert!(
+        (f64::from(l[l.len() - 1]) - 0.5 * std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-4,
+        "reaches the target"
+    );
 }
 
 fn engine() -> Program {
@@ -203,7 +337,10 @@ fn the_same_seed_renders_identically_and_another_seed_differs() {
     let opts = |seed| RenderOptions {
         seconds: 1.0,
         seed,
-        automation: vec![Automation::parse("rpm=900..6500").unwrap(), Automation::parse("load=0:1,0.5:0").unwrap()],
+        automation: vec![
+            Automation::parse("rpm=900..6500").unwrap(),
+            Automation::parse("load=0:1,0.5:0").unwrap(),
+        ],
     };
     let a = render_offline(&p, &opts(5), &mut |_, _| {}).unwrap();
     let b = render_offline(&p, &opts(5), &mut |_, _| {}).unwrap();
@@ -235,9 +372,17 @@ fn output_does_not_depend_on_block_size_and_reset_repeats_it() {
     assert!(rms(&want) > 0.01);
     for block in [1, 7, 64, 512] {
         let got = render(&mut p.instance(9), block);
-        assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "block size {block} differs");
+        assert!(
+            got.iter()
+                .zip(&want)
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
+            "block size {block} differs"
+        );
     }
     reference.reset();
-    assert_eq!(render(&mut reference, 100), want, "reset reproduces the first render");
+    assert_eq!(
+        render(&mut reference, 100),
+        want,
+        "reset reproduces the first render"
+    );
 }
-

@@ -61,7 +61,9 @@ pub(crate) fn analyse(lo: &LayerProgram, hi: &LayerProgram, pitch_follow: bool) 
     let out_len = |l: &LayerProgram, r: f64| (l.loop_frames / r) as usize;
     let max_lag = (out_len(lo, r_lo).min(out_len(hi, r_hi)) / 2).min(MAX_LAG);
     let (read_lo, read_hi) = (reader(lo), reader(hi));
-    let a: Vec<f64> = (0..N).map(|n| read_lo(lo.offset + n as f64 * r_lo)).collect();
+    let a: Vec<f64> = (0..N)
+        .map(|n| read_lo(lo.offset + n as f64 * r_lo))
+        .collect();
     // b[k] is the upper layer at output frame k − max_lag.
     let b: Vec<f64> = (0..N + 2 * max_lag)
         .map(|k| read_hi((k as f64 - max_lag as f64) * r_hi))
@@ -77,7 +79,8 @@ pub(crate) fn analyse(lo: &LayerProgram, hi: &LayerProgram, pitch_follow: bool) 
             0.0
         }
     };
-    let decimate = |x: &[f64]| -> Vec<f64> { x.chunks_exact(D).map(|c| c.iter().sum::<f64>()).collect() };
+    let decimate =
+        |x: &[f64]| -> Vec<f64> { x.chunks_exact(D).map(|c| c.iter().sum::<f64>()).collect() };
     let (ad, bd) = (decimate(&a), decimate(&b));
     let (nd, lag_d) = (ad.len(), (max_lag / D) as isize);
     let ead = dot(&ad, &ad);

@@ -185,13 +185,24 @@ fn finite(r: &mut Report<'_>, at: &FieldPath, v: f64) -> bool {
 }
 
 fn check_limits(r: &mut Report<'_>, at: &FieldPath, l: [f64; 2]) {
-    if finite(r, &at.i(0), l[0]) && finite(r, &at.i(1), l[1]) && !(l[0] > 0.0 && l[0] <= l[1] && l[1] <= MAX_RATE) {
-        r.error(at, format!("rate limits must satisfy 0 < low ≤ high ≤ {MAX_RATE}"));
+    if finite(r, &at.i(0), l[0])
+        && finite(r, &at.i(1), l[1])
+        && !(l[0] > 0.0 && l[0] <= l[1] && l[1] <= MAX_RATE)
+    {
+        r.error(
+            at,
+            format!("rate limits must satisfy 0 < low ≤ high ≤ {MAX_RATE}"),
+        );
     }
 }
 
 impl CrossfaderSettings {
-    pub(crate) fn validate(&self, params: &BTreeMap<String, ParamSpec>, at: &FieldPath, r: &mut Report<'_>) {
+    pub(crate) fn validate(
+        &self,
+        params: &BTreeMap<String, ParamSpec>,
+        at: &FieldPath,
+        r: &mut Report<'_>,
+    ) {
         check_param(params, &self.drive, &at.k("drive"), r);
         if self.law == Law::Curve && self.law_curve.is_none() {
             r.error(&at.k("law"), "law = \"curve\" needs a law_curve");
@@ -202,7 +213,9 @@ impl CrossfaderSettings {
             }
         }
         check_limits(r, &at.k("rate_limits"), self.rate_limits);
-        if finite(r, &at.k("loop_crossfade_ms"), self.loop_crossfade_ms) && self.loop_crossfade_ms < 0.0 {
+        if finite(r, &at.k("loop_crossfade_ms"), self.loop_crossfade_ms)
+            && self.loop_crossfade_ms < 0.0
+        {
             r.error(&at.k("loop_crossfade_ms"), "must be ≥ 0");
         }
         if finite(r, &at.k("filter_q"), self.filter_q) && !(0.1..=20.0).contains(&self.filter_q) {
@@ -226,13 +239,22 @@ impl CrossfaderSettings {
                 r.error(&a.k("sets"), "two sets share a key");
             }
             match axis.law {
-                Law::Auto => r.error(&a.k("law"), "auto is for the drive axis; use equal-power, equal-gain or curve"),
-                Law::Curve if self.law_curve.is_none() => r.error(&a.k("law"), "law = \"curve\" needs the crossfader's law_curve"),
+                Law::Auto => r.error(
+                    &a.k("law"),
+                    "auto is for the drive axis; use equal-power, equal-gain or curve",
+                ),
+                Law::Curve if self.law_curve.is_none() => r.error(
+                    &a.k("law"),
+                    "law = \"curve\" needs the crossfader's law_curve",
+                ),
                 _ => {}
             }
         }
         if self.layer.is_empty() {
-            r.error(&at.k("layer"), "a crossfader needs at least one [[crossfader.layer]]");
+            r.error(
+                &at.k("layer"),
+                "a crossfader needs at least one [[crossfader.layer]]",
+            );
         }
         let sets = self.second_axis.as_ref().map(|a| &a.sets);
         let mut seen: BTreeMap<(Option<&str>, u64), usize> = BTreeMap::new();
@@ -242,19 +264,31 @@ impl CrossfaderSettings {
                 r.error(&la.k("clip"), "clip name is empty");
             }
             if finite(r, &la.k("key"), l.key) && self.pitch_follow && l.key <= 0.0 {
-                r.error(&la.k("key"), "keys must be > 0 with pitch_follow (rate = value / key)");
+                r.error(
+                    &la.k("key"),
+                    "keys must be > 0 with pitch_follow (rate = value / key)",
+                );
             }
             match (sets, &l.set) {
                 (Some(sets), Some(s)) if !sets.contains_key(s) => r.error(
                     &la.k("set"),
-                    format!("no set {s:?} on the second axis (sets: {})", sets.keys().cloned().collect::<Vec<_>>().join(", ")),
+                    format!(
+                        "no set {s:?} on the second axis (sets: {})",
+                        sets.keys().cloned().collect::<Vec<_>>().join(", ")
+                    ),
                 ),
                 (Some(_), None) => r.error(&la, "with a second axis every layer needs a set"),
-                (None, Some(_)) => r.error(&la.k("set"), "set given but there is no [crossfader.second_axis]"),
+                (None, Some(_)) => r.error(
+                    &la.k("set"),
+                    "set given but there is no [crossfader.second_axis]",
+                ),
                 _ => {}
             }
             if let Some(prev) = seen.insert((l.set.as_deref(), l.key.to_bits()), i) {
-                r.error(&la.k("key"), format!("layer {prev} of the same set already has key {}", l.key));
+                r.error(
+                    &la.k("key"),
+                    format!("layer {prev} of the same set already has key {}", l.key),
+                );
             }
             if finite(r, &la.k("gain_db"), l.gain_db) && !(-120.0..=24.0).contains(&l.gain_db) {
                 r.error(&la.k("gain_db"), "must be within −120..=24 dB");
@@ -286,7 +320,10 @@ impl CrossfaderSettings {
             }
             for (j, name) in route.layers.iter().enumerate() {
                 if !self.layer.iter().any(|l| &l.clip == name) {
-                    r.error(&ra.k("layers").i(j), format!("no layer plays clip {name:?}"));
+                    r.error(
+                        &ra.k("layers").i(j),
+                        format!("no layer plays clip {name:?}"),
+                    );
                 }
             }
         }
@@ -300,7 +337,10 @@ fn route_range(c: &Curve) -> (f64, f64) {
     } else {
         c.points.iter().map(|p| p[1]).collect()
     };
-    vals.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
+    vals.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        })
 }
 
 // ───────────────────────────── compiled form ─────────────────────────────
@@ -419,14 +459,19 @@ impl CrossfaderProgram {
     ) -> Self {
         let set_names: Vec<(String, f64)> = match &s.second_axis {
             Some(a) => {
-                let mut v: Vec<(String, f64)> = a.sets.iter().map(|(n, &k)| (n.clone(), k)).collect();
+                let mut v: Vec<(String, f64)> =
+                    a.sets.iter().map(|(n, &k)| (n.clone(), k)).collect();
                 v.sort_by(|x, y| x.1.total_cmp(&y.1));
                 v
             }
             None => vec![(String::new(), 0.0)],
         };
         let route_pitch: Vec<bool> = (0..s.layer.len())
-            .map(|i| s.route.iter().any(|r| r.target == RouteTarget::Pitch && route_applies(r, &s.layer[i])))
+            .map(|i| {
+                s.route
+                    .iter()
+                    .any(|r| r.target == RouteTarget::Pitch && route_applies(r, &s.layer[i]))
+            })
             .collect();
         let layers: Vec<LayerProgram> = s
             .layer
@@ -449,7 +494,10 @@ impl CrossfaderProgram {
                     rate_limits: l.rate_limits.unwrap_or(s.rate_limits),
                     loop_frames,
                     offset: 0.0,
-                    filtered: s.route.iter().any(|r| r.target == RouteTarget::Cutoff && route_applies(r, l)),
+                    filtered: s
+                        .route
+                        .iter()
+                        .any(|r| r.target == RouteTarget::Cutoff && route_applies(r, l)),
                     free_running: route_pitch[i],
                 }
             })
@@ -459,7 +507,11 @@ impl CrossfaderProgram {
             axis: s.second_axis.as_ref().map(|a| {
                 let law = match a.law {
                     Law::EqualGain => PairLaw::EqualGain,
-                    Law::Curve => PairLaw::Curve(s.law_curve.clone().unwrap_or_else(|| Curve::linear([0.0, 1.0], [0.0, 1.0]))),
+                    Law::Curve => PairLaw::Curve(
+                        s.law_curve
+                            .clone()
+                            .unwrap_or_else(|| Curve::linear([0.0, 1.0], [0.0, 1.0])),
+                    ),
                     _ => PairLaw::EqualPower,
                 };
                 (param_index(&a.parameter), law)
@@ -483,13 +535,19 @@ impl CrossfaderProgram {
             sample_rate,
         };
         for (si, (name, key)) in set_names.into_iter().enumerate() {
-            let mut idx: Vec<usize> = (0..program.layers.len()).filter(|&i| program.layers[i].set == si).collect();
+            let mut idx: Vec<usize> = (0..program.layers.len())
+                .filter(|&i| program.layers[i].set == si)
+                .collect();
             idx.sort_by(|&a, &b| program.layers[a].key.total_cmp(&program.layers[b].key));
             let mut pairs = Vec::new();
             for w in idx.windows(2) {
                 let (lo, hi) = (w[0], w[1]);
                 let analysis = if s.align || s.law == Law::Auto {
-                    Some(super::align::analyse(&program.layers[lo], &program.layers[hi], s.pitch_follow))
+                    Some(super::align::analyse(
+                        &program.layers[lo],
+                        &program.layers[hi],
+                        s.pitch_follow,
+                    ))
                 } else {
                     None
                 };
@@ -500,17 +558,27 @@ impl CrossfaderProgram {
                     Law::EqualPower => PairLaw::EqualPower,
                     Law::EqualGain => PairLaw::EqualGain,
                     Law::Curve => PairLaw::Curve(s.law_curve.clone().expect("validated")),
-                    Law::Auto => PairLaw::Correlated(analysis.map_or(0.0, |a| if s.align { a.best } else { a.at_zero }).clamp(0.0, 1.0)),
+                    Law::Auto => PairLaw::Correlated(
+                        analysis
+                            .map_or(0.0, |a| if s.align { a.best } else { a.at_zero })
+                            .clamp(0.0, 1.0),
+                    ),
                 });
             }
-            program.sets.push(SetProgram { name, key, layers: idx, pairs });
+            program.sets.push(SetProgram {
+                name,
+                key,
+                layers: idx,
+                pairs,
+            });
         }
         program
     }
 }
 
 fn route_applies(r: &RouteSettings, l: &LayerSettings) -> bool {
-    r.set.as_ref().is_none_or(|s| l.set.as_ref() == Some(s)) && (r.layers.is_empty() || r.layers.contains(&l.clip))
+    r.set.as_ref().is_none_or(|s| l.set.as_ref() == Some(s))
+        && (r.layers.is_empty() || r.layers.contains(&l.clip))
 }
 
 /// Find the neighbours of `v` among sorted keys: `(lower index, upper index, t)`.
@@ -562,7 +630,9 @@ impl CrossfaderState {
             .iter()
             .map(|l| LayerState {
                 voice: Voice::new(l.clip.clone()),
-                filter: l.filtered.then(|| [LowPass::new(prog.filter, prog.filter_q); 2]),
+                filter: l
+                    .filtered
+                    .then(|| [LowPass::new(prog.filter, prog.filter_q); 2]),
                 audible: false,
             })
             .collect();
@@ -583,7 +653,9 @@ impl CrossfaderState {
             .prog
             .layers
             .iter()
-            .map(|l| l.loop_frames * if self.prog.pitch_follow { l.key } else { 1.0 } / l.rate_scale)
+            .map(|l| {
+                l.loop_frames * if self.prog.pitch_follow { l.key } else { 1.0 } / l.rate_scale
+            })
             .fold(0.0, f64::max);
         self.tau = unit(rng) * span;
         for (l, p) in self.layers.iter_mut().zip(&self.prog.layers) {
@@ -626,7 +698,13 @@ impl CrossfaderState {
 
     /// Render one control period (`out_l.len() == CONTROL_FRAMES`) into the outputs
     /// (added). `params` are the smoothed parameter values for this period.
-    pub(crate) fn render_period(&mut self, params: &[f64], interp: &Interpolator, out_l: &mut [f32], out_r: &mut [f32]) {
+    pub(crate) fn render_period(
+        &mut self,
+        params: &[f64],
+        interp: &Interpolator,
+        out_l: &mut [f32],
+        out_r: &mut [f32],
+    ) {
         let frames = out_l.len();
         let v = params[self.prog.drive];
         let a = self.prog.axis.as_ref().map_or(0.0, |(p, _)| params[*p]);
@@ -677,7 +755,10 @@ impl CrossfaderState {
                 // Steer the step so the voice lands on the locked phase at the end of
                 // the period: no drift, ever, and no jumps (at most ±0.5 % pitch).
                 let target = phase(self.tau).rem_euclid(lp.loop_frames);
-                let err = wrap_half(target - state.voice.position() - rate * frames as f64, lp.loop_frames);
+                let err = wrap_half(
+                    target - state.voice.position() - rate * frames as f64,
+                    lp.loop_frames,
+                );
                 let correction = (err / frames as f64).clamp(-0.005 * rate, 0.005 * rate);
                 step = step_for(rate + correction);
             }
@@ -700,13 +781,6 @@ impl CrossfaderState {
             }
         }
     }
-
-    /// Gains and rates for inspection: `(layer clip name, weight)` at given values.
-    #[cfg(test)]
-    pub(crate) fn weights_at(&mut self, v: f64, a: f64) -> Vec<f64> {
-        self.compute_weights(v, a);
-        self.weights.clone()
-    }
 }
 
 /// A uniform draw in `[0, 1)` with 53 bits of resolution.
@@ -721,5 +795,32 @@ fn wrap_half(x: f64, len: f64) -> f64 {
         y - len
     } else {
         y
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn correlated_law_keeps_power_constant_for_its_rho() {
+        for rho in [0.0, 0.3, 0.87, 1.0] {
+            let law = PairLaw::Correlated(rho);
+            for i in 0..=20 {
+                let (a, b) = law.gains(f64::from(i) / 20.0);
+                let p = a * a + b * b + 2.0 * a * b * rho;
+                assert!((p - 1.0).abs() < 1e-12, "ρ {rho}: power {p}");
+            }
+        }
+        assert_eq!(PairLaw::Correlated(1.0).gains(0.25), (0.75, 0.25));
+    }
+
+    #[test]
+    fn neighbours_clamp_outside_the_keys() {
+        let keys = [1000.0, 2000.0, 4000.0];
+        assert_eq!(neighbours(keys.iter().copied(), 500.0), (0, 0, 0.0));
+        assert_eq!(neighbours(keys.iter().copied(), 3000.0), (1, 2, 0.5));
+        assert_eq!(neighbours(keys.iter().copied(), 9000.0), (2, 2, 0.0));
+        assert_eq!(neighbours(keys.iter().copied(), 1000.0), (0, 1, 0.0));
     }
 }

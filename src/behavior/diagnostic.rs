@@ -96,7 +96,10 @@ impl<'a> Report<'a> {
 
     /// Line of a byte offset in the source.
     pub(crate) fn line_of(&self, offset: usize) -> usize {
-        self.source[..offset.min(self.source.len())].matches('\n').count() + 1
+        self.source[..offset.min(self.source.len())]
+            .matches('\n')
+            .count()
+            + 1
     }
 
     /// Line where `path` is written, or of its nearest ancestor that is.
@@ -126,7 +129,12 @@ impl<'a> Report<'a> {
     }
 
     /// Record a problem at a known byte offset (from a parser error).
-    pub(crate) fn error_at(&mut self, offset: Option<usize>, field: String, message: impl Into<String>) {
+    pub(crate) fn error_at(
+        &mut self,
+        offset: Option<usize>,
+        field: String,
+        message: impl Into<String>,
+    ) {
         let line = offset.map(|o| self.line_of(o));
         self.diagnostics.push(Diagnostic {
             file: self.file.to_owned(),

@@ -16,8 +16,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub use crossfader::CrossfaderSettings;
-pub use diagnostic::{Diagnostic, FieldPath, Seg};
 pub(crate) use diagnostic::Report;
+pub use diagnostic::{Diagnostic, FieldPath, Seg};
 
 use crate::param::ParamSpec;
 
@@ -89,7 +89,10 @@ pub enum BehaviorError {
 }
 
 fn list(d: &[Diagnostic]) -> String {
-    d.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n")
+    d.iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 impl BehaviorError {
@@ -142,8 +145,10 @@ impl Behavior {
             return Err(BehaviorError::Invalid(report.diagnostics));
         }
         let name = file.name.clone().unwrap_or_else(|| {
-            path.file_stem()
-                .map_or_else(|| "behaviour".to_owned(), |s| s.to_string_lossy().into_owned())
+            path.file_stem().map_or_else(
+                || "behaviour".to_owned(),
+                |s| s.to_string_lossy().into_owned(),
+            )
         });
         Ok(Self {
             path: path.to_owned(),
@@ -185,7 +190,12 @@ impl BehaviorFile {
 }
 
 fn validate_param(name: &str, p: &ParamSpec, at: &FieldPath, r: &mut Report<'_>) {
-    let fields = [("min", p.min), ("max", p.max), ("default", p.default), ("smoothing_ms", p.smoothing_ms)];
+    let fields = [
+        ("min", p.min),
+        ("max", p.max),
+        ("default", p.default),
+        ("smoothing_ms", p.smoothing_ms),
+    ];
     let mut finite = true;
     for (field, v) in fields {
         if !v.is_finite() {
@@ -197,11 +207,20 @@ fn validate_param(name: &str, p: &ParamSpec, at: &FieldPath, r: &mut Report<'_>)
         return;
     }
     if p.max <= p.min {
-        r.error(&at.k("max"), format!("parameter {name}: max ({}) must be greater than min ({})", p.max, p.min));
+        r.error(
+            &at.k("max"),
+            format!(
+                "parameter {name}: max ({}) must be greater than min ({})",
+                p.max, p.min
+            ),
+        );
     } else if !(p.min..=p.max).contains(&p.default) {
         r.error(
             &at.k("default"),
-            format!("parameter {name}: default {} is outside {}..{}", p.default, p.min, p.max),
+            format!(
+                "parameter {name}: default {} is outside {}..{}",
+                p.default, p.min, p.max
+            ),
         );
     }
     if p.smoothing_ms < 0.0 {
@@ -224,7 +243,11 @@ pub(crate) fn check_param(
         at,
         format!(
             "no parameter named {name:?} (declared: {})",
-            if known.is_empty() { "none".to_owned() } else { known.join(", ") }
+            if known.is_empty() {
+                "none".to_owned()
+            } else {
+                known.join(", ")
+            }
         ),
     );
     false

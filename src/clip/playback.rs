@@ -131,7 +131,10 @@ fn crossfaded_loop(ch: &[f32], start: usize, end: usize, xf: usize) -> Vec<f32> 
     let n = body.len();
     for j in 0..xf {
         let t = (j as f32 + 0.5) / xf as f32;
-        let (fade_out, fade_in) = ((t * std::f32::consts::FRAC_PI_2).cos(), (t * std::f32::consts::FRAC_PI_2).sin());
+        let (fade_out, fade_in) = (
+            (t * std::f32::consts::FRAC_PI_2).cos(),
+            (t * std::f32::consts::FRAC_PI_2).sin(),
+        );
         let k = n - xf + j;
         body[k] = body[k] * fade_out + ch[pre_start + j] * fade_in;
     }
@@ -165,7 +168,11 @@ mod tests {
         assert_eq!(s[PAD + 50 + 60], 20.0, "guards wrap around short loops");
         let intro = &pc.intro.channels[0];
         assert_eq!(intro.frames(), 10);
-        assert_eq!(intro.samples()[PAD + 10], 10.0, "the intro runs on into the loop");
+        assert_eq!(
+            intro.samples()[PAD + 10],
+            10.0,
+            "the intro runs on into the loop"
+        );
         assert_eq!(intro.samples()[PAD - 1], 0.0);
     }
 
@@ -178,7 +185,10 @@ mod tests {
         let lp = &pc.looped.as_ref().unwrap().channels[0];
         assert_eq!(lp.frames(), 80);
         let s = &lp.samples()[PAD - 1..PAD + 81];
-        let worst = s.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f32::max);
+        let worst = s
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0, f32::max);
         assert!(worst < 5.0, "worst jump {worst}");
     }
 }

@@ -100,7 +100,9 @@ mod tests {
         let fs = 48_000.0;
         let mut lp = LowPass::new(kind, std::f32::consts::FRAC_1_SQRT_2);
         lp.set_cutoff(fc, fs);
-        let mut buf: Vec<f32> = (0..48_000).map(|n| (2.0 * PI * f * n as f32 / fs).sin()).collect();
+        let mut buf: Vec<f32> = (0..48_000)
+            .map(|n| (2.0 * PI * f * n as f32 / fs).sin())
+            .collect();
         lp.process(&mut buf);
         let tail = &buf[24_000..];
         let rms = (tail.iter().map(|x| x * x).sum::<f32>() / tail.len() as f32).sqrt();
@@ -112,9 +114,15 @@ mod tests {
         for kind in [FilterKind::OnePole, FilterKind::Biquad] {
             assert!(gain_at(kind, 2000.0, 100.0) > 0.99, "{kind:?} passband");
             let at_fc = gain_at(kind, 2000.0, 2000.0);
-            assert!((at_fc - std::f32::consts::FRAC_1_SQRT_2).abs() < 0.03, "{kind:?} -3 dB at fc: {at_fc}");
+            assert!(
+                (at_fc - std::f32::consts::FRAC_1_SQRT_2).abs() < 0.03,
+                "{kind:?} -3 dB at fc: {at_fc}"
+            );
         }
-        assert!(gain_at(FilterKind::Biquad, 1000.0, 8000.0) < 0.02, "12 dB/oct: 3 octaves ≈ −36 dB");
+        assert!(
+            gain_at(FilterKind::Biquad, 1000.0, 8000.0) < 0.02,
+            "12 dB/oct: 3 octaves ≈ −36 dB"
+        );
     }
 
     #[test]

@@ -111,9 +111,18 @@ mod tests {
 
     #[test]
     fn parses_the_three_forms() {
-        assert_eq!(Automation::parse("rpm=3000").unwrap(), ("rpm".into(), Automation::Constant(3000.0)));
-        assert_eq!(Automation::parse("rpm=800..7000").unwrap().1, Automation::Ramp(800.0, 7000.0));
-        assert_eq!(Automation::parse("x=-1..-2").unwrap().1, Automation::Ramp(-1.0, -2.0));
+        assert_eq!(
+            Automation::parse("rpm=3000").unwrap(),
+            ("rpm".into(), Automation::Constant(3000.0))
+        );
+        assert_eq!(
+            Automation::parse("rpm=800..7000").unwrap().1,
+            Automation::Ramp(800.0, 7000.0)
+        );
+        assert_eq!(
+            Automation::parse("x=-1..-2").unwrap().1,
+            Automation::Ramp(-1.0, -2.0)
+        );
         assert_eq!(
             Automation::parse("load=0:1,2.5:0").unwrap().1,
             Automation::Breakpoints(vec![(0.0, 1.0), (2.5, 0.0)])
@@ -122,12 +131,30 @@ mod tests {
 
     #[test]
     fn rejects_nan_and_bad_syntax() {
-        assert!(matches!(Automation::parse("rpm=nan"), Err(AutomationError::Number { .. })));
-        assert!(matches!(Automation::parse("rpm=inf..1"), Err(AutomationError::Number { .. })));
-        assert!(matches!(Automation::parse("rpm"), Err(AutomationError::Syntax(_))));
-        assert!(matches!(Automation::parse("=3"), Err(AutomationError::Syntax(_))));
-        assert!(matches!(Automation::parse("a=1:0,1:2"), Err(AutomationError::Times(_))));
-        assert!(matches!(Automation::parse("a=1:0,x"), Err(AutomationError::Syntax(_))));
+        assert!(matches!(
+            Automation::parse("rpm=nan"),
+            Err(AutomationError::Number { .. })
+        ));
+        assert!(matches!(
+            Automation::parse("rpm=inf..1"),
+            Err(AutomationError::Number { .. })
+        ));
+        assert!(matches!(
+            Automation::parse("rpm"),
+            Err(AutomationError::Syntax(_))
+        ));
+        assert!(matches!(
+            Automation::parse("=3"),
+            Err(AutomationError::Syntax(_))
+        ));
+        assert!(matches!(
+            Automation::parse("a=1:0,1:2"),
+            Err(AutomationError::Times(_))
+        ));
+        assert!(matches!(
+            Automation::parse("a=1:0,x"),
+            Err(AutomationError::Syntax(_))
+        ));
     }
 
     #[test]
@@ -135,6 +162,13 @@ mod tests {
         let r = Automation::Ramp(0.0, 10.0);
         assert_eq!(r.value_at(2.0, 8.0), 2.5);
         let b = Automation::Breakpoints(vec![(1.0, 0.0), (3.0, 4.0)]);
-        assert_eq!((b.value_at(0.0, 9.0), b.value_at(2.0, 9.0), b.value_at(5.0, 9.0)), (0.0, 2.0, 4.0));
+        assert_eq!(
+            (
+                b.value_at(0.0, 9.0),
+                b.value_at(2.0, 9.0),
+                b.value_at(5.0, 9.0)
+            ),
+            (0.0, 2.0, 4.0)
+        );
     }
 }

@@ -95,7 +95,9 @@ impl Curve {
         match self.shape {
             Shape::Breakpoints => {
                 if self.points.len() < 2 {
-                    return Err(CurveError::Points("needs at least two [input, output] pairs"));
+                    return Err(CurveError::Points(
+                        "needs at least two [input, output] pairs",
+                    ));
                 }
                 if let Some(&v) = self.points.iter().flatten().find(|v| !v.is_finite()) {
                     return Err(CurveError::NotFinite {
@@ -112,7 +114,9 @@ impl Curve {
                     return Err(CurveError::EmptyInput);
                 }
                 if self.shape == Shape::Exponential
-                    && (self.to[0] == 0.0 || self.to[1] == 0.0 || (self.to[0] < 0.0) != (self.to[1] < 0.0))
+                    && (self.to[0] == 0.0
+                        || self.to[1] == 0.0
+                        || (self.to[0] < 0.0) != (self.to[1] < 0.0))
                 {
                     return Err(CurveError::ExponentialSign);
                 }
@@ -147,7 +151,10 @@ fn breakpoints(points: &[[f64; 2]], x: f64) -> f64 {
         return last[1];
     }
     // Curves have a handful of points: a linear scan beats a binary search here.
-    let i = points.iter().position(|p| p[0] > x).unwrap_or(points.len() - 1);
+    let i = points
+        .iter()
+        .position(|p| p[0] > x)
+        .unwrap_or(points.len() - 1);
     let ([x0, y0], [x1, y1]) = (points[i - 1], points[i]);
     y0 + (y1 - y0) * (x - x0) / (x1 - x0)
 }
@@ -168,7 +175,10 @@ mod tests {
     #[test]
     fn shapes_hit_their_end_points_and_midpoints() {
         let lin = curve(Shape::Linear, [2.0, 4.0]);
-        assert_eq!((lin.eval(0.0), lin.eval(5.0), lin.eval(10.0)), (2.0, 3.0, 4.0));
+        assert_eq!(
+            (lin.eval(0.0), lin.eval(5.0), lin.eval(10.0)),
+            (2.0, 3.0, 4.0)
+        );
         let exp = curve(Shape::Exponential, [100.0, 10_000.0]);
         assert!((exp.eval(5.0) - 1000.0).abs() < 1e-9);
         let ep = curve(Shape::EqualPower, [0.0, 1.0]);
@@ -187,13 +197,19 @@ mod tests {
             points: vec![[0.0, 1.0], [1.0, 3.0], [3.0, -1.0]],
             ..Curve::linear([0.0, 1.0], [0.0, 1.0])
         };
-        assert_eq!((bp.eval(-1.0), bp.eval(0.5), bp.eval(2.0), bp.eval(9.0)), (1.0, 2.0, 1.0, -1.0));
+        assert_eq!(
+            (bp.eval(-1.0), bp.eval(0.5), bp.eval(2.0), bp.eval(9.0)),
+            (1.0, 2.0, 1.0, -1.0)
+        );
     }
 
     #[test]
     fn invalid_curves_are_rejected_with_their_field() {
         let mut c = curve(Shape::Linear, [0.0, f64::NAN]);
-        assert!(matches!(c.validate(), Err(CurveError::NotFinite { field: "to", .. })));
+        assert!(matches!(
+            c.validate(),
+            Err(CurveError::NotFinite { field: "to", .. })
+        ));
         c.to = [0.0, 1.0];
         c.from = [3.0, 3.0];
         assert_eq!(c.validate(), Err(CurveError::EmptyInput));

@@ -56,12 +56,19 @@ impl Instance {
             .map(|(name, spec)| ParamState {
                 name: name.clone(),
                 spec: spec.clone(),
-                smoother: Smoother::new(spec.default, spec.smoothing_ms * 1e-3, tick, spec.max - spec.min),
+                smoother: Smoother::new(
+                    spec.default,
+                    spec.smoothing_ms * 1e-3,
+                    tick,
+                    spec.max - spec.min,
+                ),
             })
             .collect();
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
         let state = match &program.algorithm {
-            AlgorithmProgram::Crossfader(p) => AlgorithmState::Crossfader(CrossfaderState::new(p.clone(), &mut rng)),
+            AlgorithmProgram::Crossfader(p) => {
+                AlgorithmState::Crossfader(CrossfaderState::new(p.clone(), &mut rng))
+            }
         };
         Self {
             values: params.iter().map(|p| p.spec.default).collect(),

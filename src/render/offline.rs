@@ -65,7 +65,7 @@ pub fn render_offline(
         }
         inst.process(chunk);
         done += (chunk.len() / 2) as u64;
-        if done % (CONTROL_FRAMES as u64 * 256) == 0 || done == total {
+        if done.is_multiple_of(CONTROL_FRAMES as u64 * 256) || done == total {
             progress(done, total);
         }
     }

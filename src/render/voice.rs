@@ -115,7 +115,14 @@ impl Voice {
     /// channel through the left gain and its right through the right.
     ///
     /// Real-time safe. A voice whose gains are and stay zero only advances.
-    pub fn render(&mut self, interp: &Interpolator, step: u32, gain: [f32; 2], out_l: &mut [f32], out_r: &mut [f32]) {
+    pub fn render(
+        &mut self,
+        interp: &Interpolator,
+        step: u32,
+        gain: [f32; 2],
+        out_l: &mut [f32],
+        out_r: &mut [f32],
+    ) {
         let frames = out_l.len().min(out_r.len());
         if frames == 0 {
             return;
@@ -126,7 +133,10 @@ impl Voice {
             return;
         }
         let inv = 1.0 / frames as f32;
-        let d = [(gain[0] - self.gain[0]) * inv, (gain[1] - self.gain[1]) * inv];
+        let d = [
+            (gain[0] - self.gain[0]) * inv,
+            (gain[1] - self.gain[1]) * inv,
+        ];
         let max_frames = if step == 0 {
             usize::MAX
         } else {
@@ -147,8 +157,14 @@ impl Voice {
                 step,
             };
             let k = done as f32;
-            let rl = Ramp { start: self.gain[0] + d[0] * k, step: d[0] };
-            let rr = Ramp { start: self.gain[1] + d[1] * k, step: d[1] };
+            let rl = Ramp {
+                start: self.gain[0] + d[0] * k,
+                step: d[0],
+            };
+            let rr = Ramp {
+                start: self.gain[1] + d[1] * k,
+                step: d[1],
+            };
             let (ol, or) = (&mut out_l[done..done + n], &mut out_r[done..done + n]);
             match region.channels.as_slice() {
                 [mono] => interp.mix_pan(mono.samples(), span, rl, rr, ol, or),

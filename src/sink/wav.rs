@@ -44,7 +44,9 @@ pub enum SinkError {
 }
 
 fn tmp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map_or_else(|| "out.wav".into(), |n| n.to_string_lossy().into_owned());
+    let name = path
+        .file_name()
+        .map_or_else(|| "out.wav".into(), |n| n.to_string_lossy().into_owned());
     path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
 }
 
@@ -52,7 +54,13 @@ fn tmp_path(path: &Path) -> PathBuf {
 ///
 /// # Errors
 /// [`SinkError`] naming the file; the target is untouched and the temporary removed.
-pub fn write_wav(path: &Path, samples: &[f32], channels: u16, sample_rate: u32, format: SampleFormat) -> Result<(), SinkError> {
+pub fn write_wav(
+    path: &Path,
+    samples: &[f32],
+    channels: u16,
+    sample_rate: u32,
+    format: SampleFormat,
+) -> Result<(), SinkError> {
     let tmp = tmp_path(path);
     let result = write_to(&tmp, samples, channels, sample_rate, format).and_then(|()| {
         std::fs::rename(&tmp, path).map_err(|source| SinkError::Io {
@@ -66,7 +74,13 @@ pub fn write_wav(path: &Path, samples: &[f32], channels: u16, sample_rate: u32, 
     result
 }
 
-fn write_to(tmp: &Path, samples: &[f32], channels: u16, sample_rate: u32, format: SampleFormat) -> Result<(), SinkError> {
+fn write_to(
+    tmp: &Path,
+    samples: &[f32],
+    channels: u16,
+    sample_rate: u32,
+    format: SampleFormat,
+) -> Result<(), SinkError> {
     let io = |source| SinkError::Io {
         path: tmp.to_owned(),
         source,

@@ -52,7 +52,9 @@ pub fn write_mono(path: &Path, data: &[f32], rate: u32) {
 /// A sine of `cycles` whole periods over `frames` frames.
 pub fn sine_loop(frames: usize, cycles: usize, amp: f32) -> Vec<f32> {
     (0..frames)
-        .map(|n| amp * (2.0 * std::f64::consts::PI * (cycles * n) as f64 / frames as f64).sin() as f32)
+        .map(|n| {
+            amp * (2.0 * std::f64::consts::PI * (cycles * n) as f64 / frames as f64).sin() as f32
+        })
         .collect()
 }
 
@@ -89,7 +91,9 @@ pub fn rms(x: &[f32]) -> f64 {
 
 /// Largest absolute sample-to-sample difference.
 pub fn max_jump(x: &[f32]) -> f32 {
-    x.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f32::max)
+    x.windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .fold(0.0, f32::max)
 }
 
 /// Frequency of a steady tone from its rising zero crossings (linearly
