@@ -38,8 +38,8 @@ pub enum ParamError {
     /// NaN or infinite values are never accepted.
     #[error("parameter {name}: value {value} is not a finite number")]
     NotFinite {
-        /// The parameter.
-        name: String,
+        /// The parameter (shared, so that refusing a value never allocates).
+        name: std::sync::Arc<str>,
         /// The value offered.
         value: f64,
     },

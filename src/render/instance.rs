@@ -17,7 +17,7 @@ enum AlgorithmState {
 
 #[derive(Debug, Clone)]
 struct ParamState {
-    name: String,
+    name: std::sync::Arc<str>,
     spec: ParamSpec,
     smoother: Smoother,
 }
@@ -54,7 +54,7 @@ impl Instance {
             .params()
             .iter()
             .map(|(name, spec)| ParamState {
-                name: name.clone(),
+                name: name.as_str().into(),
                 spec: spec.clone(),
                 smoother: Smoother::new(
                     spec.default,
