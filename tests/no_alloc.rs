@@ -54,7 +54,14 @@ fn rendering_a_crossfader_never_allocates() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let behavior = Behavior::load(root.join("behaviors/car_engine.toml")).unwrap();
     for quality in [Quality::Draft, Quality::Game, Quality::Reference] {
-        let program = Program::compile(&behavior, &EngineConfig { sample_rate: 48_000.0, quality }).unwrap();
+        let program = Program::compile(
+            &behavior,
+            &EngineConfig {
+                sample_rate: 48_000.0,
+                quality,
+            },
+        )
+        .unwrap();
         let rpm = program.param_id("rpm").unwrap();
         let load = program.param_id("load").unwrap();
         let mut inst = program.instance(1);
@@ -69,7 +76,10 @@ fn rendering_a_crossfader_never_allocates() {
             inst.set_param(rpm, 7000.0).unwrap();
             inst.set_param(load, 0.0).unwrap();
             inst.process(&mut block);
-            assert!(inst.set_param(rpm, f64::NAN).is_err(), "NaN is refused, without allocating");
+            assert!(
+                inst.set_param(rpm, f64::NAN).is_err(),
+                "NaN is refused, without allocating"
+            );
             inst.reset();
             inst.process(&mut block);
         });

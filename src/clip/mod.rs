@@ -10,6 +10,7 @@ mod resample;
 mod wav;
 
 pub use bank::Bank;
+pub use playback::{Padded, PlaybackClip, Region};
 pub use resample::resample;
 pub use wav::{load_wav, read_wav, WavError};
 
