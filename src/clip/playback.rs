@@ -188,7 +188,10 @@ mod tests {
         let s = &lp.samples()[PAD - 1..PAD + 81];
         let seam = (s[1] - s[0]).abs();
         assert!(seam < 4.0, "seam jump {seam}");
-        let worst = s.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f32::max);
+        let worst = s
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0, f32::max);
         assert!(worst < 99.0 / 10.0, "worst jump {worst}");
     }
 }
