@@ -11,6 +11,15 @@
 
 use serde::{Deserialize, Serialize};
 
+mod scalar;
+mod sinc;
+#[cfg(test)]
+mod tests;
+#[cfg(target_arch = "x86_64")]
+mod x86;
+
+use sinc::{SincParams, SincTable};
+
 /// Fractional bits of a source position.
 pub const FRAC_BITS: u32 = 22;
 /// `1.0` in fixed point.
@@ -84,24 +93,124 @@ pub struct Ramp {
     pub step: f32,
 }
 
+/// Which kernel family an [`Interpolator`] runs. Chosen once, in the constructor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Isa {
+    /// The scalar reference kernels.
+    Scalar,
+    /// AVX2, 8 lanes.
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    /// AVX-512F, 16 lanes (cubic); AVX2 for the other tiers.
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+}
+
+impl Isa {
+    fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if is_x86_feature_detected!("avx2") {
+                if is_x86_feature_detected!("avx512f") {
+                    return Isa::Avx512;
+                }
+                return Isa::Avx2;
+            }
+        }
+        Isa::Scalar
+    }
+}
+
+/// Fraction of a fixed-point position as f32 in `[0, 1)`; exact (22-bit integer times a
+/// power of two), so every kernel derives the same value.
+#[inline]
+fn frac_f32(p: u32) -> f32 {
+    (p & (FRAC_ONE - 1)) as f32 * (1.0 / FRAC_ONE as f32)
+}
+
 /// An interpolation tier bound to the fastest kernels this CPU supports.
 ///
 /// Construct on the control side (it may build tables); `mix`/`mix_pan` are
 /// real-time safe: no allocation, locking or I/O.
+///
+/// Every kernel family (scalar, AVX2, AVX-512) gives bit-identical output, so a render
+/// does not depend on the CPU it runs on.
 #[derive(Debug, Clone, Copy)]
 pub struct Interpolator {
     kind: Interpolation,
+    isa: Isa,
+    /// The sinc kernel table, shared process-wide (built once, on first construction).
+    table: &'static SincTable,
 }
 
 impl Interpolator {
     /// Kernels for `kind`, using SIMD where the CPU has it.
+    ///
+    /// Detects CPU features and, on first use, builds the sinc table (allocates):
+    /// call it on the control side, not on the audio thread.
     pub fn new(kind: Interpolation) -> Self {
-        Self { kind }
+        Self {
+            kind,
+            isa: Isa::detect(),
+            table: SincTable::get(),
+        }
+    }
+
+    /// The scalar reference kernels for `kind`, whatever the CPU. Their results are
+    /// bit-identical to [`new`](Self::new)'s; this exists for tests and benchmarks.
+    pub fn reference(kind: Interpolation) -> Self {
+        Self {
+            kind,
+            isa: Isa::Scalar,
+            table: SincTable::get(),
+        }
     }
 
     /// The tier.
     pub fn kind(&self) -> Interpolation {
         self.kind
+    }
+
+    /// Name of the kernel family this interpolator runs for its tier: `"scalar"`,
+    /// `"avx2"` or `"avx512f"`.
+    pub fn backend(&self) -> &'static str {
+        match self.isa {
+            Isa::Scalar => "scalar",
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => "avx2",
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 if self.kind == Interpolation::Cubic => "avx512f",
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => "avx2",
+        }
+    }
+
+    /// Source samples the tier reads before and after a position's integer part.
+    fn reach(&self, step: u32) -> (usize, usize) {
+        match self.kind {
+            Interpolation::Nearest => (0, 0),
+            Interpolation::Linear => (0, 1),
+            Interpolation::Cubic => (1, 2),
+            Interpolation::Sinc => {
+                let h = SincParams::new(step).half as usize;
+                (h - 1, h)
+            }
+        }
+    }
+
+    /// `true` if `frames` frames of `span` stay inside `src` (with the tier's neighbours)
+    /// and the positions fit in `u32`. Once per call, O(1).
+    fn in_range(&self, src: &[f32], span: Span, frames: usize) -> bool {
+        let last = u64::from(span.frac) + (frames as u64 - 1) * u64::from(span.step);
+        if last > u64::from(u32::MAX) || frames > i32::MAX as usize {
+            return false;
+        }
+        let (before, after) = self.reach(span.step);
+        span.start >= before
+            && span
+                .start
+                .checked_add((last >> FRAC_BITS) as usize + after)
+                .is_some_and(|end| end < src.len())
     }
 
     /// Add `frames` interpolated samples of `src`, scaled by `gain`, into `out[..frames]`.
@@ -110,15 +219,41 @@ impl Interpolator {
     /// mixed (and debug builds panic).
     pub fn mix(&self, src: &[f32], span: Span, gain: Ramp, out: &mut [f32]) {
         let frames = out.len();
-        for (k, o) in out.iter_mut().enumerate().take(frames) {
-            let p = u64::from(span.frac) + k as u64 * u64::from(span.step);
-            let i = span.start + (p >> FRAC_BITS) as usize;
-            let f = (p & u64::from(FRAC_ONE - 1)) as f32 / FRAC_ONE as f32;
-            let s = match self.kind {
-                Interpolation::Nearest => src[i],
-                _ => src[i] + (src[i + 1] - src[i]) * f,
-            };
-            *o += s * (gain.start + k as f32 * gain.step);
+        if frames == 0 {
+            return;
+        }
+        if !self.in_range(src, span, frames) {
+            debug_assert!(
+                false,
+                "interp::mix: span {span:?} x {frames} frames reads outside a source of {} samples",
+                src.len()
+            );
+            return;
+        }
+        let done = match self.isa {
+            Isa::Scalar => 0,
+            #[cfg(target_arch = "x86_64")]
+            isa => {
+                // SAFETY: the features were detected in `new`; `in_range` checked every
+                // index the tier reads.
+                unsafe {
+                    let base = src.as_ptr().add(span.start);
+                    match self.kind {
+                        Interpolation::Nearest => x86::nearest_mix_avx2(base, span, gain, out),
+                        Interpolation::Linear => x86::linear_mix_avx2(base, span, gain, out),
+                        Interpolation::Cubic if isa == Isa::Avx512 => {
+                            x86::cubic_mix_avx512(base, span, gain, out)
+                        }
+                        Interpolation::Cubic => x86::cubic_mix_avx2(base, span, gain, out),
+                        Interpolation::Sinc => {
+                            x86::sinc_mix_avx2(self.table, base, span, gain, out)
+                        }
+                    }
+                }
+            }
+        };
+        if done < frames {
+            scalar::mix(self.kind, self.table, src, span, gain, out, done);
         }
     }
 
@@ -133,7 +268,50 @@ impl Interpolator {
         out_l: &mut [f32],
         out_r: &mut [f32],
     ) {
-        self.mix(src, span, gain_l, out_l);
-        self.mix(src, span, gain_r, out_r);
+        debug_assert_eq!(
+            out_l.len(),
+            out_r.len(),
+            "interp::mix_pan: output lengths differ"
+        );
+        let frames = out_l.len().min(out_r.len());
+        let (out_l, out_r) = (&mut out_l[..frames], &mut out_r[..frames]);
+        if frames == 0 {
+            return;
+        }
+        if !self.in_range(src, span, frames) {
+            debug_assert!(false, "interp::mix_pan: span {span:?} x {frames} frames reads outside a source of {} samples", src.len());
+            return;
+        }
+        let gains = [gain_l, gain_r];
+        let done = match self.isa {
+            Isa::Scalar => 0,
+            #[cfg(target_arch = "x86_64")]
+            isa => {
+                // SAFETY: as in `mix`.
+                unsafe {
+                    let base = src.as_ptr().add(span.start);
+                    match self.kind {
+                        Interpolation::Nearest => {
+                            x86::nearest_pan_avx2(base, span, gains, out_l, out_r)
+                        }
+                        Interpolation::Linear => {
+                            x86::linear_pan_avx2(base, span, gains, out_l, out_r)
+                        }
+                        Interpolation::Cubic if isa == Isa::Avx512 => {
+                            x86::cubic_pan_avx512(base, span, gains, out_l, out_r)
+                        }
+                        Interpolation::Cubic => {
+                            x86::cubic_pan_avx2(base, span, gains, out_l, out_r)
+                        }
+                        Interpolation::Sinc => {
+                            x86::sinc_pan_avx2(self.table, base, span, gains, out_l, out_r)
+                        }
+                    }
+                }
+            }
+        };
+        if done < frames {
+            scalar::mix_pan(self.kind, self.table, src, span, gains, out_l, out_r, done);
+        }
     }
 }

@@ -1,0 +1,330 @@
+use super::*;
+
+const TIERS: [Interpolation; 4] = [
+    Interpolation::Nearest,
+    Interpolation::Linear,
+    Interpolation::Cubic,
+    Interpolation::Sinc,
+];
+
+/// SplitMix64: a tiny deterministic generator, enough for test inputs.
+struct Rng(u64);
+
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    fn below(&mut self, n: u64) -> u64 {
+        self.next_u64() % n
+    }
+    /// Uniform in `[-1, 1)`.
+    fn signed(&mut self) -> f32 {
+        (self.next_u64() >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+    }
+}
+
+/// Every kernel family this CPU can run, the reference first.
+fn families() -> Vec<Isa> {
+    #[allow(unused_mut)] // only x86_64 pushes more
+    let mut v = vec![Isa::Scalar];
+    #[cfg(target_arch = "x86_64")]
+    {
+        if is_x86_feature_detected!("avx2") {
+            v.push(Isa::Avx2);
+        }
+        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("avx512f") {
+            v.push(Isa::Avx512);
+        }
+    }
+    v
+}
+
+fn with_isa(kind: Interpolation, isa: Isa) -> Interpolator {
+    Interpolator {
+        isa,
+        ..Interpolator::new(kind)
+    }
+}
+
+fn bits(v: &[f32]) -> Vec<u32> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+/// Random spans, lengths and ramps: every family equals the scalar reference bit for bit.
+#[test]
+fn simd_kernels_match_scalar_reference_bit_for_bit() {
+    let fams = families();
+    let mut rng = Rng(0x5eed);
+    let max_frames = 200u64;
+    let src_len = 2 * PAD + (max_frames as usize + 2) * MAX_RATE as usize + 16;
+    let src: Vec<f32> = (0..src_len).map(|_| rng.signed()).collect();
+    let lo = (0.3 * FRAC_ONE as f64) as u64;
+    let hi = (MAX_RATE * FRAC_ONE as f64) as u64;
+    let mut compared = 0;
+    for trial in 0..3000 {
+        let kind = TIERS[trial % 4];
+        let step = match trial % 10 {
+            0 => FRAC_ONE,
+            1 => hi as u32,
+            2 => lo as u32,
+            _ => (lo + rng.below(hi - lo + 1)) as u32,
+        };
+        let span = Span {
+            start: PAD + rng.below(8) as usize,
+            frac: rng.below(u64::from(FRAC_ONE)) as u32,
+            step,
+        };
+        // The contract: frac + frames·step fits in u32 (≤ 1023 samples at rate 8).
+        let fit = (u64::from(u32::MAX) - u64::from(span.frac)) / u64::from(step);
+        let frames = rng.below(max_frames.min(fit) + 1) as usize;
+        let gl = Ramp {
+            start: rng.signed(),
+            step: rng.signed() * 0.01,
+        };
+        let gr = Ramp {
+            start: rng.signed(),
+            step: rng.signed() * 0.01,
+        };
+        let init: Vec<f32> = (0..frames).map(|_| rng.signed()).collect();
+        let mut want_mono = init.clone();
+        let (mut want_l, mut want_r) = (init.clone(), init.clone());
+        let reference = with_isa(kind, Isa::Scalar);
+        reference.mix(&src, span, gl, &mut want_mono);
+        reference.mix_pan(&src, span, gl, gr, &mut want_l, &mut want_r);
+        for &isa in &fams[1..] {
+            let it = with_isa(kind, isa);
+            let mut mono = init.clone();
+            let (mut l, mut r) = (init.clone(), init.clone());
+            it.mix(&src, span, gl, &mut mono);
+            it.mix_pan(&src, span, gl, gr, &mut l, &mut r);
+            let ctx = format!("{kind:?} {isa:?} {span:?} frames {frames}");
+            assert_eq!(bits(&mono), bits(&want_mono), "mix: {ctx}");
+            assert_eq!(bits(&l), bits(&want_l), "mix_pan left: {ctx}");
+            assert_eq!(bits(&r), bits(&want_r), "mix_pan right: {ctx}");
+            compared += 1;
+        }
+    }
+    if fams.len() > 1 {
+        assert!(compared > 0);
+    }
+}
+
+/// Plays a sine of `freq` cycles per source sample at `rate` and returns
+/// (output, exact expected output). Renders in 64-frame calls, advancing the span.
+fn play_sine(kind: Interpolation, freq: f64, rate: f64, frames: usize) -> (Vec<f32>, Vec<f64>) {
+    let step = (rate * f64::from(FRAC_ONE)).round() as u32;
+    let src_len = 2 * PAD + (frames as f64 * rate) as usize + 8;
+    let src: Vec<f32> = (0..src_len)
+        .map(|n| (std::f64::consts::TAU * freq * n as f64).sin() as f32)
+        .collect();
+    let it = Interpolator::new(kind);
+    let mut out = vec![0.0f32; frames];
+    let mut pos: u64 = (PAD as u64) << FRAC_BITS; // absolute fixed-point position
+    let unit = Ramp {
+        start: 1.0,
+        step: 0.0,
+    };
+    for block in out.chunks_mut(64) {
+        let span = Span {
+            start: (pos >> FRAC_BITS) as usize,
+            frac: (pos & u64::from(FRAC_ONE - 1)) as u32,
+            step,
+        };
+        it.mix(&src, span, unit, block);
+        pos += block.len() as u64 * u64::from(step);
+    }
+    let exact = (0..frames)
+        .map(|k| {
+            let x = (((PAD as u64) << FRAC_BITS) + k as u64 * u64::from(step)) as f64
+                / f64::from(FRAC_ONE);
+            (std::f64::consts::TAU * freq * x).sin()
+        })
+        .collect();
+    (out, exact)
+}
+
+fn snr_db(got: &[f32], want: &[f64]) -> f64 {
+    let (mut sig, mut err) = (0.0f64, 0.0f64);
+    for (&g, &w) in got.iter().zip(want) {
+        sig += w * w;
+        err += (f64::from(g) - w).powi(2);
+    }
+    10.0 * (sig / err.max(1e-300)).log10()
+}
+
+/// SNR of a pitch-shifted sine against the exact sine, per tier. Floors are a few dB
+/// under what was measured (printed with `--nocapture`).
+#[test]
+fn pitch_shifted_sine_snr_meets_tier_floor() {
+    // Measured (0.99 / 1.5): nearest 14.9 / 19.1, linear 40.9 / 41.2, cubic 68.3 / 75.9,
+    // sinc 107.8 / 115.2 dB.
+    let floors = [
+        (Interpolation::Nearest, 12.0),
+        (Interpolation::Linear, 37.0),
+        (Interpolation::Cubic, 64.0),
+        (Interpolation::Sinc, 100.0),
+    ];
+    for (kind, floor) in floors {
+        for rate in [0.99, 1.5] {
+            let (got, want) = play_sine(kind, 0.05, rate, 4096);
+            let snr = snr_db(&got, &want);
+            println!("{kind:?} rate {rate}: SNR {snr:.1} dB (floor {floor})");
+            assert!(
+                snr > floor,
+                "{kind:?} rate {rate}: SNR {snr:.1} dB ≤ {floor}"
+            );
+        }
+    }
+}
+
+/// A sine at 0.4 fs played at rate 2 would land at 0.8 fs and alias to 0.2 fs: the
+/// band-limited sinc must remove it (≥ 60 dB down).
+#[test]
+fn sinc_band_limits_when_pitching_up() {
+    let (got, _) = play_sine(Interpolation::Sinc, 0.4, 2.0, 4096);
+    let rms = (got.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>() / got.len() as f64).sqrt();
+    let level_db = 20.0 * (rms / std::f64::consts::FRAC_1_SQRT_2).log10();
+    println!("sinc 0.4 fs at rate 2: {level_db:.1} dB");
+    assert!(level_db < -60.0, "alias only {level_db:.1} dB down");
+    // Cubic does not band-limit: the same tone comes through loudly (sanity check).
+    let (cub, _) = play_sine(Interpolation::Cubic, 0.4, 2.0, 4096);
+    let peak = cub.iter().fold(0.0f32, |m, &x| m.max(x.abs()));
+    assert!(peak > 0.1);
+}
+
+#[test]
+fn integer_positions_reproduce_the_source() {
+    let src: Vec<f32> = (0..2 * PAD + 64).map(|n| (n as f32 * 0.37).sin()).collect();
+    let span = Span {
+        start: PAD,
+        frac: 0,
+        step: FRAC_ONE,
+    };
+    let unit = Ramp {
+        start: 1.0,
+        step: 0.0,
+    };
+    for kind in TIERS {
+        let mut out = vec![0.0f32; 64];
+        Interpolator::new(kind).mix(&src, span, unit, &mut out);
+        let tol = if kind == Interpolation::Sinc {
+            1e-4
+        } else {
+            0.0
+        };
+        for (k, &o) in out.iter().enumerate() {
+            assert!((o - src[PAD + k]).abs() <= tol, "{kind:?} frame {k}: {o}");
+        }
+    }
+}
+
+#[test]
+fn gain_ramp_is_applied_and_mixed_in() {
+    let src = vec![1.0f32; 2 * PAD + 32];
+    let span = Span {
+        start: PAD,
+        frac: 12345,
+        step: FRAC_ONE / 3,
+    };
+    let mut out = vec![0.5f32; 20];
+    let it = Interpolator::new(Interpolation::Linear);
+    it.mix(
+        &src,
+        span,
+        Ramp {
+            start: 0.0,
+            step: 0.25,
+        },
+        &mut out,
+    );
+    for (k, &o) in out.iter().enumerate() {
+        assert_eq!(o, 0.5 + k as f32 * 0.25);
+    }
+}
+
+fn out_of_range_cases(kind: Interpolation) -> Vec<(Span, usize)> {
+    let span = |start, step| Span {
+        start,
+        frac: 0,
+        step,
+    };
+    let mut v = vec![
+        // Starts past the end of the source.
+        (span(300, FRAC_ONE), 4),
+        // Runs off the end.
+        (span(100, 8 * FRAC_ONE), 64),
+        // Positions overflow u32.
+        (span(10, 8 * FRAC_ONE), 1 << 8),
+    ];
+    if matches!(kind, Interpolation::Cubic | Interpolation::Sinc) {
+        // These read before the position: starting at 0 is out of range.
+        v.push((span(0, FRAC_ONE), 16));
+    }
+    v
+}
+
+/// In release builds an out-of-range span mixes nothing and does not panic.
+#[cfg(not(debug_assertions))]
+#[test]
+fn out_of_range_spans_mix_nothing() {
+    let src = vec![1.0f32; 200];
+    for kind in TIERS {
+        for isa in families() {
+            let it = with_isa(kind, isa);
+            for (span, frames) in out_of_range_cases(kind) {
+                let g = Ramp {
+                    start: 1.0,
+                    step: 0.0,
+                };
+                let mut out = vec![0.25f32; frames];
+                let (mut l, mut r) = (out.clone(), out.clone());
+                it.mix(&src, span, g, &mut out);
+                it.mix_pan(&src, span, g, g, &mut l, &mut r);
+                assert!(out.iter().chain(&l).chain(&r).all(|&x| x == 0.25));
+            }
+        }
+    }
+}
+
+/// In debug builds the same caller bug trips an assertion (each case, each entry point).
+#[cfg(debug_assertions)]
+#[test]
+fn out_of_range_spans_assert_in_debug() {
+    let src = vec![1.0f32; 200];
+    let g = Ramp {
+        start: 1.0,
+        step: 0.0,
+    };
+    for kind in TIERS {
+        for (span, frames) in out_of_range_cases(kind) {
+            let it = Interpolator::new(kind);
+            let r = std::panic::catch_unwind(|| it.mix(&src, span, g, &mut vec![0.0; frames]));
+            assert!(r.is_err(), "{kind:?} {span:?}: mix did not assert");
+            let r = std::panic::catch_unwind(|| {
+                it.mix_pan(
+                    &src,
+                    span,
+                    g,
+                    g,
+                    &mut vec![0.0; frames],
+                    &mut vec![0.0; frames],
+                )
+            });
+            assert!(r.is_err(), "{kind:?} {span:?}: mix_pan did not assert");
+        }
+    }
+}
+
+#[test]
+fn sinc_width_follows_rate() {
+    assert_eq!(SincParams::new(FRAC_ONE / 2).half, 16);
+    assert_eq!(SincParams::new(FRAC_ONE).half, 16);
+    assert_eq!(SincParams::new(FRAC_ONE + 1).half, 20);
+    assert_eq!(SincParams::new(2 * FRAC_ONE).half, 32);
+    assert_eq!(SincParams::new(8 * FRAC_ONE).half, 128);
+    assert!(SincParams::new(8 * FRAC_ONE).half as usize <= PAD);
+}
