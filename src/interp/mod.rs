@@ -101,7 +101,7 @@ enum Isa {
     /// AVX2, 8 lanes.
     #[cfg(target_arch = "x86_64")]
     Avx2,
-    /// AVX-512F, 16 lanes (cubic); AVX2 for the other tiers.
+    /// AVX-512F, 16 lanes (nearest, linear, cubic); AVX2 for sinc.
     #[cfg(target_arch = "x86_64")]
     Avx512,
 }
@@ -166,6 +166,30 @@ impl Interpolator {
         }
     }
 
+    /// Kernels for `kind` from a named family — `"scalar"` (the reference), `"avx2"` or
+    /// `"avx512f"` (AVX-512F for nearest, linear and cubic; AVX2 for sinc) — or `None` if
+    /// this CPU or build lacks it. All families give bit-identical output; this exists
+    /// so benchmarks and tests can compare them. Prefer [`new`](Self::new).
+    pub fn with_backend(kind: Interpolation, backend: &str) -> Option<Self> {
+        let isa = match backend {
+            "scalar" => Isa::Scalar,
+            #[cfg(target_arch = "x86_64")]
+            "avx2" if is_x86_feature_detected!("avx2") => Isa::Avx2,
+            #[cfg(target_arch = "x86_64")]
+            "avx512f"
+                if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("avx512f") =>
+            {
+                Isa::Avx512
+            }
+            _ => return None,
+        };
+        Some(Self {
+            kind,
+            isa,
+            table: SincTable::get(),
+        })
+    }
+
     /// The tier.
     pub fn kind(&self) -> Interpolation {
         self.kind
@@ -179,9 +203,9 @@ impl Interpolator {
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2 => "avx2",
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 if self.kind == Interpolation::Cubic => "avx512f",
+            Isa::Avx512 if self.kind == Interpolation::Sinc => "avx2",
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => "avx2",
+            Isa::Avx512 => "avx512f",
         }
     }
 
@@ -202,7 +226,7 @@ impl Interpolator {
     /// and the positions fit in `u32`. Once per call, O(1).
     fn in_range(&self, src: &[f32], span: Span, frames: usize) -> bool {
         let last = u64::from(span.frac) + (frames as u64 - 1) * u64::from(span.step);
-        if last > u64::from(u32::MAX) || frames > i32::MAX as usize {
+        if last > u64::from(u32::MAX) {
             return false;
         }
         let (before, after) = self.reach(span.step);
@@ -211,6 +235,17 @@ impl Interpolator {
                 .start
                 .checked_add((last >> FRAC_BITS) as usize + after)
                 .is_some_and(|end| end < src.len())
+    }
+
+    /// The kernel family for a call of `frames` frames: the SIMD kernels count frames in
+    /// f32, exact only below 2^24, so longer calls (only possible at step 0) use the
+    /// reference.
+    fn simd_isa(&self, frames: usize) -> Isa {
+        if frames >= 1 << 24 {
+            Isa::Scalar
+        } else {
+            self.isa
+        }
     }
 
     /// Add `frames` interpolated samples of `src`, scaled by `gain`, into `out[..frames]`.
@@ -230,7 +265,7 @@ impl Interpolator {
             );
             return;
         }
-        let done = match self.isa {
+        let done = match self.simd_isa(frames) {
             Isa::Scalar => 0,
             #[cfg(target_arch = "x86_64")]
             isa => {
@@ -238,13 +273,22 @@ impl Interpolator {
                 // index the tier reads.
                 unsafe {
                     let base = src.as_ptr().add(span.start);
+                    let avail = src.len() - span.start;
                     match self.kind {
-                        Interpolation::Nearest => x86::nearest_mix_avx2(base, span, gain, out),
-                        Interpolation::Linear => x86::linear_mix_avx2(base, span, gain, out),
-                        Interpolation::Cubic if isa == Isa::Avx512 => {
-                            x86::cubic_mix_avx512(base, span, gain, out)
+                        Interpolation::Nearest if isa == Isa::Avx512 => {
+                            x86::nearest_mix_avx512(base, avail, span, gain, out)
                         }
-                        Interpolation::Cubic => x86::cubic_mix_avx2(base, span, gain, out),
+                        Interpolation::Linear if isa == Isa::Avx512 => {
+                            x86::linear_mix_avx512(base, avail, span, gain, out)
+                        }
+                        Interpolation::Cubic if isa == Isa::Avx512 => {
+                            x86::cubic_mix_avx512(base, avail, span, gain, out)
+                        }
+                        Interpolation::Nearest => {
+                            x86::nearest_mix_avx2(base, avail, span, gain, out)
+                        }
+                        Interpolation::Linear => x86::linear_mix_avx2(base, avail, span, gain, out),
+                        Interpolation::Cubic => x86::cubic_mix_avx2(base, avail, span, gain, out),
                         Interpolation::Sinc => {
                             x86::sinc_mix_avx2(self.table, base, span, gain, out)
                         }
@@ -283,25 +327,32 @@ impl Interpolator {
             return;
         }
         let gains = [gain_l, gain_r];
-        let done = match self.isa {
+        let done = match self.simd_isa(frames) {
             Isa::Scalar => 0,
             #[cfg(target_arch = "x86_64")]
             isa => {
                 // SAFETY: as in `mix`.
                 unsafe {
                     let base = src.as_ptr().add(span.start);
+                    let avail = src.len() - span.start;
                     match self.kind {
-                        Interpolation::Nearest => {
-                            x86::nearest_pan_avx2(base, span, gains, out_l, out_r)
+                        Interpolation::Nearest if isa == Isa::Avx512 => {
+                            x86::nearest_pan_avx512(base, avail, span, gains, out_l, out_r)
                         }
-                        Interpolation::Linear => {
-                            x86::linear_pan_avx2(base, span, gains, out_l, out_r)
+                        Interpolation::Linear if isa == Isa::Avx512 => {
+                            x86::linear_pan_avx512(base, avail, span, gains, out_l, out_r)
                         }
                         Interpolation::Cubic if isa == Isa::Avx512 => {
-                            x86::cubic_pan_avx512(base, span, gains, out_l, out_r)
+                            x86::cubic_pan_avx512(base, avail, span, gains, out_l, out_r)
+                        }
+                        Interpolation::Nearest => {
+                            x86::nearest_pan_avx2(base, avail, span, gains, out_l, out_r)
+                        }
+                        Interpolation::Linear => {
+                            x86::linear_pan_avx2(base, avail, span, gains, out_l, out_r)
                         }
                         Interpolation::Cubic => {
-                            x86::cubic_pan_avx2(base, span, gains, out_l, out_r)
+                            x86::cubic_pan_avx2(base, avail, span, gains, out_l, out_r)
                         }
                         Interpolation::Sinc => {
                             x86::sinc_pan_avx2(self.table, base, span, gains, out_l, out_r)

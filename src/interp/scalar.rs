@@ -45,9 +45,12 @@ pub(super) fn cubic(src: &[f32], span: Span, p: u32) -> f32 {
     let x0 = src[i];
     let x1 = src[i + 1];
     let x2 = src[i + 2];
+    // c1 = (x1 - xm1) / 2, c3 = 3 (x0 - x1) / 2 + (x2 - xm1) / 2 and
+    // c2 = xm1 - 5 x0 / 2 + 2 x1 - x2 / 2 = (xm1 - x0) + (c1 - c3): 16 operations.
     let c1 = 0.5 * (x1 - xm1);
-    let c2 = ((xm1 - 2.5 * x0) + 2.0 * x1) - 0.5 * x2;
-    let c3 = 0.5 * (x2 - xm1) + 1.5 * (x0 - x1);
+    let d = x0 - x1;
+    let c3 = d + 0.5 * (d + (x2 - xm1));
+    let c2 = (xm1 - x0) + (c1 - c3);
     ((c3 * f + c2) * f + c1) * f + x0
 }
 

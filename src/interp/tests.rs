@@ -89,18 +89,27 @@ fn simd_kernels_match_scalar_reference_bit_for_bit() {
             start: rng.signed(),
             step: rng.signed() * 0.01,
         };
+        // Every third trial gets a source cut right after the last sample the tier
+        // reads, so the kernels' end-of-source handling is exercised.
+        let src: &[f32] = if trial % 3 == 0 && frames > 0 {
+            let last = u64::from(span.frac) + (frames as u64 - 1) * u64::from(step);
+            let (_, after) = with_isa(kind, Isa::Scalar).reach(step);
+            &src[..span.start + (last >> FRAC_BITS) as usize + after + 1]
+        } else {
+            &src
+        };
         let init: Vec<f32> = (0..frames).map(|_| rng.signed()).collect();
         let mut want_mono = init.clone();
         let (mut want_l, mut want_r) = (init.clone(), init.clone());
         let reference = with_isa(kind, Isa::Scalar);
-        reference.mix(&src, span, gl, &mut want_mono);
-        reference.mix_pan(&src, span, gl, gr, &mut want_l, &mut want_r);
+        reference.mix(src, span, gl, &mut want_mono);
+        reference.mix_pan(src, span, gl, gr, &mut want_l, &mut want_r);
         for &isa in &fams[1..] {
             let it = with_isa(kind, isa);
             let mut mono = init.clone();
             let (mut l, mut r) = (init.clone(), init.clone());
-            it.mix(&src, span, gl, &mut mono);
-            it.mix_pan(&src, span, gl, gr, &mut l, &mut r);
+            it.mix(src, span, gl, &mut mono);
+            it.mix_pan(src, span, gl, gr, &mut l, &mut r);
             let ctx = format!("{kind:?} {isa:?} {span:?} frames {frames}");
             assert_eq!(bits(&mono), bits(&want_mono), "mix: {ctx}");
             assert_eq!(bits(&l), bits(&want_l), "mix_pan left: {ctx}");
