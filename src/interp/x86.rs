@@ -5,13 +5,30 @@
 //! the reference on every CPU. Kernels process whole vectors of frames and return how
 //! many frames they did; the caller finishes the tail with the scalar reference.
 //!
+//! # Fetching samples
+//!
+//! Gathers are slow, so the nearest/linear/cubic kernels read their samples from windows
+//! of consecutive samples loaded at the first lane's integer index and permuted into
+//! place, whenever a block's positions fit in the window:
+//!
+//! * AVX2, rate ≤ 1: eight positions span at most 8 samples, so each of the tier's `N`
+//!   neighbours is one 8-sample load (shifted by the neighbour's offset) and one
+//!   `permutevar8x32` by the lanes' offsets from the first lane;
+//! * AVX2, rate up to ≈ 1.9: two 8-sample loads, two permutes and a blend per neighbour;
+//! * AVX-512, rate up to ≈ 1.9 (cubic) or ≈ 2 (nearest, linear): one two-source
+//!   `permutex2var` per neighbour from a 32-sample window;
+//! * otherwise, and for the last blocks when the window would run past the end of `src`:
+//!   gathers.
+//!
+//! Every path reads the same sample values, so the choice never changes a result.
+//!
 //! # Safety
 //!
-//! Every function here requires (a) that the CPU supports the features it enables and
+//! Every function here requires (a) that the CPU supports the features it enables;
 //! (b) that the span was bounds-checked by `Interpolator` against `src`, so that every
-//! gathered or loaded index (including the tier's neighbours) lies inside `src`.
-//! `base` is always `src.as_ptr().add(span.start)`. (c) fewer than 2^24 frames, so that
-//! frame numbers counted in f32 (`k as f32`, stepped by the lane count) stay exact.
+//! index the tier reads lies inside `src` — `base` is `src.as_ptr().add(span.start)` and
+//! `avail` is `src.len() - span.start`, which bounds the windows; (c) fewer than 2^24
+//! frames, so that frame numbers counted in f32 (stepped by the lane count) stay exact.
 
 use std::arch::x86_64::*;
 
@@ -21,6 +38,52 @@ use super::{frac_f32, Ramp, Span, FRAC_BITS, FRAC_ONE};
 
 const FRAC_MASK: i32 = (FRAC_ONE - 1) as i32;
 const INV_ONE: f32 = 1.0 / FRAC_ONE as f32;
+const FRAC_BITS_I: i32 = FRAC_BITS as i32;
+
+/// Fetch paths (const-generic parameters of the sample functions).
+const ONE: u8 = 0;
+const TWO: u8 = 1;
+const GATHER: u8 = 2;
+
+/// Largest offset, from the first lane's integer index, of `lanes` consecutive positions
+/// at `step` (for any fraction of the first).
+fn max_rel(step: u32, lanes: u64) -> u64 {
+    (u64::from(FRAC_ONE) - 1 + (lanes - 1) * u64::from(step)) >> FRAC_BITS
+}
+
+/// Whole blocks of `lanes` frames, among the first `n` frames, whose window of `extent`
+/// samples from the first lane's integer index (`i0 + extent <= avail`) fits in `src`.
+/// Returned as a frame count (a multiple of `lanes`). Block starts move forward, so the
+/// blocks that fit are a prefix.
+fn window_frames(span: Span, n: usize, lanes: usize, avail: usize, extent: usize) -> usize {
+    if avail < extent {
+        return 0;
+    }
+    // i0(k) = (frac + k·step) >> FRAC_BITS <= avail - extent  ⇔  frac + k·step < limit.
+    let limit = ((avail - extent + 1) as u64) << FRAC_BITS;
+    let frac = u64::from(span.frac);
+    if limit <= frac {
+        return 0;
+    }
+    let blocks = n / lanes;
+    if blocks == 0 {
+        return 0;
+    }
+    // Usually every block fits (the caller leaves `PAD` guard samples): check the last
+    // block first and skip the division.
+    let last_start = frac + ((blocks - 1) * lanes) as u64 * u64::from(span.step);
+    if last_start < limit {
+        return blocks * lanes;
+    }
+    let ok = if span.step == 0 {
+        blocks
+    } else {
+        // Block b starts at frame b·lanes: frac + b·lanes·step < limit.
+        let per_block = lanes as u64 * u64::from(span.step);
+        (((limit - frac - 1) / per_block + 1) as usize).min(blocks)
+    };
+    ok * lanes
+}
 
 // ---------------------------------------------------------------------------------------
 // AVX2, 8 lanes
@@ -33,64 +96,47 @@ fn frac8(p: __m256i) -> __m256 {
     _mm256_mul_ps(_mm256_cvtepi32_ps(m), _mm256_set1_ps(INV_ONE))
 }
 
-// The 8-lane kernels read their samples without gathers when they can:
-//
-// * rate ≤ 1: the eight positions' integer parts span at most 8 samples, so each of the
-//   tier's `N` neighbours comes from one 8-sample load at the first lane's index
-//   (shifted by the neighbour's offset) and one `permutevar8x32` by the lanes' offsets;
-// * rate ≲ 1.9: two 8-sample loads, two permutes and a blend per neighbour;
-// * otherwise (or near the end of the source): gathers.
-//
-// All three read the same sample values, so the choice never changes a result.
-
-/// Which way the 8-lane kernels fetch samples for a call.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Fetch8 {
-    One,
-    Two,
-    Gather,
-}
-
-/// Largest offset, from the first lane's integer index, of the `lanes` positions a block
-/// reaches at `step`.
-fn max_rel(step: u32, lanes: u64) -> u64 {
-    (u64::from(FRAC_ONE) - 1 + (lanes - 1) * u64::from(step)) >> FRAC_BITS
-}
-
-fn fetch8(step: u32, taps: u64) -> Fetch8 {
+/// The fetch path for 8-lane blocks of a tier reading `taps` neighbours, and the window
+/// extent past the first lane's index `i0 - before` it needs.
+fn plan8(step: u32, taps: usize) -> (u8, usize) {
     let rel = max_rel(step, 8);
     if rel < 8 {
-        Fetch8::One
-    } else if rel + taps - 1 < 16 {
-        Fetch8::Two
+        (ONE, taps + 7)
+    } else if rel as usize + taps - 1 < 16 {
+        (TWO, 16)
     } else {
-        Fetch8::Gather
+        (GATHER, 0)
     }
 }
 
-/// The `N` consecutive neighbours (`i - before .. i - before + N`) of each lane's index.
-/// `avail` is the number of readable samples from `base` on.
+/// The `N` consecutive neighbours (`i - before .. i - before + N`) of each lane's index,
+/// fetched by path `F`.
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn taps8<const N: usize>(
+unsafe fn taps8<const N: usize, const F: u8>(
     base: *const f32,
-    avail: usize,
     before: usize,
     p: __m256i,
     p0: u32,
-    fetch: Fetch8,
 ) -> [__m256; N] {
     let i = _mm256_srli_epi32::<FRAC_BITS_I>(p);
-    let i0 = (p0 >> FRAC_BITS) as usize;
     let mut x = [_mm256_setzero_ps(); N];
+    if F == GATHER {
+        let mut b = base.sub(before);
+        for v in x.iter_mut() {
+            *v = _mm256_i32gather_ps::<4>(b, i);
+            b = b.add(1);
+        }
+        return x;
+    }
+    let i0 = (p0 >> FRAC_BITS) as usize;
     let rel = _mm256_sub_epi32(i, _mm256_set1_epi32(i0 as i32));
-    if fetch == Fetch8::One && i0 + N + 7 - before <= avail {
-        let w = base.add(i0).sub(before);
+    let w = base.add(i0).sub(before);
+    if F == ONE {
         for (t, v) in x.iter_mut().enumerate() {
             *v = _mm256_permutevar8x32_ps(_mm256_loadu_ps(w.add(t)), rel);
         }
-    } else if fetch == Fetch8::Two && i0 + 16 - before <= avail {
-        let w = base.add(i0).sub(before);
+    } else {
         let lo = _mm256_loadu_ps(w);
         let hi = _mm256_loadu_ps(w.add(8));
         let seven = _mm256_set1_epi32(7);
@@ -102,34 +148,28 @@ unsafe fn taps8<const N: usize>(
             *v = _mm256_blendv_ps(a, b, from_hi);
             r = _mm256_add_epi32(r, _mm256_set1_epi32(1));
         }
-    } else {
-        let mut b = base.sub(before);
-        for v in x.iter_mut() {
-            *v = _mm256_i32gather_ps::<4>(b, i);
-            b = b.add(1);
-        }
     }
     x
 }
 
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn nearest8(base: *const f32, avail: usize, p: __m256i, p0: u32, fetch: Fetch8) -> __m256 {
-    let [x0] = taps8::<1>(base, avail, 0, p, p0, fetch);
+unsafe fn nearest8<const F: u8>(base: *const f32, p: __m256i, p0: u32) -> __m256 {
+    let [x0] = taps8::<1, F>(base, 0, p, p0);
     x0
 }
 
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn linear8(base: *const f32, avail: usize, p: __m256i, p0: u32, fetch: Fetch8) -> __m256 {
-    let [x0, x1] = taps8::<2>(base, avail, 0, p, p0, fetch);
+unsafe fn linear8<const F: u8>(base: *const f32, p: __m256i, p0: u32) -> __m256 {
+    let [x0, x1] = taps8::<2, F>(base, 0, p, p0);
     _mm256_add_ps(x0, _mm256_mul_ps(_mm256_sub_ps(x1, x0), frac8(p)))
 }
 
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn cubic8(base: *const f32, avail: usize, p: __m256i, p0: u32, fetch: Fetch8) -> __m256 {
-    let [xm1, x0, x1, x2] = taps8::<4>(base, avail, 1, p, p0, fetch);
+unsafe fn cubic8<const F: u8>(base: *const f32, p: __m256i, p0: u32) -> __m256 {
+    let [xm1, x0, x1, x2] = taps8::<4, F>(base, 1, p, p0);
     let f = frac8(p);
     let half = _mm256_set1_ps(0.5);
     let c1 = _mm256_mul_ps(half, _mm256_sub_ps(x1, xm1));
@@ -144,97 +184,159 @@ unsafe fn cubic8(base: *const f32, avail: usize, p: __m256i, p0: u32, fetch: Fet
     _mm256_add_ps(_mm256_mul_ps(h, f), x0)
 }
 
-const FRAC_BITS_I: i32 = FRAC_BITS as i32;
+/// Loop state of an 8-lane driver: positions, first-lane position, frame numbers.
+#[derive(Clone, Copy)]
+struct Pos8 {
+    p: __m256i,
+    p0: u32,
+    kf: __m256,
+    k: usize,
+}
 
-/// Generates the AVX2 `mix` / `mix_pan` drivers around an 8-lane sample function.
-macro_rules! avx2_drivers {
-    ($mix:ident, $pan:ident, $sample:ident, $taps:expr) => {
-        #[target_feature(enable = "avx2")]
-        pub(super) unsafe fn $mix(
-            base: *const f32,
-            avail: usize,
-            span: Span,
-            gain: Ramp,
-            out: &mut [f32],
-        ) -> usize {
-            let n = out.len() / 8 * 8;
-            let fetch = fetch8(span.step, $taps);
-            let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-            let mut p = _mm256_add_epi32(
+impl Pos8 {
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn new(span: Span) -> Self {
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        Self {
+            p: _mm256_add_epi32(
                 _mm256_set1_epi32(span.frac as i32),
                 _mm256_mullo_epi32(lane, _mm256_set1_epi32(span.step as i32)),
-            );
-            let dp = _mm256_set1_epi32(span.step.wrapping_mul(8) as i32);
-            let mut p0 = span.frac;
-            let mut kf = _mm256_cvtepi32_ps(lane);
-            let eight = _mm256_set1_ps(8.0);
-            let (g0, gd) = (_mm256_set1_ps(gain.start), _mm256_set1_ps(gain.step));
-            let o = out.as_mut_ptr();
-            let mut k = 0;
-            while k < n {
-                let s = $sample(base, avail, p, p0, fetch);
-                let g = _mm256_add_ps(g0, _mm256_mul_ps(kf, gd));
-                let acc = _mm256_loadu_ps(o.add(k));
-                _mm256_storeu_ps(o.add(k), _mm256_add_ps(acc, _mm256_mul_ps(s, g)));
-                p = _mm256_add_epi32(p, dp);
-                p0 = p0.wrapping_add(span.step.wrapping_mul(8));
-                kf = _mm256_add_ps(kf, eight);
-                k += 8;
-            }
-            n
+            ),
+            p0: span.frac,
+            kf: _mm256_cvtepi32_ps(lane),
+            k: 0,
         }
+    }
 
-        #[target_feature(enable = "avx2")]
-        pub(super) unsafe fn $pan(
-            base: *const f32,
-            avail: usize,
-            span: Span,
-            gains: [Ramp; 2],
-            out_l: &mut [f32],
-            out_r: &mut [f32],
-        ) -> usize {
-            let n = out_l.len().min(out_r.len()) / 8 * 8;
-            let fetch = fetch8(span.step, $taps);
-            let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-            let mut p = _mm256_add_epi32(
-                _mm256_set1_epi32(span.frac as i32),
-                _mm256_mullo_epi32(lane, _mm256_set1_epi32(span.step as i32)),
-            );
-            let dp = _mm256_set1_epi32(span.step.wrapping_mul(8) as i32);
-            let mut p0 = span.frac;
-            let mut kf = _mm256_cvtepi32_ps(lane);
-            let eight = _mm256_set1_ps(8.0);
-            let (l0, ld) = (
-                _mm256_set1_ps(gains[0].start),
-                _mm256_set1_ps(gains[0].step),
-            );
-            let (r0, rd) = (
-                _mm256_set1_ps(gains[1].start),
-                _mm256_set1_ps(gains[1].step),
-            );
-            let (ol, or) = (out_l.as_mut_ptr(), out_r.as_mut_ptr());
-            let mut k = 0;
-            while k < n {
-                let s = $sample(base, avail, p, p0, fetch);
-                let gl = _mm256_add_ps(l0, _mm256_mul_ps(kf, ld));
-                let gr = _mm256_add_ps(r0, _mm256_mul_ps(kf, rd));
-                let al = _mm256_loadu_ps(ol.add(k));
-                let ar = _mm256_loadu_ps(or.add(k));
-                _mm256_storeu_ps(ol.add(k), _mm256_add_ps(al, _mm256_mul_ps(s, gl)));
-                _mm256_storeu_ps(or.add(k), _mm256_add_ps(ar, _mm256_mul_ps(s, gr)));
-                p = _mm256_add_epi32(p, dp);
-                p0 = p0.wrapping_add(span.step.wrapping_mul(8));
-                kf = _mm256_add_ps(kf, eight);
-                k += 8;
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn advance(&mut self, step: u32) {
+        let dp = step.wrapping_mul(8);
+        self.p = _mm256_add_epi32(self.p, _mm256_set1_epi32(dp as i32));
+        self.p0 = self.p0.wrapping_add(dp);
+        self.kf = _mm256_add_ps(self.kf, _mm256_set1_ps(8.0));
+        self.k += 8;
+    }
+}
+
+/// Generates a module with the AVX2 `mix` / `mix_pan` drivers around an 8-lane sample
+/// function reading `taps` neighbours starting `before` samples before the position.
+macro_rules! avx2_drivers {
+    ($module:ident, $sample:ident, $taps:expr, $before:expr) => {
+        pub(super) mod $module {
+            use super::*;
+
+            #[target_feature(enable = "avx2")]
+            #[inline]
+            unsafe fn mix_run<const F: u8>(
+                base: *const f32,
+                step: u32,
+                gain: Ramp,
+                o: *mut f32,
+                at: &mut Pos8,
+                end: usize,
+            ) {
+                let (g0, gd) = (_mm256_set1_ps(gain.start), _mm256_set1_ps(gain.step));
+                while at.k < end {
+                    let s = $sample::<F>(base, at.p, at.p0);
+                    let g = _mm256_add_ps(g0, _mm256_mul_ps(at.kf, gd));
+                    let acc = _mm256_loadu_ps(o.add(at.k));
+                    _mm256_storeu_ps(o.add(at.k), _mm256_add_ps(acc, _mm256_mul_ps(s, g)));
+                    at.advance(step);
+                }
             }
-            n
+
+            #[target_feature(enable = "avx2")]
+            pub(in crate::interp) unsafe fn mix(
+                base: *const f32,
+                avail: usize,
+                span: Span,
+                gain: Ramp,
+                out: &mut [f32],
+            ) -> usize {
+                let n = out.len() / 8 * 8;
+                let (fetch, extent) = plan8(span.step, $taps);
+                let fast = if fetch == GATHER {
+                    0
+                } else {
+                    window_frames(span, n, 8, avail + $before, extent)
+                };
+                let o = out.as_mut_ptr();
+                let mut at = Pos8::new(span);
+                match fetch {
+                    ONE => mix_run::<ONE>(base, span.step, gain, o, &mut at, fast),
+                    TWO => mix_run::<TWO>(base, span.step, gain, o, &mut at, fast),
+                    _ => {}
+                }
+                mix_run::<GATHER>(base, span.step, gain, o, &mut at, n);
+                n
+            }
+
+            #[target_feature(enable = "avx2")]
+            #[inline]
+            unsafe fn pan_run<const F: u8>(
+                base: *const f32,
+                step: u32,
+                gains: [Ramp; 2],
+                o: [*mut f32; 2],
+                at: &mut Pos8,
+                end: usize,
+            ) {
+                let (l0, ld) = (
+                    _mm256_set1_ps(gains[0].start),
+                    _mm256_set1_ps(gains[0].step),
+                );
+                let (r0, rd) = (
+                    _mm256_set1_ps(gains[1].start),
+                    _mm256_set1_ps(gains[1].step),
+                );
+                while at.k < end {
+                    let s = $sample::<F>(base, at.p, at.p0);
+                    let gl = _mm256_add_ps(l0, _mm256_mul_ps(at.kf, ld));
+                    let gr = _mm256_add_ps(r0, _mm256_mul_ps(at.kf, rd));
+                    let (ol, or) = (o[0].add(at.k), o[1].add(at.k));
+                    let al = _mm256_loadu_ps(ol);
+                    let ar = _mm256_loadu_ps(or);
+                    _mm256_storeu_ps(ol, _mm256_add_ps(al, _mm256_mul_ps(s, gl)));
+                    _mm256_storeu_ps(or, _mm256_add_ps(ar, _mm256_mul_ps(s, gr)));
+                    at.advance(step);
+                }
+            }
+
+            #[target_feature(enable = "avx2")]
+            pub(in crate::interp) unsafe fn mix_pan(
+                base: *const f32,
+                avail: usize,
+                span: Span,
+                gains: [Ramp; 2],
+                out_l: &mut [f32],
+                out_r: &mut [f32],
+            ) -> usize {
+                let n = out_l.len().min(out_r.len()) / 8 * 8;
+                let (fetch, extent) = plan8(span.step, $taps);
+                let fast = if fetch == GATHER {
+                    0
+                } else {
+                    window_frames(span, n, 8, avail + $before, extent)
+                };
+                let o = [out_l.as_mut_ptr(), out_r.as_mut_ptr()];
+                let mut at = Pos8::new(span);
+                match fetch {
+                    ONE => pan_run::<ONE>(base, span.step, gains, o, &mut at, fast),
+                    TWO => pan_run::<TWO>(base, span.step, gains, o, &mut at, fast),
+                    _ => {}
+                }
+                pan_run::<GATHER>(base, span.step, gains, o, &mut at, n);
+                n
+            }
         }
     };
 }
 
-avx2_drivers!(nearest_mix_avx2, nearest_pan_avx2, nearest8, 1);
-avx2_drivers!(linear_mix_avx2, linear_pan_avx2, linear8, 2);
-avx2_drivers!(cubic_mix_avx2, cubic_pan_avx2, cubic8, 4);
+avx2_drivers!(nearest_avx2, nearest8, 1, 0);
+avx2_drivers!(linear_avx2, linear8, 2, 0);
+avx2_drivers!(cubic_avx2, cubic8, 4, 1);
 
 /// One sinc output sample, vectorised across taps (8 strided partial sums).
 #[target_feature(enable = "avx2")]
@@ -316,48 +418,16 @@ pub(super) unsafe fn sinc_pan_avx2(
 // AVX-512F, 16 lanes (nearest, linear, cubic; sinc uses AVX2 on these CPUs)
 // ---------------------------------------------------------------------------------------
 
-// The 16-lane kernels read their samples with two-source permutes from a 32-sample window
-// loaded at the first lane's index when the block's positions fit in it (rates up to ≈ 1.9
-// for cubic, ≈ 2 for nearest and linear), and fall back to gathers otherwise. Both paths
-// produce the same sample values, so the choice never changes a result.
+const WINDOW: u8 = 0;
 
-/// `true` if 16 consecutive positions at `step`, plus `before + after` neighbours, always
-/// fit in a 32-sample window: `(FRAC_ONE - 1 + 15·step) >> FRAC_BITS + before + after < 32`.
-fn window_fits(step: u32, before: u64, after: u64) -> bool {
-    ((u64::from(FRAC_ONE) - 1 + 15 * u64::from(step)) >> FRAC_BITS) + before + after < 32
-}
-
-/// The `N` consecutive neighbours (`i - before .. i - before + N`) of each lane's index.
-#[target_feature(enable = "avx512f")]
-#[inline]
-unsafe fn taps16<const N: usize>(
-    base: *const f32,
-    avail: usize,
-    before: usize,
-    p: __m512i,
-    p0: u32,
-    window: bool,
-) -> [__m512; N] {
-    let i = _mm512_srli_epi32::<FRAC_BITS>(p);
-    let i0 = (p0 >> FRAC_BITS) as usize;
-    let mut x = [_mm512_setzero_ps(); N];
-    if window && i0 + 32 - before <= avail {
-        let w = base.add(i0).sub(before);
-        let lo = _mm512_loadu_ps(w);
-        let hi = _mm512_loadu_ps(w.add(16));
-        let mut rel = _mm512_sub_epi32(i, _mm512_set1_epi32(i0 as i32));
-        for v in x.iter_mut() {
-            *v = _mm512_permutex2var_ps(lo, rel, hi);
-            rel = _mm512_add_epi32(rel, _mm512_set1_epi32(1));
-        }
+/// The fetch path for 16-lane blocks of a tier reading `taps` neighbours, and the window
+/// extent it needs.
+fn plan16(step: u32, taps: usize) -> (u8, usize) {
+    if max_rel(step, 16) as usize + taps - 1 < 32 {
+        (WINDOW, 32)
     } else {
-        let mut b = base.sub(before);
-        for v in x.iter_mut() {
-            *v = _mm512_i32gather_ps::<4>(i, b);
-            b = b.add(1);
-        }
+        (GATHER, 0)
     }
-    x
 }
 
 #[target_feature(enable = "avx512f")]
@@ -367,24 +437,56 @@ fn frac16(p: __m512i) -> __m512 {
     _mm512_mul_ps(_mm512_cvtepi32_ps(m), _mm512_set1_ps(INV_ONE))
 }
 
+/// The `N` consecutive neighbours (`i - before .. i - before + N`) of each lane's index,
+/// fetched by path `F`.
 #[target_feature(enable = "avx512f")]
 #[inline]
-unsafe fn nearest16(base: *const f32, avail: usize, p: __m512i, p0: u32, window: bool) -> __m512 {
-    let [x0] = taps16::<1>(base, avail, 0, p, p0, window);
+unsafe fn taps16<const N: usize, const F: u8>(
+    base: *const f32,
+    before: usize,
+    p: __m512i,
+    p0: u32,
+) -> [__m512; N] {
+    let i = _mm512_srli_epi32::<FRAC_BITS>(p);
+    let mut x = [_mm512_setzero_ps(); N];
+    if F == GATHER {
+        let mut b = base.sub(before);
+        for v in x.iter_mut() {
+            *v = _mm512_i32gather_ps::<4>(i, b);
+            b = b.add(1);
+        }
+        return x;
+    }
+    let i0 = (p0 >> FRAC_BITS) as usize;
+    let w = base.add(i0).sub(before);
+    let lo = _mm512_loadu_ps(w);
+    let hi = _mm512_loadu_ps(w.add(16));
+    let mut rel = _mm512_sub_epi32(i, _mm512_set1_epi32(i0 as i32));
+    for v in x.iter_mut() {
+        *v = _mm512_permutex2var_ps(lo, rel, hi);
+        rel = _mm512_add_epi32(rel, _mm512_set1_epi32(1));
+    }
+    x
+}
+
+#[target_feature(enable = "avx512f")]
+#[inline]
+unsafe fn nearest16<const F: u8>(base: *const f32, p: __m512i, p0: u32) -> __m512 {
+    let [x0] = taps16::<1, F>(base, 0, p, p0);
     x0
 }
 
 #[target_feature(enable = "avx512f")]
 #[inline]
-unsafe fn linear16(base: *const f32, avail: usize, p: __m512i, p0: u32, window: bool) -> __m512 {
-    let [x0, x1] = taps16::<2>(base, avail, 0, p, p0, window);
+unsafe fn linear16<const F: u8>(base: *const f32, p: __m512i, p0: u32) -> __m512 {
+    let [x0, x1] = taps16::<2, F>(base, 0, p, p0);
     _mm512_add_ps(x0, _mm512_mul_ps(_mm512_sub_ps(x1, x0), frac16(p)))
 }
 
 #[target_feature(enable = "avx512f")]
 #[inline]
-unsafe fn cubic16(base: *const f32, avail: usize, p: __m512i, p0: u32, window: bool) -> __m512 {
-    let [xm1, x0, x1, x2] = taps16::<4>(base, avail, 1, p, p0, window);
+unsafe fn cubic16<const F: u8>(base: *const f32, p: __m512i, p0: u32) -> __m512 {
+    let [xm1, x0, x1, x2] = taps16::<4, F>(base, 1, p, p0);
     let f = frac16(p);
     let half = _mm512_set1_ps(0.5);
     let c1 = _mm512_mul_ps(half, _mm512_sub_ps(x1, xm1));
@@ -399,99 +501,152 @@ unsafe fn cubic16(base: *const f32, avail: usize, p: __m512i, p0: u32, window: b
     _mm512_add_ps(_mm512_mul_ps(h, f), x0)
 }
 
-#[target_feature(enable = "avx512f")]
-#[inline]
-fn lanes16() -> __m512i {
-    _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)
+/// Loop state of a 16-lane driver.
+#[derive(Clone, Copy)]
+struct Pos16 {
+    p: __m512i,
+    p0: u32,
+    kf: __m512,
+    k: usize,
 }
 
-/// Generates the AVX-512 `mix` / `mix_pan` drivers around a 16-lane sample function.
-/// `avail` is the number of readable samples from `base` on (`src.len() - span.start`).
-macro_rules! avx512_drivers {
-    ($mix:ident, $pan:ident, $sample:ident, $before:expr, $after:expr) => {
-        #[target_feature(enable = "avx512f")]
-        pub(super) unsafe fn $mix(
-            base: *const f32,
-            avail: usize,
-            span: Span,
-            gain: Ramp,
-            out: &mut [f32],
-        ) -> usize {
-            let n = out.len() / 16 * 16;
-            let window = window_fits(span.step, $before, $after);
-            let lane = lanes16();
-            let mut p = _mm512_add_epi32(
+impl Pos16 {
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn new(span: Span) -> Self {
+        let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        Self {
+            p: _mm512_add_epi32(
                 _mm512_set1_epi32(span.frac as i32),
                 _mm512_mullo_epi32(lane, _mm512_set1_epi32(span.step as i32)),
-            );
-            let dp = _mm512_set1_epi32(span.step.wrapping_mul(16) as i32);
-            let mut p0 = span.frac;
-            let mut kf = _mm512_cvtepi32_ps(lane);
-            let sixteen = _mm512_set1_ps(16.0);
-            let (g0, gd) = (_mm512_set1_ps(gain.start), _mm512_set1_ps(gain.step));
-            let o = out.as_mut_ptr();
-            let mut k = 0;
-            while k < n {
-                let s = $sample(base, avail, p, p0, window);
-                let g = _mm512_add_ps(g0, _mm512_mul_ps(kf, gd));
-                let acc = _mm512_loadu_ps(o.add(k));
-                _mm512_storeu_ps(o.add(k), _mm512_add_ps(acc, _mm512_mul_ps(s, g)));
-                p = _mm512_add_epi32(p, dp);
-                p0 = p0.wrapping_add(span.step.wrapping_mul(16));
-                kf = _mm512_add_ps(kf, sixteen);
-                k += 16;
-            }
-            n
+            ),
+            p0: span.frac,
+            kf: _mm512_cvtepi32_ps(lane),
+            k: 0,
         }
+    }
 
-        #[target_feature(enable = "avx512f")]
-        pub(super) unsafe fn $pan(
-            base: *const f32,
-            avail: usize,
-            span: Span,
-            gains: [Ramp; 2],
-            out_l: &mut [f32],
-            out_r: &mut [f32],
-        ) -> usize {
-            let n = out_l.len().min(out_r.len()) / 16 * 16;
-            let window = window_fits(span.step, $before, $after);
-            let lane = lanes16();
-            let mut p = _mm512_add_epi32(
-                _mm512_set1_epi32(span.frac as i32),
-                _mm512_mullo_epi32(lane, _mm512_set1_epi32(span.step as i32)),
-            );
-            let dp = _mm512_set1_epi32(span.step.wrapping_mul(16) as i32);
-            let mut p0 = span.frac;
-            let mut kf = _mm512_cvtepi32_ps(lane);
-            let sixteen = _mm512_set1_ps(16.0);
-            let (l0, ld) = (
-                _mm512_set1_ps(gains[0].start),
-                _mm512_set1_ps(gains[0].step),
-            );
-            let (r0, rd) = (
-                _mm512_set1_ps(gains[1].start),
-                _mm512_set1_ps(gains[1].step),
-            );
-            let (ol, or) = (out_l.as_mut_ptr(), out_r.as_mut_ptr());
-            let mut k = 0;
-            while k < n {
-                let s = $sample(base, avail, p, p0, window);
-                let gl = _mm512_add_ps(l0, _mm512_mul_ps(kf, ld));
-                let gr = _mm512_add_ps(r0, _mm512_mul_ps(kf, rd));
-                let al = _mm512_loadu_ps(ol.add(k));
-                let ar = _mm512_loadu_ps(or.add(k));
-                _mm512_storeu_ps(ol.add(k), _mm512_add_ps(al, _mm512_mul_ps(s, gl)));
-                _mm512_storeu_ps(or.add(k), _mm512_add_ps(ar, _mm512_mul_ps(s, gr)));
-                p = _mm512_add_epi32(p, dp);
-                p0 = p0.wrapping_add(span.step.wrapping_mul(16));
-                kf = _mm512_add_ps(kf, sixteen);
-                k += 16;
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn advance(&mut self, step: u32) {
+        let dp = step.wrapping_mul(16);
+        self.p = _mm512_add_epi32(self.p, _mm512_set1_epi32(dp as i32));
+        self.p0 = self.p0.wrapping_add(dp);
+        self.kf = _mm512_add_ps(self.kf, _mm512_set1_ps(16.0));
+        self.k += 16;
+    }
+}
+
+/// Generates a module with the AVX-512 `mix` / `mix_pan` drivers around a 16-lane sample
+/// function reading `taps` neighbours starting `before` samples before the position.
+macro_rules! avx512_drivers {
+    ($module:ident, $sample:ident, $taps:expr, $before:expr) => {
+        pub(super) mod $module {
+            use super::*;
+
+            #[target_feature(enable = "avx512f")]
+            #[inline]
+            unsafe fn mix_run<const F: u8>(
+                base: *const f32,
+                step: u32,
+                gain: Ramp,
+                o: *mut f32,
+                at: &mut Pos16,
+                end: usize,
+            ) {
+                let (g0, gd) = (_mm512_set1_ps(gain.start), _mm512_set1_ps(gain.step));
+                while at.k < end {
+                    let s = $sample::<F>(base, at.p, at.p0);
+                    let g = _mm512_add_ps(g0, _mm512_mul_ps(at.kf, gd));
+                    let acc = _mm512_loadu_ps(o.add(at.k));
+                    _mm512_storeu_ps(o.add(at.k), _mm512_add_ps(acc, _mm512_mul_ps(s, g)));
+                    at.advance(step);
+                }
             }
-            n
+
+            #[target_feature(enable = "avx512f")]
+            pub(in crate::interp) unsafe fn mix(
+                base: *const f32,
+                avail: usize,
+                span: Span,
+                gain: Ramp,
+                out: &mut [f32],
+            ) -> usize {
+                let n = out.len() / 16 * 16;
+                let (fetch, extent) = plan16(span.step, $taps);
+                let fast = if fetch == GATHER {
+                    0
+                } else {
+                    window_frames(span, n, 16, avail + $before, extent)
+                };
+                let o = out.as_mut_ptr();
+                let mut at = Pos16::new(span);
+                if fetch == WINDOW {
+                    mix_run::<WINDOW>(base, span.step, gain, o, &mut at, fast);
+                }
+                mix_run::<GATHER>(base, span.step, gain, o, &mut at, n);
+                n
+            }
+
+            #[target_feature(enable = "avx512f")]
+            #[inline]
+            unsafe fn pan_run<const F: u8>(
+                base: *const f32,
+                step: u32,
+                gains: [Ramp; 2],
+                o: [*mut f32; 2],
+                at: &mut Pos16,
+                end: usize,
+            ) {
+                let (l0, ld) = (
+                    _mm512_set1_ps(gains[0].start),
+                    _mm512_set1_ps(gains[0].step),
+                );
+                let (r0, rd) = (
+                    _mm512_set1_ps(gains[1].start),
+                    _mm512_set1_ps(gains[1].step),
+                );
+                while at.k < end {
+                    let s = $sample::<F>(base, at.p, at.p0);
+                    let gl = _mm512_add_ps(l0, _mm512_mul_ps(at.kf, ld));
+                    let gr = _mm512_add_ps(r0, _mm512_mul_ps(at.kf, rd));
+                    let (ol, or) = (o[0].add(at.k), o[1].add(at.k));
+                    let al = _mm512_loadu_ps(ol);
+                    let ar = _mm512_loadu_ps(or);
+                    _mm512_storeu_ps(ol, _mm512_add_ps(al, _mm512_mul_ps(s, gl)));
+                    _mm512_storeu_ps(or, _mm512_add_ps(ar, _mm512_mul_ps(s, gr)));
+                    at.advance(step);
+                }
+            }
+
+            #[target_feature(enable = "avx512f")]
+            pub(in crate::interp) unsafe fn mix_pan(
+                base: *const f32,
+                avail: usize,
+                span: Span,
+                gains: [Ramp; 2],
+                out_l: &mut [f32],
+                out_r: &mut [f32],
+            ) -> usize {
+                let n = out_l.len().min(out_r.len()) / 16 * 16;
+                let (fetch, extent) = plan16(span.step, $taps);
+                let fast = if fetch == GATHER {
+                    0
+                } else {
+                    window_frames(span, n, 16, avail + $before, extent)
+                };
+                let o = [out_l.as_mut_ptr(), out_r.as_mut_ptr()];
+                let mut at = Pos16::new(span);
+                if fetch == WINDOW {
+                    pan_run::<WINDOW>(base, span.step, gains, o, &mut at, fast);
+                }
+                pan_run::<GATHER>(base, span.step, gains, o, &mut at, n);
+                n
+            }
         }
     };
 }
 
-avx512_drivers!(nearest_mix_avx512, nearest_pan_avx512, nearest16, 0, 0);
-avx512_drivers!(linear_mix_avx512, linear_pan_avx512, linear16, 0, 1);
-avx512_drivers!(cubic_mix_avx512, cubic_pan_avx512, cubic16, 1, 2);
+avx512_drivers!(nearest_avx512, nearest16, 1, 0);
+avx512_drivers!(linear_avx512, linear16, 2, 0);
+avx512_drivers!(cubic_avx512, cubic16, 4, 1);

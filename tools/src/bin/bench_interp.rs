@@ -121,16 +121,16 @@ fn time_pan(
         start: 0.3,
         step: 1e-4,
     };
+    // One call may not advance more than `MAX_SPAN` samples: frac + n·step < 2^32.
+    let block = block.min(((u32::MAX - FRAC_ONE) / step) as usize);
     let mut times = Vec::with_capacity(reps);
     for _ in 0..reps + 1 {
         let t0 = Instant::now();
         let mut pos = (PAD as u64) << FRAC_BITS;
         let mut left = frames;
         while left > 0 {
-            // One call may not advance more than `MAX_SPAN` samples.
             let span = span_at(pos, step);
-            let fit = ((u64::from(u32::MAX) - u64::from(span.frac)) / u64::from(step)) as usize;
-            let n = left.min(block).min(fit);
+            let n = left.min(block);
             it.mix_pan(black_box(src), span, gl, gr, &mut l[..n], &mut r[..n]);
             pos += n as u64 * u64::from(step);
             left -= n;
