@@ -22,6 +22,13 @@
 //! The table holds `k(u)` at `TABLE_RES` points per unit of `u` and is read with linear
 //! interpolation; it ends with zeros so that out-of-window taps need no branch.
 //!
+//! At rates ≤ 1 (the 32-tap kernel) the same points are also stored as a polyphase
+//! table: phase `ph` (the top 10 bits of the position's fraction) holds the 32 tap
+//! weights `k(j - ph / 1024)`, next to their differences to phase `ph + 1`, so a frame's
+//! weights are `P[ph][n] + D[ph][n] · t` with `t` the remaining 12 fraction bits — the
+//! same linear interpolation between table points, read with contiguous loads instead of
+//! gathers. At rates > 1 the weights are computed per tap from `u = |d| / r`.
+//!
 //! # Summation order
 //!
 //! Tap `n` (counted from the leftmost, `n = 0 .. 2·half`) is accumulated into partial sum
@@ -46,16 +53,29 @@ pub(super) const TABLE_RES: usize = 1024;
 pub(super) const TABLE_LAST: usize = HALF_TAPS as usize * TABLE_RES + 1;
 /// Table length: `k(u)` for `u = 0 ..= 16` plus two trailing zeros.
 const TABLE_LEN: usize = TABLE_LAST + 2;
+/// Taps of the kernel at rates ≤ 1.
+pub(super) const TAPS: usize = 2 * HALF_TAPS as usize;
+/// Fraction bits below the polyphase phase: `2^(FRAC_BITS - PHASE_SHIFT) = TABLE_RES`.
+pub(super) const PHASE_SHIFT: u32 = FRAC_BITS - TABLE_RES.trailing_zeros();
+const _: () = assert!(1 << (FRAC_BITS - PHASE_SHIFT) == TABLE_RES);
+/// `1 / 2^PHASE_SHIFT`, turning the bits below the phase into `t` in `[0, 1)` (exact).
+pub(super) const INV_PHASE: f32 = 1.0 / (1u32 << PHASE_SHIFT) as f32;
 
 /// The sampled kernel `k(u)` for `u ≥ 0` (it is even).
 pub(crate) struct SincTable {
+    /// `k(n / TABLE_RES)`, then zeros.
     pub(super) k: Box<[f32]>,
+    /// Polyphase weights: `poly[ph · TAPS + n] = k(|n - 15 - ph / TABLE_RES|)`.
+    pub(super) poly: Box<[f32]>,
+    /// `dpoly[ph · TAPS + n]` = weight at phase `ph + 1` minus weight at `ph` (in f32).
+    pub(super) dpoly: Box<[f32]>,
 }
 
 impl std::fmt::Debug for SincTable {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("SincTable")
-            .field("len", &self.k.len())
+            .field("points", &self.k.len())
+            .field("phases", &TABLE_RES)
             .finish()
     }
 }
@@ -76,8 +96,23 @@ impl SincTable {
         }
         // The window is 0 at u = 16 only in the limit; force the edge and the guard zeros.
         k[HALF_TAPS as usize * TABLE_RES] = 0.0;
+        // Phase ph, tap n (j = n - 15): distance |1024 j - ph| in table points.
+        let at = |ph: usize, n: usize| {
+            let x = (TABLE_RES * n) as i64 - (TABLE_RES * (HALF_TAPS as usize - 1) + ph) as i64;
+            k[x.unsigned_abs() as usize]
+        };
+        let mut poly = vec![0.0f32; TABLE_RES * TAPS];
+        let mut dpoly = vec![0.0f32; TABLE_RES * TAPS];
+        for ph in 0..TABLE_RES {
+            for n in 0..TAPS {
+                poly[ph * TAPS + n] = at(ph, n);
+                dpoly[ph * TAPS + n] = at(ph + 1, n) - at(ph, n);
+            }
+        }
         Self {
             k: k.into_boxed_slice(),
+            poly: poly.into_boxed_slice(),
+            dpoly: dpoly.into_boxed_slice(),
         }
     }
 
@@ -107,6 +142,8 @@ pub(super) struct SincParams {
     pub scale: f32,
     /// Output scale `min(1, 1/r)`, keeping unity DC gain when the kernel is widened.
     pub norm: f32,
+    /// Rate ≤ 1: use the polyphase table (32 taps, no scaling).
+    pub poly: bool,
 }
 
 impl SincParams {
@@ -118,6 +155,7 @@ impl SincParams {
                 half: HALF_TAPS,
                 scale: TABLE_RES as f32,
                 norm: 1.0,
+                poly: true,
             };
         }
         // 4 · ceil(16 r / 4), computed exactly in integers.
@@ -127,6 +165,7 @@ impl SincParams {
             half: 4 * quarters as u32,
             scale: TABLE_RES as f32 * inv_rate,
             norm: inv_rate,
+            poly: false,
         }
     }
 }
@@ -144,6 +183,39 @@ pub(super) fn combine8(a: &[f32; 8]) -> f32 {
 /// Reference sinc sample at fixed-point offset `p` from `span.start`.
 #[inline]
 pub(super) fn sample(table: &SincTable, sp: &SincParams, src: &[f32], span: Span, p: u32) -> f32 {
+    if sp.poly {
+        sample_poly(table, src, span, p)
+    } else {
+        sample_wide(table, sp, src, span, p)
+    }
+}
+
+/// Split a position's fraction into the polyphase phase and the interpolation weight `t`.
+#[inline]
+pub(super) fn phase(p: u32) -> (usize, f32) {
+    let m = p & (FRAC_ONE - 1);
+    let t = (m & ((1 << PHASE_SHIFT) - 1)) as f32 * INV_PHASE;
+    ((m >> PHASE_SHIFT) as usize, t)
+}
+
+/// Rates ≤ 1: 32 taps from the polyphase table.
+#[inline]
+fn sample_poly(table: &SincTable, src: &[f32], span: Span, p: u32) -> f32 {
+    let i = span.start + (p >> FRAC_BITS) as usize;
+    let (ph, t) = phase(p);
+    let a = &table.poly[ph * TAPS..][..TAPS];
+    let d = &table.dpoly[ph * TAPS..][..TAPS];
+    let x = &src[i + 1 - HALF_TAPS as usize..][..TAPS];
+    let mut acc = [0.0f32; 8];
+    for n in 0..TAPS {
+        acc[n % 8] += (a[n] + d[n] * t) * x[n];
+    }
+    combine8(&acc)
+}
+
+/// Rates > 1: `2 · half` taps, weights from the table at `u = |d| / r`.
+#[inline]
+fn sample_wide(table: &SincTable, sp: &SincParams, src: &[f32], span: Span, p: u32) -> f32 {
     let i = span.start + (p >> FRAC_BITS) as usize;
     let f = frac_f32(p);
     let first = i + 1 - sp.half as usize;

@@ -33,7 +33,7 @@
 use std::arch::x86_64::*;
 
 use super::scalar::gain_at;
-use super::sinc::{SincParams, SincTable, TABLE_LAST};
+use super::sinc::{phase, SincParams, SincTable, HALF_TAPS, TABLE_LAST, TAPS};
 use super::{frac_f32, Ramp, Span, FRAC_BITS, FRAC_ONE};
 
 const FRAC_MASK: i32 = (FRAC_ONE - 1) as i32;
@@ -338,7 +338,8 @@ avx2_drivers!(nearest_avx2, nearest8, 1, 0);
 avx2_drivers!(linear_avx2, linear8, 2, 0);
 avx2_drivers!(cubic_avx2, cubic8, 4, 1);
 
-/// One sinc output sample, vectorised across taps (8 strided partial sums).
+/// One sinc output sample at a rate > 1 (as `sinc::sample_wide`), vectorised across
+/// taps (8 strided partial sums).
 #[target_feature(enable = "avx2")]
 #[inline]
 unsafe fn sinc1(table: *const f32, sp: &SincParams, base: *const f32, p: u32) -> f32 {
@@ -367,11 +368,50 @@ unsafe fn sinc1(table: *const f32, sp: &SincParams, base: *const f32, p: u32) ->
         acc = _mm256_add_ps(acc, _mm256_mul_ps(w, s));
         j = _mm256_add_epi32(j, eight);
     }
-    // ((a0+a4) + (a2+a6)) + ((a1+a5) + (a3+a7)), as `sinc::combine8`.
+    hsum8(acc) * sp.norm
+}
+
+/// One sinc output sample at a rate ≤ 1, from the polyphase table (as
+/// `sinc::sample_poly`): contiguous loads, no gathers.
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn sinc1_poly(table: &SincTable, base: *const f32, p: u32) -> f32 {
+    let i = (p >> FRAC_BITS) as usize;
+    let (ph, t) = phase(p);
+    let tv = _mm256_set1_ps(t);
+    let a = table.poly.as_ptr().add(ph * TAPS);
+    let d = table.dpoly.as_ptr().add(ph * TAPS);
+    let x = base.offset(i as isize + 1 - HALF_TAPS as isize);
+    let mut acc = _mm256_setzero_ps();
+    for g in 0..TAPS / 8 {
+        let w = _mm256_add_ps(
+            _mm256_loadu_ps(a.add(8 * g)),
+            _mm256_mul_ps(_mm256_loadu_ps(d.add(8 * g)), tv),
+        );
+        acc = _mm256_add_ps(acc, _mm256_mul_ps(w, _mm256_loadu_ps(x.add(8 * g))));
+    }
+    hsum8(acc)
+}
+
+/// `((a0+a4) + (a2+a6)) + ((a1+a5) + (a3+a7))`, as `sinc::combine8`.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn hsum8(acc: __m256) -> f32 {
     let s4 = _mm_add_ps(_mm256_castps256_ps128(acc), _mm256_extractf128_ps::<1>(acc));
     let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
     let s1 = _mm_add_ss(s2, _mm_shuffle_ps::<0b01>(s2, s2));
-    _mm_cvtss_f32(s1) * sp.norm
+    _mm_cvtss_f32(s1)
+}
+
+/// One sinc sample at fixed-point offset `p`, by the path `sp` selects.
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn sinc_any(table: &SincTable, sp: &SincParams, base: *const f32, p: u32) -> f32 {
+    if sp.poly {
+        sinc1_poly(table, base, p)
+    } else {
+        sinc1(table.k.as_ptr(), sp, base, p)
+    }
 }
 
 /// Sinc `mix`, every frame (no scalar tail needed).
@@ -384,10 +424,9 @@ pub(super) unsafe fn sinc_mix_avx2(
     out: &mut [f32],
 ) -> usize {
     let sp = SincParams::new(span.step);
-    let t = table.k.as_ptr();
     for (k, o) in out.iter_mut().enumerate() {
         let p = span.frac.wrapping_add((k as u32).wrapping_mul(span.step));
-        *o += sinc1(t, &sp, base, p) * gain_at(gain, k);
+        *o += sinc_any(table, &sp, base, p) * gain_at(gain, k);
     }
     out.len()
 }
@@ -403,11 +442,10 @@ pub(super) unsafe fn sinc_pan_avx2(
     out_r: &mut [f32],
 ) -> usize {
     let sp = SincParams::new(span.step);
-    let t = table.k.as_ptr();
     let n = out_l.len().min(out_r.len());
     for (k, (l, r)) in out_l.iter_mut().zip(out_r.iter_mut()).enumerate() {
         let p = span.frac.wrapping_add((k as u32).wrapping_mul(span.step));
-        let v = sinc1(t, &sp, base, p);
+        let v = sinc_any(table, &sp, base, p);
         *l += v * gain_at(gains[0], k);
         *r += v * gain_at(gains[1], k);
     }
