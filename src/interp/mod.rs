@@ -8,6 +8,30 @@
 //!
 //! Source layout contract: the caller passes a slice with at least [`PAD`] readable
 //! guard samples before `span.start` and after the last position the span reaches.
+//!
+//! Kernels: a scalar reference for every tier, plus AVX2 (8 lanes) and AVX-512F
+//! (16 lanes) versions picked at construction by runtime feature detection. The SIMD
+//! versions are bit-identical to the reference (same f32 operations in the same order,
+//! no FMA), so a render never depends on the CPU. See `bench_interp` in `tools/` for
+//! quality and speed figures.
+//!
+//! ```
+//! use animaudio::interp::{Interpolation, Interpolator, Ramp, Span, FRAC_ONE, PAD};
+//!
+//! // A clip with guard samples on both sides.
+//! let mut src = vec![0.0f32; PAD + 1000 + PAD];
+//! for (n, s) in src[PAD..PAD + 1000].iter_mut().enumerate() {
+//!     *s = (n as f32 * 0.05).sin();
+//! }
+//! let cubic = Interpolator::new(Interpolation::Cubic); // control side
+//!
+//! // Audio side: 64 frames at 1.5x speed, fading in, panned left.
+//! let span = Span { start: PAD, frac: 0, step: FRAC_ONE / 2 * 3 };
+//! let (mut left, mut right) = ([0.0f32; 64], [0.0f32; 64]);
+//! let fade = |g: f32| Ramp { start: 0.0, step: g / 64.0 };
+//! cubic.mix_pan(&src, span, fade(0.8), fade(0.2), &mut left, &mut right);
+//! assert!(left[63].abs() > right[63].abs());
+//! ```
 
 use serde::{Deserialize, Serialize};
 

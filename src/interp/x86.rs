@@ -17,6 +17,8 @@
 //! * AVX2, rate up to ≈ 1.9: two 8-sample loads, two permutes and a blend per neighbour;
 //! * AVX-512, rate up to ≈ 1.9 (cubic) or ≈ 2 (nearest, linear): one two-source
 //!   `permutex2var` per neighbour from a 32-sample window;
+//! * AVX-512, rate up to ≈ 4: two permutes and a blend per neighbour from a 64-sample
+//!   window;
 //! * otherwise, and for the last blocks when the window would run past the end of `src`:
 //!   gathers.
 //!
@@ -456,13 +458,19 @@ pub(super) unsafe fn sinc_pan_avx2(
 // AVX-512F, 16 lanes (nearest, linear, cubic; sinc uses AVX2 on these CPUs)
 // ---------------------------------------------------------------------------------------
 
+/// A 32-sample window, one two-source permute per neighbour.
 const WINDOW: u8 = 0;
+/// A 64-sample window, two permutes and a blend per neighbour.
+const WIDE: u8 = 1;
 
 /// The fetch path for 16-lane blocks of a tier reading `taps` neighbours, and the window
 /// extent it needs.
 fn plan16(step: u32, taps: usize) -> (u8, usize) {
-    if max_rel(step, 16) as usize + taps - 1 < 32 {
+    let reach = max_rel(step, 16) as usize + taps - 1;
+    if reach < 32 {
         (WINDOW, 32)
+    } else if reach < 64 {
+        (WIDE, 64)
     } else {
         (GATHER, 0)
     }
@@ -497,12 +505,25 @@ unsafe fn taps16<const N: usize, const F: u8>(
     }
     let i0 = (p0 >> FRAC_BITS) as usize;
     let w = base.add(i0).sub(before);
-    let lo = _mm512_loadu_ps(w);
-    let hi = _mm512_loadu_ps(w.add(16));
     let mut rel = _mm512_sub_epi32(i, _mm512_set1_epi32(i0 as i32));
-    for v in x.iter_mut() {
-        *v = _mm512_permutex2var_ps(lo, rel, hi);
-        rel = _mm512_add_epi32(rel, _mm512_set1_epi32(1));
+    let w0 = _mm512_loadu_ps(w);
+    let w1 = _mm512_loadu_ps(w.add(16));
+    if F == WINDOW {
+        for v in x.iter_mut() {
+            *v = _mm512_permutex2var_ps(w0, rel, w1);
+            rel = _mm512_add_epi32(rel, _mm512_set1_epi32(1));
+        }
+    } else {
+        let w2 = _mm512_loadu_ps(w.add(32));
+        let w3 = _mm512_loadu_ps(w.add(48));
+        for v in x.iter_mut() {
+            // The permutes use the low 5 index bits; bit 5 picks the half.
+            let upper = _mm512_cmpge_epi32_mask(rel, _mm512_set1_epi32(32));
+            let a = _mm512_permutex2var_ps(w0, rel, w1);
+            let b = _mm512_permutex2var_ps(w2, rel, w3);
+            *v = _mm512_mask_blend_ps(upper, a, b);
+            rel = _mm512_add_epi32(rel, _mm512_set1_epi32(1));
+        }
     }
     x
 }
@@ -619,8 +640,10 @@ macro_rules! avx512_drivers {
                 };
                 let o = out.as_mut_ptr();
                 let mut at = Pos16::new(span);
-                if fetch == WINDOW {
-                    mix_run::<WINDOW>(base, span.step, gain, o, &mut at, fast);
+                match fetch {
+                    WINDOW => mix_run::<WINDOW>(base, span.step, gain, o, &mut at, fast),
+                    WIDE => mix_run::<WIDE>(base, span.step, gain, o, &mut at, fast),
+                    _ => {}
                 }
                 mix_run::<GATHER>(base, span.step, gain, o, &mut at, n);
                 n
@@ -675,8 +698,10 @@ macro_rules! avx512_drivers {
                 };
                 let o = [out_l.as_mut_ptr(), out_r.as_mut_ptr()];
                 let mut at = Pos16::new(span);
-                if fetch == WINDOW {
-                    pan_run::<WINDOW>(base, span.step, gains, o, &mut at, fast);
+                match fetch {
+                    WINDOW => pan_run::<WINDOW>(base, span.step, gains, o, &mut at, fast),
+                    WIDE => pan_run::<WIDE>(base, span.step, gains, o, &mut at, fast),
+                    _ => {}
                 }
                 pan_run::<GATHER>(base, span.step, gains, o, &mut at, n);
                 n
