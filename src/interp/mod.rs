@@ -363,25 +363,25 @@ impl Interpolator {
                     let avail = src.len() - span.start;
                     match self.kind {
                         Interpolation::Nearest if isa == Isa::Avx512 => {
-                            x86::nearest_avx512::mix_pan(base, avail, span, gains, out_l, out_r)
+                            x86::nearest_avx512::mix_pan(base, avail, span, &gains, out_l, out_r)
                         }
                         Interpolation::Linear if isa == Isa::Avx512 => {
-                            x86::linear_avx512::mix_pan(base, avail, span, gains, out_l, out_r)
+                            x86::linear_avx512::mix_pan(base, avail, span, &gains, out_l, out_r)
                         }
                         Interpolation::Cubic if isa == Isa::Avx512 => {
-                            x86::cubic_avx512::mix_pan(base, avail, span, gains, out_l, out_r)
+                            x86::cubic_avx512::mix_pan(base, avail, span, &gains, out_l, out_r)
                         }
                         Interpolation::Nearest => {
-                            x86::nearest_avx2::mix_pan(base, avail, span, gains, out_l, out_r)
+                            x86::nearest_avx2::mix_pan(base, avail, span, &gains, out_l, out_r)
                         }
                         Interpolation::Linear => {
-                            x86::linear_avx2::mix_pan(base, avail, span, gains, out_l, out_r)
+                            x86::linear_avx2::mix_pan(base, avail, span, &gains, out_l, out_r)
                         }
                         Interpolation::Cubic => {
-                            x86::cubic_avx2::mix_pan(base, avail, span, gains, out_l, out_r)
+                            x86::cubic_avx2::mix_pan(base, avail, span, &gains, out_l, out_r)
                         }
                         Interpolation::Sinc => {
-                            x86::sinc_pan_avx2(self.table, base, span, gains, out_l, out_r)
+                            x86::sinc_pan_avx2(self.table, base, span, &gains, out_l, out_r)
                         }
                     }
                 }

@@ -280,7 +280,7 @@ macro_rules! avx2_drivers {
             unsafe fn pan_run<const F: u8>(
                 base: *const f32,
                 step: u32,
-                gains: [Ramp; 2],
+                gains: &[Ramp; 2],
                 o: [*mut f32; 2],
                 at: &mut Pos8,
                 end: usize,
@@ -311,7 +311,7 @@ macro_rules! avx2_drivers {
                 base: *const f32,
                 avail: usize,
                 span: Span,
-                gains: [Ramp; 2],
+                gains: &[Ramp; 2],
                 out_l: &mut [f32],
                 out_r: &mut [f32],
             ) -> usize {
@@ -439,7 +439,7 @@ pub(super) unsafe fn sinc_pan_avx2(
     table: &SincTable,
     base: *const f32,
     span: Span,
-    gains: [Ramp; 2],
+    gains: &[Ramp; 2],
     out_l: &mut [f32],
     out_r: &mut [f32],
 ) -> usize {
@@ -654,7 +654,7 @@ macro_rules! avx512_drivers {
             unsafe fn pan_run<const F: u8>(
                 base: *const f32,
                 step: u32,
-                gains: [Ramp; 2],
+                gains: &[Ramp; 2],
                 o: [*mut f32; 2],
                 at: &mut Pos16,
                 end: usize,
@@ -685,7 +685,7 @@ macro_rules! avx512_drivers {
                 base: *const f32,
                 avail: usize,
                 span: Span,
-                gains: [Ramp; 2],
+                gains: &[Ramp; 2],
                 out_l: &mut [f32],
                 out_r: &mut [f32],
             ) -> usize {
