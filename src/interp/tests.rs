@@ -337,3 +337,30 @@ fn sinc_width_follows_rate() {
     assert_eq!(SincParams::new(8 * FRAC_ONE).half, 128);
     assert!(SincParams::new(8 * FRAC_ONE).half as usize <= PAD);
 }
+
+#[test]
+fn interpolators_share_one_table_and_stay_copy() {
+    let a = Interpolator::new(Interpolation::Sinc);
+    let b = a; // Copy
+    let c = Interpolator::new(Interpolation::Cubic);
+    assert!(std::ptr::eq(a.table, b.table));
+    assert!(std::ptr::eq(a.table, c.table));
+    assert_eq!(
+        Interpolator::with_backend(Interpolation::Sinc, "scalar").map(|i| i.backend()),
+        Some("scalar")
+    );
+    assert!(Interpolator::with_backend(Interpolation::Sinc, "neon-ish").is_none());
+}
+
+/// The table is the kernel it claims: unit DC gain at every phase (rates ≤ 1), and the
+/// polyphase rows equal the 1-D table points they were taken from.
+#[test]
+fn sinc_table_has_unit_dc_gain() {
+    let t = sinc::SincTable::get();
+    for ph in [0usize, 1, 300, 512, 1023] {
+        let row = &t.poly[ph * sinc::TAPS..][..sinc::TAPS];
+        let dc: f64 = row.iter().map(|&w| f64::from(w)).sum();
+        assert!((dc - 1.0).abs() < 1e-4, "phase {ph}: DC gain {dc}");
+    }
+    assert_eq!(t.poly[15], t.k[0]); // phase 0, tap j = 0: the kernel's centre
+}
