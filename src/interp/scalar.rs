@@ -46,12 +46,14 @@ pub(super) fn cubic(src: &[f32], span: Span, p: u32) -> f32 {
     let x1 = src[i + 1];
     let x2 = src[i + 2];
     // c1 = (x1 - xm1) / 2, c3 = 3 (x0 - x1) / 2 + (x2 - xm1) / 2 and
-    // c2 = xm1 - 5 x0 / 2 + 2 x1 - x2 / 2 = (xm1 - x0) + (c1 - c3): 16 operations.
+    // c2 = xm1 - 5 x0 / 2 + 2 x1 - x2 / 2 = (xm1 - x0) + (c1 - c3); 17 operations in all.
     let c1 = 0.5 * (x1 - xm1);
     let d = x0 - x1;
     let c3 = d + 0.5 * (d + (x2 - xm1));
     let c2 = (xm1 - x0) + (c1 - c3);
-    ((c3 * f + c2) * f + c1) * f + x0
+    // Estrin's scheme: a shorter dependency chain than Horner's, for the SIMD kernels.
+    let f2 = f * f;
+    (c1 * f + x0) + (c3 * f + c2) * f2
 }
 
 fn mix_with(span: Span, gain: Ramp, out: &mut [f32], k0: usize, s: impl Fn(u32) -> f32) {

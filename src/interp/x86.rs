@@ -181,9 +181,10 @@ unsafe fn cubic8<const F: u8>(base: *const f32, p: __m256i, p0: u32) -> __m256 {
         _mm256_mul_ps(half, _mm256_add_ps(d, _mm256_sub_ps(x2, xm1))),
     );
     let c2 = _mm256_add_ps(_mm256_sub_ps(xm1, x0), _mm256_sub_ps(c1, c3));
-    let h = _mm256_add_ps(_mm256_mul_ps(c3, f), c2);
-    let h = _mm256_add_ps(_mm256_mul_ps(h, f), c1);
-    _mm256_add_ps(_mm256_mul_ps(h, f), x0)
+    let f2 = _mm256_mul_ps(f, f);
+    let lo = _mm256_add_ps(_mm256_mul_ps(c1, f), x0);
+    let hi = _mm256_add_ps(_mm256_mul_ps(c3, f), c2);
+    _mm256_add_ps(lo, _mm256_mul_ps(hi, f2))
 }
 
 /// Loop state of an 8-lane driver: positions, first-lane position, frame numbers.
@@ -555,9 +556,10 @@ unsafe fn cubic16<const F: u8>(base: *const f32, p: __m512i, p0: u32) -> __m512 
         _mm512_mul_ps(half, _mm512_add_ps(d, _mm512_sub_ps(x2, xm1))),
     );
     let c2 = _mm512_add_ps(_mm512_sub_ps(xm1, x0), _mm512_sub_ps(c1, c3));
-    let h = _mm512_add_ps(_mm512_mul_ps(c3, f), c2);
-    let h = _mm512_add_ps(_mm512_mul_ps(h, f), c1);
-    _mm512_add_ps(_mm512_mul_ps(h, f), x0)
+    let f2 = _mm512_mul_ps(f, f);
+    let lo = _mm512_add_ps(_mm512_mul_ps(c1, f), x0);
+    let hi = _mm512_add_ps(_mm512_mul_ps(c3, f), c2);
+    _mm512_add_ps(lo, _mm512_mul_ps(hi, f2))
 }
 
 /// Loop state of a 16-lane driver.
