@@ -84,50 +84,35 @@ fn power_profile(x: &[f32]) -> Vec<f64> {
     p.iter().map(|v| v - p[0]).collect()
 }
 
+/// Lowest and highest power (dB, relative to the start) while `law` sweeps from
+/// layer `a` (key 1000) to layer `b` (key 2000) over 4 s, without pitch-follow.
+fn sweep_range(dir: &TempDir, law: &str) -> (f64, f64) {
+    let settings = format!("law = \"{law}\"\npitch_follow = false");
+    let layers = [("a", 1000.0), ("b", 2000.0)];
+    let toml = behaviour((1000.0, 2000.0), &settings, &layers, "");
+    let p = compile(dir, law, &toml, &config(Quality::Game));
+    let prof = power_profile(&run(&p, 4.0, &["x=1000..2000"]));
+    prof.iter()
+        .fold((0.0, 0.0), |(l, h), &v| (v.min(l), v.max(h)))
+}
+
 #[test]
 fn uncorrelated_layers_keep_constant_power_across_the_crossfade() {
     let dir = TempDir::new("xf-noise");
     write_mono(&dir.path("a.wav"), &noise(96_000, 1, 0.5), RATE);
     write_mono(&dir.path("b.wav"), &noise(96_000, 2, 0.5), RATE);
     for law in ["equal-power", "auto"] {
-        let settings = format!("law = \"{law}\"\npitch_follow = false");
-        let p = compile(
-            &dir,
-            law,
-            &behaviour(
-                (1000.0, 2000.0),
-                &settings,
-                &[("a", 1000.0), ("b", 2000.0)],
-                "",
-            ),
-            &config(Quality::Game),
-        );
-        let out = run(&p, 4.0, &["x=1000..2000"]);
-        let prof = power_profile(&out);
-        let (lo, hi) = prof
-            .iter()
-            .fold((0.0f64, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
+        let (lo, hi) = sweep_range(&dir, law);
         assert!(
             lo > -0.5 && hi < 0.5,
             "{law}: power wanders {lo:.2}..{hi:.2} dB"
         );
     }
-    // And the equal-gain law on the same material would not: that is what the test sees.
-    let p = compile(
-        &dir,
-        "eg",
-        &behaviour(
-            (1000.0, 2000.0),
-            "law = \"equal-gain\"\npitch_follow = false",
-            &[("a", 1000.0), ("b", 2000.0)],
-            "",
-        ),
-        &config(Quality::Game),
-    );
-    let prof = power_profile(&run(&p, 4.0, &["x=1000..2000"]));
+    // The equal-gain law on the same material dips: the measurement can tell.
+    let (lo, _) = sweep_range(&dir, "equal-gain");
     assert!(
-        prof.iter().any(|&v| v < -2.0),
-        "equal-gain should dip ~3 dB on uncorrelated layers"
+        lo < -2.0,
+        "equal-gain should dip ~3 dB on uncorrelated layers: {lo:.2}"
     );
 }
 
@@ -138,42 +123,17 @@ fn correlated_layers_keep_constant_amplitude_with_equal_gain_and_auto() {
     write_mono(&dir.path("a.wav"), &tone, RATE);
     write_mono(&dir.path("b.wav"), &tone, RATE);
     for law in ["equal-gain", "auto"] {
-        let settings = format!("law = \"{law}\"\npitch_follow = false");
-        let p = compile(
-            &dir,
-            law,
-            &behaviour(
-                (1000.0, 2000.0),
-                &settings,
-                &[("a", 1000.0), ("b", 2000.0)],
-                "",
-            ),
-            &config(Quality::Game),
-        );
-        let prof = power_profile(&run(&p, 4.0, &["x=1000..2000"]));
-        let (lo, hi) = prof
-            .iter()
-            .fold((0.0f64, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
+        let (lo, hi) = sweep_range(&dir, law);
         assert!(
             lo > -0.5 && hi < 0.5,
             "{law}: amplitude wanders {lo:.2}..{hi:.2} dB"
         );
     }
-    let p = compile(
-        &dir,
-        "ep",
-        &behaviour(
-            (1000.0, 2000.0),
-            "law = \"equal-power\"\npitch_follow = false",
-            &[("a", 1000.0), ("b", 2000.0)],
-            "",
-        ),
-        &config(Quality::Game),
-    );
-    let prof = power_profile(&run(&p, 4.0, &["x=1000..2000"]));
+    // The equal-power law on identical layers bulges: the measurement can tell.
+    let (_, hi) = sweep_range(&dir, "equal-power");
     assert!(
-        prof.iter().any(|&v| v > 2.0),
-        "equal-power should bulge ~3 dB on identical layers"
+        hi > 2.0,
+        "equal-power should bulge ~3 dB on identical layers: {hi:.2}"
     );
 }
 

@@ -89,7 +89,6 @@ impl Voice {
                         self.pos -= end;
                         self.in_loop = true;
                     }
-                    let _ = len;
                 }
                 _ => {
                     self.finished = true;
