@@ -20,12 +20,14 @@
 
 pub mod behavior;
 pub mod clip;
+pub mod diagnostic;
 mod dsp;
 pub mod interp;
 pub mod param;
 mod program;
 pub mod render;
 pub mod sink;
+pub mod synth;
 
 pub use behavior::{Behavior, BehaviorError, Diagnostic};
 pub use dsp::filter::FilterKind;

@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use animaudio::clip::load_wav;
 use animaudio::param::Automation;
 use animaudio::sink::{write_wav, SampleFormat};
+use animaudio::synth::{Patch, SynthOptions};
 use animaudio::{
     render_offline, Behavior, BehaviorError, EngineConfig, Program, Quality, RenderOptions,
 };
@@ -29,18 +30,42 @@ struct Cli {
 enum Command {
     /// Render a behaviour to a WAV file, deterministically under a seed.
     Render(RenderArgs),
-    /// Check behaviour files; prints every problem with file, line and field.
+    /// Check behaviour and patch files; prints every problem with file, line and field.
     Validate {
-        /// Behaviour files (.toml).
+        /// Behaviour or patch files (.toml).
         #[arg(required = true)]
         files: Vec<PathBuf>,
     },
-    /// Describe a WAV file (format, length, peak, RMS) or a behaviour (parameters,
-    /// layers and the clips they resolve to).
+    /// Render a physical-modelling patch to WAV clips.
+    ///
+    /// With --variations N (or the patch's own `variations`), writes N related but
+    /// distinct clips next to OUTPUT: clip_01.wav … clip_NN.wav. Models that render
+    /// a set (the engine's RPM × load loops) add the take's name: clip_on_3000.wav.
+    Synth(SynthArgs),
+    /// Describe a WAV file (format, length, peak, RMS), a behaviour (parameters,
+    /// layers and the clips they resolve to) or a patch (its settings with units).
     Inspect {
-        /// A .wav or behaviour .toml file.
+        /// A .wav, behaviour .toml or patch .toml file.
         file: PathBuf,
     },
+}
+
+#[derive(clap::Args)]
+struct SynthArgs {
+    /// The patch file (.toml, usually under samples/synth/).
+    patch: PathBuf,
+    /// Output WAV file; variations and takes are numbered and named beside it.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Number of variations (default: the patch's `variations`).
+    #[arg(long)]
+    variations: Option<u32>,
+    /// Seed of the variations (default: the patch's `seed`).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Accuracy tier (default: the patch's `quality`).
+    #[arg(long, value_enum)]
+    quality: Option<QualityArg>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -51,6 +76,16 @@ enum QualityArg {
     Game,
     /// Band-limited windowed sinc.
     Reference,
+}
+
+impl From<QualityArg> for Quality {
+    fn from(q: QualityArg) -> Self {
+        match q {
+            QualityArg::Draft => Quality::Draft,
+            QualityArg::Game => Quality::Game,
+            QualityArg::Reference => Quality::Reference,
+        }
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -94,6 +129,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Render(args) => render(&args),
         Command::Validate { files } => validate(&files),
+        Command::Synth(args) => synth(&args),
         Command::Inspect { file } => inspect(&file),
     };
     match result {
@@ -120,11 +156,7 @@ fn render(a: &RenderArgs) -> Result<ExitCode> {
     let behavior = Behavior::load(&a.behaviour).map_err(behavior_error)?;
     let config = EngineConfig {
         sample_rate: f64::from(a.rate),
-        quality: match a.quality {
-            QualityArg::Draft => Quality::Draft,
-            QualityArg::Game => Quality::Game,
-            QualityArg::Reference => Quality::Reference,
-        },
+        quality: a.quality.into(),
     };
     let program = Program::compile(&behavior, &config).map_err(behavior_error)?;
     let opts = RenderOptions {
@@ -160,16 +192,74 @@ fn render(a: &RenderArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn synth(a: &SynthArgs) -> Result<ExitCode> {
+    let patch = Patch::load(&a.patch)?;
+    let opts = SynthOptions {
+        variations: a.variations,
+        seed: a.seed,
+        quality: a.quality.map(Into::into),
+    };
+    let takes = patch.render(&opts)?;
+    let stem = a
+        .output
+        .file_stem()
+        .map_or_else(|| patch.name.clone(), |s| s.to_string_lossy().into_owned());
+    let single = takes.len() == 1;
+    for t in &takes {
+        // The output names the clip; the patch's own name is replaced by the stem.
+        let name = if single {
+            a.output.clone()
+        } else {
+            let tail = t.stem.strip_prefix(&patch.name).unwrap_or(&t.stem);
+            a.output.with_file_name(format!("{stem}{tail}.wav"))
+        };
+        write_clip(&name, &t.clip)?;
+        println!(
+            "{}: {:.3} s, peak {:.2} dBFS",
+            name.display(),
+            t.clip.seconds(),
+            20.0 * f64::from(t.clip.peak().max(1e-10)).log10()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Write a clip as 16-bit PCM (planar channels interleaved), atomically.
+fn write_clip(path: &Path, clip: &animaudio::clip::Clip) -> Result<()> {
+    let samples = clip.interleaved();
+    write_wav(
+        path,
+        &samples,
+        clip.channels.len() as u16,
+        clip.sample_rate.round() as u32,
+        SampleFormat::Pcm16,
+    )?;
+    Ok(())
+}
+
+/// Whether a TOML file is a patch (it names a `model`) rather than a behaviour.
+fn is_patch(file: &Path) -> bool {
+    std::fs::read_to_string(file)
+        .ok()
+        .and_then(|s| s.parse::<toml::Table>().ok())
+        .is_some_and(|t| t.contains_key("model") && !t.contains_key("algorithm"))
+}
+
 fn validate(files: &[PathBuf]) -> Result<ExitCode> {
     let mut bad = 0;
     for f in files {
-        let result = Behavior::load(f)
-            .and_then(|b| Program::compile(&b, &EngineConfig::default()).map(|_| ()));
+        let result = if is_patch(f) {
+            Patch::load(f).map(|_| ()).map_err(|e| e.diagnostics())
+        } else {
+            Behavior::load(f)
+                .and_then(|b| Program::compile(&b, &EngineConfig::default()).map(|_| ()))
+                .map_err(|e| e.diagnostics())
+        };
         match result {
             Ok(()) => println!("{}: ok", f.display()),
-            Err(e) => {
+            Err(diagnostics) => {
                 bad += 1;
-                for d in e.diagnostics() {
+                for d in diagnostics {
                     eprintln!("{d}");
                 }
             }
@@ -221,6 +311,10 @@ fn inspect(file: &Path) -> Result<ExitCode> {
             Some(l) => println!("  loop         {}..{} ({} frames)", l.start, l.end, l.len()),
             None => println!("  loop         none"),
         }
+        return Ok(ExitCode::SUCCESS);
+    }
+    if is_patch(file) {
+        print!("{}", Patch::load(file)?.describe());
         return Ok(ExitCode::SUCCESS);
     }
     let behavior = Behavior::load(file).map_err(behavior_error)?;

@@ -7,7 +7,6 @@
 
 mod align;
 pub mod crossfader;
-mod diagnostic;
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -15,9 +14,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+pub(crate) use crate::diagnostic::Report;
+pub use crate::diagnostic::{Diagnostic, FieldPath, Seg};
 pub use crossfader::CrossfaderSettings;
-pub(crate) use diagnostic::Report;
-pub use diagnostic::{Diagnostic, FieldPath, Seg};
 
 use crate::param::ParamSpec;
 

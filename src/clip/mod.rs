@@ -61,6 +61,18 @@ impl Clip {
         self.frames() as f64 / self.sample_rate
     }
 
+    /// The channels interleaved frame by frame (`L R L R …` for stereo).
+    pub fn interleaved(&self) -> Vec<f32> {
+        let n = self.channels.len();
+        let mut out = vec![0.0; n * self.frames()];
+        for (c, ch) in self.channels.iter().enumerate() {
+            for (i, &s) in ch.iter().enumerate() {
+                out[i * n + c] = s;
+            }
+        }
+        out
+    }
+
     /// Largest absolute sample value over all channels.
     pub fn peak(&self) -> f32 {
         self.channels

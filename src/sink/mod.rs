@@ -2,4 +2,4 @@
 
 mod wav;
 
-pub use wav::{write_wav, SampleFormat, SinkError};
+pub use wav::{encode_wav, write_wav, SampleFormat, SinkError};

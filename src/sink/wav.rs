@@ -3,7 +3,7 @@
 //! the target's name.
 
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{Cursor, Write};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -81,14 +81,33 @@ fn write_to(
     sample_rate: u32,
     format: SampleFormat,
 ) -> Result<(), SinkError> {
+    let bytes =
+        encode_wav(samples, channels, sample_rate, format).map_err(|source| SinkError::Encode {
+            path: tmp.to_owned(),
+            source,
+        })?;
     let io = |source| SinkError::Io {
         path: tmp.to_owned(),
         source,
     };
-    let enc = |source| SinkError::Encode {
-        path: tmp.to_owned(),
-        source,
-    };
+    let mut file = File::create(tmp).map_err(io)?;
+    file.write_all(&bytes).map_err(io)?;
+    // Make the data durable before the rename makes it visible.
+    file.sync_all().map_err(io)
+}
+
+/// The bytes of a WAV file holding interleaved `samples`, exactly as
+/// [`write_wav`] writes them (so a file on disk can be compared with a render).
+/// Non-finite samples are written as 0.
+///
+/// # Errors
+/// The encoder refuses (e.g. more samples than a WAV can hold).
+pub fn encode_wav(
+    samples: &[f32],
+    channels: u16,
+    sample_rate: u32,
+    format: SampleFormat,
+) -> Result<Vec<u8>, hound::Error> {
     let (bits, sample_format) = match format {
         SampleFormat::Pcm16 => (16, hound::SampleFormat::Int),
         SampleFormat::Float32 => (32, hound::SampleFormat::Float),
@@ -99,8 +118,10 @@ fn write_to(
         bits_per_sample: bits,
         sample_format,
     };
-    let file = File::create(tmp).map_err(io)?;
-    let mut w = hound::WavWriter::new(BufWriter::new(file), spec).map_err(enc)?;
+    let mut cursor = Cursor::new(Vec::with_capacity(
+        44 + samples.len() * usize::from(bits / 8),
+    ));
+    let mut w = hound::WavWriter::new(&mut cursor, spec)?;
     match format {
         SampleFormat::Pcm16 => {
             let mut w16 = w.get_i16_writer(samples.len() as u32);
@@ -108,15 +129,14 @@ fn write_to(
                 let s = if s.is_finite() { s } else { 0.0 };
                 w16.write_sample((s * 32768.0).round().clamp(-32768.0, 32767.0) as i16);
             }
-            w16.flush().map_err(enc)?;
+            w16.flush()?;
         }
         SampleFormat::Float32 => {
             for &s in samples {
-                w.write_sample(s).map_err(enc)?;
+                w.write_sample(if s.is_finite() { s } else { 0.0 })?;
             }
         }
     }
-    w.finalize().map_err(enc)?;
-    // Make the data durable before the rename makes it visible.
-    File::open(tmp).and_then(|f| f.sync_all()).map_err(io)
+    w.finalize()?;
+    Ok(cursor.into_inner())
 }

@@ -1,4 +1,5 @@
-//! Diagnostics: what is wrong with a behaviour file, where (file, line) and in which field.
+//! Diagnostics: what is wrong with a behaviour or patch file, where (file, line) and
+//! in which field.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -35,6 +36,24 @@ impl FieldPath {
         p.0.push(Seg::Index(i));
         p
     }
+
+    /// This path extended by a relative path written as text (`strike.position`,
+    /// `modes[3].ratio`), the form in which models name their fields.
+    pub fn join(&self, rel: &str) -> Self {
+        let mut p = self.clone();
+        for part in rel.split('.').filter(|s| !s.is_empty()) {
+            let (key, rest) = part.split_once('[').unwrap_or((part, ""));
+            if !key.is_empty() {
+                p.0.push(Seg::Key(key.to_owned()));
+            }
+            for idx in rest.split('[') {
+                if let Ok(i) = idx.trim_end_matches(']').parse() {
+                    p.0.push(Seg::Index(i));
+                }
+            }
+        }
+        p
+    }
 }
 
 impl fmt::Display for FieldPath {
@@ -50,10 +69,10 @@ impl fmt::Display for FieldPath {
     }
 }
 
-/// One problem in a behaviour file.
+/// One problem in a behaviour or patch file.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Diagnostic {
-    /// The behaviour file.
+    /// The file.
     pub file: PathBuf,
     /// 1-based line of the field, when known.
     pub line: Option<usize>,

@@ -1,0 +1,596 @@
+//! Patch files: a model, its settings, how its clips vary and where they go.
+//!
+//! ```toml
+//! model = "modal"            # which model; its settings are in the table of that name
+//! name = "wood_step"         # output stem (default: the file stem)
+//! output = "../footsteps"    # bank directory the clips are written to, relative to the patch
+//! variations = 8             # clips per render (name_01 … name_08)
+//! seed = 1
+//! seconds = 0.5
+//! quality = "reference"      # draft | game | reference
+//! peak_db = -1.0             # normalise each variation's peak (all its takes together)
+//!
+//! [modal]
+//! material = "wood"
+//!
+//! [vary]                     # per variation, draw a setting uniformly from a range
+//! "strike.position" = [0.2, 0.8]
+//! ```
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use rand::{RngExt, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use super::{
+    bird, blast, check_fields, engine, friction, mass_spring, modal, stochastic, string, wind,
+    Model, ModelKind, Problem, SynthContext, SynthRng,
+};
+use crate::clip::Clip;
+use crate::diagnostic::{Diagnostic, FieldPath, Report};
+use crate::Quality;
+
+/// A patch file as written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PatchFile {
+    /// The model.
+    pub model: ModelKind,
+    /// Output stem; defaults to the file stem.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Bank directory the clips are written to by the bank generator, relative to
+    /// the patch file.
+    #[serde(default)]
+    pub output: Option<String>,
+    /// Number of variations rendered (1..=999).
+    #[serde(default = "one")]
+    pub variations: u32,
+    /// Seed of the variations.
+    #[serde(default)]
+    pub seed: u64,
+    /// Length of each take in seconds (0 < s ≤ 600).
+    #[serde(default = "one_second")]
+    pub seconds: f64,
+    /// Output rate in Hz.
+    #[serde(default = "rate_48k")]
+    pub sample_rate: u32,
+    /// Tier used when the command line does not choose one.
+    #[serde(default = "game")]
+    pub quality: QualityName,
+    /// Normalise each variation so that its loudest sample (over all its takes) is
+    /// at this level in dBFS (−60..=0). None keeps the model's own level.
+    #[serde(default)]
+    pub peak_db: Option<f64>,
+    /// Make each take a seamless loop: render this many seconds more and crossfade
+    /// them (equal power) into the start (0 < s ≤ seconds / 2). For beds under a
+    /// crossfader or flow (wind, rain). None leaves one-shots as they are.
+    #[serde(default)]
+    pub loop_crossfade: Option<f64>,
+    /// Settings that vary per variation: setting path → `[low, high]`, drawn uniformly.
+    #[serde(default)]
+    pub vary: BTreeMap<String, [f64; 2]>,
+    /// Settings of the modal model.
+    #[serde(default)]
+    pub modal: Option<modal::Settings>,
+    /// Settings of the string model.
+    #[serde(default)]
+    pub string: Option<string::Settings>,
+    /// Settings of the mass–spring model.
+    #[serde(default)]
+    pub mass_spring: Option<mass_spring::Settings>,
+    /// Settings of the stochastic particle model.
+    #[serde(default)]
+    pub stochastic: Option<stochastic::Settings>,
+    /// Settings of the friction model.
+    #[serde(default)]
+    pub friction: Option<friction::Settings>,
+    /// Settings of the wind model.
+    #[serde(default)]
+    pub wind: Option<wind::Settings>,
+    /// Settings of the engine model.
+    #[serde(default)]
+    pub engine: Option<engine::Settings>,
+    /// Settings of the blast (gunshot) model.
+    #[serde(default)]
+    pub blast: Option<blast::Settings>,
+    /// Settings of the bird model.
+    #[serde(default)]
+    pub bird: Option<bird::Settings>,
+}
+
+fn one() -> u32 {
+    1
+}
+fn one_second() -> f64 {
+    1.0
+}
+fn rate_48k() -> u32 {
+    48_000
+}
+fn game() -> QualityName {
+    QualityName::Game
+}
+
+/// A quality tier as written in a patch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum QualityName {
+    /// [`Quality::Draft`].
+    Draft,
+    /// [`Quality::Game`].
+    Game,
+    /// [`Quality::Reference`].
+    Reference,
+}
+
+impl From<QualityName> for Quality {
+    fn from(q: QualityName) -> Self {
+        match q {
+            QualityName::Draft => Quality::Draft,
+            QualityName::Game => Quality::Game,
+            QualityName::Reference => Quality::Reference,
+        }
+    }
+}
+
+/// The settings of whichever model a patch uses, as the table it was read from.
+fn model_value(f: &PatchFile) -> Option<toml::Value> {
+    fn v<T: Serialize>(t: &Option<T>) -> Option<toml::Value> {
+        t.as_ref().and_then(|t| toml::Value::try_from(t).ok())
+    }
+    match f.model {
+        ModelKind::Modal => v(&f.modal),
+        ModelKind::String => v(&f.string),
+        ModelKind::MassSpring => v(&f.mass_spring),
+        ModelKind::Stochastic => v(&f.stochastic),
+        ModelKind::Friction => v(&f.friction),
+        ModelKind::Wind => v(&f.wind),
+        ModelKind::Engine => v(&f.engine),
+        ModelKind::Blast => v(&f.blast),
+        ModelKind::Bird => v(&f.bird),
+    }
+}
+
+/// A model's settings, built from its table.
+fn model_from(kind: ModelKind, table: toml::Value) -> Result<Box<dyn Model>, String> {
+    fn de<T: Model + for<'de> Deserialize<'de> + 'static>(
+        t: toml::Value,
+    ) -> Result<Box<dyn Model>, String> {
+        T::deserialize(t)
+            .map(|m| Box::new(m) as Box<dyn Model>)
+            .map_err(|e| e.to_string())
+    }
+    match kind {
+        ModelKind::Modal => de::<modal::Settings>(table),
+        ModelKind::String => de::<string::Settings>(table),
+        ModelKind::MassSpring => de::<mass_spring::Settings>(table),
+        ModelKind::Stochastic => de::<stochastic::Settings>(table),
+        ModelKind::Friction => de::<friction::Settings>(table),
+        ModelKind::Wind => de::<wind::Settings>(table),
+        ModelKind::Engine => de::<engine::Settings>(table),
+        ModelKind::Blast => de::<blast::Settings>(table),
+        ModelKind::Bird => de::<bird::Settings>(table),
+    }
+}
+
+/// Why a patch could not be loaded or rendered.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PatchError {
+    /// The file could not be read.
+    #[error("{}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file has problems; each diagnostic names file, line and field.
+    #[error("{}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n"))]
+    Invalid(Vec<Diagnostic>),
+}
+
+impl PatchError {
+    /// The diagnostics (one for a read error).
+    pub fn diagnostics(&self) -> Vec<Diagnostic> {
+        match self {
+            PatchError::Read { path, source } => vec![Diagnostic {
+                file: path.clone(),
+                line: None,
+                field: String::new(),
+                message: source.to_string(),
+            }],
+            PatchError::Invalid(d) => d.clone(),
+        }
+    }
+}
+
+/// How to render a patch; `None` fields take the patch's own values.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SynthOptions {
+    /// Number of variations.
+    pub variations: Option<u32>,
+    /// Seed.
+    pub seed: Option<u64>,
+    /// Tier.
+    pub quality: Option<Quality>,
+}
+
+/// One rendered clip and the file stem it is written under.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rendered {
+    /// `name`, `name_03`, `name_on_3000` or `name_03_on_3000`.
+    pub stem: String,
+    /// The audio.
+    pub clip: Clip,
+}
+
+/// A loaded, validated patch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Patch {
+    /// The file it was read from.
+    pub path: PathBuf,
+    /// Output stem.
+    pub name: String,
+    /// The parsed file.
+    pub file: PatchFile,
+    source: String,
+}
+
+/// Largest `seconds` a patch may ask for.
+const MAX_SECONDS: f64 = 600.0;
+
+impl Patch {
+    /// Read, parse and validate a patch.
+    ///
+    /// # Errors
+    /// [`PatchError::Read`] if the file cannot be read; [`PatchError::Invalid`] with
+    /// every problem found otherwise.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, PatchError> {
+        let path = path.as_ref();
+        let source = std::fs::read_to_string(path).map_err(|source| PatchError::Read {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::parse(&source, path)
+    }
+
+    /// Parse and validate patch text; `path` names it in diagnostics.
+    ///
+    /// # Errors
+    /// [`PatchError::Invalid`] with every problem found.
+    pub fn parse(source: &str, path: &Path) -> Result<Self, PatchError> {
+        let mut report = Report::new(path, source);
+        let file: PatchFile = match toml::from_str(source) {
+            Ok(f) => f,
+            Err(e) => {
+                let offset = e.span().map(|s| s.start);
+                report.error_at(offset, String::new(), e.message().trim().to_owned());
+                return Err(PatchError::Invalid(report.diagnostics));
+            }
+        };
+        let name = file.name.clone().unwrap_or_else(|| {
+            path.file_stem()
+                .map_or_else(|| "patch".to_owned(), |s| s.to_string_lossy().into_owned())
+        });
+        let patch = Self {
+            path: path.to_owned(),
+            name,
+            file,
+            source: source.to_owned(),
+        };
+        patch.validate(&mut report);
+        if !report.diagnostics.is_empty() {
+            return Err(PatchError::Invalid(report.diagnostics));
+        }
+        Ok(patch)
+    }
+
+    /// The bank directory the clips belong in, resolved against the patch's directory.
+    pub fn output_dir(&self) -> Option<PathBuf> {
+        let dir = self.path.parent().unwrap_or_else(|| Path::new("."));
+        self.file.output.as_ref().map(|o| dir.join(o))
+    }
+
+    fn context(&self, quality: Quality) -> SynthContext {
+        SynthContext {
+            sample_rate: f64::from(self.file.sample_rate),
+            quality,
+            seconds: self.file.seconds,
+        }
+    }
+
+    fn validate(&self, r: &mut Report<'_>) {
+        let f = &self.file;
+        if !(1..=999).contains(&f.variations) {
+            r.error(&FieldPath::key("variations"), "must be in 1..=999");
+        }
+        if !(f.seconds.is_finite() && f.seconds > 0.0 && f.seconds <= MAX_SECONDS) {
+            r.error(
+                &FieldPath::key("seconds"),
+                format!(
+                    "{} must be a number of seconds in (0, {MAX_SECONDS}]",
+                    f.seconds
+                ),
+            );
+        }
+        if !(8_000..=384_000).contains(&f.sample_rate) {
+            r.error(
+                &FieldPath::key("sample_rate"),
+                "must be in 8000..=384000 Hz",
+            );
+        }
+        if let Some(p) = f.peak_db {
+            if !(p.is_finite() && (-60.0..=0.0).contains(&p)) {
+                r.error(
+                    &FieldPath::key("peak_db"),
+                    format!("{p} must be in -60..=0 dBFS"),
+                );
+            }
+        }
+        if let Some(x) = f.loop_crossfade {
+            if !(x.is_finite() && x > 0.0 && x <= f.seconds / 2.0) {
+                r.error(
+                    &FieldPath::key("loop_crossfade"),
+                    format!("{x} must be seconds in (0, seconds / 2]"),
+                );
+            }
+        }
+        let table = FieldPath::key(f.model.table());
+        let Some(value) = model_value(f) else {
+            r.error(
+                &FieldPath::key("model"),
+                format!(
+                    "model = \"{}\" needs a [{}] table with its settings",
+                    f.model,
+                    f.model.table()
+                ),
+            );
+            return;
+        };
+        // Settings are checked as written, and at both ends of every varied range.
+        let mut seen = std::collections::BTreeSet::new();
+        let mut variants = vec![(None, value.clone())];
+        for (key, range) in &f.vary {
+            let at = FieldPath::key("vary").k(key);
+            if !(range[0].is_finite() && range[1].is_finite() && range[0] <= range[1]) {
+                r.error(&at, "must be [low, high] with finite low ≤ high");
+                continue;
+            }
+            for end in range {
+                let mut v = value.clone();
+                match set_number(&mut v, key, *end) {
+                    Ok(()) => variants.push((Some(at.clone()), v)),
+                    Err(msg) => {
+                        r.error(&at, msg);
+                        break;
+                    }
+                }
+            }
+        }
+        let ctx = self.context(f.quality.into());
+        for (varied, v) in variants {
+            let model = match model_from(f.model, v) {
+                Ok(m) => m,
+                Err(msg) => {
+                    r.error(&table, msg.trim());
+                    continue;
+                }
+            };
+            let mut problems = check_fields(&model.fields());
+            if problems.is_empty() {
+                problems = model.check(&ctx);
+            }
+            for p in problems {
+                let (at, msg) = match &varied {
+                    None => (table.join(&p.field), p.message),
+                    Some(at) => (
+                        at.clone(),
+                        format!("at this end of the range: {}", p.message),
+                    ),
+                };
+                if seen.insert((at.to_string(), msg.clone())) {
+                    r.error(&at, msg);
+                }
+            }
+        }
+    }
+
+    /// The model with this variation's settings and its generator.
+    fn variation(&self, seed: u64, index: u32) -> Result<(Box<dyn Model>, SynthRng), PatchError> {
+        let mut value = model_value(&self.file).expect("validated");
+        // Two generators per variation: one draws the varied settings, one is the
+        // model's own, so varying one more setting leaves the model's noise alone.
+        let mut vary_rng = SynthRng::seed_from_u64(mix(seed, u64::from(index), 1));
+        for (key, [lo, hi]) in &self.file.vary {
+            let x = lo + (hi - lo) * vary_rng.random::<f64>();
+            set_number(&mut value, key, x).expect("validated");
+        }
+        let model = model_from(self.file.model, value).map_err(|m| self.invalid("", m))?;
+        Ok((
+            model,
+            SynthRng::seed_from_u64(mix(seed, u64::from(index), 2)),
+        ))
+    }
+
+    fn invalid(&self, field: &str, message: String) -> PatchError {
+        let mut r = Report::new(&self.path, &self.source);
+        r.error(
+            &FieldPath::key(self.file.model.table()).join(field),
+            message,
+        );
+        PatchError::Invalid(r.diagnostics)
+    }
+
+    /// Render every variation. Deterministic: the same patch and options give the
+    /// same samples.
+    ///
+    /// # Errors
+    /// [`PatchError::Invalid`] for what only rendering can discover (named by field).
+    pub fn render(&self, opts: &SynthOptions) -> Result<Vec<Rendered>, PatchError> {
+        let variations = opts.variations.unwrap_or(self.file.variations).max(1);
+        let seed = opts.seed.unwrap_or(self.file.seed);
+        let mut ctx = self.context(opts.quality.unwrap_or(self.file.quality.into()));
+        let crossfade = self
+            .file
+            .loop_crossfade
+            .map(|x| (x * ctx.sample_rate).round() as usize);
+        if let Some(x) = crossfade {
+            ctx.seconds += x as f64 / ctx.sample_rate;
+        }
+        let mut out = Vec::new();
+        for index in 0..variations {
+            let (model, mut rng) = self.variation(seed, index)?;
+            let problems = model.check(&ctx);
+            if let Some(p) = problems.into_iter().next() {
+                return Err(self.invalid(&p.field, p.message));
+            }
+            let mut takes = model
+                .render(&ctx, &mut rng)
+                .map_err(|p: Problem| self.invalid(&p.field, p.message))?;
+            for t in &mut takes {
+                sanitize(&mut t.clip);
+                match crossfade {
+                    Some(x) => make_loop(&mut t.clip, x),
+                    None => trim_silence(&mut t.clip),
+                }
+            }
+            if let Some(db) = self.file.peak_db {
+                let peak = takes.iter().map(|t| t.clip.peak()).fold(0.0f32, f32::max);
+                if peak > 0.0 {
+                    let g = (10f64.powf(db / 20.0) / f64::from(peak)) as f32;
+                    for s in takes
+                        .iter_mut()
+                        .flat_map(|t| t.clip.channels.iter_mut().flatten())
+                    {
+                        *s *= g;
+                    }
+                }
+            }
+            for t in takes {
+                let mut stem = self.name.clone();
+                if variations > 1 {
+                    let _ = write!(stem, "_{:02}", index + 1);
+                }
+                if let Some(s) = &t.suffix {
+                    let _ = write!(stem, "_{s}");
+                }
+                out.push(Rendered { stem, clip: t.clip });
+            }
+        }
+        Ok(out)
+    }
+
+    /// The patch's settings with units and ranges, for `inspect`.
+    pub fn describe(&self) -> String {
+        let f = &self.file;
+        let mut s = String::new();
+        let _ = writeln!(s, "patch {} ({})", self.name, self.path.display());
+        let _ = writeln!(s, "  model        {}", f.model);
+        if let Some(dir) = self.output_dir() {
+            let _ = writeln!(s, "  output       {}", dir.display());
+        }
+        let _ = writeln!(
+            s,
+            "  takes        {} variation(s) × {} s at {} Hz, seed {}, quality {:?}",
+            f.variations, f.seconds, f.sample_rate, f.seed, f.quality
+        );
+        if let Some(p) = f.peak_db {
+            let _ = writeln!(s, "  peak         {p} dBFS");
+        }
+        if let Ok((model, _)) = self.variation(f.seed, 0) {
+            let _ = writeln!(s, "  settings [{}]:", f.model.table());
+            for field in model.fields() {
+                let _ = writeln!(s, "    {field}");
+            }
+        }
+        for (k, [lo, hi]) in &f.vary {
+            let _ = writeln!(s, "  vary         {k} in [{lo}, {hi}]");
+        }
+        s
+    }
+}
+
+/// A seed for stream `stream` of variation `index` (splitmix64 finaliser, so
+/// neighbouring indices give unrelated generators).
+fn mix(seed: u64, index: u64, stream: u64) -> u64 {
+    let mut z = seed
+        .wrapping_add(index.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+        .wrapping_add(stream.wrapping_mul(0xD1B5_4A32_D192_ED03));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Set the number at `path` (`strike.position`, `modes[2].ratio`) in a settings table.
+fn set_number(v: &mut toml::Value, path: &str, x: f64) -> Result<(), String> {
+    let full = FieldPath::default().join(path);
+    let mut node = v;
+    for seg in &full.0 {
+        node = match seg {
+            crate::diagnostic::Seg::Key(k) => node
+                .as_table_mut()
+                .and_then(|t| t.get_mut(k))
+                .ok_or_else(|| format!("the model's table has no setting {path:?}"))?,
+            crate::diagnostic::Seg::Index(i) => node
+                .as_array_mut()
+                .and_then(|a| a.get_mut(*i))
+                .ok_or_else(|| format!("the model's table has no setting {path:?}"))?,
+        };
+    }
+    match node {
+        toml::Value::Float(f) => *f = x,
+        toml::Value::Integer(_) => *node = toml::Value::Integer(x.round() as i64),
+        _ => return Err(format!("{path:?} is not a number, so it cannot vary")),
+    }
+    Ok(())
+}
+
+/// Drop a one-shot's trailing samples that are below half a 16-bit step (they would
+/// be written as zeros anyway). Loops keep their length.
+fn trim_silence(clip: &mut Clip) {
+    if clip.loop_points.is_some() {
+        return;
+    }
+    let quiet = 0.5 / 32768.0;
+    let last = (0..clip.frames())
+        .rev()
+        .find(|&i| clip.channels.iter().any(|c| c[i].abs() >= quiet))
+        .map_or(1, |i| i + 1);
+    for c in &mut clip.channels {
+        c.truncate(last);
+    }
+}
+
+/// Fold the last `x` frames into the first `x` with an equal-power crossfade and
+/// loop the whole clip: frame `len−1` is followed by what the model rendered next,
+/// which is where the blended start begins.
+fn make_loop(clip: &mut Clip, x: usize) {
+    let frames = clip.frames();
+    if x == 0 || frames <= 2 * x {
+        return;
+    }
+    let len = frames - x;
+    for c in &mut clip.channels {
+        for i in 0..x {
+            let t = (i as f64 + 0.5) / x as f64 * std::f64::consts::FRAC_PI_2;
+            c[i] = (f64::from(c[i]) * t.sin() + f64::from(c[len + i]) * t.cos()) as f32;
+        }
+        c.truncate(len);
+    }
+    clip.loop_points = Some(crate::clip::LoopPoints { start: 0, end: len });
+}
+
+/// Models never emit non-finite samples; this is the last line of defence so a bug
+/// can never write NaN into a bank.
+fn sanitize(clip: &mut Clip) {
+    for s in clip.channels.iter_mut().flatten() {
+        if !s.is_finite() {
+            *s = 0.0;
+        }
+    }
+}
