@@ -147,6 +147,20 @@ impl<'a> Report<'a> {
         });
     }
 
+    /// Record a parse or type error, at its line and, where the span falls in a
+    /// field, naming that field (`modal.strike.position: invalid type …`).
+    pub(crate) fn parse_error(&mut self, e: &toml::de::Error) {
+        let offset = e.span().map(|s| s.start);
+        let field = offset
+            .and_then(|o| {
+                let doc = self.doc.as_ref()?;
+                path_at(Node::Item(doc.as_item()), o, &FieldPath::default())
+            })
+            .map(|p| p.to_string())
+            .unwrap_or_default();
+        self.error_at(offset, field, e.message().trim().to_owned());
+    }
+
     /// Record a problem at a known byte offset (from a parser error).
     pub(crate) fn error_at(
         &mut self,
@@ -162,6 +176,46 @@ impl<'a> Report<'a> {
             message: message.into(),
         });
     }
+}
+
+/// The deepest field whose key or value span holds `offset`.
+fn path_at(node: Node<'_>, offset: usize, at: &FieldPath) -> Option<FieldPath> {
+    let holds =
+        |span: Span| span.is_some_and(|s| s.start <= offset && offset < s.end.max(s.start + 1));
+    if let Some(t) = node.table_like() {
+        for (k, _) in t.iter() {
+            let (key, item) = t.get_key_value(k)?;
+            let here = at.k(k);
+            if let Some(deeper) = path_at(Node::Item(item), offset, &here) {
+                return Some(deeper);
+            }
+            let value_span = item.as_value().and_then(toml_edit::Value::span);
+            if holds(key.span()) || holds(value_span) {
+                return Some(here);
+            }
+        }
+        return None;
+    }
+    match node {
+        Node::Item(toml_edit::Item::ArrayOfTables(a)) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, t)| path_at(Node::Table(t), offset, &at.i(i))),
+        Node::Item(item) => {
+            let arr = item.as_array()?;
+            array_path(arr, offset, at)
+        }
+        Node::Value(v) => array_path(v.as_array()?, offset, at),
+        Node::Table(_) => None,
+    }
+}
+
+fn array_path(arr: &toml_edit::Array, offset: usize, at: &FieldPath) -> Option<FieldPath> {
+    arr.iter().enumerate().find_map(|(i, v)| {
+        let here = at.i(i);
+        path_at(Node::Value(v), offset, &here)
+            .or_else(|| v.span().filter(|s| s.contains(&offset)).map(|_| here))
+    })
 }
 
 /// A place in a parsed TOML document, whichever of toml_edit's three types holds it.

@@ -134,8 +134,7 @@ impl Behavior {
         let file: BehaviorFile = match toml::from_str(source) {
             Ok(f) => f,
             Err(e) => {
-                let offset = e.span().map(|s| s.start);
-                report.error_at(offset, String::new(), e.message().trim().to_owned());
+                report.parse_error(&e);
                 return Err(BehaviorError::Invalid(report.diagnostics));
             }
         };

@@ -26,10 +26,11 @@ use serde::{Deserialize, Serialize};
 
 use super::{
     bird, blast, check_fields, engine, friction, mass_spring, modal, stochastic, string, wind,
-    Model, ModelKind, Problem, SynthContext, SynthRng,
+    Field, Model, ModelKind, Problem, SynthContext, SynthRng,
 };
 use crate::clip::Clip;
 use crate::diagnostic::{Diagnostic, FieldPath, Report};
+use crate::sink::{encode_wav, SampleFormat};
 use crate::Quality;
 
 /// A patch file as written.
@@ -268,8 +269,7 @@ impl Patch {
         let file: PatchFile = match toml::from_str(source) {
             Ok(f) => f,
             Err(e) => {
-                let offset = e.span().map(|s| s.start);
-                report.error_at(offset, String::new(), e.message().trim().to_owned());
+                report.parse_error(&e);
                 return Err(PatchError::Invalid(report.diagnostics));
             }
         };
@@ -453,7 +453,13 @@ impl Patch {
                 .render(&ctx, &mut rng)
                 .map_err(|p: Problem| self.invalid(&p.field, p.message))?;
             for t in &mut takes {
-                sanitize(&mut t.clip);
+                if t.clip.channels.iter().flatten().any(|s| !s.is_finite()) {
+                    return Err(self.invalid(
+                        "",
+                        "the model produced a non-finite sample (a bug in the model: please report it)"
+                            .to_owned(),
+                    ));
+                }
                 match crossfade {
                     Some(x) => make_loop(&mut t.clip, x),
                     None => trim_silence(&mut t.clip),
@@ -485,6 +491,38 @@ impl Patch {
         Ok(out)
     }
 
+    /// The bank files this patch makes: each clip's path in [`Patch::output_dir`]
+    /// and the bytes of its 16-bit WAV, exactly as the bank generator writes them.
+    /// `None` if the patch names no output directory.
+    ///
+    /// # Errors
+    /// As [`Patch::render`].
+    pub fn bank_files(&self) -> Result<Option<Vec<(PathBuf, Vec<u8>)>>, PatchError> {
+        let Some(dir) = self.output_dir() else {
+            return Ok(None);
+        };
+        let mut files = Vec::new();
+        for r in self.render(&SynthOptions::default())? {
+            let bytes = encode_wav(
+                &r.clip.interleaved(),
+                r.clip.channels.len() as u16,
+                r.clip.sample_rate.round() as u32,
+                SampleFormat::Pcm16,
+            )
+            .map_err(|e| self.invalid("", format!("cannot encode {}: {e}", r.stem)))?;
+            files.push((dir.join(format!("{}.wav", r.stem)), bytes));
+        }
+        Ok(Some(files))
+    }
+
+    /// The model's settings as written (before any `vary`), with units and ranges.
+    pub fn fields(&self) -> Vec<Field> {
+        model_value(&self.file)
+            .and_then(|v| model_from(self.file.model, v).ok())
+            .map(|m| m.fields())
+            .unwrap_or_default()
+    }
+
     /// The patch's settings with units and ranges, for `inspect`.
     pub fn describe(&self) -> String {
         let f = &self.file;
@@ -502,11 +540,9 @@ impl Patch {
         if let Some(p) = f.peak_db {
             let _ = writeln!(s, "  peak         {p} dBFS");
         }
-        if let Ok((model, _)) = self.variation(f.seed, 0) {
-            let _ = writeln!(s, "  settings [{}]:", f.model.table());
-            for field in model.fields() {
-                let _ = writeln!(s, "    {field}");
-            }
+        let _ = writeln!(s, "  settings [{}]:", f.model.table());
+        for field in self.fields() {
+            let _ = writeln!(s, "    {field}");
         }
         for (k, [lo, hi]) in &f.vary {
             let _ = writeln!(s, "  vary         {k} in [{lo}, {hi}]");
@@ -583,14 +619,4 @@ fn make_loop(clip: &mut Clip, x: usize) {
         c.truncate(len);
     }
     clip.loop_points = Some(crate::clip::LoopPoints { start: 0, end: len });
-}
-
-/// Models never emit non-finite samples; this is the last line of defence so a bug
-/// can never write NaN into a bank.
-fn sanitize(clip: &mut Clip) {
-    for s in clip.channels.iter_mut().flatten() {
-        if !s.is_finite() {
-            *s = 0.0;
-        }
-    }
 }
