@@ -198,6 +198,7 @@ fn synth(a: &SynthArgs) -> Result<ExitCode> {
         variations: a.variations,
         seed: a.seed,
         quality: a.quality.map(Into::into),
+        model_level: false,
     };
     let takes = patch.render(&opts)?;
     let stem = a

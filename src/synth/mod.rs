@@ -30,7 +30,7 @@ pub mod string;
 pub mod wind;
 
 pub use field::{check_fields, Field, Problem};
-pub use patch::{Patch, PatchError, PatchFile, Rendered, SynthOptions};
+pub use patch::{BankFile, Patch, PatchError, PatchFile, Rendered, SynthOptions};
 
 use serde::{Deserialize, Serialize};
 

@@ -219,6 +219,9 @@ pub struct SynthOptions {
     pub seed: Option<u64>,
     /// Tier.
     pub quality: Option<Quality>,
+    /// Keep the model's own level, ignoring the patch's `peak_db` (so that tiers
+    /// can be compared sample by sample).
+    pub model_level: bool,
 }
 
 /// One rendered clip and the file stem it is written under.
@@ -229,6 +232,9 @@ pub struct Rendered {
     /// The audio.
     pub clip: Clip,
 }
+
+/// A bank file: where it goes and the bytes of its WAV.
+pub type BankFile = (PathBuf, Vec<u8>);
 
 /// A loaded, validated patch.
 #[derive(Debug, Clone, PartialEq)]
@@ -465,7 +471,7 @@ impl Patch {
                     None => trim_silence(&mut t.clip),
                 }
             }
-            if let Some(db) = self.file.peak_db {
+            if let Some(db) = self.file.peak_db.filter(|_| !opts.model_level) {
                 let peak = takes.iter().map(|t| t.clip.peak()).fold(0.0f32, f32::max);
                 if peak > 0.0 {
                     let g = (10f64.powf(db / 20.0) / f64::from(peak)) as f32;
@@ -497,7 +503,7 @@ impl Patch {
     ///
     /// # Errors
     /// As [`Patch::render`].
-    pub fn bank_files(&self) -> Result<Option<Vec<(PathBuf, Vec<u8>)>>, PatchError> {
+    pub fn bank_files(&self) -> Result<Option<Vec<BankFile>>, PatchError> {
         let Some(dir) = self.output_dir() else {
             return Ok(None);
         };
