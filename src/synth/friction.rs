@@ -16,7 +16,9 @@
 //! impact model), so it may leave the surface and land again on the bumps.
 //!
 //! In both, the reaction forces drive the body, a [`ResonatorBank`] (a heavy body:
-//! its motion does not feed back into the contact).
+//! its motion does not feed back into the contact). The body is driven by the rate
+//! of change of the force (what a compact radiator radiates), so a static load is
+//! silent.
 //!
 //! **Passivity.** Each contact step is solved implicitly (backward Euler on the
 //! springs, the bristle projected onto its friction limit), which is dissipative for
@@ -161,7 +163,7 @@ impl Default for Settings {
             contact_stiffness_n_per_m: 1e7,
             normal_coupling: 1.0,
             tangential_coupling: 0.5,
-            gain: 0.01,
+            gain: 1.0,
             modes,
         }
     }
@@ -338,6 +340,11 @@ pub struct FrictionVoice {
     time: f64,
     /// Hand (scrape) or ball centre (roll) position, m.
     drive_x: f64,
+    /// Extension of the hand spring (scrape), m, kept as a state of its own so that
+    /// the energy check does not lose it to cancellation between two positions.
+    stretch: f64,
+    /// The body force of the previous output sample.
+    last_force: f64,
     /// Probe position and velocity (scrape, along the surface) or ball height and
     /// vertical velocity (roll).
     x: f64,
@@ -393,6 +400,8 @@ impl FrictionVoice {
             force: vec![0.0; BLOCK],
             time: 0.0,
             drive_x: 0.0,
+            stretch: 0.0,
+            last_force: 0.0,
             x,
             v: 0.0,
             z: 0.0,
@@ -445,7 +454,6 @@ impl FrictionVoice {
         let cd = 2.0 * s.drive_damping * (kd * m).sqrt();
         let k0 = s.bristle_stiffness_n_per_m;
         let vd = self.drive_speed(self.time);
-        let xd = self.drive_x + dt * vd;
         // Normal force: the load plus what lifting the probe over the profile takes.
         let h0 = self.profile.at(self.x);
         let lift = m * (h0 - 2.0 * self.h1 + self.h2) / (dt * dt);
@@ -453,8 +461,8 @@ impl FrictionVoice {
         let sv = self.v / s.stribeck_mps;
         let mu = s.mu_kinetic + (s.mu_static - s.mu_kinetic) * (-sv * sv).exp();
         let z_max = mu * fn_ / k0;
-        let before = self.energy(self.drive_x);
-        let rhs = m * self.v + dt * (kd * (xd - self.x) + cd * vd);
+        let before = self.energy();
+        let rhs = m * self.v + dt * (kd * (self.stretch + dt * vd) + cd * vd);
         // Stick (elastic bristle), solved implicitly.
         let mut v = (rhs - dt * k0 * self.z) / (m + dt * dt * (kd + k0) + dt * cd);
         let mut z = self.z + dt * v;
@@ -466,9 +474,10 @@ impl FrictionVoice {
         self.v = v;
         self.z = z;
         self.x += dt * v;
-        self.drive_x = xd;
-        let work = dt * vd * (kd * (xd - self.x) + cd * (vd - v));
-        let after = self.energy(xd);
+        self.drive_x += dt * vd;
+        self.stretch += dt * (vd - v);
+        let work = dt * vd * (kd * self.stretch + cd * (vd - v));
+        let after = self.energy();
         if Self::record(&mut self.passivity, before, after, work) {
             self.z = 0.0;
             self.passivity.corrections += 1;
@@ -488,7 +497,7 @@ impl FrictionVoice {
         self.drive_x += dt * self.drive_speed(self.time);
         let surface = self.profile.at(self.drive_x);
         let surface_v = (surface - self.h1) / dt;
-        let before = self.energy(0.0);
+        let before = self.energy();
         // In contact (implicit spring); if that would pull, the ball flies.
         let mut v = (m * self.v + dt * (kc * (surface - self.x) - load)) / (m + dt * dt * kc);
         let mut force = kc * (surface - self.x - dt * v);
@@ -501,7 +510,7 @@ impl FrictionVoice {
         self.h2 = self.h1;
         self.h1 = surface;
         let work = dt * surface_v * force;
-        let after = self.energy(0.0);
+        let after = self.energy();
         if Self::record(&mut self.passivity, before, after, work) {
             // Relax the contact spring: put the ball on the surface.
             self.x = self.x.max(surface);
@@ -511,12 +520,12 @@ impl FrictionVoice {
     }
 
     /// Energy of the contact: kinetic, springs, bristle, gravity (J).
-    fn energy(&self, drive_x: f64) -> f64 {
+    fn energy(&self) -> f64 {
         let s = &self.s;
         let kinetic = 0.5 * s.mass_kg * self.v * self.v;
         match s.motion {
             Motion::Scrape => {
-                let e = drive_x - self.x;
+                let e = self.stretch;
                 kinetic
                     + 0.5 * s.drive_stiffness_n_per_m * e * e
                     + 0.5 * s.bristle_stiffness_n_per_m * self.z * self.z
@@ -543,7 +552,11 @@ impl FrictionVoice {
                     };
                     self.time += self.dt;
                 }
-                self.force[i] = (self.s.gain * sum / f64::from(self.sub_steps)) as f32;
+                // A compact radiator radiates the rate of change of the force: a
+                // static load is silent (and puts no DC into the body).
+                let force = sum / f64::from(self.sub_steps);
+                self.force[i] = (self.s.gain * (force - self.last_force)) as f32;
+                self.last_force = force;
             }
             chunk.fill(0.0);
             self.body.process(&self.force[..n], chunk);

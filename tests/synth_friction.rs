@@ -1,0 +1,137 @@
+//! The friction model: the contact never injects energy (passivity) even at extreme
+//! stiffness and normal force, it never emits NaN, it sounds while it rubs and falls
+//! silent after, and bad settings are refused.
+
+use animaudio::synth::friction::{FrictionVoice, Motion, Settings, PASSIVITY_TOLERANCE};
+use animaudio::synth::{check_fields, Model, SynthContext, SynthRng};
+use animaudio::Quality;
+use rand::SeedableRng;
+
+fn ctx(quality: Quality, seconds: f64) -> SynthContext {
+    SynthContext {
+        sample_rate: 48_000.0,
+        quality,
+        seconds,
+    }
+}
+
+fn run(s: &Settings, quality: Quality, seconds: f64) -> (FrictionVoice, Vec<f32>) {
+    let c = ctx(quality, seconds);
+    let mut rng = SynthRng::seed_from_u64(5);
+    let mut voice = FrictionVoice::new(s, &c, &mut rng);
+    let mut out = vec![0.0f32; c.frames()];
+    for block in out.chunks_mut(256) {
+        voice.process(block);
+    }
+    (voice, out)
+}
+
+fn rms(x: &[f32]) -> f64 {
+    (x.iter().map(|&s| f64::from(s).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
+}
+
+#[test]
+fn scrape_contact_is_passive_at_extreme_settings() {
+    // (normal force N, bristle stiffness N/m, hand spring N/m, mass kg)
+    let cases = [
+        (3.0, 1e5, 3e3, 0.05),
+        (1e7, 1e13, 1e10, 0.05),
+        (1e7, 1.0, 1.0, 1e-4),
+        (0.0, 1e13, 1e10, 1e-4),
+        (1e7, 1e13, 1.0, 100.0),
+        (500.0, 1e9, 1e6, 1e-4),
+    ];
+    for (n, k0, kd, m) in cases {
+        let s = Settings {
+            normal_force_n: n,
+            bristle_stiffness_n_per_m: k0,
+            drive_stiffness_n_per_m: kd,
+            mass_kg: m,
+            speed_mps: 2.0,
+            roughness_mm: 0.5,
+            ..Settings::default()
+        };
+        for q in [Quality::Draft, Quality::Reference] {
+            let (voice, out) = run(&s, q, 0.1);
+            let p = voice.passivity();
+            println!(
+                "scrape N={n:e} σ0={k0:e} kd={kd:e} m={m:e} {q:?}: worst excess {:.1e}, work {:.3e} J, dissipated {:.3e} J, corrections {}",
+                p.worst_excess, p.work_j, p.dissipated_j, p.corrections
+            );
+            assert!(out.iter().all(|x| x.is_finite()), "no NaN/inf");
+            assert!(voice.body_energy().is_finite());
+            assert!(p.worst_excess <= PASSIVITY_TOLERANCE, "a step gained energy: {p:?}");
+            assert_eq!(p.corrections, 0);
+            assert!(p.dissipated_j >= 0.0 && p.work_j.is_finite());
+        }
+    }
+}
+
+#[test]
+fn rolling_contact_is_passive_from_soft_to_rigid() {
+    for kc in [1e3, 1e7, 1e10, 1e13] {
+        for (n, m) in [(0.0, 0.03), (1e7, 1e-4), (0.0, 100.0)] {
+            let s = Settings {
+                motion: Motion::Roll,
+                contact_stiffness_n_per_m: kc,
+                normal_force_n: n,
+                mass_kg: m,
+                speed_mps: 3.0,
+                roughness_mm: 0.2,
+                ..Settings::default()
+            };
+            let (voice, out) = run(&s, Quality::Draft, 0.1);
+            let p = voice.passivity();
+            println!(
+                "roll kc={kc:e} N={n:e} m={m:e}: worst excess {:.1e}, work {:.3e} J, dissipated {:.3e} J",
+                p.worst_excess, p.work_j, p.dissipated_j
+            );
+            assert!(out.iter().all(|x| x.is_finite()), "no NaN/inf");
+            assert!(p.worst_excess <= PASSIVITY_TOLERANCE, "a step gained energy: {p:?}");
+            assert_eq!(p.corrections, 0);
+        }
+    }
+}
+
+#[test]
+fn a_scrape_sounds_while_it_moves_and_the_body_falls_silent_after() {
+    let s = Settings {
+        fade_s: 0.05,
+        ..Settings::default()
+    };
+    // 0.4 s of scraping, then the hand stops (fade at the end of the take).
+    let (voice, out) = run(&s, Quality::Game, 0.4);
+    let moving = rms(&out[4800..14_400]);
+    assert!(moving > 0.0, "scraping makes sound");
+    // Continue with the speed at zero: feed another second of silence.
+    let mut voice = voice;
+    let mut tail = vec![0.0f32; 48_000 * 4];
+    for block in tail.chunks_mut(256) {
+        voice.process(block);
+    }
+    let end = rms(&tail[tail.len() - 4800..]);
+    println!("scrape RMS while moving {moving:.3e}, 4 s after stopping {end:.3e}, body energy {:.3e}", voice.body_energy());
+    assert!(end < moving * 1e-3, "the body rings down after the scrape stops");
+}
+
+#[test]
+fn bad_settings_are_refused_by_name() {
+    let cases = [
+        (Settings { normal_force_n: -1.0, ..Settings::default() }, "normal_force_n"),
+        (Settings { bristle_stiffness_n_per_m: f64::NAN, ..Settings::default() }, "bristle_stiffness_n_per_m"),
+        (Settings { mass_kg: 0.0, ..Settings::default() }, "mass_kg"),
+        (Settings { speed_mps: f64::INFINITY, ..Settings::default() }, "speed_mps"),
+        (Settings { contact_stiffness_n_per_m: 1e20, ..Settings::default() }, "contact_stiffness_n_per_m"),
+        (Settings { stribeck_mps: 0.0, ..Settings::default() }, "stribeck_mps"),
+    ];
+    for (s, field) in cases {
+        let problems = check_fields(&s.fields());
+        assert!(problems.iter().any(|p| p.field == field), "{field}: {problems:?}");
+    }
+    let mut s = Settings::default();
+    s.modes[1].t60_s = f64::NAN;
+    assert!(check_fields(&s.fields()).iter().any(|p| p.field == "modes[1].t60_s"));
+    assert!(check_fields(&Settings::default().fields()).is_empty());
+    let inverted = Settings { mu_static: 0.2, mu_kinetic: 0.5, ..Settings::default() };
+    assert!(!inverted.check(&ctx(Quality::Game, 1.0)).is_empty());
+}
