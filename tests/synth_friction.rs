@@ -60,7 +60,10 @@ fn scrape_contact_is_passive_at_extreme_settings() {
             );
             assert!(out.iter().all(|x| x.is_finite()), "no NaN/inf");
             assert!(voice.body_energy().is_finite());
-            assert!(p.worst_excess <= PASSIVITY_TOLERANCE, "a step gained energy: {p:?}");
+            assert!(
+                p.worst_excess <= PASSIVITY_TOLERANCE,
+                "a step gained energy: {p:?}"
+            );
             assert_eq!(p.corrections, 0);
             assert!(p.dissipated_j >= 0.0 && p.work_j.is_finite());
         }
@@ -87,7 +90,10 @@ fn rolling_contact_is_passive_from_soft_to_rigid() {
                 p.worst_excess, p.work_j, p.dissipated_j
             );
             assert!(out.iter().all(|x| x.is_finite()), "no NaN/inf");
-            assert!(p.worst_excess <= PASSIVITY_TOLERANCE, "a step gained energy: {p:?}");
+            assert!(
+                p.worst_excess <= PASSIVITY_TOLERANCE,
+                "a step gained energy: {p:?}"
+            );
             assert_eq!(p.corrections, 0);
         }
     }
@@ -110,28 +116,79 @@ fn a_scrape_sounds_while_it_moves_and_the_body_falls_silent_after() {
         voice.process(block);
     }
     let end = rms(&tail[tail.len() - 4800..]);
-    println!("scrape RMS while moving {moving:.3e}, 4 s after stopping {end:.3e}, body energy {:.3e}", voice.body_energy());
-    assert!(end < moving * 1e-3, "the body rings down after the scrape stops");
+    println!(
+        "scrape RMS while moving {moving:.3e}, 4 s after stopping {end:.3e}, body energy {:.3e}",
+        voice.body_energy()
+    );
+    assert!(
+        end < moving * 1e-3,
+        "the body rings down after the scrape stops"
+    );
 }
 
 #[test]
 fn bad_settings_are_refused_by_name() {
     let cases = [
-        (Settings { normal_force_n: -1.0, ..Settings::default() }, "normal_force_n"),
-        (Settings { bristle_stiffness_n_per_m: f64::NAN, ..Settings::default() }, "bristle_stiffness_n_per_m"),
-        (Settings { mass_kg: 0.0, ..Settings::default() }, "mass_kg"),
-        (Settings { speed_mps: f64::INFINITY, ..Settings::default() }, "speed_mps"),
-        (Settings { contact_stiffness_n_per_m: 1e20, ..Settings::default() }, "contact_stiffness_n_per_m"),
-        (Settings { stribeck_mps: 0.0, ..Settings::default() }, "stribeck_mps"),
+        (
+            Settings {
+                normal_force_n: -1.0,
+                ..Settings::default()
+            },
+            "normal_force_n",
+        ),
+        (
+            Settings {
+                bristle_stiffness_n_per_m: f64::NAN,
+                ..Settings::default()
+            },
+            "bristle_stiffness_n_per_m",
+        ),
+        (
+            Settings {
+                mass_kg: 0.0,
+                ..Settings::default()
+            },
+            "mass_kg",
+        ),
+        (
+            Settings {
+                speed_mps: f64::INFINITY,
+                ..Settings::default()
+            },
+            "speed_mps",
+        ),
+        (
+            Settings {
+                contact_stiffness_n_per_m: 1e20,
+                ..Settings::default()
+            },
+            "contact_stiffness_n_per_m",
+        ),
+        (
+            Settings {
+                stribeck_mps: 0.0,
+                ..Settings::default()
+            },
+            "stribeck_mps",
+        ),
     ];
     for (s, field) in cases {
         let problems = check_fields(&s.fields());
-        assert!(problems.iter().any(|p| p.field == field), "{field}: {problems:?}");
+        assert!(
+            problems.iter().any(|p| p.field == field),
+            "{field}: {problems:?}"
+        );
     }
     let mut s = Settings::default();
     s.modes[1].t60_s = f64::NAN;
-    assert!(check_fields(&s.fields()).iter().any(|p| p.field == "modes[1].t60_s"));
+    assert!(check_fields(&s.fields())
+        .iter()
+        .any(|p| p.field == "modes[1].t60_s"));
     assert!(check_fields(&Settings::default().fields()).is_empty());
-    let inverted = Settings { mu_static: 0.2, mu_kinetic: 0.5, ..Settings::default() };
+    let inverted = Settings {
+        mu_static: 0.2,
+        mu_kinetic: 0.5,
+        ..Settings::default()
+    };
     assert!(!inverted.check(&ctx(Quality::Game, 1.0)).is_empty());
 }

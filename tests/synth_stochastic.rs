@@ -76,9 +76,15 @@ fn collision_rate_follows_system_energy() {
         })
         .collect();
     println!("collisions per 0.1 s: {counts:?}");
-    println!("expected (rate·∫E):   {:?}", expected.iter().map(|e| e.round()).collect::<Vec<_>>());
+    println!(
+        "expected (rate·∫E):   {:?}",
+        expected.iter().map(|e| e.round()).collect::<Vec<_>>()
+    );
     for w in counts.windows(2) {
-        assert!(w[1] < w[0], "collision counts must fall as energy decays: {counts:?}");
+        assert!(
+            w[1] < w[0],
+            "collision counts must fall as energy decays: {counts:?}"
+        );
     }
     for (c, e) in counts.iter().zip(&expected) {
         let err = (*c as f64 - e).abs() / e;
@@ -113,7 +119,10 @@ fn every_voice_has_its_own_generator() {
 #[test]
 fn footsteps_have_their_length_and_sand_is_darker_than_gravel() {
     let mut centroid = Vec::new();
-    for path in ["samples/synth/step_gravel.toml", "samples/synth/step_sand.toml"] {
+    for path in [
+        "samples/synth/step_gravel.toml",
+        "samples/synth/step_sand.toml",
+    ] {
         let clips = render_patch(path, &SynthOptions::default());
         assert_eq!(clips.len(), 8, "{path}: 8 variations");
         let durations: Vec<f64> = clips.iter().map(|c| duration_40db(c)).collect();
@@ -142,7 +151,11 @@ fn a_bubble_rings_at_its_minnaert_pitch_and_rises() {
         bubbles: 1.0,
         bubble_radius_min_mm: 1.0,
         bubble_radius_max_mm: 1.0,
-        modes: vec![ParticleMode { freq_hz: 1000.0, t60_s: 0.001, gain: 0.0 }],
+        modes: vec![ParticleMode {
+            freq_hz: 1000.0,
+            t60_s: 0.001,
+            gain: 0.0,
+        }],
         ..Params::preset(Preset::Rain)
     };
     let mut rng = SynthRng::seed_from_u64(3);
@@ -160,15 +173,24 @@ fn a_bubble_rings_at_its_minnaert_pitch_and_rises() {
         want(0.0025),
         want(0.025)
     );
-    assert!((early / want(0.0025) - 1.0).abs() < 0.02, "starts near 3.29 kHz: {early}");
+    assert!(
+        (early / want(0.0025) - 1.0).abs() < 0.02,
+        "starts near 3.29 kHz: {early}"
+    );
     assert!((late / want(0.025) - 1.0).abs() < 0.02, "and rises: {late}");
 }
 
 #[test]
 fn rain_beds_loop_seamlessly() {
-    for path in ["samples/synth/rain_bed_light.toml", "samples/synth/rain_bed_heavy.toml"] {
+    for path in [
+        "samples/synth/rain_bed_light.toml",
+        "samples/synth/rain_bed_heavy.toml",
+    ] {
         let patch = Patch::load(path).expect("loads");
-        let opts = SynthOptions { quality: Some(Quality::Draft), ..SynthOptions::default() };
+        let opts = SynthOptions {
+            quality: Some(Quality::Draft),
+            ..SynthOptions::default()
+        };
         let clip = &patch.render(&opts).expect("renders")[0].clip;
         let lp = clip.loop_points.expect("a bed is a loop");
         let c = &clip.channels[0][lp.start..lp.end];
@@ -183,21 +205,59 @@ fn rain_beds_loop_seamlessly() {
 #[test]
 fn bad_settings_are_refused_by_name() {
     let cases: Vec<(Settings, &str)> = vec![
-        (Settings { rate_hz: Some(f64::NAN), ..Settings::default() }, "rate_hz"),
-        (Settings { system_t60_s: Some(f64::INFINITY), ..Settings::default() }, "system_t60_s"),
-        (Settings { jitter: Some(-0.1), ..Settings::default() }, "jitter"),
-        (Settings { system_t60_s: Some(0.0), ..Settings::default() }, "system_t60_s"),
-        (Settings { rate_hz: Some(1e12), ..Settings::default() }, "rate_hz"),
         (
             Settings {
-                modes: Some(vec![ParticleMode { freq_hz: f64::NAN, t60_s: 0.01, gain: 1.0 }]),
+                rate_hz: Some(f64::NAN),
+                ..Settings::default()
+            },
+            "rate_hz",
+        ),
+        (
+            Settings {
+                system_t60_s: Some(f64::INFINITY),
+                ..Settings::default()
+            },
+            "system_t60_s",
+        ),
+        (
+            Settings {
+                jitter: Some(-0.1),
+                ..Settings::default()
+            },
+            "jitter",
+        ),
+        (
+            Settings {
+                system_t60_s: Some(0.0),
+                ..Settings::default()
+            },
+            "system_t60_s",
+        ),
+        (
+            Settings {
+                rate_hz: Some(1e12),
+                ..Settings::default()
+            },
+            "rate_hz",
+        ),
+        (
+            Settings {
+                modes: Some(vec![ParticleMode {
+                    freq_hz: f64::NAN,
+                    t60_s: 0.01,
+                    gain: 1.0,
+                }]),
                 ..Settings::default()
             },
             "modes[0].freq_hz",
         ),
         (
             Settings {
-                modes: Some(vec![ParticleMode { freq_hz: 1000.0, t60_s: -1.0, gain: 1.0 }]),
+                modes: Some(vec![ParticleMode {
+                    freq_hz: 1000.0,
+                    t60_s: -1.0,
+                    gain: 1.0,
+                }]),
                 ..Settings::default()
             },
             "modes[0].t60_s",

@@ -34,7 +34,10 @@ fn rms_frequency(x: &[f32]) -> f64 {
 fn steady(speed: f64) -> Settings {
     Settings {
         speed_mps: speed,
-        gust: Gust { depth: 0.0, period_s: 1.0 },
+        gust: Gust {
+            depth: 0.0,
+            period_s: 1.0,
+        },
         ..Settings::default()
     }
 }
@@ -57,7 +60,10 @@ fn brightness_and_level_rise_with_speed() {
 fn gusts_modulate_the_level() {
     let spread = |depth: f64| {
         let s = Settings {
-            gust: Gust { depth, period_s: 0.5 },
+            gust: Gust {
+                depth,
+                period_s: 0.5,
+            },
             ..Settings::default()
         };
         let x = render(&s, Quality::Game, 3.0, 2);
@@ -67,7 +73,9 @@ fn gusts_modulate_the_level() {
         var.sqrt() / mean
     };
     let (calm, gusty) = (spread(0.0), spread(0.6));
-    println!("envelope variation (std/mean of 50 ms RMS): steady {calm:.3}, gusts 0.6 → {gusty:.3}");
+    println!(
+        "envelope variation (std/mean of 50 ms RMS): steady {calm:.3}, gusts 0.6 → {gusty:.3}"
+    );
     assert!(gusty > 3.0 * calm, "gusts must be heard: {calm} vs {gusty}");
 }
 
@@ -75,7 +83,10 @@ fn gusts_modulate_the_level() {
 fn a_whoosh_peaks_at_the_pass_and_sweeps_down() {
     let s = Settings {
         kind: Kind::Whoosh,
-        gust: Gust { depth: 0.0, period_s: 1.0 },
+        gust: Gust {
+            depth: 0.0,
+            period_s: 1.0,
+        },
         whistles: Vec::new(),
         ..Settings::default()
     };
@@ -89,23 +100,38 @@ fn a_whoosh_peaks_at_the_pass_and_sweeps_down() {
     let t_peak = (loudest as f64 + 0.5) * 0.05;
     // Equal speeds either side of the pass (±0.1 s): only Doppler tells them apart.
     let at = |t: f64| &x[((t - 0.05) * RATE) as usize..((t + 0.05) * RATE) as usize];
-    let (before, after) = (rms_frequency(at(s.pass.time_s - 0.1)), rms_frequency(at(s.pass.time_s + 0.1)));
+    let (before, after) = (
+        rms_frequency(at(s.pass.time_s - 0.1)),
+        rms_frequency(at(s.pass.time_s + 0.1)),
+    );
     println!("whoosh: loudest at {t_peak:.3} s (pass at {} s); RMS frequency {before:.0} Hz before, {after:.0} Hz after", s.pass.time_s);
-    assert!((t_peak - s.pass.time_s).abs() <= 0.05, "loudest at the pass");
+    assert!(
+        (t_peak - s.pass.time_s).abs() <= 0.05,
+        "loudest at the pass"
+    );
     assert!(env[loudest] > 10.0 * env[0], "rises from quiet");
-    assert!(before > 1.05 * after, "Doppler: higher approaching than receding");
+    assert!(
+        before > 1.05 * after,
+        "Doppler: higher approaching than receding"
+    );
 }
 
 #[test]
 fn the_forest_wind_bed_loops_seamlessly() {
     let patch = Patch::load("samples/synth/forest_wind.toml").expect("loads");
-    let opts = SynthOptions { quality: Some(Quality::Draft), ..SynthOptions::default() };
+    let opts = SynthOptions {
+        quality: Some(Quality::Draft),
+        ..SynthOptions::default()
+    };
     let clip = &patch.render(&opts).expect("renders")[0].clip;
     let lp = clip.loop_points.expect("a bed is a loop");
     let c = &clip.channels[0][lp.start..lp.end];
     let seam = (c[0] - c[c.len() - 1]).abs();
     let within = max_jump(c);
-    println!("forest wind: {} s loop, seam step {seam:.4}, largest step within {within:.4}", c.len() as f64 / RATE);
+    println!(
+        "forest wind: {} s loop, seam step {seam:.4}, largest step within {within:.4}",
+        c.len() as f64 / RATE
+    );
     assert!(seam <= within, "seam {seam} > within {within}");
 }
 
@@ -120,11 +146,44 @@ fn renders_are_deterministic_and_seeds_differ() {
 #[test]
 fn bad_settings_are_refused_by_name() {
     let mut cases = vec![
-        (Settings { speed_mps: f64::NAN, ..Settings::default() }, "speed_mps"),
-        (Settings { speed_mps: -3.0, ..Settings::default() }, "speed_mps"),
-        (Settings { q: 0.0, ..Settings::default() }, "q"),
-        (Settings { hz_per_mps: f64::INFINITY, ..Settings::default() }, "hz_per_mps"),
-        (Settings { gust: Gust { depth: 2.0, period_s: 1.0 }, ..Settings::default() }, "gust.depth"),
+        (
+            Settings {
+                speed_mps: f64::NAN,
+                ..Settings::default()
+            },
+            "speed_mps",
+        ),
+        (
+            Settings {
+                speed_mps: -3.0,
+                ..Settings::default()
+            },
+            "speed_mps",
+        ),
+        (
+            Settings {
+                q: 0.0,
+                ..Settings::default()
+            },
+            "q",
+        ),
+        (
+            Settings {
+                hz_per_mps: f64::INFINITY,
+                ..Settings::default()
+            },
+            "hz_per_mps",
+        ),
+        (
+            Settings {
+                gust: Gust {
+                    depth: 2.0,
+                    period_s: 1.0,
+                },
+                ..Settings::default()
+            },
+            "gust.depth",
+        ),
     ];
     let mut s = Settings::default();
     s.pass.distance_m = 0.0;
@@ -134,7 +193,10 @@ fn bad_settings_are_refused_by_name() {
     cases.push((s, "whistles[0].diameter_mm"));
     for (s, field) in cases {
         let problems = check_fields(&s.fields());
-        assert!(problems.iter().any(|p| p.field == field), "{field}: {problems:?}");
+        assert!(
+            problems.iter().any(|p| p.field == field),
+            "{field}: {problems:?}"
+        );
     }
     assert!(check_fields(&Settings::default().fields()).is_empty());
 }

@@ -172,30 +172,156 @@ impl Default for Settings {
 impl Model for Settings {
     fn fields(&self) -> Vec<Field> {
         let mut f = vec![
-            Field::new("speed_mps", self.speed_mps, "m/s", (0.001, 20.0), "hand or ball speed"),
-            Field::new("fade_s", self.fade_s, "s", (0.0, 10.0), "speed ramp at start and end"),
-            Field::new("normal_force_n", self.normal_force_n, "N", (0.0, 1e7), "normal force"),
-            Field::new("mass_kg", self.mass_kg, "kg", (1e-4, 100.0), "probe or ball mass"),
-            Field::new("drive_stiffness_n_per_m", self.drive_stiffness_n_per_m, "N/m", (1.0, 1e10), "hand spring"),
-            Field::new("drive_damping", self.drive_damping, "ratio", (0.0, 10.0), "hand spring damping"),
-            Field::new("bristle_stiffness_n_per_m", self.bristle_stiffness_n_per_m, "N/m", (1.0, 1e13), "bristle stiffness"),
-            Field::new("mu_static", self.mu_static, "", (0.0, 5.0), "static friction"),
-            Field::new("mu_kinetic", self.mu_kinetic, "", (0.0, 5.0), "kinetic friction"),
-            Field::new("stribeck_mps", self.stribeck_mps, "m/s", (1e-5, 10.0), "Stribeck speed"),
-            Field::new("roughness_mm", self.roughness_mm, "mm", (0.0, 10.0), "RMS profile height"),
-            Field::new("grain_mm", self.grain_mm, "mm", (0.01, 100.0), "finest bump spacing"),
-            Field::new("octaves", f64::from(self.octaves), "", (1.0, 10.0), "octaves of bumps"),
-            Field::new("hurst", self.hurst, "", (0.0, 1.0), "Hurst exponent of the profile"),
-            Field::new("ball_radius_mm", self.ball_radius_mm, "mm", (1.0, 1000.0), "ball radius (roll)"),
-            Field::new("contact_stiffness_n_per_m", self.contact_stiffness_n_per_m, "N/m", (1e3, 1e13), "ball contact stiffness"),
-            Field::new("normal_coupling", self.normal_coupling, "×", (0.0, 10.0), "normal force into the body"),
-            Field::new("tangential_coupling", self.tangential_coupling, "×", (0.0, 10.0), "friction force into the body"),
+            Field::new(
+                "speed_mps",
+                self.speed_mps,
+                "m/s",
+                (0.001, 20.0),
+                "hand or ball speed",
+            ),
+            Field::new(
+                "fade_s",
+                self.fade_s,
+                "s",
+                (0.0, 10.0),
+                "speed ramp at start and end",
+            ),
+            Field::new(
+                "normal_force_n",
+                self.normal_force_n,
+                "N",
+                (0.0, 1e7),
+                "normal force",
+            ),
+            Field::new(
+                "mass_kg",
+                self.mass_kg,
+                "kg",
+                (1e-4, 100.0),
+                "probe or ball mass",
+            ),
+            Field::new(
+                "drive_stiffness_n_per_m",
+                self.drive_stiffness_n_per_m,
+                "N/m",
+                (1.0, 1e10),
+                "hand spring",
+            ),
+            Field::new(
+                "drive_damping",
+                self.drive_damping,
+                "ratio",
+                (0.0, 10.0),
+                "hand spring damping",
+            ),
+            Field::new(
+                "bristle_stiffness_n_per_m",
+                self.bristle_stiffness_n_per_m,
+                "N/m",
+                (1.0, 1e13),
+                "bristle stiffness",
+            ),
+            Field::new(
+                "mu_static",
+                self.mu_static,
+                "",
+                (0.0, 5.0),
+                "static friction",
+            ),
+            Field::new(
+                "mu_kinetic",
+                self.mu_kinetic,
+                "",
+                (0.0, 5.0),
+                "kinetic friction",
+            ),
+            Field::new(
+                "stribeck_mps",
+                self.stribeck_mps,
+                "m/s",
+                (1e-5, 10.0),
+                "Stribeck speed",
+            ),
+            Field::new(
+                "roughness_mm",
+                self.roughness_mm,
+                "mm",
+                (0.0, 10.0),
+                "RMS profile height",
+            ),
+            Field::new(
+                "grain_mm",
+                self.grain_mm,
+                "mm",
+                (0.01, 100.0),
+                "finest bump spacing",
+            ),
+            Field::new(
+                "octaves",
+                f64::from(self.octaves),
+                "",
+                (1.0, 10.0),
+                "octaves of bumps",
+            ),
+            Field::new(
+                "hurst",
+                self.hurst,
+                "",
+                (0.0, 1.0),
+                "Hurst exponent of the profile",
+            ),
+            Field::new(
+                "ball_radius_mm",
+                self.ball_radius_mm,
+                "mm",
+                (1.0, 1000.0),
+                "ball radius (roll)",
+            ),
+            Field::new(
+                "contact_stiffness_n_per_m",
+                self.contact_stiffness_n_per_m,
+                "N/m",
+                (1e3, 1e13),
+                "ball contact stiffness",
+            ),
+            Field::new(
+                "normal_coupling",
+                self.normal_coupling,
+                "×",
+                (0.0, 10.0),
+                "normal force into the body",
+            ),
+            Field::new(
+                "tangential_coupling",
+                self.tangential_coupling,
+                "×",
+                (0.0, 10.0),
+                "friction force into the body",
+            ),
             Field::new("gain", self.gain, "×", (0.0, 1e6), "output gain"),
         ];
         for (i, m) in self.modes.iter().enumerate() {
-            f.push(Field::new(format!("modes[{i}].freq_hz"), m.freq_hz, "Hz", (1.0, 100_000.0), "body mode"));
-            f.push(Field::new(format!("modes[{i}].t60_s"), m.t60_s, "s", (0.001, 60.0), "its decay to −60 dB"));
-            f.push(Field::new(format!("modes[{i}].gain"), m.gain, "×", (0.0, 100.0), "its level"));
+            f.push(Field::new(
+                format!("modes[{i}].freq_hz"),
+                m.freq_hz,
+                "Hz",
+                (1.0, 100_000.0),
+                "body mode",
+            ));
+            f.push(Field::new(
+                format!("modes[{i}].t60_s"),
+                m.t60_s,
+                "s",
+                (0.001, 60.0),
+                "its decay to −60 dB",
+            ));
+            f.push(Field::new(
+                format!("modes[{i}].gain"),
+                m.gain,
+                "×",
+                (0.0, 100.0),
+                "its level",
+            ));
         }
         f
     }
@@ -206,7 +332,10 @@ impl Model for Settings {
             out.push(Problem::new("mu_kinetic", "must not exceed mu_static"));
         }
         if self.modes.is_empty() || self.modes.len() > MAX_MODES {
-            out.push(Problem::new("modes", format!("the body needs 1..={MAX_MODES} modes")));
+            out.push(Problem::new(
+                "modes",
+                format!("the body needs 1..={MAX_MODES} modes"),
+            ));
         }
         out
     }
@@ -264,12 +393,18 @@ impl Profile {
         // A whole number of the widest bumps, so every octave repeats seamlessly.
         let unit = 8usize << (octaves - 1);
         let want = (path_m / spacing).ceil() as usize + 64;
-        let n = want.div_ceil(unit).max(1).saturating_mul(unit).min(MAX_GRID);
+        let n = want
+            .div_ceil(unit)
+            .max(1)
+            .saturating_mul(unit)
+            .min(MAX_GRID);
         let mut h = vec![0.0; n];
         for o in 0..octaves {
             let step = 8usize << o;
             let count = n / step;
-            let lattice: Vec<f64> = (0..count).map(|_| 2.0 * rng.random::<f64>() - 1.0).collect();
+            let lattice: Vec<f64> = (0..count)
+                .map(|_| 2.0 * rng.random::<f64>() - 1.0)
+                .collect();
             let amp = 2f64.powf(o as f64 * s.hurst);
             for (j, hj) in h.iter_mut().enumerate() {
                 let i = j / step;
@@ -281,7 +416,11 @@ impl Profile {
             }
         }
         let rms = (h.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
-        let scale = if rms > 0.0 { s.roughness_mm * 1e-3 / rms } else { 0.0 };
+        let scale = if rms > 0.0 {
+            s.roughness_mm * 1e-3 / rms
+        } else {
+            0.0
+        };
         for x in &mut h {
             *x *= scale;
         }
@@ -323,7 +462,8 @@ impl Profile {
         let (p0, p1, p2, p3) = (p(-1), p(0), p(1), p(2));
         p1 + 0.5
             * t
-            * (p2 - p0 + t * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3 + t * (3.0 * (p1 - p2) + p3 - p0)))
+            * (p2 - p0
+                + t * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3 + t * (3.0 * (p1 - p2) + p3 - p0)))
     }
 }
 

@@ -283,25 +283,121 @@ impl Model for Settings {
     fn fields(&self) -> Vec<Field> {
         let p = self.params();
         let mut f = vec![
-            Field::new("rate_hz", p.rate_hz, "Hz", (0.0, 50_000.0), "collisions per second at energy 1"),
-            Field::new("system_t60_s", p.system_t60_s, "s", (0.001, 60.0), "system energy decay to −60 dB"),
-            Field::new("sustain", p.sustain, "0..1", (0.0, 1.0), "energy floor held (rain)"),
-            Field::new("pushes", f64::from(p.pushes), "", (0.0, 64.0), "shakes / heel and toe"),
-            Field::new("push_period_s", p.push_period_s, "s", (0.001, 10.0), "time between pushes"),
-            Field::new("push_decay", p.push_decay, "0..1", (0.0, 1.0), "energy of a push relative to the previous one"),
-            Field::new("amplitude_spread", p.amplitude_spread, "0..1", (0.0, 1.0), "random spread of collision impulses"),
-            Field::new("jitter", p.jitter, "0..1", (0.0, 0.9), "relative frequency jitter per collision"),
-            Field::new("voices", f64::from(p.voices), "", (1.0, 64.0), "particle voices ringing at once"),
-            Field::new("bubbles", p.bubbles, "0..1", (0.0, 1.0), "probability a collision releases a bubble"),
-            Field::new("bubble_radius_min_mm", p.bubble_radius_min_mm, "mm", (0.05, 20.0), "smallest bubble radius"),
-            Field::new("bubble_radius_max_mm", p.bubble_radius_max_mm, "mm", (0.05, 20.0), "largest bubble radius"),
-            Field::new("bubble_gain", p.bubble_gain, "×", (0.0, 100.0), "bubble level"),
+            Field::new(
+                "rate_hz",
+                p.rate_hz,
+                "Hz",
+                (0.0, 50_000.0),
+                "collisions per second at energy 1",
+            ),
+            Field::new(
+                "system_t60_s",
+                p.system_t60_s,
+                "s",
+                (0.001, 60.0),
+                "system energy decay to −60 dB",
+            ),
+            Field::new(
+                "sustain",
+                p.sustain,
+                "0..1",
+                (0.0, 1.0),
+                "energy floor held (rain)",
+            ),
+            Field::new(
+                "pushes",
+                f64::from(p.pushes),
+                "",
+                (0.0, 64.0),
+                "shakes / heel and toe",
+            ),
+            Field::new(
+                "push_period_s",
+                p.push_period_s,
+                "s",
+                (0.001, 10.0),
+                "time between pushes",
+            ),
+            Field::new(
+                "push_decay",
+                p.push_decay,
+                "0..1",
+                (0.0, 1.0),
+                "energy of a push relative to the previous one",
+            ),
+            Field::new(
+                "amplitude_spread",
+                p.amplitude_spread,
+                "0..1",
+                (0.0, 1.0),
+                "random spread of collision impulses",
+            ),
+            Field::new(
+                "jitter",
+                p.jitter,
+                "0..1",
+                (0.0, 0.9),
+                "relative frequency jitter per collision",
+            ),
+            Field::new(
+                "voices",
+                f64::from(p.voices),
+                "",
+                (1.0, 64.0),
+                "particle voices ringing at once",
+            ),
+            Field::new(
+                "bubbles",
+                p.bubbles,
+                "0..1",
+                (0.0, 1.0),
+                "probability a collision releases a bubble",
+            ),
+            Field::new(
+                "bubble_radius_min_mm",
+                p.bubble_radius_min_mm,
+                "mm",
+                (0.05, 20.0),
+                "smallest bubble radius",
+            ),
+            Field::new(
+                "bubble_radius_max_mm",
+                p.bubble_radius_max_mm,
+                "mm",
+                (0.05, 20.0),
+                "largest bubble radius",
+            ),
+            Field::new(
+                "bubble_gain",
+                p.bubble_gain,
+                "×",
+                (0.0, 100.0),
+                "bubble level",
+            ),
             Field::new("gain", p.gain, "×", (0.0, 1000.0), "output gain"),
         ];
         for (i, m) in p.modes.iter().enumerate() {
-            f.push(Field::new(format!("modes[{i}].freq_hz"), m.freq_hz, "Hz", (1.0, 100_000.0), "particle resonance"));
-            f.push(Field::new(format!("modes[{i}].t60_s"), m.t60_s, "s", (1e-4, 30.0), "its decay to −60 dB"));
-            f.push(Field::new(format!("modes[{i}].gain"), m.gain, "×", (0.0, 100.0), "its level"));
+            f.push(Field::new(
+                format!("modes[{i}].freq_hz"),
+                m.freq_hz,
+                "Hz",
+                (1.0, 100_000.0),
+                "particle resonance",
+            ));
+            f.push(Field::new(
+                format!("modes[{i}].t60_s"),
+                m.t60_s,
+                "s",
+                (1e-4, 30.0),
+                "its decay to −60 dB",
+            ));
+            f.push(Field::new(
+                format!("modes[{i}].gain"),
+                m.gain,
+                "×",
+                (0.0, 100.0),
+                "its level",
+            ));
         }
         f
     }
@@ -310,7 +406,10 @@ impl Model for Settings {
         let p = self.params();
         let mut out = Vec::new();
         if p.modes.is_empty() || p.modes.len() > MAX_MODES {
-            out.push(Problem::new("modes", format!("a particle needs 1..={MAX_MODES} modes")));
+            out.push(Problem::new(
+                "modes",
+                format!("a particle needs 1..={MAX_MODES} modes"),
+            ));
         }
         if p.bubble_radius_min_mm > p.bubble_radius_max_mm {
             out.push(Problem::new(

@@ -166,23 +166,101 @@ impl Default for Settings {
 impl Model for Settings {
     fn fields(&self) -> Vec<Field> {
         let mut f = vec![
-            Field::new("speed_mps", self.speed_mps, "m/s", (0.1, 100.0), "mean wind speed"),
-            Field::new("gust.depth", self.gust.depth, "0..1", (0.0, 1.0), "relative gust depth"),
-            Field::new("gust.period_s", self.gust.period_s, "s", (0.05, 60.0), "time between gusts"),
-            Field::new("pass.speed_mps", self.pass.speed_mps, "m/s", (0.1, 150.0), "peak speed of a fly-by"),
-            Field::new("pass.time_s", self.pass.time_s, "s", (0.0, 600.0), "when the object is closest"),
-            Field::new("pass.width_s", self.pass.width_s, "s", (0.01, 10.0), "width of the speed bell"),
-            Field::new("pass.distance_m", self.pass.distance_m, "m", (0.05, 1000.0), "closest distance"),
-            Field::new("base_hz", self.base_hz, "Hz", (20.0, 20_000.0), "band centre at zero speed"),
-            Field::new("hz_per_mps", self.hz_per_mps, "Hz/m/s", (0.0, 2000.0), "band centre rise with speed"),
+            Field::new(
+                "speed_mps",
+                self.speed_mps,
+                "m/s",
+                (0.1, 100.0),
+                "mean wind speed",
+            ),
+            Field::new(
+                "gust.depth",
+                self.gust.depth,
+                "0..1",
+                (0.0, 1.0),
+                "relative gust depth",
+            ),
+            Field::new(
+                "gust.period_s",
+                self.gust.period_s,
+                "s",
+                (0.05, 60.0),
+                "time between gusts",
+            ),
+            Field::new(
+                "pass.speed_mps",
+                self.pass.speed_mps,
+                "m/s",
+                (0.1, 150.0),
+                "peak speed of a fly-by",
+            ),
+            Field::new(
+                "pass.time_s",
+                self.pass.time_s,
+                "s",
+                (0.0, 600.0),
+                "when the object is closest",
+            ),
+            Field::new(
+                "pass.width_s",
+                self.pass.width_s,
+                "s",
+                (0.01, 10.0),
+                "width of the speed bell",
+            ),
+            Field::new(
+                "pass.distance_m",
+                self.pass.distance_m,
+                "m",
+                (0.05, 1000.0),
+                "closest distance",
+            ),
+            Field::new(
+                "base_hz",
+                self.base_hz,
+                "Hz",
+                (20.0, 20_000.0),
+                "band centre at zero speed",
+            ),
+            Field::new(
+                "hz_per_mps",
+                self.hz_per_mps,
+                "Hz/m/s",
+                (0.0, 2000.0),
+                "band centre rise with speed",
+            ),
             Field::new("q", self.q, "", (0.1, 50.0), "turbulence band Q"),
-            Field::new("level_exponent", self.level_exponent, "", (0.0, 4.0), "level ∝ speed^this"),
-            Field::new("whistle_q", self.whistle_q, "", (1.0, 500.0), "whistle band Q"),
+            Field::new(
+                "level_exponent",
+                self.level_exponent,
+                "",
+                (0.0, 4.0),
+                "level ∝ speed^this",
+            ),
+            Field::new(
+                "whistle_q",
+                self.whistle_q,
+                "",
+                (1.0, 500.0),
+                "whistle band Q",
+            ),
             Field::new("gain", self.gain, "×", (0.0, 1000.0), "output gain"),
         ];
         for (i, w) in self.whistles.iter().enumerate() {
-            f.push(Field::new(format!("whistles[{i}].diameter_mm"), w.diameter_mm, "mm", (0.1, 500.0), "obstacle diameter"));
-            f.push(Field::new(format!("whistles[{i}].gain"), w.gain, "×", (0.0, 100.0), "whistle level"));
+            f.push(Field::new(
+                format!("whistles[{i}].diameter_mm"),
+                w.diameter_mm,
+                "mm",
+                (0.1, 500.0),
+                "obstacle diameter",
+            ));
+            f.push(Field::new(
+                format!("whistles[{i}].gain"),
+                w.gain,
+                "×",
+                (0.0, 100.0),
+                "whistle level",
+            ));
         }
         f
     }
@@ -371,7 +449,11 @@ impl WindVoice {
                 let d = s.pass.distance_m;
                 let r = self.position_m.hypot(d);
                 let v_radial = v * self.position_m / r;
-                (v * gust, SPEED_OF_SOUND / (SPEED_OF_SOUND + v_radial), d / r)
+                (
+                    v * gust,
+                    SPEED_OF_SOUND / (SPEED_OF_SOUND + v_radial),
+                    d / r,
+                )
             }
         };
         self.speed = speed;
@@ -403,7 +485,7 @@ impl WindVoice {
     pub fn process(&mut self, out: &mut [f32]) {
         let dt = 1.0 / self.sample_rate;
         for o in out.iter_mut() {
-            if self.frame % self.control_every == 0 {
+            if self.frame.is_multiple_of(self.control_every) {
                 self.control();
             }
             let x = 2.0 * self.rng.random::<f64>() - 1.0;
