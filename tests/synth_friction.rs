@@ -192,3 +192,38 @@ fn bad_settings_are_refused_by_name() {
     };
     assert!(!inverted.check(&ctx(Quality::Game, 1.0)).is_empty());
 }
+
+fn error_db(x: &[f32], reference: &[f32]) -> f64 {
+    let e: f64 = x
+        .iter()
+        .zip(reference)
+        .map(|(a, b)| f64::from(a - b).powi(2))
+        .sum();
+    let r: f64 = reference.iter().map(|&b| f64::from(b).powi(2)).sum();
+    10.0 * (e / r).max(1e-30).log10()
+}
+
+#[test]
+fn tiers_measured_against_the_reference() {
+    for motion in [Motion::Scrape, Motion::Roll] {
+        let s = Settings {
+            motion,
+            ..Settings::default()
+        };
+        let timed = |q: Quality| {
+            let t = std::time::Instant::now();
+            let (_, x) = run(&s, q, 0.3);
+            (x, t.elapsed().as_secs_f64() * 1e9 / (0.3 * 48_000.0))
+        };
+        let (reference, ns_ref) = timed(Quality::Reference);
+        let (game, ns_game) = timed(Quality::Game);
+        let (draft, ns_draft) = timed(Quality::Draft);
+        let (eg, ed) = (error_db(&game, &reference), error_db(&draft, &reference));
+        println!("{motion:?} tiers: draft {ed:.1} dB {ns_draft:.0} ns/sample, game {eg:.1} dB {ns_game:.0} ns/sample, reference {ns_ref:.0} ns/sample");
+        assert!(eg.is_finite() && ed.is_finite());
+        assert!(
+            eg < 0.0,
+            "game is nearer the reference than silence: {eg} dB"
+        );
+    }
+}

@@ -278,3 +278,42 @@ fn bad_settings_are_refused_by_name() {
     };
     assert!(!inverted.check(&ctx(Quality::Game, 1.0)).is_empty());
 }
+
+/// Error of `x` against `reference` in dB (energy of the difference over energy of
+/// the reference).
+fn error_db(x: &[f32], reference: &[f32]) -> f64 {
+    let e: f64 = x
+        .iter()
+        .zip(reference)
+        .map(|(a, b)| f64::from(a - b).powi(2))
+        .sum();
+    let r: f64 = reference.iter().map(|&b| f64::from(b).powi(2)).sum();
+    10.0 * (e / r).max(1e-30).log10()
+}
+
+#[test]
+fn tiers_draw_the_same_numbers_and_approach_the_reference() {
+    let s = Settings {
+        preset: Preset::Gravel,
+        ..Settings::default()
+    };
+    let run = |q: Quality| {
+        let mut rng = SynthRng::seed_from_u64(4);
+        let t = std::time::Instant::now();
+        let x = s.render(&ctx(q, 0.5), &mut rng).expect("renders")[0]
+            .clip
+            .channels[0]
+            .clone();
+        (x, t.elapsed().as_secs_f64() * 1e9 / (0.5 * RATE))
+    };
+    let (reference, ns_ref) = run(Quality::Reference);
+    let (game, ns_game) = run(Quality::Game);
+    let (draft, ns_draft) = run(Quality::Draft);
+    let (eg, ed) = (error_db(&game, &reference), error_db(&draft, &reference));
+    println!("gravel tiers: draft {ed:.1} dB {ns_draft:.0} ns/sample, game {eg:.1} dB {ns_game:.0} ns/sample, reference {ns_ref:.0} ns/sample");
+    assert!(
+        eg < -6.0,
+        "game follows the reference sample by sample: {eg} dB"
+    );
+    assert!(eg < ed, "game is closer than draft");
+}

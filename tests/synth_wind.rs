@@ -200,3 +200,33 @@ fn bad_settings_are_refused_by_name() {
     }
     assert!(check_fields(&Settings::default().fields()).is_empty());
 }
+
+fn error_db(x: &[f32], reference: &[f32]) -> f64 {
+    let e: f64 = x
+        .iter()
+        .zip(reference)
+        .map(|(a, b)| f64::from(a - b).powi(2))
+        .sum();
+    let r: f64 = reference.iter().map(|&b| f64::from(b).powi(2)).sum();
+    10.0 * (e / r).max(1e-30).log10()
+}
+
+#[test]
+fn tiers_draw_the_same_numbers_and_approach_the_reference() {
+    let s = Settings::default();
+    let run = |q: Quality| {
+        let t = std::time::Instant::now();
+        let x = render(&s, q, 0.5, 4);
+        (x, t.elapsed().as_secs_f64() * 1e9 / (0.5 * RATE))
+    };
+    let (reference, ns_ref) = run(Quality::Reference);
+    let (game, ns_game) = run(Quality::Game);
+    let (draft, ns_draft) = run(Quality::Draft);
+    let (eg, ed) = (error_db(&game, &reference), error_db(&draft, &reference));
+    println!("wind tiers: draft {ed:.1} dB {ns_draft:.0} ns/sample, game {eg:.1} dB {ns_game:.0} ns/sample, reference {ns_ref:.0} ns/sample");
+    assert!(
+        eg < -20.0,
+        "game follows the reference sample by sample: {eg} dB"
+    );
+    assert!(eg < ed, "game is closer than draft");
+}
