@@ -230,3 +230,77 @@ fn tiers_draw_the_same_numbers_and_approach_the_reference() {
     );
     assert!(eg < ed, "game is closer than draft");
 }
+
+/// Counts allocator calls on the watching thread, to prove `process` never allocates.
+struct Counting;
+
+thread_local! {
+    static WATCHING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    static COUNT: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn note() {
+    let _ = WATCHING.try_with(|w| {
+        if w.get() {
+            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+        }
+    });
+}
+
+unsafe impl std::alloc::GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        note();
+        unsafe { std::alloc::System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        note();
+        unsafe { std::alloc::System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: std::alloc::Layout, size: usize) -> *mut u8 {
+        note();
+        unsafe { std::alloc::System.realloc(ptr, layout, size) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+/// Run `f` and return how many allocator calls it made on this thread.
+fn allocations(f: impl FnOnce()) -> usize {
+    COUNT.with(|c| c.set(0));
+    WATCHING.with(|w| w.set(true));
+    f();
+    WATCHING.with(|w| w.set(false));
+    COUNT.with(std::cell::Cell::get)
+}
+
+#[test]
+fn output_is_block_size_invariant_and_process_never_allocates() {
+    use animaudio::synth::wind::WindVoice;
+    let s = Settings {
+        kind: Kind::Whoosh,
+        ..Settings::default()
+    };
+    let c = SynthContext {
+        sample_rate: RATE,
+        quality: Quality::Game,
+        seconds: 0.5,
+    };
+    let render = |block: usize| {
+        let mut rng = SynthRng::seed_from_u64(6);
+        let mut voice = WindVoice::new(&s, &c, &mut rng);
+        let mut out = vec![0.0f32; 24_000];
+        let n = allocations(|| {
+            for b in out.chunks_mut(block) {
+                voice.process(b);
+            }
+        });
+        (out, n)
+    };
+    let (reference, _) = render(512);
+    for block in [1, 7, 64, 512] {
+        let (x, n) = render(block);
+        assert_eq!(x, reference, "blocks of {block}");
+        assert_eq!(n, 0, "blocks of {block}: process allocated");
+    }
+}

@@ -38,6 +38,8 @@ use crate::Quality;
 
 /// Frames per processing block.
 const BLOCK: usize = 256;
+/// The body's silent modes are culled every this many frames.
+const CULL_EVERY: u64 = 256;
 /// Standard gravity, m/s².
 const GRAVITY: f64 = 9.81;
 /// Most body modes.
@@ -476,7 +478,7 @@ pub struct FrictionVoice {
     dt: f64,
     profile: Profile,
     body: ResonatorBank,
-    force: Vec<f32>,
+    frame: u64,
     time: f64,
     /// Hand (scrape) or ball centre (roll) position, m.
     drive_x: f64,
@@ -537,7 +539,7 @@ impl FrictionVoice {
             dt: 1.0 / (ctx.sample_rate * f64::from(sub_steps)),
             profile,
             body,
-            force: vec![0.0; BLOCK],
+            frame: 0,
             time: 0.0,
             drive_x: 0.0,
             stretch: 0.0,
@@ -679,27 +681,27 @@ impl FrictionVoice {
     }
 
     /// Render the next `out.len()` frames into `out` (overwriting it). Real-time
-    /// safe: no allocation.
+    /// safe: no allocation. The output does not depend on how it is split into
+    /// blocks (the body is culled on the voice's own frame grid).
     pub fn process(&mut self, out: &mut [f32]) {
-        for chunk in out.chunks_mut(BLOCK) {
-            let n = chunk.len();
-            for i in 0..n {
-                let mut sum = 0.0;
-                for _ in 0..self.sub_steps {
-                    sum += match self.s.motion {
-                        Motion::Scrape => self.scrape_step(),
-                        Motion::Roll => self.roll_step(),
-                    };
-                    self.time += self.dt;
-                }
-                // A compact radiator radiates the rate of change of the force: a
-                // static load is silent (and puts no DC into the body).
-                let force = sum / f64::from(self.sub_steps);
-                self.force[i] = (self.s.gain * (force - self.last_force)) as f32;
-                self.last_force = force;
+        for o in out.iter_mut() {
+            let mut sum = 0.0;
+            for _ in 0..self.sub_steps {
+                sum += match self.s.motion {
+                    Motion::Scrape => self.scrape_step(),
+                    Motion::Roll => self.roll_step(),
+                };
+                self.time += self.dt;
             }
-            chunk.fill(0.0);
-            self.body.process(&self.force[..n], chunk);
+            // A compact radiator radiates the rate of change of the force: a static
+            // load is silent (and puts no DC into the body).
+            let force = sum / f64::from(self.sub_steps);
+            *o = self.body.step(self.s.gain * (force - self.last_force)) as f32;
+            self.last_force = force;
+            self.frame += 1;
+            if self.frame.is_multiple_of(CULL_EVERY) {
+                self.body.cull();
+            }
         }
     }
 }

@@ -24,8 +24,11 @@ use super::{Field, Model, Problem, SynthContext, SynthRng, Take};
 use crate::clip::Clip;
 use crate::Quality;
 
-/// Frames per processing block (banks are culled at block ends).
+/// Frames per processing block.
 const BLOCK: usize = 256;
+/// Silent modes are culled every this many frames (on the voice's own clock, so
+/// the output does not depend on how it is split into blocks).
+const CULL_EVERY: u64 = 256;
 /// Most modes a particle may have.
 pub const MAX_MODES: usize = 8;
 /// Bubbles ringing at once; a new bubble replaces the oldest.
@@ -504,20 +507,26 @@ impl Particles {
         };
         let used = used_modes.min(p.modes.len());
         let system = SynthRng::seed_from_u64(rng.next_u64());
+        let specs: Vec<ModeSpec> = p.modes[..used]
+            .iter()
+            .map(|m| ModeSpec {
+                freq_hz: m.freq_hz,
+                t60_s: m.t60_s,
+                gain: m.gain,
+            })
+            .collect();
         let voices = (0..p.voices.max(1))
-            .map(|_| Voice {
-                bank: ResonatorBank::new(fs, precision),
-                rng: SynthRng::seed_from_u64(rng.next_u64()),
-                specs: p.modes[..used]
-                    .iter()
-                    .map(|m| ModeSpec {
-                        freq_hz: m.freq_hz,
-                        t60_s: m.t60_s,
-                        gain: m.gain,
-                    })
-                    .collect(),
-                now: 0.0,
-                next: 0.0,
+            .map(|_| {
+                // Declared now, so retuning on a collision never allocates.
+                let mut bank = ResonatorBank::new(fs, precision);
+                bank.set_modes(&specs);
+                Voice {
+                    bank,
+                    rng: SynthRng::seed_from_u64(rng.next_u64()),
+                    specs: specs.clone(),
+                    now: 0.0,
+                    next: 0.0,
+                }
             })
             .collect();
         Self {
@@ -572,7 +581,7 @@ impl Particles {
     }
 
     /// Render the next `out.len()` frames into `out` (overwriting it). Real-time
-    /// safe: no allocation.
+    /// safe: no allocation. The output does not depend on the block sizes.
     pub fn process(&mut self, out: &mut [f32]) {
         if self.is_finished() {
             out.fill(0.0);
@@ -626,9 +635,11 @@ impl Particles {
             }
             *o = y as f32;
             self.frame += 1;
-        }
-        for v in &mut self.voices {
-            v.bank.cull();
+            if self.frame.is_multiple_of(CULL_EVERY) {
+                for v in &mut self.voices {
+                    v.bank.cull();
+                }
+            }
         }
     }
 
