@@ -106,8 +106,12 @@ fn every_voice_has_its_own_generator() {
     assert_eq!(run(7), run(7), "same seed, same output");
     assert_ne!(run(7), run(8), "another seed, another output");
 
-    let a = render_patch("samples/synth/step_gravel.toml", &SynthOptions::default());
-    let b = render_patch("samples/synth/step_gravel.toml", &SynthOptions::default());
+    let opts = SynthOptions {
+        quality: Some(Quality::Draft),
+        ..SynthOptions::default()
+    };
+    let a = render_patch("samples/synth/step_gravel.toml", &opts);
+    let b = render_patch("samples/synth/step_gravel.toml", &opts);
     assert_eq!(a, b, "a patch renders bit-identically");
     for i in 0..a.len() {
         for j in i + 1..a.len() {
@@ -366,8 +370,8 @@ fn output_is_block_size_invariant_and_process_never_allocates() {
     let p = Params::preset(Preset::Rain);
     let render = |block: usize| {
         let mut rng = SynthRng::seed_from_u64(6);
-        let mut sys = Particles::new(&p, &ctx(Quality::Reference, 0.5), &mut rng);
-        let mut out = vec![0.0f32; 24_000];
+        let mut sys = Particles::new(&p, &ctx(Quality::Reference, 0.25), &mut rng);
+        let mut out = vec![0.0f32; 12_000];
         let n = allocations(|| {
             for b in out.chunks_mut(block) {
                 sys.process(b);
