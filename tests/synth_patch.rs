@@ -46,8 +46,13 @@ fn render(text: &str, path: &Path, variations: u32, seed: u64) -> Vec<Rendered> 
     patch.render(&opts).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// Shortened, and without the patch's own `vary` (tests set their own).
 fn short(text: &str) -> String {
-    set_top(text, "seconds", toml::Value::Float(0.2))
+    let mut doc: toml::Table = set_top(text, "seconds", toml::Value::Float(0.2))
+        .parse()
+        .expect("parses");
+    doc.remove("vary");
+    toml::to_string(&doc).expect("serialises")
 }
 
 #[test]
@@ -99,7 +104,11 @@ fn vary_draws_only_the_setting_and_leaves_the_model_noise_alone() {
     assert_eq!(plain, same);
     let lo = field.min + 0.1 * (field.value - field.min);
     let varied = render(&vary(lo, field.value), &path, 2, 9);
-    assert_ne!(plain[0].clip, varied[0].clip, "varying {} changed nothing", field.name);
+    assert_ne!(
+        plain[0].clip, varied[0].clip,
+        "varying {} changed nothing",
+        field.name
+    );
     // A range reaching outside the field's own range is refused, naming vary.<field>.
     let bad = vary(field.min - (field.max - field.min) - 1.0, field.value);
     match Patch::parse(&bad, &path) {
@@ -120,7 +129,11 @@ fn loop_crossfade_makes_a_seamless_whole_clip_loop() {
     let clip = &r[0].clip;
     let lp = clip.loop_points.expect("a loop");
     assert_eq!((lp.start, lp.end), (0, clip.frames()));
-    assert_eq!(clip.frames(), 9600, "0.2 s at 48 kHz, the crossfade folded in");
+    assert_eq!(
+        clip.frames(),
+        9600,
+        "0.2 s at 48 kHz, the crossfade folded in"
+    );
 }
 
 fn error_of(text: &str) -> Vec<animaudio::Diagnostic> {
@@ -136,9 +149,10 @@ fn bad_patches_name_file_line_and_field() {
     assert_eq!(d[0].line, Some(1));
     assert_eq!(d[0].field, "model", "{d:?}");
     let (text, _) = one_shot();
-    let d = error_of(&format!("{text}\nvariations = 0\n"));
+    let d = error_of(&set_top(&text, "variations", toml::Value::Integer(0)));
     assert!(
-        d.iter().any(|d| d.field == "variations" && d.line.is_some()),
+        d.iter()
+            .any(|d| d.field == "variations" && d.line.is_some()),
         "{d:?}"
     );
     let d = error_of(&set_top(&text, "seconds", toml::Value::Float(f64::NAN)));
@@ -191,7 +205,7 @@ fn synth_command_writes_numbered_variations_and_inspect_lists_units() {
     let s = String::from_utf8_lossy(&o.stdout);
     assert!(s.contains("settings ["), "{s}");
     let bad = dir.path("bad.toml");
-    std::fs::write(&bad, format!("{text}\nvariations = 0\n")).unwrap();
+    std::fs::write(&bad, set_top(&text, "variations", toml::Value::Integer(0))).unwrap();
     let o = animaudio(&["validate", bad.to_str().unwrap()]);
     assert!(!o.status.success());
     let e = String::from_utf8_lossy(&o.stderr);
