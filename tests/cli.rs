@@ -204,14 +204,14 @@ fn validate_accepts_good_files_and_lists_every_error_with_line_and_field() {
 
 #[test]
 fn inspect_describes_wavs_and_behaviours() {
-    let o = animaudio(&["inspect", "samples/car_engine/on_3000.wav"]);
+    let o = animaudio(&["inspect", "samples/car_engine/engine_on_3000.wav"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let s = text(&o.stdout);
     for want in [
         "Int 16-bit",
         "channels     1",
         "48000 Hz",
-        "23040 frames",
+        "46080 frames",
         "peak",
         "RMS",
     ] {
@@ -225,8 +225,8 @@ fn inspect_describes_wavs_and_behaviours() {
         "load",
         "set on",
         "set off",
-        "on_7000",
-        "samples/car_engine/off_1000.wav",
+        "engine_on_7000",
+        "samples/car_engine/engine_off_1000.wav",
         "measured ρ",
     ] {
         assert!(s.contains(want), "missing {want:?} in {s}");

@@ -193,7 +193,7 @@ fn loop_seams_jump_no_more_than_the_loop_itself() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     for rpm in [1000, 4000, 7000] {
         for load in ["on", "off"] {
-            let name = format!("{load}_{rpm}");
+            let name = format!("engine_{load}_{rpm}");
             let clip =
                 animaudio::clip::load_wav(&root.join(format!("samples/car_engine/{name}.wav")))
                     .unwrap();

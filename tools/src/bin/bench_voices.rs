@@ -45,7 +45,8 @@ fn time_voices(interp: &Interpolator, voices: &mut [(Voice, u32, f32)], periods:
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let mut clip = load_wav(&root.join("samples/car_engine/on_3000.wav")).expect("demo bank");
+    let mut clip =
+        load_wav(&root.join("samples/car_engine/engine_on_3000.wav")).expect("demo bank");
     clip.loop_points = Some(LoopPoints {
         start: 0,
         end: clip.frames(),
@@ -54,7 +55,7 @@ fn main() {
     let reps = if quick { 3 } else { 7 };
     let budget = if quick { 2e6 } else { 2e7 }; // voice-frames per repetition
 
-    println!("animaudio voice throughput — 48 kHz, stereo out, {CONTROL_FRAMES}-frame periods, mono looped 0.48 s clip");
+    println!("animaudio voice throughput — 48 kHz, stereo out, {CONTROL_FRAMES}-frame periods, mono looped 0.96 s clip");
     println!("rates spread over 0.71..1.41 (never 1), per-period gain ramps, equal-power pan; median of {reps} runs, one core\n");
     println!(
         "{:<8} {:>7} {:>16} {:>18}",
