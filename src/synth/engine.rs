@@ -810,16 +810,16 @@ fn add_burst(out: &mut [f64], start: f64, tau: f64, gain: f64, table: &[f64], at
 /// Circular decimation by an integer factor through a Kaiser-windowed sinc
 /// low-pass at 0.45 of the output rate (80 dB stop band).
 #[derive(Debug, Clone)]
-struct Decimator {
+pub(crate) struct Decimator {
     factor: usize,
     taps: Vec<f64>,
 }
 
 /// Half-length of the decimation filter in output samples.
-const DECIMATE_HALF: usize = 8;
+pub(crate) const DECIMATE_HALF: usize = 8;
 
 impl Decimator {
-    fn new(factor: usize) -> Self {
+    pub(crate) fn new(factor: usize) -> Self {
         if factor == 1 {
             return Self {
                 factor,
@@ -840,7 +840,7 @@ impl Decimator {
     }
 
     /// Filter the periodic `hi` and add every `factor`-th sample into `out`.
-    fn add_into(&self, hi: &[f64], out: &mut [f64]) {
+    pub(crate) fn add_into(&self, hi: &[f64], out: &mut [f64]) {
         let n = hi.len() as i64;
         let half = (self.taps.len() / 2) as i64;
         for (m, o) in out.iter_mut().enumerate() {
