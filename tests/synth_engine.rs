@@ -49,11 +49,17 @@ fn db(x: f64) -> f64 {
     20.0 * x.max(1e-12).log10()
 }
 
-/// Normalised circular autocorrelation at integer lag `lag`.
+/// Frames summed by [`autocorr`]: enough for several periods of the slowest engine
+/// measured, few enough for a debug build.
+const AC_SPAN: usize = 6000;
+
+/// Normalised circular autocorrelation at integer lag `lag`, over the first
+/// [`AC_SPAN`] frames of the periodic `x`.
 fn autocorr(x: &[f32], lag: usize) -> f64 {
     let n = x.len();
-    let e: f64 = x.iter().map(|v| f64::from(*v).powi(2)).sum();
-    let c: f64 = (0..n)
+    let m = n.min(AC_SPAN);
+    let e: f64 = x[..m].iter().map(|v| f64::from(*v).powi(2)).sum();
+    let c: f64 = (0..m)
         .map(|i| f64::from(x[i]) * f64::from(x[(i + lag) % n]))
         .sum();
     c / e
@@ -280,11 +286,14 @@ fn a_lossless_waveguide_stays_bounded() {
                 0.0
             };
             let y = wg.step(x);
+            assert!(y.is_finite(), "order {order}: non-finite at {n}");
+            // Every wave in flight is in the lines at any instant: sampling their
+            // peak now and then sees all of it.
+            if n % 256 != 0 {
+                continue;
+            }
             let inside = wg.peak();
-            assert!(
-                y.is_finite() && inside.is_finite(),
-                "order {order}: non-finite at {n}"
-            );
+            assert!(inside.is_finite(), "order {order}: non-finite at {n}");
             if n < 48_000 {
                 first = first.max(inside);
             } else if n >= (seconds - 1) * 48_000 {
@@ -453,4 +462,42 @@ fn the_car_engine_behaviour_tracks_an_rpm_sweep_without_clicks() {
         sweep <= loops * 1.25,
         "a click in the sweep: {sweep} vs {loops} in the loops"
     );
+}
+
+#[test]
+fn the_committed_bank_is_whole_seamless_cycles() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = root.join("samples/car_engine");
+    let mut bytes = 0;
+    let mut rms_db = std::collections::BTreeMap::<String, Vec<f64>>::new();
+    for load in ["on", "off"] {
+        for rpm in (1..=7).map(|k| k * 1000) {
+            let path = dir.join(format!("engine_{load}_{rpm}.wav"));
+            bytes += std::fs::metadata(&path).unwrap().len();
+            let clip = animaudio::clip::load_wav(&path).unwrap();
+            let x = &clip.channels[0];
+            let cycles = x.len() as f64 * f64::from(rpm) / (120.0 * FS);
+            assert!(
+                (cycles - cycles.round()).abs() < 0.01,
+                "{path:?}: {cycles} cycles"
+            );
+            let (seam, p99, max) = seam_steps(x);
+            let (got, err) = firing_error(x, f64::from(rpm), 4);
+            println!(
+                "engine_{load}_{rpm:<5} {:>3} cycles, seam step {seam:.2e} (p99 {p99:.2e}, max {max:.2e}), firing {got:7.2} Hz ({:+.3} %), RMS {:.1} dBFS",
+                cycles.round(),
+                100.0 * err,
+                db(rms(x))
+            );
+            assert!(seam <= p99, "{path:?}");
+            assert!(err.abs() < 0.01, "{path:?}: {err}");
+            rms_db.entry(load.to_owned()).or_default().push(db(rms(x)));
+        }
+    }
+    for (load, v) in &rms_db {
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        println!("set {load}: mean RMS {mean:.1} dBFS");
+    }
+    println!("bank size {bytes} bytes");
+    assert!(bytes < 1_500_000, "within the 1.5 MB budget");
 }

@@ -204,8 +204,8 @@ impl Default for Exhaust {
         Self {
             length_m: 1.8,
             speed_m_s: 470.0,
-            end_reflection: 0.8,
-            valve_reflection: 0.9,
+            end_reflection: 0.7,
+            valve_reflection: 0.6,
             end_cutoff_hz: 1500.0,
             loss_hz: 6000.0,
             muffler_hz: 4000.0,
@@ -240,6 +240,8 @@ const MAX_SETTLE_S: f64 = 20.0;
 const SETTLED: f64 = 1e-7;
 /// Length of the crackle noise table (independent of rate and tier).
 const CRACKLE_TABLE: usize = 4096;
+/// Frames per processing block.
+const BLOCK: usize = 256;
 
 impl Model for Settings {
     fn fields(&self) -> Vec<Field> {
@@ -525,10 +527,11 @@ impl Model for Settings {
                 // Run the exhaust past its transient on the periodic excitation, then
                 // capture one period.
                 let warm_periods = (settle / loop_.frames as f64).ceil().max(1.0) as usize;
-                for _ in 0..warm_periods {
-                    voice.run(&excitation, &mut out);
+                for _ in 0..=warm_periods {
+                    for (x, o) in excitation.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
+                        voice.process(x, o);
+                    }
                 }
-                voice.run(&excitation, &mut out);
                 for (o, n) in out.iter_mut().zip(&intake) {
                     *o += *n as f32;
                 }
@@ -856,7 +859,7 @@ impl Decimator {
     }
 }
 
-/// The exhaust and its output filters: one voice per take. `run` does not allocate.
+/// The exhaust and its output filters: one voice per take. `process` does not allocate.
 #[derive(Debug, Clone)]
 struct Voice {
     pipe: Waveguide,
@@ -875,8 +878,8 @@ impl Voice {
         }
     }
 
-    /// Process one period of excitation into `out` (same length).
-    fn run(&mut self, input: &[f64], out: &mut [f32]) {
+    /// Process a block of excitation into `out` (same length).
+    fn process(&mut self, input: &[f64], out: &mut [f32]) {
         for (x, o) in input.iter().zip(out.iter_mut()) {
             let p = self.pipe.step(*x);
             let radiated = p - self.radiation.step(p);
