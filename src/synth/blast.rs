@@ -413,7 +413,7 @@ fn tier(q: Quality) -> (usize, usize, Precision) {
 
 /// The Friedlander pulse with a finite rise, starting `delay_ms` after frame 0,
 /// generated `os` times per frame and decimated to the output rate.
-fn muzzle_pulse(m: &Muzzle, fs: f64, os: usize) -> Vec<f64> {
+fn muzzle_pulse(m: &Muzzle, fs: f64, os: usize, max_frames: usize) -> Vec<f64> {
     let t_plus = m.duration_ms * 1e-3 * fs;
     let rise = m.rise_ms * 1e-3 * fs;
     let start = m.delay_ms * 1e-3 * fs;
@@ -421,7 +421,8 @@ fn muzzle_pulse(m: &Muzzle, fs: f64, os: usize) -> Vec<f64> {
     let length = t_plus * (2.0 + (-SILENT.ln() + 3.0) / m.decay);
     // Room for the decimation filter on both sides, so its circular form is linear.
     let pad = DECIMATE_HALF + 1;
-    let frames = (start + length).ceil() as usize + 2 * pad;
+    // Never longer than the render (a slow decay of a long pulse could be minutes).
+    let frames = ((start + length).ceil() as usize).min(max_frames) + 2 * pad;
     let mut hi = vec![0.0; frames * os];
     let osf = os as f64;
     let t0 = start + pad as f64;
@@ -513,7 +514,7 @@ impl Voice {
         Self {
             frame: 0,
             dry: s.dry,
-            pulse: muzzle_pulse(&s.muzzle, fs, os),
+            pulse: muzzle_pulse(&s.muzzle, fs, os, ctx.frames()),
             barrel,
             barrel_live: true,
             click,

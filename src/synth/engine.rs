@@ -234,6 +234,8 @@ impl Default for Crackle {
     }
 }
 
+/// Longest loop rendered (a crossfader layer rarely needs more than a few seconds).
+const MAX_LOOP_S: f64 = 30.0;
 /// Longest time the exhaust may take to settle before a loop is captured.
 const MAX_SETTLE_S: f64 = 20.0;
 /// Settled: the transient has decayed to this fraction (−140 dB).
@@ -442,6 +444,15 @@ impl Model for Settings {
                     "has {} angles for {} cylinders; give one per cylinder or none for even firing",
                     self.firing_angles_deg.len(),
                     self.cylinders
+                ),
+            ));
+        }
+        if ctx.seconds > MAX_LOOP_S {
+            p.push(Problem::new(
+                "",
+                format!(
+                    "engine loops are at most {MAX_LOOP_S} s long (the patch asks for {} s)",
+                    ctx.seconds
                 ),
             ));
         }
