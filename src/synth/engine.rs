@@ -2,8 +2,10 @@
 //! crossfader's RPM × load loop set of whole engine cycles.
 //!
 //! Each cylinder fires once per four-stroke cycle (720° of crank angle) at its own
-//! firing angle, so uneven engines (a 45° V-twin at 0°/315°, a crossplane V8) are as
-//! easy as even ones. A firing opens the exhaust valve and sends a *blowdown* pressure
+//! firing angle, so uneven engines (a 45° V-twin at 0°/315°, a 90° V-twin at
+//! 0°/270°, a big-bang four) are as easy as even ones. (A crossplane V8 fires evenly
+//! into a joined exhaust; its burble comes from the uneven firing *per bank*, which
+//! would need one pipe per bank — this model has one pipe.) A firing opens the exhaust valve and sends a *blowdown* pressure
 //! pulse into the exhaust: a fast rise and an exponential fall whose widths are in
 //! crank degrees, so they shrink as the engine revs. The valve's flow saturates when
 //! it chokes (sonic flow once the pressure ratio passes ≈ 1.9 for γ ≈ 1.35), modelled
