@@ -5,8 +5,9 @@
 use std::path::Path;
 
 use animaudio::render::{render_offline, RenderOptions};
-use animaudio::synth::engine::{Settings, Tube, Waveguide};
+use animaudio::synth::engine::Settings;
 use animaudio::synth::resonator::Precision;
+use animaudio::synth::waveguide::{Tube, Waveguide};
 use animaudio::synth::{check_fields, Model, Patch, SynthContext, SynthRng, Take};
 use animaudio::{Behavior, EngineConfig, Program, Quality};
 use rand::SeedableRng;

@@ -29,8 +29,9 @@
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-use super::engine::{Decimator, OnePole, Svf, Tube, Waveguide, DECIMATE_HALF};
+use super::filters::{Decimator, OnePole, Svf, DECIMATE_HALF};
 use super::resonator::{ModeSpec, Precision, ResonatorBank};
+use super::waveguide::{Tube, Waveguide};
 use super::{Field, Model, Problem, SynthContext, SynthRng, Take};
 use crate::clip::Clip;
 use crate::Quality;

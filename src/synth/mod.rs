@@ -16,8 +16,10 @@
 //! sample by sample against the reference tier.
 
 mod field;
+pub(crate) mod filters;
 mod patch;
 pub mod resonator;
+pub mod waveguide;
 
 pub mod bird;
 pub mod blast;
