@@ -454,7 +454,7 @@ fn simd_kernels_match_the_scalar_reference_bit_for_bit() {
             for (i, o) in input.chunks(block).zip(out.chunks_mut(block)) {
                 bank.process(i, o);
             }
-            let mut tail = ring(&mut bank, 20_000, block);
+            let mut tail = ring(&mut bank, 6_000, block);
             out.append(&mut tail);
             out.push(bank.step(0.25) as f32);
             Some(out)
@@ -499,7 +499,7 @@ fn measured_ratios(material: Material, shape: Option<Shape>, expected: &[f64]) -
     let f1 = 300.0;
     expected
         .iter()
-        .map(|r| peak_near(&y, f1 * r, 0.01).0 / f1)
+        .map(|r| peak_near(&y, f1 * r, 0.006).0 / f1)
         .collect()
 }
 

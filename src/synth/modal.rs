@@ -65,6 +65,8 @@ const MIN_T60_S: f64 = 5e-4;
 const BLOCK: usize = 256;
 /// Longest contact simulated, in seconds (a hammer resting on a soft body).
 const MAX_CONTACT_S: f64 = 0.05;
+/// A take cut short while ringing fades out over this long (seconds).
+const FADE_S: f64 = 0.005;
 /// Largest number of modes a body may declare.
 pub const MAX_MODES: usize = 1024;
 
@@ -1003,9 +1005,19 @@ impl Model for Settings {
         let mut voice = Voice::new(self, ctx, rng)?;
         let frames = ctx.frames();
         let mut out = vec![0.0f32; frames];
+        let mut sounding = true;
         for block in out.chunks_mut(BLOCK) {
-            if !voice.process(block) {
+            sounding = voice.process(block);
+            if !sounding {
                 break;
+            }
+        }
+        if sounding {
+            // Cut short while ringing: fade the last 5 ms so the end does not click.
+            let n = ((FADE_S * ctx.sample_rate) as usize).min(frames);
+            for (i, v) in out[frames - n..].iter_mut().enumerate() {
+                let t = (i as f64 + 0.5) / n as f64;
+                *v *= (0.5 + 0.5 * (std::f64::consts::PI * t).cos()) as f32;
             }
         }
         Ok(vec![Take {

@@ -115,4 +115,187 @@ fn main() {
         ResonatorBank::new(RATE, Precision::F32).backend()
     );
     throughput(quick);
+    sparse(quick);
+    denormal_tail(quick);
+    single_mode(quick);
+    patches(quick);
+}
+
+/// Median ns per frame of ringing `bank` over `frames`.
+fn ns_per_frame(bank: &ResonatorBank, frames: usize, reps: usize) -> f64 {
+    time_ring(bank, frames, reps) * 1e9 / frames as f64
+}
+
+fn sparse(quick: bool) {
+    println!();
+    println!("2. a body declaring 1024 modes with 16 audible, against a body of those 16 (f32, default kernel)");
+    let reps = if quick { 3 } else { 9 };
+    let frames = if quick { 12_288 } else { 48_128 };
+    let audible: Vec<ModeSpec> = spread_modes(16)
+        .into_iter()
+        .map(|m| ModeSpec { freq_hz: m.freq_hz * 0.5, ..m })
+        .collect();
+    let small = struck("avx512f", Precision::F32, &audible)
+        .or_else(|| struck("avx2", Precision::F32, &audible))
+        .unwrap_or_else(|| struck("scalar", Precision::F32, &audible).unwrap());
+    let backend = small.backend();
+    // 1008 more modes at or above Nyquist.
+    let mut above = audible.clone();
+    above.extend((0..1008).map(|i| ModeSpec {
+        freq_hz: 24_000.0 + 50.0 * i as f64,
+        t60_s: 1.0,
+        gain: 1.0,
+    }));
+    // 1008 more modes the strike excites below the threshold (−140 dB).
+    let mut faint = audible.clone();
+    faint.extend((0..1008).map(|i| ModeSpec {
+        freq_hz: 100.0 + 20.0 * i as f64,
+        t60_s: 1.0,
+        gain: 1e-7,
+    }));
+    let t_small = ns_per_frame(&small, frames, reps);
+    println!("   {:<44} {:>9} {:>7} {:>12} {:>8}", "body", "declared", "active", "ns/frame", "× 16");
+    println!("   {:<44} {:>9} {:>7} {:>12.1} {:>8.2}", "16 audible modes", 16, small.active(), t_small, 1.0);
+    for (name, specs) in [("+1008 at or above Nyquist", &above), ("+1008 excited below the threshold", &faint)] {
+        let b = struck(backend, Precision::F32, specs).unwrap();
+        let t = ns_per_frame(&b, frames, reps);
+        println!("   {name:<44} {:>9} {:>7} {t:>12.1} {:>8.2}", b.declared(), b.active(), t / t_small);
+    }
+}
+
+fn denormal_tail(quick: bool) {
+    println!();
+    println!("3. denormal tail: 64 modes struck, then 20 s of ringing in blocks of {BLOCK}");
+    let reps = if quick { 3 } else { 7 };
+    let modes: Vec<ModeSpec> = (0..64)
+        .map(|i| ModeSpec {
+            freq_hz: 50.0 + 300.0 * i as f64,
+            t60_s: 0.5 + 0.05 * i as f64,
+            gain: 0.1,
+        })
+        .collect();
+    let blocks = (20.0 * RATE) as usize / BLOCK;
+    let mut first = Vec::new();
+    let mut last = Vec::new();
+    let mut out = vec![0.0f32; BLOCK];
+    for _ in 0..reps {
+        let mut b = ResonatorBank::new(RATE, Precision::F32);
+        b.set_modes(&modes);
+        b.strike(1.0);
+        for k in 0..blocks {
+            out.fill(0.0);
+            let t0 = Instant::now();
+            b.ring(&mut out);
+            let t = t0.elapsed().as_secs_f64();
+            black_box(&out);
+            if k == 0 {
+                first.push(t);
+            } else if k + 1 == blocks {
+                last.push(t);
+                assert!(b.is_silent());
+            }
+        }
+    }
+    let (f, l) = (median(first) * 1e9, median(last) * 1e9);
+    println!("   first block {f:.0} ns, last block {l:.0} ns: ratio {:.3} (limit 1.5)", l / f);
+}
+
+/// RMS error of `y` against `reference`, in dB re the reference's RMS.
+fn error_db(y: &[f32], reference: &[f64]) -> f64 {
+    let (mut e, mut r) = (0.0, 0.0);
+    for (a, b) in y.iter().zip(reference) {
+        e += (f64::from(*a) - b).powi(2);
+        r += b * b;
+    }
+    if e == 0.0 {
+        return f64::NEG_INFINITY;
+    }
+    10.0 * (e / r).log10()
+}
+
+fn single_mode(quick: bool) {
+    use animaudio::synth::modal::Tier;
+    use animaudio::Quality;
+    println!();
+    println!("4a. one damped mode against e^(-t/τ)·sin(ωt), 2 s (error in dB re the signal)");
+    println!("   {:<10} {:<24} {:>12} {:>12} {:>10}", "tier", "mode", "runs in", "error dB", "ns/sample");
+    let reps = if quick { 3 } else { 7 };
+    let frames = 2 * RATE as usize;
+    for (f, t60) in [(440.0, 2.0), (3000.0, 0.3), (30.0, 60.0)] {
+        let sigma = 1000f64.ln() / t60;
+        let w = std::f64::consts::TAU * f;
+        let exact: Vec<f64> = (1..=frames)
+            .map(|n| {
+                let t = n as f64 / RATE;
+                0.5 * (-sigma * t).exp() * (w * t).sin()
+            })
+            .collect();
+        for q in [Quality::Draft, Quality::Game, Quality::Reference] {
+            let mut b = ResonatorBank::new(RATE, Tier::of(q).precision);
+            b.set_modes(&[ModeSpec { freq_hz: f, t60_s: t60, gain: 1.0 }]);
+            b.strike(0.5);
+            let runs = if b.active_f64() == 1 { "f64" } else { "f32" };
+            let mut y = vec![0.0f32; frames];
+            let mut times = Vec::new();
+            for _ in 0..reps {
+                let mut c = b.clone();
+                y.fill(0.0);
+                let t0 = Instant::now();
+                for block in y.chunks_mut(BLOCK) {
+                    c.ring(block);
+                }
+                times.push(t0.elapsed().as_secs_f64());
+            }
+            let t = median(times) * 1e9 / frames as f64;
+            println!(
+                "   {:<10} {:<24} {runs:>12} {:>12.1} {t:>10.2}",
+                format!("{q:?}"),
+                format!("{f} Hz, T60 {t60} s"),
+                error_db(&y, &exact)
+            );
+        }
+    }
+}
+
+fn patches(quick: bool) {
+    use animaudio::synth::{Patch, SynthOptions};
+    use animaudio::Quality;
+    println!();
+    println!("4b. the modal patches per tier against the reference tier (variation 1)");
+    println!("   {:<14} {:<10} {:>10} {:>12}", "patch", "tier", "error dB", "ns/sample");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../samples/synth");
+    let reps = if quick { 1 } else { 5 };
+    for name in ["step_wood", "step_metal", "debris", "glass_shard", "glass_break"] {
+        let Ok(patch) = Patch::load(root.join(format!("{name}.toml"))) else {
+            println!("   {name:<14} (missing)");
+            continue;
+        };
+        let run = |q| {
+            let opts = SynthOptions { variations: Some(1), seed: None, quality: Some(q) };
+            let mut times = Vec::new();
+            let mut clip = None;
+            for _ in 0..reps {
+                let t0 = Instant::now();
+                let r = patch.render(&opts).expect("renders");
+                times.push(t0.elapsed().as_secs_f64());
+                clip = Some(r.into_iter().next().unwrap().clip);
+            }
+            (clip.unwrap(), median(times))
+        };
+        let (reference, t_ref) = run(Quality::Reference);
+        let r64: Vec<f64> = reference.channels[0].iter().map(|&v| f64::from(v)).collect();
+        let frames = patch.file.seconds * f64::from(patch.file.sample_rate);
+        for (q, (clip, t)) in [
+            (Quality::Draft, run(Quality::Draft)),
+            (Quality::Game, run(Quality::Game)),
+            (Quality::Reference, (reference.clone(), t_ref)),
+        ] {
+            println!(
+                "   {name:<14} {:<10} {:>10.1} {:>12.1}",
+                format!("{q:?}"),
+                error_db(&clip.channels[0], &r64),
+                t * 1e9 / frames
+            );
+        }
+    }
 }
