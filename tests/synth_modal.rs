@@ -7,8 +7,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use animaudio::synth::modal::{
-    shape_ratios, ContactKind, CustomMode, HuntCrossley, Material, Pattern, Settings, Shape,
-    Tier, Voice,
+    shape_ratios, ContactKind, CustomMode, HuntCrossley, Material, Pattern, Settings, Shape, Tier,
+    Voice,
 };
 use animaudio::synth::resonator::{ModeSpec, Precision, ResonatorBank};
 use animaudio::synth::{Model, SynthContext, SynthRng};
@@ -146,7 +146,11 @@ fn q_of_1e5_decays_at_the_set_rate_at_every_precision() {
                 gain: 1.0,
             }]);
             let pole = bank.pole(0).expect("kept");
-            assert!(pole.radius < 1.0, "{f} Hz {precision:?}: radius {}", pole.radius);
+            assert!(
+                pole.radius < 1.0,
+                "{f} Hz {precision:?}: radius {}",
+                pole.radius
+            );
             bank.strike(0.5);
             let y = ring(&mut bank, seconds * FS as usize, 512);
             // Windows of one second hold whole periods: RMS = A·e^{−σt}/√2 closely.
@@ -183,7 +187,11 @@ fn f32_poles_stay_inside_the_unit_circle_at_the_edges() {
                     gain: 1.0,
                 }]);
                 let pole = bank.pole(0).unwrap();
-                assert!(pole.radius < 1.0, "{f} Hz T60 {t60}: radius {}", pole.radius);
+                assert!(
+                    pole.radius < 1.0,
+                    "{f} Hz T60 {t60}: radius {}",
+                    pole.radius
+                );
             }
         }
     }
@@ -316,7 +324,11 @@ fn the_tail_reaches_exact_zero_and_the_voice_stops() {
         bank.set_modes(&modes);
         bank.strike(1.0);
         let y = ring(&mut bank, 20 * FS as usize, 256);
-        assert!(bank.is_silent(), "{precision:?}: {} modes left", bank.active());
+        assert!(
+            bank.is_silent(),
+            "{precision:?}: {} modes left",
+            bank.active()
+        );
         assert_eq!(bank.energy(), 0.0);
         let last_sound = y.iter().rposition(|v| *v != 0.0).unwrap();
         println!(
@@ -335,7 +347,10 @@ fn the_tail_reaches_exact_zero_and_the_voice_stops() {
             assert!(blocks < 20 * 48_000 / 256, "{q:?}: the voice never stopped");
         }
         assert_eq!(voice.active_modes(), 0);
-        println!("{q:?}: wood hit released after {:.2} s", blocks as f64 * 256.0 / FS);
+        println!(
+            "{q:?}: wood hit released after {:.2} s",
+            blocks as f64 * 256.0 / FS
+        );
     }
 }
 
@@ -403,7 +418,11 @@ fn retuning_every_block_keeps_energy_continuous() {
                     freq_hz: (200.0 + 500.0 * i as f64) * wobble,
                     // Alternating short and very long decays move modes between f32
                     // and f64 while they ring.
-                    t60_s: if (k + i) % 3 == 0 { 100.0 } else { 0.8 },
+                    t60_s: if (k + i).is_multiple_of(3) {
+                        100.0
+                    } else {
+                        0.8
+                    },
                     gain: 0.05,
                 }
             })
@@ -440,11 +459,17 @@ fn simd_kernels_match_the_scalar_reference_bit_for_bit() {
         .map(|i| ModeSpec {
             freq_hz: 30.0 + 251.3 * i as f64,
             // Every fifth mode decays too slowly for f32 and runs in f64.
-            t60_s: if i % 5 == 0 { 300.0 } else { 0.05 + 0.02 * i as f64 },
+            t60_s: if i % 5 == 0 {
+                300.0
+            } else {
+                0.05 + 0.02 * i as f64
+            },
             gain: ((i * 37 % 11) as f64 - 5.0) / 7.0,
         })
         .collect();
-    let input: Vec<f32> = (0..300).map(|i| ((i * 7919 % 263) as f32 - 131.0) / 131.0).collect();
+    let input: Vec<f32> = (0..300)
+        .map(|i| ((i * 7919 % 263) as f32 - 131.0) / 131.0)
+        .collect();
     for count in [1, 7, 16, 33, 100] {
         let run = |backend: &str, block: usize| -> Option<Vec<f32>> {
             let mut bank = ResonatorBank::with_backend(FS, Precision::F32, backend)?;
@@ -508,14 +533,22 @@ fn material_presets_ring_at_their_partial_ratios() {
     // Published ratios: free bar β_n² (4.730², 7.853², …), a simply supported plate of
     // aspect 1.4 (m² + (n/1.4)²), a thin shell n(n²−1)/√(n²+1), a tuned bell.
     let cases: [(Material, Option<Shape>, Vec<f64>); 4] = [
-        (Material::Wood, None, vec![1.0, 2.7565, 5.4039, 8.9329, 13.3443]),
+        (
+            Material::Wood,
+            None,
+            vec![1.0, 2.7565, 5.4039, 8.9329, 13.3443],
+        ),
         (
             Material::Metal,
             None,
             vec![1.0, 2.0135, 2.9865, 3.7027, 4.0],
         ),
         (Material::Glass, None, vec![1.0, 2.8284, 5.4226, 8.7694]),
-        (Material::Metal, Some(Shape::Bell), vec![0.5, 1.0, 1.2, 1.5, 2.0]),
+        (
+            Material::Metal,
+            Some(Shape::Bell),
+            vec![0.5, 1.0, 1.2, 1.5, 2.0],
+        ),
     ];
     for (material, shape, expected) in cases {
         let got = measured_ratios(material, shape, &expected);
@@ -553,8 +586,15 @@ fn striking_a_node_silences_that_mode() {
     for k in [1, 3] {
         let silent = 20.0 * (level(&centre, k) / level(&centre, 0)).log10();
         let heard = 20.0 * (level(&off, k) / level(&off, 0)).log10();
-        println!("bar mode {}: struck at the node {silent:.0} dB, at 0.3 {heard:.0} dB (re mode 1)", k + 1);
-        assert!(silent < -100.0 && heard > -60.0, "mode {}: {silent} / {heard}", k + 1);
+        println!(
+            "bar mode {}: struck at the node {silent:.0} dB, at 0.3 {heard:.0} dB (re mode 1)",
+            k + 1
+        );
+        assert!(
+            silent < -100.0 && heard > -60.0,
+            "mode {}: {silent} / {heard}",
+            k + 1
+        );
     }
 }
 
@@ -581,7 +621,11 @@ fn a_footstep_is_heel_then_toe_60_to_120_ms_apart() {
             })
             .collect();
         assert!(env[0] > 0.05 * top, "the heel starts the take");
-        assert_eq!(onsets.len(), 1, "seed {seed}: one toe onset, got {onsets:?}");
+        assert_eq!(
+            onsets.len(),
+            1,
+            "seed {seed}: one toe onset, got {onsets:?}"
+        );
         gaps.push(onsets[0]);
     }
     println!("heel-to-toe gaps (ms) over 8 seeds: {gaps:?}");
@@ -659,7 +703,12 @@ fn rendering_a_voice_never_allocates() {
 fn patch_fields_cover_every_setting_and_reject_bad_input() {
     let s = Settings::default();
     let names: Vec<String> = s.fields().into_iter().map(|f| f.name).collect();
-    for name in ["strike.position", "contact.stiffness", "footstep.gap_min_s", "fragments.restitution"] {
+    for name in [
+        "strike.position",
+        "contact.stiffness",
+        "footstep.gap_min_s",
+        "fragments.restitution",
+    ] {
         assert!(names.iter().any(|n| n == name), "{name} missing");
     }
     let mut bad = Settings::default();

@@ -756,12 +756,17 @@ impl Settings {
 
     /// Frequency ratio or fixed Hz, gain weight, optional T60 and plate indices of
     /// each declared mode.
-    fn mode_table(&self) -> Vec<(ModeFreq, f64, Option<f64>, (usize, usize))> {
+    fn mode_table(&self) -> Vec<Declared> {
         if self.modes.is_empty() {
             let roll = self.roll();
             shape_ratios(self.shape(), self.declared(), self.plate_aspect)
                 .into_iter()
-                .map(|(r, m, n)| (ModeFreq::Ratio(r), r.powf(-roll), None, (m, n)))
+                .map(|(r, m, n)| Declared {
+                    freq: ModeFreq::Ratio(r),
+                    weight: r.powf(-roll),
+                    decay_s: None,
+                    indices: (m, n),
+                })
                 .collect()
         } else {
             self.modes
@@ -771,11 +776,25 @@ impl Settings {
                         (Some(hz), _) => ModeFreq::Hz(hz),
                         (None, r) => ModeFreq::Ratio(r.unwrap_or(1.0)),
                     };
-                    (f, c.gain, c.decay_s, (0, 0))
+                    Declared {
+                        freq: f,
+                        weight: c.gain,
+                        decay_s: c.decay_s,
+                        indices: (0, 0),
+                    }
                 })
                 .collect()
         }
     }
+}
+
+/// A declared mode: frequency, gain weight, optional T60 and the plate's indices.
+#[derive(Debug, Clone, Copy)]
+struct Declared {
+    freq: ModeFreq,
+    weight: f64,
+    decay_s: Option<f64>,
+    indices: (usize, usize),
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -796,7 +815,12 @@ impl Voice {
         let pieces = s.draw(rng);
         let table = s.mode_table();
         // Full scale of a body: the gains of all declared modes, whatever the tier.
-        let norm = table.iter().map(|m| m.1 * m.1).sum::<f64>().sqrt().max(1e-30);
+        let norm = table
+            .iter()
+            .map(|m| m.weight * m.weight)
+            .sum::<f64>()
+            .sqrt()
+            .max(1e-30);
         let w1 = std::f64::consts::TAU * s.fundamental_hz;
         let sigma1 = LN_1000 / s.decay();
         let alpha = (1.0 - s.hf()) * sigma1;
@@ -815,15 +839,15 @@ impl Voice {
             // gains differ; frequencies and decays are the same.
             let count = table.len().min(tier.max_modes);
             let mut specs = vec![Vec::with_capacity(count); drives.len()];
-            for (i, (freq, weight, decay, mn)) in table.iter().take(count).enumerate() {
-                let hz = match *freq {
+            for (i, d) in table.iter().take(count).enumerate() {
+                let hz = match d.freq {
                     ModeFreq::Ratio(r) => {
                         s.fundamental_hz * piece.scale * r * (1.0 + piece.detune[i])
                     }
                     ModeFreq::Hz(hz) => hz,
                 };
                 let w = std::f64::consts::TAU * hz;
-                let t60 = decay.unwrap_or(LN_1000 / (alpha + beta * w * w));
+                let t60 = d.decay_s.unwrap_or(LN_1000 / (alpha + beta * w * w));
                 let theta = w / fs;
                 // The largest amplitude any hit gives the mode: |g·X(θ)|, X the
                 // hit's input spectrum at the mode.
@@ -833,9 +857,9 @@ impl Voice {
                         let shape_w = if custom {
                             1.0
                         } else {
-                            mode_weight(shape, *mn, hit.position, s.strike.across)
+                            mode_weight(shape, d.indices, hit.position, s.strike.across)
                         };
-                        weight * shape_w / norm
+                        d.weight * shape_w / norm
                     })
                     .collect();
                 let peak = drives
@@ -939,44 +963,230 @@ impl Voice {
 impl Model for Settings {
     fn fields(&self) -> Vec<Field> {
         let mut f = vec![
-            Field::new("fundamental_hz", self.fundamental_hz, "Hz", (10.0, 20_000.0), "frequency of the first mode"),
-            Field::new("mode_count", f64::from(self.mode_count), "", (1.0, MAX_MODES as f64), "modes of the shape"),
-            Field::new("decay_s", self.decay(), "s", (1e-3, 1e4), "T60 of the fundamental"),
-            Field::new("hf_damping", self.hf(), "0..1", (0.0, 1.0), "share of the β·ω² damping term"),
-            Field::new("rolloff", self.roll(), "", (0.0, 4.0), "gain falls as ratio^-rolloff"),
-            Field::new("plate_aspect", self.plate_aspect, "×", (1.0, 8.0), "plate long side over short"),
-            Field::new("inharmonicity", self.inharmonicity, "×", (0.0, 0.3), "random detune of each mode"),
-            Field::new("strike.position", self.strike.position, "0..1", (0.0, 1.0), "strike point along the body"),
-            Field::new("strike.across", self.strike.across, "0..1", (0.0, 1.0), "strike point across a plate"),
-            Field::new("strike.jitter", self.strike.jitter, "0..1", (0.0, 0.5), "random move of each hit"),
-            Field::new("strike.strength", self.strike.strength, "", (1e-3, 100.0), "impulse (pulse) or impact speed in m/s"),
-            Field::new("contact.time_s", self.contact_time(), "s", (1e-5, 0.05), "pulse length"),
-            Field::new("contact.stiffness", self.stiffness(), "N/m^a", (1e3, 1e14), "Hunt-Crossley stiffness"),
-            Field::new("contact.exponent", self.contact.exponent, "", (1.0, 3.0), "Hunt-Crossley exponent"),
-            Field::new("contact.restitution", self.contact.restitution, "", (0.05, 1.0), "coefficient of restitution"),
-            Field::new("contact.hammer_kg", self.contact.hammer_kg, "kg", (1e-4, 100.0), "hammer mass"),
-            Field::new("footstep.gap_min_s", self.footstep.gap_min_s, "s", (0.005, 1.0), "shortest heel-to-toe gap"),
-            Field::new("footstep.gap_max_s", self.footstep.gap_max_s, "s", (0.005, 1.0), "longest heel-to-toe gap"),
-            Field::new("footstep.toe_min", self.footstep.toe_min, "×", (0.01, 2.0), "weakest toe vs heel"),
-            Field::new("footstep.toe_max", self.footstep.toe_max, "×", (0.01, 2.0), "strongest toe vs heel"),
-            Field::new("footstep.toe_offset", self.footstep.toe_offset, "", (-1.0, 1.0), "toe minus heel position"),
-            Field::new("fragments.pieces", f64::from(self.fragments.pieces), "", (1.0, 32.0), "bodies"),
-            Field::new("fragments.bounces", f64::from(self.fragments.bounces), "", (1.0, 32.0), "hits per body"),
-            Field::new("fragments.first_gap_s", self.fragments.first_gap_s, "s", (1e-3, 2.0), "first to second hit"),
-            Field::new("fragments.restitution", self.fragments.restitution, "", (0.05, 0.95), "ratio of successive gaps and strengths"),
-            Field::new("fragments.size_spread", self.fragments.size_spread, "×", (1.0, 8.0), "pieces up to this much higher"),
-            Field::new("fragments.scatter_s", self.fragments.scatter_s, "s", (0.0, 2.0), "pieces start within"),
+            Field::new(
+                "fundamental_hz",
+                self.fundamental_hz,
+                "Hz",
+                (10.0, 20_000.0),
+                "frequency of the first mode",
+            ),
+            Field::new(
+                "mode_count",
+                f64::from(self.mode_count),
+                "",
+                (1.0, MAX_MODES as f64),
+                "modes of the shape",
+            ),
+            Field::new(
+                "decay_s",
+                self.decay(),
+                "s",
+                (1e-3, 1e4),
+                "T60 of the fundamental",
+            ),
+            Field::new(
+                "hf_damping",
+                self.hf(),
+                "0..1",
+                (0.0, 1.0),
+                "share of the β·ω² damping term",
+            ),
+            Field::new(
+                "rolloff",
+                self.roll(),
+                "",
+                (0.0, 4.0),
+                "gain falls as ratio^-rolloff",
+            ),
+            Field::new(
+                "plate_aspect",
+                self.plate_aspect,
+                "×",
+                (1.0, 8.0),
+                "plate long side over short",
+            ),
+            Field::new(
+                "inharmonicity",
+                self.inharmonicity,
+                "×",
+                (0.0, 0.3),
+                "random detune of each mode",
+            ),
+            Field::new(
+                "strike.position",
+                self.strike.position,
+                "0..1",
+                (0.0, 1.0),
+                "strike point along the body",
+            ),
+            Field::new(
+                "strike.across",
+                self.strike.across,
+                "0..1",
+                (0.0, 1.0),
+                "strike point across a plate",
+            ),
+            Field::new(
+                "strike.jitter",
+                self.strike.jitter,
+                "0..1",
+                (0.0, 0.5),
+                "random move of each hit",
+            ),
+            Field::new(
+                "strike.strength",
+                self.strike.strength,
+                "",
+                (1e-3, 100.0),
+                "impulse (pulse) or impact speed in m/s",
+            ),
+            Field::new(
+                "contact.time_s",
+                self.contact_time(),
+                "s",
+                (1e-5, 0.05),
+                "pulse length",
+            ),
+            Field::new(
+                "contact.stiffness",
+                self.stiffness(),
+                "N/m^a",
+                (1e3, 1e14),
+                "Hunt-Crossley stiffness",
+            ),
+            Field::new(
+                "contact.exponent",
+                self.contact.exponent,
+                "",
+                (1.0, 3.0),
+                "Hunt-Crossley exponent",
+            ),
+            Field::new(
+                "contact.restitution",
+                self.contact.restitution,
+                "",
+                (0.05, 1.0),
+                "coefficient of restitution",
+            ),
+            Field::new(
+                "contact.hammer_kg",
+                self.contact.hammer_kg,
+                "kg",
+                (1e-4, 100.0),
+                "hammer mass",
+            ),
+            Field::new(
+                "footstep.gap_min_s",
+                self.footstep.gap_min_s,
+                "s",
+                (0.005, 1.0),
+                "shortest heel-to-toe gap",
+            ),
+            Field::new(
+                "footstep.gap_max_s",
+                self.footstep.gap_max_s,
+                "s",
+                (0.005, 1.0),
+                "longest heel-to-toe gap",
+            ),
+            Field::new(
+                "footstep.toe_min",
+                self.footstep.toe_min,
+                "×",
+                (0.01, 2.0),
+                "weakest toe vs heel",
+            ),
+            Field::new(
+                "footstep.toe_max",
+                self.footstep.toe_max,
+                "×",
+                (0.01, 2.0),
+                "strongest toe vs heel",
+            ),
+            Field::new(
+                "footstep.toe_offset",
+                self.footstep.toe_offset,
+                "",
+                (-1.0, 1.0),
+                "toe minus heel position",
+            ),
+            Field::new(
+                "fragments.pieces",
+                f64::from(self.fragments.pieces),
+                "",
+                (1.0, 32.0),
+                "bodies",
+            ),
+            Field::new(
+                "fragments.bounces",
+                f64::from(self.fragments.bounces),
+                "",
+                (1.0, 32.0),
+                "hits per body",
+            ),
+            Field::new(
+                "fragments.first_gap_s",
+                self.fragments.first_gap_s,
+                "s",
+                (1e-3, 2.0),
+                "first to second hit",
+            ),
+            Field::new(
+                "fragments.restitution",
+                self.fragments.restitution,
+                "",
+                (0.05, 0.95),
+                "ratio of successive gaps and strengths",
+            ),
+            Field::new(
+                "fragments.size_spread",
+                self.fragments.size_spread,
+                "×",
+                (1.0, 8.0),
+                "pieces up to this much higher",
+            ),
+            Field::new(
+                "fragments.scatter_s",
+                self.fragments.scatter_s,
+                "s",
+                (0.0, 2.0),
+                "pieces start within",
+            ),
         ];
         for (i, m) in self.modes.iter().enumerate() {
             if let Some(r) = m.ratio {
-                f.push(Field::new(format!("modes[{i}].ratio"), r, "×", (0.01, 1000.0), "frequency over the fundamental"));
+                f.push(Field::new(
+                    format!("modes[{i}].ratio"),
+                    r,
+                    "×",
+                    (0.01, 1000.0),
+                    "frequency over the fundamental",
+                ));
             }
             if let Some(hz) = m.hz {
-                f.push(Field::new(format!("modes[{i}].hz"), hz, "Hz", (1.0, 1e6), "fixed frequency"));
+                f.push(Field::new(
+                    format!("modes[{i}].hz"),
+                    hz,
+                    "Hz",
+                    (1.0, 1e6),
+                    "fixed frequency",
+                ));
             }
-            f.push(Field::new(format!("modes[{i}].gain"), m.gain, "", (-10.0, 10.0), "relative gain"));
+            f.push(Field::new(
+                format!("modes[{i}].gain"),
+                m.gain,
+                "",
+                (-10.0, 10.0),
+                "relative gain",
+            ));
             if let Some(d) = m.decay_s {
-                f.push(Field::new(format!("modes[{i}].decay_s"), d, "s", (1e-4, 1e6), "T60 of this mode"));
+                f.push(Field::new(
+                    format!("modes[{i}].decay_s"),
+                    d,
+                    "s",
+                    (1e-4, 1e6),
+                    "T60 of this mode",
+                ));
             }
         }
         f
@@ -985,17 +1195,26 @@ impl Model for Settings {
     fn check(&self, _ctx: &SynthContext) -> Vec<Problem> {
         let mut p = Vec::new();
         if self.footstep.gap_min_s > self.footstep.gap_max_s {
-            p.push(Problem::new("footstep.gap_max_s", "must be at least footstep.gap_min_s"));
+            p.push(Problem::new(
+                "footstep.gap_max_s",
+                "must be at least footstep.gap_min_s",
+            ));
         }
         if self.footstep.toe_min > self.footstep.toe_max {
-            p.push(Problem::new("footstep.toe_max", "must be at least footstep.toe_min"));
+            p.push(Problem::new(
+                "footstep.toe_max",
+                "must be at least footstep.toe_min",
+            ));
         }
         if self.modes.len() > MAX_MODES {
             p.push(Problem::new("modes", format!("at most {MAX_MODES} modes")));
         }
         for (i, m) in self.modes.iter().enumerate() {
             if m.ratio.is_some() == m.hz.is_some() {
-                p.push(Problem::new(format!("modes[{i}]"), "give exactly one of ratio and hz"));
+                p.push(Problem::new(
+                    format!("modes[{i}]"),
+                    "give exactly one of ratio and hz",
+                ));
             }
         }
         p

@@ -23,7 +23,7 @@
 //! `x86.rs` (AVX2, AVX-512F, chosen at run time) and the reference in `scalar.rs`
 //! compute bit-identical results. Modes at or above Nyquist are dropped when set; a
 //! strike that would excite a mode below the threshold leaves it off; every
-//! [`CHUNK`](scalar::CHUNK) samples of the bank's own clock (so results do not depend
+//! 64 samples of the bank's own clock (so results do not depend
 //! on block sizes), modes whose amplitude |z| is below the threshold are zeroed
 //! exactly and removed from the packed set, so silent modes cost nothing and no state
 //! lingers in denormals.
@@ -345,7 +345,9 @@ impl ResonatorBank {
                 continue;
             }
             let theta = std::f64::consts::TAU * s.freq_hz / self.sample_rate;
-            let r = 10f64.powf(-3.0 / (s.t60_s * self.sample_rate)).min(MAX_RADIUS);
+            let r = 10f64
+                .powf(-3.0 / (s.t60_s * self.sample_rate))
+                .min(MAX_RADIUS);
             let (pr, pi) = (r * theta.cos(), r * theta.sin());
             let wide = self.precision == Precision::F64 || !f32_holds(pr, pi);
             let m = Mode {
@@ -616,14 +618,12 @@ impl ResonatorBank {
 }
 
 /// Run the kernel family `isa` on one set.
-fn run_kernel<T: Real, const W: usize>(
+fn run_kernel<T: KernelType, const W: usize>(
     isa: Isa,
     lanes: Lanes<'_, T>,
     x: Option<&[T]>,
     y: &mut [T],
-) where
-    T: KernelType,
-{
+) {
     match isa {
         Isa::Scalar => scalar::run::<T, W>(lanes, x, y),
         #[cfg(target_arch = "x86_64")]

@@ -23,7 +23,9 @@ pub(super) const W32: usize = 16;
 pub(super) const W64: usize = 8;
 
 /// f32 or f64.
-pub(super) trait Real: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> {
+pub(super) trait Real:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self>
+{
     const ZERO: Self;
 }
 impl Real for f32 {
@@ -46,7 +48,7 @@ pub(super) struct Lanes<'a, T> {
 /// length) or ringing freely, and write the summed output to `y`.
 pub(super) fn run<T: Real, const W: usize>(s: Lanes<'_, T>, x: Option<&[T]>, y: &mut [T]) {
     let n = y.len();
-    debug_assert!(n <= CHUNK && s.pr.len() % W == 0);
+    debug_assert!(n <= CHUNK && s.pr.len().is_multiple_of(W));
     let mut acc = [[T::ZERO; W]; CHUNK];
     for group in 0..s.pr.len() / W {
         for l in 0..W {

@@ -51,10 +51,7 @@ fn reduce16_zmm(v: __m512) -> f32 {
 #[target_feature(enable = "avx512f,avx2")]
 #[inline]
 fn reduce8_zmm(v: __m512d) -> f64 {
-    reduce8(
-        _mm512_castpd512_pd256(v),
-        _mm512_extractf64x4_pd::<1>(v),
-    )
+    reduce8(_mm512_castpd512_pd256(v), _mm512_extractf64x4_pd::<1>(v))
 }
 
 /// One kernel: element type, vector type, features, lanes per vector, vectors per
@@ -73,6 +70,8 @@ macro_rules! kernel {
         #[target_feature(enable = $feat)]
         pub(super) unsafe fn $name(s: Lanes<'_, $t>, x: Option<&[$t]>, y: &mut [$t]) {
             /// `V` consecutive vectors from mode `base` over `n` samples.
+            // With one vector per group (AVX-512) the half `j % per_group` is always 0.
+            #[allow(clippy::modulo_one)]
             #[target_feature(enable = $feat)]
             #[inline]
             unsafe fn tile<const V: usize, const DRIVEN: bool>(
@@ -120,7 +119,7 @@ macro_rules! kernel {
             }
 
             let n = y.len();
-            debug_assert!(n <= CHUNK && s.pr.len() % $w == 0);
+            debug_assert!(n <= CHUNK && s.pr.len().is_multiple_of($w));
             let mut s = s;
             let mut acc = [$zero(); $vpg * CHUNK];
             let groups = s.pr.len() / $w;
@@ -146,31 +145,77 @@ macro_rules! kernel {
 }
 
 kernel!(
-    run_f32_avx2, "avx2", f32, __m256, lanes = 8, per_group = 2, tile = 2, width = W32,
-    _mm256_setzero_ps, _mm256_loadu_ps, _mm256_storeu_ps, _mm256_set1_ps,
-    _mm256_add_ps, _mm256_sub_ps, _mm256_mul_ps,
+    run_f32_avx2,
+    "avx2",
+    f32,
+    __m256,
+    lanes = 8,
+    per_group = 2,
+    tile = 2,
+    width = W32,
+    _mm256_setzero_ps,
+    _mm256_loadu_ps,
+    _mm256_storeu_ps,
+    _mm256_set1_ps,
+    _mm256_add_ps,
+    _mm256_sub_ps,
+    _mm256_mul_ps,
     |a| reduce16(a[0], a[1])
 );
 
 kernel!(
-    run_f64_avx2, "avx2", f64, __m256d, lanes = 4, per_group = 2, tile = 2, width = W64,
-    _mm256_setzero_pd, _mm256_loadu_pd, _mm256_storeu_pd, _mm256_set1_pd,
-    _mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd,
+    run_f64_avx2,
+    "avx2",
+    f64,
+    __m256d,
+    lanes = 4,
+    per_group = 2,
+    tile = 2,
+    width = W64,
+    _mm256_setzero_pd,
+    _mm256_loadu_pd,
+    _mm256_storeu_pd,
+    _mm256_set1_pd,
+    _mm256_add_pd,
+    _mm256_sub_pd,
+    _mm256_mul_pd,
     |a| reduce8(a[0], a[1])
 );
 
 kernel!(
-    run_f32_avx512, "avx512f,avx2", f32, __m512, lanes = 16, per_group = 1, tile = 4,
+    run_f32_avx512,
+    "avx512f,avx2",
+    f32,
+    __m512,
+    lanes = 16,
+    per_group = 1,
+    tile = 4,
     width = W32,
-    _mm512_setzero_ps, _mm512_loadu_ps, _mm512_storeu_ps, _mm512_set1_ps,
-    _mm512_add_ps, _mm512_sub_ps, _mm512_mul_ps,
+    _mm512_setzero_ps,
+    _mm512_loadu_ps,
+    _mm512_storeu_ps,
+    _mm512_set1_ps,
+    _mm512_add_ps,
+    _mm512_sub_ps,
+    _mm512_mul_ps,
     |a| reduce16_zmm(a[0])
 );
 
 kernel!(
-    run_f64_avx512, "avx512f,avx2", f64, __m512d, lanes = 8, per_group = 1, tile = 4,
+    run_f64_avx512,
+    "avx512f,avx2",
+    f64,
+    __m512d,
+    lanes = 8,
+    per_group = 1,
+    tile = 4,
     width = W64,
-    _mm512_setzero_pd, _mm512_loadu_pd, _mm512_storeu_pd, _mm512_set1_pd,
-    _mm512_add_pd, _mm512_sub_pd, _mm512_mul_pd,
+    _mm512_setzero_pd,
+    _mm512_loadu_pd,
+    _mm512_storeu_pd,
+    _mm512_set1_pd,
+    _mm512_add_pd,
+    _mm512_sub_pd,
+    _mm512_mul_pd,
     |a| reduce8_zmm(a[0])
 );

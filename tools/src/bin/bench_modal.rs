@@ -133,7 +133,10 @@ fn sparse(quick: bool) {
     let frames = if quick { 12_288 } else { 48_128 };
     let audible: Vec<ModeSpec> = spread_modes(16)
         .into_iter()
-        .map(|m| ModeSpec { freq_hz: m.freq_hz * 0.5, ..m })
+        .map(|m| ModeSpec {
+            freq_hz: m.freq_hz * 0.5,
+            ..m
+        })
         .collect();
     let small = struck("avx512f", Precision::F32, &audible)
         .or_else(|| struck("avx2", Precision::F32, &audible))
@@ -154,12 +157,30 @@ fn sparse(quick: bool) {
         gain: 1e-7,
     }));
     let t_small = ns_per_frame(&small, frames, reps);
-    println!("   {:<44} {:>9} {:>7} {:>12} {:>8}", "body", "declared", "active", "ns/frame", "× 16");
-    println!("   {:<44} {:>9} {:>7} {:>12.1} {:>8.2}", "16 audible modes", 16, small.active(), t_small, 1.0);
-    for (name, specs) in [("+1008 at or above Nyquist", &above), ("+1008 excited below the threshold", &faint)] {
+    println!(
+        "   {:<44} {:>9} {:>7} {:>12} {:>8}",
+        "body", "declared", "active", "ns/frame", "× 16"
+    );
+    println!(
+        "   {:<44} {:>9} {:>7} {:>12.1} {:>8.2}",
+        "16 audible modes",
+        16,
+        small.active(),
+        t_small,
+        1.0
+    );
+    for (name, specs) in [
+        ("+1008 at or above Nyquist", &above),
+        ("+1008 excited below the threshold", &faint),
+    ] {
         let b = struck(backend, Precision::F32, specs).unwrap();
         let t = ns_per_frame(&b, frames, reps);
-        println!("   {name:<44} {:>9} {:>7} {t:>12.1} {:>8.2}", b.declared(), b.active(), t / t_small);
+        println!(
+            "   {name:<44} {:>9} {:>7} {t:>12.1} {:>8.2}",
+            b.declared(),
+            b.active(),
+            t / t_small
+        );
     }
 }
 
@@ -197,7 +218,10 @@ fn denormal_tail(quick: bool) {
         }
     }
     let (f, l) = (median(first) * 1e9, median(last) * 1e9);
-    println!("   first block {f:.0} ns, last block {l:.0} ns: ratio {:.3} (limit 1.5)", l / f);
+    println!(
+        "   first block {f:.0} ns, last block {l:.0} ns: ratio {:.3} (limit 1.5)",
+        l / f
+    );
 }
 
 /// RMS error of `y` against `reference`, in dB re the reference's RMS.
@@ -218,7 +242,10 @@ fn single_mode(quick: bool) {
     use animaudio::Quality;
     println!();
     println!("4a. one damped mode against e^(-t/τ)·sin(ωt), 2 s (error in dB re the signal)");
-    println!("   {:<10} {:<24} {:>12} {:>12} {:>10}", "tier", "mode", "runs in", "error dB", "ns/sample");
+    println!(
+        "   {:<10} {:<24} {:>12} {:>12} {:>10}",
+        "tier", "mode", "runs in", "error dB", "ns/sample"
+    );
     let reps = if quick { 3 } else { 7 };
     let frames = 2 * RATE as usize;
     for (f, t60) in [(440.0, 2.0), (3000.0, 0.3), (30.0, 60.0)] {
@@ -232,7 +259,11 @@ fn single_mode(quick: bool) {
             .collect();
         for q in [Quality::Draft, Quality::Game, Quality::Reference] {
             let mut b = ResonatorBank::new(RATE, Tier::of(q).precision);
-            b.set_modes(&[ModeSpec { freq_hz: f, t60_s: t60, gain: 1.0 }]);
+            b.set_modes(&[ModeSpec {
+                freq_hz: f,
+                t60_s: t60,
+                gain: 1.0,
+            }]);
             b.strike(0.5);
             let runs = if b.active_f64() == 1 { "f64" } else { "f32" };
             let mut y = vec![0.0f32; frames];
@@ -262,16 +293,29 @@ fn patches(quick: bool) {
     use animaudio::Quality;
     println!();
     println!("4b. the modal patches per tier against the reference tier (variation 1)");
-    println!("   {:<14} {:<10} {:>10} {:>12}", "patch", "tier", "error dB", "ns/sample");
+    println!(
+        "   {:<14} {:<10} {:>10} {:>12}",
+        "patch", "tier", "error dB", "ns/sample"
+    );
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../samples/synth");
     let reps = if quick { 1 } else { 5 };
-    for name in ["step_wood", "step_metal", "debris", "glass_shard", "glass_break"] {
+    for name in [
+        "step_wood",
+        "step_metal",
+        "debris",
+        "glass_shard",
+        "glass_break",
+    ] {
         let Ok(patch) = Patch::load(root.join(format!("{name}.toml"))) else {
             println!("   {name:<14} (missing)");
             continue;
         };
         let run = |q| {
-            let opts = SynthOptions { variations: Some(1), seed: None, quality: Some(q) };
+            let opts = SynthOptions {
+                variations: Some(1),
+                seed: None,
+                quality: Some(q),
+            };
             let mut times = Vec::new();
             let mut clip = None;
             for _ in 0..reps {
@@ -283,7 +327,10 @@ fn patches(quick: bool) {
             (clip.unwrap(), median(times))
         };
         let (reference, t_ref) = run(Quality::Reference);
-        let r64: Vec<f64> = reference.channels[0].iter().map(|&v| f64::from(v)).collect();
+        let r64: Vec<f64> = reference.channels[0]
+            .iter()
+            .map(|&v| f64::from(v))
+            .collect();
         let frames = patch.file.seconds * f64::from(patch.file.sample_rate);
         for (q, (clip, t)) in [
             (Quality::Draft, run(Quality::Draft)),
