@@ -7,8 +7,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use animaudio::synth::modal::{
-    shape_ratios, ContactKind, CustomMode, HuntCrossley, Material, Pattern, Settings, Shape, Tier,
-    Voice,
+    shape_ratios, BodyMode, ContactKind, CustomMode, HuntCrossley, Material, Pattern, Settings,
+    Shape, Tier, Voice,
 };
 use animaudio::synth::resonator::{ModeSpec, Precision, ResonatorBank};
 use animaudio::synth::{Model, SynthContext, SynthRng};
@@ -299,6 +299,44 @@ fn hunt_crossley_never_gains_energy() {
         .map(|k| hc(k).collide(1.0, FS, 64).rebound_speed - 1.0)
         .map(f64::abs);
     println!("elastic Hunt-Crossley at draft sub-steps, |rebound/impact - 1| for k 1e7, 1e10, 1e13: {:.1e} {:.1e} {:.1e}", worst[0], worst[1], worst[2]);
+    // On a light, yielding body (a 10 g plate's modes up to 20 kHz, 50 g hammer): the
+    // hammer's rebound energy plus the body's vibration never exceed the impact's.
+    let body: Vec<BodyMode> = (1..=7)
+        .map(|n| BodyMode {
+            omega: std::f64::consts::TAU * 400.0 * (n * n) as f64,
+            sigma: 5.0 + n as f64,
+            receptance: 1.0 / (0.25 * 0.01),
+        })
+        .collect();
+    for k in [1e7, 1e9, 1e11, 1e13] {
+        for e in [1.0, 0.5] {
+            for q in TIERS {
+                let h = HuntCrossley {
+                    stiffness: k,
+                    exponent: 1.5,
+                    restitution: e,
+                    hammer_kg: 0.05,
+                };
+                let c = h.collide_with(&body, 1.0, FS, Tier::of(q).contact_steps);
+                let e_in = 0.5 * 0.05;
+                let e_out = 0.5 * 0.05 * c.rebound_speed.powi(2) + c.body_energy;
+                assert!(c.impulses.iter().all(|j| j.is_finite()));
+                assert!(
+                    e_out <= e_in * 1.002 && c.rebound_speed <= 1.001,
+                    "k {k:e} e {e} {q:?}: energy {e_in} -> {e_out}, rebound {}",
+                    c.rebound_speed
+                );
+                if q == Quality::Reference && e == 1.0 {
+                    println!(
+                        "k {k:e} on a 10 g body: rebound {:.4} m/s, body takes {:.1} % of the energy, energy error {:+.1e}",
+                        c.rebound_speed,
+                        100.0 * c.body_energy / e_in,
+                        e_out / e_in - 1.0
+                    );
+                }
+            }
+        }
+    }
     // Through the model, the stiffest contact still renders finite sound.
     let mut s = Settings::default();
     s.contact.kind = ContactKind::HuntCrossley;
@@ -718,4 +756,34 @@ fn patch_fields_cover_every_setting_and_reject_bad_input() {
     bad.footstep.gap_min_s = 0.2;
     bad.footstep.gap_max_s = 0.1;
     assert!(!bad.check(&ctx(Quality::Game, 1.0)).is_empty());
+}
+
+#[test]
+fn a_harder_contact_sounds_brighter() {
+    // Brightness: RMS of the first difference over the RMS (ω-weighted: it grows with
+    // the spectral centroid), for soft to hard contacts.
+    let share = |kind: ContactKind, stiffness: f64, time_s: f64| {
+        let mut s = Settings {
+            material: Material::Metal,
+            fundamental_hz: 200.0,
+            mode_count: 64,
+            ..Settings::default()
+        };
+        s.contact.kind = kind;
+        s.contact.stiffness = Some(stiffness);
+        s.contact.time_s = Some(time_s);
+        let y = render(&s, Quality::Game, 0.3, 1);
+        let d: Vec<f32> = y.windows(2).map(|w| w[1] - w[0]).collect();
+        rms(&d) / rms(&y)
+    };
+    let hc: Vec<f64> = [1e5, 1e7, 1e9]
+        .iter()
+        .map(|&k| share(ContactKind::HuntCrossley, k, 1e-3))
+        .collect();
+    let pulse: Vec<f64> = [4e-3, 1e-3, 1e-4]
+        .iter()
+        .map(|&t| share(ContactKind::Pulse, 1e8, t))
+        .collect();
+    println!("brightness (rms of the difference / rms): Hunt-Crossley k 1e5/1e7/1e9 {hc:.3?}, pulse 4/1/0.1 ms {pulse:.3?}");
+    assert!(hc.windows(2).all(|w| w[1] > w[0]) && pulse.windows(2).all(|w| w[1] > w[0]));
 }

@@ -29,12 +29,14 @@
 //!   `strike.strength`, integrated exactly over each sample;
 //! * `hunt-crossley` — a hammer of mass `m` hits the body at speed `strike.strength`
 //!   (m/s): `F = k·x^α + λ·x^α·ẋ` for penetration `x > 0`, with
-//!   `λ = 1.5·k·(1 − e)/v₀` for the restitution `e` (Hunt & Crossley 1975). The body's
-//!   own motion at the contact point is neglected (a heavy body); the hammer is
-//!   integrated by velocity Verlet in sub-steps sized from the contact time estimate
-//!   `3·x_max/v₀` (exact for a linear spring up to 5 %), so even k = 10¹³ resolves.
-//!   The force, integrated over each output sample, drives the body: harder hits are
-//!   shorter and brighter.
+//!   `λ = 1.5·k·(1 − e)/v₀` for the restitution `e` (Hunt & Crossley 1975). The
+//!   contact point gives way with the body's modes (each with modal mass
+//!   `body_kg × mean φ²`, so a light body yields and a heavy one acts rigid; the body
+//!   is held: no rigid-body motion). Hammer and modes are integrated together by
+//!   kick–drift–kick sub-steps, the modes by their exact damped solution, the step
+//!   sized from the contact time estimate `3·x_max/v₀` (exact for a linear spring up
+//!   to 5 %), so even k = 10¹³ resolves. The force, integrated over each output
+//!   sample, drives the body: harder hits are shorter and brighter.
 //!
 //! # Quality tiers
 //!
@@ -63,8 +65,10 @@ const LN_1000: f64 = 6.907_755_278_982_137;
 const MIN_T60_S: f64 = 5e-4;
 /// Frames per voice block.
 const BLOCK: usize = 256;
-/// Longest contact simulated, in seconds (a hammer resting on a soft body).
+/// A contact is simulated for at least this long, or four times its estimated
+/// duration, up to `MAX_CONTACT_CAP_S` (a hammer resting on a very soft body).
 const MAX_CONTACT_S: f64 = 0.05;
+const MAX_CONTACT_CAP_S: f64 = 0.2;
 /// A take cut short while ringing fades out over this long (seconds).
 const FADE_S: f64 = 0.005;
 /// Largest number of modes a body may declare.
@@ -333,6 +337,9 @@ pub struct Settings {
     pub plate_aspect: f64,
     /// Each mode is detuned at random by up to ± this fraction (0..=0.3).
     pub inharmonicity: f64,
+    /// Mass of the body in kg (1e-4..=1e4): with a Hunt–Crossley contact, a light
+    /// body gives way under the hammer (its modes move the contact point).
+    pub body_kg: f64,
     /// Strike position and strength.
     pub strike: Strike,
     /// Contact model.
@@ -358,6 +365,7 @@ impl Default for Settings {
             rolloff: None,
             plate_aspect: 1.4,
             inharmonicity: 0.0,
+            body_kg: 2.0,
             strike: Strike::default(),
             contact: Contact::default(),
             pattern: Pattern::Single,
@@ -494,6 +502,18 @@ pub struct HuntCrossley {
     pub hammer_kg: f64,
 }
 
+/// One mode of the struck body as the contact point feels it: the displacement
+/// `u` there obeys `ü + 2σu̇ + ω²u = receptance·F`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyMode {
+    /// Angular frequency ω in rad/s.
+    pub omega: f64,
+    /// Amplitude decay rate σ in 1/s.
+    pub sigma: f64,
+    /// Mode shape at the contact squared over the modal mass, in 1/kg.
+    pub receptance: f64,
+}
+
 /// The outcome of one collision.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Collision {
@@ -501,6 +521,8 @@ pub struct Collision {
     pub impulses: Vec<f64>,
     /// Speed of the hammer leaving the body, in m/s.
     pub rebound_speed: f64,
+    /// Vibration energy (J) the body's modes carry when the hammer leaves.
+    pub body_energy: f64,
     /// Sub-steps integrated.
     pub steps: usize,
 }
@@ -514,12 +536,35 @@ impl HuntCrossley {
         3.0 * x_max / v0
     }
 
-    /// Integrate a hit at `v0` m/s with about `steps_per_contact` velocity-Verlet
-    /// sub-steps over the estimated contact time (at least one per sample).
+    /// Integrate a hit at `v0` m/s on a rigid body; see [`collide_with`](Self::collide_with).
     pub fn collide(&self, v0: f64, sample_rate: f64, steps_per_contact: usize) -> Collision {
+        self.collide_with(&[], v0, sample_rate, steps_per_contact)
+    }
+
+    /// Integrate a hit at `v0` m/s on a body whose contact point moves with `body`'s
+    /// modes, with about `steps_per_contact` sub-steps over the estimated contact
+    /// time (more if the fastest mode needs them: ω·dt ≤ ½; at least one per sample),
+    /// until the hammer leaves (a light body may throw it off and be struck again
+    /// before it does).
+    ///
+    /// Each sub-step is kick–drift–kick (velocity Verlet): half the contact force's
+    /// impulse on the hammer and, opposite, on each mode; a drift in which the hammer
+    /// moves freely and each mode evolves by its exact damped free solution (stable
+    /// at any step); the force at the new penetration `x = y − Σu` and relative speed;
+    /// the second half impulse.
+    pub fn collide_with(
+        &self,
+        body: &[BodyMode],
+        v0: f64,
+        sample_rate: f64,
+        steps_per_contact: usize,
+    ) -> Collision {
         let dt_sample = 1.0 / sample_rate;
         let t_c = self.contact_time(v0);
-        let sub = ((dt_sample * steps_per_contact as f64 / t_c).ceil() as usize).max(1);
+        // Steps resolve the contact and the fastest body mode (ω·dt ≤ ½).
+        let omega_max = body.iter().fold(0.0f64, |w, b| w.max(b.omega));
+        let per_contact = dt_sample * steps_per_contact as f64 / t_c;
+        let sub = (per_contact.max(2.0 * omega_max * dt_sample).ceil() as usize).max(1);
         let dt = dt_sample / sub as f64;
         // λ/k: the velocity-dependent part of the force per unit elastic force.
         let mu = 1.5 * (1.0 - self.restitution) / v0;
@@ -531,32 +576,84 @@ impl HuntCrossley {
                 (k * x.powf(a) * (1.0 + mu * v)).max(0.0)
             }
         };
-        let max_samples = (MAX_CONTACT_S * sample_rate).ceil() as usize + 1;
-        let (mut x, mut v) = (0.0f64, v0);
+        // Per mode: receptance, decay over a step, cos/sin of its damped angle, ω_d, σ.
+        let modes: Vec<[f64; 6]> = body
+            .iter()
+            .filter(|b| b.sigma < b.omega && b.receptance > 0.0)
+            .map(|b| {
+                let wd = (b.omega * b.omega - b.sigma * b.sigma).sqrt();
+                [
+                    b.receptance,
+                    (-b.sigma * dt).exp(),
+                    (wd * dt).cos(),
+                    (wd * dt).sin(),
+                    wd,
+                    b.sigma,
+                ]
+            })
+            .collect();
+        // Displacement and velocity of each mode at the contact point.
+        let mut u = vec![(0.0f64, 0.0f64); modes.len()];
+        let max_samples =
+            (MAX_CONTACT_S.max(4.0 * t_c).min(MAX_CONTACT_CAP_S) * sample_rate).ceil() as usize + 1;
+        let (mut y, mut v) = (0.0f64, v0);
         let mut f = 0.0;
         let mut impulses = Vec::new();
         let mut steps = 0;
         'samples: for _ in 0..max_samples {
             let mut j = 0.0;
             for _ in 0..sub {
-                let v_half = v - 0.5 * dt * f / m;
-                let x_next = x + dt * v_half;
-                let f_next = force(x_next, v_half);
-                v = v_half - 0.5 * dt * f_next / m;
+                v -= 0.5 * dt * f / m;
+                for (q, c) in u.iter_mut().zip(&modes) {
+                    q.1 += 0.5 * dt * c[0] * f;
+                }
+                y += dt * v;
+                let (mut ub, mut vb) = (0.0, 0.0);
+                for (q, c) in u.iter_mut().zip(&modes) {
+                    let [_, e, cs, sn, wd, sigma] = *c;
+                    let b = (q.1 + sigma * q.0) / wd;
+                    let (q0, q1) = (q.0, q.1);
+                    q.0 = e * (q0 * cs + b * sn);
+                    q.1 = e * (q1 * cs - (wd * q0 + sigma * b) * sn);
+                    ub += q.0;
+                    vb += q.1;
+                }
+                let f_next = force(y - ub, v - vb);
+                v -= 0.5 * dt * f_next / m;
+                for (q, c) in u.iter_mut().zip(&modes) {
+                    q.1 += 0.5 * dt * c[0] * f_next;
+                }
                 j += 0.5 * dt * (f + f_next);
-                x = x_next;
                 f = f_next;
                 steps += 1;
-                if x <= 0.0 && v < 0.0 {
+                // Done once apart and the hammer flies back; apart while it still
+                // moves in (the surface sprang away), it will strike again.
+                if y - ub <= 0.0 && v - vb < 0.0 && v < 0.0 {
                     impulses.push(j);
                     break 'samples;
                 }
             }
             impulses.push(j);
         }
+        // Samples after the hammer's last touch carry nothing.
+        let touched = impulses
+            .iter()
+            .rposition(|j| *j != 0.0)
+            .map_or(0, |i| i + 1);
+        impulses.truncate(touched.max(1));
+        // ½·M·(q̇² + ω²q²) per mode, with u = φ·q and receptance = φ²/M.
+        let body_energy = u
+            .iter()
+            .zip(&modes)
+            .map(|(q, c)| {
+                let w2 = c[4] * c[4] + c[5] * c[5];
+                0.5 * (q.1 * q.1 + w2 * q.0 * q.0) / c[0]
+            })
+            .sum();
         Collision {
             impulses,
             rebound_speed: (-v).max(0.0),
+            body_energy,
             steps,
         }
     }
@@ -719,8 +816,9 @@ impl Settings {
         out
     }
 
-    /// The input (per output frame) of one hit of `strength`.
-    fn drive(&self, strength: f64, sample_rate: f64, tier: &Tier) -> Vec<f64> {
+    /// The input (per output frame) of one hit of `strength` on a body with `body`
+    /// modes at the contact point.
+    fn drive(&self, strength: f64, body: &[BodyMode], sample_rate: f64, tier: &Tier) -> Vec<f64> {
         match self.contact.kind {
             ContactKind::Pulse => {
                 // ∫ (1 − cos 2πt/τ)/τ dt = (t − τ/(2π)·sin 2πt/τ)/τ, exactly per sample.
@@ -745,7 +843,7 @@ impl Settings {
                     restitution: self.contact.restitution,
                     hammer_kg: self.contact.hammer_kg,
                 };
-                hc.collide(strength, sample_rate, tier.contact_steps)
+                hc.collide_with(body, strength, sample_rate, tier.contact_steps)
                     .impulses
                     .into_iter()
                     .map(|j| j / self.contact.hammer_kg)
@@ -827,54 +925,84 @@ impl Voice {
         let beta = s.hf() * sigma1 / (w1 * w1);
         let custom = !s.modes.is_empty();
         let shape = s.shape();
+        // Mean square of the mode shapes over the body: modal mass = body mass × this.
+        let mean_square = match shape {
+            Shape::Plate if !custom => 0.25,
+            _ => 1.0,
+        };
         let mut bodies = Vec::with_capacity(pieces.len());
         let mut audible = false;
         for piece in &pieces {
+            // Frequencies and decays of the modes this tier keeps.
+            let count = table.len().min(tier.max_modes);
+            let modes: Vec<(f64, f64)> = table
+                .iter()
+                .take(count)
+                .enumerate()
+                .map(|(i, d)| {
+                    let hz = match d.freq {
+                        ModeFreq::Ratio(r) => {
+                            s.fundamental_hz * piece.scale * r * (1.0 + piece.detune[i])
+                        }
+                        ModeFreq::Hz(hz) => hz,
+                    };
+                    let w = std::f64::consts::TAU * hz;
+                    (hz, d.decay_s.unwrap_or(LN_1000 / (alpha + beta * w * w)))
+                })
+                .collect();
+            let sounding = |hz: f64, t60: f64| t60 >= MIN_T60_S && hz < ctx.nyquist();
+            // Mode shape at each hit's point.
+            let shape_at = |d: &Declared, hit: &Hit| {
+                if custom {
+                    1.0
+                } else {
+                    mode_weight(shape, d.indices, hit.position, s.strike.across)
+                }
+            };
             let drives: Vec<(Hit, Vec<f64>)> = piece
                 .hits
                 .iter()
-                .map(|h| (*h, s.drive(h.strength, fs, &tier)))
+                .map(|h| {
+                    let body: Vec<BodyMode> = table
+                        .iter()
+                        .zip(&modes)
+                        .filter(|(_, &(hz, t60))| sounding(hz, t60))
+                        .map(|(d, &(hz, t60))| BodyMode {
+                            omega: std::f64::consts::TAU * hz,
+                            sigma: LN_1000 / t60,
+                            receptance: shape_at(d, h).powi(2) / (s.body_kg * mean_square),
+                        })
+                        .collect();
+                    (*h, s.drive(h.strength, &body, fs, &tier))
+                })
                 .collect();
             // One spec list per hit: the hits strike at different points, so the
             // gains differ; frequencies and decays are the same.
-            let count = table.len().min(tier.max_modes);
             let mut specs = vec![Vec::with_capacity(count); drives.len()];
-            for (i, d) in table.iter().take(count).enumerate() {
-                let hz = match d.freq {
-                    ModeFreq::Ratio(r) => {
-                        s.fundamental_hz * piece.scale * r * (1.0 + piece.detune[i])
-                    }
-                    ModeFreq::Hz(hz) => hz,
-                };
-                let w = std::f64::consts::TAU * hz;
-                let t60 = d.decay_s.unwrap_or(LN_1000 / (alpha + beta * w * w));
-                let theta = w / fs;
+            for (d, &(hz, t60)) in table.iter().zip(&modes) {
+                let theta = std::f64::consts::TAU * hz / fs;
                 // The largest amplitude any hit gives the mode: |g·X(θ)|, X the
                 // hit's input spectrum at the mode.
                 let gains: Vec<f64> = drives
                     .iter()
-                    .map(|(hit, _)| {
-                        let shape_w = if custom {
-                            1.0
-                        } else {
-                            mode_weight(shape, d.indices, hit.position, s.strike.across)
-                        };
-                        d.weight * shape_w / norm
-                    })
+                    .map(|(hit, _)| d.weight * shape_at(d, hit) / norm)
                     .collect();
                 let peak = drives
                     .iter()
                     .zip(&gains)
                     .map(|((_, x), g)| {
-                        let (mut re, mut im) = (0.0, 0.0);
-                        for (j, v) in x.iter().enumerate() {
-                            re += v * (theta * j as f64).cos();
-                            im += v * (theta * j as f64).sin();
+                        // Σ x[j]·e^{iθj}, the phasor advanced by rotation.
+                        let (c, sn) = (theta.cos(), theta.sin());
+                        let (mut re, mut im, mut pr, mut pi) = (0.0, 0.0, 1.0, 0.0);
+                        for v in x {
+                            re += v * pr;
+                            im += v * pi;
+                            (pr, pi) = (pr * c - pi * sn, pr * sn + pi * c);
                         }
                         (g * re.hypot(im)).abs()
                     })
                     .fold(0.0, f64::max);
-                let keep = peak >= tier.threshold && t60 >= MIN_T60_S && hz < ctx.nyquist();
+                let keep = peak >= tier.threshold && sounding(hz, t60);
                 audible |= keep;
                 for (spec, g) in specs.iter_mut().zip(&gains) {
                     spec.push(ModeSpec {
@@ -1011,6 +1139,13 @@ impl Model for Settings {
                 "×",
                 (0.0, 0.3),
                 "random detune of each mode",
+            ),
+            Field::new(
+                "body_kg",
+                self.body_kg,
+                "kg",
+                (1e-4, 1e4),
+                "mass of the body",
             ),
             Field::new(
                 "strike.position",
