@@ -30,6 +30,18 @@
 //!
 //! API contract (used by several models): `set_modes`, `strike`, `process`,
 //! `ring`, `step`, the counters and `is_silent`.
+//!
+//! ```
+//! use animaudio::synth::resonator::{ModeSpec, Precision, ResonatorBank};
+//!
+//! let mut bank = ResonatorBank::new(48_000.0, Precision::F32);
+//! bank.set_modes(&[ModeSpec { freq_hz: 440.0, t60_s: 0.5, gain: 1.0 }]);
+//! bank.strike(0.5);
+//! let mut out = vec![0.0f32; 48_000];
+//! bank.ring(&mut out); // real-time safe: no allocation
+//! // After 1 s the mode is 120 dB down, below the threshold: zeroed and skipped.
+//! assert!(bank.is_silent() && bank.energy() == 0.0);
+//! ```
 
 mod scalar;
 #[cfg(target_arch = "x86_64")]
