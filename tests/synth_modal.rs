@@ -279,7 +279,7 @@ fn hunt_crossley_never_gains_energy() {
                         );
                         // The impulse is the momentum change.
                         let j: f64 = c.impulses.iter().sum();
-                        let dp = 0.05 * (v0 + c.rebound_speed);
+                        let dp = 0.05 * (v0 - c.end_velocity);
                         assert!((j / dp - 1.0).abs() < 1e-6, "impulse {j} vs {dp}");
                         if e == 1.0 {
                             assert!(gain > -2e-3, "elastic but rebound {}", c.rebound_speed);
@@ -319,7 +319,7 @@ fn hunt_crossley_never_gains_energy() {
                 };
                 let c = h.collide_with(&body, 1.0, FS, Tier::of(q).contact_steps);
                 let e_in = 0.5 * 0.05;
-                let e_out = 0.5 * 0.05 * c.rebound_speed.powi(2) + c.body_energy;
+                let e_out = 0.5 * 0.05 * c.end_velocity.powi(2) + c.body_energy;
                 assert!(c.impulses.iter().all(|j| j.is_finite()));
                 assert!(
                     e_out <= e_in * 1.002 && c.rebound_speed <= 1.001,

@@ -521,6 +521,8 @@ pub struct Collision {
     pub impulses: Vec<f64>,
     /// Speed of the hammer leaving the body, in m/s.
     pub rebound_speed: f64,
+    /// The hammer's velocity at the end, in m/s (positive: still towards the body).
+    pub end_velocity: f64,
     /// Vibration energy (J) the body's modes carry when the hammer leaves.
     pub body_energy: f64,
     /// Sub-steps integrated.
@@ -626,9 +628,10 @@ impl HuntCrossley {
                 j += 0.5 * dt * (f + f_next);
                 f = f_next;
                 steps += 1;
-                // Done once apart and the hammer flies back; apart while it still
-                // moves in (the surface sprang away), it will strike again.
-                if y - ub <= 0.0 && v - vb < 0.0 && v < 0.0 {
+                // Done once apart and the hammer flies back (or drifts in at under 1 %
+                // of its impact speed: what is left of the hit is inaudible). Apart
+                // while it still moves in (the surface sprang away), it strikes again.
+                if y - ub <= 0.0 && v - vb < 0.0 && v < 0.01 * v0 {
                     impulses.push(j);
                     break 'samples;
                 }
@@ -653,6 +656,7 @@ impl HuntCrossley {
         Collision {
             impulses,
             rebound_speed: (-v).max(0.0),
+            end_velocity: v,
             body_energy,
             steps,
         }
