@@ -269,6 +269,9 @@ pub struct ResonatorBank {
     idle_driven: usize,
     /// Samples since the last cull (the culling grid).
     phase: usize,
+    /// Scratch for the kernels' lane accumulators, one chunk's worth.
+    acc32: Vec<f32>,
+    acc64: Vec<f64>,
 }
 
 impl ResonatorBank {
@@ -284,6 +287,8 @@ impl ResonatorBank {
             wide: Set::default(),
             idle_driven: 0,
             phase: 0,
+            acc32: vec![0.0; CHUNK * W32],
+            acc64: vec![0.0; CHUNK * W64],
         }
     }
 
@@ -547,6 +552,21 @@ impl ResonatorBank {
             }
             self.idle_driven = 0;
         }
+        if n == 1 {
+            // One sample (`step`): the reference itself, which every kernel matches.
+            let mut y1 = 0.0;
+            if self.wide.len > 0 {
+                y1 = scalar::run1::<f64, W64>(self.wide.lanes(W64), x.map(|x| x[0]));
+            }
+            let mut y32 = 0.0f32;
+            if self.narrow.len > 0 {
+                let x32 = x.map(|x| x[0] as f32);
+                y32 = scalar::run1::<f32, W32>(self.narrow.lanes(W32), x32);
+            }
+            y[0] = y1 + f64::from(y32);
+            self.advance(1);
+            return;
+        }
         let mut y32 = [0.0f32; CHUNK];
         let mut x32 = [0.0f32; CHUNK];
         if let Some(x) = x {
@@ -557,10 +577,16 @@ impl ResonatorBank {
         let x32 = x.map(|_| &x32[..n]);
         let isa = self.isa;
         if self.narrow.len > 0 {
-            run_kernel::<f32, W32>(isa, self.narrow.lanes(W32), x32, &mut y32[..n]);
+            run_kernel::<f32, W32>(
+                isa,
+                self.narrow.lanes(W32),
+                x32,
+                &mut y32[..n],
+                &mut self.acc32,
+            );
         }
         if self.wide.len > 0 {
-            run_kernel::<f64, W64>(isa, self.wide.lanes(W64), x, y);
+            run_kernel::<f64, W64>(isa, self.wide.lanes(W64), x, y, &mut self.acc64);
         } else {
             y.fill(0.0);
         }
@@ -635,48 +661,50 @@ fn run_kernel<T: KernelType, const W: usize>(
     lanes: Lanes<'_, T>,
     x: Option<&[T]>,
     y: &mut [T],
+    acc: &mut [T],
 ) {
     match isa {
-        Isa::Scalar => scalar::run::<T, W>(lanes, x, y),
+        Isa::Scalar => scalar::run::<T, W>(lanes, x, y, acc),
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => T::avx2(lanes, x, y),
+        Isa::Avx2 => T::avx2(lanes, x, y, acc),
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => T::avx512(lanes, x, y),
+        Isa::Avx512 => T::avx512(lanes, x, y, acc),
     }
 }
 
 /// The SIMD kernels of an element type.
 trait KernelType: Real + Sized {
     #[cfg(target_arch = "x86_64")]
-    fn avx2(lanes: Lanes<'_, Self>, x: Option<&[Self]>, y: &mut [Self]);
+    fn avx2(lanes: Lanes<'_, Self>, x: Option<&[Self]>, y: &mut [Self], acc: &mut [Self]);
     #[cfg(target_arch = "x86_64")]
-    fn avx512(lanes: Lanes<'_, Self>, x: Option<&[Self]>, y: &mut [Self]);
+    fn avx512(lanes: Lanes<'_, Self>, x: Option<&[Self]>, y: &mut [Self], acc: &mut [Self]);
 }
 
 impl KernelType for f32 {
     #[cfg(target_arch = "x86_64")]
-    fn avx2(lanes: Lanes<'_, f32>, x: Option<&[f32]>, y: &mut [f32]) {
+    fn avx2(lanes: Lanes<'_, f32>, x: Option<&[f32]>, y: &mut [f32], acc: &mut [f32]) {
         // SAFETY: `Isa::Avx2` is only chosen when the CPU has AVX2; the set's slices are
-        // padded to whole groups and `y`, `x` are at most one chunk.
-        unsafe { x86::run_f32_avx2(lanes, x, y) }
+        // padded to whole groups, `y` and `x` are at most one chunk and `acc` holds a
+        // chunk of lanes.
+        unsafe { x86::run_f32_avx2(lanes, x, y, acc) }
     }
     #[cfg(target_arch = "x86_64")]
-    fn avx512(lanes: Lanes<'_, f32>, x: Option<&[f32]>, y: &mut [f32]) {
+    fn avx512(lanes: Lanes<'_, f32>, x: Option<&[f32]>, y: &mut [f32], acc: &mut [f32]) {
         // SAFETY: as above, for AVX-512F and AVX2.
-        unsafe { x86::run_f32_avx512(lanes, x, y) }
+        unsafe { x86::run_f32_avx512(lanes, x, y, acc) }
     }
 }
 
 impl KernelType for f64 {
     #[cfg(target_arch = "x86_64")]
-    fn avx2(lanes: Lanes<'_, f64>, x: Option<&[f64]>, y: &mut [f64]) {
+    fn avx2(lanes: Lanes<'_, f64>, x: Option<&[f64]>, y: &mut [f64], acc: &mut [f64]) {
         // SAFETY: as for f32.
-        unsafe { x86::run_f64_avx2(lanes, x, y) }
+        unsafe { x86::run_f64_avx2(lanes, x, y, acc) }
     }
     #[cfg(target_arch = "x86_64")]
-    fn avx512(lanes: Lanes<'_, f64>, x: Option<&[f64]>, y: &mut [f64]) {
+    fn avx512(lanes: Lanes<'_, f64>, x: Option<&[f64]>, y: &mut [f64], acc: &mut [f64]) {
         // SAFETY: as for f32.
-        unsafe { x86::run_f64_avx512(lanes, x, y) }
+        unsafe { x86::run_f64_avx512(lanes, x, y, acc) }
     }
 }
 

@@ -45,17 +45,25 @@ pub(super) struct Lanes<'a, T> {
 }
 
 /// Step every mode of `s` over `y.len()` (≤ [`CHUNK`]) samples, driven by `x` (same
-/// length) or ringing freely, and write the summed output to `y`.
-pub(super) fn run<T: Real, const W: usize>(s: Lanes<'_, T>, x: Option<&[T]>, y: &mut [T]) {
+/// length) or ringing freely, and write the summed output to `y`. `acc` is scratch
+/// for the lane accumulators (at least `W · y.len()`; only that much is cleared, so
+/// a one-sample call costs one sample).
+pub(super) fn run<T: Real, const W: usize>(
+    s: Lanes<'_, T>,
+    x: Option<&[T]>,
+    y: &mut [T],
+    acc: &mut [T],
+) {
     let n = y.len();
     debug_assert!(n <= CHUNK && s.pr.len().is_multiple_of(W));
-    let mut acc = [[T::ZERO; W]; CHUNK];
+    let acc = &mut acc[..n * W];
+    acc.fill(T::ZERO);
     for group in 0..s.pr.len() / W {
         for l in 0..W {
             let m = group * W + l;
             let (pr, pi, g) = (s.pr[m], s.pi[m], s.g[m]);
             let (mut re, mut im) = (s.re[m], s.im[m]);
-            for (k, a) in acc[..n].iter_mut().enumerate() {
+            for (k, a) in acc.chunks_exact_mut(W).enumerate() {
                 let mut r = pr * re - pi * im;
                 if let Some(x) = x {
                     r = r + g * x[k];
@@ -68,14 +76,39 @@ pub(super) fn run<T: Real, const W: usize>(s: Lanes<'_, T>, x: Option<&[T]>, y: 
             s.im[m] = im;
         }
     }
-    for (a, y) in acc[..n].iter_mut().zip(y.iter_mut()) {
+    for (a, y) in acc.chunks_exact_mut(W).zip(y.iter_mut()) {
         *y = reduce(a);
     }
 }
 
-/// Halving reduction of `W` lanes (a power of two), in place.
-fn reduce<T: Real, const W: usize>(a: &mut [T; W]) -> T {
-    let mut half = W / 2;
+/// [`run`] for one sample, returning it: the same operations in the same order, with
+/// the lane loop innermost so that it vectorises and a one-sample call (models with
+/// per-sample feedback) costs little.
+pub(super) fn run1<T: Real, const W: usize>(s: Lanes<'_, T>, x: Option<T>) -> T {
+    let mut acc = [T::ZERO; W];
+    for group in 0..s.pr.len() / W {
+        let o = group * W;
+        let pr = &s.pr[o..o + W];
+        let pi = &s.pi[o..o + W];
+        let g = &s.g[o..o + W];
+        let re = &mut s.re[o..o + W];
+        let im = &mut s.im[o..o + W];
+        for l in 0..W {
+            let mut r = pr[l] * re[l] - pi[l] * im[l];
+            if let Some(x) = x {
+                r = r + g[l] * x;
+            }
+            im[l] = pr[l] * im[l] + pi[l] * re[l];
+            re[l] = r;
+            acc[l] = acc[l] + im[l];
+        }
+    }
+    reduce(&mut acc)
+}
+
+/// Halving reduction of `a.len()` lanes (a power of two), in place.
+fn reduce<T: Real>(a: &mut [T]) -> T {
+    let mut half = a.len() / 2;
     while half > 0 {
         for l in 0..half {
             a[l] = a[l] + a[l + half];

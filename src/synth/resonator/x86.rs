@@ -11,7 +11,8 @@
 //!
 //! Every kernel requires that the CPU supports the features it enables, and that the
 //! slices of its [`Lanes`] have one common length, a multiple of the set's lane count,
-//! and `x` (if any) the length of `y`, at most [`CHUNK`].
+//! `x` (if any) the length of `y`, at most [`CHUNK`], and `acc` at least the lane
+//! count times that.
 //!
 //! [`scalar::run`]: super::scalar::run
 
@@ -68,7 +69,12 @@ macro_rules! kernel {
         /// # Safety
         /// See the module documentation.
         #[target_feature(enable = $feat)]
-        pub(super) unsafe fn $name(s: Lanes<'_, $t>, x: Option<&[$t]>, y: &mut [$t]) {
+        pub(super) unsafe fn $name(
+            s: Lanes<'_, $t>,
+            x: Option<&[$t]>,
+            y: &mut [$t],
+            acc: &mut [$t],
+        ) {
             /// `V` consecutive vectors from mode `base` over `n` samples.
             // With one vector per group (AVX-512) the half `j % per_group` is always 0.
             #[allow(clippy::modulo_one)]
@@ -78,7 +84,7 @@ macro_rules! kernel {
                 s: &mut Lanes<'_, $t>,
                 base: usize,
                 x: *const $t,
-                acc: &mut [$v; $vpg * CHUNK],
+                acc: *mut $t,
                 n: usize,
             ) {
                 let mut pr = [$zero(); V];
@@ -107,8 +113,8 @@ macro_rules! kernel {
                         re[j] = r;
                     }
                     for j in 0..V {
-                        let a = &mut acc[k * $vpg + j % $vpg];
-                        *a = $add(*a, im[j]);
+                        let a = acc.add((k * $vpg + j % $vpg) * $l);
+                        $store(a, $add($load(a), im[j]));
                     }
                 }
                 for j in 0..V {
@@ -121,7 +127,9 @@ macro_rules! kernel {
             let n = y.len();
             debug_assert!(n <= CHUNK && s.pr.len().is_multiple_of($w));
             let mut s = s;
-            let mut acc = [$zero(); $vpg * CHUNK];
+            assert!(acc.len() >= n * $w);
+            acc[..n * $w].fill(0.0);
+            let acc_ptr = acc.as_mut_ptr();
             let groups = s.pr.len() / $w;
             let xp = x.map_or(std::ptr::null(), <[$t]>::as_ptr);
             let mut group = 0;
@@ -129,15 +137,15 @@ macro_rules! kernel {
                 let base = group * $w;
                 let whole = groups - group >= $tile;
                 match (whole, x.is_some()) {
-                    (true, false) => tile::<{ $tile * $vpg }, false>(&mut s, base, xp, &mut acc, n),
-                    (true, true) => tile::<{ $tile * $vpg }, true>(&mut s, base, xp, &mut acc, n),
-                    (false, false) => tile::<{ $vpg }, false>(&mut s, base, xp, &mut acc, n),
-                    (false, true) => tile::<{ $vpg }, true>(&mut s, base, xp, &mut acc, n),
+                    (true, false) => tile::<{ $tile * $vpg }, false>(&mut s, base, xp, acc_ptr, n),
+                    (true, true) => tile::<{ $tile * $vpg }, true>(&mut s, base, xp, acc_ptr, n),
+                    (false, false) => tile::<{ $vpg }, false>(&mut s, base, xp, acc_ptr, n),
+                    (false, true) => tile::<{ $vpg }, true>(&mut s, base, xp, acc_ptr, n),
                 }
                 group += if whole { $tile } else { 1 };
             }
             for (k, y) in y.iter_mut().enumerate() {
-                let $acc = &acc[k * $vpg..(k + 1) * $vpg];
+                let $acc = |h: usize| $load(acc_ptr.add((k * $vpg + h) * $l));
                 *y = $reduce;
             }
         }
@@ -160,7 +168,7 @@ kernel!(
     _mm256_add_ps,
     _mm256_sub_ps,
     _mm256_mul_ps,
-    |a| reduce16(a[0], a[1])
+    |a| reduce16(a(0), a(1))
 );
 
 kernel!(
@@ -179,7 +187,7 @@ kernel!(
     _mm256_add_pd,
     _mm256_sub_pd,
     _mm256_mul_pd,
-    |a| reduce8(a[0], a[1])
+    |a| reduce8(a(0), a(1))
 );
 
 kernel!(
@@ -198,7 +206,7 @@ kernel!(
     _mm512_add_ps,
     _mm512_sub_ps,
     _mm512_mul_ps,
-    |a| reduce16_zmm(a[0])
+    |a| reduce16_zmm(a(0))
 );
 
 kernel!(
@@ -217,5 +225,5 @@ kernel!(
     _mm512_add_pd,
     _mm512_sub_pd,
     _mm512_mul_pd,
-    |a| reduce8_zmm(a[0])
+    |a| reduce8_zmm(a(0))
 );

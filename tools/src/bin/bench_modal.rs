@@ -2,7 +2,8 @@
 //!
 //! Prints, as medians of several runs:
 //! 1. mode-updates per second of a freely ringing bank at 8, 64 and 1024 modes for each
-//!    kernel family this CPU runs (scalar reference, AVX2, AVX-512F) and precision;
+//!    kernel family this CPU runs (scalar reference, AVX2, AVX-512F) and precision, and
+//!    the cost of one-sample `step` calls;
 //! 2. a body declaring 1024 modes of which only 16 are audible (the rest at or above
 //!    Nyquist or excited below the threshold) against a body of just those 16;
 //! 3. the denormal-tail check: the cost of the last block of 20 s after an impulse
@@ -107,6 +108,47 @@ fn throughput(quick: bool) {
     }
 }
 
+/// Per-sample calls, as models with feedback use the bank (`step`).
+fn stepping(quick: bool) {
+    println!();
+    println!("1b. step(): one sample per call (models with per-sample feedback)");
+    println!(
+        "   {:<8} {:>16} {:>16}",
+        "modes", "ringing ns/call", "driven ns/call"
+    );
+    let reps = if quick { 3 } else { 7 };
+    let frames = if quick { 48_000 } else { 240_000 };
+    for n in [4usize, 16, 64] {
+        for backend in BACKENDS {
+            let Some(bank) = struck(backend, Precision::F32, &spread_modes(n)) else {
+                continue;
+            };
+            let time = |drive: f64| {
+                median(
+                    (0..reps)
+                        .map(|_| {
+                            let mut b = bank.clone();
+                            let t0 = Instant::now();
+                            let mut y = 0.0;
+                            for i in 0..frames {
+                                y += b.step(if i % 2 == 0 { drive } else { -drive });
+                            }
+                            black_box(y);
+                            t0.elapsed().as_secs_f64() * 1e9 / frames as f64
+                        })
+                        .collect(),
+                )
+            };
+            println!(
+                "   {:<14} {:>16.1} {:>16.1}",
+                format!("{n} {backend}"),
+                time(0.0),
+                time(1e-3)
+            );
+        }
+    }
+}
+
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     println!(
@@ -115,6 +157,7 @@ fn main() {
         ResonatorBank::new(RATE, Precision::F32).backend()
     );
     throughput(quick);
+    stepping(quick);
     sparse(quick);
     denormal_tail(quick);
     single_mode(quick);
