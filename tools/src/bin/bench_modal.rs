@@ -356,8 +356,8 @@ fn patches(quick: bool) {
         let run = |q| {
             let opts = SynthOptions {
                 variations: Some(1),
-                seed: None,
                 quality: Some(q),
+                ..SynthOptions::default()
             };
             let mut times = Vec::new();
             let mut clip = None;
