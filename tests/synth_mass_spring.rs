@@ -1,0 +1,317 @@
+//! Mass–spring networks: stability at the edge of each integrator's bound, accuracy
+//! against the analytic spring, energy conservation, breaking, and the model's refusals.
+
+use animaudio::synth::mass_spring::{
+    Integrator, Network, NetworkSpec, Settings, SpringSpec, Stepping,
+};
+use animaudio::synth::{Model, SynthContext, SynthRng};
+use animaudio::Quality;
+use rand::{RngExt, SeedableRng};
+
+const RATE: f64 = 48_000.0;
+const DT: f64 = 1.0 / RATE;
+
+fn spring(a: usize, b: Option<usize>, k: f64) -> SpringSpec {
+    SpringSpec {
+        a,
+        b,
+        k,
+        c: 0.0,
+        length_m: 1.0,
+        strain_limit: f64::INFINITY,
+        friction: None,
+    }
+}
+
+/// One 1 kg mass on a ground spring with natural frequency ω.
+fn oscillator(omega: f64) -> NetworkSpec {
+    NetworkSpec {
+        masses: vec![1.0],
+        springs: vec![spring(0, None, omega * omega)],
+        ..NetworkSpec::default()
+    }
+}
+
+#[test]
+fn stability_edges_bounded_or_refused() {
+    let mut failures = Vec::new();
+    for integrator in Integrator::ALL {
+        for wdt in [1.9, 1.99, 2.0, 2.01] {
+            for stepping in [Stepping::Fixed(1), Stepping::Auto { omega_dt: 1.8, min: 1 }] {
+                let spec = oscillator(wdt / DT);
+                let outcome = match Network::new(&spec, integrator, DT, stepping) {
+                    Err(p) => {
+                        assert_eq!(p.field, "substepping");
+                        assert!(!p.message.is_empty());
+                        "refused".to_owned()
+                    }
+                    Ok(mut net) => {
+                        net.set_state(0, 1.0, 0.0);
+                        let mut peak: f64 = 0.0;
+                        for _ in 0..20_000 {
+                            net.step();
+                            let u = net.positions()[0];
+                            assert!(u.is_finite());
+                            peak = peak.max(u.abs());
+                        }
+                        // Symplectic Euler / Verlet at ω·h < 2: the invariant ellipse
+                        // has semi-axis 1/√(1 − (ωh/2)²).
+                        let wh = wdt / f64::from(net.substeps());
+                        let allowed = match integrator {
+                            Integrator::Trapezoidal => 1.0 + 1e-9,
+                            _ => 1.001 / (1.0 - (wh / 2.0).powi(2)).sqrt(),
+                        };
+                        if peak > allowed || net.diverged() {
+                            failures.push(format!("{integrator:?} {wdt} {stepping:?}: peak {peak}"));
+                        }
+                        format!("ran, {} sub-step(s), peak {peak:.3}", net.substeps())
+                    }
+                };
+                println!("{:<18} ω·dt {wdt:<5} {:<40} {outcome}", integrator.name(), format!("{stepping:?}"));
+                // What must be refused: explicit Euler always; the others' fixed steps at ≥ 2.
+                let must_refuse = integrator == Integrator::ExplicitEuler
+                    || (matches!(stepping, Stepping::Fixed(_))
+                        && wdt >= 2.0
+                        && integrator != Integrator::Trapezoidal);
+                assert_eq!(outcome == "refused", must_refuse, "{integrator:?} {wdt} {stepping:?}");
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}
+
+#[test]
+fn unchecked_explicit_euler_never_emits_nan() {
+    let mut net = Network::new(&oscillator(2.01 / DT), Integrator::ExplicitEuler, DT, Stepping::Unchecked(1))
+        .unwrap();
+    net.set_state(0, 1.0, 0.0);
+    for _ in 0..100_000 {
+        net.step();
+        assert!(net.positions()[0].is_finite() && net.velocities()[0].is_finite());
+    }
+    assert!(net.diverged(), "explicit Euler at ω·dt = 2.01 must grow until the guard stops it");
+}
+
+/// Amplitude (dB) and phase (degrees) error of u(t) against cos(ωt) over its last
+/// 11 cycles (25 ms at 440 Hz, a whole number of samples), after `seconds`.
+fn spring_error(integrator: Integrator, stepping: Stepping, omega: f64, seconds: f64) -> (f64, f64) {
+    let mut net = Network::new(&oscillator(omega), integrator, DT, stepping).unwrap();
+    net.set_state(0, 1.0, 0.0);
+    let n = (seconds * RATE) as usize;
+    let tail = 1200;
+    let (mut c, mut s) = (0.0, 0.0);
+    for i in 1..=n {
+        net.step();
+        if i > n - tail {
+            let t = i as f64 * DT;
+            c += net.positions()[0] * (omega * t).cos();
+            s += net.positions()[0] * (omega * t).sin();
+        }
+    }
+    let (c, s) = (2.0 * c / tail as f64, 2.0 * s / tail as f64);
+    let amp_db = 20.0 * (c.hypot(s)).log10();
+    let phase_deg = s.atan2(c).to_degrees();
+    (amp_db, phase_deg)
+}
+
+#[test]
+fn single_spring_against_analytic() {
+    let omega = 2.0 * std::f64::consts::PI * 440.0;
+    let cases = [
+        (Integrator::ExplicitEuler, Stepping::Unchecked(8), 0.1),
+        (Integrator::SymplecticEuler, Stepping::Fixed(1), 1.0),
+        (Integrator::Verlet, Stepping::Fixed(1), 1.0),
+        (Integrator::Trapezoidal, Stepping::Fixed(1), 1.0),
+        (Integrator::Trapezoidal, Stepping::Fixed(4), 1.0),
+    ];
+    let mut errs = Vec::new();
+    for (integrator, stepping, secs) in cases {
+        let (a, p) = spring_error(integrator, stepping, omega, secs);
+        println!("{:<18} {stepping:?} after {secs} s: amplitude {a:+.4} dB, phase {p:+.2}°", integrator.name());
+        errs.push((integrator, a, p));
+    }
+    // Verlet and trapezoidal keep the amplitude; their phase drifts by (ωh)²/24 and
+    // (ωh)²/12 of a cycle per cycle; explicit Euler grows.
+    let ee = errs[0].1;
+    assert!(ee > 0.5, "explicit Euler should gain amplitude, got {ee} dB");
+    for &(i, a, p) in &errs[2..] {
+        assert!(a.abs() < 0.01 && p.abs() < 50.0, "{i:?}: {a} dB {p}°");
+    }
+    // Symplectic Euler's position amplitude is off by about ωh/2 at some phases.
+    assert!(errs[1].1.abs() < 0.3, "symplectic Euler amplitude {} dB", errs[1].1);
+    // Four trapezoidal sub-steps cut its phase drift sixteen-fold.
+    assert!(errs[4].2.abs() < errs[3].2.abs() / 10.0);
+}
+
+/// An undamped 8 × 3 grid with both ends on ground springs, randomly displaced.
+fn grid(k: f64) -> NetworkSpec {
+    let (nx, ny) = (8, 3);
+    let idx = |x: usize, y: usize| x * ny + y;
+    let mut springs = Vec::new();
+    for y in 0..ny {
+        springs.push(spring(idx(0, y), None, k));
+        springs.push(spring(idx(nx - 1, y), None, k));
+        for x in 1..nx {
+            springs.push(spring(idx(x - 1, y), Some(idx(x, y)), k));
+        }
+    }
+    for x in 0..nx {
+        for y in 1..ny {
+            springs.push(spring(idx(x, y - 1), Some(idx(x, y)), k));
+        }
+    }
+    NetworkSpec {
+        masses: vec![0.1; nx * ny],
+        springs,
+        ..NetworkSpec::default()
+    }
+}
+
+#[test]
+fn undamped_energy_is_conserved() {
+    let spec = grid(2.0e6);
+    for integrator in [Integrator::SymplecticEuler, Integrator::Verlet, Integrator::Trapezoidal] {
+        let mut net = Network::new(&spec, integrator, DT, Stepping::Auto { omega_dt: 1.8, min: 1 }).unwrap();
+        let mut rng = SynthRng::seed_from_u64(3);
+        for i in 0..net.len() {
+            net.set_state(i, rng.random::<f64>() - 0.5, 0.0);
+        }
+        let e0 = net.energy();
+        let (mut lo, mut hi) = (e0, e0);
+        for _ in 0..48_000 {
+            net.step();
+            let e = net.energy();
+            lo = lo.min(e);
+            hi = hi.max(e);
+        }
+        let spread = (hi - lo) / e0;
+        println!(
+            "{:<18} ω_max·dt ≤ {:.3}: energy within {:.3e} of its start over 1 s",
+            integrator.name(),
+            net.omega_max() * DT / f64::from(net.substeps()),
+            spread
+        );
+        // Symplectic Euler conserves a modified energy O(ωh) away from the true one,
+        // Verlet one O((ωh)²) away; the trapezoidal rule conserves it exactly.
+        let wh = net.omega_max() * DT / f64::from(net.substeps());
+        let bound = match integrator {
+            Integrator::SymplecticEuler => wh,
+            Integrator::Verlet => 0.5 * wh * wh,
+            _ => 1e-9,
+        };
+        assert!(spread < bound, "{integrator:?}: energy spread {spread}");
+    }
+}
+
+#[test]
+fn overstrained_spring_breaks_with_a_transient() {
+    // A chain of 10 masses between ground springs, pulled down harder and harder at
+    // its middle; the spring beside the pull has a low strain limit.
+    let n = 10;
+    let mut springs = vec![spring(0, None, 1e6), spring(n - 1, None, 1e6)];
+    for x in 1..n {
+        let mut s = spring(x - 1, Some(x), 1e6);
+        s.c = 2.0;
+        s.length_m = 0.1;
+        s.strain_limit = if x == 5 { 0.01 } else { f64::INFINITY };
+        springs.push(s);
+    }
+    let spec = NetworkSpec {
+        masses: vec![0.2; n],
+        springs,
+        air_damping: 1.0,
+        snap_noise: (0..1200).map(|i| ((i * 7919) % 200) as f64 / 100.0 - 1.0).collect(),
+    };
+    for integrator in [Integrator::SymplecticEuler, Integrator::Verlet, Integrator::Trapezoidal] {
+        let mut net = Network::new(&spec, integrator, DT, Stepping::Auto { omega_dt: 1.8, min: 1 }).unwrap();
+        let mut out = Vec::new();
+        let mut prev = vec![0.0; n];
+        let mut broke_at = None;
+        for i in 0..24_000 {
+            net.set_force(5, -(i as f64) * 0.5);
+            net.step();
+            let acc: f64 = net.velocities().iter().zip(&mut prev).map(|(v, p)| {
+                let a = (v - *p) * RATE;
+                *p = *v;
+                a
+            }).sum();
+            assert!(acc.is_finite());
+            out.push(acc.abs());
+            if broke_at.is_none() && net.breaks() > 0 {
+                broke_at = Some(i);
+            }
+        }
+        let at = broke_at.unwrap_or_else(|| panic!("{integrator:?}: the spring never broke"));
+        let before = out[at - 2400..at - 10].iter().fold(0.0f64, |m, &x| m.max(x));
+        let after = out[at..at + 96].iter().fold(0.0f64, |m, &x| m.max(x));
+        let late: f64 = out[out.len() - 480..].iter().sum::<f64>() / 480.0;
+        println!(
+            "{:<18} broke at {:.4} s; peak |a| before {before:.1}, in the 2 ms after {after:.1}, still moving {late:.2}",
+            integrator.name(),
+            at as f64 / RATE
+        );
+        assert!(after > 10.0 * before.max(1e-3), "{integrator:?}: no transient at the break");
+        assert!(late > 0.0 && net.positions().iter().all(|u| u.is_finite()));
+        assert_eq!(net.breaks(), 1, "only the weak spring breaks");
+    }
+}
+
+fn ctx(q: Quality) -> SynthContext {
+    SynthContext {
+        sample_rate: RATE,
+        quality: q,
+        seconds: 0.5,
+    }
+}
+
+#[test]
+fn model_refuses_unstable_settings_by_field() {
+    let stiff = Settings {
+        fundamental_hz: 2000.0,
+        masses: 64,
+        substepping: false,
+        ..Settings::default()
+    };
+    let p = stiff.check(&ctx(Quality::Game));
+    assert_eq!(p.len(), 1);
+    assert_eq!(p[0].field, "substepping");
+    println!("refusal: {}", p[0]);
+    // With sub-stepping on the same network renders, finite.
+    let ok = Settings {
+        substepping: true,
+        ..stiff
+    };
+    assert!(ok.check(&ctx(Quality::Game)).is_empty());
+    let ee = Settings {
+        integrator: Some(Integrator::ExplicitEuler),
+        ..Settings::default()
+    };
+    assert_eq!(ee.check(&ctx(Quality::Game))[0].field, "integrator");
+}
+
+#[test]
+fn plank_renders_finite_and_tiers_agree() {
+    // Joints that never slip keep the network linear, so the tiers can be compared
+    // sample by sample (stick–slip is chaotic: one sub-step earlier and it diverges).
+    let mut s = Settings::default();
+    s.joint.static_n = 1e5;
+    let mut takes = Vec::new();
+    for q in [Quality::Draft, Quality::Game, Quality::Reference] {
+        let mut rng = SynthRng::seed_from_u64(1);
+        let x = s.render(&ctx(q), &mut rng).unwrap().remove(0).clip.channels.remove(0);
+        assert!(x.iter().all(|v| v.is_finite()));
+        let rms = (x.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>() / x.len() as f64).sqrt();
+        println!("{q:?}: rms {rms:.3e}");
+        assert!(rms > 1e-6, "{q:?}: silent");
+        takes.push(x);
+    }
+    // Same physics: draft and game stay within −10 dB of the reference.
+    let r = &takes[2];
+    let pr: f64 = r.iter().map(|v| f64::from(*v).powi(2)).sum();
+    for (q, x) in ["draft", "game"].iter().zip(&takes) {
+        let pe: f64 = x.iter().zip(r).map(|(a, b)| f64::from(a - b).powi(2)).sum();
+        let db = 10.0 * (pe / pr).log10();
+        println!("{q} vs reference: {db:.1} dB");
+        assert!(db < -10.0, "{q}: {db:.1} dB from the reference");
+    }
+}
