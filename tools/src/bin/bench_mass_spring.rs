@@ -1,0 +1,187 @@
+//! Accuracy and cost of the mass–spring integrators, and the string's tuning.
+//!
+//! 1. Per integrator × chain size: a chain of N masses between fixed ends, started in
+//!    its lowest mode shape, against the analytic solution `φ_i·cos(ω1·t)` (error
+//!    energy over signal energy, dB), and ns per output sample (48 kHz). The chain's
+//!    lowest mode is 200 Hz at every size, so larger chains are stiffer and sub-step.
+//! 2. The plank patch per tier: error against the reference tier (joints held so the
+//!    network stays linear and comparable) and ns per output sample.
+//! 3. The string's tuning error per note and tier (cents, measured from the rendered
+//!    tone), beside what forgetting the loop filter's sample would cost.
+//!
+//! ```text
+//! cargo run --release -p animaudio-tools --bin bench_mass_spring [-- --quick]
+//! ```
+
+use std::time::Instant;
+
+use animaudio::synth::mass_spring::{
+    self, Integrator, Network, NetworkSpec, SpringSpec, Stepping, SAFE_OMEGA_DT,
+};
+use animaudio::synth::string::{self, measure_pitch_hz};
+use animaudio::synth::{Model, SynthContext, SynthRng};
+use animaudio::Quality;
+use rand::SeedableRng;
+
+const RATE: f64 = 48_000.0;
+const F1: f64 = 200.0;
+const TIERS: [Quality; 3] = [Quality::Draft, Quality::Game, Quality::Reference];
+
+fn chain(n: usize) -> (NetworkSpec, f64) {
+    let m = 0.01;
+    let w1 = 2.0 * std::f64::consts::PI * F1;
+    let s1 = (std::f64::consts::PI / (2.0 * (n + 1) as f64)).sin();
+    let k = m * (w1 / (2.0 * s1)).powi(2);
+    let spring = |a, b| SpringSpec {
+        a,
+        b,
+        k,
+        c: 0.0,
+        length_m: 1.0,
+        strain_limit: f64::INFINITY,
+        friction: None,
+    };
+    let mut springs = vec![spring(0, None), spring(n - 1, None)];
+    springs.extend((1..n).map(|x| spring(x - 1, Some(x))));
+    (
+        NetworkSpec {
+            masses: vec![m; n],
+            springs,
+            ..NetworkSpec::default()
+        },
+        w1,
+    )
+}
+
+/// (error dB, ns per output sample, sub-steps), or the refusal.
+fn chain_case(n: usize, integrator: Integrator, stepping: Stepping, seconds: f64) -> Result<(f64, f64, u32), String> {
+    let (spec, w1) = chain(n);
+    let mut net = Network::new(&spec, integrator, 1.0 / RATE, stepping).map_err(|p| p.message)?;
+    let shape: Vec<f64> = (0..n)
+        .map(|i| (std::f64::consts::PI * (i + 1) as f64 / (n + 1) as f64).sin())
+        .collect();
+    for (i, &s) in shape.iter().enumerate() {
+        net.set_state(i, s, 0.0);
+    }
+    let frames = (seconds * RATE) as usize;
+    let mut trace = vec![0.0; frames * n];
+    let t0 = Instant::now();
+    for f in 0..frames {
+        net.step();
+        trace[f * n..(f + 1) * n].copy_from_slice(net.positions());
+    }
+    let ns = t0.elapsed().as_nanos() as f64 / frames as f64;
+    let (mut err, mut sig) = (0.0, 0.0);
+    for f in 0..frames {
+        let c = (w1 * (f + 1) as f64 / RATE).cos();
+        for i in 0..n {
+            let exact = shape[i] * c;
+            err += (trace[f * n + i] - exact).powi(2);
+            sig += exact * exact;
+        }
+    }
+    Ok((10.0 * (err / sig).log10(), ns, net.substeps()))
+}
+
+fn render<M: Model>(m: &M, q: Quality, seconds: f64) -> (Vec<f32>, f64) {
+    let ctx = SynthContext {
+        sample_rate: RATE,
+        quality: q,
+        seconds,
+    };
+    let mut rng = SynthRng::seed_from_u64(1);
+    let t0 = Instant::now();
+    let mut takes = m.render(&ctx, &mut rng).expect("renders");
+    let ns = t0.elapsed().as_nanos() as f64 / ctx.frames() as f64;
+    (takes.remove(0).clip.channels.remove(0), ns)
+}
+
+fn main() {
+    let quick = std::env::args().any(|a| a == "--quick");
+    let seconds = if quick { 0.25 } else { 1.0 };
+    let sizes: &[usize] = if quick { &[1, 8, 32, 128] } else { &[1, 8, 32, 128, 256] };
+
+    println!("1. Chain of N masses in its lowest mode (f1 = {F1} Hz, 48 kHz, {seconds} s) vs the analytic solution");
+    println!("{:<24} {:>5} {:>10} {:>12} {:>12}", "integrator", "N", "sub-steps", "error dB", "ns/sample");
+    let plans = [
+        ("explicit Euler", Integrator::ExplicitEuler),
+        ("symplectic Euler", Integrator::SymplecticEuler),
+        ("velocity Verlet", Integrator::Verlet),
+        ("trapezoidal", Integrator::Trapezoidal),
+        ("trapezoidal, ωh ≤ 0.5", Integrator::Trapezoidal),
+    ];
+    for &n in sizes {
+        for (pi, (name, integrator)) in plans.iter().enumerate() {
+            let safe = Stepping::Auto {
+                omega_dt: SAFE_OMEGA_DT,
+                min: 1,
+            };
+            // Explicit Euler is refused by the checked paths; run it at the sub-steps
+            // symplectic Euler would use.
+            let stepping = match pi {
+                0 => {
+                    let (spec, _) = chain(n);
+                    let k = Network::new(&spec, Integrator::SymplecticEuler, 1.0 / RATE, safe)
+                        .map_or(1, |net| net.substeps());
+                    Stepping::Unchecked(k)
+                }
+                4 => Stepping::Auto { omega_dt: 0.5, min: 4 },
+                _ => safe,
+            };
+            match chain_case(n, *integrator, stepping, seconds) {
+                Ok((db, ns, k)) => println!("{name:<24} {n:>5} {k:>10} {db:>12.1} {ns:>12.1}"),
+                Err(m) => println!("{name:<24} {n:>5} refused: {m}"),
+            }
+        }
+    }
+
+    println!();
+    println!("2. Plank patch (24 masses, 90 Hz, walker; joints held) per tier vs the reference tier");
+    println!("{:<10} {:>12} {:>12}", "tier", "error dB", "ns/sample");
+    let mut plank = mass_spring::Settings::default();
+    plank.joint.static_n = 1e5;
+    let runs: Vec<_> = TIERS.iter().map(|&q| render(&plank, q, seconds)).collect();
+    let reference = &runs[2].0;
+    let pr: f64 = reference.iter().map(|v| f64::from(*v).powi(2)).sum();
+    for (q, (x, ns)) in TIERS.iter().zip(&runs) {
+        let pe: f64 = x.iter().zip(reference).map(|(a, b)| f64::from(a - b).powi(2)).sum();
+        let db = if pe == 0.0 { f64::NEG_INFINITY } else { 10.0 * (pe / pr).log10() };
+        println!("{:<10} {db:>12.1} {ns:>12.1}", format!("{q:?}"));
+    }
+    let creak = mass_spring::Settings::default();
+    for q in TIERS {
+        let (_, ns) = render(&creak, q, seconds);
+        println!("{:<10} {:>12} {ns:>12.1}   (creaking: stick–slip joints on)", format!("{q:?}"), "");
+    }
+
+    println!();
+    println!("3. String tuning at 48 kHz (cents; measured pitch of a 1.6 s tone)");
+    let notes = [40.0, 110.0, 220.0, 440.0, 880.0, 1760.0, 3520.0];
+    print!("{:<26}", "note Hz");
+    for f in notes {
+        print!("{f:>9}");
+    }
+    println!("{:>11}", "ns/sample");
+    print!("{:<26}", "one loop sample forgotten");
+    for f in notes {
+        let p = RATE / f;
+        print!("{:>9.2}", 1200.0 * (p / (p + 1.0)).log2());
+    }
+    println!();
+    for q in TIERS {
+        print!("{:<26}", format!("{q:?}"));
+        let mut ns_sum = 0.0;
+        for f in notes {
+            let s = string::Settings {
+                freq_hz: f,
+                decay_s: 20.0,
+                brightness: 0.9,
+                ..string::Settings::default()
+            };
+            let (x, ns) = render(&s, q, 1.6);
+            ns_sum += ns;
+            print!("{:>9.3}", 1200.0 * (measure_pitch_hz(&x, RATE, f) / f).log2());
+        }
+        println!("{:>11.1}", ns_sum / notes.len() as f64);
+    }
+}
