@@ -15,7 +15,12 @@ fn render(s: &Settings, q: Quality, seconds: f64) -> Vec<f32> {
         seconds,
     };
     let mut rng = SynthRng::seed_from_u64(5);
-    s.render(&ctx, &mut rng).unwrap().remove(0).clip.channels.remove(0)
+    s.render(&ctx, &mut rng)
+        .unwrap()
+        .remove(0)
+        .clip
+        .channels
+        .remove(0)
 }
 
 /// Frequency from upward zero crossings (linearly interpolated) in `x[a..b]`.
@@ -61,7 +66,10 @@ fn chirps_sweep_as_set() {
                 let expected = f0 * (f1 / f0).powf(u);
                 let cents = 1200.0 * (measured / expected).log2();
                 println!("{q:?} {f0}→{f1} Hz at {u}: {measured:.0} Hz (expected {expected:.0}, {cents:+.1} cents)");
-                assert!(cents.abs() < 30.0, "{q:?} {f0}→{f1} at {u}: {measured} vs {expected}");
+                assert!(
+                    cents.abs() < 30.0,
+                    "{q:?} {f0}→{f1} at {u}: {measured} vs {expected}"
+                );
             }
         }
     }
@@ -103,7 +111,9 @@ fn trill_modulates_pitch_and_variations_differ() {
             zero_crossing_hz(&x, c - w / 2, c + w / 2)
         })
         .collect();
-    let (lo, hi) = freqs.iter().fold((f64::MAX, 0.0f64), |(l, h), &f| (l.min(f), h.max(f)));
+    let (lo, hi) = freqs
+        .iter()
+        .fold((f64::MAX, 0.0f64), |(l, h), &f| (l.min(f), h.max(f)));
     println!("trill range {lo:.0}..{hi:.0} Hz");
     assert!(hi / lo > 1.15, "trill range {lo}..{hi}");
     // Two generators, two chirp sets; one generator, the same one.

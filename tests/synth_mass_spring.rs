@@ -37,7 +37,13 @@ fn stability_edges_bounded_or_refused() {
     let mut failures = Vec::new();
     for integrator in Integrator::ALL {
         for wdt in [1.9, 1.99, 2.0, 2.01] {
-            for stepping in [Stepping::Fixed(1), Stepping::Auto { omega_dt: 1.8, min: 1 }] {
+            for stepping in [
+                Stepping::Fixed(1),
+                Stepping::Auto {
+                    omega_dt: 1.8,
+                    min: 1,
+                },
+            ] {
                 let spec = oscillator(wdt / DT);
                 let outcome = match Network::new(&spec, integrator, DT, stepping) {
                     Err(p) => {
@@ -62,18 +68,27 @@ fn stability_edges_bounded_or_refused() {
                             _ => 1.001 / (1.0 - (wh / 2.0).powi(2)).sqrt(),
                         };
                         if peak > allowed || net.diverged() {
-                            failures.push(format!("{integrator:?} {wdt} {stepping:?}: peak {peak}"));
+                            failures
+                                .push(format!("{integrator:?} {wdt} {stepping:?}: peak {peak}"));
                         }
                         format!("ran, {} sub-step(s), peak {peak:.3}", net.substeps())
                     }
                 };
-                println!("{:<18} ω·dt {wdt:<5} {:<40} {outcome}", integrator.name(), format!("{stepping:?}"));
+                println!(
+                    "{:<18} ω·dt {wdt:<5} {:<40} {outcome}",
+                    integrator.name(),
+                    format!("{stepping:?}")
+                );
                 // What must be refused: explicit Euler always; the others' fixed steps at ≥ 2.
                 let must_refuse = integrator == Integrator::ExplicitEuler
                     || (matches!(stepping, Stepping::Fixed(_))
                         && wdt >= 2.0
                         && integrator != Integrator::Trapezoidal);
-                assert_eq!(outcome == "refused", must_refuse, "{integrator:?} {wdt} {stepping:?}");
+                assert_eq!(
+                    outcome == "refused",
+                    must_refuse,
+                    "{integrator:?} {wdt} {stepping:?}"
+                );
             }
         }
     }
@@ -82,19 +97,32 @@ fn stability_edges_bounded_or_refused() {
 
 #[test]
 fn unchecked_explicit_euler_never_emits_nan() {
-    let mut net = Network::new(&oscillator(2.01 / DT), Integrator::ExplicitEuler, DT, Stepping::Unchecked(1))
-        .unwrap();
+    let mut net = Network::new(
+        &oscillator(2.01 / DT),
+        Integrator::ExplicitEuler,
+        DT,
+        Stepping::Unchecked(1),
+    )
+    .unwrap();
     net.set_state(0, 1.0, 0.0);
     for _ in 0..100_000 {
         net.step();
         assert!(net.positions()[0].is_finite() && net.velocities()[0].is_finite());
     }
-    assert!(net.diverged(), "explicit Euler at ω·dt = 2.01 must grow until the guard stops it");
+    assert!(
+        net.diverged(),
+        "explicit Euler at ω·dt = 2.01 must grow until the guard stops it"
+    );
 }
 
 /// Amplitude (dB) and phase (degrees) error of u(t) against cos(ωt) over its last
 /// 11 cycles (25 ms at 440 Hz, a whole number of samples), after `seconds`.
-fn spring_error(integrator: Integrator, stepping: Stepping, omega: f64, seconds: f64) -> (f64, f64) {
+fn spring_error(
+    integrator: Integrator,
+    stepping: Stepping,
+    omega: f64,
+    seconds: f64,
+) -> (f64, f64) {
     let mut net = Network::new(&oscillator(omega), integrator, DT, stepping).unwrap();
     net.set_state(0, 1.0, 0.0);
     let n = (seconds * RATE) as usize;
@@ -127,18 +155,28 @@ fn single_spring_against_analytic() {
     let mut errs = Vec::new();
     for (integrator, stepping, secs) in cases {
         let (a, p) = spring_error(integrator, stepping, omega, secs);
-        println!("{:<18} {stepping:?} after {secs} s: amplitude {a:+.4} dB, phase {p:+.2}°", integrator.name());
+        println!(
+            "{:<18} {stepping:?} after {secs} s: amplitude {a:+.4} dB, phase {p:+.2}°",
+            integrator.name()
+        );
         errs.push((integrator, a, p));
     }
     // Verlet and trapezoidal keep the amplitude; their phase drifts by (ωh)²/24 and
     // (ωh)²/12 of a cycle per cycle; explicit Euler grows.
     let ee = errs[0].1;
-    assert!(ee > 0.5, "explicit Euler should gain amplitude, got {ee} dB");
+    assert!(
+        ee > 0.5,
+        "explicit Euler should gain amplitude, got {ee} dB"
+    );
     for &(i, a, p) in &errs[2..] {
         assert!(a.abs() < 0.01 && p.abs() < 50.0, "{i:?}: {a} dB {p}°");
     }
     // Symplectic Euler's position amplitude is off by about ωh/2 at some phases.
-    assert!(errs[1].1.abs() < 0.3, "symplectic Euler amplitude {} dB", errs[1].1);
+    assert!(
+        errs[1].1.abs() < 0.3,
+        "symplectic Euler amplitude {} dB",
+        errs[1].1
+    );
     // Four trapezoidal sub-steps cut its phase drift sixteen-fold.
     assert!(errs[4].2.abs() < errs[3].2.abs() / 10.0);
 }
@@ -170,8 +208,21 @@ fn grid(k: f64) -> NetworkSpec {
 #[test]
 fn undamped_energy_is_conserved() {
     let spec = grid(2.0e6);
-    for integrator in [Integrator::SymplecticEuler, Integrator::Verlet, Integrator::Trapezoidal] {
-        let mut net = Network::new(&spec, integrator, DT, Stepping::Auto { omega_dt: 1.8, min: 1 }).unwrap();
+    for integrator in [
+        Integrator::SymplecticEuler,
+        Integrator::Verlet,
+        Integrator::Trapezoidal,
+    ] {
+        let mut net = Network::new(
+            &spec,
+            integrator,
+            DT,
+            Stepping::Auto {
+                omega_dt: 1.8,
+                min: 1,
+            },
+        )
+        .unwrap();
         let mut rng = SynthRng::seed_from_u64(3);
         for i in 0..net.len() {
             net.set_state(i, rng.random::<f64>() - 0.5, 0.0);
@@ -220,21 +271,41 @@ fn overstrained_spring_breaks_with_a_transient() {
         masses: vec![0.2; n],
         springs,
         air_damping: 1.0,
-        snap_noise: (0..1200).map(|i| ((i * 7919) % 200) as f64 / 100.0 - 1.0).collect(),
+        snap_noise: (0..1200)
+            .map(|i| ((i * 7919) % 200) as f64 / 100.0 - 1.0)
+            .collect(),
     };
-    for integrator in [Integrator::SymplecticEuler, Integrator::Verlet, Integrator::Trapezoidal] {
-        let mut net = Network::new(&spec, integrator, DT, Stepping::Auto { omega_dt: 1.8, min: 1 }).unwrap();
+    for integrator in [
+        Integrator::SymplecticEuler,
+        Integrator::Verlet,
+        Integrator::Trapezoidal,
+    ] {
+        let mut net = Network::new(
+            &spec,
+            integrator,
+            DT,
+            Stepping::Auto {
+                omega_dt: 1.8,
+                min: 1,
+            },
+        )
+        .unwrap();
         let mut out = Vec::new();
         let mut prev = vec![0.0; n];
         let mut broke_at = None;
         for i in 0..24_000 {
             net.set_force(5, -(i as f64) * 0.5);
             net.step();
-            let acc: f64 = net.velocities().iter().zip(&mut prev).map(|(v, p)| {
-                let a = (v - *p) * RATE;
-                *p = *v;
-                a
-            }).sum();
+            let acc: f64 = net
+                .velocities()
+                .iter()
+                .zip(&mut prev)
+                .map(|(v, p)| {
+                    let a = (v - *p) * RATE;
+                    *p = *v;
+                    a
+                })
+                .sum();
             assert!(acc.is_finite());
             out.push(acc.abs());
             if broke_at.is_none() && net.breaks() > 0 {
@@ -242,7 +313,9 @@ fn overstrained_spring_breaks_with_a_transient() {
             }
         }
         let at = broke_at.unwrap_or_else(|| panic!("{integrator:?}: the spring never broke"));
-        let before = out[at - 2400..at - 10].iter().fold(0.0f64, |m, &x| m.max(x));
+        let before = out[at - 2400..at - 10]
+            .iter()
+            .fold(0.0f64, |m, &x| m.max(x));
         let after = out[at..at + 96].iter().fold(0.0f64, |m, &x| m.max(x));
         let late: f64 = out[out.len() - 480..].iter().sum::<f64>() / 480.0;
         println!(
@@ -250,7 +323,10 @@ fn overstrained_spring_breaks_with_a_transient() {
             integrator.name(),
             at as f64 / RATE
         );
-        assert!(after > 10.0 * before.max(1e-3), "{integrator:?}: no transient at the break");
+        assert!(
+            after > 10.0 * before.max(1e-3),
+            "{integrator:?}: no transient at the break"
+        );
         assert!(late > 0.0 && net.positions().iter().all(|u| u.is_finite()));
         assert_eq!(net.breaks(), 1, "only the weak spring breaks");
     }
@@ -298,7 +374,13 @@ fn plank_renders_finite_and_tiers_agree() {
     let mut takes = Vec::new();
     for q in [Quality::Draft, Quality::Game, Quality::Reference] {
         let mut rng = SynthRng::seed_from_u64(1);
-        let x = s.render(&ctx(q), &mut rng).unwrap().remove(0).clip.channels.remove(0);
+        let x = s
+            .render(&ctx(q), &mut rng)
+            .unwrap()
+            .remove(0)
+            .clip
+            .channels
+            .remove(0);
         assert!(x.iter().all(|v| v.is_finite()));
         let rms = (x.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>() / x.len() as f64).sqrt();
         println!("{q:?}: rms {rms:.3e}");

@@ -166,6 +166,9 @@ fn pitch_meter_sees_a_few_cents() {
             })
             .collect();
         let c = cents(measure_pitch_hz(&x, RATE, f), f);
-        assert!((c - detune).abs() < 0.01, "{f} Hz {detune:+} cents read {c:+.4}");
+        assert!(
+            (c - detune).abs() < 0.01,
+            "{f} Hz {detune:+} cents read {c:+.4}"
+        );
     }
 }

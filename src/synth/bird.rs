@@ -142,21 +142,99 @@ impl Settings {
 impl Model for Settings {
     fn fields(&self) -> Vec<Field> {
         vec![
-            Field::new("syllables", f64::from(self.syllables), "", (1.0, 12.0), "chirps per clip"),
-            Field::new("syllable_s", self.syllable_s, "s", (0.01, 2.0), "length of a chirp"),
-            Field::new("gap_s", self.gap_s, "s", (0.0, 2.0), "silence between chirps"),
-            Field::new("start_hz", self.start_hz, "Hz", (200.0, 12000.0), "pitch at the start"),
-            Field::new("end_hz", self.end_hz, "Hz", (200.0, 12000.0), "pitch at the end"),
-            Field::new("sweep_curve", self.sweep_curve, "", (-1.0, 1.0), "bend of the sweep"),
+            Field::new(
+                "syllables",
+                f64::from(self.syllables),
+                "",
+                (1.0, 12.0),
+                "chirps per clip",
+            ),
+            Field::new(
+                "syllable_s",
+                self.syllable_s,
+                "s",
+                (0.01, 2.0),
+                "length of a chirp",
+            ),
+            Field::new(
+                "gap_s",
+                self.gap_s,
+                "s",
+                (0.0, 2.0),
+                "silence between chirps",
+            ),
+            Field::new(
+                "start_hz",
+                self.start_hz,
+                "Hz",
+                (200.0, 12000.0),
+                "pitch at the start",
+            ),
+            Field::new(
+                "end_hz",
+                self.end_hz,
+                "Hz",
+                (200.0, 12000.0),
+                "pitch at the end",
+            ),
+            Field::new(
+                "sweep_curve",
+                self.sweep_curve,
+                "",
+                (-1.0, 1.0),
+                "bend of the sweep",
+            ),
             Field::new("trill_hz", self.trill_hz, "Hz", (0.0, 300.0), "trill rate"),
-            Field::new("trill_depth", self.trill_depth, "oct", (0.0, 1.0), "trill depth"),
-            Field::new("pressure", self.pressure, "×", (0.0, 10.0), "pressure over threshold"),
-            Field::new("nonlinearity", self.nonlinearity, "", (0.01, 3.0), "labium nonlinearity ε"),
-            Field::new("breath_noise", self.breath_noise, "0..1", (0.0, 1.0), "noise on the pressure"),
-            Field::new("jitter", self.jitter, "0..1", (0.0, 0.5), "per-chirp variation"),
-            Field::new("tract_hz", self.tract_hz, "Hz", (200.0, 20000.0), "vocal-tract resonance"),
+            Field::new(
+                "trill_depth",
+                self.trill_depth,
+                "oct",
+                (0.0, 1.0),
+                "trill depth",
+            ),
+            Field::new(
+                "pressure",
+                self.pressure,
+                "×",
+                (0.0, 10.0),
+                "pressure over threshold",
+            ),
+            Field::new(
+                "nonlinearity",
+                self.nonlinearity,
+                "",
+                (0.01, 3.0),
+                "labium nonlinearity ε",
+            ),
+            Field::new(
+                "breath_noise",
+                self.breath_noise,
+                "0..1",
+                (0.0, 1.0),
+                "noise on the pressure",
+            ),
+            Field::new(
+                "jitter",
+                self.jitter,
+                "0..1",
+                (0.0, 0.5),
+                "per-chirp variation",
+            ),
+            Field::new(
+                "tract_hz",
+                self.tract_hz,
+                "Hz",
+                (200.0, 20000.0),
+                "vocal-tract resonance",
+            ),
             Field::new("tract_q", self.tract_q, "", (0.5, 30.0), "resonance Q"),
-            Field::new("tract_mix", self.tract_mix, "0..1", (0.0, 1.0), "share through the tract"),
+            Field::new(
+                "tract_mix",
+                self.tract_mix,
+                "0..1",
+                (0.0, 1.0),
+                "share through the tract",
+            ),
         ]
     }
 
@@ -164,8 +242,16 @@ impl Model for Settings {
         let rate = ctx.sample_rate;
         let frames = ctx.frames();
         let syllables = self.syllables(rate, rng);
-        let noise: Vec<f64> = (0..frames).map(|_| 2.0 * rng.random::<f64>() - 1.0).collect();
-        let mut voice = Syrinx::new(self, rate, Self::oversampling(ctx.quality), syllables, noise);
+        let noise: Vec<f64> = (0..frames)
+            .map(|_| 2.0 * rng.random::<f64>() - 1.0)
+            .collect();
+        let mut voice = Syrinx::new(
+            self,
+            rate,
+            Self::oversampling(ctx.quality),
+            syllables,
+            noise,
+        );
         let mut out = vec![0.0f32; frames];
         for block in out.chunks_mut(BLOCK) {
             voice.process(block);

@@ -225,14 +225,20 @@ impl Network {
     ) -> Result<Self, Problem> {
         let n = spec.masses.len();
         if n == 0 || spec.masses.iter().any(|&m| !(m > 0.0 && m.is_finite())) {
-            return Err(Problem::new("masses", "every mass must be a positive number of kg"));
+            return Err(Problem::new(
+                "masses",
+                "every mass must be a positive number of kg",
+            ));
         }
         if spec
             .springs
             .iter()
             .any(|s| s.a >= n || s.b.is_some_and(|b| b >= n || b == s.a))
         {
-            return Err(Problem::new("springs", "a spring names a mass that does not exist"));
+            return Err(Problem::new(
+                "springs",
+                "a spring names a mass that does not exist",
+            ));
         }
         // Gershgorin: every eigenvalue of M⁻¹K lies within max_i Σ_j |K_ij| / m_i.
         let mut row_k = vec![0.0; n];
@@ -261,7 +267,7 @@ impl Network {
                 let k = k.max(1);
                 let wdt = omega_max * dt_s / f64::from(k);
                 match bound_at(k) {
-                    Some(b) if b == 0.0 => {
+                    Some(b) if b <= 0.0 => {
                         return Err(Problem::new(
                             "substepping",
                             format!(
@@ -295,7 +301,9 @@ impl Network {
                         ),
                     ));
                 }
-                let mut k = ((omega_max * dt_s / omega_dt).ceil() as u32).max(min).max(1);
+                let mut k = ((omega_max * dt_s / omega_dt).ceil() as u32)
+                    .max(min)
+                    .max(1);
                 // Damping lowers the explicit bound: add steps until within it.
                 while let Some(b) = bound_at(k) {
                     if omega_max * dt_s / f64::from(k) < b * (omega_dt / 2.0).min(0.95) {
@@ -461,7 +469,7 @@ impl Network {
             .u
             .iter()
             .chain(&self.v)
-            .any(|x| !(x.abs() < DIVERGED))
+            .any(|x| !x.is_finite() || x.abs() >= DIVERGED)
         {
             self.u.fill(0.0);
             self.v.fill(0.0);
@@ -472,8 +480,13 @@ impl Network {
     /// Accelerations at (u, v) into `acc`.
     fn accelerations(&mut self, v: Option<&[f64]>) {
         let v = v.unwrap_or(&self.v);
-        for i in 0..self.acc.len() {
-            self.acc[i] = self.force[i] - self.air * self.mass[i] * v[i];
+        for ((a, f), (m, vi)) in self
+            .acc
+            .iter_mut()
+            .zip(&self.force)
+            .zip(self.mass.iter().zip(v))
+        {
+            *a = f - self.air * m * vi;
         }
         for s in &self.springs {
             if s.broken {
@@ -630,7 +643,10 @@ impl Network {
                 spring.broken = true;
                 self.breaks += 1;
                 refactor = true;
-                if let Some(slot) = self.snaps.iter_mut().find(|x| x.at >= self.snap_noise.len())
+                if let Some(slot) = self
+                    .snaps
+                    .iter_mut()
+                    .find(|x| x.at >= self.snap_noise.len())
                 {
                     *slot = Snap {
                         a: s.spec.a,
@@ -952,21 +968,32 @@ impl Settings {
         }
     }
 
-    fn network(&self, ctx: &SynthContext, snap_noise: Vec<f64>) -> Result<(Network, Structure), Problem> {
+    fn network(
+        &self,
+        ctx: &SynthContext,
+        snap_noise: Vec<f64>,
+    ) -> Result<(Network, Structure), Problem> {
         let st = self.structure(snap_noise);
         let q = ctx.quality;
-        let net = Network::new(&st.spec, self.integrator(q), 1.0 / ctx.sample_rate, self.stepping(q))
-            .map_err(|p| {
-                if self.integrator == Some(Integrator::ExplicitEuler) {
-                    Problem::new("integrator", p.message)
-                } else {
-                    p
-                }
-            })?;
+        let net = Network::new(
+            &st.spec,
+            self.integrator(q),
+            1.0 / ctx.sample_rate,
+            self.stepping(q),
+        )
+        .map_err(|p| {
+            if self.integrator == Some(Integrator::ExplicitEuler) {
+                Problem::new("integrator", p.message)
+            } else {
+                p
+            }
+        })?;
         Ok((net, st))
     }
 }
 
+/// Fade-in at the start of a clip, in s.
+const FADE_IN_S: f64 = 0.005;
 /// Length of a splinter burst in s.
 const SNAP_S: f64 = 0.025;
 /// Frames per processing block.
@@ -978,11 +1005,35 @@ impl Model for Settings {
         let j = &self.joint;
         vec![
             Field::new("length_m", self.length_m, "m", (0.2, 50.0), "length"),
-            Field::new("masses", f64::from(self.masses), "", (2.0, 256.0), "masses along the length"),
-            Field::new("rows", f64::from(self.rows), "", (1.0, 8.0), "rows across the width"),
+            Field::new(
+                "masses",
+                f64::from(self.masses),
+                "",
+                (2.0, 256.0),
+                "masses along the length",
+            ),
+            Field::new(
+                "rows",
+                f64::from(self.rows),
+                "",
+                (1.0, 8.0),
+                "rows across the width",
+            ),
             Field::new("mass_kg", self.mass_kg, "kg", (0.1, 2000.0), "total mass"),
-            Field::new("fundamental_hz", self.fundamental_hz, "Hz", (5.0, 2000.0), "lowest mode"),
-            Field::new("decay_s", self.decay_s, "s", (0.02, 20.0), "T60 of the lowest mode"),
+            Field::new(
+                "fundamental_hz",
+                self.fundamental_hz,
+                "Hz",
+                (5.0, 2000.0),
+                "lowest mode",
+            ),
+            Field::new(
+                "decay_s",
+                self.decay_s,
+                "s",
+                (0.02, 20.0),
+                "T60 of the lowest mode",
+            ),
             Field::new(
                 "stiffness_damping",
                 self.stiffness_damping,
@@ -990,16 +1041,76 @@ impl Model for Settings {
                 (0.0, 1.0),
                 "share of stiffness-proportional damping",
             ),
-            Field::new("strain_limit", self.strain_limit, "", (1e-6, 10.0), "strain that breaks a spring"),
-            Field::new("weak_strength", self.weak_strength, "×", (0.01, 1.0), "weakest spring's strength"),
-            Field::new("weak_at", self.weak_at, "0..1", (0.0, 1.0), "where the weakest spring is"),
-            Field::new("walker.weight_n", w.weight_n, "N", (0.0, 5000.0), "walker's weight"),
-            Field::new("walker.speed_m_s", w.speed_m_s, "m/s", (0.05, 5.0), "walking speed"),
-            Field::new("walker.start", w.start, "0..1", (0.0, 1.0), "start position"),
-            Field::new("walker.step_hz", w.step_hz, "Hz", (0.2, 5.0), "footfalls per second"),
-            Field::new("walker.bob", w.bob, "0..1", (0.0, 1.0), "weight bob per footfall"),
-            Field::new("joint.static_n", j.static_n, "N", (0.01, 1e5), "force that slips a joint"),
-            Field::new("joint.kinetic_ratio", j.kinetic_ratio, "0..1", (0.0, 1.0), "force held after a slip"),
+            Field::new(
+                "strain_limit",
+                self.strain_limit,
+                "",
+                (1e-6, 10.0),
+                "strain that breaks a spring",
+            ),
+            Field::new(
+                "weak_strength",
+                self.weak_strength,
+                "×",
+                (0.01, 1.0),
+                "weakest spring's strength",
+            ),
+            Field::new(
+                "weak_at",
+                self.weak_at,
+                "0..1",
+                (0.0, 1.0),
+                "where the weakest spring is",
+            ),
+            Field::new(
+                "walker.weight_n",
+                w.weight_n,
+                "N",
+                (0.0, 5000.0),
+                "walker's weight",
+            ),
+            Field::new(
+                "walker.speed_m_s",
+                w.speed_m_s,
+                "m/s",
+                (0.05, 5.0),
+                "walking speed",
+            ),
+            Field::new(
+                "walker.start",
+                w.start,
+                "0..1",
+                (0.0, 1.0),
+                "start position",
+            ),
+            Field::new(
+                "walker.step_hz",
+                w.step_hz,
+                "Hz",
+                (0.2, 5.0),
+                "footfalls per second",
+            ),
+            Field::new(
+                "walker.bob",
+                w.bob,
+                "0..1",
+                (0.0, 1.0),
+                "weight bob per footfall",
+            ),
+            Field::new(
+                "joint.static_n",
+                j.static_n,
+                "N",
+                (0.01, 1e5),
+                "force that slips a joint",
+            ),
+            Field::new(
+                "joint.kinetic_ratio",
+                j.kinetic_ratio,
+                "0..1",
+                (0.0, 1.0),
+                "force held after a slip",
+            ),
             Field::new(
                 "joint.stiffness_ratio",
                 j.stiffness_ratio,
@@ -1078,8 +1189,8 @@ impl Voice {
     fn load(&mut self, t: f64) {
         let w = &self.walker;
         let pos = (w.start * self.length_m + w.speed_m_s * t).min(self.length_m);
-        let weight = w.weight_n
-            * (1.0 + w.bob * (2.0 * std::f64::consts::PI * w.step_hz * t).sin());
+        let weight =
+            w.weight_n * (1.0 + w.bob * (2.0 * std::f64::consts::PI * w.step_hz * t).sin());
         // Column coordinate: masses sit at (x + 1)·spacing.
         let col = pos / self.length_m * (self.nx + 1) as f64 - 1.0;
         let x0 = col.floor();
@@ -1099,19 +1210,19 @@ impl Voice {
         }
     }
 
-    /// Let the structure settle under the walker at its start (critically damped by
-    /// hand: a few hundred steps with the velocities cleared).
+    /// Let the structure settle under the walker at its start: 0.1 s with every
+    /// velocity scaled by 0.99 per sample (about ζ = 0.4 on a 90 Hz lowest mode), so
+    /// the render starts at rest with the load on.
     fn settle(&mut self) {
         self.load(0.0);
-        for _ in 0..64 {
-            for _ in 0..32 {
-                self.net.step();
-            }
+        for _ in 0..(0.1 * self.rate) as usize {
+            self.net.step();
             for i in 0..self.net.len() {
-                let u = self.net.positions()[i];
-                self.net.set_state(i, u, 0.0);
+                let (u, v) = (self.net.positions()[i], self.net.velocities()[i]);
+                self.net.set_state(i, u, 0.99 * v);
             }
         }
+        self.prev_v.copy_from_slice(self.net.velocities());
     }
 
     fn process(&mut self, out: &mut [f32]) {
@@ -1123,14 +1234,22 @@ impl Voice {
             self.net.step();
             self.frame += 1;
             let mut acc = 0.0;
-            for (i, (&v, pv)) in self.net.velocities().iter().zip(self.prev_v.iter_mut()).enumerate() {
+            for (i, (&v, pv)) in self
+                .net
+                .velocities()
+                .iter()
+                .zip(self.prev_v.iter_mut())
+                .enumerate()
+            {
                 acc += self.pickup[i] * (v - *pv) * k;
                 *pv = v;
             }
             let y = acc - self.dc_x + r * self.dc_y;
             self.dc_x = acc;
             self.dc_y = if y.abs() < 1e-30 { 0.0 } else { y };
-            *o = (y * 1e-3) as f32;
+            // The clip joins a creak already under way: fade in over 5 ms.
+            let fade = (self.frame as f64 / (FADE_IN_S * k)).min(1.0);
+            *o = (y * 1e-3 * fade) as f32;
         }
     }
 }

@@ -119,7 +119,13 @@ impl Model for Settings {
                 "transposition in semitones",
             ),
             Field::new("decay_s", self.decay_s, "s", (0.02, 60.0), "T60 of f0"),
-            Field::new("brightness", self.brightness, "0..1", (0.0, 1.0), "loop low-pass at Nyquist"),
+            Field::new(
+                "brightness",
+                self.brightness,
+                "0..1",
+                (0.0, 1.0),
+                "loop low-pass at Nyquist",
+            ),
             Field::new(
                 "pick_position",
                 self.pick_position,
@@ -127,8 +133,20 @@ impl Model for Settings {
                 (0.02, 0.5),
                 "pick point from the bridge",
             ),
-            Field::new("stiffness", self.stiffness, "0..1", (0.0, 0.9), "dispersion"),
-            Field::new("hardness", self.hardness, "0..1", (0.0, 1.0), "plectrum hardness"),
+            Field::new(
+                "stiffness",
+                self.stiffness,
+                "0..1",
+                (0.0, 0.9),
+                "dispersion",
+            ),
+            Field::new(
+                "hardness",
+                self.hardness,
+                "0..1",
+                (0.0, 1.0),
+                "plectrum hardness",
+            ),
         ]
     }
 
@@ -210,7 +228,11 @@ impl Settings {
         let mut combed = vec![0.0; e.len() + d];
         for (i, c) in combed.iter_mut().enumerate() {
             let a = e.get(i).copied().unwrap_or(0.0);
-            let b = i.checked_sub(d).and_then(|j| e.get(j)).copied().unwrap_or(0.0);
+            let b = i
+                .checked_sub(d)
+                .and_then(|j| e.get(j))
+                .copied()
+                .unwrap_or(0.0);
             *c = 0.5 * (a - b);
         }
         combed
@@ -528,8 +550,7 @@ impl<T: Real> StringVoice<T> {
         // The line holds the last N outputs: once the excitation is over and all of
         // them are inaudible the voice stops (and its state is left, not decayed into
         // denormals).
-        if self.at >= self.excitation.len()
-            && self.line.iter().all(|v| v.to_f64().abs() < SILENCE)
+        if self.at >= self.excitation.len() && self.line.iter().all(|v| v.to_f64().abs() < SILENCE)
         {
             self.finished = true;
         }

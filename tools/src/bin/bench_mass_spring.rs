@@ -54,7 +54,12 @@ fn chain(n: usize) -> (NetworkSpec, f64) {
 }
 
 /// (error dB, ns per output sample, sub-steps), or the refusal.
-fn chain_case(n: usize, integrator: Integrator, stepping: Stepping, seconds: f64) -> Result<(f64, f64, u32), String> {
+fn chain_case(
+    n: usize,
+    integrator: Integrator,
+    stepping: Stepping,
+    seconds: f64,
+) -> Result<(f64, f64, u32), String> {
     let (spec, w1) = chain(n);
     let mut net = Network::new(&spec, integrator, 1.0 / RATE, stepping).map_err(|p| p.message)?;
     let shape: Vec<f64> = (0..n)
@@ -99,10 +104,17 @@ fn render<M: Model>(m: &M, q: Quality, seconds: f64) -> (Vec<f32>, f64) {
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let seconds = if quick { 0.25 } else { 1.0 };
-    let sizes: &[usize] = if quick { &[1, 8, 32, 128] } else { &[1, 8, 32, 128, 256] };
+    let sizes: &[usize] = if quick {
+        &[1, 8, 32, 128]
+    } else {
+        &[1, 8, 32, 128, 256]
+    };
 
     println!("1. Chain of N masses in its lowest mode (f1 = {F1} Hz, 48 kHz, {seconds} s) vs the analytic solution");
-    println!("{:<24} {:>5} {:>10} {:>12} {:>12}", "integrator", "N", "sub-steps", "error dB", "ns/sample");
+    println!(
+        "{:<24} {:>5} {:>10} {:>12} {:>12}",
+        "integrator", "N", "sub-steps", "error dB", "ns/sample"
+    );
     let plans = [
         ("explicit Euler", Integrator::ExplicitEuler),
         ("symplectic Euler", Integrator::SymplecticEuler),
@@ -125,7 +137,10 @@ fn main() {
                         .map_or(1, |net| net.substeps());
                     Stepping::Unchecked(k)
                 }
-                4 => Stepping::Auto { omega_dt: 0.5, min: 4 },
+                4 => Stepping::Auto {
+                    omega_dt: 0.5,
+                    min: 4,
+                },
                 _ => safe,
             };
             match chain_case(n, *integrator, stepping, seconds) {
@@ -136,7 +151,9 @@ fn main() {
     }
 
     println!();
-    println!("2. Plank patch (24 masses, 90 Hz, walker; joints held) per tier vs the reference tier");
+    println!(
+        "2. Plank patch (24 masses, 90 Hz, walker; joints held) per tier vs the reference tier"
+    );
     println!("{:<10} {:>12} {:>12}", "tier", "error dB", "ns/sample");
     let mut plank = mass_spring::Settings::default();
     plank.joint.static_n = 1e5;
@@ -144,14 +161,26 @@ fn main() {
     let reference = &runs[2].0;
     let pr: f64 = reference.iter().map(|v| f64::from(*v).powi(2)).sum();
     for (q, (x, ns)) in TIERS.iter().zip(&runs) {
-        let pe: f64 = x.iter().zip(reference).map(|(a, b)| f64::from(a - b).powi(2)).sum();
-        let db = if pe == 0.0 { f64::NEG_INFINITY } else { 10.0 * (pe / pr).log10() };
+        let pe: f64 = x
+            .iter()
+            .zip(reference)
+            .map(|(a, b)| f64::from(a - b).powi(2))
+            .sum();
+        let db = if pe == 0.0 {
+            f64::NEG_INFINITY
+        } else {
+            10.0 * (pe / pr).log10()
+        };
         println!("{:<10} {db:>12.1} {ns:>12.1}", format!("{q:?}"));
     }
     let creak = mass_spring::Settings::default();
     for q in TIERS {
         let (_, ns) = render(&creak, q, seconds);
-        println!("{:<10} {:>12} {ns:>12.1}   (creaking: stick–slip joints on)", format!("{q:?}"), "");
+        println!(
+            "{:<10} {:>12} {ns:>12.1}   (creaking: stick–slip joints on)",
+            format!("{q:?}"),
+            ""
+        );
     }
 
     println!();
@@ -180,7 +209,10 @@ fn main() {
             };
             let (x, ns) = render(&s, q, 1.6);
             ns_sum += ns;
-            print!("{:>9.3}", 1200.0 * (measure_pitch_hz(&x, RATE, f) / f).log2());
+            print!(
+                "{:>9.3}",
+                1200.0 * (measure_pitch_hz(&x, RATE, f) / f).log2()
+            );
         }
         println!("{:>11.1}", ns_sum / notes.len() as f64);
     }
