@@ -42,6 +42,8 @@ use crate::Quality;
 pub const SAFE_OMEGA_DT: f64 = 1.8;
 /// ω_max·h the reference tier's trapezoidal rule sub-steps to (for accuracy).
 const REFERENCE_OMEGA_DT: f64 = 0.5;
+/// Speeds below this (m/s) are zeroed after each output sample (no denormal tails).
+const TINY_SPEED: f64 = 1e-30;
 /// Largest displacement in m before the guard declares the state diverged.
 const DIVERGED: f64 = 1e6;
 
@@ -166,6 +168,8 @@ struct Spring {
     spec: SpringSpec,
     /// Rest offset from sliding (m).
     offset: f64,
+    /// Elongation at which it breaks (strain limit × length, m).
+    break_at: f64,
     broken: bool,
 }
 
@@ -192,6 +196,8 @@ pub struct Network {
     inv_mass: Vec<f64>,
     air: f64,
     springs: Vec<Spring>,
+    /// Springs that can break or slip (the others need no check after a step).
+    watched: Vec<usize>,
     u: Vec<f64>,
     v: Vec<f64>,
     force: Vec<f64>,
@@ -201,6 +207,8 @@ pub struct Network {
     /// Trapezoidal: banded Cholesky factor of M + h/2·C + h²/4·K and work space.
     bw: usize,
     chol: Vec<f64>,
+    /// 1 / L_ii, so the (serial) substitutions multiply instead of divide.
+    inv_diag: Vec<f64>,
     rhs: Vec<f64>,
     snap_noise: Vec<f64>,
     snaps: [Snap; MAX_SNAPS],
@@ -335,8 +343,16 @@ impl Network {
                 .map(|&spec| Spring {
                     spec,
                     offset: 0.0,
+                    break_at: spec.strain_limit * spec.length_m,
                     broken: false,
                 })
+                .collect(),
+            watched: spec
+                .springs
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.strain_limit.is_finite() || s.friction.is_some())
+                .map(|(i, _)| i)
                 .collect(),
             u: vec![0.0; n],
             v: vec![0.0; n],
@@ -349,6 +365,7 @@ impl Network {
             } else {
                 Vec::new()
             },
+            inv_diag: vec![0.0; n],
             rhs: vec![0.0; n],
             snap_noise: spec.snap_noise.clone(),
             snaps: [Snap::default(); MAX_SNAPS],
@@ -464,6 +481,12 @@ impl Network {
                 Integrator::Trapezoidal => self.trapezoidal(),
             }
             self.joints();
+        }
+        // Velocities of a network at rest decay towards denormals: zero them first.
+        for v in &mut self.v {
+            if v.abs() < TINY_SPEED {
+                *v = 0.0;
+            }
         }
         if self
             .u
@@ -600,11 +623,12 @@ impl Network {
                 for k in j0.max(j.saturating_sub(bw))..j {
                     sum -= self.chol[i * w + (i - k)] * self.chol[j * w + (j - k)];
                 }
-                self.chol[i * w + (i - j)] = if i == j {
-                    sum.sqrt()
+                if i == j {
+                    self.chol[i * w] = sum.sqrt();
+                    self.inv_diag[i] = 1.0 / sum.sqrt();
                 } else {
-                    sum / self.chol[j * w]
-                };
+                    self.chol[i * w + (i - j)] = sum * self.inv_diag[j];
+                }
             }
         }
     }
@@ -618,27 +642,28 @@ impl Network {
             for k in i.saturating_sub(bw)..i {
                 s -= self.chol[i * w + (i - k)] * self.rhs[k];
             }
-            self.rhs[i] = s / self.chol[i * w];
+            self.rhs[i] = s * self.inv_diag[i];
         }
         for i in (0..n).rev() {
             let mut s = self.rhs[i];
             for k in i + 1..(i + bw + 1).min(n) {
                 s -= self.chol[k * w + (k - i)] * self.rhs[k];
             }
-            self.rhs[i] = s / self.chol[i * w];
+            self.rhs[i] = s * self.inv_diag[i];
         }
     }
 
     /// Stick–slip and breaking, after each sub-step.
     fn joints(&mut self) {
         let mut refactor = false;
-        for idx in 0..self.springs.len() {
+        for w in 0..self.watched.len() {
+            let idx = self.watched[w];
             let s = self.springs[idx];
             if s.broken {
                 continue;
             }
             let e = self.elongation(&s);
-            if (e / s.spec.length_m).abs() > s.spec.strain_limit {
+            if e.abs() > s.break_at {
                 let spring = &mut self.springs[idx];
                 spring.broken = true;
                 self.breaks += 1;

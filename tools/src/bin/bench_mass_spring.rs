@@ -1,5 +1,7 @@
 //! Accuracy and cost of the mass–spring integrators, and the string's tuning.
 //!
+//! Times are the fastest of several runs (the machine is shared).
+//!
 //! 1. Per integrator × chain size: a chain of N masses between fixed ends, started in
 //!    its lowest mode shape, against the analytic solution `φ_i·cos(ω1·t)` (error
 //!    energy over signal energy, dB), and ns per output sample (48 kHz). The chain's
@@ -25,6 +27,8 @@ use rand::SeedableRng;
 
 const RATE: f64 = 48_000.0;
 const F1: f64 = 200.0;
+/// Output samples per timed segment.
+const TIMED_FRAMES: usize = 960;
 const TIERS: [Quality; 3] = [Quality::Draft, Quality::Game, Quality::Reference];
 
 fn chain(n: usize) -> (NetworkSpec, f64) {
@@ -59,23 +63,39 @@ fn chain_case(
     integrator: Integrator,
     stepping: Stepping,
     seconds: f64,
+    reps: usize,
 ) -> Result<(f64, f64, u32), String> {
     let (spec, w1) = chain(n);
-    let mut net = Network::new(&spec, integrator, 1.0 / RATE, stepping).map_err(|p| p.message)?;
     let shape: Vec<f64> = (0..n)
         .map(|i| (std::f64::consts::PI * (i + 1) as f64 / (n + 1) as f64).sin())
         .collect();
+    let frames = (seconds * RATE) as usize;
+    let mut trace = vec![0.0; frames * n];
+    let mut net = Network::new(&spec, integrator, 1.0 / RATE, stepping).map_err(|p| p.message)?;
+    let substeps = net.substeps();
     for (i, &s) in shape.iter().enumerate() {
         net.set_state(i, s, 0.0);
     }
-    let frames = (seconds * RATE) as usize;
-    let mut trace = vec![0.0; frames * n];
-    let t0 = Instant::now();
     for f in 0..frames {
         net.step();
         trace[f * n..(f + 1) * n].copy_from_slice(net.positions());
     }
-    let ns = t0.elapsed().as_nanos() as f64 / frames as f64;
+    // Timing: the fastest of `reps` short segments from the same start (short, so
+    // that one of them runs without being preempted on this shared machine).
+    let mut ns = f64::INFINITY;
+    for _ in 0..reps {
+        let mut net =
+            Network::new(&spec, integrator, 1.0 / RATE, stepping).map_err(|p| p.message)?;
+        for (i, &s) in shape.iter().enumerate() {
+            net.set_state(i, s, 0.0);
+        }
+        let t0 = Instant::now();
+        for _ in 0..TIMED_FRAMES {
+            net.step();
+        }
+        std::hint::black_box(net.positions());
+        ns = ns.min(t0.elapsed().as_nanos() as f64 / TIMED_FRAMES as f64);
+    }
     let (mut err, mut sig) = (0.0, 0.0);
     for f in 0..frames {
         let c = (w1 * (f + 1) as f64 / RATE).cos();
@@ -85,25 +105,34 @@ fn chain_case(
             sig += exact * exact;
         }
     }
-    Ok((10.0 * (err / sig).log10(), ns, net.substeps()))
+    Ok((10.0 * (err / sig).log10(), ns, substeps))
 }
 
-fn render<M: Model>(m: &M, q: Quality, seconds: f64) -> (Vec<f32>, f64) {
+/// The first take and the fastest of `reps` renders, in ns per output sample.
+fn render<M: Model>(m: &M, q: Quality, seconds: f64, reps: usize) -> (Vec<f32>, f64) {
     let ctx = SynthContext {
         sample_rate: RATE,
         quality: q,
         seconds,
     };
-    let mut rng = SynthRng::seed_from_u64(1);
-    let t0 = Instant::now();
-    let mut takes = m.render(&ctx, &mut rng).expect("renders");
-    let ns = t0.elapsed().as_nanos() as f64 / ctx.frames() as f64;
-    (takes.remove(0).clip.channels.remove(0), ns)
+    let mut best = f64::INFINITY;
+    let mut out = Vec::new();
+    for _ in 0..reps {
+        let mut rng = SynthRng::seed_from_u64(1);
+        let t0 = Instant::now();
+        let mut takes = m.render(&ctx, &mut rng).expect("renders");
+        best = best.min(t0.elapsed().as_nanos() as f64 / ctx.frames() as f64);
+        out = takes.remove(0).clip.channels.remove(0);
+    }
+    (out, best)
 }
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let seconds = if quick { 0.25 } else { 1.0 };
+    // The machine is shared: every time is the fastest of `reps` runs.
+    let reps = if quick { 15 } else { 40 };
+    let render_reps = if quick { 3 } else { 7 };
     let sizes: &[usize] = if quick {
         &[1, 8, 32, 128]
     } else {
@@ -143,7 +172,7 @@ fn main() {
                 },
                 _ => safe,
             };
-            match chain_case(n, *integrator, stepping, seconds) {
+            match chain_case(n, *integrator, stepping, seconds, reps) {
                 Ok((db, ns, k)) => println!("{name:<24} {n:>5} {k:>10} {db:>12.1} {ns:>12.1}"),
                 Err(m) => println!("{name:<24} {n:>5} refused: {m}"),
             }
@@ -157,7 +186,10 @@ fn main() {
     println!("{:<10} {:>12} {:>12}", "tier", "error dB", "ns/sample");
     let mut plank = mass_spring::Settings::default();
     plank.joint.static_n = 1e5;
-    let runs: Vec<_> = TIERS.iter().map(|&q| render(&plank, q, seconds)).collect();
+    let runs: Vec<_> = TIERS
+        .iter()
+        .map(|&q| render(&plank, q, seconds, render_reps))
+        .collect();
     let reference = &runs[2].0;
     let pr: f64 = reference.iter().map(|v| f64::from(*v).powi(2)).sum();
     for (q, (x, ns)) in TIERS.iter().zip(&runs) {
@@ -175,7 +207,7 @@ fn main() {
     }
     let creak = mass_spring::Settings::default();
     for q in TIERS {
-        let (_, ns) = render(&creak, q, seconds);
+        let (_, ns) = render(&creak, q, seconds, render_reps);
         println!(
             "{:<10} {:>12} {ns:>12.1}   (creaking: stick–slip joints on)",
             format!("{q:?}"),
@@ -207,7 +239,7 @@ fn main() {
                 brightness: 0.9,
                 ..string::Settings::default()
             };
-            let (x, ns) = render(&s, q, 1.6);
+            let (x, ns) = render(&s, q, 1.6, render_reps);
             ns_sum += ns;
             print!(
                 "{:>9.3}",
