@@ -397,3 +397,84 @@ fn plank_renders_finite_and_tiers_agree() {
         assert!(db < -10.0, "{q}: {db:.1} dB from the reference");
     }
 }
+
+fn render_model(s: &Settings, q: Quality, seconds: f64) -> Vec<f32> {
+    let ctx = SynthContext {
+        sample_rate: RATE,
+        quality: q,
+        seconds,
+    };
+    let mut rng = SynthRng::seed_from_u64(4);
+    s.render(&ctx, &mut rng)
+        .unwrap()
+        .remove(0)
+        .clip
+        .channels
+        .remove(0)
+}
+
+fn rms(x: &[f32]) -> f64 {
+    (x.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
+}
+
+#[test]
+fn stick_slip_joints_make_the_creak() {
+    use animaudio::synth::mass_spring::Preset;
+    for preset in [Preset::Plank, Preset::RopeBridge] {
+        let mut creaking = Settings {
+            preset,
+            rows: 2,
+            ..Settings::default()
+        };
+        creaking.walker.start = 0.3;
+        if preset == Preset::RopeBridge {
+            // Lashings carry only the sideways shift of the weight: they slip at lower
+            // forces, and further.
+            creaking.joint.static_n = 20.0;
+            creaking.joint.kinetic_ratio = 0.2;
+        }
+        let mut held = creaking.clone();
+        held.joint.static_n = 1e5;
+        let a = render_model(&creaking, Quality::Game, 0.4);
+        let b = render_model(&held, Quality::Game, 0.4);
+        assert!(a.iter().chain(&b).all(|v| v.is_finite()));
+        let db = 20.0 * (rms(&a) / rms(&b)).log10();
+        println!("{preset:?}: slipping joints {db:+.1} dB over held joints");
+        assert!(db > 6.0, "{preset:?}: the creak adds only {db:.1} dB");
+    }
+}
+
+#[test]
+fn plank_snaps_audibly_and_rings_on() {
+    let s = Settings {
+        strain_limit: 0.004,
+        weak_strength: 0.16,
+        weak_at: 0.5,
+        ..Settings::default()
+    };
+    // The walker starts near the weak spring.
+    let mut s = s;
+    s.walker.start = 0.3;
+    let mut unbreakable = s.clone();
+    unbreakable.strain_limit = 10.0;
+    let x = render_model(&s, Quality::Game, 0.6);
+    let y = render_model(&unbreakable, Quality::Game, 0.6);
+    let peak = |v: &[f32]| v.iter().fold(0.0f32, |m, s| m.max(s.abs()));
+    let at = x.iter().position(|v| v.abs() == peak(&x)).unwrap();
+    let db = 20.0 * f64::from(peak(&x) / peak(&y)).log10();
+    let tail = &x[x.len() - 4800..];
+    println!(
+        "snap at {:.3} s, {db:+.1} dB over the unbroken plank's peak; tail rms {:.2e}",
+        at as f64 / RATE,
+        rms(tail)
+    );
+    assert!(db > 12.0, "the snap is only {db:.1} dB above the creak");
+    assert!(
+        at > 4800,
+        "the snap should come as the walker nears the weak spring"
+    );
+    assert!(
+        tail.iter().all(|v| v.is_finite()) && rms(tail) > 0.0,
+        "the pieces keep moving"
+    );
+}

@@ -172,3 +172,19 @@ fn pitch_meter_sees_a_few_cents() {
         );
     }
 }
+
+#[test]
+fn struck_string_is_in_tune_too() {
+    use animaudio::synth::string::Excitation;
+    for f in [110.0, 880.0] {
+        let s = Settings {
+            excitation: Excitation::Strike,
+            hardness: 0.4,
+            ..sustained(f)
+        };
+        let x = render(&s, Quality::Game, 1.6);
+        assert!(x.iter().all(|v| v.is_finite()));
+        let c = cents(measure_pitch_hz(&x, RATE, f), f);
+        assert!(c.abs() <= 1.0, "struck {f} Hz: {c:+.3} cents");
+    }
+}

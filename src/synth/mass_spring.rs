@@ -735,8 +735,9 @@ pub enum Preset {
     /// joints beside each support).
     #[default]
     Plank,
-    /// A rope bridge: two rope lines of heavy planks, anchored at the ends, each plank
-    /// lashed to the ropes by a slipping joint.
+    /// A rope bridge: rope lines (rows) tied to posts at the ends, linked across by
+    /// planks lashed on with slipping joints, which creak as the walker's weight
+    /// sways from side to side.
     RopeBridge,
 }
 
@@ -748,12 +749,20 @@ pub struct Walker {
     pub weight_n: f64,
     /// Walking speed in m/s (0.05..=5).
     pub speed_m_s: f64,
-    /// Where the walker starts, as a fraction of the length (0..=1).
+    /// Where the walker is when the clip starts, as a fraction of the length (0..=1;
+    /// it has been walking for a moment already, so start past 0.06 for a clean
+    /// start at the default speed).
     pub start: f64,
     /// Footfalls per second (0.2..=5).
     pub step_hz: f64,
     /// How much the weight bobs with each footfall, as a fraction of it (0..=1).
     pub bob: f64,
+    /// How far the weight shifts sideways from foot to foot, as a fraction of the
+    /// width (0..=0.5; needs `rows` ≥ 2).
+    pub sway: f64,
+    /// Time over which the weight comes onto the structure at the start of the clip
+    /// (a raised-cosine ramp), in s (0..=2; 0 = already on it, settled).
+    pub arrive_s: f64,
 }
 
 impl Default for Walker {
@@ -761,9 +770,11 @@ impl Default for Walker {
         Self {
             weight_n: 700.0,
             speed_m_s: 1.2,
-            start: 0.0,
+            start: 0.1,
             step_hz: 1.8,
             bob: 0.4,
+            sway: 0.2,
+            arrive_s: 0.15,
         }
     }
 }
@@ -925,8 +936,13 @@ impl Settings {
                     friction: None,
                 });
             }
-            // Nail joints beside the supports: parallel springs that slip.
-            for x in [0, nx - 1] {
+            // Nail joints beside the supports: parallel springs that slip (a rope
+            // bridge's ropes are tied to their posts instead).
+            let nailed: &[usize] = match self.preset {
+                Preset::Plank => &[0, nx - 1],
+                Preset::RopeBridge => &[],
+            };
+            for &x in nailed {
                 springs.push(SpringSpec {
                     a: idx(x, y),
                     b: None,
@@ -1017,6 +1033,8 @@ impl Settings {
     }
 }
 
+/// How long the structure settles under the load before a clip starts, in s.
+const SETTLE_S: f64 = 0.1;
 /// Fade-in at the start of a clip, in s.
 const FADE_IN_S: f64 = 0.005;
 /// Length of a splinter burst in s.
@@ -1209,42 +1227,78 @@ struct Voice {
 }
 
 impl Voice {
-    /// Apply the walker's weight at time `t` (s): split between the two nearest
-    /// columns, spread evenly across the rows.
+    /// Apply the walker's weight at time `t` (s): spread along the length over the
+    /// nearest columns and split between the nearest rows.
     fn load(&mut self, t: f64) {
         let w = &self.walker;
-        let pos = (w.start * self.length_m + w.speed_m_s * t).min(self.length_m);
-        let weight =
-            w.weight_n * (1.0 + w.bob * (2.0 * std::f64::consts::PI * w.step_hz * t).sin());
+        let pos = (w.start * self.length_m + w.speed_m_s * t).clamp(0.0, self.length_m);
+        let arrival = if t >= w.arrive_s {
+            1.0
+        } else if t <= 0.0 {
+            0.0
+        } else {
+            0.5 - 0.5 * (std::f64::consts::PI * t / w.arrive_s).cos()
+        };
+        let weight = arrival
+            * w.weight_n
+            * (1.0 + w.bob * (2.0 * std::f64::consts::PI * w.step_hz * t).sin());
         // Column coordinate: masses sit at (x + 1)·spacing.
         let col = pos / self.length_m * (self.nx + 1) as f64 - 1.0;
         let x0 = col.floor();
         let frac = col - x0;
-        for x in 0..self.nx {
-            let share = if x as f64 == x0 {
+        // Across the width: the weight shifts from foot to foot, one sway cycle per
+        // two footfalls; split between the two nearest rows.
+        let side = 0.5 + w.sway * (std::f64::consts::PI * w.step_hz * t).sin();
+        let row = side * (self.ny - 1) as f64;
+        let y0 = row.floor();
+        let yfrac = row - y0;
+        let split = |i: usize, at: f64, frac: f64| {
+            if i as f64 == at {
                 1.0 - frac
-            } else if x as f64 == x0 + 1.0 {
+            } else if i as f64 == at + 1.0 {
                 frac
+            } else {
+                0.0
+            }
+        };
+        // Along the length: a cubic B-spline footprint over four masses, so the load
+        // moves from mass to mass with a continuous rate (a two-mass split would
+        // click at every mass it passes).
+        let t = frac;
+        let spline = [
+            (1.0 - t).powi(3) / 6.0,
+            (3.0 * t * t * t - 6.0 * t * t + 4.0) / 6.0,
+            (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0,
+            t * t * t / 6.0,
+        ];
+        for x in 0..self.nx {
+            let k = x as f64 - (x0 - 1.0);
+            let share = if (0.0..4.0).contains(&k) {
+                spline[k as usize]
             } else {
                 0.0
             };
             for y in 0..self.ny {
-                self.net
-                    .set_force(x * self.ny + y, -weight * share / self.ny as f64);
+                let f = -weight * share * split(y, y0, yfrac);
+                self.net.set_force(x * self.ny + y, f);
             }
         }
     }
 
-    /// Let the structure settle under the walker at its start: 0.1 s with every
-    /// velocity scaled by 0.99 per sample (about ζ = 0.4 on a 90 Hz lowest mode), so
-    /// the render starts at rest with the load on.
+    /// Let the structure settle under the walker on its way in: the 0.1 s before the
+    /// clip, with every velocity scaled by up to 0.99 per sample (about ζ = 0.4 on a
+    /// 90 Hz lowest mode), the extra damping fading out so that releasing it excites
+    /// nothing. The load is already moving and bobbing when the clip starts, so the
+    /// start is not a step in its rate.
     fn settle(&mut self) {
-        self.load(0.0);
-        for _ in 0..(0.1 * self.rate) as usize {
+        let frames = (SETTLE_S * self.rate) as usize;
+        for i in 0..frames {
+            self.load((i as f64 - frames as f64) / self.rate);
             self.net.step();
-            for i in 0..self.net.len() {
-                let (u, v) = (self.net.positions()[i], self.net.velocities()[i]);
-                self.net.set_state(i, u, 0.99 * v);
+            let keep = 1.0 - 0.01 * (1.0 - i as f64 / frames as f64).powi(2);
+            for m in 0..self.net.len() {
+                let (u, v) = (self.net.positions()[m], self.net.velocities()[m]);
+                self.net.set_state(m, u, keep * v);
             }
         }
         self.prev_v.copy_from_slice(self.net.velocities());
