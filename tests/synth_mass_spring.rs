@@ -426,7 +426,9 @@ fn stick_slip_joints_make_the_creak() {
             rows: 2,
             ..Settings::default()
         };
+        // Already on the structure and walking: the steady creak of each footfall.
         creaking.walker.start = 0.3;
+        creaking.walker.arrive_s = 0.0;
         if preset == Preset::RopeBridge {
             // Lashings carry only the sideways shift of the weight: they slip at lower
             // forces, and further.
@@ -440,7 +442,7 @@ fn stick_slip_joints_make_the_creak() {
         assert!(a.iter().chain(&b).all(|v| v.is_finite()));
         let db = 20.0 * (rms(&a) / rms(&b)).log10();
         println!("{preset:?}: slipping joints {db:+.1} dB over held joints");
-        assert!(db > 6.0, "{preset:?}: the creak adds only {db:.1} dB");
+        assert!(db > 10.0, "{preset:?}: the creak adds only {db:.1} dB");
     }
 }
 
