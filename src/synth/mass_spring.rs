@@ -1232,12 +1232,12 @@ impl Voice {
     fn load(&mut self, t: f64) {
         let w = &self.walker;
         let pos = (w.start * self.length_m + w.speed_m_s * t).clamp(0.0, self.length_m);
-        let arrival = if t >= w.arrive_s {
+        // With no arrival time the weight is on all along (during the settle too).
+        let arrival = if w.arrive_s <= 0.0 {
             1.0
-        } else if t <= 0.0 {
-            0.0
         } else {
-            0.5 - 0.5 * (std::f64::consts::PI * t / w.arrive_s).cos()
+            let u = (t / w.arrive_s).clamp(0.0, 1.0);
+            0.5 - 0.5 * (std::f64::consts::PI * u).cos()
         };
         let weight = arrival
             * w.weight_n
