@@ -202,7 +202,8 @@ pub struct Network {
     v: Vec<f64>,
     force: Vec<f64>,
     acc: Vec<f64>,
-    /// Verlet: `acc` is stale (forces or springs changed).
+    /// Verlet: `acc` is stale (state set or a spring broke); force changes and
+    /// slips update it in place.
     acc_stale: bool,
     /// Trapezoidal: banded Cholesky factor of M + h/2·C + h²/4·K and work space.
     bw: usize,
@@ -416,10 +417,14 @@ impl Network {
 
     /// Set the external force on mass `i` (N), held until changed.
     pub fn set_force(&mut self, i: usize, f: f64) {
-        if self.force[i] != f {
-            self.force[i] = f;
-            self.acc_stale = true;
-        }
+        self.add_force(i, f - self.force[i]);
+    }
+
+    /// Add `df` N to the external force on mass `i`. The stored acceleration is
+    /// linear in the force, so it is updated in place rather than recomputed.
+    fn add_force(&mut self, i: usize, df: f64) {
+        self.force[i] += df;
+        self.acc[i] += df * self.inv_mass[i];
     }
 
     /// Joint slips so far.
@@ -685,9 +690,15 @@ impl Network {
             if let Some(fr) = s.spec.friction {
                 let f = s.spec.k * e;
                 if f.abs() > fr.static_n && s.spec.k > 0.0 {
-                    self.springs[idx].offset += e - e.signum() * fr.kinetic_n / s.spec.k;
+                    let ds = e - e.signum() * fr.kinetic_n / s.spec.k;
+                    self.springs[idx].offset += ds;
                     self.slips += 1;
-                    self.acc_stale = true;
+                    // Sliding the rest offset by ds changes the spring force by k·ds.
+                    let df = s.spec.k * ds;
+                    self.acc[s.spec.a] += df * self.inv_mass[s.spec.a];
+                    if let Some(b) = s.spec.b {
+                        self.acc[b] -= df * self.inv_mass[b];
+                    }
                 }
             }
         }
@@ -717,12 +728,11 @@ impl Network {
                 0.0
             };
             let now = s.amp * env(s.at) * self.snap_noise[s.at];
-            self.force[s.a] += now - prev;
+            self.add_force(s.a, now - prev);
             if let Some(b) = s.b {
-                self.force[b] -= now - prev;
+                self.add_force(b, prev - now);
             }
             self.snaps[k].at += 1;
-            self.acc_stale = true;
         }
     }
 }
@@ -1139,6 +1149,20 @@ impl Model for Settings {
                 "0..1",
                 (0.0, 1.0),
                 "weight bob per footfall",
+            ),
+            Field::new(
+                "walker.sway",
+                w.sway,
+                "0..1",
+                (0.0, 0.5),
+                "sideways shift per footfall",
+            ),
+            Field::new(
+                "walker.arrive_s",
+                w.arrive_s,
+                "s",
+                (0.0, 2.0),
+                "weight ramps on over this",
             ),
             Field::new(
                 "joint.static_n",

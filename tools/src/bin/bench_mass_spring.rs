@@ -64,7 +64,7 @@ fn chain_case(
     stepping: Stepping,
     seconds: f64,
     reps: usize,
-) -> Result<(f64, f64, u32), String> {
+) -> Result<(f64, f64, u32, f64), String> {
     let (spec, w1) = chain(n);
     let shape: Vec<f64> = (0..n)
         .map(|i| (std::f64::consts::PI * (i + 1) as f64 / (n + 1) as f64).sin())
@@ -73,6 +73,7 @@ fn chain_case(
     let mut trace = vec![0.0; frames * n];
     let mut net = Network::new(&spec, integrator, 1.0 / RATE, stepping).map_err(|p| p.message)?;
     let substeps = net.substeps();
+    let omega_max = net.omega_max();
     for (i, &s) in shape.iter().enumerate() {
         net.set_state(i, s, 0.0);
     }
@@ -105,7 +106,7 @@ fn chain_case(
             sig += exact * exact;
         }
     }
-    Ok((10.0 * (err / sig).log10(), ns, substeps))
+    Ok((10.0 * (err / sig).log10(), ns, substeps, omega_max))
 }
 
 /// The first take and the fastest of `reps` renders, in ns per output sample.
@@ -141,8 +142,8 @@ fn main() {
 
     println!("1. Chain of N masses in its lowest mode (f1 = {F1} Hz, 48 kHz, {seconds} s) vs the analytic solution");
     println!(
-        "{:<24} {:>5} {:>10} {:>12} {:>12}",
-        "integrator", "N", "sub-steps", "error dB", "ns/sample"
+        "{:<24} {:>5} {:>10} {:>12} {:>12} {:>16}",
+        "integrator", "N", "sub-steps", "error dB", "ns/sample", "ω_max est/exact"
     );
     let plans = [
         ("explicit Euler", Integrator::ExplicitEuler),
@@ -173,7 +174,17 @@ fn main() {
                 _ => safe,
             };
             match chain_case(n, *integrator, stepping, seconds, reps) {
-                Ok((db, ns, k)) => println!("{name:<24} {n:>5} {k:>10} {db:>12.1} {ns:>12.1}"),
+                Ok((db, ns, k, est)) => {
+                    // Exact highest mode of the fixed–fixed chain.
+                    let (spec, _) = chain(n);
+                    let wk = (spec.springs[0].k / spec.masses[0]).sqrt();
+                    let exact =
+                        2.0 * wk * (std::f64::consts::PI * n as f64 / (2.0 * (n + 1) as f64)).sin();
+                    println!(
+                        "{name:<24} {n:>5} {k:>10} {db:>12.1} {ns:>12.1} {:>16.3}",
+                        est / exact
+                    );
+                }
                 Err(m) => println!("{name:<24} {n:>5} refused: {m}"),
             }
         }
