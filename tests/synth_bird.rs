@@ -129,3 +129,43 @@ fn trill_modulates_pitch_and_variations_differ() {
     assert_eq!(a, b);
     assert_ne!(a, c);
 }
+
+#[test]
+fn every_setting_at_its_limits_renders_finite_or_is_refused_by_name() {
+    use animaudio::synth::{Patch, SynthOptions};
+    let fields = animaudio::synth::bird::Settings::default().fields();
+    for f in &fields {
+        for v in [f.min, f.max, f.max * 2.0 + 1.0] {
+            let src = format!(
+                "model = \"bird\"\nseconds = 0.05\nquality = \"draft\"\n[bird]\n[vary]\n\"{}\" = [{v:?}, {v:?}]\n",
+                f.name
+            );
+            match Patch::parse(&src, std::path::Path::new("limits.toml")) {
+                Err(e) => {
+                    let text = e.to_string();
+                    assert!(v > f.max || !text.is_empty(), "{}: {text}", f.name);
+                    if v > f.max {
+                        assert!(
+                            text.contains(&f.name),
+                            "{} = {v}: refusal does not name it: {text}",
+                            f.name
+                        );
+                    } else {
+                        println!("{} = {v}: refused: {text}", f.name);
+                    }
+                }
+                Ok(p) => {
+                    assert!(v <= f.max, "{} = {v} beyond its range was accepted", f.name);
+                    let takes = p.render(&SynthOptions::default()).expect("renders");
+                    for t in takes {
+                        assert!(
+                            t.clip.channels.iter().flatten().all(|s| s.is_finite()),
+                            "{} = {v}",
+                            f.name
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

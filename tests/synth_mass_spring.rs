@@ -480,3 +480,43 @@ fn plank_snaps_audibly_and_rings_on() {
         "the pieces keep moving"
     );
 }
+
+#[test]
+fn every_setting_at_its_limits_renders_finite_or_is_refused_by_name() {
+    use animaudio::synth::{Patch, SynthOptions};
+    let fields = animaudio::synth::mass_spring::Settings::default().fields();
+    for f in &fields {
+        for v in [f.min, f.max, f.max * 2.0 + 1.0] {
+            let src = format!(
+                "model = \"mass-spring\"\nseconds = 0.05\nquality = \"draft\"\n[mass_spring]\n[vary]\n\"{}\" = [{v:?}, {v:?}]\n",
+                f.name
+            );
+            match Patch::parse(&src, std::path::Path::new("limits.toml")) {
+                Err(e) => {
+                    let text = e.to_string();
+                    assert!(v > f.max || !text.is_empty(), "{}: {text}", f.name);
+                    if v > f.max {
+                        assert!(
+                            text.contains(&f.name),
+                            "{} = {v}: refusal does not name it: {text}",
+                            f.name
+                        );
+                    } else {
+                        println!("{} = {v}: refused: {text}", f.name);
+                    }
+                }
+                Ok(p) => {
+                    assert!(v <= f.max, "{} = {v} beyond its range was accepted", f.name);
+                    let takes = p.render(&SynthOptions::default()).expect("renders");
+                    for t in takes {
+                        assert!(
+                            t.clip.channels.iter().flatten().all(|s| s.is_finite()),
+                            "{} = {v}",
+                            f.name
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

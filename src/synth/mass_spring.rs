@@ -272,21 +272,18 @@ impl Network {
         let bound_at = |steps: u32| integrator.stability_bound(gamma_max * dt_s / f64::from(steps));
         let substeps = match stepping {
             Stepping::Unchecked(k) => k.max(1),
+            _ if integrator == Integrator::ExplicitEuler => {
+                return Err(Problem::new(
+                    "substepping",
+                    "explicit Euler is unstable for every undamped mode (|1 + iωh| > 1 at any \
+                     step); use symplectic Euler, Verlet or trapezoidal",
+                ))
+            }
             Stepping::Fixed(k) => {
                 let k = k.max(1);
                 let wdt = omega_max * dt_s / f64::from(k);
-                match bound_at(k) {
-                    Some(b) if b <= 0.0 => {
-                        return Err(Problem::new(
-                            "substepping",
-                            format!(
-                                "{} is unstable for every undamped mode (|1 + iωh| > 1); use \
-                                 symplectic Euler, Verlet or trapezoidal",
-                                integrator.name()
-                            ),
-                        ))
-                    }
-                    Some(b) if wdt >= b => {
+                if let Some(b) = bound_at(k) {
+                    if wdt >= b {
                         return Err(Problem::new(
                             "substepping",
                             format!(
@@ -295,21 +292,12 @@ impl Network {
                                  turn sub-stepping on or lower the stiffness",
                                 integrator.name()
                             ),
-                        ))
+                        ));
                     }
-                    _ => k,
                 }
+                k
             }
             Stepping::Auto { omega_dt, min } => {
-                if bound_at(1) == Some(0.0) {
-                    return Err(Problem::new(
-                        "substepping",
-                        format!(
-                            "{} is unstable for every undamped mode; no sub-step makes it stable",
-                            integrator.name()
-                        ),
-                    ));
-                }
                 let mut k = ((omega_max * dt_s / omega_dt).ceil() as u32)
                     .max(min)
                     .max(1);
