@@ -156,7 +156,9 @@ fn every_setting_at_its_limits_renders_finite_or_is_refused_by_name() {
                 }
                 Ok(p) => {
                     assert!(v <= f.max, "{} = {v} beyond its range was accepted", f.name);
-                    let takes = p.render(&SynthOptions::default()).expect("renders");
+                    let takes = p
+                        .render(&SynthOptions::default())
+                        .unwrap_or_else(|e| panic!("{} = {v}: {e}", f.name));
                     for t in takes {
                         assert!(
                             t.clip.channels.iter().flatten().all(|s| s.is_finite()),

@@ -341,8 +341,12 @@ impl Syrinx {
                 // The breath noise also nudges the labium, so it can start from rest.
                 self.v += 1e-3 * w * self.s.breath_noise.max(1e-3) * self.noise[frame];
                 for _ in 0..self.os {
+                    // The damping acts on v through its exact exponential, so a
+                    // strongly damped (or strongly driven) step can never overshoot:
+                    // explicit damping goes unstable once h·damping > 2, which high
+                    // pressures reach on the limit cycle.
                     let damping = eps * w * (self.x * self.x - a);
-                    self.v += h * (-w * w * self.x - damping * self.v);
+                    self.v = (self.v - h * w * w * self.x) * (-h * damping).exp();
                     self.x += h * self.v;
                     acc += self.v / w;
                 }
