@@ -32,5 +32,5 @@ pub mod synth;
 pub use behavior::{Behavior, BehaviorError, Diagnostic};
 pub use dsp::filter::FilterKind;
 pub use interp::{Interpolation, Quality};
-pub use program::{EngineConfig, ParamId, Program};
-pub use render::{render_offline, Instance, RenderOptions, CONTROL_FRAMES};
+pub use program::{EngineConfig, ParamId, Program, TriggerId};
+pub use render::{render_offline, Instance, RenderOptions, Trigger, TriggerError, CONTROL_FRAMES};

@@ -8,11 +8,11 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 
 use animaudio::clip::load_wav;
-use animaudio::param::Automation;
 use animaudio::sink::{write_wav, SampleFormat};
 use animaudio::synth::{Patch, SynthOptions};
 use animaudio::{
     render_offline, Behavior, BehaviorError, EngineConfig, Program, Quality, RenderOptions,
+    Trigger,
 };
 
 #[derive(Parser)]
@@ -113,9 +113,14 @@ struct RenderArgs {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Parameter automation: NAME=V (constant), NAME=A..B (ramp over the render)
-    /// or NAME=T:V,T:V,... (breakpoints, T in seconds). Repeatable.
+    /// or NAME=T:V,T:V,... (breakpoints, T in seconds). Switch parameters take
+    /// their value names: surface=gravel or surface=0:gravel,4:metal. Repeatable.
     #[arg(long = "param", value_name = "NAME=SPEC")]
     params: Vec<String>,
+    /// Fire a trigger: [NAME@]SECONDS[:INTENSITY] (default: the behaviour's first
+    /// trigger, intensity 1; intensity 0 releases a hold trigger). Repeatable.
+    #[arg(long = "trigger", value_name = "[NAME@]S[:I]")]
+    triggers: Vec<String>,
     /// Interpolation quality.
     #[arg(long, value_enum, default_value = "game")]
     quality: QualityArg,
@@ -147,22 +152,29 @@ fn behavior_error(e: BehaviorError) -> anyhow::Error {
 }
 
 fn render(a: &RenderArgs) -> Result<ExitCode> {
-    let automation = a
-        .params
+    let triggers = a
+        .triggers
         .iter()
-        .map(|p| Automation::parse(p))
-        .collect::<Result<Vec<_>, _>>()
-        .context("--param")?;
+        .map(|t| Trigger::parse(t).map_err(anyhow::Error::msg))
+        .collect::<Result<Vec<_>>>()
+        .context("--trigger")?;
     let behavior = Behavior::load(&a.behaviour).map_err(behavior_error)?;
     let config = EngineConfig {
         sample_rate: f64::from(a.rate),
         quality: a.quality.into(),
     };
     let program = Program::compile(&behavior, &config).map_err(behavior_error)?;
+    let automation = a
+        .params
+        .iter()
+        .map(|p| program.parse_automation(p))
+        .collect::<Result<Vec<_>, _>>()
+        .context("--param")?;
     let opts = RenderOptions {
         seconds: a.seconds,
         seed: a.seed,
         automation,
+        triggers,
     };
     // A bar only where someone watches, and only for renders long enough to wait on.
     let bar = (std::io::stderr().is_terminal() && a.seconds >= 30.0).then(|| {

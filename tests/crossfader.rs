@@ -38,6 +38,7 @@ fn run(program: &Program, seconds: f64, automation: &[&str]) -> Vec<f32> {
             .iter()
             .map(|a| Automation::parse(a).unwrap())
             .collect(),
+        triggers: Vec::new(),
     };
     render_offline(program, &opts, &mut |_, _| {}).unwrap()
 }
@@ -301,6 +302,7 @@ fn the_same_seed_renders_identically_and_another_seed_differs() {
             Automation::parse("rpm=900..6500").unwrap(),
             Automation::parse("load=0:1,0.5:0").unwrap(),
         ],
+        triggers: Vec::new(),
     };
     let a = render_offline(&p, &opts(5), &mut |_, _| {}).unwrap();
     let b = render_offline(&p, &opts(5), &mut |_, _| {}).unwrap();

@@ -6,7 +6,11 @@
 //! [`Program`](crate::Program)) then resolves clips.
 
 mod align;
+pub mod burst;
 pub mod crossfader;
+pub mod cycle;
+pub mod flow;
+pub mod particles;
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -16,22 +20,34 @@ use serde::{Deserialize, Serialize};
 
 pub(crate) use crate::diagnostic::Report;
 pub use crate::diagnostic::{Diagnostic, FieldPath, Seg};
+pub use burst::BurstSettings;
 pub use crossfader::CrossfaderSettings;
+pub use cycle::CycleSettings;
+pub use flow::FlowSettings;
 
 use crate::param::ParamSpec;
 
-/// The four algorithms (only those implemented so far are accepted).
+/// The four algorithms.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum AlgorithmKind {
     /// Persistent sounds: looped layers keyed on a parameter, crossfaded and pitch-tracked.
     Crossfader,
+    /// Non-repetitive one-shots: a trigger spawns particles over a time envelope.
+    Burst,
+    /// Soundscapes: particles arriving as a random process, over optional bed loops.
+    Flow,
+    /// Cyclical sounds: events at a rate or on triggers, with variation and sets.
+    Cycle,
 }
 
 impl fmt::Display for AlgorithmKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             AlgorithmKind::Crossfader => "crossfader",
+            AlgorithmKind::Burst => "burst",
+            AlgorithmKind::Flow => "flow",
+            AlgorithmKind::Cycle => "cycle",
         })
     }
 }
@@ -54,6 +70,15 @@ pub struct BehaviorFile {
     /// Settings of the crossfader algorithm (required when `algorithm = "crossfader"`).
     #[serde(default)]
     pub crossfader: Option<CrossfaderSettings>,
+    /// Settings of the burst algorithm (required when `algorithm = "burst"`).
+    #[serde(default)]
+    pub burst: Option<BurstSettings>,
+    /// Settings of the flow algorithm (required when `algorithm = "flow"`).
+    #[serde(default)]
+    pub flow: Option<FlowSettings>,
+    /// Settings of the cycle algorithm (required when `algorithm = "cycle"`).
+    #[serde(default)]
+    pub cycle: Option<CycleSettings>,
 }
 
 /// A loaded, validated behaviour: its settings plus where it came from.
@@ -176,14 +201,56 @@ impl BehaviorFile {
         for (name, p) in &self.parameters {
             validate_param(name, p, &FieldPath::key("parameters").k(name), r);
         }
-        match self.algorithm {
-            AlgorithmKind::Crossfader => match &self.crossfader {
-                Some(c) => c.validate(&self.parameters, &FieldPath::key("crossfader"), r),
-                None => r.error(
-                    &FieldPath::key("algorithm"),
-                    "algorithm = \"crossfader\" needs a [crossfader] table",
+        let p = &self.parameters;
+        let given = [
+            (AlgorithmKind::Crossfader, self.crossfader.is_some()),
+            (AlgorithmKind::Burst, self.burst.is_some()),
+            (AlgorithmKind::Flow, self.flow.is_some()),
+            (AlgorithmKind::Cycle, self.cycle.is_some()),
+        ];
+        for (kind, present) in given {
+            if present && kind != self.algorithm {
+                r.error(
+                    &FieldPath::key(&kind.to_string()),
+                    format!(
+                        "[{kind}] settings in a behaviour whose algorithm is {}",
+                        self.algorithm
+                    ),
+                );
+            }
+        }
+        let at = FieldPath::key(&self.algorithm.to_string());
+        let missing = given.iter().any(|&(k, present)| k == self.algorithm && !present);
+        if missing {
+            r.error(
+                &FieldPath::key("algorithm"),
+                format!(
+                    "algorithm = \"{0}\" needs a [{0}] table",
+                    self.algorithm
                 ),
-            },
+            );
+        }
+        match self.algorithm {
+            AlgorithmKind::Crossfader => {
+                if let Some(c) = &self.crossfader {
+                    c.validate(p, &at, r);
+                }
+            }
+            AlgorithmKind::Burst => {
+                if let Some(c) = &self.burst {
+                    c.validate(p, &at, r);
+                }
+            }
+            AlgorithmKind::Flow => {
+                if let Some(c) = &self.flow {
+                    c.validate(p, &at, r);
+                }
+            }
+            AlgorithmKind::Cycle => {
+                if let Some(c) = &self.cycle {
+                    c.validate(p, &at, r);
+                }
+            }
         }
     }
 }
@@ -224,6 +291,29 @@ fn validate_param(name: &str, p: &ParamSpec, at: &FieldPath, r: &mut Report<'_>)
     }
     if p.smoothing_ms < 0.0 {
         r.error(&at.k("smoothing_ms"), "must be ≥ 0");
+    }
+    if p.is_switch() {
+        let n = p.values.len() as f64;
+        if p.min != 0.0 || p.max != n - 1.0 {
+            r.error(
+                &at.k("values"),
+                format!(
+                    "switch {name}: {} values need min = 0 and max = {}",
+                    p.values.len(),
+                    n - 1.0
+                ),
+            );
+        }
+        if p.values.len() < 2 {
+            r.error(&at.k("values"), "a switch needs at least two values");
+        }
+        for (i, v) in p.values.iter().enumerate() {
+            if v.trim().is_empty() || v.parse::<f64>().is_ok() {
+                r.error(&at.k("values").i(i), "a value name must be a non-empty word, not a number");
+            } else if p.values[..i].contains(v) {
+                r.error(&at.k("values").i(i), format!("value {v:?} is named twice"));
+            }
+        }
     }
 }
 

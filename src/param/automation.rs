@@ -11,6 +11,9 @@ pub enum Automation {
     /// Piecewise linear through `(seconds, value)` pairs, times increasing; held
     /// before the first and after the last.
     Breakpoints(Vec<(f64, f64)>),
+    /// Held values: each `(seconds, value)` holds from its time until the next
+    /// (the first also before it) — how switch parameters move.
+    Steps(Vec<(f64, f64)>),
 }
 
 /// Why an automation string was refused.
@@ -88,6 +91,11 @@ impl Automation {
                 };
                 a + (b - a) * u
             }
+            Automation::Steps(points) => points
+                .iter()
+                .rev()
+                .find(|p| p.0 <= t)
+                .map_or(points[0].1, |p| p.1),
             Automation::Breakpoints(points) => {
                 let (t0, v0) = points[0];
                 if t <= t0 {

@@ -25,6 +25,11 @@ pub struct ParamSpec {
     /// exponentially with this time constant, so changes never click or zipper.
     #[serde(default = "default_smoothing_ms")]
     pub smoothing_ms: f64,
+    /// For a *switch* parameter (e.g. `surface`): the names of its values, value `i`
+    /// naming the number `i` (so `min = 0`, `max = values.len() − 1`). Switches are
+    /// never smoothed, and the CLI accepts the names (`--param surface=gravel`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub values: Vec<String>,
 }
 
 fn default_smoothing_ms() -> f64 {
@@ -51,9 +56,40 @@ pub enum ParamError {
         /// The names that exist, comma-separated.
         known: String,
     },
+    /// No trigger of that name in this behaviour.
+    #[error("no trigger named {name:?} (this behaviour has: {known})")]
+    UnknownTrigger {
+        /// The name asked for.
+        name: String,
+        /// The triggers that exist, comma-separated.
+        known: String,
+    },
+    /// A switch parameter was given a value it does not name.
+    #[error("parameter {name}: no value {value:?} (values: {known})")]
+    UnknownValue {
+        /// The switch parameter.
+        name: String,
+        /// The value asked for.
+        value: String,
+        /// Its values, comma-separated.
+        known: String,
+    },
+    /// Automation text that does not parse.
+    #[error("{0}")]
+    Automation(String),
 }
 
 impl ParamSpec {
+    /// Whether this is a switch (it names its values).
+    pub fn is_switch(&self) -> bool {
+        !self.values.is_empty()
+    }
+
+    /// The number a switch value's name stands for.
+    pub fn value_of(&self, name: &str) -> Option<f64> {
+        self.values.iter().position(|v| v == name).map(|i| i as f64)
+    }
+
     /// Clamp a finite value into range.
     pub fn clamp(&self, value: f64) -> f64 {
         value.clamp(self.min, self.max)

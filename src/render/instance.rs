@@ -3,16 +3,58 @@
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
+use crate::behavior::burst::BurstState;
 use crate::behavior::crossfader::CrossfaderState;
+use crate::behavior::cycle::CycleState;
+use crate::behavior::flow::FlowState;
+use crate::behavior::particles::ParticleEngine;
 use crate::interp::Interpolator;
 use crate::param::{ParamError, ParamSpec, Smoother};
-use crate::program::{AlgorithmProgram, ParamId, Program};
+use crate::program::{AlgorithmProgram, ParamId, Program, TriggerId};
 
 use super::CONTROL_FRAMES;
 
 #[derive(Debug, Clone)]
 enum AlgorithmState {
     Crossfader(CrossfaderState),
+    Burst(BurstState),
+    Flow(FlowState),
+    /// The cycle, and which of the program's triggers is its hold trigger.
+    Cycle(CycleState, Option<usize>),
+}
+
+impl AlgorithmState {
+    fn particles(&self) -> Option<&ParticleEngine> {
+        match self {
+            AlgorithmState::Crossfader(_) => None,
+            AlgorithmState::Burst(s) => Some(&s.engine),
+            AlgorithmState::Flow(s) => Some(&s.engine),
+            AlgorithmState::Cycle(s, _) => Some(&s.engine),
+        }
+    }
+}
+
+/// Pending triggers an instance holds at most (a full queue refuses more).
+pub const TRIGGER_QUEUE: usize = 64;
+
+/// Why a trigger was refused.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TriggerError {
+    /// The intensity is NaN or infinite.
+    #[error("trigger intensity {0} is not a finite number")]
+    NotFinite(f64),
+    /// [`TRIGGER_QUEUE`] triggers are already waiting.
+    #[error("the trigger queue is full ({TRIGGER_QUEUE} pending)")]
+    QueueFull,
+}
+
+/// A trigger waiting for its period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PendingTrigger {
+    at: u64,
+    id: usize,
+    intensity: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -44,6 +86,9 @@ pub struct Instance {
     clock: u64,
     seed: u64,
     rng: Pcg64Mcg,
+    triggers: Vec<PendingTrigger>,
+    /// The instance has nothing left to play (a finished burst): periods are skipped.
+    idle: bool,
 }
 
 impl Instance {
@@ -58,7 +103,8 @@ impl Instance {
                 spec: spec.clone(),
                 smoother: Smoother::new(
                     spec.default,
-                    spec.smoothing_ms * 1e-3,
+                    // Switches jump: a surface is gravel or metal, never between.
+                    if spec.is_switch() { 0.0 } else { spec.smoothing_ms * 1e-3 },
                     tick,
                     spec.max - spec.min,
                 ),
@@ -68,6 +114,15 @@ impl Instance {
         let state = match &program.algorithm {
             AlgorithmProgram::Crossfader(p) => {
                 AlgorithmState::Crossfader(CrossfaderState::new(p.clone(), &mut rng))
+            }
+            AlgorithmProgram::Burst(p) => AlgorithmState::Burst(BurstState::new(p.clone())),
+            AlgorithmProgram::Flow(p) => AlgorithmState::Flow(FlowState::new(p.clone(), &mut rng)),
+            AlgorithmProgram::Cycle(p) => {
+                let hold = p
+                    .hold
+                    .as_ref()
+                    .and_then(|h| program.triggers().iter().position(|t| t == h));
+                AlgorithmState::Cycle(CycleState::new(p.clone()), hold)
             }
         };
         Self {
@@ -81,7 +136,77 @@ impl Instance {
             clock: 0,
             seed,
             rng,
+            triggers: Vec::with_capacity(TRIGGER_QUEUE),
+            idle: false,
         }
+    }
+
+    /// Fire a trigger as soon as possible: at the first frame not yet rendered.
+    /// `intensity` is clamped to `0..=1` (a burst's strength; for a hold trigger,
+    /// above 0 presses and 0 releases). Real-time safe.
+    ///
+    /// # Errors
+    /// [`TriggerError`] for a non-finite intensity or a full queue.
+    pub fn trigger(&mut self, id: TriggerId, intensity: f64) -> Result<(), TriggerError> {
+        let next = self.clock + (CONTROL_FRAMES - self.served) as u64;
+        self.trigger_at(id, next, intensity)
+    }
+
+    /// Fire a trigger at absolute frame `frame` (counted from the first frame this
+    /// instance rendered), sample-accurately. A frame already rendered fires at the
+    /// next one that is not. Real-time safe.
+    ///
+    /// # Errors
+    /// [`TriggerError`] for a non-finite intensity or a full queue.
+    pub fn trigger_at(
+        &mut self,
+        id: TriggerId,
+        frame: u64,
+        intensity: f64,
+    ) -> Result<(), TriggerError> {
+        if !intensity.is_finite() {
+            return Err(TriggerError::NotFinite(intensity));
+        }
+        if self.triggers.len() == TRIGGER_QUEUE {
+            return Err(TriggerError::QueueFull);
+        }
+        self.triggers.push(PendingTrigger {
+            at: frame,
+            id: id.0,
+            intensity: intensity.clamp(0.0, 1.0),
+        });
+        self.idle = false;
+        Ok(())
+    }
+
+    /// Whether the instance has nothing more to play: a burst whose particles have
+    /// all finished, with no trigger pending. It then costs nothing until the next
+    /// trigger. Crossfaders and flows never finish; a cycle finishes when stopped
+    /// and silent.
+    pub fn is_finished(&self) -> bool {
+        self.triggers.is_empty()
+            && match &self.state {
+                AlgorithmState::Crossfader(_) | AlgorithmState::Flow(_) => false,
+                AlgorithmState::Burst(s) => s.engine.is_idle(),
+                AlgorithmState::Cycle(s, _) => s.is_stopped() && s.engine.is_idle(),
+            }
+    }
+
+    /// Particles sounding now and not being stolen (never above the voice cap).
+    pub fn live_particles(&self) -> usize {
+        self.state.particles().map_or(0, ParticleEngine::live)
+    }
+
+    /// Particles sounding now, including stolen ones fading out.
+    pub fn sounding_particles(&self) -> usize {
+        self.state.particles().map_or(0, ParticleEngine::sounding)
+    }
+
+    /// Particles started, stolen and dropped (queue full) since the start or reset.
+    pub fn particle_counts(&self) -> (u64, u64, u64) {
+        self.state
+            .particles()
+            .map_or((0, 0, 0), |e| (e.started, e.stolen, e.dropped))
     }
 
     fn checked(&self, id: ParamId, value: f64) -> Result<f64, ParamError> {
@@ -103,7 +228,11 @@ impl Instance {
     /// [`ParamError::NotFinite`] for NaN or infinite values (the parameter keeps its value).
     pub fn set_param(&mut self, id: ParamId, value: f64) -> Result<(), ParamError> {
         let v = self.checked(id, value)?;
-        self.params[id.0].smoother.set_target(v);
+        let p = &mut self.params[id.0].smoother;
+        if p.target() != v {
+            p.set_target(v);
+            self.idle = false;
+        }
         Ok(())
     }
 
@@ -115,6 +244,7 @@ impl Instance {
         let v = self.checked(id, value)?;
         self.params[id.0].smoother.jump(v);
         self.values[id.0] = v;
+        self.idle = false;
         Ok(())
     }
 
@@ -150,7 +280,12 @@ impl Instance {
         self.rng = Pcg64Mcg::seed_from_u64(self.seed);
         match &mut self.state {
             AlgorithmState::Crossfader(s) => s.reset(&mut self.rng),
+            AlgorithmState::Burst(s) => s.reset(),
+            AlgorithmState::Flow(s) => s.reset(&mut self.rng),
+            AlgorithmState::Cycle(s, _) => s.reset(),
         }
+        self.triggers.clear();
+        self.idle = false;
         self.served = CONTROL_FRAMES;
         self.clock = 0;
     }
@@ -159,12 +294,55 @@ impl Instance {
         for (p, v) in self.params.iter_mut().zip(&mut self.values) {
             *v = p.smoother.tick();
         }
+        self.served = 0;
+        let now = self.clock;
+        let end = now + CONTROL_FRAMES as u64;
         self.period.fill(0.0);
+        if self.idle {
+            // Finished (a burst whose particles have all played): nothing to do but
+            // keep the clock, until a trigger or a parameter change wakes it.
+            return;
+        }
+        if let AlgorithmState::Cycle(s, _) = &mut self.state {
+            s.begin_period(&self.values);
+        }
+        // Deliver this period's triggers in time order (then in the order given).
+        loop {
+            let mut best: Option<usize> = None;
+            for (i, t) in self.triggers.iter().enumerate() {
+                if t.at < end && best.is_none_or(|b| t.at < self.triggers[b].at) {
+                    best = Some(i);
+                }
+            }
+            let Some(b) = best else { break };
+            let t = self.triggers.remove(b);
+            let at = t.at.max(now);
+            let offset = (at - now) as usize;
+            match &mut self.state {
+                AlgorithmState::Crossfader(_) | AlgorithmState::Flow(_) => {}
+                AlgorithmState::Burst(s) => s.trigger(at, t.intensity, &self.values, &mut self.rng),
+                AlgorithmState::Cycle(s, hold) => s.trigger(
+                    Some(t.id) == *hold,
+                    now,
+                    offset,
+                    t.intensity,
+                    &self.values,
+                    &mut self.rng,
+                ),
+            }
+        }
         let (l, r) = self.period.split_at_mut(CONTROL_FRAMES);
         match &mut self.state {
             AlgorithmState::Crossfader(s) => s.render_period(&self.values, &self.interp, l, r),
+            AlgorithmState::Burst(s) => s.render_period(now, &self.interp, l, r),
+            AlgorithmState::Flow(s) => {
+                s.render_period(now, &self.values, &self.interp, &mut self.rng, l, r);
+            }
+            AlgorithmState::Cycle(s, _) => {
+                s.render_period(now, &self.values, &self.interp, &mut self.rng, l, r);
+            }
         }
-        self.served = 0;
+        self.idle = self.is_finished() && self.params.iter().all(|p| p.smoother.is_settled());
     }
 
     /// Render interleaved stereo into `out` (overwriting it); `out.len() / 2` frames.

@@ -5,8 +5,8 @@ mod instance;
 mod offline;
 pub(crate) mod voice;
 
-pub use instance::Instance;
-pub use offline::{render_offline, RenderError, RenderOptions};
+pub use instance::{Instance, TriggerError};
+pub use offline::{render_offline, RenderError, RenderOptions, Trigger};
 pub use voice::{step_for, Voice};
 
 /// Frames per control period. Parameters are smoothed, curves evaluated and gains

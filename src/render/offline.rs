@@ -14,6 +14,60 @@ pub struct RenderOptions {
     pub seed: u64,
     /// Parameter automation by name.
     pub automation: Vec<(String, Automation)>,
+    /// Triggers fired during the render.
+    pub triggers: Vec<Trigger>,
+}
+
+/// A trigger fired at a time during an offline render (`--trigger [NAME@]S[:I]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trigger {
+    /// The trigger's name; `None` for the behaviour's first trigger.
+    pub name: Option<String>,
+    /// When, in seconds from the start (≥ 0).
+    pub seconds: f64,
+    /// Intensity 0..=1 (default 1; 0 releases a hold trigger).
+    pub intensity: f64,
+}
+
+impl Trigger {
+    /// Parse `[NAME@]SECONDS[:INTENSITY]`.
+    ///
+    /// # Errors
+    /// A message naming the argument when it does not parse, a number is not finite
+    /// or the time is negative.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let (name, rest) = match text.split_once('@') {
+            Some((n, r)) if !n.trim().is_empty() => (Some(n.trim().to_owned()), r),
+            Some(_) => return Err(format!("{text:?}: empty trigger name before '@'")),
+            None => (None, text),
+        };
+        let (t, i) = match rest.split_once(':') {
+            Some((t, i)) => (t, Some(i)),
+            None => (rest, None),
+        };
+        let num = |s: &str, what: &str| match s.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(format!(
+                "{text:?}: {what} {s:?} is not a finite number (expected [NAME@]SECONDS[:INTENSITY])"
+            )),
+        };
+        let seconds = num(t, "time")?;
+        if seconds < 0.0 {
+            return Err(format!("{text:?}: the time must be ≥ 0"));
+        }
+        let intensity = match i {
+            Some(i) => num(i, "intensity")?,
+            None => 1.0,
+        };
+        if !(0.0..=1.0).contains(&intensity) {
+            return Err(format!("{text:?}: the intensity must be within 0..=1"));
+        }
+        Ok(Self {
+            name,
+            seconds,
+            intensity,
+        })
+    }
 }
 
 /// Why an offline render could not run.
@@ -23,6 +77,9 @@ pub enum RenderError {
     /// An automated parameter does not exist or a value was refused.
     #[error(transparent)]
     Param(#[from] ParamError),
+    /// A trigger names no trigger of the behaviour, or it has none.
+    #[error("--trigger: {0}")]
+    Trigger(String),
     /// The duration is not a positive finite number of seconds (or over 24 h).
     #[error("--seconds {0}: must be a positive number of seconds, at most 86400")]
     Duration(f64),
@@ -52,6 +109,24 @@ pub fn render_offline(
         .iter()
         .map(|(n, a)| Ok((program.param_id(n)?, a)))
         .collect::<Result<_, ParamError>>()?;
+    let mut triggers: Vec<(u64, crate::TriggerId, f64)> = Vec::with_capacity(opts.triggers.len());
+    for t in &opts.triggers {
+        let id = match &t.name {
+            Some(n) => program.trigger_id(n)?,
+            None => match program.triggers().first() {
+                Some(first) => program.trigger_id(first)?,
+                None => {
+                    return Err(RenderError::Trigger(format!(
+                        "behaviour {} has no triggers",
+                        program.name()
+                    )))
+                }
+            },
+        };
+        triggers.push(((t.seconds * rate).round() as u64, id, t.intensity));
+    }
+    triggers.sort_by_key(|t| t.0);
+    let mut next_trigger = 0;
     let mut inst = program.instance(opts.seed);
     for (id, a) in &automation {
         inst.jump_param(*id, a.value_at(0.0, opts.seconds))?;
@@ -62,6 +137,13 @@ pub fn render_offline(
         let t = done as f64 / rate;
         for (id, a) in &automation {
             inst.set_param(*id, a.value_at(t, opts.seconds))?;
+        }
+        let end = done + (chunk.len() / 2) as u64;
+        while next_trigger < triggers.len() && triggers[next_trigger].0 < end {
+            let (at, id, intensity) = triggers[next_trigger];
+            inst.trigger_at(id, at, intensity)
+                .map_err(|e| RenderError::Trigger(e.to_string()))?;
+            next_trigger += 1;
         }
         inst.process(chunk);
         done += (chunk.len() / 2) as u64;

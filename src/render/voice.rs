@@ -52,6 +52,11 @@ impl Voice {
         self.gain
     }
 
+    /// Jump the gains (no ramp): the next [`render`](Self::render) starts from them.
+    pub fn set_gain(&mut self, gain: [f32; 2]) {
+        self.gain = gain;
+    }
+
     /// Position in frames within the current region (intro or loop).
     pub fn position(&self) -> f64 {
         self.pos as f64 / f64::from(FRAC_ONE)
