@@ -731,6 +731,8 @@ struct Slot {
     start: usize,
     /// Fade-out gain decrement per frame, per channel; zero while not fading.
     fade_step: [f32; 2],
+    /// Offset in the current period where the fade begins (0 once fading).
+    fade_start: usize,
     born: u64,
     filter: Option<[LowPass; 2]>,
 }
@@ -765,6 +767,7 @@ impl ParticleEngine {
                 step: 0,
                 start: 0,
                 fade_step: [0.0; 2],
+                fade_start: 0,
                 born: 0,
                 filter: None,
             })
@@ -857,6 +860,7 @@ impl ParticleEngine {
 
     /// Start a queued particle now, at `offset` frames into the current period.
     fn start(&mut self, p: Pending, offset: usize) {
+        // The victim fades from the new particle's own sample on.
         let prog = Arc::clone(&self.prog);
         if self.live >= prog.cap {
             // Steal: pick the victim among live particles, fade it out.
@@ -877,6 +881,7 @@ impl ParticleEngine {
                     (s.gains[0] / fade).max(f32::MIN_POSITIVE),
                     (s.gains[1] / fade).max(f32::MIN_POSITIVE),
                 ];
+                s.fade_start = offset;
                 self.live -= 1;
                 self.stolen += 1;
             }
@@ -906,7 +911,8 @@ impl ParticleEngine {
         let g = p.gain;
         let gains = if pc.clip.channel_count() == 1 {
             let angle = (p.pan + 1.0) * std::f32::consts::FRAC_PI_4;
-            [g * angle.cos(), g * angle.sin()]
+            // (cos π/2 is −4e-8 in f32: a hard pan must leave the other side silent.)
+            [g * angle.cos().max(0.0), g * angle.sin().max(0.0)]
         } else {
             [g * (1.0 - p.pan).min(1.0), g * (1.0 + p.pan).min(1.0)]
         };
@@ -919,6 +925,7 @@ impl ParticleEngine {
         s.step = p.step;
         s.start = offset;
         s.fade_step = [0.0; 2];
+        s.fade_start = 0;
         s.born = self.born;
         s.filter = (p.cutoff > 0.0).then(|| {
             let mut f = LowPass::new(FilterKind::Biquad, std::f32::consts::FRAC_1_SQRT_2);
@@ -957,38 +964,52 @@ impl ParticleEngine {
         }
         for s in self.slots.iter_mut().filter(|s| s.active) {
             let start = s.start.min(frames);
-            let n = frames - start;
-            let target = if s.fade_step == [0.0; 2] {
-                s.gains
+            // Up to two segments: steady until the fade starts, then the fade.
+            let fading = s.fade_step != [0.0; 2];
+            let split = if fading {
+                s.fade_start.clamp(start, frames)
             } else {
-                let g = s.voice.gain();
-                [
-                    (g[0] - s.fade_step[0] * n as f32).max(0.0),
-                    (g[1] - s.fade_step[1] * n as f32).max(0.0),
-                ]
+                frames
             };
-            match &mut s.filter {
-                None => s.voice.render(
-                    interp,
-                    s.step,
-                    target,
-                    &mut out_l[start..],
-                    &mut out_r[start..],
-                ),
-                Some(filters) => {
-                    let (sl, sr) = self.scratch.split_at_mut(CONTROL_FRAMES);
-                    let (sl, sr) = (&mut sl[..n], &mut sr[..n]);
-                    sl.fill(0.0);
-                    sr.fill(0.0);
-                    s.voice.render(interp, s.step, target, sl, sr);
-                    filters[0].process(sl);
-                    filters[1].process(sr);
-                    out_l[start..].iter_mut().zip(sl.iter()).for_each(|(o, x)| *o += x);
-                    out_r[start..].iter_mut().zip(sr.iter()).for_each(|(o, x)| *o += x);
+            for (lo, hi, fade) in [(start, split, false), (split, frames, true)] {
+                if hi <= lo || (fade && !fading) {
+                    continue;
+                }
+                let n = hi - lo;
+                let target = if fade {
+                    let g = s.voice.gain();
+                    [
+                        (g[0] - s.fade_step[0] * n as f32).max(0.0),
+                        (g[1] - s.fade_step[1] * n as f32).max(0.0),
+                    ]
+                } else {
+                    s.voice.gain()
+                };
+                match &mut s.filter {
+                    None => s.voice.render(
+                        interp,
+                        s.step,
+                        target,
+                        &mut out_l[lo..hi],
+                        &mut out_r[lo..hi],
+                    ),
+                    Some(filters) => {
+                        let (sl, sr) = self.scratch.split_at_mut(CONTROL_FRAMES);
+                        let (sl, sr) = (&mut sl[..n], &mut sr[..n]);
+                        sl.fill(0.0);
+                        sr.fill(0.0);
+                        s.voice.render(interp, s.step, target, sl, sr);
+                        filters[0].process(sl);
+                        filters[1].process(sr);
+                        out_l[lo..hi].iter_mut().zip(sl.iter()).for_each(|(o, x)| *o += x);
+                        out_r[lo..hi].iter_mut().zip(sr.iter()).for_each(|(o, x)| *o += x);
+                    }
                 }
             }
+            s.fade_start = 0;
+            let target = s.voice.gain();
             s.start = 0;
-            let faded = s.fade_step != [0.0; 2] && target == [0.0; 2];
+            let faded = fading && target == [0.0; 2];
             if s.voice.is_finished() || faded {
                 if s.fade_step == [0.0; 2] {
                     self.live -= 1;

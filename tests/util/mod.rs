@@ -113,3 +113,55 @@ pub fn frequency(x: &[f32], rate: f64) -> f64 {
 pub fn db(x: f64) -> f64 {
     20.0 * x.max(1e-30).log10()
 }
+
+/// Indices of the non-zero samples (the onsets of one-sample click particles).
+pub fn onsets(x: &[f32]) -> Vec<usize> {
+    x.iter()
+        .enumerate()
+        .filter(|(_, &s)| s != 0.0)
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// Write a one-sample click of amplitude `amp` (a particle whose onset is exact).
+pub fn write_click(path: &Path, amp: f32, rate: u32) {
+    write_mono(path, &[amp], rate);
+}
+
+/// Render `frames` frames of `inst` in blocks of `block` frames (interleaved stereo).
+pub fn render_blocks(inst: &mut animaudio::Instance, frames: usize, block: usize) -> Vec<f32> {
+    let mut out = vec![0.0f32; 2 * frames];
+    for chunk in out.chunks_mut(2 * block) {
+        inst.process(chunk);
+    }
+    out
+}
+
+/// Assert that rendering in blocks of 1, 7, 64 and 512 frames gives identical
+/// output, and that `reset()` reproduces it. `setup` fires the triggers and sets
+/// the parameters of a fresh (or reset) instance.
+pub fn check_block_invariance(
+    program: &Program,
+    seed: u64,
+    frames: usize,
+    setup: &dyn Fn(&mut animaudio::Instance),
+) {
+    let mut reference = program.instance(seed);
+    setup(&mut reference);
+    let want = render_blocks(&mut reference, frames, 64);
+    assert!(want.iter().any(|&s| s != 0.0), "the render is silent");
+    for block in [1, 7, 64, 512] {
+        let mut inst = program.instance(seed);
+        setup(&mut inst);
+        let got = render_blocks(&mut inst, frames, block);
+        let same = got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits());
+        assert!(same, "blocks of {block} frames differ from blocks of 64");
+    }
+    reference.reset();
+    setup(&mut reference);
+    let again = render_blocks(&mut reference, frames, 64);
+    assert!(
+        again.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()),
+        "reset() does not reproduce the first render"
+    );
+}
