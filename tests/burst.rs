@@ -1,0 +1,159 @@
+//! Bursts: intensity drives count and energy, seeds vary the result, the same seed
+//! repeats it bit for bit, and a finished burst reports it and goes quiet.
+
+mod util;
+
+use animaudio::{render_offline, EngineConfig, Program, Quality, RenderOptions, Trigger};
+use util::*;
+
+const RATE: u32 = 48_000;
+
+fn config() -> EngineConfig {
+    EngineConfig {
+        sample_rate: f64::from(RATE),
+        quality: Quality::Game,
+    }
+}
+
+/// Debris: eight noise bursts of different lengths; a body and a delayed tail.
+fn debris(dir: &TempDir) -> Program {
+    for i in 0..8 {
+        let n = 2000 + 700 * i;
+        let decay: Vec<f32> = noise(n, i as u64 + 1, 0.5)
+            .iter()
+            .enumerate()
+            .map(|(k, s)| s * (1.0 - k as f32 / n as f32))
+            .collect();
+        write_mono(&dir.path(&format!("d{i}.wav")), &decay, RATE);
+    }
+    write_mono(&dir.path("boom.wav"), &sine_loop(9600, 60, 0.4), RATE);
+    write_mono(&dir.path("ring.wav"), &sine_loop(4800, 200, 0.1), RATE);
+    let toml = r#"
+algorithm = "burst"
+bank = "."
+[burst]
+count = { from = [0.0, 1.0], to = [3.0, 40.0] }
+duration_ms = { from = [0.0, 1.0], to = [150.0, 600.0] }
+loudness_db = { from = [0.0, 1.0], to = [-12.0, 0.0] }
+max_particles = 24
+[burst.pool]
+clips = ["d0", "d1", "d2", "d3", "d4", "d5", "d6", "d7"]
+gain_db = [-9.0, 0.0]
+pitch_semitones = [-3.0, 3.0]
+pan = [-0.8, 0.8]
+start_jitter_ms = [0.0, 5.0]
+lowpass_hz = [3000.0, 16000.0]
+[burst.body]
+clips = ["boom"]
+[burst.tail]
+clips = ["ring"]
+delay_ms = 200.0
+"#;
+    compile(dir, "debris", toml, &config())
+}
+
+fn render(p: &Program, seed: u64, triggers: &[(f64, f64)], seconds: f64) -> Vec<f32> {
+    let opts = RenderOptions {
+        seconds,
+        seed,
+        automation: Vec::new(),
+        triggers: triggers
+            .iter()
+            .map(|&(s, i)| Trigger {
+                name: None,
+                seconds: s,
+                intensity: i,
+            })
+            .collect(),
+    };
+    render_offline(p, &opts, &mut |_, _| {}).unwrap()
+}
+
+fn energy(x: &[f32]) -> f64 {
+    x.iter().map(|&s| f64::from(s) * f64::from(s)).sum()
+}
+
+#[test]
+fn higher_intensity_gives_more_particles_and_more_energy() {
+    let dir = TempDir::new("intensity");
+    let p = debris(&dir);
+    let hit = p.trigger_id("hit").unwrap();
+    let mut last = (0u64, 0.0f64);
+    for intensity in [0.0, 0.3, 0.6, 1.0] {
+        // Average over a few seeds: one burst is random by design.
+        let (mut started, mut e) = (0, 0.0);
+        for seed in 0..4 {
+            let mut inst = p.instance(seed);
+            inst.trigger_at(hit, 0, intensity).unwrap();
+            let out = render_blocks(&mut inst, RATE as usize * 2, 256);
+            started += inst.particle_counts().0;
+            e += energy(&out);
+        }
+        println!("intensity {intensity}: {started} particles over 4 seeds, energy {e:.1}");
+        assert!(started > last.0, "intensity {intensity}: {started} particles");
+        assert!(e > last.1, "intensity {intensity}: energy {e}");
+        last = (started, e);
+    }
+}
+
+#[test]
+fn seeds_differ_and_the_same_seed_is_bit_identical() {
+    let dir = TempDir::new("seeds");
+    let p = debris(&dir);
+    let a = render(&p, 7, &[(0.1, 0.8), (1.0, 0.5)], 2.0);
+    let b = render(&p, 7, &[(0.1, 0.8), (1.0, 0.5)], 2.0);
+    let c = render(&p, 8, &[(0.1, 0.8), (1.0, 0.5)], 2.0);
+    assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+    let diff = a.iter().zip(&c).filter(|(x, y)| x != y).count();
+    assert!(diff > a.len() / 10, "another seed sounds different ({diff} samples)");
+    // Two triggers of one instance differ from each other too.
+    let first = &a[2 * 4800..2 * 48_000];
+    let second = &a[2 * 48_000..2 * 91_200];
+    let sounding = first.iter().filter(|&&x| x != 0.0).count();
+    let same = first
+        .iter()
+        .zip(second)
+        .filter(|(x, y)| x == y && **x != 0.0)
+        .count();
+    assert!(sounding > first.len() / 2 && same < sounding / 100, "two triggers sounded alike");
+}
+
+#[test]
+fn a_burst_finishes_and_then_costs_nothing() {
+    let dir = TempDir::new("finish");
+    let p = debris(&dir);
+    let hit = p.trigger_id("hit").unwrap();
+    let mut inst = p.instance(3);
+    assert!(inst.is_finished(), "nothing to play before a trigger");
+    inst.trigger_at(hit, 100, 1.0).unwrap();
+    assert!(!inst.is_finished(), "a pending trigger is work to do");
+    let mut block = vec![0.0f32; 2 * 64];
+    let mut periods = 0;
+    while !inst.is_finished() {
+        inst.process(&mut block);
+        periods += 1;
+        assert!(periods < 48_000, "never finished");
+    }
+    println!("finished after {:.3} s", periods as f64 * 64.0 / 48_000.0);
+    assert_eq!(inst.sounding_particles(), 0);
+    let started = inst.particle_counts().0;
+    let mut rest = vec![1.0f32; 2 * 48_000];
+    inst.process(&mut rest);
+    assert!(rest.iter().all(|&s| s == 0.0), "silence after the end");
+    assert_eq!(inst.particle_counts().0, started);
+    // And it wakes up for the next trigger.
+    inst.trigger(hit, 0.5).unwrap();
+    inst.process(&mut rest);
+    assert!(rest.iter().any(|&s| s != 0.0));
+}
+
+#[test]
+fn block_size_does_not_change_a_burst() {
+    let dir = TempDir::new("blocks");
+    let p = debris(&dir);
+    let hit = p.trigger_id("hit").unwrap();
+    check_block_invariance(&p, 9, 30_000, &|inst| {
+        inst.trigger_at(hit, 37, 0.9).unwrap();
+        inst.trigger_at(hit, 12_345, 0.4).unwrap();
+    });
+}

@@ -1,0 +1,133 @@
+//! Flows: the arrival rate follows its parameter (before and after a ramp), a bed
+//! crossfades beneath, the cost stays bounded, and block size changes nothing.
+
+mod util;
+
+use animaudio::param::Automation;
+use animaudio::{render_offline, EngineConfig, Program, Quality, RenderOptions};
+use util::*;
+
+const RATE: u32 = 8_000;
+
+fn config() -> EngineConfig {
+    EngineConfig {
+        sample_rate: f64::from(RATE),
+        quality: Quality::Draft,
+    }
+}
+
+fn drops(dir: &TempDir, bed: &str) -> Program {
+    write_click(&dir.path("click.wav"), 0.5, RATE);
+    write_mono(&dir.path("light.wav"), &noise(4000, 1, 0.05), RATE);
+    write_mono(&dir.path("heavy.wav"), &noise(4000, 2, 0.2), RATE);
+    let toml = format!(
+        r#"
+algorithm = "flow"
+bank = "."
+[parameters.intensity]
+min = 0.0
+max = 1.0
+default = 0.0
+smoothing_ms = 0.0
+[flow]
+rate = {{ parameter = "intensity", curve = {{ from = [0.0, 1.0], to = [10.0, 40.0] }} }}
+max_particles = 8
+[flow.pool]
+clips = ["click"]
+{bed}
+"#
+    );
+    compile(dir, "rain", &toml, &config())
+}
+
+fn run(p: &Program, seconds: f64, automation: &str) -> Vec<f32> {
+    let opts = RenderOptions {
+        seconds,
+        seed: 2,
+        automation: vec![Automation::parse(automation).unwrap()],
+        triggers: Vec::new(),
+    };
+    render_offline(p, &opts, &mut |_, _| {}).unwrap()
+}
+
+#[test]
+fn onset_count_follows_the_rate_before_and_after_a_ramp() {
+    let dir = TempDir::new("density");
+    let p = drops(&dir, "");
+    // 10 per second for a minute.
+    let out = run(&p, 60.0, "intensity=0");
+    let n = onsets(&channel(&out, 0)).len() as f64;
+    println!("intensity 0 (10/s): {n} onsets in 60 s");
+    assert!((n / 600.0 - 1.0).abs() < 0.1, "{n} onsets, want 600 ± 10 %");
+    // Ramp to 40 per second over 5 s, then a minute at 40 per second.
+    let out = run(&p, 70.0, "intensity=0:0,5:1");
+    let left = channel(&out, 0);
+    let after = onsets(&left[10 * RATE as usize..]).len() as f64;
+    println!("after the ramp (40/s): {after} onsets in 60 s");
+    assert!(
+        (after / 2400.0 - 1.0).abs() < 0.1,
+        "{after} onsets, want 2400 ± 10 %"
+    );
+    // During the ramp the rate averages 25 per second.
+    let during = onsets(&left[..5 * RATE as usize]).len() as f64;
+    assert!((during / 125.0 - 1.0).abs() < 0.35, "{during} in the ramp, want ≈ 125");
+}
+
+#[test]
+fn the_bed_crossfades_beneath_the_particles() {
+    let dir = TempDir::new("bed");
+    let p = drops(
+        &dir,
+        r#"[flow.bed]
+drive = "intensity"
+pitch_follow = false
+align = false
+law = "equal-power"
+[[flow.bed.layer]]
+clip = "light"
+key = 0.0
+[[flow.bed.layer]]
+clip = "heavy"
+key = 1.0
+"#,
+    );
+    let quiet = rms(&channel(&run(&p, 2.0, "intensity=0"), 0));
+    let loud = rms(&channel(&run(&p, 2.0, "intensity=1"), 0));
+    println!("bed rms: light {quiet:.4}, heavy {loud:.4}");
+    // Noise at ±0.05 vs ±0.2 (rms amp/√3), centre-panned (×0.707), plus drops.
+    assert!((quiet / (0.05 / 3f64.sqrt() * 0.7071) - 1.0).abs() < 0.25, "light {quiet}");
+    assert!((loud / (0.2 / 3f64.sqrt() * 0.7071) - 1.0).abs() < 0.25, "heavy {loud}");
+    let desc = p.describe();
+    assert!(desc.contains("flow") && desc.contains("light") && desc.contains("heavy"), "{desc}");
+}
+
+#[test]
+fn a_dense_flow_is_bounded_by_its_cap() {
+    let dir = TempDir::new("dense");
+    write_mono(&dir.path("long.wav"), &noise(8000, 3, 0.1), RATE);
+    let toml = "algorithm = \"flow\"\nbank = \".\"\n[flow]\nrate = 500.0\nmax_particles = 16\n\
+                cluster_probability = 0.5\ncluster_size = [2, 4]\n[flow.pool]\nclips = [\"long\"]\n\
+                gain_db = [-30.0, 0.0]\n";
+    let p = compile(&dir, "dense", toml, &config());
+    let mut inst = p.instance(1);
+    let mut block = vec![0.0f32; 2 * 64];
+    for _ in 0..2000 {
+        inst.process(&mut block);
+        assert!(inst.live_particles() <= 16);
+        assert!(inst.sounding_particles() <= 32);
+    }
+    let (started, stolen, dropped) = inst.particle_counts();
+    println!("500/s with clusters, cap 16: {started} started, {stolen} stolen, {dropped} dropped in 16 s");
+    assert!(started > 8000 && stolen > 7000, "{started} started, {stolen} stolen");
+    assert_eq!(dropped, 0, "the queue is sized for the rate");
+}
+
+#[test]
+fn block_size_does_not_change_a_flow() {
+    let dir = TempDir::new("blocks");
+    let p = drops(&dir, "");
+    let id = p.param_id("intensity").unwrap();
+    check_block_invariance(&p, 4, 20_000, &|inst| {
+        inst.jump_param(id, 0.7).unwrap();
+    });
+}
