@@ -386,6 +386,15 @@ impl Program {
         );
         let _ = writeln!(s, "parameters:");
         for (n, p) in &self.params {
+            if p.is_switch() {
+                let _ = writeln!(
+                    s,
+                    "  {n:<12} switch: {}  default {}",
+                    p.values.join(" | "),
+                    p.values[(p.default as usize).min(p.values.len() - 1)]
+                );
+                continue;
+            }
             let _ = writeln!(
                 s,
                 "  {n:<12} {} ..= {}  default {}  smoothing {} ms",
@@ -394,7 +403,7 @@ impl Program {
         }
         match &self.algorithm {
             AlgorithmProgram::Crossfader(c) => self.describe_crossfader(c, &mut s),
-            AlgorithmProgram::Burst(b) => b.describe(&mut s),
+            AlgorithmProgram::Burst(b) => b.describe(&self.params, &mut s),
             AlgorithmProgram::Flow(f) => {
                 f.describe(&self.params, &mut s);
                 if let Some(bed) = &f.bed {

@@ -165,17 +165,17 @@ pub(crate) struct BurstProgram {
 }
 
 impl BurstProgram {
-    pub(crate) fn describe(&self, s: &mut String) {
+    pub(crate) fn describe(&self, params: &[(String, ParamSpec)], s: &mut String) {
         let _ = writeln!(
             s,
-            "algorithm: burst on trigger {:?}: {}..{} particles over {}..{} ms ({:?}, attack {:.0} frames)",
+            "algorithm: burst on trigger {:?}: {}..{} particles over {}..{} ms ({:?}, attack {} ms)",
             self.trigger,
             self.count.eval(0.0).round(),
             self.count.eval(1.0).round(),
             self.duration_ms.eval(0.0),
             self.duration_ms.eval(1.0),
             self.envelope,
-            self.attack
+            self.attack / self.particles.sample_rate * 1e3
         );
         if let Some(c) = &self.loudness_db {
             let _ = writeln!(
@@ -186,12 +186,12 @@ impl BurstProgram {
             );
         }
         let _ = writeln!(s, "  {}", self.particles.describe());
-        let _ = writeln!(s, "  pool: {}", self.pool.describe());
+        let _ = writeln!(s, "  pool: {}", self.pool.describe(params));
         if let Some(b) = &self.body {
-            let _ = writeln!(s, "  body: {}", b.describe());
+            let _ = writeln!(s, "  body: {}", b.describe(params));
         }
         if let Some(t) = &self.tail {
-            let _ = writeln!(s, "  tail: {}", t.describe());
+            let _ = writeln!(s, "  tail: {}", t.describe(params));
         }
     }
 }

@@ -264,14 +264,14 @@ impl CycleProgram {
                 set.sides.len()
             );
             for (i, p) in set.sides.iter().enumerate() {
-                let _ = writeln!(s, "    side {i}: {}", p.describe());
+                let _ = writeln!(s, "    side {i}: {}", p.describe(params));
             }
         }
         if let Some(p) = &self.start {
-            let _ = writeln!(s, "  start: {}", p.describe());
+            let _ = writeln!(s, "  start: {}", p.describe(params));
         }
         if let Some(p) = &self.stop {
-            let _ = writeln!(s, "  stop: {}", p.describe());
+            let _ = writeln!(s, "  stop: {}", p.describe(params));
         }
     }
 }

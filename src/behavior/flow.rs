@@ -138,7 +138,7 @@ impl FlowProgram {
             );
         }
         let _ = writeln!(s, "  {}", self.particles.describe());
-        let _ = writeln!(s, "  pool: {}", self.pool.describe());
+        let _ = writeln!(s, "  pool: {}", self.pool.describe(params));
         if self.bed.is_some() {
             let _ = writeln!(s, "bed (a crossfader beneath the particles):");
         }

@@ -428,6 +428,9 @@ pub(crate) struct PoolProgram {
     /// Frames.
     pub(crate) delay: f64,
     pub(crate) scale: Vec<(ScaleTarget, usize, Curve)>,
+    /// As written, for `describe`.
+    pub(crate) jitter_ms: [f64; 2],
+    pub(crate) delay_ms: f64,
 }
 
 impl PoolProgram {
@@ -454,6 +457,8 @@ impl PoolProgram {
             jitter: [s.start_jitter_ms[0] * ms, s.start_jitter_ms[1] * ms],
             lowpass: s.lowpass_hz,
             delay: s.delay_ms * ms,
+            jitter_ms: s.start_jitter_ms,
+            delay_ms: s.delay_ms,
             scale: s
                 .scale
                 .iter()
@@ -462,7 +467,7 @@ impl PoolProgram {
         }
     }
 
-    pub(crate) fn describe(&self) -> String {
+    pub(crate) fn describe(&self, params: &[(String, ParamSpec)]) -> String {
         let clips: Vec<String> = self
             .names
             .iter()
@@ -475,25 +480,43 @@ impl PoolProgram {
                 }
             })
             .collect();
+        let choice = match self.choice {
+            Choice::NoRepeat => "no-repeat".to_owned(),
+            Choice::Shuffle => format!("shuffle bag of {}", self.bag.len()),
+            Choice::AvoidLast => format!("avoid the last {}", self.avoid_last),
+        };
         let mut s = format!(
-            "{} clips ({:?}): {}\n      gain {:?} dB, pitch {:?} st, pan {:?}, jitter {:.1}..{:.1} frames",
+            "{} clips, {choice}: {}\n      gain {}..{} dB, pitch {}..{} st, pan {}..{}, start jitter {}..{} ms",
             self.clips.len(),
-            self.choice,
             clips.join(" "),
-            self.gain_db,
-            self.pitch,
-            self.pan,
-            self.jitter[0],
-            self.jitter[1]
+            self.gain_db[0],
+            self.gain_db[1],
+            self.pitch[0],
+            self.pitch[1],
+            self.pan[0],
+            self.pan[1],
+            self.jitter_ms[0],
+            self.jitter_ms[1]
         );
         if let Some(lp) = self.lowpass {
-            s += &format!(", low-pass {:?} Hz", lp);
+            s += &format!(", low-pass {}..{} Hz", lp[0], lp[1]);
         }
-        if self.delay > 0.0 {
-            s += &format!(", delay {:.0} frames", self.delay);
+        if self.delay_ms > 0.0 {
+            s += &format!(", delay {} ms", self.delay_ms);
         }
-        for (t, p, _) in &self.scale {
-            s += &format!("\n      scale {t:?} by parameter #{p}");
+        for (t, p, c) in &self.scale {
+            let (what, unit) = match t {
+                ScaleTarget::Gain => ("gain", " dB added"),
+                ScaleTarget::Pitch => ("pitch", " st added"),
+                ScaleTarget::Pan => ("pan range", "×"),
+                ScaleTarget::Jitter => ("jitter range", "×"),
+                ScaleTarget::Cutoff => ("cutoff range", "×"),
+            };
+            let (lo, hi) = curve_range(c);
+            s += &format!(
+                "\n      {what} follows {} ({lo}..{hi}{unit}, {:?})",
+                params[*p].0, c.shape
+            );
         }
         s
     }
@@ -597,8 +620,13 @@ impl Particles {
 
     pub(crate) fn describe(&self) -> String {
         format!(
-            "voice cap {} particles, steal {:?} with a {}-frame fade",
-            self.cap, self.steal, self.fade
+            "voice cap {} particles; when full the {} fades out over {:.1} ms",
+            self.cap,
+            match self.steal {
+                Steal::Quietest => "quietest",
+                Steal::Oldest => "oldest",
+            },
+            f64::from(self.fade) / self.sample_rate * 1e3
         )
     }
 }

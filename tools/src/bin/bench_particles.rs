@@ -1,0 +1,315 @@
+//! Particle algorithms: × real time of each demo behaviour rendered offline, and the
+//! cost of a flow at 200 particles/s under a 64-particle cap against 64 plain voices.
+//!
+//! `cargo run --release -p animaudio-tools --bin bench_particles [-- --quick] [ROOT]`
+//!
+//! ROOT (default: the repository) holds `behaviors/` and `samples/`; a demo whose
+//! bank is missing is skipped with a message. Medians of several repetitions, one
+//! core; the machine is shared, so compare figures within one run.
+
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use animaudio::clip::{LoopPoints, PlaybackClip};
+use animaudio::interp::Interpolator;
+use animaudio::render::{step_for, Voice};
+use animaudio::{Behavior, EngineConfig, Instance, Program, Quality, CONTROL_FRAMES};
+
+const RATE: f64 = 48_000.0;
+const BLOCK: usize = 256;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// What a demo does while it is measured, block by block.
+type Scenario = fn(&Program, &mut Instance, u64);
+
+fn param(p: &Program, inst: &mut Instance, name: &str, v: f64) {
+    if let Ok(id) = p.param_id(name) {
+        inst.set_param(id, v).expect("finite");
+    }
+}
+
+fn trigger(p: &Program, inst: &mut Instance, name: &str, frame: u64, intensity: f64) {
+    let id = p.trigger_id(name).expect("trigger");
+    inst.trigger_at(id, frame, intensity).expect("queue");
+}
+
+/// Whether `[frame, frame + BLOCK)` holds time `t` seconds of a `period` s cycle.
+fn at(frame: u64, period: f64, t: f64) -> Option<u64> {
+    let p = (period * RATE) as u64;
+    let want = frame / p * p + (t * RATE) as u64;
+    (want >= frame && want < frame + BLOCK as u64).then_some(want)
+}
+
+const DEMOS: &[(&str, &str, Scenario)] = &[
+    (
+        "explosion",
+        "a hit every 2 s, intensity 1 then 0.5; distance 0.3",
+        |p, inst, f| {
+            param(p, inst, "distance", 0.3);
+            if let Some(t) = at(f, 4.0, 0.1) {
+                trigger(p, inst, "hit", t, 1.0);
+            }
+            if let Some(t) = at(f, 4.0, 2.1) {
+                trigger(p, inst, "hit", t, 0.5);
+            }
+        },
+    ),
+    (
+        "glass_shatter",
+        "a hit every 1.5 s, intensity 0.9",
+        |p, inst, f| {
+            if let Some(t) = at(f, 1.5, 0.05) {
+                trigger(p, inst, "hit", t, 0.9);
+            }
+        },
+    ),
+    (
+        "rain",
+        "intensity 0.2 / 0.6 / 1.0 (downpour, ~300 drops/s), 10 s each",
+        |p, inst, f| {
+            let v = [0.2, 0.6, 1.0][((f as f64 / RATE / 10.0) as usize) % 3];
+            param(p, inst, "intensity", v);
+        },
+    ),
+    (
+        "forest",
+        "activity 0.8, wind 0.6",
+        |p, inst, _| {
+            param(p, inst, "activity", 0.8);
+            param(p, inst, "wind", 0.6);
+        },
+    ),
+    (
+        "footsteps",
+        "running (3 m/s), surface changing every 2 s",
+        |p, inst, f| {
+            param(p, inst, "speed", 3.0);
+            param(p, inst, "surface", ((f as f64 / RATE / 2.0) as u64 % 4) as f64);
+        },
+    ),
+    (
+        "machine_gun",
+        "fire held 2 s, released 1 s, at 900 rounds/min",
+        |p, inst, f| {
+            param(p, inst, "rpm", 900.0);
+            if let Some(t) = at(f, 3.0, 0.0) {
+                trigger(p, inst, "fire", t, 1.0);
+            }
+            if let Some(t) = at(f, 3.0, 2.0) {
+                trigger(p, inst, "fire", t, 0.0);
+            }
+        },
+    ),
+];
+
+/// Seconds of wall time to render `seconds` of `program` under `scenario`.
+fn time_instance(program: &Program, scenario: Scenario, seconds: f64) -> f64 {
+    let mut inst = program.instance(1);
+    let mut block = vec![0.0f32; 2 * BLOCK];
+    let blocks = (seconds * RATE / BLOCK as f64) as u64;
+    let t = Instant::now();
+    for b in 0..blocks {
+        scenario(program, &mut inst, b * BLOCK as u64);
+        inst.process(&mut block);
+        black_box(&block);
+    }
+    t.elapsed().as_secs_f64()
+}
+
+fn write_noise(path: &Path, frames: usize, seed: u64) {
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: RATE as u32,
+        bits_per_sample: 32,
+        sample_format: hound::SampleFormat::Float,
+    };
+    let mut w = hound::WavWriter::create(path, spec).expect("create wav");
+    let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    for n in 0..frames {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        let env = 1.0 - n as f32 / frames as f32;
+        let s = ((x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) as f32;
+        w.write_sample(0.3 * env * s).expect("write");
+    }
+    w.finalize().expect("finalize");
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    let root = args
+        .iter()
+        .find(|a| !a.starts_with("--"))
+        .map_or_else(
+            || Path::new(env!("CARGO_MANIFEST_DIR")).join(".."),
+            PathBuf::from,
+        );
+    let reps = if quick { 3 } else { 5 };
+    let seconds = if quick { 10.0 } else { 30.0 };
+
+    println!("animaudio particle algorithms — 48 kHz stereo, {BLOCK}-frame blocks, one core, median of {reps} runs");
+    println!("demo behaviours from {}, {seconds} s each\n", root.display());
+    println!(
+        "{:<14} {:>9} {:>9} {:>9}  scenario",
+        "behaviour", "draft ×RT", "game ×RT", "ref ×RT"
+    );
+    for &(name, what, scenario) in DEMOS {
+        let path = root.join(format!("behaviors/{name}.toml"));
+        let behavior = match Behavior::load(&path) {
+            Ok(b) => b,
+            Err(e) => {
+                println!("{name:<14} skipped: {}", first_line(&e.to_string()));
+                continue;
+            }
+        };
+        let mut cols = Vec::new();
+        let mut skipped = None;
+        for quality in [Quality::Draft, Quality::Game, Quality::Reference] {
+            let config = EngineConfig {
+                sample_rate: RATE,
+                quality,
+            };
+            match Program::compile(&behavior, &config) {
+                Ok(p) => {
+                    time_instance(&p, scenario, 1.0); // warm up
+                    let secs = median(
+                        (0..reps)
+                            .map(|_| time_instance(&p, scenario, seconds))
+                            .collect(),
+                    );
+                    cols.push(seconds / secs);
+                }
+                Err(e) => {
+                    skipped = Some(e.to_string());
+                    break;
+                }
+            }
+        }
+        match skipped {
+            Some(e) => println!(
+                "{name:<14} skipped (bank missing?): {}",
+                first_line(&e)
+            ),
+            None => println!(
+                "{name:<14} {:>9.0} {:>9.0} {:>9.0}  {what}",
+                cols[0], cols[1], cols[2]
+            ),
+        }
+    }
+
+    // A flow at 200 particles/s of 0.5 s clips: ~100 would overlap, so the 64 cap
+    // is full and stealing all the time; against 64 plain looped voices.
+    let dir = std::env::temp_dir().join(format!("animaudio-bench-particles-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    for i in 0..8 {
+        write_noise(&dir.join(format!("p{i}.wav")), 24_000, i + 1);
+    }
+    println!("\nflow at 200 particles/s, 0.5 s clips, cap 64 (full: stealing continuously), pitch ±3 st, pan ±1");
+    println!(
+        "{:<10} {:>12} {:>13} {:>14} {:>12}  {}",
+        "quality", "flow ×RT", "+lowpass ×RT", "64 voices ×RT", "flow/voices", "live / sounding at the end"
+    );
+    for quality in [Quality::Draft, Quality::Game, Quality::Reference] {
+        let config = EngineConfig {
+            sample_rate: RATE,
+            quality,
+        };
+        let mut figures = Vec::new();
+        let mut counts = String::new();
+        for lowpass in ["", "lowpass_hz = [2000.0, 16000.0]\n"] {
+            let toml = format!(
+                "algorithm = \"flow\"\nbank = \".\"\n[flow]\nrate = 200.0\nmax_particles = 64\n\
+                 [flow.pool]\nclips = [\"p0\", \"p1\", \"p2\", \"p3\", \"p4\", \"p5\", \"p6\", \"p7\"]\n\
+                 gain_db = [-12.0, 0.0]\npitch_semitones = [-3.0, 3.0]\npan = [-1.0, 1.0]\n{lowpass}"
+            );
+            let path = dir.join("flow.toml");
+            std::fs::write(&path, toml).expect("write behaviour");
+            let b = Behavior::load(&path).expect("flow");
+            let p = Program::compile(&b, &config).expect("compile");
+            let scenario: Scenario = |_, _, _| {};
+            time_instance(&p, scenario, 2.0);
+            let secs = median(
+                (0..reps)
+                    .map(|_| time_instance(&p, scenario, seconds))
+                    .collect(),
+            );
+            figures.push(seconds / secs);
+            if counts.is_empty() {
+                let mut inst = p.instance(1);
+                let mut block = vec![0.0f32; 2 * BLOCK];
+                for _ in 0..(5.0 * RATE) as usize / BLOCK {
+                    inst.process(&mut block);
+                }
+                let (started, stolen, dropped) = inst.particle_counts();
+                counts = format!(
+                    "{} / {} ({started} started, {stolen} stolen, {dropped} dropped in 5 s)",
+                    inst.live_particles(),
+                    inst.sounding_particles()
+                );
+            }
+        }
+        // 64 plain voices: the same clip looped, rates ≠ 1, per-period gain ramps.
+        let clip = animaudio::clip::load_wav(&dir.join("p0.wav")).expect("fixture");
+        let mut clip = clip;
+        clip.loop_points = Some(LoopPoints {
+            start: 0,
+            end: clip.frames(),
+        });
+        let pc = PlaybackClip::new(&clip, 0);
+        let interp = Interpolator::new(quality.interpolation());
+        let mut voices: Vec<(Voice, u32, f32)> = (0..64)
+            .map(|i| {
+                let mut v = Voice::new(pc.clone());
+                v.seek_loop(i as f64 * 997.0);
+                let rate = 0.84 + 0.35 * ((i * 37) % 101) as f64 / 101.0;
+                (v, step_for(rate), ((i * 53) % 21) as f32 / 10.0 - 1.0)
+            })
+            .collect();
+        let periods = (seconds * RATE) as usize / CONTROL_FRAMES;
+        let time_voices = |voices: &mut [(Voice, u32, f32)]| {
+            let mut l = [0.0f32; CONTROL_FRAMES];
+            let mut r = [0.0f32; CONTROL_FRAMES];
+            let t = Instant::now();
+            for p in 0..periods {
+                l.fill(0.0);
+                r.fill(0.0);
+                let g = 0.5 + 0.25 * ((p % 64) as f32 / 64.0);
+                for (v, step, pan) in voices.iter_mut() {
+                    let a = (*pan + 1.0) * std::f32::consts::FRAC_PI_4;
+                    v.render(&interp, *step, [g * a.cos(), g * a.sin()], &mut l, &mut r);
+                }
+                black_box((&l, &r));
+            }
+            t.elapsed().as_secs_f64()
+        };
+        let secs = median((0..reps).map(|_| time_voices(&mut voices)).collect());
+        let plain = seconds / secs;
+        println!(
+            "{:<10} {:>12.0} {:>13.0} {:>14.0} {:>12.2}  {counts}",
+            format!("{quality:?}").to_lowercase(),
+            figures[0],
+            figures[1],
+            plain,
+            plain / figures[0]
+        );
+    }
+    println!("\nflow/voices = cost of the flow ÷ cost of 64 plain voices (≤ 1 means no more expensive)");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn first_line(s: &str) -> String {
+    let n = s.lines().count();
+    let first = s.lines().next().unwrap_or("").to_owned();
+    if n > 1 {
+        format!("{first} (+{} more)", n - 1)
+    } else {
+        first
+    }
+}
