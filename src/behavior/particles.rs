@@ -135,9 +135,14 @@ pub struct PoolSettings {
     /// Start delay range in ms `[low, high]`, ≥ 0. Default `[0, 0]`.
     #[serde(default)]
     pub start_jitter_ms: [f64; 2],
-    /// Low-pass cutoff range in Hz `[low, high]` (> 0); none when absent.
+    /// Low-pass cutoff range in Hz `[low, high]` (> 0); none when absent. A
+    /// particle whose cutoff is at or above 0.45 × the engine rate is not filtered.
     #[serde(default)]
     pub lowpass_hz: Option<[f64; 2]>,
+    /// The particles' low-pass: `one-pole` (6 dB/oct, cheapest; default) or
+    /// `biquad` (12 dB/oct, Butterworth).
+    #[serde(default = "one_pole")]
+    pub filter: FilterKind,
     /// Delay of this pool's particles after their event, ms ≥ 0. Default 0.
     #[serde(default)]
     pub delay_ms: f64,
@@ -148,6 +153,9 @@ pub struct PoolSettings {
 
 fn one() -> usize {
     1
+}
+fn one_pole() -> FilterKind {
+    FilterKind::OnePole
 }
 
 /// How a full voice cap picks the particle to cut.
@@ -425,6 +433,7 @@ pub(crate) struct PoolProgram {
     /// Frames.
     pub(crate) jitter: [f64; 2],
     pub(crate) lowpass: Option<[f64; 2]>,
+    pub(crate) filter: FilterKind,
     /// Frames.
     pub(crate) delay: f64,
     pub(crate) scale: Vec<(ScaleTarget, usize, Curve)>,
@@ -456,6 +465,7 @@ impl PoolProgram {
             pan: s.pan,
             jitter: [s.start_jitter_ms[0] * ms, s.start_jitter_ms[1] * ms],
             lowpass: s.lowpass_hz,
+            filter: s.filter,
             delay: s.delay_ms * ms,
             jitter_ms: s.start_jitter_ms,
             delay_ms: s.delay_ms,
@@ -499,7 +509,15 @@ impl PoolProgram {
             self.jitter_ms[1]
         );
         if let Some(lp) = self.lowpass {
-            s += &format!(", low-pass {}..{} Hz", lp[0], lp[1]);
+            s += &format!(
+                ", low-pass {}..{} Hz ({})",
+                lp[0],
+                lp[1],
+                match self.filter {
+                    FilterKind::OnePole => "one-pole",
+                    FilterKind::Biquad => "biquad",
+                }
+            );
         }
         if self.delay_ms > 0.0 {
             s += &format!(", delay {} ms", self.delay_ms);
@@ -744,6 +762,7 @@ pub(crate) struct Pending {
     pub(crate) step: u32,
     /// Hz; 0 for no filter.
     pub(crate) cutoff: f32,
+    pub(crate) filter: FilterKind,
 }
 
 #[derive(Debug, Clone)]
@@ -763,6 +782,9 @@ struct Slot {
     fade_start: usize,
     born: u64,
     filter: Option<[LowPass; 2]>,
+    /// For a filtered mono clip: the voice renders the mono signal (its gains are
+    /// `[level, 0]`), which is filtered once and then panned by these gains.
+    mono_pan: Option<[f32; 2]>,
 }
 
 /// Per-instance particle state: the voice slots and the queue of scheduled particles.
@@ -798,6 +820,7 @@ impl ParticleEngine {
                 fade_start: 0,
                 born: 0,
                 filter: None,
+                mono_pan: None,
             })
             .collect();
         Self {
@@ -882,7 +905,13 @@ impl ParticleEngine {
             gain: 10f64.powf(db / 20.0) as f32,
             pan: pan as f32,
             step: step_for(rate),
-            cutoff: cutoff.max(0.0) as f32,
+            // A cutoff near Nyquist filters nothing: skip the filter.
+            cutoff: if cutoff >= 0.45 * self.prog.sample_rate {
+                0.0
+            } else {
+                cutoff.max(0.0) as f32
+            },
+            filter: pool.filter,
         });
     }
 
@@ -937,12 +966,19 @@ impl ParticleEngine {
         };
         let pc = &prog.clips[p.clip as usize];
         let g = p.gain;
-        let gains = if pc.clip.channel_count() == 1 {
+        let mono = pc.clip.channel_count() == 1;
+        let pan = if mono {
             let angle = (p.pan + 1.0) * std::f32::consts::FRAC_PI_4;
             // (cos π/2 is −4e-8 in f32: a hard pan must leave the other side silent.)
-            [g * angle.cos().max(0.0), g * angle.sin().max(0.0)]
+            [angle.cos().max(0.0), angle.sin().max(0.0)]
         } else {
-            [g * (1.0 - p.pan).min(1.0), g * (1.0 + p.pan).min(1.0)]
+            [(1.0 - p.pan).min(1.0), (1.0 + p.pan).min(1.0)]
+        };
+        let filtered = p.cutoff > 0.0;
+        let gains = if filtered && mono {
+            [g, 0.0]
+        } else {
+            [g * pan[0], g * pan[1]]
         };
         let s = &mut self.slots[free];
         s.voice = Voice::new(Arc::clone(&pc.clip));
@@ -955,8 +991,9 @@ impl ParticleEngine {
         s.fade_step = [0.0; 2];
         s.fade_start = 0;
         s.born = self.born;
-        s.filter = (p.cutoff > 0.0).then(|| {
-            let mut f = LowPass::new(FilterKind::Biquad, std::f32::consts::FRAC_1_SQRT_2);
+        s.mono_pan = (filtered && mono).then_some(pan);
+        s.filter = filtered.then(|| {
+            let mut f = LowPass::new(p.filter, std::f32::consts::FRAC_1_SQRT_2);
             f.set_cutoff(p.cutoff, prog.sample_rate as f32);
             [f; 2]
         });
@@ -1028,9 +1065,23 @@ impl ParticleEngine {
                         sr.fill(0.0);
                         s.voice.render(interp, s.step, target, sl, sr);
                         filters[0].process(sl);
-                        filters[1].process(sr);
-                        out_l[lo..hi].iter_mut().zip(sl.iter()).for_each(|(o, x)| *o += x);
-                        out_r[lo..hi].iter_mut().zip(sr.iter()).for_each(|(o, x)| *o += x);
+                        match s.mono_pan {
+                            Some([pl, pr]) => {
+                                for ((ol, or), x) in out_l[lo..hi]
+                                    .iter_mut()
+                                    .zip(out_r[lo..hi].iter_mut())
+                                    .zip(sl.iter())
+                                {
+                                    *ol += pl * x;
+                                    *or += pr * x;
+                                }
+                            }
+                            None => {
+                                filters[1].process(sr);
+                                out_l[lo..hi].iter_mut().zip(sl.iter()).for_each(|(o, x)| *o += x);
+                                out_r[lo..hi].iter_mut().zip(sr.iter()).for_each(|(o, x)| *o += x);
+                            }
+                        }
                     }
                 }
             }

@@ -211,10 +211,11 @@ fn main() {
     for i in 0..8 {
         write_noise(&dir.join(format!("p{i}.wav")), 24_000, i + 1);
     }
-    println!("\nflow at 200 particles/s, 0.5 s clips, cap 64 (full: stealing continuously), pitch ±3 st, pan ±1");
+    println!("\nflow at 200 particles/s, 8 clips of 0.5 s, cap 64 (full: stealing continuously), pitch ±3 st, pan ±1;");
+    println!("64 plain voices loop the same 8 clips at rates 0.84..1.19 with per-period gain ramps");
     println!(
         "{:<10} {:>12} {:>13} {:>14} {:>12}  {}",
-        "quality", "flow ×RT", "+lowpass ×RT", "64 voices ×RT", "flow/voices", "live / sounding at the end"
+        "quality", "flow ×RT", "+1-pole ×RT", "64 voices ×RT", "flow/voices", "live / sounding at the end"
     );
     for quality in [Quality::Draft, Quality::Game, Quality::Reference] {
         let config = EngineConfig {
@@ -255,18 +256,22 @@ fn main() {
                 );
             }
         }
-        // 64 plain voices: the same clip looped, rates ≠ 1, per-period gain ramps.
-        let clip = animaudio::clip::load_wav(&dir.join("p0.wav")).expect("fixture");
-        let mut clip = clip;
-        clip.loop_points = Some(LoopPoints {
-            start: 0,
-            end: clip.frames(),
-        });
-        let pc = PlaybackClip::new(&clip, 0);
+        // 64 plain voices: the same 8 clips looped, rates ≠ 1, per-period gain ramps.
+        let clips: Vec<_> = (0..8)
+            .map(|i| {
+                let mut clip =
+                    animaudio::clip::load_wav(&dir.join(format!("p{i}.wav"))).expect("fixture");
+                clip.loop_points = Some(LoopPoints {
+                    start: 0,
+                    end: clip.frames(),
+                });
+                PlaybackClip::new(&clip, 0)
+            })
+            .collect();
         let interp = Interpolator::new(quality.interpolation());
         let mut voices: Vec<(Voice, u32, f32)> = (0..64)
             .map(|i| {
-                let mut v = Voice::new(pc.clone());
+                let mut v = Voice::new(clips[i % 8].clone());
                 v.seek_loop(i as f64 * 997.0);
                 let rate = 0.84 + 0.35 * ((i * 37) % 101) as f64 / 101.0;
                 (v, step_for(rate), ((i * 53) % 21) as f32 / 10.0 - 1.0)
