@@ -11,8 +11,7 @@ use animaudio::clip::load_wav;
 use animaudio::sink::{write_wav, SampleFormat};
 use animaudio::synth::{Patch, SynthOptions};
 use animaudio::{
-    render_offline, Behavior, BehaviorError, EngineConfig, Program, Quality, RenderOptions,
-    Trigger,
+    render_offline, Behavior, BehaviorError, EngineConfig, Program, Quality, RenderOptions, Trigger,
 };
 
 #[derive(Parser)]

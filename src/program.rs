@@ -130,9 +130,11 @@ impl Program {
                     return Err(BehaviorError::Invalid(report.diagnostics));
                 }
                 let build = |p: &PoolSettings| loader.build_pool(p, &index);
-                let max_count = s.count.eval(0.0).max(s.count.eval(1.0)).max(
-                    crate::behavior::particles::curve_range(&s.count).1,
-                );
+                let max_count = s
+                    .count
+                    .eval(0.0)
+                    .max(s.count.eval(1.0))
+                    .max(crate::behavior::particles::curve_range(&s.count).1);
                 let prog = BurstProgram {
                     pool: build(&s.pool),
                     body: s.body.as_ref().map(build),
@@ -336,9 +338,7 @@ impl Program {
                 return Ok(v.to_string());
             }
             match w.parse::<f64>() {
-                Ok(v) if p.values.get(v as usize).is_some() && v.fract() == 0.0 => {
-                    Ok(w.to_owned())
-                }
+                Ok(v) if p.values.get(v as usize).is_some() && v.fract() == 0.0 => Ok(w.to_owned()),
                 _ => Err(ParamError::UnknownValue {
                     name: name.trim().to_owned(),
                     value: w.to_owned(),

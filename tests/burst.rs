@@ -90,7 +90,10 @@ fn higher_intensity_gives_more_particles_and_more_energy() {
             e += energy(&out);
         }
         println!("intensity {intensity}: {started} particles over 4 seeds, energy {e:.1}");
-        assert!(started > last.0, "intensity {intensity}: {started} particles");
+        assert!(
+            started > last.0,
+            "intensity {intensity}: {started} particles"
+        );
         assert!(e > last.1, "intensity {intensity}: energy {e}");
         last = (started, e);
     }
@@ -105,7 +108,10 @@ fn seeds_differ_and_the_same_seed_is_bit_identical() {
     let c = render(&p, 8, &[(0.1, 0.8), (1.0, 0.5)], 2.0);
     assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
     let diff = a.iter().zip(&c).filter(|(x, y)| x != y).count();
-    assert!(diff > a.len() / 10, "another seed sounds different ({diff} samples)");
+    assert!(
+        diff > a.len() / 10,
+        "another seed sounds different ({diff} samples)"
+    );
     // Two triggers of one instance differ from each other too.
     let first = &a[2 * 4800..2 * 48_000];
     let second = &a[2 * 48_000..2 * 91_200];
@@ -115,7 +121,10 @@ fn seeds_differ_and_the_same_seed_is_bit_identical() {
         .zip(second)
         .filter(|(x, y)| x == y && **x != 0.0)
         .count();
-    assert!(sounding > first.len() / 2 && same < sounding / 100, "two triggers sounded alike");
+    assert!(
+        sounding > first.len() / 2 && same < sounding / 100,
+        "two triggers sounded alike"
+    );
 }
 
 #[test]

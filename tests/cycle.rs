@@ -68,7 +68,10 @@ fn run(p: &Program, seconds: f64, automation: &[&str], triggers: &[&str]) -> Vec
             .iter()
             .map(|a| p.parse_automation(a).unwrap())
             .collect(),
-        triggers: triggers.iter().map(|t| Trigger::parse(t).unwrap()).collect(),
+        triggers: triggers
+            .iter()
+            .map(|t| Trigger::parse(t).unwrap())
+            .collect(),
     };
     render_offline(p, &opts, &mut |_, _| {}).unwrap()
 }
@@ -84,12 +87,18 @@ fn the_step_rate_tracks_speed() {
         assert_eq!(n, want, "speed {speed}");
     }
     let out = run(&p, 10.0, &["speed=0"], &[]);
-    assert!(out.iter().all(|&s| s == 0.0), "standing still makes no steps");
+    assert!(
+        out.iter().all(|&s| s == 0.0),
+        "standing still makes no steps"
+    );
     // Through a ramp the count follows the integral of the rate: 0.5 → 3.5 over
     // 10 s averages 2 units, 4 steps per second.
     let out = run(&p, 10.0, &["speed=0.5..3.5"], &[]);
     let n = onsets(&channel(&out, 0)).len() as f64;
-    assert!((n - 40.0).abs() <= 1.0, "{n} steps through the ramp, want 40");
+    assert!(
+        (n - 40.0).abs() <= 1.0,
+        "{n} steps through the ramp, want 40"
+    );
 }
 
 #[test]
@@ -108,7 +117,10 @@ fn sides_alternate_and_the_switch_takes_effect_at_the_next_event() {
         (16_000, 0.3),
         (20_000, 0.4),
     ];
-    assert_eq!(seq, want, "left/right alternate; metal from the first step after 1.2 s");
+    assert_eq!(
+        seq, want,
+        "left/right alternate; metal from the first step after 1.2 s"
+    );
     // A name the switch does not have is refused.
     let e = p.parse_automation("surface=lava").unwrap_err().to_string();
     assert!(e.contains("lava") && e.contains("grass, metal"), "{e}");
@@ -152,12 +164,23 @@ fn a_held_trigger_fires_at_the_rate_and_its_tail_plays_once_on_release() {
     assert_eq!(first.0, 2000);
     assert!((first.1 - 0.2 - 0.5).abs() < 0.02 || (first.1 - 0.2 - 0.6).abs() < 0.02);
     let shots: Vec<usize> = rest.iter().filter(|s| s.1 < 0.8).map(|s| s.0).collect();
-    assert_eq!(shots, vec![2800, 3600, 4400, 5200, 6000], "shots at 10 per second");
+    assert_eq!(
+        shots,
+        vec![2800, 3600, 4400, 5200, 6000],
+        "shots at 10 per second"
+    );
     let tails: Vec<usize> = seq.iter().filter(|s| s.1 == 0.9).map(|s| s.0).collect();
-    assert_eq!(tails, vec![6408], "one tail, on release (a second release is ignored)");
+    assert_eq!(
+        tails,
+        vec![6408],
+        "one tail, on release (a second release is ignored)"
+    );
     // Shots never repeat the same variation twice in a row.
     let variations: Vec<f32> = rest.iter().filter(|s| s.1 < 0.8).map(|s| s.1).collect();
-    assert!(variations.windows(2).all(|w| w[0] != w[1]), "{variations:?}");
+    assert!(
+        variations.windows(2).all(|w| w[0] != w[1]),
+        "{variations:?}"
+    );
 }
 
 #[test]

@@ -70,7 +70,10 @@ fn onset_count_follows_the_rate_before_and_after_a_ramp() {
     );
     // During the ramp the rate averages 25 per second.
     let during = onsets(&left[..5 * RATE as usize]).len() as f64;
-    assert!((during / 125.0 - 1.0).abs() < 0.35, "{during} in the ramp, want ≈ 125");
+    assert!(
+        (during / 125.0 - 1.0).abs() < 0.35,
+        "{during} in the ramp, want ≈ 125"
+    );
 }
 
 #[test]
@@ -95,10 +98,19 @@ key = 1.0
     let loud = rms(&channel(&run(&p, 2.0, "intensity=1"), 0));
     println!("bed rms: light {quiet:.4}, heavy {loud:.4}");
     // Noise at ±0.05 vs ±0.2 (rms amp/√3), centre-panned (×0.707), plus drops.
-    assert!((quiet / (0.05 / 3f64.sqrt() * 0.7071) - 1.0).abs() < 0.25, "light {quiet}");
-    assert!((loud / (0.2 / 3f64.sqrt() * 0.7071) - 1.0).abs() < 0.25, "heavy {loud}");
+    assert!(
+        (quiet / (0.05 / 3f64.sqrt() * 0.7071) - 1.0).abs() < 0.25,
+        "light {quiet}"
+    );
+    assert!(
+        (loud / (0.2 / 3f64.sqrt() * 0.7071) - 1.0).abs() < 0.25,
+        "heavy {loud}"
+    );
     let desc = p.describe();
-    assert!(desc.contains("flow") && desc.contains("light") && desc.contains("heavy"), "{desc}");
+    assert!(
+        desc.contains("flow") && desc.contains("light") && desc.contains("heavy"),
+        "{desc}"
+    );
 }
 
 #[test]
@@ -118,7 +130,10 @@ fn a_dense_flow_is_bounded_by_its_cap() {
     }
     let (started, stolen, dropped) = inst.particle_counts();
     println!("500/s with clusters, cap 16: {started} started, {stolen} stolen, {dropped} dropped in 16 s");
-    assert!(started > 8000 && stolen > 7000, "{started} started, {stolen} stolen");
+    assert!(
+        started > 8000 && stolen > 7000,
+        "{started} started, {stolen} stolen"
+    );
     assert_eq!(dropped, 0, "the queue is sized for the rate");
 }
 

@@ -173,8 +173,14 @@ fn rendering_particle_algorithms_never_allocates() {
                 inst.reset();
                 inst.process(&mut block);
             });
-            assert_eq!(n, 0, "{name} {quality:?}: the audio path allocated {n} times");
-            assert!(started > 20, "{name}: only {started} particles were exercised");
+            assert_eq!(
+                n, 0,
+                "{name} {quality:?}: the audio path allocated {n} times"
+            );
+            assert!(
+                started > 20,
+                "{name}: only {started} particles were exercised"
+            );
         }
     }
 }

@@ -62,8 +62,13 @@ fn no_immediate_repeat_over_ten_thousand_events_and_weights_hold() {
         })
         .sum();
     // χ² with 3 degrees of freedom: p = 0.001 at 16.27.
-    println!("clip counts {counts:?} for weights {weights:?}: χ² = {chi2:.2} (p > 0.001 below 16.27)");
-    assert!(chi2 < 16.27, "counts {counts:?} do not follow the weights: χ² {chi2}");
+    println!(
+        "clip counts {counts:?} for weights {weights:?}: χ² = {chi2:.2} (p > 0.001 below 16.27)"
+    );
+    assert!(
+        chi2 < 16.27,
+        "counts {counts:?} do not follow the weights: χ² {chi2}"
+    );
 }
 
 #[test]
@@ -118,7 +123,10 @@ fn onsets_land_on_their_scheduled_samples() {
         inst.trigger_at(step, f, 1.0).unwrap();
     }
     let out = render_blocks(&mut inst, 16_000, 100);
-    let got: Vec<u64> = onsets(&channel(&out, 0)).iter().map(|&i| i as u64).collect();
+    let got: Vec<u64> = onsets(&channel(&out, 0))
+        .iter()
+        .map(|&i| i as u64)
+        .collect();
     assert_eq!(got, frames, "triggered onsets");
     // Rate-driven events: 4 per second at 8 kHz is one every 2000 frames, for a minute.
     let toml = "algorithm = \"cycle\"\nbank = \".\"\n[cycle]\nrate = 4.0\n[[cycle.set]]\n[[cycle.set.side]]\nclips = [\"click\"]\n";
@@ -167,7 +175,10 @@ fn a_stolen_particle_fades_out_no_faster_than_its_fade() {
             "{steal}: silent once faded"
         );
         assert_eq!(right[999], 0.0);
-        assert_eq!(right[1000], 0.5, "{steal}: the new particle starts on its sample");
+        assert_eq!(
+            right[1000], 0.5,
+            "{steal}: the new particle starts on its sample"
+        );
         let (started, stolen, dropped) = inst.particle_counts();
         assert_eq!((started, stolen, dropped), (2, 1, 0));
     }
@@ -191,7 +202,11 @@ fn concurrent_particles_never_exceed_the_cap() {
         inst.process(&mut block);
         most_live = most_live.max(inst.live_particles());
         most_sounding = most_sounding.max(inst.sounding_particles());
-        assert!(inst.live_particles() <= 12, "{} live", inst.live_particles());
+        assert!(
+            inst.live_particles() <= 12,
+            "{} live",
+            inst.live_particles()
+        );
     }
     let (started, stolen, dropped) = inst.particle_counts();
     println!("cap 12: {started} started, {stolen} stolen, {dropped} dropped, at most {most_live} live / {most_sounding} sounding");

@@ -130,7 +130,10 @@ impl CycleSettings {
         }
         if let Some(h) = &self.hold {
             if h.trim().is_empty() || *h == self.step {
-                r.error(&at.k("hold"), "needs a name of its own, not the step trigger's");
+                r.error(
+                    &at.k("hold"),
+                    "needs a name of its own, not the step trigger's",
+                );
             }
             if self.rate.is_none() {
                 r.error(&at.k("hold"), "a hold trigger gates the rate: give a rate");
@@ -166,7 +169,10 @@ impl CycleSettings {
         for (i, s) in self.set.iter().enumerate() {
             let sa = at.k("set").i(i);
             if s.side.is_empty() {
-                r.error(&sa.k("side"), "a set needs at least one [[cycle.set.side]] pool");
+                r.error(
+                    &sa.k("side"),
+                    "a set needs at least one [[cycle.set.side]] pool",
+                );
             }
             match (&self.switch, &s.value, values) {
                 (Some(_), None, _) => r.error(&sa, "with a switch every set needs a value"),
@@ -197,7 +203,10 @@ impl CycleSettings {
             }
         }
         if self.switch.is_none() && self.set.len() > 1 {
-            r.error(&at.k("set"), "several sets need a switch to choose between them");
+            r.error(
+                &at.k("set"),
+                "several sets need a switch to choose between them",
+            );
         }
         for (pa, p) in self.pools(at) {
             p.validate(params, &pa, r);
@@ -260,7 +269,11 @@ impl CycleProgram {
             let _ = writeln!(
                 s,
                 "  set {}: {} side(s)",
-                if set.value.is_empty() { "-" } else { &set.value },
+                if set.value.is_empty() {
+                    "-"
+                } else {
+                    &set.value
+                },
                 set.sides.len()
             );
             for (i, p) in set.sides.iter().enumerate() {
@@ -359,8 +372,14 @@ impl CycleState {
         let side = (self.events % sides.len() as u64) as usize;
         let accent = p.accent_every > 0 && self.events.is_multiple_of(u64::from(p.accent_every));
         let db = p.gain_db + if accent { p.accent_db } else { 0.0 };
-        self.engine
-            .schedule(&sides[side], &mut self.sides[set][side], at, db, params, rng);
+        self.engine.schedule(
+            &sides[side],
+            &mut self.sides[set][side],
+            at,
+            db,
+            params,
+            rng,
+        );
         self.events += 1;
     }
 

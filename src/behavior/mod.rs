@@ -220,14 +220,13 @@ impl BehaviorFile {
             }
         }
         let at = FieldPath::key(&self.algorithm.to_string());
-        let missing = given.iter().any(|&(k, present)| k == self.algorithm && !present);
+        let missing = given
+            .iter()
+            .any(|&(k, present)| k == self.algorithm && !present);
         if missing {
             r.error(
                 &FieldPath::key("algorithm"),
-                format!(
-                    "algorithm = \"{0}\" needs a [{0}] table",
-                    self.algorithm
-                ),
+                format!("algorithm = \"{0}\" needs a [{0}] table", self.algorithm),
             );
         }
         match self.algorithm {
@@ -309,7 +308,10 @@ fn validate_param(name: &str, p: &ParamSpec, at: &FieldPath, r: &mut Report<'_>)
         }
         for (i, v) in p.values.iter().enumerate() {
             if v.trim().is_empty() || v.parse::<f64>().is_ok() {
-                r.error(&at.k("values").i(i), "a value name must be a non-empty word, not a number");
+                r.error(
+                    &at.k("values").i(i),
+                    "a value name must be a non-empty word, not a number",
+                );
             } else if p.values[..i].contains(v) {
                 r.error(&at.k("values").i(i), format!("value {v:?} is named twice"));
             }

@@ -224,7 +224,10 @@ impl PoolSettings {
         r: &mut Report<'_>,
     ) {
         if self.clips.is_empty() {
-            r.error(&at.k("clips"), "the clip pool is empty: name at least one clip");
+            r.error(
+                &at.k("clips"),
+                "the clip pool is empty: name at least one clip",
+            );
         }
         let mut total = 0.0;
         let mut weights_ok = true;
@@ -244,7 +247,10 @@ impl PoolSettings {
             }
         }
         if weights_ok && !self.clips.is_empty() && total <= 0.0 {
-            r.error(&at.k("clips"), "all weights are zero: no clip could ever play");
+            r.error(
+                &at.k("clips"),
+                "all weights are zero: no clip could ever play",
+            );
         }
         if self.choice == Choice::AvoidLast
             && !(1..self.clips.len().max(2)).contains(&self.avoid_last)
@@ -278,8 +284,7 @@ impl PoolSettings {
         if let Some(lp) = self.lowpass_hz {
             check_range(r, &at.k("lowpass_hz"), lp, 1.0, 1e6, "Hz");
         }
-        if finite(r, &at.k("delay_ms"), self.delay_ms)
-            && !(0.0..=60_000.0).contains(&self.delay_ms)
+        if finite(r, &at.k("delay_ms"), self.delay_ms) && !(0.0..=60_000.0).contains(&self.delay_ms)
         {
             r.error(&at.k("delay_ms"), "must be within 0..=60000 ms");
         }
@@ -296,7 +301,10 @@ impl PoolSettings {
                 r.error(&sa.k("curve"), "a factor must stay ≥ 0");
             }
             if s.target == ScaleTarget::Cutoff && self.lowpass_hz.is_none() {
-                r.error(&sa.k("target"), "cutoff scaling needs the pool's lowpass_hz");
+                r.error(
+                    &sa.k("target"),
+                    "cutoff scaling needs the pool's lowpass_hz",
+                );
             }
         }
     }
@@ -1078,8 +1086,14 @@ impl ParticleEngine {
                             }
                             None => {
                                 filters[1].process(sr);
-                                out_l[lo..hi].iter_mut().zip(sl.iter()).for_each(|(o, x)| *o += x);
-                                out_r[lo..hi].iter_mut().zip(sr.iter()).for_each(|(o, x)| *o += x);
+                                out_l[lo..hi]
+                                    .iter_mut()
+                                    .zip(sl.iter())
+                                    .for_each(|(o, x)| *o += x);
+                                out_r[lo..hi]
+                                    .iter_mut()
+                                    .zip(sr.iter())
+                                    .for_each(|(o, x)| *o += x);
                             }
                         }
                     }

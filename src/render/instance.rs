@@ -104,7 +104,11 @@ impl Instance {
                 smoother: Smoother::new(
                     spec.default,
                     // Switches jump: a surface is gravel or metal, never between.
-                    if spec.is_switch() { 0.0 } else { spec.smoothing_ms * 1e-3 },
+                    if spec.is_switch() {
+                        0.0
+                    } else {
+                        spec.smoothing_ms * 1e-3
+                    },
                     tick,
                     spec.max - spec.min,
                 ),

@@ -45,11 +45,13 @@ impl Trigger {
             Some((t, i)) => (t, Some(i)),
             None => (rest, None),
         };
-        let num = |s: &str, what: &str| match s.trim().parse::<f64>() {
+        let num = |s: &str, what: &str| {
+            match s.trim().parse::<f64>() {
             Ok(v) if v.is_finite() => Ok(v),
             _ => Err(format!(
                 "{text:?}: {what} {s:?} is not a finite number (expected [NAME@]SECONDS[:INTENSITY])"
             )),
+        }
         };
         let seconds = num(t, "time")?;
         if seconds < 0.0 {

@@ -154,14 +154,20 @@ pub fn check_block_invariance(
         let mut inst = program.instance(seed);
         setup(&mut inst);
         let got = render_blocks(&mut inst, frames, block);
-        let same = got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits());
+        let same = got
+            .iter()
+            .zip(&want)
+            .all(|(a, b)| a.to_bits() == b.to_bits());
         assert!(same, "blocks of {block} frames differ from blocks of 64");
     }
     reference.reset();
     setup(&mut reference);
     let again = render_blocks(&mut reference, frames, 64);
     assert!(
-        again.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()),
+        again
+            .iter()
+            .zip(&want)
+            .all(|(a, b)| a.to_bits() == b.to_bits()),
         "reset() does not reproduce the first render"
     );
 }

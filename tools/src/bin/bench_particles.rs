@@ -76,20 +76,21 @@ const DEMOS: &[(&str, &str, Scenario)] = &[
             param(p, inst, "intensity", v);
         },
     ),
-    (
-        "forest",
-        "activity 0.8, wind 0.6",
-        |p, inst, _| {
-            param(p, inst, "activity", 0.8);
-            param(p, inst, "wind", 0.6);
-        },
-    ),
+    ("forest", "activity 0.8, wind 0.6", |p, inst, _| {
+        param(p, inst, "activity", 0.8);
+        param(p, inst, "wind", 0.6);
+    }),
     (
         "footsteps",
         "running (3 m/s), surface changing every 2 s",
         |p, inst, f| {
             param(p, inst, "speed", 3.0);
-            param(p, inst, "surface", ((f as f64 / RATE / 2.0) as u64 % 4) as f64);
+            param(
+                p,
+                inst,
+                "surface",
+                ((f as f64 / RATE / 2.0) as u64 % 4) as f64,
+            );
         },
     ),
     (
@@ -144,18 +145,18 @@ fn write_noise(path: &Path, frames: usize, seed: u64) {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let quick = args.iter().any(|a| a == "--quick");
-    let root = args
-        .iter()
-        .find(|a| !a.starts_with("--"))
-        .map_or_else(
-            || Path::new(env!("CARGO_MANIFEST_DIR")).join(".."),
-            PathBuf::from,
-        );
+    let root = args.iter().find(|a| !a.starts_with("--")).map_or_else(
+        || Path::new(env!("CARGO_MANIFEST_DIR")).join(".."),
+        PathBuf::from,
+    );
     let reps = if quick { 3 } else { 5 };
     let seconds = if quick { 10.0 } else { 30.0 };
 
     println!("animaudio particle algorithms — 48 kHz stereo, {BLOCK}-frame blocks, one core, median of {reps} runs");
-    println!("demo behaviours from {}, {seconds} s each\n", root.display());
+    println!(
+        "demo behaviours from {}, {seconds} s each\n",
+        root.display()
+    );
     println!(
         "{:<14} {:>9} {:>9} {:>9}  scenario",
         "behaviour", "draft ×RT", "game ×RT", "ref ×RT"
@@ -193,10 +194,7 @@ fn main() {
             }
         }
         match skipped {
-            Some(e) => println!(
-                "{name:<14} skipped (bank missing?): {}",
-                first_line(&e)
-            ),
+            Some(e) => println!("{name:<14} skipped (bank missing?): {}", first_line(&e)),
             None => println!(
                 "{name:<14} {:>9.0} {:>9.0} {:>9.0}  {what}",
                 cols[0], cols[1], cols[2]
@@ -206,16 +204,24 @@ fn main() {
 
     // A flow at 200 particles/s of 0.5 s clips: ~100 would overlap, so the 64 cap
     // is full and stealing all the time; against 64 plain looped voices.
-    let dir = std::env::temp_dir().join(format!("animaudio-bench-particles-{}", std::process::id()));
+    let dir =
+        std::env::temp_dir().join(format!("animaudio-bench-particles-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     for i in 0..8 {
         write_noise(&dir.join(format!("p{i}.wav")), 24_000, i + 1);
     }
     println!("\nflow at 200 particles/s, 8 clips of 0.5 s, cap 64 (full: stealing continuously), pitch ±3 st, pan ±1;");
-    println!("64 plain voices loop the same 8 clips at rates 0.84..1.19 with per-period gain ramps");
+    println!(
+        "64 plain voices loop the same 8 clips at rates 0.84..1.19 with per-period gain ramps"
+    );
     println!(
         "{:<10} {:>12} {:>13} {:>14} {:>12}  {}",
-        "quality", "flow ×RT", "+1-pole ×RT", "64 voices ×RT", "flow/voices", "live / sounding at the end"
+        "quality",
+        "flow ×RT",
+        "+1-pole ×RT",
+        "64 voices ×RT",
+        "flow/voices",
+        "live / sounding at the end"
     );
     for quality in [Quality::Draft, Quality::Game, Quality::Reference] {
         let config = EngineConfig {
@@ -305,7 +311,9 @@ fn main() {
             plain / figures[0]
         );
     }
-    println!("\nflow/voices = cost of the flow ÷ cost of 64 plain voices (≤ 1 means no more expensive)");
+    println!(
+        "\nflow/voices = cost of the flow ÷ cost of 64 plain voices (≤ 1 means no more expensive)"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
