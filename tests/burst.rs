@@ -166,3 +166,60 @@ fn block_size_does_not_change_a_burst() {
         inst.trigger_at(hit, 12_345, 0.4).unwrap();
     });
 }
+
+fn animaudio(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_animaudio"))
+        .args(args)
+        .output()
+        .expect("run animaudio")
+}
+
+#[test]
+fn the_cli_fires_triggers_byte_identically_under_a_seed() {
+    let dir = TempDir::new("cli");
+    debris(&dir);
+    let behaviour = dir.path("debris.toml");
+    let render = |out: &str, seed: &str, triggers: &[&str]| {
+        let out = dir.path(out);
+        let mut args = vec![
+            "render",
+            behaviour.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--seconds",
+            "2",
+            "--seed",
+            seed,
+        ];
+        for t in triggers {
+            args.extend(["--trigger", t]);
+        }
+        let o = animaudio(&args);
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+            out,
+        )
+    };
+    let (ok, err, a) = render("a.wav", "1", &["0.1:0.9", "hit@1.2:0.3"]);
+    assert!(ok, "{err}");
+    let (_, _, b) = render("b.wav", "1", &["0.1:0.9", "hit@1.2:0.3"]);
+    let (_, _, c) = render("c.wav", "2", &["0.1:0.9", "hit@1.2:0.3"]);
+    let (a, b, c) = (
+        std::fs::read(a).unwrap(),
+        std::fs::read(b).unwrap(),
+        std::fs::read(c).unwrap(),
+    );
+    assert_eq!(a, b, "same seed, byte-identical WAV");
+    assert_ne!(a, c, "another seed, another burst");
+    let (ok, err, _) = render("d.wav", "1", &["boom@0.1"]);
+    assert!(
+        !ok && err.contains("no trigger named \"boom\"") && err.contains("hit"),
+        "{err}"
+    );
+    let (ok, err, _) = render("e.wav", "1", &["0.1:7"]);
+    assert!(
+        !ok && err.contains("intensity must be within 0..=1"),
+        "{err}"
+    );
+}

@@ -214,3 +214,41 @@ fn breakpoints_of_a_switch_hold_instead_of_ramping() {
     assert_eq!(a.value_at(4.0, 10.0), 1.0);
     assert!(p.parse_automation("surface=grass..metal").is_err());
 }
+
+#[test]
+fn the_cli_takes_switch_names_and_refuses_unknown_ones() {
+    let dir = TempDir::new("cli");
+    footsteps(&dir);
+    let behaviour = dir.path("steps.toml");
+    let run = |args: &[&str]| {
+        let out = dir.path("o.wav");
+        let mut v = vec![
+            "render",
+            behaviour.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--seconds",
+            "3",
+            "--rate",
+            "8000",
+        ];
+        v.extend_from_slice(args);
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_animaudio"))
+            .args(&v)
+            .output()
+            .expect("run animaudio");
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (ok, err) = run(&["--param", "speed=1", "--param", "surface=0:grass,1.2:metal"]);
+    assert!(ok, "{err}");
+    let (ok, err) = run(&["--param", "surface=gravel"]);
+    assert!(
+        !ok && err.contains("no value \"gravel\"") && err.contains("grass, metal"),
+        "{err}"
+    );
+    let (ok, err) = run(&["--trigger", "step@0.5", "--trigger", "step@1"]);
+    assert!(ok, "{err}");
+}

@@ -303,3 +303,46 @@ fn bad_input_is_a_located_error_at_compile_time() {
         );
     }
 }
+
+#[test]
+fn a_particle_low_pass_darkens_and_keeps_the_pan() {
+    let dir = TempDir::new("lowpass");
+    write_mono(&dir.path("n.wav"), &noise(4000, 7, 0.5), RATE);
+    let render = |extra: &str| {
+        let toml = format!(
+            "algorithm = \"cycle\"\nbank = \".\"\n[cycle]\n[[cycle.set]]\n[[cycle.set.side]]\n\
+             clips = [\"n\"]\npan = [-0.5, -0.5]\n{extra}"
+        );
+        let p = compile(&dir, "lp", &toml, &config());
+        let mut inst = p.instance(1);
+        inst.trigger_at(p.trigger_id("step").unwrap(), 0, 1.0)
+            .unwrap();
+        render_blocks(&mut inst, 4000, 64)
+    };
+    // Brightness: RMS of the first difference relative to the RMS.
+    let bright = |x: &[f32]| {
+        let d: Vec<f32> = x.windows(2).map(|w| w[1] - w[0]).collect();
+        rms(&d) / rms(x)
+    };
+    let dry = render("");
+    let wet = render("lowpass_hz = [300.0, 300.0]\n");
+    let biquad = render("lowpass_hz = [300.0, 300.0]\nfilter = \"biquad\"\n");
+    let near_nyquist = render("lowpass_hz = [3900.0, 3900.0]\n");
+    let (l, r) = (channel(&dry, 0), channel(&dry, 1));
+    let (wl, wr) = (channel(&wet, 0), channel(&wet, 1));
+    println!(
+        "brightness dry {:.3}, one-pole 300 Hz {:.3}, biquad {:.3}",
+        bright(&l),
+        bright(&wl),
+        bright(&channel(&biquad, 0))
+    );
+    assert!(bright(&wl) < 0.5 * bright(&l), "the one-pole darkens");
+    assert!(
+        bright(&channel(&biquad, 0)) < bright(&wl),
+        "12 dB/oct darker still"
+    );
+    // The pan survives the mono filter: same left/right balance.
+    let balance = |a: &[f32], b: &[f32]| rms(a) / rms(b);
+    assert!((balance(&wl, &wr) - balance(&l, &r)).abs() < 1e-3);
+    assert_eq!(near_nyquist, dry, "a cutoff near Nyquist is not filtered");
+}

@@ -789,10 +789,66 @@ struct Slot {
     /// Offset in the current period where the fade begins (0 once fading).
     fade_start: usize,
     born: u64,
-    filter: Option<[LowPass; 2]>,
+    filter: Option<[ParticleFilter; 2]>,
     /// For a filtered mono clip: the voice renders the mono signal (its gains are
     /// `[level, 0]`), which is filtered once and then panned by these gains.
     mono_pan: Option<[f32; 2]>,
+}
+
+/// A particle's low-pass. Its cutoff is fixed for the particle's life, so the
+/// one-pole runs four samples per step of its recursion (the look-ahead form
+/// `y[n+k] = b^k·y[n] + Σ a·b^j·x[n+k−j]`): one dependent multiply-add per four
+/// samples instead of one per sample, which is what made it the particles' hot spot.
+#[derive(Debug, Clone, Copy)]
+enum ParticleFilter {
+    OnePole { a: f32, y: f32 },
+    Biquad(LowPass),
+}
+
+impl ParticleFilter {
+    fn new(kind: FilterKind, cutoff_hz: f32, sample_rate: f32) -> Self {
+        match kind {
+            FilterKind::OnePole => {
+                let fc = cutoff_hz.clamp(10.0, 0.49 * sample_rate);
+                let a = 1.0 - (-2.0 * std::f32::consts::PI * fc / sample_rate).exp();
+                ParticleFilter::OnePole { a, y: 0.0 }
+            }
+            FilterKind::Biquad => {
+                let mut f = LowPass::new(FilterKind::Biquad, std::f32::consts::FRAC_1_SQRT_2);
+                f.set_cutoff(cutoff_hz, sample_rate);
+                ParticleFilter::Biquad(f)
+            }
+        }
+    }
+
+    fn process(&mut self, buf: &mut [f32]) {
+        match self {
+            ParticleFilter::Biquad(f) => f.process(buf),
+            ParticleFilter::OnePole { a, y } => {
+                let (a, b) = (*a, 1.0 - *a);
+                let (b2, b3, b4) = (b * b, b * b * b, b * b * b * b);
+                let mut y0 = *y;
+                let mut chunks = buf.chunks_exact_mut(4);
+                for c in &mut chunks {
+                    let x1 = a * c[0];
+                    let u2 = a * c[1] + b * x1;
+                    let u3 = a * c[2] + b * u2;
+                    let u4 = a * c[3] + b * u3;
+                    c[0] = x1 + b * y0;
+                    c[1] = u2 + b2 * y0;
+                    c[2] = u3 + b3 * y0;
+                    y0 = u4 + b4 * y0;
+                    c[3] = y0;
+                }
+                for x in chunks.into_remainder() {
+                    y0 = a * *x + b * y0;
+                    *x = y0;
+                }
+                // Never let a silent tail reach denormals.
+                *y = if y0.abs() < 1e-20 { 0.0 } else { y0 };
+            }
+        }
+    }
 }
 
 /// Per-instance particle state: the voice slots and the queue of scheduled particles.
@@ -1001,8 +1057,7 @@ impl ParticleEngine {
         s.born = self.born;
         s.mono_pan = (filtered && mono).then_some(pan);
         s.filter = filtered.then(|| {
-            let mut f = LowPass::new(p.filter, std::f32::consts::FRAC_1_SQRT_2);
-            f.set_cutoff(p.cutoff, prog.sample_rate as f32);
+            let f = ParticleFilter::new(p.filter, p.cutoff, prog.sample_rate as f32);
             [f; 2]
         });
         self.born += 1;
@@ -1134,6 +1189,31 @@ mod tests {
                 into += w[i] / total * p;
             }
             assert!((into - w[j] / total).abs() < 1e-9, "clip {j}: {into}");
+        }
+    }
+
+    #[test]
+    fn the_four_step_one_pole_matches_the_plain_recursion() {
+        let mut f = ParticleFilter::new(FilterKind::OnePole, 1200.0, 48_000.0);
+        let ParticleFilter::OnePole { a, .. } = f else {
+            unreachable!()
+        };
+        let x: Vec<f32> = (0..203)
+            .map(|i| ((i * 7919) % 23) as f32 / 11.0 - 1.0)
+            .collect();
+        let mut want = x.clone();
+        let mut y = 0.0f32;
+        for v in &mut want {
+            y += a * (*v - y);
+            *v = y;
+        }
+        let mut got = x.clone();
+        // In uneven pieces, as periods split it.
+        for piece in got.chunks_mut(37) {
+            f.process(piece);
+        }
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).abs() < 1e-5, "{g} vs {w}");
         }
     }
 

@@ -352,14 +352,23 @@ impl Instance {
     /// Render interleaved stereo into `out` (overwriting it); `out.len() / 2` frames.
     /// Real-time safe.
     pub fn process(&mut self, out: &mut [f32]) {
-        for frame in out.chunks_exact_mut(2) {
+        let even = out.len() / 2 * 2;
+        let mut rest = &mut out[..even];
+        while !rest.is_empty() {
             if self.served == CONTROL_FRAMES {
                 self.render_period();
             }
-            frame[0] = self.period[self.served];
-            frame[1] = self.period[CONTROL_FRAMES + self.served];
-            self.served += 1;
-            self.clock += 1;
+            let n = (CONTROL_FRAMES - self.served).min(rest.len() / 2);
+            let (now, later) = rest.split_at_mut(2 * n);
+            let l = &self.period[self.served..self.served + n];
+            let r = &self.period[CONTROL_FRAMES + self.served..CONTROL_FRAMES + self.served + n];
+            for ((frame, &a), &b) in now.chunks_exact_mut(2).zip(l).zip(r) {
+                frame[0] = a;
+                frame[1] = b;
+            }
+            self.served += n;
+            self.clock += n as u64;
+            rest = later;
         }
     }
 }
