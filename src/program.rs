@@ -463,6 +463,8 @@ impl Program {
     }
 }
 
+type LoopKey = (String, Option<[u64; 2]>, usize);
+
 /// Loads clips for one compile: looped clips for crossfader layers (cached by
 /// name, loop and seam crossfade) and one-shots for particle pools (one table
 /// shared by every pool of the behaviour).
@@ -470,7 +472,8 @@ struct ClipLoader {
     bank: Bank,
     sample_rate: f64,
     sources: BTreeMap<String, String>,
-    loops: BTreeMap<(String, Option<[u64; 2]>, usize), Arc<PlaybackClip>>,
+    /// Keyed by clip name, loop points and seam crossfade.
+    loops: BTreeMap<LoopKey, Arc<PlaybackClip>>,
     one_shots: Vec<ParticleClip>,
     one_shot_index: BTreeMap<String, u32>,
 }

@@ -99,11 +99,11 @@ key = 1.0
     println!("bed rms: light {quiet:.4}, heavy {loud:.4}");
     // Noise at ±0.05 vs ±0.2 (rms amp/√3), centre-panned (×0.707), plus drops.
     assert!(
-        (quiet / (0.05 / 3f64.sqrt() * 0.7071) - 1.0).abs() < 0.25,
+        (quiet / (0.05 / 3f64.sqrt() * std::f64::consts::FRAC_1_SQRT_2) - 1.0).abs() < 0.25,
         "light {quiet}"
     );
     assert!(
-        (loud / (0.2 / 3f64.sqrt() * 0.7071) - 1.0).abs() < 0.25,
+        (loud / (0.2 / 3f64.sqrt() * std::f64::consts::FRAC_1_SQRT_2) - 1.0).abs() < 0.25,
         "heavy {loud}"
     );
     let desc = p.describe();

@@ -199,7 +199,7 @@ impl FlowState {
         let frames = out_l.len() as f64;
         let per_frame = p.rate.eval(params) / p.particles.sample_rate;
         let mut t = 0.0;
-        while per_frame > 0.0 {
+        while per_frame > 0.0 && t <= frames {
             let left = frames - t;
             if per_frame * left < self.need {
                 self.need -= per_frame * left;

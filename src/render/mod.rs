@@ -5,7 +5,7 @@ mod instance;
 mod offline;
 pub(crate) mod voice;
 
-pub use instance::{Instance, TriggerError};
+pub use instance::{Instance, TriggerError, TRIGGER_QUEUE};
 pub use offline::{render_offline, RenderError, RenderOptions, Trigger};
 pub use voice::{step_for, Voice};
 

@@ -215,13 +215,8 @@ fn main() {
         "64 plain voices loop the same 8 clips at rates 0.84..1.19 with per-period gain ramps"
     );
     println!(
-        "{:<10} {:>12} {:>13} {:>14} {:>12}  {}",
-        "quality",
-        "flow ×RT",
-        "+1-pole ×RT",
-        "64 voices ×RT",
-        "flow/voices",
-        "live / sounding at the end"
+        "{:<10} {:>12} {:>13} {:>14} {:>12}  live / sounding at the end",
+        "quality", "flow ×RT", "+1-pole ×RT", "64 voices ×RT", "flow/voices",
     );
     for quality in [Quality::Draft, Quality::Game, Quality::Reference] {
         let config = EngineConfig {
