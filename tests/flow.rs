@@ -106,6 +106,10 @@ key = 1.0
         (loud / (0.2 / 3f64.sqrt() * std::f64::consts::FRAC_1_SQRT_2) - 1.0).abs() < 0.25,
         "heavy {loud}"
     );
+    let id = p.param_id("intensity").unwrap();
+    check_block_invariance(&p, 6, 12_000, &|inst| {
+        inst.jump_param(id, 0.4).unwrap();
+    });
     let desc = p.describe();
     assert!(
         desc.contains("flow") && desc.contains("light") && desc.contains("heavy"),

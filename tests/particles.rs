@@ -346,3 +346,31 @@ fn a_particle_low_pass_darkens_and_keeps_the_pan() {
     assert!((balance(&wl, &wr) - balance(&l, &r)).abs() < 1e-3);
     assert_eq!(near_nyquist, dry, "a cutoff near Nyquist is not filtered");
 }
+
+#[test]
+fn the_demo_behaviours_validate_and_compile_once_their_banks_exist() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for name in [
+        "explosion",
+        "glass_shatter",
+        "rain",
+        "forest",
+        "footsteps",
+        "machine_gun",
+    ] {
+        let b = Behavior::load(root.join(format!("behaviors/{name}.toml")))
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        // The banks are synthesised by the patches; where one is present, compile.
+        match animaudio::Program::compile(&b, &EngineConfig::default()) {
+            Ok(p) => assert!(p.describe().contains("algorithm:"), "{name}"),
+            Err(e) => {
+                let text = e.to_string();
+                assert!(
+                    text.lines().all(|l| l.contains("not found")),
+                    "{name}: only missing clips may stop it: {text}"
+                );
+                println!("{name}: bank not synthesised yet, validated only");
+            }
+        }
+    }
+}
