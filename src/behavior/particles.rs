@@ -581,7 +581,12 @@ fn no_repeat_table(weights: &[f64]) -> Vec<Vec<f64>> {
     };
     let mut table: Vec<Vec<f64>> = (0..n)
         .map(|i| {
-            let row: Vec<f64> = (0..n).map(|j| d[i] * k(i, j) * d[j]).collect();
+            let mut row: Vec<f64> = (0..n).map(|j| d[i] * k(i, j) * d[j]).collect();
+            if !row.iter().all(|x| x.is_finite()) {
+                // No exact solution (one weight above all the others together):
+                // the weights themselves, without a repeat.
+                row = (0..n).map(|j| if i == j { 0.0 } else { w[j] }).collect();
+            }
             if row.iter().sum::<f64>() > 0.0 {
                 cdf(row)
             } else {
@@ -1214,6 +1219,20 @@ mod tests {
         }
         for (g, w) in got.iter().zip(&want) {
             assert!((g - w).abs() < 1e-5, "{g} vs {w}");
+        }
+    }
+
+    #[test]
+    fn a_dominant_weight_still_never_repeats() {
+        for w in [[1.0, 1.0, 10.0], [0.0, 1.0, 1e6], [1e-9, 1.0, 1.0]] {
+            let t = no_repeat_table(&w);
+            for (i, row) in t.iter().enumerate().take(w.len()) {
+                assert!(row.iter().all(|c| c.is_finite()), "{w:?}: row {i} {row:?}");
+                let p_self = row[i] - if i == 0 { 0.0 } else { row[i - 1] };
+                if w[i] > 0.0 {
+                    assert!(p_self.abs() < 1e-12, "{w:?}: clip {i} repeats ({p_self})");
+                }
+            }
         }
     }
 
