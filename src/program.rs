@@ -415,6 +415,12 @@ impl Program {
         if !self.triggers.is_empty() {
             let _ = writeln!(s, "triggers: {}", self.triggers.join(", "));
         }
+        if !matches!(self.algorithm, AlgorithmProgram::Crossfader(_)) {
+            let _ = writeln!(s, "clips ({}):", self.sources.len());
+            for (name, src) in &self.sources {
+                let _ = writeln!(s, "  {name:<20} {src}");
+            }
+        }
         s
     }
 
