@@ -4,7 +4,7 @@
 //! `cargo run --release -p animaudio-tools --bin bench_particles [-- --quick] [ROOT]`
 //!
 //! ROOT (default: the repository) holds `behaviors/` and `samples/`; a demo whose
-//! bank is missing is skipped with a message. Medians of several repetitions, one
+//! bank is missing is skipped with a message. The best of several repetitions, one
 //! core; the machine is shared, so compare figures within one run.
 
 use std::hint::black_box;
@@ -19,9 +19,10 @@ use animaudio::{Behavior, EngineConfig, Instance, Program, Quality, CONTROL_FRAM
 const RATE: f64 = 48_000.0;
 const BLOCK: usize = 256;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+/// The fastest of several runs: on a shared machine the slower ones measure the
+/// other tenants, not the code.
+fn best(v: Vec<f64>) -> f64 {
+    v.into_iter().fold(f64::INFINITY, f64::min)
 }
 
 /// What a demo does while it is measured, block by block.
@@ -152,7 +153,7 @@ fn main() {
     let reps = if quick { 3 } else { 5 };
     let seconds = if quick { 10.0 } else { 30.0 };
 
-    println!("animaudio particle algorithms — 48 kHz stereo, {BLOCK}-frame blocks, one core, median of {reps} runs");
+    println!("animaudio particle algorithms — 48 kHz stereo, {BLOCK}-frame blocks, one core, best of {reps} runs");
     println!(
         "demo behaviours from {}, {seconds} s each\n",
         root.display()
@@ -180,7 +181,7 @@ fn main() {
             match Program::compile(&behavior, &config) {
                 Ok(p) => {
                     time_instance(&p, scenario, 1.0); // warm up
-                    let secs = median(
+                    let secs = best(
                         (0..reps)
                             .map(|_| time_instance(&p, scenario, seconds))
                             .collect(),
@@ -237,7 +238,7 @@ fn main() {
             let p = Program::compile(&b, &config).expect("compile");
             let scenario: Scenario = |_, _, _| {};
             time_instance(&p, scenario, 2.0);
-            let secs = median(
+            let secs = best(
                 (0..reps)
                     .map(|_| time_instance(&p, scenario, seconds))
                     .collect(),
@@ -295,7 +296,7 @@ fn main() {
             }
             t.elapsed().as_secs_f64()
         };
-        let secs = median((0..reps).map(|_| time_voices(&mut voices)).collect());
+        let secs = best((0..reps).map(|_| time_voices(&mut voices)).collect());
         let plain = seconds / secs;
         println!(
             "{:<10} {:>12.0} {:>13.0} {:>14.0} {:>12.2}  {counts}",
