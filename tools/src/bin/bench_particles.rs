@@ -224,40 +224,6 @@ fn main() {
             sample_rate: RATE,
             quality,
         };
-        let mut figures = Vec::new();
-        let mut counts = String::new();
-        for lowpass in ["", "lowpass_hz = [2000.0, 16000.0]\n"] {
-            let toml = format!(
-                "algorithm = \"flow\"\nbank = \".\"\n[flow]\nrate = 200.0\nmax_particles = 64\n\
-                 [flow.pool]\nclips = [\"p0\", \"p1\", \"p2\", \"p3\", \"p4\", \"p5\", \"p6\", \"p7\"]\n\
-                 gain_db = [-12.0, 0.0]\npitch_semitones = [-3.0, 3.0]\npan = [-1.0, 1.0]\n{lowpass}"
-            );
-            let path = dir.join("flow.toml");
-            std::fs::write(&path, toml).expect("write behaviour");
-            let b = Behavior::load(&path).expect("flow");
-            let p = Program::compile(&b, &config).expect("compile");
-            let scenario: Scenario = |_, _, _| {};
-            time_instance(&p, scenario, 2.0);
-            let secs = best(
-                (0..reps)
-                    .map(|_| time_instance(&p, scenario, seconds))
-                    .collect(),
-            );
-            figures.push(seconds / secs);
-            if counts.is_empty() {
-                let mut inst = p.instance(1);
-                let mut block = vec![0.0f32; 2 * BLOCK];
-                for _ in 0..(5.0 * RATE) as usize / BLOCK {
-                    inst.process(&mut block);
-                }
-                let (started, stolen, dropped) = inst.particle_counts();
-                counts = format!(
-                    "{} / {} ({started} started, {stolen} stolen, {dropped} dropped in 5 s)",
-                    inst.live_particles(),
-                    inst.sounding_particles()
-                );
-            }
-        }
         // 64 plain voices: the same 8 clips looped, rates ≠ 1, per-period gain ramps.
         let clips: Vec<_> = (0..8)
             .map(|i| {
@@ -296,8 +262,47 @@ fn main() {
             }
             t.elapsed().as_secs_f64()
         };
-        let secs = best((0..reps).map(|_| time_voices(&mut voices)).collect());
-        let plain = seconds / secs;
+        let mut figures = Vec::new();
+        let mut counts = String::new();
+        let mut plain = 0.0;
+        for lowpass in ["", "lowpass_hz = [2000.0, 16000.0]\n"] {
+            let toml = format!(
+                "algorithm = \"flow\"\nbank = \".\"\n[flow]\nrate = 200.0\nmax_particles = 64\n\
+                 [flow.pool]\nclips = [\"p0\", \"p1\", \"p2\", \"p3\", \"p4\", \"p5\", \"p6\", \"p7\"]\n\
+                 gain_db = [-12.0, 0.0]\npitch_semitones = [-3.0, 3.0]\npan = [-1.0, 1.0]\n{lowpass}"
+            );
+            let path = dir.join("flow.toml");
+            std::fs::write(&path, toml).expect("write behaviour");
+            let b = Behavior::load(&path).expect("flow");
+            let p = Program::compile(&b, &config).expect("compile");
+            let scenario: Scenario = |_, _, _| {};
+            time_instance(&p, scenario, 2.0);
+            // Interleaved with the plain voices, so both see the same machine.
+            let (mut flow_secs, mut voice_secs) = (Vec::new(), Vec::new());
+            for _ in 0..reps {
+                flow_secs.push(time_instance(&p, scenario, seconds));
+                if lowpass.is_empty() {
+                    voice_secs.push(time_voices(&mut voices));
+                }
+            }
+            figures.push(seconds / best(flow_secs));
+            if lowpass.is_empty() {
+                plain = seconds / best(voice_secs);
+            }
+            if counts.is_empty() {
+                let mut inst = p.instance(1);
+                let mut block = vec![0.0f32; 2 * BLOCK];
+                for _ in 0..(5.0 * RATE) as usize / BLOCK {
+                    inst.process(&mut block);
+                }
+                let (started, stolen, dropped) = inst.particle_counts();
+                counts = format!(
+                    "{} / {} ({started} started, {stolen} stolen, {dropped} dropped in 5 s)",
+                    inst.live_particles(),
+                    inst.sounding_particles()
+                );
+            }
+        }
         println!(
             "{:<10} {:>12.0} {:>13.0} {:>14.0} {:>12.2}  {counts}",
             format!("{quality:?}").to_lowercase(),
