@@ -861,6 +861,10 @@ impl ParticleFilter {
 pub(crate) struct ParticleEngine {
     prog: Arc<Particles>,
     slots: Vec<Slot>,
+    /// Indices of the active slots (render order).
+    order: Vec<u16>,
+    /// Indices of the inactive slots.
+    free: Vec<u16>,
     queue: Vec<Pending>,
     live: usize,
     born: u64,
@@ -877,7 +881,7 @@ impl ParticleEngine {
     pub(crate) fn new(prog: Arc<Particles>) -> Self {
         let silent = Arc::clone(&prog.clips[0].clip);
         // Twice the cap: every live particle may have a stolen one fading beside it.
-        let slots = (0..2 * prog.cap)
+        let slots: Vec<Slot> = (0..2 * prog.cap)
             .map(|_| Slot {
                 voice: Voice::new(Arc::clone(&silent)),
                 active: false,
@@ -892,9 +896,12 @@ impl ParticleEngine {
                 mono_pan: None,
             })
             .collect();
+        let n = slots.len();
         Self {
             queue: Vec::with_capacity(prog.queue),
             scratch: vec![0.0; 2 * CONTROL_FRAMES],
+            order: Vec::with_capacity(n),
+            free: (0..n as u16).rev().collect(),
             slots,
             live: 0,
             born: 0,
@@ -909,6 +916,9 @@ impl ParticleEngine {
         for s in &mut self.slots {
             s.active = false;
         }
+        self.order.clear();
+        self.free.clear();
+        self.free.extend((0..self.slots.len() as u16).rev());
         self.queue.clear();
         self.live = 0;
         self.born = 0;
@@ -919,7 +929,7 @@ impl ParticleEngine {
 
     /// Whether nothing is sounding or scheduled.
     pub(crate) fn is_idle(&self) -> bool {
-        self.queue.is_empty() && self.slots.iter().all(|s| !s.active)
+        self.queue.is_empty() && self.order.is_empty()
     }
 
     /// Particles sounding and not being faded out (never more than the cap).
@@ -929,7 +939,7 @@ impl ParticleEngine {
 
     /// Particles sounding, fading ones included.
     pub(crate) fn sounding(&self) -> usize {
-        self.slots.iter().filter(|s| s.active).count()
+        self.order.len()
     }
 
     /// Draw a particle from `pool` for an event at absolute frame `at` and queue it.
@@ -990,16 +1000,19 @@ impl ParticleEngine {
         let prog = Arc::clone(&self.prog);
         if self.live >= prog.cap {
             // Steal: pick the victim among live particles, fade it out.
+            let slots = &self.slots;
             let victim = self
-                .slots
+                .order
                 .iter()
-                .enumerate()
-                .filter(|(_, s)| s.active && s.fade_step == [0.0; 2])
-                .min_by(|(_, a), (_, b)| match prog.steal {
-                    Steal::Quietest => a.level.total_cmp(&b.level).then(a.born.cmp(&b.born)),
-                    Steal::Oldest => a.born.cmp(&b.born),
-                })
-                .map(|(i, _)| i);
+                .map(|&i| i as usize)
+                .filter(|&i| slots[i].fade_step == [0.0; 2])
+                .min_by(|&a, &b| {
+                    let (a, b) = (&slots[a], &slots[b]);
+                    match prog.steal {
+                        Steal::Quietest => a.level.total_cmp(&b.level).then(a.born.cmp(&b.born)),
+                        Steal::Oldest => a.born.cmp(&b.born),
+                    }
+                });
             if let Some(v) = victim {
                 let s = &mut self.slots[v];
                 let fade = prog.fade as f32;
@@ -1012,19 +1025,24 @@ impl ParticleEngine {
                 self.stolen += 1;
             }
         }
-        let free = match self.slots.iter().position(|s| !s.active) {
-            Some(i) => i,
+        let free = match self.free.pop() {
+            Some(i) => {
+                self.order.push(i);
+                i as usize
+            }
             None => {
                 // Every slot holds a live or fading particle: cut the fading one
                 // nearest its end (the quietest now).
+                let slots = &self.slots;
                 match self
-                    .slots
+                    .order
                     .iter()
-                    .enumerate()
-                    .filter(|(_, s)| s.fade_step != [0.0; 2])
-                    .min_by(|(_, a), (_, b)| a.voice.gain()[0].total_cmp(&b.voice.gain()[0]))
-                    .map(|(i, _)| i)
-                {
+                    .map(|&i| i as usize)
+                    .filter(|&i| slots[i].fade_step != [0.0; 2])
+                    .min_by(|&a, &b| {
+                        let (a, b) = (slots[a].voice.gain(), slots[b].voice.gain());
+                        (a[0] + a[1]).total_cmp(&(b[0] + b[1]))
+                    }) {
                     Some(i) => i,
                     None => {
                         self.dropped += 1;
@@ -1095,81 +1113,109 @@ impl ParticleEngine {
             let offset = p.at.saturating_sub(now) as usize;
             self.start(p, offset);
         }
-        for s in self.slots.iter_mut().filter(|s| s.active) {
+        let mut k = 0;
+        while k < self.order.len() {
+            let i = self.order[k] as usize;
+            let s = &mut self.slots[i];
             let start = s.start.min(frames);
-            // Up to two segments: steady until the fade starts, then the fade.
+            s.start = 0;
             let fading = s.fade_step != [0.0; 2];
-            let split = if fading {
-                s.fade_start.clamp(start, frames)
+            if !fading && s.filter.is_none() {
+                // The common case: a steady, unfiltered particle.
+                let g = s.gains;
+                s.voice
+                    .render(interp, s.step, g, &mut out_l[start..], &mut out_r[start..]);
             } else {
-                frames
-            };
-            for (lo, hi, fade) in [(start, split, false), (split, frames, true)] {
-                if hi <= lo || (fade && !fading) {
-                    continue;
+                Self::render_slow(s, &mut self.scratch, start, interp, out_l, out_r);
+            }
+            let done = s.voice.is_finished() || (fading && s.voice.gain() == [0.0; 2]);
+            if done {
+                if !fading {
+                    self.live -= 1;
                 }
-                let n = hi - lo;
-                let target = if fade {
-                    let g = s.voice.gain();
-                    [
-                        (g[0] - s.fade_step[0] * n as f32).max(0.0),
-                        (g[1] - s.fade_step[1] * n as f32).max(0.0),
-                    ]
-                } else {
-                    s.voice.gain()
-                };
-                match &mut s.filter {
-                    None => s.voice.render(
-                        interp,
-                        s.step,
-                        target,
-                        &mut out_l[lo..hi],
-                        &mut out_r[lo..hi],
-                    ),
-                    Some(filters) => {
-                        let (sl, sr) = self.scratch.split_at_mut(CONTROL_FRAMES);
-                        let (sl, sr) = (&mut sl[..n], &mut sr[..n]);
-                        sl.fill(0.0);
-                        sr.fill(0.0);
-                        s.voice.render(interp, s.step, target, sl, sr);
-                        filters[0].process(sl);
-                        match s.mono_pan {
-                            Some([pl, pr]) => {
-                                for ((ol, or), x) in out_l[lo..hi]
-                                    .iter_mut()
-                                    .zip(out_r[lo..hi].iter_mut())
-                                    .zip(sl.iter())
-                                {
-                                    *ol += pl * x;
-                                    *or += pr * x;
-                                }
+                s.active = false;
+                self.order.swap_remove(k);
+                self.free.push(i as u16);
+            } else {
+                k += 1;
+            }
+        }
+    }
+
+    /// Render a fading or filtered particle: up to two segments (steady until the
+    /// fade starts, then the fade), each through the filter when it has one.
+    fn render_slow(
+        s: &mut Slot,
+        scratch: &mut [f32],
+        start: usize,
+        interp: &Interpolator,
+        out_l: &mut [f32],
+        out_r: &mut [f32],
+    ) {
+        let frames = out_l.len();
+        // Up to two segments: steady until the fade starts, then the fade.
+        let fading = s.fade_step != [0.0; 2];
+        let split = if fading {
+            s.fade_start.clamp(start, frames)
+        } else {
+            frames
+        };
+        for (lo, hi, fade) in [(start, split, false), (split, frames, true)] {
+            if hi <= lo || (fade && !fading) {
+                continue;
+            }
+            let n = hi - lo;
+            let target = if fade {
+                let g = s.voice.gain();
+                [
+                    (g[0] - s.fade_step[0] * n as f32).max(0.0),
+                    (g[1] - s.fade_step[1] * n as f32).max(0.0),
+                ]
+            } else {
+                s.voice.gain()
+            };
+            match &mut s.filter {
+                None => s.voice.render(
+                    interp,
+                    s.step,
+                    target,
+                    &mut out_l[lo..hi],
+                    &mut out_r[lo..hi],
+                ),
+                Some(filters) => {
+                    let (sl, sr) = scratch.split_at_mut(CONTROL_FRAMES);
+                    let (sl, sr) = (&mut sl[..n], &mut sr[..n]);
+                    sl.fill(0.0);
+                    sr.fill(0.0);
+                    s.voice.render(interp, s.step, target, sl, sr);
+                    filters[0].process(sl);
+                    match s.mono_pan {
+                        Some([pl, pr]) => {
+                            for ((ol, or), x) in out_l[lo..hi]
+                                .iter_mut()
+                                .zip(out_r[lo..hi].iter_mut())
+                                .zip(sl.iter())
+                            {
+                                *ol += pl * x;
+                                *or += pr * x;
                             }
-                            None => {
-                                filters[1].process(sr);
-                                out_l[lo..hi]
-                                    .iter_mut()
-                                    .zip(sl.iter())
-                                    .for_each(|(o, x)| *o += x);
-                                out_r[lo..hi]
-                                    .iter_mut()
-                                    .zip(sr.iter())
-                                    .for_each(|(o, x)| *o += x);
-                            }
+                        }
+                        None => {
+                            filters[1].process(sr);
+                            out_l[lo..hi]
+                                .iter_mut()
+                                .zip(sl.iter())
+                                .for_each(|(o, x)| *o += x);
+                            out_r[lo..hi]
+                                .iter_mut()
+                                .zip(sr.iter())
+                                .for_each(|(o, x)| *o += x);
                         }
                     }
                 }
             }
-            s.fade_start = 0;
-            let target = s.voice.gain();
-            s.start = 0;
-            let faded = fading && target == [0.0; 2];
-            if s.voice.is_finished() || faded {
-                if s.fade_step == [0.0; 2] {
-                    self.live -= 1;
-                }
-                s.active = false;
-            }
         }
+        s.fade_start = 0;
     }
 }
 
