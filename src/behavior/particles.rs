@@ -1186,8 +1186,12 @@ impl ParticleEngine {
                     let (sl, sr) = scratch.split_at_mut(CONTROL_FRAMES);
                     let (sl, sr) = (&mut sl[..n], &mut sr[..n]);
                     sl.fill(0.0);
-                    sr.fill(0.0);
-                    s.voice.render(interp, s.step, target, sl, sr);
+                    if s.mono_pan.is_some() {
+                        s.voice.render_mono(interp, s.step, target[0], sl);
+                    } else {
+                        sr.fill(0.0);
+                        s.voice.render(interp, s.step, target, sl, sr);
+                    }
                     filters[0].process(sl);
                     match s.mono_pan {
                         Some([pl, pr]) => {

@@ -128,6 +128,34 @@ impl Voice {
         out_r: &mut [f32],
     ) {
         let frames = out_l.len().min(out_r.len());
+        self.render_into(
+            interp,
+            step,
+            gain,
+            &mut out_l[..frames],
+            Some(&mut out_r[..frames]),
+        );
+    }
+
+    /// Add `out.len()` frames of a mono clip into one buffer at fixed-point `step`,
+    /// ramping the gain from its current value to `gain` (the right gain is kept at
+    /// zero). For particles that are filtered before they are panned: half the work
+    /// of [`render`](Self::render). A stereo clip contributes its left channel.
+    ///
+    /// Real-time safe.
+    pub fn render_mono(&mut self, interp: &Interpolator, step: u32, gain: f32, out: &mut [f32]) {
+        self.render_into(interp, step, [gain, 0.0], out, None);
+    }
+
+    fn render_into(
+        &mut self,
+        interp: &Interpolator,
+        step: u32,
+        gain: [f32; 2],
+        out_l: &mut [f32],
+        mut out_r: Option<&mut [f32]>,
+    ) {
+        let frames = out_l.len();
         if frames == 0 {
             return;
         }
@@ -169,14 +197,17 @@ impl Voice {
                 start: self.gain[1] + d[1] * k,
                 step: d[1],
             };
-            let (ol, or) = (&mut out_l[done..done + n], &mut out_r[done..done + n]);
-            match region.channels.as_slice() {
-                [mono] => interp.mix_pan(mono.samples(), span, rl, rr, ol, or),
-                [left, right, ..] => {
-                    interp.mix(left.samples(), span, rl, ol);
-                    interp.mix(right.samples(), span, rr, or);
+            let ol = &mut out_l[done..done + n];
+            match (region.channels.as_slice(), out_r.as_deref_mut()) {
+                ([mono], Some(or)) => {
+                    interp.mix_pan(mono.samples(), span, rl, rr, ol, &mut or[done..done + n])
                 }
-                [] => {}
+                ([left, right, ..], Some(or)) => {
+                    interp.mix(left.samples(), span, rl, ol);
+                    interp.mix(right.samples(), span, rr, &mut or[done..done + n]);
+                }
+                ([first, ..], None) => interp.mix(first.samples(), span, rl, ol),
+                ([], _) => {}
             }
             self.pos += u64::from(step) * n as u64;
             done += n;
@@ -216,6 +247,20 @@ mod tests {
         let want: Vec<f32> = (0..25).map(|i| (i % 10) as f32).collect();
         assert_eq!(l, want);
         assert_eq!(r, want);
+    }
+
+    #[test]
+    fn render_mono_matches_the_left_of_a_hard_left_render() {
+        let clip = looped((0..50).map(|i| (i as f32 * 0.37).sin()).collect());
+        let interp = Interpolator::new(Interpolation::Cubic);
+        let (mut a, mut b) = (Voice::new(clip.clone()), Voice::new(clip));
+        let (mut l, mut r, mut m) = (vec![0.0; 77], vec![0.0; 77], vec![0.0; 77]);
+        let step = step_for(1.37);
+        a.render(&interp, step, [0.8, 0.0], &mut l, &mut r);
+        b.render_mono(&interp, step, 0.8, &mut m);
+        assert_eq!(l, m);
+        assert!(r.iter().all(|&x| x == 0.0));
+        assert_eq!(a.position(), b.position());
     }
 
     #[test]
