@@ -397,6 +397,7 @@ fn the_car_engine_behaviour_tracks_an_rpm_sweep_without_clicks() {
         seconds,
         seed: 1,
         automation: vec![animaudio::param::Automation::parse("rpm=800..7000").unwrap()],
+        triggers: Vec::new(),
     };
     let out = render_offline(&p, &opts, &mut |_, _| {}).unwrap();
     let left: Vec<f32> = out.iter().step_by(2).copied().collect();
