@@ -3,8 +3,8 @@
 //! retuning while ringing, SIMD against the scalar reference, material partials,
 //! strike position at a node, footstep timing, and no allocation while rendering.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+mod alloc_guard;
+use alloc_guard::allocations;
 
 use animaudio::synth::modal::{
     shape_ratios, BodyMode, ContactKind, CustomMode, HuntCrossley, Material, Pattern, Settings,
@@ -17,47 +17,6 @@ use rand::SeedableRng;
 
 const FS: f64 = 48_000.0;
 const TIERS: [Quality; 3] = [Quality::Draft, Quality::Game, Quality::Reference];
-
-struct Counting;
-
-thread_local! {
-    static WATCHING: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-fn note() {
-    let _ = WATCHING.try_with(|w| {
-        if w.get() {
-            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        }
-    });
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        note();
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static ALLOCATOR: Counting = Counting;
-
-fn allocations(f: impl FnOnce()) -> usize {
-    COUNT.with(|c| c.set(0));
-    WATCHING.with(|w| w.set(true));
-    f();
-    WATCHING.with(|w| w.set(false));
-    COUNT.with(Cell::get)
-}
 
 fn ctx(quality: Quality, seconds: f64) -> SynthContext {
     SynthContext {

@@ -3,6 +3,9 @@
 //! bubbles ring at their Minnaert pitch and rise, beds loop seamlessly, and bad
 //! settings are refused.
 
+mod alloc_guard;
+use alloc_guard::allocations;
+
 mod util;
 
 use animaudio::synth::stochastic::{Params, ParticleMode, Particles, Preset, Settings};
@@ -320,49 +323,6 @@ fn tiers_draw_the_same_numbers_and_approach_the_reference() {
         "game follows the reference sample by sample: {eg} dB"
     );
     assert!(eg < ed, "game is closer than draft");
-}
-
-/// Counts allocator calls on the watching thread, to prove `process` never allocates.
-struct Counting;
-
-thread_local! {
-    static WATCHING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-    static COUNT: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-}
-
-fn note() {
-    let _ = WATCHING.try_with(|w| {
-        if w.get() {
-            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        }
-    });
-}
-
-unsafe impl std::alloc::GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
-        note();
-        unsafe { std::alloc::System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
-        note();
-        unsafe { std::alloc::System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: std::alloc::Layout, size: usize) -> *mut u8 {
-        note();
-        unsafe { std::alloc::System.realloc(ptr, layout, size) }
-    }
-}
-
-#[global_allocator]
-static ALLOCATOR: Counting = Counting;
-
-/// Run `f` and return how many allocator calls it made on this thread.
-fn allocations(f: impl FnOnce()) -> usize {
-    COUNT.with(|c| c.set(0));
-    WATCHING.with(|w| w.set(true));
-    f();
-    WATCHING.with(|w| w.set(false));
-    COUNT.with(std::cell::Cell::get)
 }
 
 #[test]
