@@ -21,6 +21,7 @@
 pub mod behavior;
 pub mod clip;
 pub mod diagnostic;
+pub mod engine;
 mod dsp;
 pub mod interp;
 pub mod param;
@@ -31,6 +32,7 @@ pub mod synth;
 
 pub use behavior::{Behavior, BehaviorError, Diagnostic};
 pub use dsp::filter::FilterKind;
+pub use engine::{Engine, EngineError, EngineSettings, InstanceHandle, Renderer, StartOptions, StopMode};
 pub use interp::{Interpolation, Quality};
 pub use program::{EngineConfig, ParamId, Program, TriggerId};
 pub use render::{render_offline, Instance, RenderOptions, Trigger, TriggerError, CONTROL_FRAMES};

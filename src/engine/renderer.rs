@@ -1,0 +1,371 @@
+//! The audio side: drains commands, renders the real instances, mixes them, and
+//! sends events and finished instances back.
+
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+
+use rtrb::{Consumer, Producer};
+
+use crate::render::CONTROL_FRAMES;
+
+use super::command::{Command, CommandKind, Garbage, StopMode};
+use super::event::{Event, InstanceHandle, SharedStats};
+use super::voices::{choose, ParamRamp, Playing, Ramp, Stopping};
+use super::DECLICK_S;
+
+/// The audio side of an [`Engine`](super::Engine): owned by the audio thread.
+///
+/// [`process`](Self::process) is real-time safe: it never allocates, locks, blocks
+/// or does I/O (a test runs every algorithm through it under a counting allocator).
+/// Faults become events and counters, never errors or panics.
+pub struct Renderer {
+    commands: Consumer<Command>,
+    events: Producer<Event>,
+    garbage: Producer<Garbage>,
+    slots: Vec<Option<Box<Playing>>>,
+    order: Vec<u32>,
+    scratch: Vec<f32>,
+    clock: u64,
+    master: Ramp,
+    cap: usize,
+    sample_rate: f64,
+    stats: Arc<SharedStats>,
+    /// Some finished instance is waiting for room on the return ring.
+    dead: bool,
+}
+
+impl std::fmt::Debug for Renderer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Renderer")
+            .field("clock", &self.clock)
+            .field("cap", &self.cap)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Renderer {
+    pub(crate) fn new(
+        commands: Consumer<Command>,
+        events: Producer<Event>,
+        garbage: Producer<Garbage>,
+        slots: usize,
+        cap: usize,
+        sample_rate: f64,
+        stats: Arc<SharedStats>,
+    ) -> Self {
+        Self {
+            commands,
+            events,
+            garbage,
+            slots: (0..slots).map(|_| None).collect(),
+            order: Vec::with_capacity(slots),
+            scratch: vec![0.0; 2 * CONTROL_FRAMES],
+            clock: 0,
+            master: Ramp::new(1.0),
+            cap,
+            sample_rate,
+            stats,
+            dead: false,
+        }
+    }
+
+    /// Frames rendered so far: the clock that command timestamps refer to.
+    pub fn frames_rendered(&self) -> u64 {
+        self.clock
+    }
+
+    /// Output sample rate in Hz.
+    pub fn sample_rate(&self) -> f64 {
+        self.sample_rate
+    }
+
+    /// Render interleaved stereo into `out` (overwriting it), `out.len() / 2` frames,
+    /// any block size. Real-time safe.
+    pub fn process(&mut self, out: &mut [f32]) {
+        out.fill(0.0);
+        let frames = (out.len() / 2) as u64;
+        if self.dead {
+            self.return_dead();
+        }
+        let mut done = 0u64;
+        let mut first = true;
+        while done < frames {
+            let seg_start = self.clock;
+            let into_period = seg_start % CONTROL_FRAMES as u64;
+            let n = (CONTROL_FRAMES as u64 - into_period).min(frames - done);
+            self.drain(seg_start, n);
+            if first {
+                first = false;
+                let stats = &self.stats;
+                let events = &mut self.events;
+                let (real, virt) = choose(
+                    &mut self.slots,
+                    &mut self.order,
+                    self.cap,
+                    self.master.reach(),
+                    |h, v| {
+                        let e = if v { Event::Virtualised(h) } else { Event::Resumed(h) };
+                        if events.push(e).is_err() {
+                            stats.events_dropped.fetch_add(1, Ordering::Relaxed);
+                        }
+                    },
+                );
+                self.stats.real.store(real, Ordering::Relaxed);
+                self.stats.virtual_.store(virt, Ordering::Relaxed);
+            }
+            let lo = 2 * done as usize;
+            let seg = &mut out[lo..lo + 2 * n as usize];
+            self.render_segment(seg_start, n, seg);
+            // Master gain.
+            let m0 = self.master.value;
+            self.master.advance(n);
+            let m1 = self.master.value;
+            if m0 != 1.0 || m1 != 1.0 {
+                let dm = (m1 - m0) / n as f32;
+                for (i, f) in seg.chunks_exact_mut(2).enumerate() {
+                    let g = m0 + dm * (i + 1) as f32;
+                    f[0] *= g;
+                    f[1] *= g;
+                }
+            }
+            self.clock += n;
+            done += n;
+        }
+        self.stats.blocks.fetch_add(1, Ordering::Relaxed);
+        self.stats.frames.store(self.clock, Ordering::Relaxed);
+    }
+
+    fn event(&mut self, e: Event) {
+        if self.events.push(e).is_err() {
+            self.stats.events_dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    /// Apply every command due in `[seg_start, seg_start + n)`.
+    fn drain(&mut self, seg_start: u64, n: u64) {
+        let aligned = seg_start.is_multiple_of(CONTROL_FRAMES as u64);
+        let mut applied = 0;
+        while let Ok(c) = self.commands.peek() {
+            if c.at >= seg_start + n || (!aligned && c.kind.is_start()) {
+                break;
+            }
+            let Ok(c) = self.commands.pop() else { break };
+            self.apply(c, seg_start);
+            applied += 1;
+        }
+        if applied > 0 {
+            self.stats.commands.fetch_add(applied, Ordering::Relaxed);
+        }
+    }
+
+    fn find(&mut self, h: InstanceHandle) -> Option<&mut Playing> {
+        match self.slots.get_mut(h.slot as usize) {
+            Some(Some(p)) if p.handle == h && !p.dead => Some(p),
+            _ => None,
+        }
+    }
+
+    fn frames(&self, seconds: f64) -> u64 {
+        (seconds.max(0.0) * self.sample_rate).round() as u64
+    }
+
+    fn apply(&mut self, c: Command, now: u64) {
+        let at = c.at.max(now);
+        match c.kind {
+            CommandKind::Start(mut p) => {
+                let slot = p.handle.slot as usize;
+                p.start = now;
+                match self.slots.get_mut(slot) {
+                    Some(s @ None) => *s = Some(p),
+                    // Cannot happen (the control side only reuses returned slots);
+                    // hand it straight back rather than drop it here.
+                    _ => {
+                        if let Err(rtrb::PushError::Full(g)) =
+                            self.garbage.push(Garbage::Finished(p))
+                        {
+                            std::mem::forget(g);
+                        }
+                    }
+                }
+            }
+            CommandKind::Stop(h, mode) => {
+                let declick = self.frames(DECLICK_S);
+                let frames = match mode {
+                    StopMode::Fade(s) => Some(self.frames(s).max(1)),
+                    StopMode::Immediate => Some(declick.max(1)),
+                    StopMode::Tail { .. } => None,
+                };
+                let tail = match mode {
+                    StopMode::Tail { max_s } => self.frames(max_s),
+                    _ => 0,
+                };
+                let Some(p) = self.find(h) else { return };
+                match frames {
+                    Some(f) => {
+                        p.env.set(0.0, f);
+                        p.stopping = Some(Stopping::Fading);
+                    }
+                    None if p.never_finishes => {
+                        p.env.set(0.0, tail.max(1));
+                        p.stopping = Some(Stopping::Fading);
+                    }
+                    None => {
+                        if let Some(hold) = p.hold {
+                            let _ = p.instance.trigger(hold, 0.0);
+                        }
+                        p.stopping = Some(Stopping::Tail {
+                            deadline: now + tail,
+                        });
+                    }
+                }
+            }
+            CommandKind::SetParam {
+                handle,
+                param,
+                value,
+                ramp_frames,
+            } => {
+                let Some(p) = self.find(handle) else { return };
+                let i = param.0;
+                if i >= p.targets.len() {
+                    return;
+                }
+                if p.ramps[i].active {
+                    p.ramps[i].active = false;
+                    p.ramping -= 1;
+                }
+                if ramp_frames == 0 {
+                    let _ = p.instance.set_param(param, value);
+                } else {
+                    p.ramps[i] = ParamRamp {
+                        from: p.targets[i],
+                        to: value,
+                        start: at,
+                        frames: ramp_frames,
+                        active: true,
+                    };
+                    p.ramping += 1;
+                }
+                p.targets[i] = value;
+            }
+            CommandKind::Trigger {
+                handle,
+                trigger,
+                intensity,
+            } => {
+                let Some(p) = self.find(handle) else { return };
+                if p.stopping.is_some() {
+                    return;
+                }
+                let frame = if p.is_virtual {
+                    p.instance.frames_rendered()
+                } else {
+                    at - p.start - p.virtual_frames
+                };
+                let refused = p.instance.trigger_at(trigger, frame, intensity).is_err();
+                p.woke = true;
+                if refused {
+                    self.event(Event::TriggerRefused(handle));
+                }
+            }
+            CommandKind::SetGain {
+                handle,
+                gain,
+                ramp_frames,
+            } => {
+                if let Some(p) = self.find(handle) {
+                    p.gain.set(gain, ramp_frames);
+                }
+            }
+            CommandKind::SetMaster { gain, ramp_frames } => self.master.set(gain, ramp_frames),
+        }
+    }
+
+    /// Render and mix every instance over `n` frames starting at renderer frame `now`.
+    fn render_segment(&mut self, now: u64, n: u64, out: &mut [f32]) {
+        let declick = self.frames(DECLICK_S).max(1);
+        let aligned = now.is_multiple_of(CONTROL_FRAMES as u64);
+        let scratch = &mut self.scratch[..2 * n as usize];
+        for i in 0..self.slots.len() {
+            let Some(p) = self.slots[i].as_deref_mut() else { continue };
+            if p.dead {
+                continue;
+            }
+            if aligned {
+                p.apply_ramps(now);
+            }
+            let g0 = p.gain.value * p.env.value;
+            p.gain.advance(n);
+            p.env.advance(n);
+            let g1 = p.gain.value * p.env.value;
+            if p.is_virtual {
+                p.virtual_frames += n;
+            } else {
+                p.instance.process(scratch);
+                let mut peak = 0.0f32;
+                if g0 == g1 {
+                    for (o, s) in out.iter_mut().zip(scratch.iter()) {
+                        *o += s * g0;
+                        peak = peak.max(s.abs());
+                    }
+                } else {
+                    let dg = (g1 - g0) / n as f32;
+                    for (k, (o, s)) in out.chunks_exact_mut(2).zip(scratch.chunks_exact(2)).enumerate()
+                    {
+                        let g = g0 + dg * (k + 1) as f32;
+                        o[0] += s[0] * g;
+                        o[1] += s[1] * g;
+                        peak = peak.max(s[0].abs()).max(s[1].abs());
+                    }
+                }
+                // Held peak, decaying by about 60 dB a second.
+                let decay = 1.0 - 0.0014 * n as f32;
+                p.level = peak.max(p.level * decay);
+                p.woke = false;
+            }
+            let finished = match p.stopping {
+                None => false,
+                Some(Stopping::Fading) => !p.env.is_moving() && p.env.value == 0.0,
+                Some(Stopping::Tail { deadline }) => {
+                    if p.is_virtual || p.instance.is_finished() {
+                        true
+                    } else {
+                        if now + n >= deadline {
+                            p.env.set(0.0, declick);
+                            p.stopping = Some(Stopping::Fading);
+                        }
+                        false
+                    }
+                }
+            };
+            if finished {
+                p.dead = true;
+                self.dead = true;
+            }
+        }
+        if self.dead {
+            self.return_dead();
+        }
+    }
+
+    /// Hand finished instances back to the control side (those that fit).
+    fn return_dead(&mut self) {
+        let mut waiting = 0;
+        for i in 0..self.slots.len() {
+            if !self.slots[i].as_ref().is_some_and(|p| p.dead) {
+                continue;
+            }
+            let Some(p) = self.slots[i].take() else { continue };
+            let h = p.handle;
+            match self.garbage.push(Garbage::Finished(p)) {
+                Ok(()) => self.event(Event::Finished(h)),
+                Err(rtrb::PushError::Full(Garbage::Finished(p))) => {
+                    self.slots[i] = Some(p);
+                    waiting += 1;
+                }
+            }
+        }
+        self.dead = waiting > 0;
+        self.stats.garbage_waiting.store(waiting, Ordering::Relaxed);
+    }
+}

@@ -1,0 +1,223 @@
+//! Voice management on the audio side: the state kept per playing instance, gain
+//! ramps, and the choice of which instances are rendered (real) and which are
+//! virtual (over the voice cap, or inaudible).
+//!
+//! A virtual instance is not rendered at all: its clock keeps counting (so that a
+//! timestamped trigger still lands where it should relative to the instance), and
+//! when it becomes real it resumes from where it was, without a jump in its own
+//! timeline. Its cost is a few comparisons per block.
+
+use crate::program::{ParamId, TriggerId};
+use crate::render::Instance;
+
+use super::event::InstanceHandle;
+
+/// Below this linear gain (−80 dB: the product of the instance's gain, its fade and
+/// the master gain) an instance is inaudible and becomes virtual whatever the cap.
+pub const AUDIBLE_GAIN: f32 = 1e-4;
+
+/// A linear ramp per frame, f32. A settled ramp stays exactly at its value (so a
+/// gain of 1 multiplies by exactly 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Ramp {
+    pub(crate) value: f32,
+    pub(crate) target: f32,
+    step: f32,
+    left: u64,
+}
+
+impl Ramp {
+    pub(crate) fn new(value: f32) -> Self {
+        Self {
+            value,
+            target: value,
+            step: 0.0,
+            left: 0,
+        }
+    }
+
+    /// Move to `target` over `frames` frames (0: at once).
+    pub(crate) fn set(&mut self, target: f32, frames: u64) {
+        self.target = target;
+        if frames == 0 {
+            self.value = target;
+            self.left = 0;
+        } else {
+            self.step = (target - self.value) / frames as f32;
+            self.left = frames;
+        }
+    }
+
+    /// Advance `n` frames.
+    pub(crate) fn advance(&mut self, n: u64) {
+        if self.left == 0 {
+            return;
+        }
+        if n >= self.left {
+            self.value = self.target;
+            self.left = 0;
+        } else {
+            self.value += self.step * n as f32;
+            self.left -= n;
+        }
+    }
+
+    /// Whether it is moving.
+    pub(crate) fn is_moving(&self) -> bool {
+        self.left > 0
+    }
+
+    /// The larger of where it is and where it goes.
+    pub(crate) fn reach(&self) -> f32 {
+        self.value.max(self.target)
+    }
+}
+
+/// A parameter moving linearly from one value to another over a number of frames.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ParamRamp {
+    pub(crate) from: f64,
+    pub(crate) to: f64,
+    pub(crate) start: u64,
+    pub(crate) frames: u64,
+    pub(crate) active: bool,
+}
+
+/// How a stopping instance ends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Stopping {
+    /// Fading to zero; finished when the fade ends.
+    Fading,
+    /// Playing out its tail until it finishes or the deadline passes.
+    Tail { deadline: u64 },
+}
+
+/// Everything the audio side keeps per instance. Built (and allocated) on the
+/// control side, moved to the audio side in a `Box`, and moved back to be dropped.
+#[derive(Debug)]
+pub(crate) struct Playing {
+    pub(crate) handle: InstanceHandle,
+    pub(crate) instance: Instance,
+    pub(crate) priority: u8,
+    /// The hold trigger a tail releases (a cycle's).
+    pub(crate) hold: Option<TriggerId>,
+    /// Crossfaders and flows never finish by themselves.
+    pub(crate) never_finishes: bool,
+    /// Renderer frame of the instance's frame 0.
+    pub(crate) start: u64,
+    /// Frames spent virtual (the instance's own clock did not move during them).
+    pub(crate) virtual_frames: u64,
+    pub(crate) gain: Ramp,
+    pub(crate) env: Ramp,
+    pub(crate) stopping: Option<Stopping>,
+    /// Last value set per parameter, and any ramp in progress.
+    pub(crate) targets: Vec<f64>,
+    pub(crate) ramps: Vec<ParamRamp>,
+    pub(crate) ramping: usize,
+    /// Held peak of the last rendered output (before gains): how loud it is.
+    pub(crate) level: f32,
+    pub(crate) is_virtual: bool,
+    /// A trigger arrived: rank it as loud until it has been rendered.
+    pub(crate) woke: bool,
+    /// Finished, waiting for room on the return ring.
+    pub(crate) dead: bool,
+}
+
+impl Playing {
+    /// Loudest gain the instance may have over the coming block (gain × fade).
+    pub(crate) fn control_gain(&self) -> f32 {
+        self.gain.reach() * self.env.reach()
+    }
+
+    /// Audibility used to rank instances of equal priority.
+    pub(crate) fn score(&self, master: f32) -> f32 {
+        let level = if self.woke { 1.0 } else { self.level.max(1e-6) };
+        self.control_gain() * master * level
+    }
+
+    /// Apply parameter ramps for renderer frame `now` (the start of a period).
+    pub(crate) fn apply_ramps(&mut self, now: u64) {
+        if self.ramping == 0 {
+            return;
+        }
+        for (i, r) in self.ramps.iter_mut().enumerate().filter(|(_, r)| r.active) {
+            let t = ((now.saturating_sub(r.start)) as f64 / r.frames as f64).min(1.0);
+            let v = r.from + (r.to - r.from) * t;
+            // Values were checked on the control side: this cannot fail.
+            let _ = self.instance.set_param(ParamId(i), v);
+            if t >= 1.0 {
+                r.active = false;
+                self.ramping -= 1;
+            }
+        }
+    }
+}
+
+/// Decide which instances are real this block: those audible, best first by
+/// priority then audibility, up to `cap`. `order` is scratch with capacity for every
+/// slot (never grows). Calls `changed(slot, now_virtual)` on every change.
+pub(crate) fn choose(
+    slots: &mut [Option<Box<Playing>>],
+    order: &mut Vec<u32>,
+    cap: usize,
+    master: f32,
+    mut changed: impl FnMut(InstanceHandle, bool),
+) -> (u64, u64) {
+    order.clear();
+    let mut virtual_count = 0u64;
+    for (i, s) in slots.iter_mut().enumerate() {
+        let Some(p) = s else { continue };
+        if p.dead {
+            continue;
+        }
+        if p.control_gain() * master < AUDIBLE_GAIN {
+            if !p.is_virtual {
+                p.is_virtual = true;
+                changed(p.handle, true);
+            }
+            virtual_count += 1;
+        } else if order.len() < order.capacity() {
+            order.push(i as u32);
+        }
+    }
+    if order.len() > cap {
+        let key = |i: &u32| {
+            let p = slots[*i as usize].as_ref().expect("listed slots are occupied");
+            (p.priority, p.score(master))
+        };
+        order.select_nth_unstable_by(cap, |a, b| {
+            let (pa, sa) = key(a);
+            let (pb, sb) = key(b);
+            pb.cmp(&pa).then(sb.total_cmp(&sa))
+        });
+    }
+    for (rank, &i) in order.iter().enumerate() {
+        let p = slots[i as usize].as_mut().expect("listed slots are occupied");
+        let want_virtual = rank >= cap;
+        if p.is_virtual != want_virtual {
+            p.is_virtual = want_virtual;
+            changed(p.handle, want_virtual);
+        }
+        virtual_count += u64::from(want_virtual);
+    }
+    let real = order.len().min(cap) as u64;
+    (real, virtual_count)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ramp_reaches_its_target_exactly_and_stays() {
+        let mut r = Ramp::new(1.0);
+        r.advance(100);
+        assert_eq!(r.value, 1.0);
+        r.set(0.0, 240);
+        r.advance(120);
+        assert!((r.value - 0.5).abs() < 1e-6);
+        r.advance(1000);
+        assert_eq!(r.value, 0.0);
+        assert!(!r.is_moving());
+    }
+}
