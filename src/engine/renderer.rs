@@ -93,7 +93,7 @@ impl Renderer {
             let seg_start = self.clock;
             let into_period = seg_start % CONTROL_FRAMES as u64;
             let n = (CONTROL_FRAMES as u64 - into_period).min(frames - done);
-            self.drain(seg_start, n);
+            self.drain(seg_start);
             if first {
                 first = false;
                 let stats = &self.stats;
@@ -141,12 +141,16 @@ impl Renderer {
         }
     }
 
-    /// Apply every command due in `[seg_start, seg_start + n)`.
-    fn drain(&mut self, seg_start: u64, n: u64) {
-        let aligned = seg_start.is_multiple_of(CONTROL_FRAMES as u64);
+    /// Apply every command due before the end of the control period containing
+    /// `seg_start`: instances render whole periods, so a trigger must reach them
+    /// before the period it falls in begins.
+    fn drain(&mut self, seg_start: u64) {
+        let period = CONTROL_FRAMES as u64;
+        let aligned = seg_start.is_multiple_of(period);
+        let horizon = (seg_start / period + 1) * period;
         let mut applied = 0;
         while let Ok(c) = self.commands.peek() {
-            if c.at >= seg_start + n || (!aligned && c.kind.is_start()) {
+            if c.at >= horizon || (!aligned && c.kind.is_start()) {
                 break;
             }
             let Ok(c) = self.commands.pop() else { break };
@@ -286,6 +290,7 @@ impl Renderer {
         let declick = self.frames(DECLICK_S).max(1);
         let aligned = now.is_multiple_of(CONTROL_FRAMES as u64);
         let scratch = &mut self.scratch[..2 * n as usize];
+        let mut written = false;
         for i in 0..self.slots.len() {
             let Some(p) = self.slots[i].as_deref_mut() else { continue };
             if p.dead {
@@ -303,7 +308,14 @@ impl Renderer {
             } else {
                 p.instance.process(scratch);
                 let mut peak = 0.0f32;
-                if g0 == g1 {
+                if g0 == g1 && !written {
+                    // The first voice is copied, not added to zero: a lone voice at
+                    // unit gain comes out bit for bit (−0.0 included).
+                    for (o, s) in out.iter_mut().zip(scratch.iter()) {
+                        *o = s * g0;
+                        peak = peak.max(s.abs());
+                    }
+                } else if g0 == g1 {
                     for (o, s) in out.iter_mut().zip(scratch.iter()) {
                         *o += s * g0;
                         peak = peak.max(s.abs());
@@ -318,6 +330,7 @@ impl Renderer {
                         peak = peak.max(s[0].abs()).max(s[1].abs());
                     }
                 }
+                written = true;
                 // Held peak, decaying by about 60 dB a second.
                 let decay = 1.0 - 0.0014 * n as f32;
                 p.level = peak.max(p.level * decay);

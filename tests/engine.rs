@@ -1,0 +1,337 @@
+//! The real-time engine: determinism against the offline renderer, handles,
+//! a full queue, stop modes, gains, and virtual instances.
+
+mod fixtures;
+mod util;
+
+use animaudio::engine::{Engine, EngineError, EngineSettings, Event, StartOptions, StopMode};
+use animaudio::param::Automation;
+use animaudio::{render_offline, Program, Quality, RenderOptions, Trigger};
+
+fn settings() -> EngineSettings {
+    EngineSettings {
+        max_instances: 16,
+        max_voices: 16,
+        ..EngineSettings::default()
+    }
+}
+
+fn render(renderer: &mut animaudio::Renderer, frames: usize, block: usize) -> Vec<f32> {
+    let mut out = vec![0.0f32; 2 * frames];
+    for chunk in out.chunks_mut(2 * block) {
+        renderer.process(chunk);
+    }
+    out
+}
+
+fn identical(a: &[f32], b: &[f32]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// What each fixture behaviour is driven with: automation and triggers.
+fn scenario(name: &str) -> (Vec<(String, Automation)>, Vec<Trigger>) {
+    let t = |name: &str, seconds: f64, intensity: f64| Trigger {
+        name: Some(name.to_owned()),
+        seconds,
+        intensity,
+    };
+    let mut automation = vec![("x".to_owned(), Automation::Ramp(0.0, 1.0))];
+    let triggers = match name {
+        "crossfader" => {
+            automation.push((
+                "rpm".to_owned(),
+                Automation::Breakpoints(vec![(0.0, 900.0), (0.7, 4000.0), (0.8, 2500.0), (1.5, 6000.0)]),
+            ));
+            vec![]
+        }
+        "burst" => vec![t("hit", 0.1003, 0.8), t("hit", 0.55, 1.0), t("hit", 0.9871, 0.3)],
+        "cycle" => {
+            automation.push(("surface".to_owned(), Automation::Steps(vec![(0.0, 0.0), (0.8, 1.0)])));
+            vec![t("fire", 0.2, 1.0), t("fire", 1.0001, 0.0), t("step", 1.3, 1.0)]
+        }
+        _ => vec![],
+    };
+    (automation, triggers)
+}
+
+/// Drive `program` through the engine with the commands `render_offline` applies,
+/// at the same frames, in blocks of `block` frames.
+fn through_engine(program: &Program, seconds: f64, seed: u64, block: usize) -> Vec<f32> {
+    let (automation, triggers) = scenario(program.name());
+    let rate = program.config().sample_rate;
+    let total = (seconds * rate).round() as usize;
+    let (mut engine, mut renderer) = Engine::new(settings());
+    let id = engine.load(program.clone(), 0).unwrap();
+    let autos: Vec<_> = automation
+        .iter()
+        .map(|(n, a)| (program.param_id(n).unwrap(), a))
+        .collect();
+    let h = engine
+        .start(
+            id,
+            StartOptions {
+                seed: Some(seed),
+                params: autos.iter().map(|(p, a)| (*p, a.value_at(0.0, seconds))).collect(),
+                ..StartOptions::default()
+            },
+        )
+        .unwrap();
+    let trig: Vec<_> = triggers
+        .iter()
+        .map(|t| {
+            let id = program.trigger_id(t.name.as_deref().unwrap()).unwrap();
+            ((t.seconds * rate).round() as u64, id, t.intensity)
+        })
+        .collect();
+    let mut out = vec![0.0f32; 2 * total];
+    let mut done = 0u64;
+    // The game sends each control period's commands before the renderer starts it
+    // (a command for a period already begun takes effect from the next one).
+    let (mut frame, mut next_trigger) = (0u64, 0usize);
+    for chunk in out.chunks_mut(2 * block) {
+        let end = done + (chunk.len() / 2) as u64;
+        let horizon = end.next_multiple_of(64);
+        while frame < horizon || (next_trigger < trig.len() && trig[next_trigger].0 < horizon) {
+            if next_trigger < trig.len() && trig[next_trigger].0 < frame.min(horizon) {
+                let (at, id, i) = trig[next_trigger];
+                engine.trigger_at(h, id, at, i).unwrap();
+                next_trigger += 1;
+            } else if frame < horizon {
+                for (p, a) in &autos {
+                    engine
+                        .set_param_at(h, *p, a.value_at(frame as f64 / rate, seconds), 0.0, frame)
+                        .unwrap();
+                }
+                frame += 64;
+            } else {
+                break;
+            }
+        }
+        renderer.process(chunk);
+        done = end;
+        engine.update().for_each(drop);
+    }
+    out
+}
+
+#[test]
+fn the_engine_is_bit_identical_to_the_offline_render() {
+    let dir = util::TempDir::new("engine-det");
+    for (name, program) in fixtures::programs(&dir, Quality::Game) {
+        let (automation, triggers) = scenario(name);
+        let opts = RenderOptions {
+            seconds: 1.5,
+            seed: 7,
+            automation,
+            triggers,
+        };
+        let want = render_offline(&program, &opts, &mut |_, _| {}).unwrap();
+        assert!(util::rms(&want) > 1e-3, "{name}: the offline render is silent");
+        for block in [64, 240, 256, 37] {
+            let got = through_engine(&program, 1.5, 7, block);
+            assert!(
+                identical(&got, &want),
+                "{name}: blocks of {block} through the engine differ from render_offline"
+            );
+        }
+    }
+}
+
+fn crossfader(dir: &util::TempDir) -> Program {
+    fixtures::programs(dir, Quality::Draft)
+        .into_iter()
+        .find(|(n, _)| *n == "crossfader")
+        .unwrap()
+        .1
+}
+
+#[test]
+fn finished_instances_make_their_handles_stale() {
+    let dir = util::TempDir::new("engine-stale");
+    let program = crossfader(&dir);
+    let rpm = program.param_id("rpm").unwrap();
+    let (mut engine, mut renderer) = Engine::new(EngineSettings {
+        max_instances: 1,
+        ..settings()
+    });
+    let id = engine.load(program, 0).unwrap();
+    let a = engine.start(id, StartOptions::default()).unwrap();
+    assert!(matches!(
+        engine.start(id, StartOptions::default()),
+        Err(EngineError::TooManyInstances(1))
+    ));
+    render(&mut renderer, 1024, 256);
+    engine.stop(a, StopMode::Immediate).unwrap();
+    let out = render(&mut renderer, 1024, 256);
+    let events: Vec<_> = engine.update().collect();
+    assert_eq!(events, vec![Event::Finished(a)]);
+    assert!(out[2 * 512..].iter().all(|&s| s == 0.0), "silent after the declick");
+    assert_eq!(engine.set_param(a, rpm, 3000.0, 0.0), Err(EngineError::StaleHandle));
+    // The slot is reused under a new generation; the old handle stays stale.
+    let b = engine.start(id, StartOptions::default()).unwrap();
+    assert_ne!(a, b);
+    assert_eq!(engine.stop(a, StopMode::Immediate), Err(EngineError::StaleHandle));
+    assert!(engine.set_param(b, rpm, 3000.0, 0.0).is_ok());
+    assert!(matches!(
+        engine.set_param(b, rpm, f64::NAN, 0.0),
+        Err(EngineError::Param(_))
+    ));
+}
+
+#[test]
+fn a_full_queue_is_an_error_not_a_block() {
+    let dir = util::TempDir::new("engine-full");
+    let program = crossfader(&dir);
+    let rpm = program.param_id("rpm").unwrap();
+    let (mut engine, mut renderer) = Engine::new(EngineSettings {
+        command_capacity: 100,
+        ..settings()
+    });
+    let id = engine.load(program, 0).unwrap();
+    let h = engine.start(id, StartOptions::default()).unwrap();
+    let mut refused = 0;
+    for i in 0..1000 {
+        match engine.set_param(h, rpm, 1000.0 + f64::from(i), 0.0) {
+            Ok(()) => {}
+            Err(EngineError::QueueFull(100)) => refused += 1,
+            Err(e) => panic!("{e}"),
+        }
+    }
+    assert_eq!(refused, 901, "99 commands fit beside the start");
+    assert_eq!(engine.stats().commands_refused, 901);
+    render(&mut renderer, 256, 256);
+    assert_eq!(engine.stats().commands_applied, 100);
+    assert!(engine.set_param(h, rpm, 5000.0, 0.0).is_ok(), "room again");
+}
+
+#[test]
+fn stop_modes_fade_declick_and_let_a_tail_play() {
+    let dir = util::TempDir::new("engine-stop");
+    let programs = fixtures::programs(&dir, Quality::Draft);
+    let get = |n: &str| programs.iter().find(|(k, _)| *k == n).unwrap().1.clone();
+    let (mut engine, mut renderer) = Engine::new(settings());
+    let xf = engine.load(get("crossfader"), 0).unwrap();
+    // A fade of 100 ms: the level falls smoothly to silence in 4800 frames.
+    let h = engine.start(xf, StartOptions::default()).unwrap();
+    render(&mut renderer, 4800, 256);
+    engine.stop(h, StopMode::Fade(0.1)).unwrap();
+    let out = render(&mut renderer, 9600, 256);
+    let left = util::channel(&out, 0);
+    let first = util::rms(&left[..960]);
+    let late = util::rms(&left[3600..4560]);
+    assert!(late < first * 0.4, "the fade falls: {first} → {late}");
+    assert!(left[4800 + 256..].iter().all(|&s| s == 0.0));
+    assert_eq!(engine.update().collect::<Vec<_>>(), vec![Event::Finished(h)]);
+
+    // A held cycle stopped with a tail: released, its stop clip plays, then it ends.
+    let cy = engine.load(get("cycle"), 0).unwrap();
+    let program = engine.program(cy).clone();
+    let fire = program.trigger_id("fire").unwrap();
+    let h = engine.start(cy, StartOptions::default()).unwrap();
+    engine.trigger(h, fire, 1.0).unwrap();
+    render(&mut renderer, 24_000, 256);
+    engine.stop(h, StopMode::Tail { max_s: 5.0 }).unwrap();
+    let out = render(&mut renderer, 48_000, 256);
+    let events: Vec<_> = engine.update().collect();
+    assert_eq!(events, vec![Event::Finished(h)], "the tail ended by itself");
+    let sounding = out.iter().rposition(|&s| s != 0.0).unwrap_or(0) / 2;
+    assert!(sounding > 1000 && sounding < 24_000, "tail of {sounding} frames");
+}
+
+#[test]
+fn master_and_instance_gains_scale_the_output() {
+    let dir = util::TempDir::new("engine-gain");
+    let program = crossfader(&dir);
+    let mut outs = Vec::new();
+    for (gain, master) in [(1.0, 1.0), (0.5, 1.0), (1.0, 0.25)] {
+        let (mut engine, mut renderer) = Engine::new(settings());
+        let id = engine.load(program.clone(), 0).unwrap();
+        engine
+            .start(
+                id,
+                StartOptions {
+                    seed: Some(3),
+                    gain,
+                    ..StartOptions::default()
+                },
+            )
+            .unwrap();
+        engine.set_master_gain(master, 0.0).unwrap();
+        outs.push(util::rms(&render(&mut renderer, 4800, 256)));
+    }
+    assert!((outs[1] / outs[0] - 0.5).abs() < 1e-4, "{outs:?}");
+    assert!((outs[2] / outs[0] - 0.25).abs() < 1e-4, "{outs:?}");
+}
+
+#[test]
+fn over_the_cap_the_lowest_priority_becomes_virtual_and_resumes_in_place() {
+    let dir = util::TempDir::new("engine-virtual");
+    let program = crossfader(&dir);
+    let (mut engine, mut renderer) = Engine::new(EngineSettings {
+        max_voices: 2,
+        ..settings()
+    });
+    let id = engine.load(program.clone(), 5).unwrap();
+    let start = |e: &mut Engine, seed, priority| {
+        e.start(
+            id,
+            StartOptions {
+                seed: Some(seed),
+                priority: Some(priority),
+                ..StartOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    let a = start(&mut engine, 1, 9);
+    let b = start(&mut engine, 2, 8);
+    let low = start(&mut engine, 3, 1);
+    let mixed = render(&mut renderer, 4800, 256);
+    assert_eq!(engine.update().collect::<Vec<_>>(), vec![Event::Virtualised(low)]);
+    let s = engine.stats();
+    assert_eq!((s.real, s.virtual_instances), (2, 1));
+    // What is heard is exactly the two real instances.
+    let mut ia = program.instance(1);
+    let mut ib = program.instance(2);
+    let want: Vec<f32> = util::render_blocks(&mut ia, 4800, 256)
+        .iter()
+        .zip(util::render_blocks(&mut ib, 4800, 256))
+        .map(|(x, y)| x + y)
+        .collect();
+    assert!(identical(&mixed, &want));
+    // Stop the real instances: once they have faded out, the virtual one resumes
+    // where it was. Its own clock did not move while it was virtual, so it plays
+    // its first frames now, exactly as a lone instance would.
+    engine.stop(a, StopMode::Immediate).unwrap();
+    engine.stop(b, StopMode::Immediate).unwrap();
+    render(&mut renderer, 256, 256);
+    let after = render(&mut renderer, 4096, 256);
+    let events: Vec<_> = engine.update().collect();
+    assert!(events.contains(&Event::Resumed(low)), "{events:?}");
+    let mut il = program.instance(3);
+    assert!(identical(&after, &util::render_blocks(&mut il, 4096, 256)));
+}
+
+#[test]
+fn inaudible_instances_are_virtual_and_cost_nothing() {
+    let dir = util::TempDir::new("engine-inaudible");
+    let program = crossfader(&dir);
+    let (mut engine, mut renderer) = Engine::new(settings());
+    let id = engine.load(program, 0).unwrap();
+    let h = engine
+        .start(
+            id,
+            StartOptions {
+                gain: 0.0,
+                ..StartOptions::default()
+            },
+        )
+        .unwrap();
+    let out = render(&mut renderer, 2048, 256);
+    assert!(out.iter().all(|&s| s == 0.0));
+    assert_eq!(engine.update().collect::<Vec<_>>(), vec![Event::Virtualised(h)]);
+    engine.set_gain(h, 1.0, 0.01).unwrap();
+    let out = render(&mut renderer, 2048, 256);
+    assert!(util::rms(&out) > 0.01);
+    assert_eq!(engine.update().collect::<Vec<_>>(), vec![Event::Resumed(h)]);
+}
