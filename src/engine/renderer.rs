@@ -23,8 +23,9 @@ pub struct Renderer {
     events: Producer<Event>,
     garbage: Producer<Garbage>,
     slots: Vec<Option<Box<Playing>>>,
-    order: Vec<u32>,
-    scratch: Vec<f32>,
+    /// Slots rendered this block, and slots virtual this block.
+    real: Vec<u32>,
+    virt: Vec<u32>,
     clock: u64,
     master: Ramp,
     cap: usize,
@@ -32,7 +33,16 @@ pub struct Renderer {
     stats: Arc<SharedStats>,
     /// Some finished instance is waiting for room on the return ring.
     dead: bool,
+    /// Blocks until the next choice of real and virtual instances.
+    choose_in: u32,
+    /// Frames virtual instances have not been advanced by yet.
+    virtual_pending: u64,
 }
+
+/// Blocks between two choices of the real instances (about 43 ms at 256 frames and
+/// 48 kHz). Starts, stops, triggers and gain changes bring the next choice forward
+/// to the following block. Between choices virtual instances cost nothing.
+const CHOOSE_EVERY: u32 = 8;
 
 impl std::fmt::Debug for Renderer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -58,14 +68,16 @@ impl Renderer {
             events,
             garbage,
             slots: (0..slots).map(|_| None).collect(),
-            order: Vec::with_capacity(slots),
-            scratch: vec![0.0; 2 * CONTROL_FRAMES],
+            real: Vec::with_capacity(slots),
+            virt: Vec::with_capacity(slots),
             clock: 0,
             master: Ramp::new(1.0),
             cap,
             sample_rate,
             stats,
             dead: false,
+            choose_in: 0,
+            virtual_pending: 0,
         }
     }
 
@@ -94,13 +106,15 @@ impl Renderer {
             let into_period = seg_start % CONTROL_FRAMES as u64;
             let n = (CONTROL_FRAMES as u64 - into_period).min(frames - done);
             self.drain(seg_start);
-            if first {
-                first = false;
+            if first && self.choose_in == 0 {
+                self.choose_in = CHOOSE_EVERY;
+                self.advance_virtual();
                 let stats = &self.stats;
                 let events = &mut self.events;
-                let (real, virt) = choose(
+                choose(
                     &mut self.slots,
-                    &mut self.order,
+                    &mut self.real,
+                    &mut self.virt,
                     self.cap,
                     self.master.reach(),
                     |h, v| {
@@ -110,12 +124,11 @@ impl Renderer {
                         }
                     },
                 );
-                self.stats.real.store(real, Ordering::Relaxed);
-                self.stats.virtual_.store(virt, Ordering::Relaxed);
             }
+            first = false;
             let lo = 2 * done as usize;
             let seg = &mut out[lo..lo + 2 * n as usize];
-            self.render_segment(seg_start, n, seg);
+            self.render_segment(seg_start, n, seg, done == 0);
             // Master gain.
             let m0 = self.master.value;
             self.master.advance(n);
@@ -131,6 +144,13 @@ impl Renderer {
             self.clock += n;
             done += n;
         }
+        self.virtual_pending += frames;
+        self.choose_in = self.choose_in.saturating_sub(1);
+        if self.dead {
+            self.return_dead();
+        }
+        self.stats.real.store(self.real.len() as u64, Ordering::Relaxed);
+        self.stats.virtual_.store(self.virt.len() as u64, Ordering::Relaxed);
         self.stats.blocks.fetch_add(1, Ordering::Relaxed);
         self.stats.frames.store(self.clock, Ordering::Relaxed);
     }
@@ -175,12 +195,28 @@ impl Renderer {
 
     fn apply(&mut self, c: Command, now: u64) {
         let at = c.at.max(now);
+        // What can change which instances should be real brings the choice forward.
+        if matches!(
+            c.kind,
+            CommandKind::Start(_)
+                | CommandKind::Stop(..)
+                | CommandKind::SetGain { .. }
+                | CommandKind::SetMaster { .. }
+        ) {
+            self.choose_in = 0;
+        }
         match c.kind {
             CommandKind::Start(mut p) => {
                 let slot = p.handle.slot as usize;
                 p.start = now;
                 match self.slots.get_mut(slot) {
-                    Some(s @ None) => *s = Some(p),
+                    Some(s @ None) => {
+                        *s = Some(p);
+                        // Real until the next block's choice.
+                        if self.real.len() < self.real.capacity() {
+                            self.real.push(slot as u32);
+                        }
+                    }
                     // Cannot happen (the control side only reuses returned slots);
                     // hand it straight back rather than drop it here.
                     _ => {
@@ -261,13 +297,18 @@ impl Renderer {
                 if p.stopping.is_some() {
                     return;
                 }
+                // The instance's clock at `now` is its frames rendered (it did not
+                // move while virtual); a virtual one hears the trigger on resuming.
                 let frame = if p.is_virtual {
                     p.instance.frames_rendered()
                 } else {
-                    at - p.start - p.virtual_frames
+                    p.instance.frames_rendered() + (at - now)
                 };
                 let refused = p.instance.trigger_at(trigger, frame, intensity).is_err();
                 p.woke = true;
+                if p.is_virtual {
+                    self.choose_in = 0;
+                }
                 if refused {
                     self.event(Event::TriggerRefused(handle));
                 }
@@ -285,15 +326,17 @@ impl Renderer {
         }
     }
 
-    /// Render and mix every instance over `n` frames starting at renderer frame `now`.
-    fn render_segment(&mut self, now: u64, n: u64, out: &mut [f32]) {
+    /// Render and mix the real instances over `n` frames from renderer frame `now`.
+    /// `measure`: update their loudness estimates (once per block).
+    fn render_segment(&mut self, now: u64, n: u64, out: &mut [f32], measure: bool) {
         let declick = self.frames(DECLICK_S).max(1);
         let aligned = now.is_multiple_of(CONTROL_FRAMES as u64);
-        let scratch = &mut self.scratch[..2 * n as usize];
         let mut written = false;
-        for i in 0..self.slots.len() {
-            let Some(p) = self.slots[i].as_deref_mut() else { continue };
-            if p.dead {
+        for j in 0..self.real.len() {
+            let Some(p) = self.slots[self.real[j] as usize].as_deref_mut() else {
+                continue;
+            };
+            if p.dead || p.is_virtual {
                 continue;
             }
             if aligned {
@@ -303,61 +346,63 @@ impl Renderer {
             p.gain.advance(n);
             p.env.advance(n);
             let g1 = p.gain.value * p.env.value;
-            if p.is_virtual {
-                p.virtual_frames += n;
-            } else {
-                p.instance.process(scratch);
-                let mut peak = 0.0f32;
-                if g0 == g1 && !written {
-                    // The first voice is copied, not added to zero: a lone voice at
-                    // unit gain comes out bit for bit (−0.0 included).
-                    for (o, s) in out.iter_mut().zip(scratch.iter()) {
-                        *o = s * g0;
-                        peak = peak.max(s.abs());
-                    }
-                } else if g0 == g1 {
-                    for (o, s) in out.iter_mut().zip(scratch.iter()) {
-                        *o += s * g0;
-                        peak = peak.max(s.abs());
-                    }
-                } else {
-                    let dg = (g1 - g0) / n as f32;
-                    for (k, (o, s)) in out.chunks_exact_mut(2).zip(scratch.chunks_exact(2)).enumerate()
-                    {
-                        let g = g0 + dg * (k + 1) as f32;
-                        o[0] += s[0] * g;
-                        o[1] += s[1] * g;
-                        peak = peak.max(s[0].abs()).max(s[1].abs());
-                    }
-                }
-                written = true;
+            // The first voice is written, not added to zero: a lone voice at unit
+            // gain comes out bit for bit (−0.0 included).
+            let peak = p.instance.mix_into(out, g0, g1, !written, measure);
+            written = true;
+            if measure {
                 // Held peak, decaying by about 60 dB a second.
-                let decay = 1.0 - 0.0014 * n as f32;
+                let decay = (1.0 - 0.0014 * n as f32).max(0.0);
                 p.level = peak.max(p.level * decay);
                 p.woke = false;
             }
-            let finished = match p.stopping {
-                None => false,
-                Some(Stopping::Fading) => !p.env.is_moving() && p.env.value == 0.0,
-                Some(Stopping::Tail { deadline }) => {
-                    if p.is_virtual || p.instance.is_finished() {
-                        true
-                    } else {
-                        if now + n >= deadline {
-                            p.env.set(0.0, declick);
-                            p.stopping = Some(Stopping::Fading);
-                        }
-                        false
-                    }
-                }
-            };
-            if finished {
+            if Self::ends(p, now + n, declick) {
                 p.dead = true;
                 self.dead = true;
             }
         }
-        if self.dead {
-            self.return_dead();
+    }
+
+    /// Virtual instances, before each choice: their clock, gains, ramps and stops
+    /// catch up.
+    fn advance_virtual(&mut self) {
+        let frames = std::mem::take(&mut self.virtual_pending);
+        let declick = self.frames(DECLICK_S).max(1);
+        let now = self.clock;
+        for j in 0..self.virt.len() {
+            let Some(p) = self.slots[self.virt[j] as usize].as_deref_mut() else {
+                continue;
+            };
+            if p.dead {
+                continue;
+            }
+            p.apply_ramps(now);
+            p.gain.advance(frames);
+            p.env.advance(frames);
+            p.virtual_frames += frames;
+            if Self::ends(p, now, declick) {
+                p.dead = true;
+                self.dead = true;
+            }
+        }
+    }
+
+    /// Whether a stopping instance has ended by renderer frame `end`.
+    fn ends(p: &mut Playing, end: u64, declick: u64) -> bool {
+        match p.stopping {
+            None => false,
+            Some(Stopping::Fading) => !p.env.is_moving() && p.env.value == 0.0,
+            Some(Stopping::Tail { deadline }) => {
+                if p.is_virtual || p.instance.is_finished() {
+                    true
+                } else {
+                    if end >= deadline {
+                        p.env.set(0.0, declick);
+                        p.stopping = Some(Stopping::Fading);
+                    }
+                    false
+                }
+            }
         }
     }
 

@@ -154,54 +154,52 @@ impl Playing {
 }
 
 /// Decide which instances are real this block: those audible, best first by
-/// priority then audibility, up to `cap`. `order` is scratch with capacity for every
-/// slot (never grows). Calls `changed(slot, now_virtual)` on every change.
+/// priority then audibility, up to `cap`; the others are virtual. `real` and `virt`
+/// are scratch lists with capacity for every slot (they never grow). Calls
+/// `changed(handle, now_virtual)` on every change.
 pub(crate) fn choose(
     slots: &mut [Option<Box<Playing>>],
-    order: &mut Vec<u32>,
+    real: &mut Vec<u32>,
+    virt: &mut Vec<u32>,
     cap: usize,
     master: f32,
     mut changed: impl FnMut(InstanceHandle, bool),
-) -> (u64, u64) {
-    order.clear();
-    let mut virtual_count = 0u64;
+) {
+    real.clear();
+    virt.clear();
     for (i, s) in slots.iter_mut().enumerate() {
         let Some(p) = s else { continue };
         if p.dead {
             continue;
         }
         if p.control_gain() * master < AUDIBLE_GAIN {
-            if !p.is_virtual {
-                p.is_virtual = true;
-                changed(p.handle, true);
-            }
-            virtual_count += 1;
-        } else if order.len() < order.capacity() {
-            order.push(i as u32);
+            virt.push(i as u32);
+        } else {
+            real.push(i as u32);
         }
     }
-    if order.len() > cap {
+    if real.len() > cap {
         let key = |i: &u32| {
             let p = slots[*i as usize].as_ref().expect("listed slots are occupied");
             (p.priority, p.score(master))
         };
-        order.select_nth_unstable_by(cap, |a, b| {
+        real.select_nth_unstable_by(cap, |a, b| {
             let (pa, sa) = key(a);
             let (pb, sb) = key(b);
             pb.cmp(&pa).then(sb.total_cmp(&sa))
         });
+        virt.extend_from_slice(&real[cap..]);
+        real.truncate(cap);
     }
-    for (rank, &i) in order.iter().enumerate() {
-        let p = slots[i as usize].as_mut().expect("listed slots are occupied");
-        let want_virtual = rank >= cap;
-        if p.is_virtual != want_virtual {
-            p.is_virtual = want_virtual;
-            changed(p.handle, want_virtual);
+    for (list, want_virtual) in [(&*real, false), (&*virt, true)] {
+        for &i in list {
+            let p = slots[i as usize].as_mut().expect("listed slots are occupied");
+            if p.is_virtual != want_virtual {
+                p.is_virtual = want_virtual;
+                changed(p.handle, want_virtual);
+            }
         }
-        virtual_count += u64::from(want_virtual);
     }
-    let real = order.len().min(cap) as u64;
-    (real, virtual_count)
 }
 
 #[cfg(test)]

@@ -359,3 +359,70 @@ impl Instance {
         }
     }
 }
+
+// ───────────── engine support (src/engine): mixing without a copy ─────────────
+
+impl Instance {
+    /// Render `out.len() / 2` frames and mix them into interleaved stereo `out`,
+    /// scaled by a gain moving linearly from `g0` (before the first frame) to `g1`
+    /// (at the last); `assign` overwrites instead of adding. Returns the peak of the
+    /// unscaled frames if `want_peak`, else 0. Real-time safe. With `g0 == g1 == 1`
+    /// and `assign`, the output is bit for bit that of [`process`](Self::process).
+    pub(crate) fn mix_into(
+        &mut self,
+        out: &mut [f32],
+        g0: f32,
+        g1: f32,
+        assign: bool,
+        want_peak: bool,
+    ) -> f32 {
+        let frames = out.len() / 2;
+        let dg = if g0 == g1 { 0.0 } else { (g1 - g0) / frames as f32 };
+        let mut peak = 0.0f32;
+        let mut done = 0;
+        while done < frames {
+            if self.served == CONTROL_FRAMES {
+                self.render_period();
+            }
+            let n = (CONTROL_FRAMES - self.served).min(frames - done);
+            let (l, r) = self.period.split_at(CONTROL_FRAMES);
+            let (l, r) = (&l[self.served..self.served + n], &r[self.served..self.served + n]);
+            let o = &mut out[2 * done..2 * (done + n)];
+            if want_peak {
+                let mut acc = [0.0f32; 8];
+                for (c, x) in l.iter().chain(r).enumerate() {
+                    acc[c % 8] = acc[c % 8].max(x.abs());
+                }
+                peak = acc.iter().fold(peak, |a, &b| a.max(b));
+            }
+            if dg == 0.0 {
+                if assign {
+                    for ((o, &a), &b) in o.chunks_exact_mut(2).zip(l).zip(r) {
+                        o[0] = a * g0;
+                        o[1] = b * g0;
+                    }
+                } else {
+                    for ((o, &a), &b) in o.chunks_exact_mut(2).zip(l).zip(r) {
+                        o[0] += a * g0;
+                        o[1] += b * g0;
+                    }
+                }
+            } else {
+                for (k, ((o, &a), &b)) in o.chunks_exact_mut(2).zip(l).zip(r).enumerate() {
+                    let g = g0 + dg * (done + k + 1) as f32;
+                    if assign {
+                        o[0] = a * g;
+                        o[1] = b * g;
+                    } else {
+                        o[0] += a * g;
+                        o[1] += b * g;
+                    }
+                }
+            }
+            self.served += n;
+            self.clock += n as u64;
+            done += n;
+        }
+        peak
+    }
+}
