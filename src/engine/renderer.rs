@@ -359,6 +359,8 @@ impl Renderer {
             if Self::ends(p, now + n, declick) {
                 p.dead = true;
                 self.dead = true;
+                // A voice is free: a virtual instance may take it at once.
+                self.choose_in = 0;
             }
         }
     }
