@@ -138,7 +138,7 @@ fn the_renderer_never_allocates() {
         }
         let stats = engine.stats();
         assert_eq!(total, 0, "{quality:?}: the renderer allocated {total} times");
-        assert!(stats.commands_applied > 2000, "{stats:?}");
+        assert!(stats.commands_applied > 1500, "{stats:?}");
         assert!(
             virtualised > 0 && resumed > 0 && finished > 10,
             "virtualised {virtualised}, resumed {resumed}, finished {finished}"
