@@ -21,10 +21,12 @@
 pub mod behavior;
 pub mod clip;
 pub mod diagnostic;
-pub mod engine;
 mod dsp;
+pub mod engine;
 pub mod interp;
 pub mod param;
+#[cfg(feature = "playback")]
+pub mod playback;
 mod program;
 pub mod render;
 pub mod sink;
@@ -32,7 +34,9 @@ pub mod synth;
 
 pub use behavior::{Behavior, BehaviorError, Diagnostic};
 pub use dsp::filter::FilterKind;
-pub use engine::{Engine, EngineError, EngineSettings, InstanceHandle, Renderer, StartOptions, StopMode};
+pub use engine::{
+    Engine, EngineError, EngineSettings, InstanceHandle, Renderer, StartOptions, StopMode,
+};
 pub use interp::{Interpolation, Quality};
 pub use program::{EngineConfig, ParamId, Program, TriggerId};
 pub use render::{render_offline, Instance, RenderOptions, Trigger, TriggerError, CONTROL_FRAMES};

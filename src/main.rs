@@ -15,6 +15,8 @@ use animaudio::{
     Trigger,
 };
 
+mod cli_play;
+
 #[derive(Parser)]
 #[command(
     name = "animaudio",
@@ -30,6 +32,9 @@ struct Cli {
 enum Command {
     /// Render a behaviour to a WAV file, deterministically under a seed.
     Render(RenderArgs),
+    /// Play a behaviour live through the sound card, changing parameters and firing
+    /// triggers with typed commands (needs the `playback` feature).
+    Play(cli_play::PlayArgs),
     /// Check behaviour and patch files; prints every problem with file, line and field.
     Validate {
         /// Behaviour or patch files (.toml).
@@ -133,6 +138,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render(&args),
+        Command::Play(args) => cli_play::run(&args),
         Command::Validate { files } => validate(&files),
         Command::Synth(args) => synth(&args),
         Command::Inspect { file } => inspect(&file),

@@ -5,8 +5,7 @@ mod fixtures;
 mod util;
 
 use animaudio::engine::{Engine, EngineError, EngineSettings, Event, StartOptions, StopMode};
-use animaudio::param::Automation;
-use animaudio::{render_offline, Program, Quality, RenderOptions, Trigger};
+use animaudio::{render_offline, Program, Quality, RenderOptions};
 
 fn settings() -> EngineSettings {
     EngineSettings {
@@ -28,36 +27,10 @@ fn identical(a: &[f32], b: &[f32]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
-/// What each fixture behaviour is driven with: automation and triggers.
-fn scenario(name: &str) -> (Vec<(String, Automation)>, Vec<Trigger>) {
-    let t = |name: &str, seconds: f64, intensity: f64| Trigger {
-        name: Some(name.to_owned()),
-        seconds,
-        intensity,
-    };
-    let mut automation = vec![("x".to_owned(), Automation::Ramp(0.0, 1.0))];
-    let triggers = match name {
-        "crossfader" => {
-            automation.push((
-                "rpm".to_owned(),
-                Automation::Breakpoints(vec![(0.0, 900.0), (0.7, 4000.0), (0.8, 2500.0), (1.5, 6000.0)]),
-            ));
-            vec![]
-        }
-        "burst" => vec![t("hit", 0.1003, 0.8), t("hit", 0.55, 1.0), t("hit", 0.9871, 0.3)],
-        "cycle" => {
-            automation.push(("surface".to_owned(), Automation::Steps(vec![(0.0, 0.0), (0.8, 1.0)])));
-            vec![t("fire", 0.2, 1.0), t("fire", 1.0001, 0.0), t("step", 1.3, 1.0)]
-        }
-        _ => vec![],
-    };
-    (automation, triggers)
-}
-
 /// Drive `program` through the engine with the commands `render_offline` applies,
 /// at the same frames, in blocks of `block` frames.
 fn through_engine(program: &Program, seconds: f64, seed: u64, block: usize) -> Vec<f32> {
-    let (automation, triggers) = scenario(program.name());
+    let (automation, triggers) = fixtures::scenario(program.name());
     let rate = program.config().sample_rate;
     let total = (seconds * rate).round() as usize;
     let (mut engine, mut renderer) = Engine::new(settings());
@@ -71,7 +44,10 @@ fn through_engine(program: &Program, seconds: f64, seed: u64, block: usize) -> V
             id,
             StartOptions {
                 seed: Some(seed),
-                params: autos.iter().map(|(p, a)| (*p, a.value_at(0.0, seconds))).collect(),
+                params: autos
+                    .iter()
+                    .map(|(p, a)| (*p, a.value_at(0.0, seconds)))
+                    .collect(),
                 ..StartOptions::default()
             },
         )
@@ -118,7 +94,7 @@ fn through_engine(program: &Program, seconds: f64, seed: u64, block: usize) -> V
 fn the_engine_is_bit_identical_to_the_offline_render() {
     let dir = util::TempDir::new("engine-det");
     for (name, program) in fixtures::programs(&dir, Quality::Game) {
-        let (automation, triggers) = scenario(name);
+        let (automation, triggers) = fixtures::scenario(name);
         let opts = RenderOptions {
             seconds: 1.5,
             seed: 7,
@@ -126,7 +102,10 @@ fn the_engine_is_bit_identical_to_the_offline_render() {
             triggers,
         };
         let want = render_offline(&program, &opts, &mut |_, _| {}).unwrap();
-        assert!(util::rms(&want) > 1e-3, "{name}: the offline render is silent");
+        assert!(
+            util::rms(&want) > 1e-3,
+            "{name}: the offline render is silent"
+        );
         for block in [64, 240, 256, 37] {
             let got = through_engine(&program, 1.5, 7, block);
             assert!(
@@ -165,12 +144,21 @@ fn finished_instances_make_their_handles_stale() {
     let out = render(&mut renderer, 1024, 256);
     let events: Vec<_> = engine.update().collect();
     assert_eq!(events, vec![Event::Finished(a)]);
-    assert!(out[2 * 512..].iter().all(|&s| s == 0.0), "silent after the declick");
-    assert_eq!(engine.set_param(a, rpm, 3000.0, 0.0), Err(EngineError::StaleHandle));
+    assert!(
+        out[2 * 512..].iter().all(|&s| s == 0.0),
+        "silent after the declick"
+    );
+    assert_eq!(
+        engine.set_param(a, rpm, 3000.0, 0.0),
+        Err(EngineError::StaleHandle)
+    );
     // The slot is reused under a new generation; the old handle stays stale.
     let b = engine.start(id, StartOptions::default()).unwrap();
     assert_ne!(a, b);
-    assert_eq!(engine.stop(a, StopMode::Immediate), Err(EngineError::StaleHandle));
+    assert_eq!(
+        engine.stop(a, StopMode::Immediate),
+        Err(EngineError::StaleHandle)
+    );
     assert!(engine.set_param(b, rpm, 3000.0, 0.0).is_ok());
     assert!(matches!(
         engine.set_param(b, rpm, f64::NAN, 0.0),
@@ -221,7 +209,10 @@ fn stop_modes_fade_declick_and_let_a_tail_play() {
     let late = util::rms(&left[3600..4560]);
     assert!(late < first * 0.4, "the fade falls: {first} → {late}");
     assert!(left[4800 + 256..].iter().all(|&s| s == 0.0));
-    assert_eq!(engine.update().collect::<Vec<_>>(), vec![Event::Finished(h)]);
+    assert_eq!(
+        engine.update().collect::<Vec<_>>(),
+        vec![Event::Finished(h)]
+    );
 
     // A held cycle stopped with a tail: released, its stop clip plays, then it ends.
     let cy = engine.load(get("cycle"), 0).unwrap();
@@ -235,7 +226,10 @@ fn stop_modes_fade_declick_and_let_a_tail_play() {
     let events: Vec<_> = engine.update().collect();
     assert_eq!(events, vec![Event::Finished(h)], "the tail ended by itself");
     let sounding = out.iter().rposition(|&s| s != 0.0).unwrap_or(0) / 2;
-    assert!(sounding > 1000 && sounding < 24_000, "tail of {sounding} frames");
+    assert!(
+        sounding > 1000 && sounding < 24_000,
+        "tail of {sounding} frames"
+    );
 }
 
 #[test]
@@ -287,7 +281,10 @@ fn over_the_cap_the_lowest_priority_becomes_virtual_and_resumes_in_place() {
     let b = start(&mut engine, 2, 8);
     let low = start(&mut engine, 3, 1);
     let mixed = render(&mut renderer, 4800, 256);
-    assert_eq!(engine.update().collect::<Vec<_>>(), vec![Event::Virtualised(low)]);
+    assert_eq!(
+        engine.update().collect::<Vec<_>>(),
+        vec![Event::Virtualised(low)]
+    );
     let s = engine.stats();
     assert_eq!((s.real, s.virtual_instances), (2, 1));
     // What is heard is exactly the two real instances.
@@ -329,7 +326,10 @@ fn inaudible_instances_are_virtual_and_cost_nothing() {
         .unwrap();
     let out = render(&mut renderer, 2048, 256);
     assert!(out.iter().all(|&s| s == 0.0));
-    assert_eq!(engine.update().collect::<Vec<_>>(), vec![Event::Virtualised(h)]);
+    assert_eq!(
+        engine.update().collect::<Vec<_>>(),
+        vec![Event::Virtualised(h)]
+    );
     engine.set_gain(h, 1.0, 0.01).unwrap();
     let out = render(&mut renderer, 2048, 256);
     assert!(util::rms(&out) > 0.01);

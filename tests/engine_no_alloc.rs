@@ -72,7 +72,11 @@ fn the_renderer_never_allocates() {
             let id = engine.load(p.clone(), i as u8).unwrap();
             let x = p.param_id("x").unwrap();
             let switch = p.param_id("surface").unwrap();
-            let triggers: Vec<_> = p.triggers().iter().map(|t| p.trigger_id(t).unwrap()).collect();
+            let triggers: Vec<_> = p
+                .triggers()
+                .iter()
+                .map(|t| p.trigger_id(t).unwrap())
+                .collect();
             loaded.push((id, x, switch, triggers));
         }
         let mut block = vec![0.0f32; 2 * 512];
@@ -137,12 +141,18 @@ fn the_renderer_never_allocates() {
             }
         }
         let stats = engine.stats();
-        assert_eq!(total, 0, "{quality:?}: the renderer allocated {total} times");
+        assert_eq!(
+            total, 0,
+            "{quality:?}: the renderer allocated {total} times"
+        );
         assert!(stats.commands_applied > 1500, "{stats:?}");
         assert!(
             virtualised > 0 && resumed > 0 && finished > 10,
             "virtualised {virtualised}, resumed {resumed}, finished {finished}"
         );
-        assert!(stats.events_dropped > 0, "the tiny event ring overflowed: {stats:?}");
+        assert!(
+            stats.events_dropped > 0,
+            "the tiny event ring overflowed: {stats:?}"
+        );
     }
 }

@@ -250,7 +250,11 @@ impl Engine {
     ///
     /// # Errors
     /// [`EngineError`]: no free slot, a full queue, or a refused option.
-    pub fn start(&mut self, id: ProgramId, opts: StartOptions) -> Result<InstanceHandle, EngineError> {
+    pub fn start(
+        &mut self,
+        id: ProgramId,
+        opts: StartOptions,
+    ) -> Result<InstanceHandle, EngineError> {
         self.start_at(id, opts, 0)
     }
 
@@ -451,7 +455,12 @@ impl Engine {
     ///
     /// # Errors
     /// A stale handle, a bad value, or a full queue.
-    pub fn set_gain(&mut self, h: InstanceHandle, gain: f32, ramp_s: f64) -> Result<(), EngineError> {
+    pub fn set_gain(
+        &mut self,
+        h: InstanceHandle,
+        gain: f32,
+        ramp_s: f64,
+    ) -> Result<(), EngineError> {
         self.live(h)?;
         let gain = check("gain", f64::from(gain))? as f32;
         let ramp_frames = (check("ramp time", ramp_s)? * self.settings.sample_rate).round() as u64;

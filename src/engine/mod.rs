@@ -19,7 +19,7 @@
 //!
 //! let program = Program::compile(&Behavior::load(&path)?, &EngineConfig::default())?;
 //! let (mut engine, mut renderer) = Engine::new(EngineSettings::default());
-//! let car = engine.load(program, 10);
+//! let car = engine.load(program, 10)?; // priority 10
 //! let rpm = engine.program(car).param_id("rpm")?;
 //!
 //! // Game thread:

@@ -118,7 +118,11 @@ impl Renderer {
                     self.cap,
                     self.master.reach(),
                     |h, v| {
-                        let e = if v { Event::Virtualised(h) } else { Event::Resumed(h) };
+                        let e = if v {
+                            Event::Virtualised(h)
+                        } else {
+                            Event::Resumed(h)
+                        };
                         if events.push(e).is_err() {
                             stats.events_dropped.fetch_add(1, Ordering::Relaxed);
                         }
@@ -149,8 +153,12 @@ impl Renderer {
         if self.dead {
             self.return_dead();
         }
-        self.stats.real.store(self.real.len() as u64, Ordering::Relaxed);
-        self.stats.virtual_.store(self.virt.len() as u64, Ordering::Relaxed);
+        self.stats
+            .real
+            .store(self.real.len() as u64, Ordering::Relaxed);
+        self.stats
+            .virtual_
+            .store(self.virt.len() as u64, Ordering::Relaxed);
         self.stats.blocks.fetch_add(1, Ordering::Relaxed);
         self.stats.frames.store(self.clock, Ordering::Relaxed);
     }
@@ -415,7 +423,9 @@ impl Renderer {
             if !self.slots[i].as_ref().is_some_and(|p| p.dead) {
                 continue;
             }
-            let Some(p) = self.slots[i].take() else { continue };
+            let Some(p) = self.slots[i].take() else {
+                continue;
+            };
             let h = p.handle;
             match self.garbage.push(Garbage::Finished(p)) {
                 Ok(()) => self.event(Event::Finished(h)),

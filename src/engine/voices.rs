@@ -180,7 +180,9 @@ pub(crate) fn choose(
     }
     if real.len() > cap {
         let key = |i: &u32| {
-            let p = slots[*i as usize].as_ref().expect("listed slots are occupied");
+            let p = slots[*i as usize]
+                .as_ref()
+                .expect("listed slots are occupied");
             (p.priority, p.score(master))
         };
         real.select_nth_unstable_by(cap, |a, b| {
@@ -193,7 +195,9 @@ pub(crate) fn choose(
     }
     for (list, want_virtual) in [(&*real, false), (&*virt, true)] {
         for &i in list {
-            let p = slots[i as usize].as_mut().expect("listed slots are occupied");
+            let p = slots[i as usize]
+                .as_mut()
+                .expect("listed slots are occupied");
             if p.is_virtual != want_virtual {
                 p.is_virtual = want_virtual;
                 changed(p.handle, want_virtual);

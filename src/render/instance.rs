@@ -377,7 +377,11 @@ impl Instance {
         want_peak: bool,
     ) -> f32 {
         let frames = out.len() / 2;
-        let dg = if g0 == g1 { 0.0 } else { (g1 - g0) / frames as f32 };
+        let dg = if g0 == g1 {
+            0.0
+        } else {
+            (g1 - g0) / frames as f32
+        };
         let mut peak = 0.0f32;
         let mut done = 0;
         while done < frames {
@@ -386,7 +390,10 @@ impl Instance {
             }
             let n = (CONTROL_FRAMES - self.served).min(frames - done);
             let (l, r) = self.period.split_at(CONTROL_FRAMES);
-            let (l, r) = (&l[self.served..self.served + n], &r[self.served..self.served + n]);
+            let (l, r) = (
+                &l[self.served..self.served + n],
+                &r[self.served..self.served + n],
+            );
             let o = &mut out[2 * done..2 * (done + n)];
             if want_peak {
                 let mut acc = [0.0f32; 8];

@@ -12,7 +12,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use animaudio::engine::{Engine, EngineError, EngineSettings, InstanceHandle, ProgramId, StartOptions};
+use animaudio::engine::{
+    Engine, EngineError, EngineSettings, InstanceHandle, ProgramId, StartOptions,
+};
 use animaudio::{Behavior, EngineConfig, ParamId, Program, Quality, TriggerId};
 
 const RATE: f64 = 48_000.0;
@@ -48,7 +50,10 @@ fn noise(frames: usize, seed: u64, amp: f32) -> Vec<f32> {
 /// The particle behaviours of the mix, over generated clips.
 fn particle_programs(dir: &Path, config: &EngineConfig) -> Vec<Program> {
     for i in 0..4 {
-        write_mono(&dir.join(format!("p{i}.wav")), &noise(6000 + 3000 * i, i as u64, 0.3));
+        write_mono(
+            &dir.join(format!("p{i}.wav")),
+            &noise(6000 + 3000 * i, i as u64, 0.3),
+        );
     }
     write_mono(&dir.join("bed.wav"), &noise(48_000, 9, 0.05));
     let pool = "clips = [\"p0\", \"p1\", \"p2\", \"p3\"]\ngain_db = [-12.0, 0.0]\n\
@@ -96,8 +101,14 @@ impl Mix {
         let programs = programs
             .into_iter()
             .map(|p| {
-                let x = p.param_id("x").or_else(|_| p.param_id("rpm")).expect("a parameter");
-                let t = p.triggers().first().map(|t| p.trigger_id(t).expect("trigger"));
+                let x = p
+                    .param_id("x")
+                    .or_else(|_| p.param_id("rpm"))
+                    .expect("a parameter");
+                let t = p
+                    .triggers()
+                    .first()
+                    .map(|t| p.trigger_id(t).expect("trigger"));
                 (p, x, t)
             })
             .collect();
@@ -105,7 +116,11 @@ impl Mix {
     }
 
     /// An engine with `n` instances playing (kinds in turn: crossfader, flow, cycle, burst).
-    fn engine(&self, n: usize, voices: usize) -> (Engine, animaudio::Renderer, Vec<(InstanceHandle, usize)>) {
+    fn engine(
+        &self,
+        n: usize,
+        voices: usize,
+    ) -> (Engine, animaudio::Renderer, Vec<(InstanceHandle, usize)>) {
         let (mut engine, renderer) = Engine::new(EngineSettings {
             max_instances: n.max(1),
             max_voices: voices,
@@ -214,7 +229,9 @@ fn main() {
     println!("{blocks} timed blocks each, run {reps} times: per-block minimum over the runs (same seeds and");
     println!("commands each run); parameters ramped and bursts triggered between blocks\n");
     println!("CPU time of the audio thread per block (what it costs), then wall time (with the");
-    println!("shared machine's preemptions: not a cost of the renderer, but what a device would see)\n");
+    println!(
+        "shared machine's preemptions: not a cost of the renderer, but what a device would see)\n"
+    );
     println!(
         "{:>9} {:>11} {:>10} {:>10} {:>9} | {:>10} {:>10}",
         "instances", "median µs", "median %", "99.9th %", "max %", "wall med %", "wall 99.9%"
@@ -258,7 +275,10 @@ fn main() {
         percentile(&t, 0.5)
     };
     let real = median(10, 10, true);
-    for (what, commands) in [("no commands", false), ("the same parameter and trigger traffic", true)] {
+    for (what, commands) in [
+        ("no commands", false),
+        ("the same parameter and trigger traffic", true),
+    ] {
         let virt = median(1000, 0, commands);
         println!(
             "  1000 virtual instances, {what}: {:>7.1} µs ({:.2} % of the period), {:.2}× the cost of 10 real",
@@ -267,7 +287,11 @@ fn main() {
             virt / real
         );
     }
-    println!("  10 real instances (1 of each kind and more; commands as above): {:>7.1} µs ({:.2} %)", real * 1e6, pct(real));
+    println!(
+        "  10 real instances (1 of each kind and more; commands as above): {:>7.1} µs ({:.2} %)",
+        real * 1e6,
+        pct(real)
+    );
 
     // Parameter updates through the ring with the audio thread running in real time.
     let seconds = if quick { 1.0 } else { 3.0 };
@@ -317,6 +341,9 @@ fn main() {
     let applied = engine.stats().commands_applied - applied_before;
     println!("\nparameter updates through the command ring (capacity 65536), audio thread paced in real time, 16 instances");
     println!("  sent {sent} in {elapsed:.2} s: {:.2} M updates/s (target ≥ 1 M/s); ring full {full} times (retried)", sent as f64 / elapsed / 1e6);
-    println!("  applied by the renderer: {applied} (lost: {})", sent - applied.min(sent));
+    println!(
+        "  applied by the renderer: {applied} (lost: {})",
+        sent - applied.min(sent)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,0 +1,367 @@
+//! `animaudio play`: live playback through the engine and cpal, driven by typed
+//! commands on standard input.
+
+use std::path::PathBuf;
+
+use crate::QualityArg;
+
+/// Command help, shared by `--help` and the `help` command.
+pub(crate) const COMMANDS: &str = "\
+While it plays, type commands on standard input, one per line:
+  NAME VALUE [RAMP_S]        set a parameter (rpm 4000; rpm 6000 2 ramps over 2 s);
+                             a switch takes its value names (surface gravel)
+  trigger [NAME] [INTENSITY] fire a trigger (default: the first one, intensity 1)
+  release [NAME]             intensity 0: releases a held trigger
+  gain DB                    master gain in dB (0 is unity)
+  show                       print the current values
+  help                       this list
+  quit                       fade out and exit (so does the end of the input, or Ctrl-D)";
+
+#[derive(clap::Args)]
+#[command(after_help = COMMANDS)]
+pub(crate) struct PlayArgs {
+    /// The behaviour file.
+    behaviour: PathBuf,
+    /// Stop after this many seconds (default: when told to quit).
+    #[arg(long)]
+    seconds: Option<f64>,
+    /// Seed of the random stream.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Parameter automation as for `render` (ramps last --seconds, default 10).
+    #[arg(long = "param", value_name = "NAME=SPEC")]
+    params: Vec<String>,
+    /// Fire a trigger at a time, as for `render`: [NAME@]SECONDS[:INTENSITY].
+    #[arg(long = "trigger", value_name = "[NAME@]S[:I]")]
+    triggers: Vec<String>,
+    /// Interpolation quality.
+    #[arg(long, value_enum, default_value = "game")]
+    quality: QualityArg,
+    /// Frames per device callback (default: the device's choice).
+    #[arg(long)]
+    buffer: Option<u32>,
+}
+
+#[cfg(not(feature = "playback"))]
+pub(crate) fn run(_a: &PlayArgs) -> anyhow::Result<std::process::ExitCode> {
+    eprintln!(
+        "animaudio was built without live playback.\n\
+         Rebuild it with the `playback` feature:\n    \
+         cargo install --path . --features playback\n\
+         or run it from the source tree:\n    \
+         cargo run --release --features playback -- play BEHAVIOUR\n\
+         On Linux the feature needs the ALSA headers and pkg-config \
+         (Debian/Ubuntu: apt-get install libasound2-dev pkg-config).\n\
+         `animaudio render` writes the same sound to a WAV file without a device."
+    );
+    Ok(std::process::ExitCode::from(2))
+}
+
+#[cfg(feature = "playback")]
+pub(crate) use live::run;
+
+#[cfg(feature = "playback")]
+mod live {
+    use std::io::{BufRead, Write};
+    use std::process::ExitCode;
+    use std::sync::mpsc;
+    use std::time::{Duration, Instant};
+
+    use anyhow::{bail, Context, Result};
+
+    use animaudio::engine::{Engine, EngineSettings, Event, StartOptions, StopMode};
+    use animaudio::param::Automation;
+    use animaudio::playback::{default_output, Output, OutputSettings};
+    use animaudio::{Behavior, EngineConfig, ParamId, Program, Trigger, TriggerId};
+
+    use super::{PlayArgs, COMMANDS};
+
+    /// Current values as the user sees them.
+    fn show(program: &Program, values: &[f64], t: f64, master_db: f64) -> String {
+        let mut s = String::new();
+        for ((name, spec), v) in program.params().iter().zip(values) {
+            match spec.values.get(*v as usize).filter(|_| spec.is_switch()) {
+                Some(n) => s += &format!("{name}={n} "),
+                None => s += &format!("{name}={v:.6} "),
+            }
+        }
+        format!(
+            "{}| gain {master_db:+.1} dB | {t:.1} s",
+            s.trim_end().replace(".000000", "") + " "
+        )
+    }
+
+    /// A trigger's id and name (`None`: the behaviour's first).
+    fn trigger_named(program: &Program, name: Option<&str>) -> Result<(TriggerId, String)> {
+        let name = match name {
+            Some(n) => n.to_owned(),
+            None => match program.triggers().first() {
+                Some(first) => first.clone(),
+                None => bail!("behaviour {} has no triggers", program.name()),
+            },
+        };
+        Ok((program.trigger_id(&name)?, name))
+    }
+
+    /// A parameter's id and its index in `program.params()`.
+    fn param_named(program: &Program, name: &str) -> Result<(ParamId, usize)> {
+        let id = program.param_id(name)?;
+        let i = program
+            .params()
+            .iter()
+            .position(|(n, _)| n == name)
+            .expect("param_id found it");
+        Ok((id, i))
+    }
+
+    enum Line {
+        Param(ParamId, usize, f64, f64),
+        Trigger(TriggerId, String, f64),
+        Gain(f64),
+        Show,
+        Help,
+        Quit,
+    }
+
+    fn parse(program: &Program, line: &str) -> Result<Option<Line>> {
+        let words: Vec<&str> = line
+            .split(|c: char| c.is_whitespace() || c == '=')
+            .filter(|w| !w.is_empty())
+            .collect();
+        let num = |w: &str, what: &str| -> Result<f64> {
+            match w.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                _ => bail!("{what} {w:?} is not a finite number"),
+            }
+        };
+        Ok(Some(match words.as_slice() {
+            [] => return Ok(None),
+            ["quit" | "q" | "exit" | "stop"] => Line::Quit,
+            ["show"] => Line::Show,
+            ["help" | "?"] => Line::Help,
+            ["gain", db] => Line::Gain(num(db, "gain")?),
+            ["trigger" | "t", rest @ ..] => {
+                let (name, intensity) = match rest {
+                    [] => (None, 1.0),
+                    [x] => match x.parse::<f64>() {
+                        Ok(i) => (None, i),
+                        Err(_) => (Some(*x), 1.0),
+                    },
+                    [n, i] => (Some(*n), num(i, "intensity")?),
+                    _ => bail!("usage: trigger [NAME] [INTENSITY]"),
+                };
+                if !(0.0..=1.0).contains(&intensity) {
+                    bail!("the intensity must be within 0..=1");
+                }
+                let (id, name) = trigger_named(program, name)?;
+                Line::Trigger(id, name, intensity)
+            }
+            ["release", rest @ ..] if rest.len() <= 1 => {
+                let (id, name) = trigger_named(program, rest.first().copied())?;
+                Line::Trigger(id, name, 0.0)
+            }
+            [name, value, ramp @ ..] if ramp.len() <= 1 => {
+                let (id, i) = param_named(program, name)?;
+                let spec = &program.params()[i].1;
+                let v = match spec.value_of(value) {
+                    Some(v) => v,
+                    None => num(value, "value")?,
+                };
+                let ramp = match ramp.first() {
+                    Some(r) => num(r, "ramp")?.max(0.0),
+                    None => 0.0,
+                };
+                Line::Param(id, i, spec.clamp(v), ramp)
+            }
+            _ => bail!("unknown command {line:?} (type `help`)"),
+        }))
+    }
+
+    pub(crate) fn run(a: &PlayArgs) -> Result<ExitCode> {
+        let (device, rate) = default_output()?;
+        let behavior = Behavior::load(&a.behaviour).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let config = EngineConfig {
+            sample_rate: f64::from(rate),
+            quality: a.quality.into(),
+        };
+        let program = Program::compile(&behavior, &config).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let duration = a.seconds.unwrap_or(10.0);
+        if !(duration.is_finite() && duration > 0.0) {
+            bail!("--seconds {duration}: must be a positive number");
+        }
+        let automation: Vec<(ParamId, usize, Automation)> = a
+            .params
+            .iter()
+            .map(|p| {
+                let (n, au) = program.parse_automation(p)?;
+                let (id, i) = param_named(&program, &n)?;
+                Ok((id, i, au))
+            })
+            .collect::<Result<_>>()
+            .context("--param")?;
+        let mut triggers: Vec<(u64, TriggerId, f64)> = Vec::new();
+        for t in &a.triggers {
+            let t = Trigger::parse(t)
+                .map_err(anyhow::Error::msg)
+                .context("--trigger")?;
+            let (id, _) = trigger_named(&program, t.name.as_deref()).context("--trigger")?;
+            triggers.push((
+                (t.seconds * f64::from(rate)).round() as u64,
+                id,
+                t.intensity,
+            ));
+        }
+        triggers.sort_by_key(|t| t.0);
+
+        let (mut engine, renderer) = Engine::new(EngineSettings {
+            sample_rate: f64::from(rate),
+            max_instances: 4,
+            max_voices: 4,
+            ..EngineSettings::default()
+        });
+        let id = engine.load(program.clone(), 0)?;
+        let mut values: Vec<f64> = program.params().iter().map(|(_, s)| s.default).collect();
+        let initial: Vec<(ParamId, f64)> = automation
+            .iter()
+            .map(|(p, i, au)| {
+                let v = au.value_at(0.0, duration);
+                values[*i] = program.params()[*i].1.clamp(v);
+                (*p, v)
+            })
+            .collect();
+        let h = engine.start(
+            id,
+            StartOptions {
+                seed: Some(a.seed),
+                params: initial,
+                ..StartOptions::default()
+            },
+        )?;
+        let output = Output::start(
+            renderer,
+            OutputSettings {
+                buffer_frames: a.buffer,
+                max_frames: None,
+            },
+        )?;
+        let interactive = std::io::IsTerminal::is_terminal(&std::io::stdin());
+        eprintln!(
+            "playing {} on {device} ({}){}",
+            program.name(),
+            output.describe(),
+            if interactive {
+                "; type `help` for commands, `quit` to stop"
+            } else {
+                ""
+            }
+        );
+        let mut master_db = 0.0;
+        println!("{}", show(&program, &values, 0.0, master_db));
+
+        // Standard input on its own thread; the loop below never blocks on it.
+        let (tx, rx) = mpsc::channel::<Option<String>>();
+        std::thread::spawn(move || {
+            for line in std::io::stdin().lock().lines() {
+                match line {
+                    Ok(l) => {
+                        if tx.send(Some(l)).is_err() {
+                            return;
+                        }
+                    }
+                    Err(_) => break,
+                }
+            }
+            let _ = tx.send(None);
+        });
+
+        let start = Instant::now();
+        let mut next_trigger = 0;
+        let mut status = ExitCode::SUCCESS;
+        // The control loop: 60 Hz, like a game's.
+        loop {
+            let frames = output.frames_played();
+            let t = frames as f64 / f64::from(rate);
+            if let Some(e) = output.error() {
+                eprintln!("error: the audio device failed ({e}); stopping");
+                status = ExitCode::FAILURE;
+                break;
+            }
+            if a.seconds.is_some_and(|s| t >= s) {
+                break;
+            }
+            if frames == 0 && start.elapsed() > Duration::from_secs(5) {
+                eprintln!("error: the audio device plays nothing (no callback in 5 s); stopping");
+                status = ExitCode::FAILURE;
+                break;
+            }
+            for (p, i, au) in &automation {
+                let v = au.value_at(t, duration);
+                if engine.set_param(h, *p, v, 0.0).is_ok() {
+                    values[*i] = program.params()[*i].1.clamp(v);
+                }
+            }
+            // Timed triggers are sent 100 ms ahead, stamped with their frame.
+            let ahead = frames + u64::from(rate) / 10;
+            while next_trigger < triggers.len() && triggers[next_trigger].0 <= ahead {
+                let (at, tid, i) = triggers[next_trigger];
+                let _ = engine.trigger_at(h, tid, at, i);
+                next_trigger += 1;
+            }
+            let mut quit = false;
+            while let Ok(line) = rx.try_recv() {
+                let Some(line) = line else {
+                    // End of input: quit, unless a duration was given.
+                    quit = a.seconds.is_none();
+                    break;
+                };
+                match parse(&program, line.trim()) {
+                    Ok(None) => {}
+                    Ok(Some(Line::Quit)) => quit = true,
+                    Ok(Some(Line::Help)) => println!("{COMMANDS}"),
+                    Ok(Some(Line::Show)) => println!("{}", show(&program, &values, t, master_db)),
+                    Ok(Some(Line::Param(p, i, v, ramp))) => match engine.set_param(h, p, v, ramp) {
+                        Ok(()) => {
+                            values[i] = v;
+                            println!("{}", show(&program, &values, t, master_db));
+                        }
+                        Err(e) => eprintln!("{e}"),
+                    },
+                    Ok(Some(Line::Trigger(tid, name, i))) => match engine.trigger(h, tid, i) {
+                        Ok(()) => println!("trigger {name} {i}"),
+                        Err(e) => eprintln!("{e}"),
+                    },
+                    Ok(Some(Line::Gain(db))) => {
+                        match engine.set_master_gain(10f64.powf(db / 20.0) as f32, 0.05) {
+                            Ok(()) => {
+                                master_db = db;
+                                println!("{}", show(&program, &values, t, master_db));
+                            }
+                            Err(e) => eprintln!("{e}"),
+                        }
+                    }
+                    Err(e) => eprintln!("{e:#}"),
+                }
+                let _ = std::io::stdout().flush();
+            }
+            if quit {
+                break;
+            }
+            engine.update().for_each(drop);
+            std::thread::sleep(Duration::from_millis(16));
+        }
+        // Fade out, and give the device a moment to play the fade.
+        if engine.stop(h, StopMode::Fade(0.05)).is_ok() && output.error().is_none() {
+            let until = Instant::now() + Duration::from_millis(500);
+            'wait: while Instant::now() < until {
+                for e in engine.update() {
+                    if e == Event::Finished(h) {
+                        break 'wait;
+                    }
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }
+        drop(output);
+        Ok(status)
+    }
+}

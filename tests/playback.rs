@@ -1,0 +1,154 @@
+//! The real output path: play through cpal into ALSA's `file` plugin (no sound
+//! card needed, see HEADLESS-AUDIO.md) and compare the capture with the offline
+//! render of the same commands. Needs `--features playback` (and libasound2-dev).
+#![cfg(feature = "playback")]
+
+mod fixtures;
+mod util;
+
+use std::time::{Duration, Instant};
+
+use animaudio::engine::{Engine, EngineSettings, StartOptions};
+use animaudio::playback::{Output, OutputSettings};
+use animaudio::{render_offline, Program, Quality, RenderOptions};
+
+const ASOUNDRC: &str = r#"pcm.!default {
+    type file
+    slave.pcm "null"
+    file { @func getenv vars [ CPAL_CAPTURE ] default "cpal-capture.raw" }
+    format "raw"
+}
+"#;
+
+/// Play `program` for `seconds` through the engine and cpal, with the scenario's
+/// automation and triggers sent ahead, timestamped; return the capture.
+fn play(program: &Program, seconds: f64, seed: u64, capture: &std::path::Path) -> Vec<f32> {
+    let (automation, triggers) = fixtures::scenario(program.name());
+    let rate = program.config().sample_rate;
+    let total = (seconds * rate).round() as u64;
+    let (mut engine, renderer) = Engine::new(EngineSettings {
+        max_instances: 4,
+        max_voices: 4,
+        command_capacity: 1 << 15,
+        ..EngineSettings::default()
+    });
+    let id = engine.load(program.clone(), 0).unwrap();
+    let autos: Vec<_> = automation
+        .iter()
+        .map(|(n, a)| (program.param_id(n).unwrap(), a))
+        .collect();
+    let h = engine
+        .start(
+            id,
+            StartOptions {
+                seed: Some(seed),
+                params: autos
+                    .iter()
+                    .map(|(p, a)| (*p, a.value_at(0.0, seconds)))
+                    .collect(),
+                ..StartOptions::default()
+            },
+        )
+        .unwrap();
+    // Every command up front, in time order: they carry their frames.
+    let mut trig: Vec<_> = triggers
+        .iter()
+        .map(|t| {
+            let id = program.trigger_id(t.name.as_deref().unwrap()).unwrap();
+            ((t.seconds * rate).round() as u64, id, t.intensity)
+        })
+        .collect();
+    trig.sort_by_key(|t| t.0);
+    let mut next = 0;
+    for frame in (0..total).step_by(64) {
+        while next < trig.len() && trig[next].0 < frame {
+            let (at, id, i) = trig[next];
+            engine.trigger_at(h, id, at, i).unwrap();
+            next += 1;
+        }
+        for (p, a) in &autos {
+            let v = a.value_at(frame as f64 / rate, seconds);
+            engine.set_param_at(h, *p, v, 0.0, frame).unwrap();
+        }
+    }
+    for &(at, id, i) in &trig[next..] {
+        engine.trigger_at(h, id, at, i).unwrap();
+    }
+
+    std::env::set_var("CPAL_CAPTURE", capture);
+    let output = Output::start(
+        renderer,
+        OutputSettings {
+            buffer_frames: None,
+            max_frames: Some(total),
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        output.describe().contains("2 channels"),
+        "{}",
+        output.describe()
+    );
+    let until = Instant::now() + Duration::from_secs(60);
+    while !output.is_done() {
+        assert!(
+            Instant::now() < until,
+            "the stream did not play {total} frames"
+        );
+        assert!(output.error().is_none(), "{:?}", output.error());
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    // The null sink is not paced: stop at once, or the capture grows without bound.
+    drop(output);
+    let bytes = std::fs::read(capture).expect("the capture");
+    bytes
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect()
+}
+
+#[test]
+fn what_cpal_played_is_the_offline_render() {
+    let dir = util::TempDir::new("playback");
+    std::fs::create_dir_all(dir.path("alsa")).unwrap();
+    std::fs::write(dir.path("alsa/asoundrc"), ASOUNDRC).unwrap();
+    std::env::set_var("XDG_CONFIG_HOME", &dir.0);
+    for (name, program) in fixtures::programs(&dir, Quality::Game) {
+        if name != "crossfader" && name != "cycle" {
+            continue;
+        }
+        let (automation, triggers) = fixtures::scenario(name);
+        let seconds = 1.5;
+        let want = render_offline(
+            &program,
+            &RenderOptions {
+                seconds,
+                seed: 11,
+                automation,
+                triggers,
+            },
+            &mut |_, _| {},
+        )
+        .unwrap();
+        let got = play(&program, seconds, 11, &dir.path(&format!("{name}.raw")));
+        assert!(
+            got.len() >= want.len(),
+            "{name}: captured {} samples, want {}",
+            got.len(),
+            want.len()
+        );
+        let first = got[..want.len()]
+            .iter()
+            .zip(&want)
+            .position(|(a, b)| a.to_bits() != b.to_bits());
+        assert_eq!(
+            first, None,
+            "{name}: the capture differs from the offline render"
+        );
+        assert!(util::rms(&want) > 1e-3, "{name}: silent");
+        assert!(
+            got[want.len()..].iter().all(|&s| s == 0.0),
+            "{name}: silence after the last frame"
+        );
+    }
+}
