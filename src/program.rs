@@ -130,9 +130,11 @@ impl Program {
                     return Err(BehaviorError::Invalid(report.diagnostics));
                 }
                 let build = |p: &PoolSettings| loader.build_pool(p, &index);
-                let max_count = s.count.eval(0.0).max(s.count.eval(1.0)).max(
-                    crate::behavior::particles::curve_range(&s.count).1,
-                );
+                let max_count = s
+                    .count
+                    .eval(0.0)
+                    .max(s.count.eval(1.0))
+                    .max(crate::behavior::particles::curve_range(&s.count).1);
                 let prog = BurstProgram {
                     pool: build(&s.pool),
                     body: s.body.as_ref().map(build),
@@ -336,9 +338,7 @@ impl Program {
                 return Ok(v.to_string());
             }
             match w.parse::<f64>() {
-                Ok(v) if p.values.get(v as usize).is_some() && v.fract() == 0.0 => {
-                    Ok(w.to_owned())
-                }
+                Ok(v) if p.values.get(v as usize).is_some() && v.fract() == 0.0 => Ok(w.to_owned()),
                 _ => Err(ParamError::UnknownValue {
                     name: name.trim().to_owned(),
                     value: w.to_owned(),
@@ -386,6 +386,15 @@ impl Program {
         );
         let _ = writeln!(s, "parameters:");
         for (n, p) in &self.params {
+            if p.is_switch() {
+                let _ = writeln!(
+                    s,
+                    "  {n:<12} switch: {}  default {}",
+                    p.values.join(" | "),
+                    p.values[(p.default as usize).min(p.values.len() - 1)]
+                );
+                continue;
+            }
             let _ = writeln!(
                 s,
                 "  {n:<12} {} ..= {}  default {}  smoothing {} ms",
@@ -394,7 +403,7 @@ impl Program {
         }
         match &self.algorithm {
             AlgorithmProgram::Crossfader(c) => self.describe_crossfader(c, &mut s),
-            AlgorithmProgram::Burst(b) => b.describe(&mut s),
+            AlgorithmProgram::Burst(b) => b.describe(&self.params, &mut s),
             AlgorithmProgram::Flow(f) => {
                 f.describe(&self.params, &mut s);
                 if let Some(bed) = &f.bed {
@@ -405,6 +414,12 @@ impl Program {
         }
         if !self.triggers.is_empty() {
             let _ = writeln!(s, "triggers: {}", self.triggers.join(", "));
+        }
+        if !matches!(self.algorithm, AlgorithmProgram::Crossfader(_)) {
+            let _ = writeln!(s, "clips ({}):", self.sources.len());
+            for (name, src) in &self.sources {
+                let _ = writeln!(s, "  {name:<20} {src}");
+            }
         }
         s
     }
@@ -454,6 +469,8 @@ impl Program {
     }
 }
 
+type LoopKey = (String, Option<[u64; 2]>, usize);
+
 /// Loads clips for one compile: looped clips for crossfader layers (cached by
 /// name, loop and seam crossfade) and one-shots for particle pools (one table
 /// shared by every pool of the behaviour).
@@ -461,7 +478,8 @@ struct ClipLoader {
     bank: Bank,
     sample_rate: f64,
     sources: BTreeMap<String, String>,
-    loops: BTreeMap<(String, Option<[u64; 2]>, usize), Arc<PlaybackClip>>,
+    /// Keyed by clip name, loop points and seam crossfade.
+    loops: BTreeMap<LoopKey, Arc<PlaybackClip>>,
     one_shots: Vec<ParticleClip>,
     one_shot_index: BTreeMap<String, u32>,
 }

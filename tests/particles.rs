@@ -62,8 +62,13 @@ fn no_immediate_repeat_over_ten_thousand_events_and_weights_hold() {
         })
         .sum();
     // χ² with 3 degrees of freedom: p = 0.001 at 16.27.
-    println!("clip counts {counts:?} for weights {weights:?}: χ² = {chi2:.2} (p > 0.001 below 16.27)");
-    assert!(chi2 < 16.27, "counts {counts:?} do not follow the weights: χ² {chi2}");
+    println!(
+        "clip counts {counts:?} for weights {weights:?}: χ² = {chi2:.2} (p > 0.001 below 16.27)"
+    );
+    assert!(
+        chi2 < 16.27,
+        "counts {counts:?} do not follow the weights: χ² {chi2}"
+    );
 }
 
 #[test]
@@ -118,7 +123,10 @@ fn onsets_land_on_their_scheduled_samples() {
         inst.trigger_at(step, f, 1.0).unwrap();
     }
     let out = render_blocks(&mut inst, 16_000, 100);
-    let got: Vec<u64> = onsets(&channel(&out, 0)).iter().map(|&i| i as u64).collect();
+    let got: Vec<u64> = onsets(&channel(&out, 0))
+        .iter()
+        .map(|&i| i as u64)
+        .collect();
     assert_eq!(got, frames, "triggered onsets");
     // Rate-driven events: 4 per second at 8 kHz is one every 2000 frames, for a minute.
     let toml = "algorithm = \"cycle\"\nbank = \".\"\n[cycle]\nrate = 4.0\n[[cycle.set]]\n[[cycle.set.side]]\nclips = [\"click\"]\n";
@@ -167,7 +175,10 @@ fn a_stolen_particle_fades_out_no_faster_than_its_fade() {
             "{steal}: silent once faded"
         );
         assert_eq!(right[999], 0.0);
-        assert_eq!(right[1000], 0.5, "{steal}: the new particle starts on its sample");
+        assert_eq!(
+            right[1000], 0.5,
+            "{steal}: the new particle starts on its sample"
+        );
         let (started, stolen, dropped) = inst.particle_counts();
         assert_eq!((started, stolen, dropped), (2, 1, 0));
     }
@@ -191,7 +202,11 @@ fn concurrent_particles_never_exceed_the_cap() {
         inst.process(&mut block);
         most_live = most_live.max(inst.live_particles());
         most_sounding = most_sounding.max(inst.sounding_particles());
-        assert!(inst.live_particles() <= 12, "{} live", inst.live_particles());
+        assert!(
+            inst.live_particles() <= 12,
+            "{} live",
+            inst.live_particles()
+        );
     }
     let (started, stolen, dropped) = inst.particle_counts();
     println!("cap 12: {started} started, {stolen} stolen, {dropped} dropped, at most {most_live} live / {most_sounding} sounding");
@@ -286,5 +301,76 @@ fn bad_input_is_a_located_error_at_compile_time() {
             errs.iter().all(|e| e.contains(&format!("{name}.toml:"))),
             "{name}: file and line in {errs:?}"
         );
+    }
+}
+
+#[test]
+fn a_particle_low_pass_darkens_and_keeps_the_pan() {
+    let dir = TempDir::new("lowpass");
+    write_mono(&dir.path("n.wav"), &noise(4000, 7, 0.5), RATE);
+    let render = |extra: &str| {
+        let toml = format!(
+            "algorithm = \"cycle\"\nbank = \".\"\n[cycle]\n[[cycle.set]]\n[[cycle.set.side]]\n\
+             clips = [\"n\"]\npan = [-0.5, -0.5]\n{extra}"
+        );
+        let p = compile(&dir, "lp", &toml, &config());
+        let mut inst = p.instance(1);
+        inst.trigger_at(p.trigger_id("step").unwrap(), 0, 1.0)
+            .unwrap();
+        render_blocks(&mut inst, 4000, 64)
+    };
+    // Brightness: RMS of the first difference relative to the RMS.
+    let bright = |x: &[f32]| {
+        let d: Vec<f32> = x.windows(2).map(|w| w[1] - w[0]).collect();
+        rms(&d) / rms(x)
+    };
+    let dry = render("");
+    let wet = render("lowpass_hz = [300.0, 300.0]\n");
+    let biquad = render("lowpass_hz = [300.0, 300.0]\nfilter = \"biquad\"\n");
+    let near_nyquist = render("lowpass_hz = [3900.0, 3900.0]\n");
+    let (l, r) = (channel(&dry, 0), channel(&dry, 1));
+    let (wl, wr) = (channel(&wet, 0), channel(&wet, 1));
+    println!(
+        "brightness dry {:.3}, one-pole 300 Hz {:.3}, biquad {:.3}",
+        bright(&l),
+        bright(&wl),
+        bright(&channel(&biquad, 0))
+    );
+    assert!(bright(&wl) < 0.5 * bright(&l), "the one-pole darkens");
+    assert!(
+        bright(&channel(&biquad, 0)) < bright(&wl),
+        "12 dB/oct darker still"
+    );
+    // The pan survives the mono filter: same left/right balance.
+    let balance = |a: &[f32], b: &[f32]| rms(a) / rms(b);
+    assert!((balance(&wl, &wr) - balance(&l, &r)).abs() < 1e-3);
+    assert_eq!(near_nyquist, dry, "a cutoff near Nyquist is not filtered");
+}
+
+#[test]
+fn the_demo_behaviours_validate_and_compile_once_their_banks_exist() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for name in [
+        "explosion",
+        "glass_shatter",
+        "rain",
+        "forest",
+        "footsteps",
+        "machine_gun",
+    ] {
+        let b = Behavior::load(root.join(format!("behaviors/{name}.toml")))
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        // The banks are synthesised by the patches; where one is present, compile.
+        match animaudio::Program::compile(&b, &EngineConfig::default()) {
+            Ok(p) => assert!(p.describe().contains("algorithm:"), "{name}"),
+            Err(e) => {
+                let text = e.to_string();
+                assert!(
+                    text.lines().all(|l| l.contains("not found")),
+                    "{name}: only missing clips may stop it: {text}"
+                );
+                println!("{name}: bank not synthesised yet, validated only");
+            }
+        }
     }
 }

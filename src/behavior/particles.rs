@@ -135,9 +135,14 @@ pub struct PoolSettings {
     /// Start delay range in ms `[low, high]`, ≥ 0. Default `[0, 0]`.
     #[serde(default)]
     pub start_jitter_ms: [f64; 2],
-    /// Low-pass cutoff range in Hz `[low, high]` (> 0); none when absent.
+    /// Low-pass cutoff range in Hz `[low, high]` (> 0); none when absent. A
+    /// particle whose cutoff is at or above 0.45 × the engine rate is not filtered.
     #[serde(default)]
     pub lowpass_hz: Option<[f64; 2]>,
+    /// The particles' low-pass: `one-pole` (6 dB/oct, cheapest; default) or
+    /// `biquad` (12 dB/oct, Butterworth).
+    #[serde(default = "one_pole")]
+    pub filter: FilterKind,
     /// Delay of this pool's particles after their event, ms ≥ 0. Default 0.
     #[serde(default)]
     pub delay_ms: f64,
@@ -148,6 +153,9 @@ pub struct PoolSettings {
 
 fn one() -> usize {
     1
+}
+fn one_pole() -> FilterKind {
+    FilterKind::OnePole
 }
 
 /// How a full voice cap picks the particle to cut.
@@ -216,7 +224,10 @@ impl PoolSettings {
         r: &mut Report<'_>,
     ) {
         if self.clips.is_empty() {
-            r.error(&at.k("clips"), "the clip pool is empty: name at least one clip");
+            r.error(
+                &at.k("clips"),
+                "the clip pool is empty: name at least one clip",
+            );
         }
         let mut total = 0.0;
         let mut weights_ok = true;
@@ -236,7 +247,10 @@ impl PoolSettings {
             }
         }
         if weights_ok && !self.clips.is_empty() && total <= 0.0 {
-            r.error(&at.k("clips"), "all weights are zero: no clip could ever play");
+            r.error(
+                &at.k("clips"),
+                "all weights are zero: no clip could ever play",
+            );
         }
         if self.choice == Choice::AvoidLast
             && !(1..self.clips.len().max(2)).contains(&self.avoid_last)
@@ -270,8 +284,7 @@ impl PoolSettings {
         if let Some(lp) = self.lowpass_hz {
             check_range(r, &at.k("lowpass_hz"), lp, 1.0, 1e6, "Hz");
         }
-        if finite(r, &at.k("delay_ms"), self.delay_ms)
-            && !(0.0..=60_000.0).contains(&self.delay_ms)
+        if finite(r, &at.k("delay_ms"), self.delay_ms) && !(0.0..=60_000.0).contains(&self.delay_ms)
         {
             r.error(&at.k("delay_ms"), "must be within 0..=60000 ms");
         }
@@ -288,7 +301,10 @@ impl PoolSettings {
                 r.error(&sa.k("curve"), "a factor must stay ≥ 0");
             }
             if s.target == ScaleTarget::Cutoff && self.lowpass_hz.is_none() {
-                r.error(&sa.k("target"), "cutoff scaling needs the pool's lowpass_hz");
+                r.error(
+                    &sa.k("target"),
+                    "cutoff scaling needs the pool's lowpass_hz",
+                );
             }
         }
     }
@@ -425,9 +441,13 @@ pub(crate) struct PoolProgram {
     /// Frames.
     pub(crate) jitter: [f64; 2],
     pub(crate) lowpass: Option<[f64; 2]>,
+    pub(crate) filter: FilterKind,
     /// Frames.
     pub(crate) delay: f64,
     pub(crate) scale: Vec<(ScaleTarget, usize, Curve)>,
+    /// As written, for `describe`.
+    pub(crate) jitter_ms: [f64; 2],
+    pub(crate) delay_ms: f64,
 }
 
 impl PoolProgram {
@@ -453,7 +473,10 @@ impl PoolProgram {
             pan: s.pan,
             jitter: [s.start_jitter_ms[0] * ms, s.start_jitter_ms[1] * ms],
             lowpass: s.lowpass_hz,
+            filter: s.filter,
             delay: s.delay_ms * ms,
+            jitter_ms: s.start_jitter_ms,
+            delay_ms: s.delay_ms,
             scale: s
                 .scale
                 .iter()
@@ -462,7 +485,7 @@ impl PoolProgram {
         }
     }
 
-    pub(crate) fn describe(&self) -> String {
+    pub(crate) fn describe(&self, params: &[(String, ParamSpec)]) -> String {
         let clips: Vec<String> = self
             .names
             .iter()
@@ -475,25 +498,51 @@ impl PoolProgram {
                 }
             })
             .collect();
+        let choice = match self.choice {
+            Choice::NoRepeat => "no-repeat".to_owned(),
+            Choice::Shuffle => format!("shuffle bag of {}", self.bag.len()),
+            Choice::AvoidLast => format!("avoid the last {}", self.avoid_last),
+        };
         let mut s = format!(
-            "{} clips ({:?}): {}\n      gain {:?} dB, pitch {:?} st, pan {:?}, jitter {:.1}..{:.1} frames",
+            "{} clips, {choice}: {}\n      gain {}..{} dB, pitch {}..{} st, pan {}..{}, start jitter {}..{} ms",
             self.clips.len(),
-            self.choice,
             clips.join(" "),
-            self.gain_db,
-            self.pitch,
-            self.pan,
-            self.jitter[0],
-            self.jitter[1]
+            self.gain_db[0],
+            self.gain_db[1],
+            self.pitch[0],
+            self.pitch[1],
+            self.pan[0],
+            self.pan[1],
+            self.jitter_ms[0],
+            self.jitter_ms[1]
         );
         if let Some(lp) = self.lowpass {
-            s += &format!(", low-pass {:?} Hz", lp);
+            s += &format!(
+                ", low-pass {}..{} Hz ({})",
+                lp[0],
+                lp[1],
+                match self.filter {
+                    FilterKind::OnePole => "one-pole",
+                    FilterKind::Biquad => "biquad",
+                }
+            );
         }
-        if self.delay > 0.0 {
-            s += &format!(", delay {:.0} frames", self.delay);
+        if self.delay_ms > 0.0 {
+            s += &format!(", delay {} ms", self.delay_ms);
         }
-        for (t, p, _) in &self.scale {
-            s += &format!("\n      scale {t:?} by parameter #{p}");
+        for (t, p, c) in &self.scale {
+            let (what, unit) = match t {
+                ScaleTarget::Gain => ("gain", " dB added"),
+                ScaleTarget::Pitch => ("pitch", " st added"),
+                ScaleTarget::Pan => ("pan range", "×"),
+                ScaleTarget::Jitter => ("jitter range", "×"),
+                ScaleTarget::Cutoff => ("cutoff range", "×"),
+            };
+            let (lo, hi) = curve_range(c);
+            s += &format!(
+                "\n      {what} follows {} ({lo}..{hi}{unit}, {:?})",
+                params[*p].0, c.shape
+            );
         }
         s
     }
@@ -532,7 +581,12 @@ fn no_repeat_table(weights: &[f64]) -> Vec<Vec<f64>> {
     };
     let mut table: Vec<Vec<f64>> = (0..n)
         .map(|i| {
-            let row: Vec<f64> = (0..n).map(|j| d[i] * k(i, j) * d[j]).collect();
+            let mut row: Vec<f64> = (0..n).map(|j| d[i] * k(i, j) * d[j]).collect();
+            if !row.iter().all(|x| x.is_finite()) {
+                // No exact solution (one weight above all the others together):
+                // the weights themselves, without a repeat.
+                row = (0..n).map(|j| if i == j { 0.0 } else { w[j] }).collect();
+            }
             if row.iter().sum::<f64>() > 0.0 {
                 cdf(row)
             } else {
@@ -597,8 +651,13 @@ impl Particles {
 
     pub(crate) fn describe(&self) -> String {
         format!(
-            "voice cap {} particles, steal {:?} with a {}-frame fade",
-            self.cap, self.steal, self.fade
+            "voice cap {} particles; when full the {} fades out over {:.1} ms",
+            self.cap,
+            match self.steal {
+                Steal::Quietest => "quietest",
+                Steal::Oldest => "oldest",
+            },
+            f64::from(self.fade) / self.sample_rate * 1e3
         )
     }
 }
@@ -716,6 +775,7 @@ pub(crate) struct Pending {
     pub(crate) step: u32,
     /// Hz; 0 for no filter.
     pub(crate) cutoff: f32,
+    pub(crate) filter: FilterKind,
 }
 
 #[derive(Debug, Clone)]
@@ -734,7 +794,66 @@ struct Slot {
     /// Offset in the current period where the fade begins (0 once fading).
     fade_start: usize,
     born: u64,
-    filter: Option<[LowPass; 2]>,
+    filter: Option<[ParticleFilter; 2]>,
+    /// For a filtered mono clip: the voice renders the mono signal (its gains are
+    /// `[level, 0]`), which is filtered once and then panned by these gains.
+    mono_pan: Option<[f32; 2]>,
+}
+
+/// A particle's low-pass. Its cutoff is fixed for the particle's life, so the
+/// one-pole runs four samples per step of its recursion (the look-ahead form
+/// `y[n+k] = b^k·y[n] + Σ a·b^j·x[n+k−j]`): one dependent multiply-add per four
+/// samples instead of one per sample, which is what made it the particles' hot spot.
+#[derive(Debug, Clone, Copy)]
+enum ParticleFilter {
+    OnePole { a: f32, y: f32 },
+    Biquad(LowPass),
+}
+
+impl ParticleFilter {
+    fn new(kind: FilterKind, cutoff_hz: f32, sample_rate: f32) -> Self {
+        match kind {
+            FilterKind::OnePole => {
+                let fc = cutoff_hz.clamp(10.0, 0.49 * sample_rate);
+                let a = 1.0 - (-2.0 * std::f32::consts::PI * fc / sample_rate).exp();
+                ParticleFilter::OnePole { a, y: 0.0 }
+            }
+            FilterKind::Biquad => {
+                let mut f = LowPass::new(FilterKind::Biquad, std::f32::consts::FRAC_1_SQRT_2);
+                f.set_cutoff(cutoff_hz, sample_rate);
+                ParticleFilter::Biquad(f)
+            }
+        }
+    }
+
+    fn process(&mut self, buf: &mut [f32]) {
+        match self {
+            ParticleFilter::Biquad(f) => f.process(buf),
+            ParticleFilter::OnePole { a, y } => {
+                let (a, b) = (*a, 1.0 - *a);
+                let (b2, b3, b4) = (b * b, b * b * b, b * b * b * b);
+                let mut y0 = *y;
+                let mut chunks = buf.chunks_exact_mut(4);
+                for c in &mut chunks {
+                    let x1 = a * c[0];
+                    let u2 = a * c[1] + b * x1;
+                    let u3 = a * c[2] + b * u2;
+                    let u4 = a * c[3] + b * u3;
+                    c[0] = x1 + b * y0;
+                    c[1] = u2 + b2 * y0;
+                    c[2] = u3 + b3 * y0;
+                    y0 = u4 + b4 * y0;
+                    c[3] = y0;
+                }
+                for x in chunks.into_remainder() {
+                    y0 = a * *x + b * y0;
+                    *x = y0;
+                }
+                // Never let a silent tail reach denormals.
+                *y = if y0.abs() < 1e-20 { 0.0 } else { y0 };
+            }
+        }
+    }
 }
 
 /// Per-instance particle state: the voice slots and the queue of scheduled particles.
@@ -770,6 +889,7 @@ impl ParticleEngine {
                 fade_start: 0,
                 born: 0,
                 filter: None,
+                mono_pan: None,
             })
             .collect();
         Self {
@@ -854,7 +974,13 @@ impl ParticleEngine {
             gain: 10f64.powf(db / 20.0) as f32,
             pan: pan as f32,
             step: step_for(rate),
-            cutoff: cutoff.max(0.0) as f32,
+            // A cutoff near Nyquist filters nothing: skip the filter.
+            cutoff: if cutoff >= 0.45 * self.prog.sample_rate {
+                0.0
+            } else {
+                cutoff.max(0.0) as f32
+            },
+            filter: pool.filter,
         });
     }
 
@@ -909,12 +1035,19 @@ impl ParticleEngine {
         };
         let pc = &prog.clips[p.clip as usize];
         let g = p.gain;
-        let gains = if pc.clip.channel_count() == 1 {
+        let mono = pc.clip.channel_count() == 1;
+        let pan = if mono {
             let angle = (p.pan + 1.0) * std::f32::consts::FRAC_PI_4;
             // (cos π/2 is −4e-8 in f32: a hard pan must leave the other side silent.)
-            [g * angle.cos().max(0.0), g * angle.sin().max(0.0)]
+            [angle.cos().max(0.0), angle.sin().max(0.0)]
         } else {
-            [g * (1.0 - p.pan).min(1.0), g * (1.0 + p.pan).min(1.0)]
+            [(1.0 - p.pan).min(1.0), (1.0 + p.pan).min(1.0)]
+        };
+        let filtered = p.cutoff > 0.0;
+        let gains = if filtered && mono {
+            [g, 0.0]
+        } else {
+            [g * pan[0], g * pan[1]]
         };
         let s = &mut self.slots[free];
         s.voice = Voice::new(Arc::clone(&pc.clip));
@@ -927,9 +1060,9 @@ impl ParticleEngine {
         s.fade_step = [0.0; 2];
         s.fade_start = 0;
         s.born = self.born;
-        s.filter = (p.cutoff > 0.0).then(|| {
-            let mut f = LowPass::new(FilterKind::Biquad, std::f32::consts::FRAC_1_SQRT_2);
-            f.set_cutoff(p.cutoff, prog.sample_rate as f32);
+        s.mono_pan = (filtered && mono).then_some(pan);
+        s.filter = filtered.then(|| {
+            let f = ParticleFilter::new(p.filter, p.cutoff, prog.sample_rate as f32);
             [f; 2]
         });
         self.born += 1;
@@ -1000,9 +1133,29 @@ impl ParticleEngine {
                         sr.fill(0.0);
                         s.voice.render(interp, s.step, target, sl, sr);
                         filters[0].process(sl);
-                        filters[1].process(sr);
-                        out_l[lo..hi].iter_mut().zip(sl.iter()).for_each(|(o, x)| *o += x);
-                        out_r[lo..hi].iter_mut().zip(sr.iter()).for_each(|(o, x)| *o += x);
+                        match s.mono_pan {
+                            Some([pl, pr]) => {
+                                for ((ol, or), x) in out_l[lo..hi]
+                                    .iter_mut()
+                                    .zip(out_r[lo..hi].iter_mut())
+                                    .zip(sl.iter())
+                                {
+                                    *ol += pl * x;
+                                    *or += pr * x;
+                                }
+                            }
+                            None => {
+                                filters[1].process(sr);
+                                out_l[lo..hi]
+                                    .iter_mut()
+                                    .zip(sl.iter())
+                                    .for_each(|(o, x)| *o += x);
+                                out_r[lo..hi]
+                                    .iter_mut()
+                                    .zip(sr.iter())
+                                    .for_each(|(o, x)| *o += x);
+                            }
+                        }
                     }
                 }
             }
@@ -1041,6 +1194,45 @@ mod tests {
                 into += w[i] / total * p;
             }
             assert!((into - w[j] / total).abs() < 1e-9, "clip {j}: {into}");
+        }
+    }
+
+    #[test]
+    fn the_four_step_one_pole_matches_the_plain_recursion() {
+        let mut f = ParticleFilter::new(FilterKind::OnePole, 1200.0, 48_000.0);
+        let ParticleFilter::OnePole { a, .. } = f else {
+            unreachable!()
+        };
+        let x: Vec<f32> = (0..203)
+            .map(|i| ((i * 7919) % 23) as f32 / 11.0 - 1.0)
+            .collect();
+        let mut want = x.clone();
+        let mut y = 0.0f32;
+        for v in &mut want {
+            y += a * (*v - y);
+            *v = y;
+        }
+        let mut got = x.clone();
+        // In uneven pieces, as periods split it.
+        for piece in got.chunks_mut(37) {
+            f.process(piece);
+        }
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).abs() < 1e-5, "{g} vs {w}");
+        }
+    }
+
+    #[test]
+    fn a_dominant_weight_still_never_repeats() {
+        for w in [[1.0, 1.0, 10.0], [0.0, 1.0, 1e6], [1e-9, 1.0, 1.0]] {
+            let t = no_repeat_table(&w);
+            for (i, row) in t.iter().enumerate().take(w.len()) {
+                assert!(row.iter().all(|c| c.is_finite()), "{w:?}: row {i} {row:?}");
+                let p_self = row[i] - if i == 0 { 0.0 } else { row[i - 1] };
+                if w[i] > 0.0 {
+                    assert!(p_self.abs() < 1e-12, "{w:?}: clip {i} repeats ({p_self})");
+                }
+            }
         }
     }
 
