@@ -38,7 +38,11 @@ fn load(engine: &mut Engine, root: &Path, name: &str, priority: u8) -> Option<Pr
     };
     let program = Behavior::load(&path).and_then(|b| Program::compile(&b, &config));
     match program {
-        Ok(p) => Some(engine.load(p, priority).expect("compiled at the engine's rate")),
+        Ok(p) => Some(
+            engine
+                .load(p, priority)
+                .expect("compiled at the engine's rate"),
+        ),
         Err(e) => {
             let first = e.to_string().lines().next().unwrap_or_default().to_owned();
             eprintln!("skipping {name}: {first}");
