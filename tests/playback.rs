@@ -12,6 +12,9 @@ use animaudio::engine::{Engine, EngineSettings, StartOptions};
 use animaudio::playback::{Output, OutputSettings};
 use animaudio::{render_offline, Program, Quality, RenderOptions};
 
+/// The tests set process-wide environment variables (ALSA reads them): one at a time.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 const ASOUNDRC: &str = r#"pcm.!default {
     type file
     slave.pcm "null"
@@ -109,6 +112,7 @@ fn play(program: &Program, seconds: f64, seed: u64, capture: &std::path::Path) -
 
 #[test]
 fn what_cpal_played_is_the_offline_render() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = util::TempDir::new("playback");
     std::fs::create_dir_all(dir.path("alsa")).unwrap();
     std::fs::write(dir.path("alsa/asoundrc"), ASOUNDRC).unwrap();
@@ -151,4 +155,48 @@ fn what_cpal_played_is_the_offline_render() {
             "{name}: silence after the last frame"
         );
     }
+}
+
+#[test]
+fn animaudio_play_takes_typed_commands_and_plays_them() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = util::TempDir::new("play-cli");
+    std::fs::create_dir_all(dir.path("alsa")).unwrap();
+    std::fs::write(dir.path("alsa/asoundrc"), ASOUNDRC).unwrap();
+    let capture = dir.path("play.raw");
+    let root = env!("CARGO_MANIFEST_DIR");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_animaudio"))
+        .args([
+            "play",
+            &format!("{root}/behaviors/car_engine.toml"),
+            "--param",
+            "rpm=1500",
+        ])
+        .env("XDG_CONFIG_HOME", &dir.0)
+        .env("CPAL_CAPTURE", &capture)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run animaudio play");
+    {
+        use std::io::Write;
+        let stdin = child.stdin.as_mut().unwrap();
+        stdin
+            .write_all(b"rpm 4000\nload 0 0.5\nnope 1\ngain -6\nshow\nquit\n")
+            .unwrap();
+    }
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stdout.contains("load=1 rpm=1500"), "{stdout}");
+    assert!(stdout.contains("load=1 rpm=4000"), "{stdout}");
+    assert!(
+        stdout.contains("load=0 rpm=4000 | gain -6.0 dB"),
+        "{stdout}"
+    );
+    assert!(stderr.contains("no parameter named \"nope\""), "{stderr}");
+    let played = std::fs::metadata(&capture).map_or(0, |m| m.len());
+    assert!(played > 0, "nothing was played");
 }
