@@ -297,8 +297,9 @@ fn over_the_cap_the_lowest_priority_becomes_virtual_and_resumes_in_place() {
         .collect();
     assert!(identical(&mixed, &want));
     // Stop the real instances: once they have faded out, the virtual one resumes
-    // where it was. Its own clock did not move while it was virtual, so it plays
-    // its first frames now, exactly as a lone instance would.
+    // in place: its clock ran on while it was virtual, so what it plays now is what
+    // it would have played had it been rendered all along (its phase-locked layers
+    // re-enter on the shared clock), not its first frames again.
     engine.stop(a, StopMode::Immediate).unwrap();
     engine.stop(b, StopMode::Immediate).unwrap();
     render(&mut renderer, 256, 256);
@@ -306,7 +307,21 @@ fn over_the_cap_the_lowest_priority_becomes_virtual_and_resumes_in_place() {
     let events: Vec<_> = engine.update().collect();
     assert!(events.contains(&Event::Resumed(low)), "{events:?}");
     let mut il = program.instance(3);
-    assert!(identical(&after, &util::render_blocks(&mut il, 4096, 256)));
+    let all_along = util::render_blocks(&mut il, 5056 + 4096, 256);
+    let in_place = &all_along[2 * 5056..];
+    let err = |x: &[f32], y: &[f32]| {
+        let d: Vec<f32> = x.iter().zip(y).map(|(a, b)| a - b).collect();
+        util::db(util::rms(&d) / util::rms(y))
+    };
+    // Skip the first period (the re-entering layers ramp in from their old gains).
+    let e_place = err(&after[128..], &in_place[128..]);
+    let e_restart = err(
+        &after[128..],
+        &util::render_blocks(&mut program.instance(3), 4096, 256)[128..],
+    );
+    println!("resumed vs rendered all along: {e_place:.1} dB; vs restarted: {e_restart:.1} dB");
+    assert!(e_place < -40.0, "resumed in place: error {e_place:.1} dB");
+    assert!(e_restart > -10.0, "not restarted: {e_restart:.1} dB");
 }
 
 #[test]

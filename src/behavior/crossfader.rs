@@ -798,6 +798,32 @@ fn wrap_half(x: f64, len: f64) -> f64 {
     }
 }
 
+// ───────────── engine support (src/engine): virtual instances ─────────────
+
+impl CrossfaderState {
+    /// Let `frames` pass unheard (a virtual instance), in O(layers) whatever
+    /// `frames`: the shared clock moves on at the drive value in `params`, so
+    /// phase-locked layers re-seek to where they would be on their next audible
+    /// period; free-running loops advance at their rate.
+    pub(crate) fn skip(&mut self, params: &[f64], frames: u64) {
+        let v = params[self.prog.drive];
+        let speed = if self.prog.pitch_follow { v } else { 1.0 };
+        self.tau += speed * frames as f64;
+        for (state, lp) in self.layers.iter_mut().zip(&self.prog.layers) {
+            state.audible = false;
+            if lp.free_running {
+                let follow = if self.prog.pitch_follow {
+                    v / lp.key
+                } else {
+                    1.0
+                };
+                let rate = follow.clamp(lp.rate_limits[0], lp.rate_limits[1]) * lp.rate_scale;
+                state.voice.skip(step_for(rate), frames as usize);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

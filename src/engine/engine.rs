@@ -310,7 +310,7 @@ impl Engine {
             hold,
             never_finishes,
             start: 0,
-            virtual_frames: 0,
+            skip_debt: 0,
             gain: Ramp::new(gain),
             env,
             stopping: None,

@@ -37,6 +37,8 @@ pub struct Renderer {
     choose_in: u32,
     /// Frames virtual instances have not been advanced by yet.
     virtual_pending: u64,
+    /// The lowest priority among the real instances (`u8::MAX` with none).
+    lowest_real: u8,
 }
 
 /// Blocks between two choices of the real instances (about 43 ms at 256 frames and
@@ -78,6 +80,7 @@ impl Renderer {
             dead: false,
             choose_in: 0,
             virtual_pending: 0,
+            lowest_real: u8::MAX,
         }
     }
 
@@ -128,6 +131,12 @@ impl Renderer {
                         }
                     },
                 );
+                self.lowest_real = self
+                    .real
+                    .iter()
+                    .filter_map(|&i| self.slots[i as usize].as_ref().map(|p| p.priority))
+                    .min()
+                    .unwrap_or(u8::MAX);
             }
             first = false;
             let lo = 2 * done as usize;
@@ -314,7 +323,10 @@ impl Renderer {
                 };
                 let refused = p.instance.trigger_at(trigger, frame, intensity).is_err();
                 p.woke = true;
-                if p.is_virtual {
+                // A triggered virtual instance is heard at once if it can win a voice.
+                let priority = p.priority;
+                let virt = p.is_virtual;
+                if virt && (self.real.len() < self.cap || priority >= self.lowest_real) {
                     self.choose_in = 0;
                 }
                 if refused {
@@ -389,7 +401,9 @@ impl Renderer {
             p.apply_ramps(now);
             p.gain.advance(frames);
             p.env.advance(frames);
-            p.virtual_frames += frames;
+            p.skip_debt += frames;
+            let skipped = p.instance.skip(p.skip_debt);
+            p.skip_debt -= skipped;
             if Self::ends(p, now, declick) {
                 p.dead = true;
                 self.dead = true;

@@ -2,10 +2,10 @@
 //! ramps, and the choice of which instances are rendered (real) and which are
 //! virtual (over the voice cap, or inaudible).
 //!
-//! A virtual instance is not rendered at all: its clock keeps counting (so that a
-//! timestamped trigger still lands where it should relative to the instance), and
-//! when it becomes real it resumes from where it was, without a jump in its own
-//! timeline. Its cost is a few comparisons per block.
+//! A virtual instance is not rendered at all: it is skipped forward, cheaply, at
+//! each choice (`Instance::skip`): its clock keeps counting, its parameters move,
+//! a crossfader's shared clock turns, so that when it becomes real it resumes in
+//! place. Between choices it costs nothing.
 
 use crate::program::{ParamId, TriggerId};
 use crate::render::Instance;
@@ -105,8 +105,9 @@ pub(crate) struct Playing {
     pub(crate) never_finishes: bool,
     /// Renderer frame of the instance's frame 0.
     pub(crate) start: u64,
-    /// Frames spent virtual (the instance's own clock did not move during them).
-    pub(crate) virtual_frames: u64,
+    /// Virtual frames not yet skipped by the instance (less than a control period
+    /// once caught up).
+    pub(crate) skip_debt: u64,
     pub(crate) gain: Ramp,
     pub(crate) env: Ramp,
     pub(crate) stopping: Option<Stopping>,

@@ -445,4 +445,53 @@ impl Instance {
         }
         peak
     }
+
+    /// Let up to `frames` frames pass without rendering them (a virtual instance),
+    /// keeping to control periods: the rest of the current period, then whole
+    /// periods. Returns the frames skipped (the caller carries the remainder).
+    /// Real-time safe, and cheap whatever `frames`.
+    ///
+    /// The clock advances; parameters take a few smoothing steps, then stand at
+    /// their targets; a crossfader's shared clock (and a flow's bed) moves on, so
+    /// it resumes in place. Particles in flight are held and resume where they
+    /// were; triggers and particles due in the skipped time start on resuming.
+    pub(crate) fn skip(&mut self, frames: u64) -> u64 {
+        let mut skipped = 0;
+        if self.served < CONTROL_FRAMES {
+            let rest = (CONTROL_FRAMES - self.served) as u64;
+            if rest > frames {
+                return 0;
+            }
+            self.served = CONTROL_FRAMES;
+            self.clock += rest;
+            skipped = rest;
+        }
+        let periods = (frames - skipped) / CONTROL_FRAMES as u64;
+        if periods == 0 {
+            return skipped;
+        }
+        for (p, v) in self.params.iter_mut().zip(&mut self.values) {
+            if periods > 4 {
+                let t = p.smoother.target();
+                p.smoother.jump(t);
+                *v = t;
+            } else {
+                for _ in 0..periods {
+                    *v = p.smoother.tick();
+                }
+            }
+        }
+        let n = periods * CONTROL_FRAMES as u64;
+        match &mut self.state {
+            AlgorithmState::Crossfader(s) => s.skip(&self.values, n),
+            AlgorithmState::Flow(s) => {
+                if let Some(bed) = &mut s.bed {
+                    bed.skip(&self.values, n);
+                }
+            }
+            AlgorithmState::Burst(_) | AlgorithmState::Cycle(..) => {}
+        }
+        self.clock += n;
+        skipped + n
+    }
 }

@@ -266,32 +266,39 @@ fn main() {
         );
     }
 
-    // Virtual instances: 1000 over a cap of 0, against 10 real ones.
-    println!("\nvoice virtualisation (CPU time per block, median)");
-    let median = |n: usize, cap: usize, commands: bool| {
+    // Virtual instances: 1000 over a cap of 0, against 10 real ones. Virtual
+    // instances are skipped forward at each choice (every 8 blocks, or sooner), so
+    // the mean is the fair figure; the median and the 99.9th are shown beside it.
+    println!("\nvoice virtualisation (CPU time per block: mean, median, 99.9th percentile)");
+    let stats = |n: usize, cap: usize, commands: bool| {
         let (mut e, mut r, h) = mix.engine(n, cap);
         let mut t = block_times(&mix, &mut e, &mut r, &h, blocks, commands).0;
         t.sort_by(f64::total_cmp);
-        percentile(&t, 0.5)
+        let mean = t.iter().sum::<f64>() / t.len() as f64;
+        (mean, percentile(&t, 0.5), percentile(&t, 0.999))
     };
-    let real = median(10, 10, true);
-    for (what, commands) in [
-        ("no commands", false),
-        ("the same parameter and trigger traffic", true),
-    ] {
-        let virt = median(1000, 0, commands);
+    for commands in [false, true] {
+        let what = if commands {
+            "with parameter and trigger traffic"
+        } else {
+            "no commands"
+        };
+        let real = stats(10, 10, commands);
+        let virt = stats(1000, 0, commands);
+        for (label, (mean, med, p999)) in [("1000 virtual", virt), ("  10 real   ", real)] {
+            println!(
+                "  {label} ({what}): mean {:>6.1} µs ({:.2} %), median {:>6.1} µs, 99.9th {:>6.1} µs",
+                mean * 1e6,
+                pct(mean),
+                med * 1e6,
+                p999 * 1e6
+            );
+        }
         println!(
-            "  1000 virtual instances, {what}: {:>7.1} µs ({:.2} % of the period), {:.2}× the cost of 10 real",
-            virt * 1e6,
-            pct(virt),
-            virt / real
+            "  → 1000 virtual cost {:.2}× 10 real (mean; target < 1)",
+            virt.0 / real.0
         );
     }
-    println!(
-        "  10 real instances (1 of each kind and more; commands as above): {:>7.1} µs ({:.2} %)",
-        real * 1e6,
-        pct(real)
-    );
 
     // Parameter updates through the ring with the audio thread running in real time.
     let seconds = if quick { 1.0 } else { 3.0 };
