@@ -350,3 +350,26 @@ fn inaudible_instances_are_virtual_and_cost_nothing() {
     assert!(util::rms(&out) > 0.01);
     assert_eq!(engine.update().collect::<Vec<_>>(), vec![Event::Resumed(h)]);
 }
+
+#[test]
+fn tails_end_in_exact_silence_without_denormals() {
+    let dir = util::TempDir::new("engine-denormal");
+    for (name, program) in fixtures::programs(&dir, Quality::Game) {
+        let (mut engine, mut renderer) = Engine::new(settings());
+        let id = engine.load(program.clone(), 0).unwrap();
+        let h = engine.start(id, StartOptions::default()).unwrap();
+        for t in program.triggers() {
+            engine.trigger(h, program.trigger_id(t).unwrap(), 1.0).unwrap();
+        }
+        let mut out = render(&mut renderer, 24_000, 256);
+        engine.stop(h, StopMode::Tail { max_s: 0.5 }).unwrap();
+        out.extend(render(&mut renderer, 96_000, 256));
+        let events: Vec<_> = engine.update().collect();
+        assert!(events.contains(&Event::Finished(h)), "{name}: {events:?}");
+        let subnormal = out.iter().filter(|s| s.is_subnormal()).count();
+        assert_eq!(subnormal, 0, "{name}: {subnormal} denormal samples");
+        let last = out.iter().rposition(|&s| s != 0.0).unwrap_or(0) / 2;
+        assert!(last < 24_000 + 24_000 + 512, "{name}: sound until frame {last}");
+        assert!(out[..2 * 24_000].iter().any(|&s| s != 0.0), "{name}: silent");
+    }
+}
