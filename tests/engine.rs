@@ -359,7 +359,9 @@ fn tails_end_in_exact_silence_without_denormals() {
         let id = engine.load(program.clone(), 0).unwrap();
         let h = engine.start(id, StartOptions::default()).unwrap();
         for t in program.triggers() {
-            engine.trigger(h, program.trigger_id(t).unwrap(), 1.0).unwrap();
+            engine
+                .trigger(h, program.trigger_id(t).unwrap(), 1.0)
+                .unwrap();
         }
         let mut out = render(&mut renderer, 24_000, 256);
         engine.stop(h, StopMode::Tail { max_s: 0.5 }).unwrap();
@@ -369,7 +371,13 @@ fn tails_end_in_exact_silence_without_denormals() {
         let subnormal = out.iter().filter(|s| s.is_subnormal()).count();
         assert_eq!(subnormal, 0, "{name}: {subnormal} denormal samples");
         let last = out.iter().rposition(|&s| s != 0.0).unwrap_or(0) / 2;
-        assert!(last < 24_000 + 24_000 + 512, "{name}: sound until frame {last}");
-        assert!(out[..2 * 24_000].iter().any(|&s| s != 0.0), "{name}: silent");
+        assert!(
+            last < 24_000 + 24_000 + 512,
+            "{name}: sound until frame {last}"
+        );
+        assert!(
+            out[..2 * 24_000].iter().any(|&s| s != 0.0),
+            "{name}: silent"
+        );
     }
 }
