@@ -1,0 +1,455 @@
+//! The audio side: drains commands, renders the real instances, mixes them, and
+//! sends events and finished instances back.
+
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+
+use rtrb::{Consumer, Producer};
+
+use crate::render::CONTROL_FRAMES;
+
+use super::command::{Command, CommandKind, Garbage, StopMode};
+use super::event::{Event, InstanceHandle, SharedStats};
+use super::voices::{choose, ParamRamp, Playing, Ramp, Stopping};
+use super::DECLICK_S;
+
+/// The audio side of an [`Engine`](super::Engine): owned by the audio thread.
+///
+/// [`process`](Self::process) is real-time safe: it never allocates, locks, blocks
+/// or does I/O (a test runs every algorithm through it under a counting allocator).
+/// Faults become events and counters, never errors or panics.
+pub struct Renderer {
+    commands: Consumer<Command>,
+    events: Producer<Event>,
+    garbage: Producer<Garbage>,
+    slots: Vec<Option<Box<Playing>>>,
+    /// Slots rendered this block, and slots virtual this block.
+    real: Vec<u32>,
+    virt: Vec<u32>,
+    clock: u64,
+    master: Ramp,
+    cap: usize,
+    sample_rate: f64,
+    stats: Arc<SharedStats>,
+    /// Some finished instance is waiting for room on the return ring.
+    dead: bool,
+    /// Blocks until the next choice of real and virtual instances.
+    choose_in: u32,
+    /// Frames virtual instances have not been advanced by yet.
+    virtual_pending: u64,
+    /// The lowest priority among the real instances (`u8::MAX` with none).
+    lowest_real: u8,
+}
+
+/// Blocks between two choices of the real instances (about 43 ms at 256 frames and
+/// 48 kHz). Starts, stops, triggers and gain changes bring the next choice forward
+/// to the following block. Between choices virtual instances cost nothing.
+const CHOOSE_EVERY: u32 = 8;
+
+impl std::fmt::Debug for Renderer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Renderer")
+            .field("clock", &self.clock)
+            .field("cap", &self.cap)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Renderer {
+    pub(crate) fn new(
+        commands: Consumer<Command>,
+        events: Producer<Event>,
+        garbage: Producer<Garbage>,
+        slots: usize,
+        cap: usize,
+        sample_rate: f64,
+        stats: Arc<SharedStats>,
+    ) -> Self {
+        Self {
+            commands,
+            events,
+            garbage,
+            slots: (0..slots).map(|_| None).collect(),
+            real: Vec::with_capacity(slots),
+            virt: Vec::with_capacity(slots),
+            clock: 0,
+            master: Ramp::new(1.0),
+            cap,
+            sample_rate,
+            stats,
+            dead: false,
+            choose_in: 0,
+            virtual_pending: 0,
+            lowest_real: u8::MAX,
+        }
+    }
+
+    /// Frames rendered so far: the clock that command timestamps refer to.
+    pub fn frames_rendered(&self) -> u64 {
+        self.clock
+    }
+
+    /// Output sample rate in Hz.
+    pub fn sample_rate(&self) -> f64 {
+        self.sample_rate
+    }
+
+    /// Render interleaved stereo into `out` (overwriting it), `out.len() / 2` frames,
+    /// any block size. Real-time safe.
+    pub fn process(&mut self, out: &mut [f32]) {
+        out.fill(0.0);
+        let frames = (out.len() / 2) as u64;
+        if self.dead {
+            self.return_dead();
+        }
+        let mut done = 0u64;
+        let mut first = true;
+        while done < frames {
+            let seg_start = self.clock;
+            let into_period = seg_start % CONTROL_FRAMES as u64;
+            let n = (CONTROL_FRAMES as u64 - into_period).min(frames - done);
+            self.drain(seg_start);
+            if first && self.choose_in == 0 {
+                self.choose_in = CHOOSE_EVERY;
+                self.advance_virtual();
+                let stats = &self.stats;
+                let events = &mut self.events;
+                choose(
+                    &mut self.slots,
+                    &mut self.real,
+                    &mut self.virt,
+                    self.cap,
+                    self.master.reach(),
+                    |h, v| {
+                        let e = if v {
+                            Event::Virtualised(h)
+                        } else {
+                            Event::Resumed(h)
+                        };
+                        if events.push(e).is_err() {
+                            stats.events_dropped.fetch_add(1, Ordering::Relaxed);
+                        }
+                    },
+                );
+                self.lowest_real = self
+                    .real
+                    .iter()
+                    .filter_map(|&i| self.slots[i as usize].as_ref().map(|p| p.priority))
+                    .min()
+                    .unwrap_or(u8::MAX);
+            }
+            first = false;
+            let lo = 2 * done as usize;
+            let seg = &mut out[lo..lo + 2 * n as usize];
+            self.render_segment(seg_start, n, seg, done == 0);
+            // Master gain.
+            let m0 = self.master.value;
+            self.master.advance(n);
+            let m1 = self.master.value;
+            if m0 != 1.0 || m1 != 1.0 {
+                let dm = (m1 - m0) / n as f32;
+                for (i, f) in seg.chunks_exact_mut(2).enumerate() {
+                    let g = m0 + dm * (i + 1) as f32;
+                    f[0] *= g;
+                    f[1] *= g;
+                }
+            }
+            self.clock += n;
+            done += n;
+        }
+        self.virtual_pending += frames;
+        self.choose_in = self.choose_in.saturating_sub(1);
+        if self.dead {
+            self.return_dead();
+        }
+        self.stats
+            .real
+            .store(self.real.len() as u64, Ordering::Relaxed);
+        self.stats
+            .virtual_
+            .store(self.virt.len() as u64, Ordering::Relaxed);
+        self.stats.blocks.fetch_add(1, Ordering::Relaxed);
+        self.stats.frames.store(self.clock, Ordering::Relaxed);
+    }
+
+    fn event(&mut self, e: Event) {
+        if self.events.push(e).is_err() {
+            self.stats.events_dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    /// Apply every command due before the end of the control period containing
+    /// `seg_start`: instances render whole periods, so a trigger must reach them
+    /// before the period it falls in begins.
+    fn drain(&mut self, seg_start: u64) {
+        let period = CONTROL_FRAMES as u64;
+        let aligned = seg_start.is_multiple_of(period);
+        let horizon = (seg_start / period + 1) * period;
+        let mut applied = 0;
+        while let Ok(c) = self.commands.peek() {
+            if c.at >= horizon || (!aligned && c.kind.is_start()) {
+                break;
+            }
+            let Ok(c) = self.commands.pop() else { break };
+            self.apply(c, seg_start);
+            applied += 1;
+        }
+        if applied > 0 {
+            self.stats.commands.fetch_add(applied, Ordering::Relaxed);
+        }
+    }
+
+    fn find(&mut self, h: InstanceHandle) -> Option<&mut Playing> {
+        match self.slots.get_mut(h.slot as usize) {
+            Some(Some(p)) if p.handle == h && !p.dead => Some(p),
+            _ => None,
+        }
+    }
+
+    fn frames(&self, seconds: f64) -> u64 {
+        (seconds.max(0.0) * self.sample_rate).round() as u64
+    }
+
+    fn apply(&mut self, c: Command, now: u64) {
+        let at = c.at.max(now);
+        // What can change which instances should be real brings the choice forward.
+        if matches!(
+            c.kind,
+            CommandKind::Start(_)
+                | CommandKind::Stop(..)
+                | CommandKind::SetGain { .. }
+                | CommandKind::SetMaster { .. }
+        ) {
+            self.choose_in = 0;
+        }
+        match c.kind {
+            CommandKind::Start(mut p) => {
+                let slot = p.handle.slot as usize;
+                p.start = now;
+                match self.slots.get_mut(slot) {
+                    Some(s @ None) => {
+                        *s = Some(p);
+                        // Real until the next block's choice.
+                        if self.real.len() < self.real.capacity() {
+                            self.real.push(slot as u32);
+                        }
+                    }
+                    // Cannot happen (the control side only reuses returned slots);
+                    // hand it straight back rather than drop it here.
+                    _ => {
+                        if let Err(rtrb::PushError::Full(g)) =
+                            self.garbage.push(Garbage::Finished(p))
+                        {
+                            std::mem::forget(g);
+                        }
+                    }
+                }
+            }
+            CommandKind::Stop(h, mode) => {
+                let declick = self.frames(DECLICK_S);
+                let frames = match mode {
+                    StopMode::Fade(s) => Some(self.frames(s).max(1)),
+                    StopMode::Immediate => Some(declick.max(1)),
+                    StopMode::Tail { .. } => None,
+                };
+                let tail = match mode {
+                    StopMode::Tail { max_s } => self.frames(max_s),
+                    _ => 0,
+                };
+                let Some(p) = self.find(h) else { return };
+                match frames {
+                    Some(f) => {
+                        p.env.set(0.0, f);
+                        p.stopping = Some(Stopping::Fading);
+                    }
+                    None if p.never_finishes => {
+                        p.env.set(0.0, tail.max(1));
+                        p.stopping = Some(Stopping::Fading);
+                    }
+                    None => {
+                        if let Some(hold) = p.hold {
+                            let _ = p.instance.trigger(hold, 0.0);
+                        }
+                        p.stopping = Some(Stopping::Tail {
+                            deadline: now + tail,
+                        });
+                    }
+                }
+            }
+            CommandKind::SetParam {
+                handle,
+                param,
+                value,
+                ramp_frames,
+            } => {
+                let Some(p) = self.find(handle) else { return };
+                let i = param.0;
+                if i >= p.targets.len() {
+                    return;
+                }
+                if p.ramps[i].active {
+                    p.ramps[i].active = false;
+                    p.ramping -= 1;
+                }
+                if ramp_frames == 0 {
+                    let _ = p.instance.set_param(param, value);
+                } else {
+                    p.ramps[i] = ParamRamp {
+                        from: p.targets[i],
+                        to: value,
+                        start: at,
+                        frames: ramp_frames,
+                        active: true,
+                    };
+                    p.ramping += 1;
+                }
+                p.targets[i] = value;
+            }
+            CommandKind::Trigger {
+                handle,
+                trigger,
+                intensity,
+            } => {
+                let Some(p) = self.find(handle) else { return };
+                if p.stopping.is_some() {
+                    return;
+                }
+                // The instance's clock at `now` is its frames rendered (it did not
+                // move while virtual); a virtual one hears the trigger on resuming.
+                let frame = if p.is_virtual {
+                    p.instance.frames_rendered()
+                } else {
+                    p.instance.frames_rendered() + (at - now)
+                };
+                let refused = p.instance.trigger_at(trigger, frame, intensity).is_err();
+                p.woke = true;
+                // A triggered virtual instance is heard at once if it can win a voice.
+                let priority = p.priority;
+                let virt = p.is_virtual;
+                if virt && (self.real.len() < self.cap || priority >= self.lowest_real) {
+                    self.choose_in = 0;
+                }
+                if refused {
+                    self.event(Event::TriggerRefused(handle));
+                }
+            }
+            CommandKind::SetGain {
+                handle,
+                gain,
+                ramp_frames,
+            } => {
+                if let Some(p) = self.find(handle) {
+                    p.gain.set(gain, ramp_frames);
+                }
+            }
+            CommandKind::SetMaster { gain, ramp_frames } => self.master.set(gain, ramp_frames),
+        }
+    }
+
+    /// Render and mix the real instances over `n` frames from renderer frame `now`.
+    /// `measure`: update their loudness estimates (once per block).
+    fn render_segment(&mut self, now: u64, n: u64, out: &mut [f32], measure: bool) {
+        let declick = self.frames(DECLICK_S).max(1);
+        let aligned = now.is_multiple_of(CONTROL_FRAMES as u64);
+        let mut written = false;
+        for j in 0..self.real.len() {
+            let Some(p) = self.slots[self.real[j] as usize].as_deref_mut() else {
+                continue;
+            };
+            if p.dead || p.is_virtual {
+                continue;
+            }
+            if aligned {
+                p.apply_ramps(now);
+            }
+            let g0 = p.gain.value * p.env.value;
+            p.gain.advance(n);
+            p.env.advance(n);
+            let g1 = p.gain.value * p.env.value;
+            // The first voice is written, not added to zero: a lone voice at unit
+            // gain comes out bit for bit (−0.0 included).
+            let peak = p.instance.mix_into(out, g0, g1, !written, measure);
+            written = true;
+            if measure {
+                // Held peak, decaying by about 60 dB a second.
+                let decay = (1.0 - 0.0014 * n as f32).max(0.0);
+                p.level = peak.max(p.level * decay);
+                p.woke = false;
+            }
+            if Self::ends(p, now + n, declick) {
+                p.dead = true;
+                self.dead = true;
+                // A voice is free: a virtual instance may take it at once.
+                self.choose_in = 0;
+            }
+        }
+    }
+
+    /// Virtual instances, before each choice: their clock, gains, ramps and stops
+    /// catch up.
+    fn advance_virtual(&mut self) {
+        let frames = std::mem::take(&mut self.virtual_pending);
+        let declick = self.frames(DECLICK_S).max(1);
+        let now = self.clock;
+        for j in 0..self.virt.len() {
+            let Some(p) = self.slots[self.virt[j] as usize].as_deref_mut() else {
+                continue;
+            };
+            if p.dead {
+                continue;
+            }
+            p.apply_ramps(now);
+            p.gain.advance(frames);
+            p.env.advance(frames);
+            p.skip_debt += frames;
+            let skipped = p.instance.skip(p.skip_debt);
+            p.skip_debt -= skipped;
+            if Self::ends(p, now, declick) {
+                p.dead = true;
+                self.dead = true;
+            }
+        }
+    }
+
+    /// Whether a stopping instance has ended by renderer frame `end`.
+    fn ends(p: &mut Playing, end: u64, declick: u64) -> bool {
+        match p.stopping {
+            None => false,
+            Some(Stopping::Fading) => !p.env.is_moving() && p.env.value == 0.0,
+            Some(Stopping::Tail { deadline }) => {
+                if p.is_virtual || p.instance.is_finished() {
+                    true
+                } else {
+                    if end >= deadline {
+                        p.env.set(0.0, declick);
+                        p.stopping = Some(Stopping::Fading);
+                    }
+                    false
+                }
+            }
+        }
+    }
+
+    /// Hand finished instances back to the control side (those that fit).
+    fn return_dead(&mut self) {
+        let mut waiting = 0;
+        for i in 0..self.slots.len() {
+            if !self.slots[i].as_ref().is_some_and(|p| p.dead) {
+                continue;
+            }
+            let Some(p) = self.slots[i].take() else {
+                continue;
+            };
+            let h = p.handle;
+            match self.garbage.push(Garbage::Finished(p)) {
+                Ok(()) => self.event(Event::Finished(h)),
+                Err(rtrb::PushError::Full(Garbage::Finished(p))) => {
+                    self.slots[i] = Some(p);
+                    waiting += 1;
+                }
+            }
+        }
+        self.dead = waiting > 0;
+        self.stats.garbage_waiting.store(waiting, Ordering::Relaxed);
+    }
+}
