@@ -28,7 +28,8 @@ use crate::Quality;
 const BLOCK: usize = 256;
 /// Silent modes are culled every this many frames (on the voice's own clock, so
 /// the output does not depend on how it is split into blocks).
-const CULL_EVERY: u64 = 256;
+/// Frames scanned per pass (bounds the collisions held at once).
+const SCAN: usize = 256;
 /// Most modes a particle may have.
 pub const MAX_MODES: usize = 8;
 /// Bubbles ringing at once; a new bubble replaces the oldest.
@@ -447,21 +448,41 @@ struct Voice {
     bank: ResonatorBank,
     rng: SynthRng,
     specs: Vec<ModeSpec>,
-    /// Impulse for this sample, and the share of a sub-sample collision that falls
-    /// on the next one.
-    now: f64,
+    /// The share of a sub-sample collision at a block's last frame that falls on
+    /// the next block's first.
     next: f64,
 }
 
+/// A collision found while scanning a block: which voice, where, how hard, and the
+/// voice's jittered mode frequencies from then on.
+#[derive(Debug, Clone, Copy)]
+struct Hit {
+    frame: usize,
+    voice: usize,
+    now: f64,
+    next: f64,
+    freqs: [f64; MAX_MODES],
+}
+
 /// A bubble: `amp·sin(φ)`, pitch `f0·(1 + σt)`, amplitude decaying at `d` per second.
+/// The sine runs as a phasor `z = e^{iφ}` turned by `w = e^{i·step}`, itself turned
+/// by `e^{i·rise}` each sample (the linear pitch rise): two complex products a
+/// sample instead of a `sin`.
 #[derive(Debug, Clone, Copy, Default)]
 struct Bubble {
     amp: f64,
     decay: f64,
-    phase: f64,
-    /// Phase increment per sample at t = 0, and its growth per sample.
+    /// Phasor (real, imaginary), its per-sample turn, and the turn's own turn.
+    z: (f64, f64),
+    w: (f64, f64),
+    rise: (f64, f64),
+    /// Phase increment per sample (tracked to release the bubble before it aliases).
     step: f64,
     step_rise: f64,
+}
+
+fn turn(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0)
 }
 
 /// A running particle system (the model's voice). Allocates only in [`Particles::new`].
@@ -493,6 +514,10 @@ pub struct Particles {
     sample_rate: f64,
     rng: SynthRng,
     collisions: u64,
+    /// Collisions of the block being rendered (at most one per frame).
+    hits: Vec<Hit>,
+    /// One voice's input for the block being rendered.
+    input: Vec<f32>,
 }
 
 impl Particles {
@@ -524,7 +549,6 @@ impl Particles {
                     bank,
                     rng: SynthRng::seed_from_u64(rng.next_u64()),
                     specs: specs.clone(),
-                    now: 0.0,
                     next: 0.0,
                 }
             })
@@ -556,6 +580,8 @@ impl Particles {
             sample_rate: fs,
             rng: system,
             collisions: 0,
+            hits: Vec::with_capacity(SCAN),
+            input: vec![0.0; SCAN],
         }
     }
 
@@ -588,7 +614,19 @@ impl Particles {
             self.frame += out.len() as u64;
             return;
         }
-        for o in out.iter_mut() {
+        for chunk in out.chunks_mut(SCAN) {
+            self.process_chunk(chunk);
+        }
+    }
+
+    /// Two passes over at most [`SCAN`] frames: first the system (energy, pushes,
+    /// collisions, bubbles) sample by sample, noting each collision; then each
+    /// voice's resonators over the whole chunk at once, split only where a
+    /// collision retunes and strikes it. Voices cost a block call, not a call per
+    /// sample, and a silent voice with no hit costs nothing.
+    fn process_chunk(&mut self, out: &mut [f32]) {
+        self.hits.clear();
+        for (n, o) in out.iter_mut().enumerate() {
             let mut forced = false;
             if self.next_push < self.pushes
                 && self.frame as f64 >= f64::from(self.next_push) * self.push_period
@@ -602,30 +640,20 @@ impl Particles {
                 || (self.energy > 0.0
                     && self.rng.random::<f64>() < self.rate_per_sample * self.energy)
             {
-                self.collide();
+                self.collide(n);
             }
             self.energy = self.sustain + (self.energy - self.sustain) * self.decay;
             if self.sustain == 0.0 && self.energy < ENERGY_FLOOR {
                 self.energy = 0.0;
             }
             let mut y = 0.0;
-            for v in &mut self.voices {
-                let x = v.now;
-                v.now = v.next;
-                v.next = 0.0;
-                if x != 0.0 || !v.bank.is_silent() {
-                    y += v.bank.step(x);
-                }
-            }
             for b in &mut self.bubbles {
                 if b.amp == 0.0 {
                     continue;
                 }
-                y += b.amp * b.phase.sin();
-                b.phase += b.step;
-                if b.phase > std::f64::consts::TAU {
-                    b.phase -= std::f64::consts::TAU;
-                }
+                y += b.amp * b.z.1;
+                b.z = turn(b.z, b.w);
+                b.w = turn(b.w, b.rise);
                 b.step += b.step_rise;
                 b.amp *= b.decay;
                 // Released when inaudible, or before its rising pitch would alias.
@@ -635,15 +663,38 @@ impl Particles {
             }
             *o = y as f32;
             self.frame += 1;
-            if self.frame.is_multiple_of(CULL_EVERY) {
-                for v in &mut self.voices {
-                    v.bank.cull();
-                }
+        }
+        let len = out.len();
+        let input = &mut self.input[..len];
+        for (index, v) in self.voices.iter_mut().enumerate() {
+            let carry = std::mem::take(&mut v.next);
+            let mut hits = self.hits.iter().filter(|h| h.voice == index).peekable();
+            if carry == 0.0 && hits.peek().is_none() {
+                v.bank.ring(out);
+                continue;
             }
+            input.fill(0.0);
+            input[0] = carry as f32;
+            let mut from = 0;
+            for h in hits {
+                v.bank
+                    .process(&input[from..h.frame], &mut out[from..h.frame]);
+                for (s, f) in v.specs.iter_mut().zip(&h.freqs) {
+                    s.freq_hz = *f;
+                }
+                v.bank.set_modes(&v.specs);
+                input[h.frame] += h.now as f32;
+                match input.get_mut(h.frame + 1) {
+                    Some(x) => *x += h.next as f32,
+                    None => v.next += h.next,
+                }
+                from = h.frame;
+            }
+            v.bank.process(&input[from..], &mut out[from..]);
         }
     }
 
-    fn collide(&mut self) {
+    fn collide(&mut self, frame: usize) {
         self.collisions += 1;
         // When within the sample the collision happens (drawn at every tier).
         let delta = self.rng.random::<f64>();
@@ -652,19 +703,24 @@ impl Particles {
         self.next_voice = (index + 1) % self.voices.len();
         let v = &mut self.voices[index];
         let impulse = amp * (1.0 - self.spread * v.rng.random::<f64>());
+        let mut hit = Hit {
+            frame,
+            voice: index,
+            now: impulse,
+            next: 0.0,
+            freqs: [0.0; MAX_MODES],
+        };
         for (i, m) in self.modes.iter().enumerate() {
             let u = v.rng.random::<f64>();
-            if let Some(s) = v.specs.get_mut(i) {
-                s.freq_hz = m.freq_hz * (1.0 + self.jitter * (2.0 * u - 1.0));
+            if let Some(f) = hit.freqs.get_mut(i) {
+                *f = m.freq_hz * (1.0 + self.jitter * (2.0 * u - 1.0));
             }
         }
-        v.bank.set_modes(&v.specs);
         if self.sub_sample {
-            v.now += impulse * (1.0 - delta);
-            v.next += impulse * delta;
-        } else {
-            v.now += impulse;
+            hit.now = impulse * (1.0 - delta);
+            hit.next = impulse * delta;
         }
+        self.hits.push(hit);
         let chance = v.rng.random::<f64>();
         let size = v.rng.random::<f64>();
         if chance < self.bubble_chance {
@@ -695,7 +751,9 @@ impl Particles {
         self.bubbles[self.next_bubble] = Bubble {
             amp,
             decay: (-d / fs).exp(),
-            phase: 0.0,
+            z: (1.0, 0.0),
+            w: (step.cos(), step.sin()),
+            rise: ((step * sigma / fs).cos(), (step * sigma / fs).sin()),
             step,
             step_rise: step * sigma / fs,
         };
