@@ -381,3 +381,57 @@ fn tails_end_in_exact_silence_without_denormals() {
         );
     }
 }
+
+/// A particle sounding when its instance goes virtual moves on through its clip
+/// meanwhile: on resuming, it plays what it would have played had it been heard
+/// all along, not where it was when it went quiet.
+#[test]
+fn particles_move_on_while_their_instance_is_virtual() {
+    let dir = util::TempDir::new("engine-virtual-particles");
+    util::write_mono(&dir.path("long.wav"), &util::noise(48_000, 7, 0.3), 48_000);
+    let toml = "algorithm = \"burst\"\nbank = \".\"\n[burst]\n\
+                count = { to = [1.0, 1.0] }\nduration_ms = { to = [0.0, 0.0] }\n\
+                [burst.pool]\nclips = [\"long\"]\n";
+    let config = animaudio::EngineConfig {
+        sample_rate: 48_000.0,
+        quality: Quality::Game,
+    };
+    let program = util::compile(&dir, "one", toml, &config);
+    let hit = program.trigger_id("hit").unwrap();
+    let (mut engine, mut renderer) = Engine::new(settings());
+    let id = engine.load(program.clone(), 0).unwrap();
+    let h = engine
+        .start(
+            id,
+            StartOptions {
+                seed: Some(4),
+                ..StartOptions::default()
+            },
+        )
+        .unwrap();
+    engine.trigger_at(h, hit, 0, 1.0).unwrap();
+    render(&mut renderer, 4096, 256);
+    engine.set_gain(h, 0.0, 0.0).unwrap();
+    let quiet = render(&mut renderer, 16384, 256);
+    assert!(quiet[2 * 512..].iter().all(|&s| s == 0.0));
+    let events: Vec<_> = engine.update().collect();
+    assert!(events.contains(&Event::Virtualised(h)), "{events:?}");
+    engine.set_gain(h, 1.0, 0.0).unwrap();
+    render(&mut renderer, 512, 256);
+    let after = render(&mut renderer, 4096, 256);
+    assert!(engine.update().any(|e| e == Event::Resumed(h)));
+    // The same particle heard all along, and the one held where it went quiet.
+    let mut all_along = program.instance(4);
+    all_along.trigger_at(hit, 0, 1.0).unwrap();
+    let heard = util::render_blocks(&mut all_along, 4096 + 16384 + 512 + 4096, 256);
+    let in_place = &heard[2 * (4096 + 16384 + 512)..];
+    let held = &heard[2 * (4096 + 512)..2 * (4096 + 512 + 4096)];
+    let err = |x: &[f32], y: &[f32]| {
+        let d: Vec<f32> = x.iter().zip(y).map(|(a, b)| a - b).collect();
+        util::db(util::rms(&d) / util::rms(y))
+    };
+    let (e_place, e_held) = (err(&after, in_place), err(&after, held));
+    println!("resumed vs heard all along: {e_place:.1} dB; vs held: {e_held:.1} dB");
+    assert!(e_place < -60.0, "moved on in place: {e_place:.1} dB");
+    assert!(e_held > -10.0, "not held: {e_held:.1} dB");
+}

@@ -995,7 +995,9 @@ impl ParticleEngine {
     }
 
     /// Start a queued particle now, at `offset` frames into the current period.
-    fn start(&mut self, p: Pending, offset: usize) {
+    /// Start a particle `offset` frames into the period; returns its slot (None if
+    /// it was dropped).
+    fn start(&mut self, p: Pending, offset: usize) -> Option<usize> {
         // The victim fades from the new particle's own sample on.
         let prog = Arc::clone(&self.prog);
         if self.live >= prog.cap {
@@ -1046,7 +1048,7 @@ impl ParticleEngine {
                     Some(i) => i,
                     None => {
                         self.dropped += 1;
-                        return;
+                        return None;
                     }
                 }
             }
@@ -1086,6 +1088,51 @@ impl ParticleEngine {
         self.born += 1;
         self.live += 1;
         self.started += 1;
+        Some(free)
+    }
+
+    /// Advance `[now, now + frames)` without a sound (a virtual instance): every
+    /// particle moves on by the frames it would have played, particles that end in
+    /// the span are released, and particles due in the span start and move on
+    /// from their own start. No new particles are scheduled by the caller, so an
+    /// inaudible stream pauses rather than piling up. Real-time safe.
+    pub(crate) fn skip(&mut self, now: u64, frames: u64) {
+        let end = now + frames;
+        for &i in &self.order {
+            let s = &mut self.slots[i as usize];
+            s.start = 0;
+            s.voice.skip(s.step, frames as usize);
+        }
+        loop {
+            let mut best: Option<usize> = None;
+            for (i, p) in self.queue.iter().enumerate() {
+                if p.at < end && best.is_none_or(|b| p.at < self.queue[b].at) {
+                    best = Some(i);
+                }
+            }
+            let Some(b) = best else { break };
+            let p = self.queue.remove(b);
+            let played = end - p.at.max(now);
+            if let Some(i) = self.start(p, 0) {
+                let s = &mut self.slots[i];
+                s.voice.skip(s.step, played as usize);
+            }
+        }
+        let mut k = 0;
+        while k < self.order.len() {
+            let i = self.order[k] as usize;
+            let s = &mut self.slots[i];
+            if s.voice.is_finished() {
+                if s.fade_step == [0.0; 2] {
+                    self.live -= 1;
+                }
+                s.active = false;
+                self.order.swap_remove(k);
+                self.free.push(i as u16);
+            } else {
+                k += 1;
+            }
+        }
     }
 
     /// Start every queued particle due before `now + frames` and render the period

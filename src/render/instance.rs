@@ -453,8 +453,10 @@ impl Instance {
     ///
     /// The clock advances; parameters take a few smoothing steps, then stand at
     /// their targets; a crossfader's shared clock (and a flow's bed) moves on, so
-    /// it resumes in place. Particles in flight are held and resume where they
-    /// were; triggers and particles due in the skipped time start on resuming.
+    /// it resumes in place. Particles in flight move on through their clips as if
+    /// heard (and end), particles already queued start in the skipped time and
+    /// move on from there; no new ones are scheduled (an inaudible stream pauses),
+    /// and triggers due in the skipped time fire on resuming.
     pub(crate) fn skip(&mut self, frames: u64) -> u64 {
         let mut skipped = 0;
         if self.served < CONTROL_FRAMES {
@@ -488,8 +490,10 @@ impl Instance {
                 if let Some(bed) = &mut s.bed {
                     bed.skip(&self.values, n);
                 }
+                s.engine.skip(self.clock, n);
             }
-            AlgorithmState::Burst(_) | AlgorithmState::Cycle(..) => {}
+            AlgorithmState::Burst(s) => s.engine.skip(self.clock, n),
+            AlgorithmState::Cycle(s, _) => s.engine.skip(self.clock, n),
         }
         self.clock += n;
         skipped + n
