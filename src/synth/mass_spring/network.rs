@@ -1,0 +1,692 @@
+//! A mass–spring network and its integrators: stability bounds, automatic
+//! sub-stepping (or a refusal), stick–slip joints and springs that break.
+
+use serde::{Deserialize, Serialize};
+
+use super::Problem;
+use crate::Quality;
+
+/// Largest ω_max·h automatic sub-stepping allows for the explicit integrators.
+pub const SAFE_OMEGA_DT: f64 = 1.8;
+/// Speeds below this (m/s) are zeroed after each output sample (no denormal tails).
+const TINY_SPEED: f64 = 1e-30;
+/// Largest displacement in m before the guard declares the state diverged.
+const DIVERGED: f64 = 1e6;
+
+/// A time-stepping scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Integrator {
+    /// Explicit (forward) Euler: unstable for any undamped mode. Accuracy table only.
+    ExplicitEuler,
+    /// Symplectic (semi-implicit) Euler: velocity first, then position.
+    SymplecticEuler,
+    /// Velocity Verlet (damping on the half-step velocity).
+    Verlet,
+    /// Trapezoidal rule: implicit, unconditionally stable.
+    Trapezoidal,
+}
+
+impl Integrator {
+    /// All of them, in the order of the accuracy table.
+    pub const ALL: [Integrator; 4] = [
+        Integrator::ExplicitEuler,
+        Integrator::SymplecticEuler,
+        Integrator::Verlet,
+        Integrator::Trapezoidal,
+    ];
+
+    /// The integrator of a tier.
+    pub fn for_quality(q: Quality) -> Self {
+        match q {
+            Quality::Draft => Integrator::SymplecticEuler,
+            Quality::Game => Integrator::Verlet,
+            Quality::Reference => Integrator::Trapezoidal,
+        }
+    }
+
+    /// Largest stable ω·h for a mode with damping rate γ (1/s) at step h: `None`
+    /// when unconditionally stable, `Some(0)` when no step is stable.
+    pub fn stability_bound(self, gamma_h: f64) -> Option<f64> {
+        match self {
+            Integrator::ExplicitEuler => Some(0.0),
+            Integrator::SymplecticEuler | Integrator::Verlet => {
+                Some((4.0 - 2.0 * gamma_h).max(0.0).sqrt())
+            }
+            Integrator::Trapezoidal => None,
+        }
+    }
+
+    /// Name for tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::ExplicitEuler => "explicit Euler",
+            Integrator::SymplecticEuler => "symplectic Euler",
+            Integrator::Verlet => "velocity Verlet",
+            Integrator::Trapezoidal => "trapezoidal",
+        }
+    }
+}
+
+/// How a network divides each output sample into steps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Stepping {
+    /// As many sub-steps as keep ω_max·h within this (≤ [`SAFE_OMEGA_DT`] is safe
+    /// for the explicit schemes); at least `min` sub-steps.
+    Auto {
+        /// Target ω_max·h.
+        omega_dt: f64,
+        /// Fewest sub-steps.
+        min: u32,
+    },
+    /// Exactly this many sub-steps; refused when that is beyond the stability bound.
+    Fixed(u32),
+    /// Exactly this many sub-steps with no stability check (accuracy studies of
+    /// unstable schemes); the divergence guard still keeps the output finite.
+    Unchecked(u32),
+}
+
+/// A nail joint: the spring's rest offset slides when its force passes `static_n`
+/// and settles at `kinetic_n`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Friction {
+    /// Force at which the joint slips, in N (> 0).
+    pub static_n: f64,
+    /// Force the joint holds right after slipping, in N (0 ≤ kinetic ≤ static).
+    pub kinetic_n: f64,
+}
+
+/// One spring as built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpringSpec {
+    /// First mass.
+    pub a: usize,
+    /// Second mass, or `None` for the ground.
+    pub b: Option<usize>,
+    /// Stiffness in N/m (≥ 0).
+    pub k: f64,
+    /// Dashpot in N·s/m (≥ 0).
+    pub c: f64,
+    /// Rest length in m, for the strain (> 0).
+    pub length_m: f64,
+    /// Strain (elongation / length) at which it breaks; infinite = never.
+    pub strain_limit: f64,
+    /// Stick–slip joint, if any.
+    pub friction: Option<Friction>,
+}
+
+/// A network as built: masses, springs, air damping.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct NetworkSpec {
+    /// Masses in kg (> 0).
+    pub masses: Vec<f64>,
+    /// Springs.
+    pub springs: Vec<SpringSpec>,
+    /// Air damping rate in 1/s (force −α·m·v on every mass).
+    pub air_damping: f64,
+    /// The splintering force burst a break applies (unit amplitude, scaled by the
+    /// spring's force at the break); empty for none.
+    pub snap_noise: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Spring {
+    spec: SpringSpec,
+    /// Rest offset from sliding (m).
+    offset: f64,
+    /// Elongation at which it breaks (strain limit × length, m).
+    break_at: f64,
+    broken: bool,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Snap {
+    a: usize,
+    b: Option<usize>,
+    amp: f64,
+    at: usize,
+}
+
+/// Up to this many splinter bursts sound at once.
+const MAX_SNAPS: usize = 4;
+
+/// A running network. Built once (allocates); [`Network::step`] does not allocate.
+#[derive(Debug, Clone)]
+pub struct Network {
+    integrator: Integrator,
+    /// Sub-step in s.
+    h: f64,
+    substeps: u32,
+    omega_max: f64,
+    mass: Vec<f64>,
+    inv_mass: Vec<f64>,
+    air: f64,
+    springs: Vec<Spring>,
+    /// Springs that can break or slip (the others need no check after a step).
+    watched: Vec<usize>,
+    u: Vec<f64>,
+    v: Vec<f64>,
+    force: Vec<f64>,
+    acc: Vec<f64>,
+    /// Verlet: `acc` is stale (state set or a spring broke); force changes and
+    /// slips update it in place.
+    acc_stale: bool,
+    /// Trapezoidal: banded Cholesky factor of M + h/2·C + h²/4·K and work space.
+    bw: usize,
+    chol: Vec<f64>,
+    /// 1 / L_ii, so the (serial) substitutions multiply instead of divide.
+    inv_diag: Vec<f64>,
+    rhs: Vec<f64>,
+    snap_noise: Vec<f64>,
+    snaps: [Snap; MAX_SNAPS],
+    slips: u64,
+    breaks: u64,
+    diverged: bool,
+}
+
+impl Network {
+    /// Build a network stepping `integrator` at `dt_s` per output sample.
+    ///
+    /// # Errors
+    /// A [`Problem`] on `substepping` when [`Stepping::Fixed`] is beyond the
+    /// integrator's stability bound or the integrator is explicit Euler; on `masses`
+    /// for an empty or non-positive mass, on `springs` for a spring naming a mass
+    /// that does not exist.
+    pub fn new(
+        spec: &NetworkSpec,
+        integrator: Integrator,
+        dt_s: f64,
+        stepping: Stepping,
+    ) -> Result<Self, Problem> {
+        let n = spec.masses.len();
+        if n == 0 || spec.masses.iter().any(|&m| !(m > 0.0 && m.is_finite())) {
+            return Err(Problem::new(
+                "masses",
+                "every mass must be a positive number of kg",
+            ));
+        }
+        if spec
+            .springs
+            .iter()
+            .any(|s| s.a >= n || s.b.is_some_and(|b| b >= n || b == s.a))
+        {
+            return Err(Problem::new(
+                "springs",
+                "a spring names a mass that does not exist",
+            ));
+        }
+        // Gershgorin: every eigenvalue of M⁻¹K lies within max_i Σ_j |K_ij| / m_i.
+        let mut row_k = vec![0.0; n];
+        let mut row_c = vec![0.0; n];
+        for s in &spec.springs {
+            let w = if s.b.is_some() { 2.0 } else { 1.0 };
+            row_k[s.a] += w * s.k;
+            row_c[s.a] += w * s.c;
+            if let Some(b) = s.b {
+                row_k[b] += w * s.k;
+                row_c[b] += w * s.c;
+            }
+        }
+        let omega_max = (0..n)
+            .map(|i| row_k[i] / spec.masses[i])
+            .fold(0.0, f64::max)
+            .sqrt();
+        let gamma_max = (0..n)
+            .map(|i| row_c[i] / spec.masses[i])
+            .fold(0.0, f64::max)
+            + spec.air_damping;
+        let bound_at = |steps: u32| integrator.stability_bound(gamma_max * dt_s / f64::from(steps));
+        let substeps = match stepping {
+            Stepping::Unchecked(k) => k.max(1),
+            _ if integrator == Integrator::ExplicitEuler => {
+                return Err(Problem::new(
+                    "substepping",
+                    "explicit Euler is unstable for every undamped mode (|1 + iωh| > 1 at any \
+                     step); use symplectic Euler, Verlet or trapezoidal",
+                ))
+            }
+            Stepping::Fixed(k) => {
+                let k = k.max(1);
+                let wdt = omega_max * dt_s / f64::from(k);
+                if let Some(b) = bound_at(k) {
+                    if wdt >= b {
+                        return Err(Problem::new(
+                            "substepping",
+                            format!(
+                                "ω_max·dt = {wdt:.3} (ω_max ≤ {omega_max:.1} rad/s by Gershgorin, \
+                                 {k} sub-step(s)) is at or beyond the {} stability bound {b:.3}; \
+                                 turn sub-stepping on or lower the stiffness",
+                                integrator.name()
+                            ),
+                        ));
+                    }
+                }
+                k
+            }
+            Stepping::Auto { omega_dt, min } => {
+                let mut k = ((omega_max * dt_s / omega_dt).ceil() as u32)
+                    .max(min)
+                    .max(1);
+                // Damping lowers the explicit bound: add steps until within it.
+                while let Some(b) = bound_at(k) {
+                    if omega_max * dt_s / f64::from(k) < b * (omega_dt / 2.0).min(0.95) {
+                        break;
+                    }
+                    k += 1;
+                }
+                k
+            }
+        };
+        let h = dt_s / f64::from(substeps);
+        let bw = spec
+            .springs
+            .iter()
+            .filter_map(|s| s.b.map(|b| b.abs_diff(s.a)))
+            .max()
+            .unwrap_or(0);
+        let mut net = Self {
+            integrator,
+            h,
+            substeps,
+            omega_max,
+            mass: spec.masses.clone(),
+            inv_mass: spec.masses.iter().map(|m| 1.0 / m).collect(),
+            air: spec.air_damping,
+            springs: spec
+                .springs
+                .iter()
+                .map(|&spec| Spring {
+                    spec,
+                    offset: 0.0,
+                    break_at: spec.strain_limit * spec.length_m,
+                    broken: false,
+                })
+                .collect(),
+            watched: spec
+                .springs
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.strain_limit.is_finite() || s.friction.is_some())
+                .map(|(i, _)| i)
+                .collect(),
+            u: vec![0.0; n],
+            v: vec![0.0; n],
+            force: vec![0.0; n],
+            acc: vec![0.0; n],
+            acc_stale: true,
+            bw,
+            chol: if integrator == Integrator::Trapezoidal {
+                vec![0.0; n * (bw + 1)]
+            } else {
+                Vec::new()
+            },
+            inv_diag: vec![0.0; n],
+            rhs: vec![0.0; n],
+            snap_noise: spec.snap_noise.clone(),
+            snaps: [Snap::default(); MAX_SNAPS],
+            slips: 0,
+            breaks: 0,
+            diverged: false,
+        };
+        net.factor();
+        Ok(net)
+    }
+
+    /// Gershgorin upper bound of the network's highest angular frequency, in rad/s.
+    pub fn omega_max(&self) -> f64 {
+        self.omega_max
+    }
+
+    /// Sub-steps per output sample.
+    pub fn substeps(&self) -> u32 {
+        self.substeps
+    }
+
+    /// Number of masses.
+    pub fn len(&self) -> usize {
+        self.u.len()
+    }
+
+    /// A network always has masses; for clippy's sake.
+    pub fn is_empty(&self) -> bool {
+        self.u.is_empty()
+    }
+
+    /// Displacements in m.
+    pub fn positions(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// Velocities in m/s.
+    pub fn velocities(&self) -> &[f64] {
+        &self.v
+    }
+
+    /// Set the initial displacement and velocity of mass `i`.
+    pub fn set_state(&mut self, i: usize, u: f64, v: f64) {
+        self.u[i] = u;
+        self.v[i] = v;
+        self.acc_stale = true;
+    }
+
+    /// Set the external force on mass `i` (N), held until changed.
+    pub fn set_force(&mut self, i: usize, f: f64) {
+        self.add_force(i, f - self.force[i]);
+    }
+
+    /// Add `df` N to the external force on mass `i`. The stored acceleration is
+    /// linear in the force, so it is updated in place rather than recomputed.
+    fn add_force(&mut self, i: usize, df: f64) {
+        self.force[i] += df;
+        self.acc[i] += df * self.inv_mass[i];
+    }
+
+    /// Joint slips so far.
+    pub fn slips(&self) -> u64 {
+        self.slips
+    }
+
+    /// Springs broken so far.
+    pub fn breaks(&self) -> u64 {
+        self.breaks
+    }
+
+    /// Whether the divergence guard fired (only possible with [`Stepping::Unchecked`]).
+    pub fn diverged(&self) -> bool {
+        self.diverged
+    }
+
+    /// Whether spring `i` has broken.
+    pub fn is_broken(&self, i: usize) -> bool {
+        self.springs[i].broken
+    }
+
+    /// Kinetic plus elastic energy in J (the elastic part about each spring's slid rest
+    /// offset; external forces excluded).
+    pub fn energy(&self) -> f64 {
+        let kinetic: f64 = self
+            .mass
+            .iter()
+            .zip(&self.v)
+            .map(|(m, v)| 0.5 * m * v * v)
+            .sum();
+        let elastic: f64 = self
+            .springs
+            .iter()
+            .filter(|s| !s.broken)
+            .map(|s| {
+                let e = self.elongation(s);
+                0.5 * s.spec.k * e * e
+            })
+            .sum();
+        kinetic + elastic
+    }
+
+    fn elongation(&self, s: &Spring) -> f64 {
+        self.u[s.spec.a] - s.spec.b.map_or(0.0, |b| self.u[b]) - s.offset
+    }
+
+    /// Advance by one output sample. Real-time safe: no allocation.
+    pub fn step(&mut self) {
+        if self.diverged {
+            return;
+        }
+        self.apply_snaps();
+        for _ in 0..self.substeps {
+            match self.integrator {
+                Integrator::ExplicitEuler => self.explicit_euler(),
+                Integrator::SymplecticEuler => self.symplectic_euler(),
+                Integrator::Verlet => self.verlet(),
+                Integrator::Trapezoidal => self.trapezoidal(),
+            }
+            self.joints();
+        }
+        // Velocities of a network at rest decay towards denormals: zero them first.
+        for v in &mut self.v {
+            if v.abs() < TINY_SPEED {
+                *v = 0.0;
+            }
+        }
+        if self
+            .u
+            .iter()
+            .chain(&self.v)
+            .any(|x| !x.is_finite() || x.abs() >= DIVERGED)
+        {
+            self.u.fill(0.0);
+            self.v.fill(0.0);
+            self.diverged = true;
+        }
+    }
+
+    /// Accelerations at (u, v) into `acc`.
+    fn accelerations(&mut self, v: Option<&[f64]>) {
+        let v = v.unwrap_or(&self.v);
+        for ((a, f), (m, vi)) in self
+            .acc
+            .iter_mut()
+            .zip(&self.force)
+            .zip(self.mass.iter().zip(v))
+        {
+            *a = f - self.air * m * vi;
+        }
+        for s in &self.springs {
+            if s.broken {
+                continue;
+            }
+            let sp = &s.spec;
+            let (ub, vb) = sp.b.map_or((0.0, 0.0), |b| (self.u[b], v[b]));
+            let f = sp.k * (self.u[sp.a] - ub - s.offset) + sp.c * (v[sp.a] - vb);
+            self.acc[sp.a] -= f;
+            if let Some(b) = sp.b {
+                self.acc[b] += f;
+            }
+        }
+        for (a, im) in self.acc.iter_mut().zip(&self.inv_mass) {
+            *a *= im;
+        }
+    }
+
+    fn explicit_euler(&mut self) {
+        self.accelerations(None);
+        let h = self.h;
+        for i in 0..self.u.len() {
+            self.u[i] += h * self.v[i];
+            self.v[i] += h * self.acc[i];
+        }
+    }
+
+    fn symplectic_euler(&mut self) {
+        self.accelerations(None);
+        let h = self.h;
+        for i in 0..self.u.len() {
+            self.v[i] += h * self.acc[i];
+            self.u[i] += h * self.v[i];
+        }
+    }
+
+    fn verlet(&mut self) {
+        if self.acc_stale {
+            self.accelerations(None);
+            self.acc_stale = false;
+        }
+        let h = self.h;
+        for i in 0..self.u.len() {
+            self.v[i] += 0.5 * h * self.acc[i];
+            self.u[i] += h * self.v[i];
+        }
+        // Damping sees the half-step velocity (the scheme stays explicit).
+        self.accelerations(None);
+        for i in 0..self.u.len() {
+            self.v[i] += 0.5 * h * self.acc[i];
+        }
+    }
+
+    /// (M + h/2·C + h²/4·K)·v1 = M·v0 − h/2·C·v0 − h·K·(u0 + h/4·v0) + h·f, then
+    /// u1 = u0 + h/2·(v0 + v1). `f` includes the slid rest offsets.
+    fn trapezoidal(&mut self) {
+        let h = self.h;
+        for i in 0..self.u.len() {
+            self.rhs[i] = self.mass[i] * self.v[i] * (1.0 - 0.5 * h * self.air) + h * self.force[i];
+        }
+        for s in &self.springs {
+            if s.broken {
+                continue;
+            }
+            let sp = &s.spec;
+            let (ub, vb) = sp.b.map_or((0.0, 0.0), |b| (self.u[b], self.v[b]));
+            let du = self.u[sp.a] - ub;
+            let dv = self.v[sp.a] - vb;
+            let f = h * (sp.k * (du + 0.25 * h * dv - s.offset) + 0.5 * sp.c * dv);
+            self.rhs[sp.a] -= f;
+            if let Some(b) = sp.b {
+                self.rhs[b] += f;
+            }
+        }
+        self.solve();
+        for i in 0..self.u.len() {
+            self.u[i] += 0.5 * h * (self.v[i] + self.rhs[i]);
+            self.v[i] = self.rhs[i];
+        }
+    }
+
+    /// Factor the trapezoidal system matrix (banded Cholesky, in place).
+    fn factor(&mut self) {
+        if self.integrator != Integrator::Trapezoidal {
+            return;
+        }
+        let (n, bw, h) = (self.u.len(), self.bw, self.h);
+        let w = bw + 1;
+        // chol[i·w + (i − j)] holds A[i][j] for i − bw ≤ j ≤ i.
+        self.chol.fill(0.0);
+        for i in 0..n {
+            self.chol[i * w] = self.mass[i] * (1.0 + 0.5 * h * self.air);
+        }
+        for s in &self.springs {
+            if s.broken {
+                continue;
+            }
+            let sp = &s.spec;
+            let x = 0.5 * h * sp.c + 0.25 * h * h * sp.k;
+            self.chol[sp.a * w] += x;
+            if let Some(b) = sp.b {
+                self.chol[b * w] += x;
+                let (i, j) = (sp.a.max(b), sp.a.min(b));
+                self.chol[i * w + (i - j)] -= x;
+            }
+        }
+        for i in 0..n {
+            let j0 = i.saturating_sub(bw);
+            for j in j0..=i {
+                let mut sum = self.chol[i * w + (i - j)];
+                for k in j0.max(j.saturating_sub(bw))..j {
+                    sum -= self.chol[i * w + (i - k)] * self.chol[j * w + (j - k)];
+                }
+                if i == j {
+                    self.chol[i * w] = sum.sqrt();
+                    self.inv_diag[i] = 1.0 / sum.sqrt();
+                } else {
+                    self.chol[i * w + (i - j)] = sum * self.inv_diag[j];
+                }
+            }
+        }
+    }
+
+    /// Solve (L·Lᵀ)·x = rhs in place.
+    fn solve(&mut self) {
+        let (n, bw) = (self.u.len(), self.bw);
+        let w = bw + 1;
+        for i in 0..n {
+            let mut s = self.rhs[i];
+            for k in i.saturating_sub(bw)..i {
+                s -= self.chol[i * w + (i - k)] * self.rhs[k];
+            }
+            self.rhs[i] = s * self.inv_diag[i];
+        }
+        for i in (0..n).rev() {
+            let mut s = self.rhs[i];
+            for k in i + 1..(i + bw + 1).min(n) {
+                s -= self.chol[k * w + (k - i)] * self.rhs[k];
+            }
+            self.rhs[i] = s * self.inv_diag[i];
+        }
+    }
+
+    /// Stick–slip and breaking, after each sub-step.
+    fn joints(&mut self) {
+        let mut refactor = false;
+        for w in 0..self.watched.len() {
+            let idx = self.watched[w];
+            let s = self.springs[idx];
+            if s.broken {
+                continue;
+            }
+            let e = self.elongation(&s);
+            if e.abs() > s.break_at {
+                let spring = &mut self.springs[idx];
+                spring.broken = true;
+                self.breaks += 1;
+                refactor = true;
+                if let Some(slot) = self
+                    .snaps
+                    .iter_mut()
+                    .find(|x| x.at >= self.snap_noise.len())
+                {
+                    *slot = Snap {
+                        a: s.spec.a,
+                        b: s.spec.b,
+                        amp: s.spec.k * e.abs(),
+                        at: 0,
+                    };
+                }
+                continue;
+            }
+            if let Some(fr) = s.spec.friction {
+                let f = s.spec.k * e;
+                if f.abs() > fr.static_n && s.spec.k > 0.0 {
+                    let ds = e - e.signum() * fr.kinetic_n / s.spec.k;
+                    self.springs[idx].offset += ds;
+                    self.slips += 1;
+                    // Sliding the rest offset by ds changes the spring force by k·ds.
+                    let df = s.spec.k * ds;
+                    self.acc[s.spec.a] += df * self.inv_mass[s.spec.a];
+                    if let Some(b) = s.spec.b {
+                        self.acc[b] -= df * self.inv_mass[b];
+                    }
+                }
+            }
+        }
+        if refactor {
+            self.acc_stale = true;
+            self.factor();
+        }
+    }
+
+    /// The splinter bursts of recent breaks, as forces on the broken spring's ends
+    /// (on top of the external forces, for this output sample).
+    fn apply_snaps(&mut self) {
+        let len = self.snap_noise.len();
+        for k in 0..MAX_SNAPS {
+            let s = self.snaps[k];
+            if s.at >= len {
+                continue;
+            }
+            // Remove last sample's burst force, add this one's (decaying quadratically).
+            let env = |at: usize| {
+                let t = 1.0 - at as f64 / len as f64;
+                t * t
+            };
+            let prev = if s.at > 0 {
+                s.amp * env(s.at - 1) * self.snap_noise[s.at - 1]
+            } else {
+                0.0
+            };
+            let now = s.amp * env(s.at) * self.snap_noise[s.at];
+            self.add_force(s.a, now - prev);
+            if let Some(b) = s.b {
+                self.add_force(b, prev - now);
+            }
+            self.snaps[k].at += 1;
+        }
+    }
+}
