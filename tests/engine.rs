@@ -30,35 +30,14 @@ fn identical(a: &[f32], b: &[f32]) -> bool {
 /// Drive `program` through the engine with the commands `render_offline` applies,
 /// at the same frames, in blocks of `block` frames.
 fn through_engine(program: &Program, seconds: f64, seed: u64, block: usize) -> Vec<f32> {
-    let (automation, triggers) = fixtures::scenario(program.name());
     let rate = program.config().sample_rate;
     let total = (seconds * rate).round() as usize;
     let (mut engine, mut renderer) = Engine::new(settings());
-    let id = engine.load(program.clone(), 0).unwrap();
-    let autos: Vec<_> = automation
-        .iter()
-        .map(|(n, a)| (program.param_id(n).unwrap(), a))
-        .collect();
-    let h = engine
-        .start(
-            id,
-            StartOptions {
-                seed: Some(seed),
-                params: autos
-                    .iter()
-                    .map(|(p, a)| (*p, a.value_at(0.0, seconds)))
-                    .collect(),
-                ..StartOptions::default()
-            },
-        )
-        .unwrap();
-    let trig: Vec<_> = triggers
-        .iter()
-        .map(|t| {
-            let id = program.trigger_id(t.name.as_deref().unwrap()).unwrap();
-            ((t.seconds * rate).round() as u64, id, t.intensity)
-        })
-        .collect();
+    let fixtures::Started {
+        handle: h,
+        params: autos,
+        triggers: trig,
+    } = fixtures::start(&mut engine, program, seconds, seed);
     let mut out = vec![0.0f32; 2 * total];
     let mut done = 0u64;
     // The game sends each control period's commands before the renderer starts it

@@ -8,7 +8,7 @@ mod util;
 
 use std::time::{Duration, Instant};
 
-use animaudio::engine::{Engine, EngineSettings, StartOptions};
+use animaudio::engine::{Engine, EngineSettings};
 use animaudio::playback::{Output, OutputSettings};
 use animaudio::{render_offline, Program, Quality, RenderOptions};
 
@@ -26,7 +26,6 @@ const ASOUNDRC: &str = r#"pcm.!default {
 /// Play `program` for `seconds` through the engine and cpal, with the scenario's
 /// automation and triggers sent ahead, timestamped; return the capture.
 fn play(program: &Program, seconds: f64, seed: u64, capture: &std::path::Path) -> Vec<f32> {
-    let (automation, triggers) = fixtures::scenario(program.name());
     let rate = program.config().sample_rate;
     let total = (seconds * rate).round() as u64;
     let (mut engine, renderer) = Engine::new(EngineSettings {
@@ -35,33 +34,12 @@ fn play(program: &Program, seconds: f64, seed: u64, capture: &std::path::Path) -
         command_capacity: 1 << 15,
         ..EngineSettings::default()
     });
-    let id = engine.load(program.clone(), 0).unwrap();
-    let autos: Vec<_> = automation
-        .iter()
-        .map(|(n, a)| (program.param_id(n).unwrap(), a))
-        .collect();
-    let h = engine
-        .start(
-            id,
-            StartOptions {
-                seed: Some(seed),
-                params: autos
-                    .iter()
-                    .map(|(p, a)| (*p, a.value_at(0.0, seconds)))
-                    .collect(),
-                ..StartOptions::default()
-            },
-        )
-        .unwrap();
     // Every command up front, in time order: they carry their frames.
-    let mut trig: Vec<_> = triggers
-        .iter()
-        .map(|t| {
-            let id = program.trigger_id(t.name.as_deref().unwrap()).unwrap();
-            ((t.seconds * rate).round() as u64, id, t.intensity)
-        })
-        .collect();
-    trig.sort_by_key(|t| t.0);
+    let fixtures::Started {
+        handle: h,
+        params: autos,
+        triggers: trig,
+    } = fixtures::start(&mut engine, program, seconds, seed);
     let mut next = 0;
     for frame in (0..total).step_by(64) {
         while next < trig.len() && trig[next].0 < frame {
