@@ -1,6 +1,9 @@
 //! Load-time resampler: measured on what a listener hears (frequency, SNR, aliasing,
 //! loop seams), through the public API.
 
+mod util;
+use util::rms;
+
 use std::f64::consts::TAU;
 
 use animaudio::clip::{resample, Clip, LoopPoints};
@@ -31,10 +34,6 @@ fn snr_db(got: &[f32], want: impl Fn(usize) -> f64, range: std::ops::Range<usize
         err += e * e;
     }
     10.0 * (sig / err).log10()
-}
-
-fn rms(x: &[f32]) -> f64 {
-    (x.iter().map(|&s| f64::from(s).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
 }
 
 /// Frequency from interpolated upward zero crossings.

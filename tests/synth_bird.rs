@@ -1,6 +1,9 @@
 //! The bird model: chirps sweep the way they are set, are silent below the phonation
 //! threshold, and stay finite and deterministic.
 
+mod util;
+use util::rms;
+
 use animaudio::synth::bird::Settings;
 use animaudio::synth::{Model, SynthContext, SynthRng};
 use animaudio::Quality;
@@ -73,10 +76,6 @@ fn chirps_sweep_as_set() {
             }
         }
     }
-}
-
-fn rms(x: &[f32]) -> f64 {
-    (x.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
 }
 
 #[test]

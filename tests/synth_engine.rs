@@ -2,6 +2,9 @@
 //! and uneven firing), load, a passive exhaust waveguide, refused settings, and the
 //! car_engine behaviour tracking an rpm sweep.
 
+mod util;
+use util::rms;
+
 use std::path::Path;
 
 use animaudio::render::{render_offline, RenderOptions};
@@ -40,10 +43,6 @@ fn samples(t: &Take) -> &[f32] {
 fn rpm_of(t: &Take) -> f64 {
     let s = t.suffix.as_deref().unwrap();
     s.rsplit('_').next().unwrap().parse().unwrap()
-}
-
-fn rms(x: &[f32]) -> f64 {
-    (x.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
 }
 
 fn db(x: f64) -> f64 {

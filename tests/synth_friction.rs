@@ -2,6 +2,9 @@
 //! stiffness and normal force, it never emits NaN, it sounds while it rubs and falls
 //! silent after, and bad settings are refused.
 
+mod util;
+use util::{error_db, rms};
+
 mod alloc_guard;
 use alloc_guard::allocations;
 
@@ -27,10 +30,6 @@ fn run(s: &Settings, quality: Quality, seconds: f64) -> (FrictionVoice, Vec<f32>
         voice.process(block);
     }
     (voice, out)
-}
-
-fn rms(x: &[f32]) -> f64 {
-    (x.iter().map(|&s| f64::from(s).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
 }
 
 #[test]
@@ -194,16 +193,6 @@ fn bad_settings_are_refused_by_name() {
         ..Settings::default()
     };
     assert!(!inverted.check(&ctx(Quality::Game, 1.0)).is_empty());
-}
-
-fn error_db(x: &[f32], reference: &[f32]) -> f64 {
-    let e: f64 = x
-        .iter()
-        .zip(reference)
-        .map(|(a, b)| f64::from(a - b).powi(2))
-        .sum();
-    let r: f64 = reference.iter().map(|&b| f64::from(b).powi(2)).sum();
-    10.0 * (e / r).max(1e-30).log10()
 }
 
 #[test]

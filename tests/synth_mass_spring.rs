@@ -1,6 +1,9 @@
 //! Mass–spring networks: stability at the edge of each integrator's bound, accuracy
 //! against the analytic spring, energy conservation, breaking, and the model's refusals.
 
+mod util;
+use util::rms;
+
 use animaudio::synth::mass_spring::{
     Integrator, Network, NetworkSpec, Settings, SpringSpec, Stepping,
 };
@@ -411,10 +414,6 @@ fn render_model(s: &Settings, q: Quality, seconds: f64) -> Vec<f32> {
         .clip
         .channels
         .remove(0)
-}
-
-fn rms(x: &[f32]) -> f64 {
-    (x.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
 }
 
 #[test]

@@ -3,6 +3,9 @@
 //! retuning while ringing, SIMD against the scalar reference, material partials,
 //! strike position at a node, footstep timing, and no allocation while rendering.
 
+mod util;
+use util::rms;
+
 mod alloc_guard;
 use alloc_guard::allocations;
 
@@ -63,10 +66,6 @@ fn peak_near(x: &[f32], hz: f64, spread: f64) -> (f64, f64) {
     let (a, b, c) = (mags[i - 1].1, m, mags[i + 1].1);
     let d = 0.5 * (a - c) / (a - 2.0 * b + c);
     (hz * (1.0 + (k as f64 + d) * 5e-4), m)
-}
-
-fn rms(x: &[f32]) -> f64 {
-    (x.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
 }
 
 /// Slope of the least-squares line through `(x, y)`.

@@ -12,7 +12,7 @@ use animaudio::synth::stochastic::{Params, ParticleMode, Particles, Preset, Sett
 use animaudio::synth::{check_fields, Model, Patch, SynthContext, SynthOptions, SynthRng};
 use animaudio::Quality;
 use rand::SeedableRng;
-use util::{frequency, max_jump};
+use util::{error_db, frequency, max_jump};
 
 const RATE: f64 = 48_000.0;
 
@@ -284,18 +284,6 @@ fn bad_settings_are_refused_by_name() {
         ..Settings::default()
     };
     assert!(!inverted.check(&ctx(Quality::Game, 1.0)).is_empty());
-}
-
-/// Error of `x` against `reference` in dB (energy of the difference over energy of
-/// the reference).
-fn error_db(x: &[f32], reference: &[f32]) -> f64 {
-    let e: f64 = x
-        .iter()
-        .zip(reference)
-        .map(|(a, b)| f64::from(a - b).powi(2))
-        .sum();
-    let r: f64 = reference.iter().map(|&b| f64::from(b).powi(2)).sum();
-    10.0 * (e / r).max(1e-30).log10()
 }
 
 #[test]

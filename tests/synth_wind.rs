@@ -11,7 +11,7 @@ use animaudio::synth::wind::{Gust, Kind, Settings};
 use animaudio::synth::{check_fields, Model, Patch, SynthContext, SynthOptions, SynthRng};
 use animaudio::Quality;
 use rand::SeedableRng;
-use util::{max_jump, rms};
+use util::{error_db, max_jump, rms};
 
 const RATE: f64 = 48_000.0;
 
@@ -202,16 +202,6 @@ fn bad_settings_are_refused_by_name() {
         );
     }
     assert!(check_fields(&Settings::default().fields()).is_empty());
-}
-
-fn error_db(x: &[f32], reference: &[f32]) -> f64 {
-    let e: f64 = x
-        .iter()
-        .zip(reference)
-        .map(|(a, b)| f64::from(a - b).powi(2))
-        .sum();
-    let r: f64 = reference.iter().map(|&b| f64::from(b).powi(2)).sum();
-    10.0 * (e / r).max(1e-30).log10()
 }
 
 #[test]

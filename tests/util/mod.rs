@@ -89,6 +89,18 @@ pub fn rms(x: &[f32]) -> f64 {
     (x.iter().map(|&s| f64::from(s) * f64::from(s)).sum::<f64>() / x.len().max(1) as f64).sqrt()
 }
 
+/// Energy of `x − reference` relative to the reference's, in dB (how far a tier
+/// is from the reference tier, sample by sample).
+pub fn error_db(x: &[f32], reference: &[f32]) -> f64 {
+    let e: f64 = x
+        .iter()
+        .zip(reference)
+        .map(|(a, b)| f64::from(a - b).powi(2))
+        .sum();
+    let r: f64 = reference.iter().map(|&b| f64::from(b).powi(2)).sum();
+    10.0 * (e / r).max(1e-30).log10()
+}
+
 /// Largest absolute sample-to-sample difference.
 pub fn max_jump(x: &[f32]) -> f32 {
     x.windows(2)
