@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 use animaudio::engine::{
     Engine, EngineSettings, InstanceHandle, ProgramId, Renderer, StartOptions, StopMode,
 };
-use animaudio::{Behavior, EngineConfig, ParamId, Program, Quality};
+use animaudio::{Behavior, CompileOptions, ParamId, Program, Quality};
 
 const RATE: f64 = 48_000.0;
 const GAME_HZ: f64 = 60.0;
@@ -32,7 +32,7 @@ const GAME_HZ: f64 = 60.0;
 /// Load and compile a behaviour, or say why it is skipped.
 fn load(engine: &mut Engine, root: &Path, name: &str, priority: u8) -> Option<ProgramId> {
     let path = root.join("behaviors").join(format!("{name}.toml"));
-    let config = EngineConfig {
+    let config = CompileOptions {
         sample_rate: RATE,
         quality: Quality::Game,
     };

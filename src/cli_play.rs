@@ -72,7 +72,7 @@ mod live {
     use animaudio::engine::{Engine, EngineSettings, Event, StartOptions, StopMode};
     use animaudio::param::Automation;
     use animaudio::playback::{default_output, Output, OutputSettings};
-    use animaudio::{Behavior, EngineConfig, ParamId, Program, Trigger, TriggerId};
+    use animaudio::{Behavior, CompileOptions, ParamId, Program, Trigger, TriggerId};
 
     use super::{PlayArgs, COMMANDS};
 
@@ -180,7 +180,7 @@ mod live {
     pub(crate) fn run(a: &PlayArgs) -> Result<ExitCode> {
         let (device, rate) = default_output()?;
         let behavior = Behavior::load(&a.behaviour).map_err(|e| anyhow::anyhow!("{e}"))?;
-        let config = EngineConfig {
+        let config = CompileOptions {
             sample_rate: f64::from(rate),
             quality: a.quality.into(),
         };

@@ -5,10 +5,10 @@
 //! renders [`Instance`]s of it that never repeat exactly and react to the game.
 //!
 //! ```no_run
-//! use animaudio::{Behavior, EngineConfig, Program};
+//! use animaudio::{Behavior, CompileOptions, Program};
 //!
 //! let behavior = Behavior::load("behaviors/car_engine.toml")?;
-//! let program = Program::compile(&behavior, &EngineConfig::default())?;
+//! let program = Program::compile(&behavior, &CompileOptions::default())?;
 //! let mut engine = program.instance(7);
 //! let rpm = program.param_id("rpm")?;
 //! engine.set_param(rpm, 4500.0)?;
@@ -28,15 +28,18 @@ pub mod param;
 #[cfg(feature = "playback")]
 pub mod playback;
 mod program;
+mod quality;
 pub mod render;
 pub mod sink;
 pub mod synth;
 
 pub use behavior::{Behavior, BehaviorError, Diagnostic};
+pub use clip::CONTROL_FRAMES;
 pub use dsp::filter::FilterKind;
 pub use engine::{
     Engine, EngineError, EngineSettings, InstanceHandle, Renderer, StartOptions, StopMode,
 };
-pub use interp::{Interpolation, Quality};
-pub use program::{EngineConfig, ParamId, Program, TriggerId};
-pub use render::{render_offline, Instance, RenderOptions, Trigger, TriggerError, CONTROL_FRAMES};
+pub use interp::Interpolation;
+pub use program::{CompileOptions, ParamId, Program, TriggerId};
+pub use quality::Quality;
+pub use render::{render_offline, Instance, RenderOptions, Trigger, TriggerError};

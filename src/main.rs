@@ -11,7 +11,8 @@ use animaudio::clip::load_wav;
 use animaudio::sink::{write_wav, SampleFormat};
 use animaudio::synth::{Patch, SynthOptions};
 use animaudio::{
-    render_offline, Behavior, BehaviorError, EngineConfig, Program, Quality, RenderOptions, Trigger,
+    render_offline, Behavior, BehaviorError, CompileOptions, Program, Quality, RenderOptions,
+    Trigger,
 };
 
 mod cli_play;
@@ -164,7 +165,7 @@ fn render(a: &RenderArgs) -> Result<ExitCode> {
         .collect::<Result<Vec<_>>>()
         .context("--trigger")?;
     let behavior = Behavior::load(&a.behaviour).map_err(behavior_error)?;
-    let config = EngineConfig {
+    let config = CompileOptions {
         sample_rate: f64::from(a.rate),
         quality: a.quality.into(),
     };
@@ -270,7 +271,7 @@ fn validate(files: &[PathBuf]) -> Result<ExitCode> {
             Patch::load(f).map(|_| ()).map_err(|e| e.diagnostics())
         } else {
             Behavior::load(f)
-                .and_then(|b| Program::compile(&b, &EngineConfig::default()).map(|_| ()))
+                .and_then(|b| Program::compile(&b, &CompileOptions::default()).map(|_| ()))
                 .map_err(|e| e.diagnostics())
         };
         match result {
@@ -336,7 +337,8 @@ fn inspect(file: &Path) -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     let behavior = Behavior::load(file).map_err(behavior_error)?;
-    let program = Program::compile(&behavior, &EngineConfig::default()).map_err(behavior_error)?;
+    let program =
+        Program::compile(&behavior, &CompileOptions::default()).map_err(behavior_error)?;
     print!("{}", program.describe());
     Ok(ExitCode::SUCCESS)
 }

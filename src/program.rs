@@ -14,20 +14,21 @@ use crate::behavior::particles::{ParticleClip, Particles, PoolProgram, PoolSetti
 use crate::behavior::{AlgorithmKind, Behavior, BehaviorError, FieldPath, Report};
 use crate::clip::playback::PlaybackClip;
 use crate::clip::{resample, Bank, Clip, LoopPoints};
-use crate::interp::{Interpolator, Quality};
+use crate::interp::Interpolator;
 use crate::param::{Automation, AutomationError, ParamError, ParamSpec};
 use crate::render::Instance;
+use crate::Quality;
 
 /// Engine-wide settings a behaviour is compiled for.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EngineConfig {
+pub struct CompileOptions {
     /// Output sample rate in Hz (8 000 ..= 384 000).
     pub sample_rate: f64,
     /// Interpolation quality tier.
     pub quality: Quality,
 }
 
-impl Default for EngineConfig {
+impl Default for CompileOptions {
     fn default() -> Self {
         Self {
             sample_rate: 48_000.0,
@@ -60,7 +61,7 @@ pub struct Program {
     name: String,
     params: Vec<(String, ParamSpec)>,
     pub(crate) algorithm: AlgorithmProgram,
-    config: EngineConfig,
+    options: CompileOptions,
     pub(crate) interp: Interpolator,
     /// Which file each clip came from (for `inspect`).
     sources: BTreeMap<String, String>,
@@ -69,19 +70,19 @@ pub struct Program {
 }
 
 impl Program {
-    /// Compile `behavior` for `config`: load, convert and lay out its clips.
+    /// Compile `behavior` for `options`: load, convert and lay out its clips.
     ///
     /// # Errors
     /// [`BehaviorError::Invalid`] naming the file, line and field of every clip that
     /// could not be loaded or does not fit (missing file, corrupt WAV, bad loop).
-    pub fn compile(behavior: &Behavior, config: &EngineConfig) -> Result<Self, BehaviorError> {
+    pub fn compile(behavior: &Behavior, options: &CompileOptions) -> Result<Self, BehaviorError> {
         let mut report = behavior.report();
-        if !(8_000.0..=384_000.0).contains(&config.sample_rate) {
+        if !(8_000.0..=384_000.0).contains(&options.sample_rate) {
             report.error(
                 &FieldPath::default(),
                 format!(
                     "engine sample rate {} Hz is outside 8000..=384000",
-                    config.sample_rate
+                    options.sample_rate
                 ),
             );
             return Err(BehaviorError::Invalid(report.diagnostics));
@@ -96,7 +97,7 @@ impl Program {
         };
         let mut loader = ClipLoader {
             bank: Bank::new(behavior.bank_dir()),
-            sample_rate: config.sample_rate,
+            sample_rate: options.sample_rate,
             sources: BTreeMap::new(),
             loops: BTreeMap::new(),
             one_shots: Vec::new(),
@@ -104,7 +105,7 @@ impl Program {
         };
         let file = &behavior.file;
         let mut triggers = Vec::new();
-        let rate = config.sample_rate;
+        let rate = options.sample_rate;
         let algorithm = match file.algorithm {
             AlgorithmKind::Crossfader => {
                 let s = file.crossfader.as_ref().expect("validated");
@@ -248,8 +249,8 @@ impl Program {
             name: behavior.name.clone(),
             params,
             algorithm,
-            config: *config,
-            interp: Interpolator::new(config.quality.interpolation()),
+            options: *options,
+            interp: Interpolator::new(options.quality.interpolation()),
             sources,
             triggers,
         })
@@ -261,8 +262,8 @@ impl Program {
     }
 
     /// The settings it was compiled for.
-    pub fn config(&self) -> &EngineConfig {
-        &self.config
+    pub fn options(&self) -> &CompileOptions {
+        &self.options
     }
 
     /// Its parameters, in [`ParamId`] order.
@@ -382,7 +383,7 @@ impl Program {
         let _ = writeln!(
             s,
             "behaviour {} — compiled for {} Hz, quality {:?}",
-            self.name, self.config.sample_rate, self.config.quality
+            self.name, self.options.sample_rate, self.options.quality
         );
         let _ = writeln!(s, "parameters:");
         for (n, p) in &self.params {

@@ -3,13 +3,13 @@
 
 mod util;
 
-use animaudio::{render_offline, EngineConfig, Program, Quality, RenderOptions, Trigger};
+use animaudio::{render_offline, CompileOptions, Program, Quality, RenderOptions, Trigger};
 use util::*;
 
 const RATE: u32 = 48_000;
 
-fn config() -> EngineConfig {
-    EngineConfig {
+fn config() -> CompileOptions {
+    CompileOptions {
         sample_rate: f64::from(RATE),
         quality: Quality::Game,
     }

@@ -4,13 +4,13 @@
 mod util;
 
 use animaudio::param::Automation;
-use animaudio::{render_offline, EngineConfig, Instance, Program, Quality, RenderOptions};
+use animaudio::{render_offline, CompileOptions, Instance, Program, Quality, RenderOptions};
 use util::*;
 
 const RATE: u32 = 48_000;
 
-fn config(quality: Quality) -> EngineConfig {
-    EngineConfig {
+fn config(quality: Quality) -> CompileOptions {
+    CompileOptions {
         sample_rate: f64::from(RATE),
         quality,
     }

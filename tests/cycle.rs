@@ -5,13 +5,13 @@
 mod util;
 
 use animaudio::param::Automation;
-use animaudio::{render_offline, EngineConfig, Program, Quality, RenderOptions, Trigger};
+use animaudio::{render_offline, CompileOptions, Program, Quality, RenderOptions, Trigger};
 use util::*;
 
 const RATE: u32 = 8_000;
 
-fn config() -> EngineConfig {
-    EngineConfig {
+fn config() -> CompileOptions {
+    CompileOptions {
         sample_rate: f64::from(RATE),
         quality: Quality::Draft,
     }

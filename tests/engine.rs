@@ -30,7 +30,7 @@ fn identical(a: &[f32], b: &[f32]) -> bool {
 /// Drive `program` through the engine with the commands `render_offline` applies,
 /// at the same frames, in blocks of `block` frames.
 fn through_engine(program: &Program, seconds: f64, seed: u64, block: usize) -> Vec<f32> {
-    let rate = program.config().sample_rate;
+    let rate = program.options().sample_rate;
     let total = (seconds * rate).round() as usize;
     let (mut engine, mut renderer) = Engine::new(settings());
     let fixtures::Started {
@@ -371,7 +371,7 @@ fn particles_move_on_while_their_instance_is_virtual() {
     let toml = "algorithm = \"burst\"\nbank = \".\"\n[burst]\n\
                 count = { to = [1.0, 1.0] }\nduration_ms = { to = [0.0, 0.0] }\n\
                 [burst.pool]\nclips = [\"long\"]\n";
-    let config = animaudio::EngineConfig {
+    let config = animaudio::CompileOptions {
         sample_rate: 48_000.0,
         quality: Quality::Game,
     };

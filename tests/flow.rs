@@ -4,13 +4,13 @@
 mod util;
 
 use animaudio::param::Automation;
-use animaudio::{render_offline, EngineConfig, Program, Quality, RenderOptions};
+use animaudio::{render_offline, CompileOptions, Program, Quality, RenderOptions};
 use util::*;
 
 const RATE: u32 = 8_000;
 
-fn config() -> EngineConfig {
-    EngineConfig {
+fn config() -> CompileOptions {
+    CompileOptions {
         sample_rate: f64::from(RATE),
         quality: Quality::Draft,
     }

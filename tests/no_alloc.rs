@@ -4,7 +4,7 @@
 mod alloc_guard;
 use alloc_guard::allocations;
 
-use animaudio::{Behavior, EngineConfig, Program, Quality};
+use animaudio::{Behavior, CompileOptions, Program, Quality};
 
 #[test]
 fn rendering_a_crossfader_never_allocates() {
@@ -13,7 +13,7 @@ fn rendering_a_crossfader_never_allocates() {
     for quality in [Quality::Draft, Quality::Game, Quality::Reference] {
         let program = Program::compile(
             &behavior,
-            &EngineConfig {
+            &CompileOptions {
                 sample_rate: 48_000.0,
                 quality,
             },
@@ -60,7 +60,7 @@ fn particle_program(dir: &util::TempDir, name: &str, toml: &str, quality: Qualit
         dir,
         name,
         toml,
-        &EngineConfig {
+        &CompileOptions {
             sample_rate: 48_000.0,
             quality,
         },

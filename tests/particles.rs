@@ -3,13 +3,13 @@
 
 mod util;
 
-use animaudio::{Behavior, EngineConfig, Quality};
+use animaudio::{Behavior, CompileOptions, Quality};
 use util::*;
 
 const RATE: u32 = 8_000;
 
-fn config() -> EngineConfig {
-    EngineConfig {
+fn config() -> CompileOptions {
+    CompileOptions {
         sample_rate: f64::from(RATE),
         quality: Quality::Draft,
     }
@@ -361,7 +361,7 @@ fn the_demo_behaviours_validate_and_compile_once_their_banks_exist() {
         let b = Behavior::load(root.join(format!("behaviors/{name}.toml")))
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         // The banks are synthesised by the patches; where one is present, compile.
-        match animaudio::Program::compile(&b, &EngineConfig::default()) {
+        match animaudio::Program::compile(&b, &CompileOptions::default()) {
             Ok(p) => assert!(p.describe().contains("algorithm:"), "{name}"),
             Err(e) => {
                 let text = e.to_string();

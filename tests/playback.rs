@@ -26,7 +26,7 @@ const ASOUNDRC: &str = r#"pcm.!default {
 /// Play `program` for `seconds` through the engine and cpal, with the scenario's
 /// automation and triggers sent ahead, timestamped; return the capture.
 fn play(program: &Program, seconds: f64, seed: u64, capture: &std::path::Path) -> Vec<f32> {
-    let rate = program.config().sample_rate;
+    let rate = program.options().sample_rate;
     let total = (seconds * rate).round() as u64;
     let (mut engine, renderer) = Engine::new(EngineSettings {
         max_instances: 4,

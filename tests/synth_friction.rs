@@ -8,7 +8,7 @@ use util::{error_db, rms};
 mod alloc_guard;
 use alloc_guard::allocations;
 
-use animaudio::synth::friction::{FrictionVoice, Motion, Settings, PASSIVITY_TOLERANCE};
+use animaudio::synth::friction::{FrictionState, Motion, Settings, PASSIVITY_TOLERANCE};
 use animaudio::synth::{check_fields, Model, SynthContext, SynthRng};
 use animaudio::Quality;
 use rand::SeedableRng;
@@ -21,10 +21,10 @@ fn ctx(quality: Quality, seconds: f64) -> SynthContext {
     }
 }
 
-fn run(s: &Settings, quality: Quality, seconds: f64) -> (FrictionVoice, Vec<f32>) {
+fn run(s: &Settings, quality: Quality, seconds: f64) -> (FrictionState, Vec<f32>) {
     let c = ctx(quality, seconds);
     let mut rng = SynthRng::seed_from_u64(5);
-    let mut voice = FrictionVoice::new(s, &c, &mut rng);
+    let mut voice = FrictionState::new(s, &c, &mut rng);
     let mut out = vec![0.0f32; c.frames()];
     for block in out.chunks_mut(256) {
         voice.process(block);
@@ -230,7 +230,7 @@ fn output_is_block_size_invariant_and_process_never_allocates() {
         let c = ctx(Quality::Game, 0.3);
         let render = |block: usize| {
             let mut rng = SynthRng::seed_from_u64(6);
-            let mut voice = FrictionVoice::new(&s, &c, &mut rng);
+            let mut voice = FrictionState::new(&s, &c, &mut rng);
             let mut out = vec![0.0f32; c.frames()];
             let n = allocations(|| {
                 for b in out.chunks_mut(block) {

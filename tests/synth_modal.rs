@@ -10,8 +10,8 @@ mod alloc_guard;
 use alloc_guard::allocations;
 
 use animaudio::synth::modal::{
-    shape_ratios, BodyMode, ContactKind, CustomMode, HuntCrossley, Material, Pattern, Settings,
-    Shape, Tier, Voice,
+    shape_ratios, BodyMode, ContactKind, CustomMode, HuntCrossley, Material, ModalState, Pattern,
+    Settings, Shape, Tier,
 };
 use animaudio::synth::resonator::{ModeSpec, Precision, ResonatorBank};
 use animaudio::synth::{Model, SynthContext, SynthRng};
@@ -200,7 +200,7 @@ fn modes_at_and_above_nyquist_are_dropped_and_never_alias() {
     };
     for q in TIERS {
         let mut rng = SynthRng::seed_from_u64(1);
-        let voice = Voice::new(&s, &ctx(q, 0.3), &mut rng).unwrap();
+        let voice = ModalState::new(&s, &ctx(q, 0.3), &mut rng).unwrap();
         assert_eq!(voice.kept_modes(), 1, "{q:?}");
         let y = render(&s, q, 0.3, 1);
         assert!(y.iter().all(|v| v.is_finite()));
@@ -335,7 +335,7 @@ fn the_tail_reaches_exact_zero_and_the_voice_stops() {
     }
     for q in TIERS {
         let mut rng = SynthRng::seed_from_u64(5);
-        let mut voice = Voice::new(&Settings::default(), &ctx(q, 20.0), &mut rng).unwrap();
+        let mut voice = ModalState::new(&Settings::default(), &ctx(q, 20.0), &mut rng).unwrap();
         let mut out = [0.0f32; 256];
         let mut blocks = 0;
         while voice.process(&mut out) {
@@ -684,14 +684,14 @@ fn rendering_a_voice_never_allocates() {
     s.fragments.pieces = 3;
     for q in TIERS {
         let mut rng = SynthRng::seed_from_u64(2);
-        let mut voice = Voice::new(&s, &ctx(q, 1.0), &mut rng).unwrap();
+        let mut voice = ModalState::new(&s, &ctx(q, 1.0), &mut rng).unwrap();
         let mut out = [0.0f32; 256];
         let n = allocations(|| {
             for _ in 0..200 {
                 voice.process(&mut out);
             }
         });
-        assert_eq!(n, 0, "{q:?}: Voice::process allocated");
+        assert_eq!(n, 0, "{q:?}: ModalState::process allocated");
     }
 }
 

@@ -21,7 +21,7 @@ fn one_shot() -> (String, PathBuf) {
     v.sort();
     for p in v {
         let patch = Patch::load(&p).unwrap_or_else(|e| panic!("{e}"));
-        if patch.file.model != ModelKind::Engine && patch.file.loop_crossfade.is_none() {
+        if patch.file.model != ModelKind::Combustion && patch.file.loop_crossfade.is_none() {
             return (std::fs::read_to_string(&p).expect("readable"), p);
         }
     }

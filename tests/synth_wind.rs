@@ -226,7 +226,7 @@ fn tiers_draw_the_same_numbers_and_approach_the_reference() {
 
 #[test]
 fn output_is_block_size_invariant_and_process_never_allocates() {
-    use animaudio::synth::wind::WindVoice;
+    use animaudio::synth::wind::WindState;
     let s = Settings {
         kind: Kind::Whoosh,
         ..Settings::default()
@@ -238,7 +238,7 @@ fn output_is_block_size_invariant_and_process_never_allocates() {
     };
     let render = |block: usize| {
         let mut rng = SynthRng::seed_from_u64(6);
-        let mut voice = WindVoice::new(&s, &c, &mut rng);
+        let mut voice = WindState::new(&s, &c, &mut rng);
         let mut out = vec![0.0f32; 24_000];
         let n = allocations(|| {
             for b in out.chunks_mut(block) {

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::particles::{
     curve_range, default_max_particles, default_steal_fade_ms, finite, unit, CapSettings,
-    ParticleEngine, Particles, PoolProgram, PoolSettings, PoolState, Steal,
+    Particles, PoolProgram, PoolSettings, PoolState, Scheduler, Steal,
 };
 use super::{FieldPath, Report};
 use crate::interp::Interpolator;
@@ -200,7 +200,7 @@ impl BurstProgram {
 #[derive(Debug, Clone)]
 pub(crate) struct BurstState {
     prog: Arc<BurstProgram>,
-    pub(crate) engine: ParticleEngine,
+    pub(crate) scheduler: Scheduler,
     pool: PoolState,
     body: Option<PoolState>,
     tail: Option<PoolState>,
@@ -209,7 +209,7 @@ pub(crate) struct BurstState {
 impl BurstState {
     pub(crate) fn new(prog: Arc<BurstProgram>) -> Self {
         Self {
-            engine: ParticleEngine::new(Arc::clone(&prog.particles)),
+            scheduler: Scheduler::new(Arc::clone(&prog.particles)),
             pool: PoolState::new(&prog.pool),
             body: prog.body.as_ref().map(PoolState::new),
             tail: prog.tail.as_ref().map(PoolState::new),
@@ -218,7 +218,7 @@ impl BurstState {
     }
 
     pub(crate) fn reset(&mut self) {
-        self.engine.reset();
+        self.scheduler.reset();
         self.pool.reset();
         self.body.iter_mut().for_each(PoolState::reset);
         self.tail.iter_mut().for_each(PoolState::reset);
@@ -236,7 +236,7 @@ impl BurstState {
         let x = intensity.clamp(0.0, 1.0);
         let db = p.gain_db + p.loudness_db.as_ref().map_or(0.0, |c| c.eval(x));
         if let (Some(pool), Some(st)) = (&p.body, &mut self.body) {
-            self.engine.schedule(pool, st, at, db, params, rng);
+            self.scheduler.schedule(pool, st, at, db, params, rng);
         }
         let count = p.count.eval(x).round().max(0.0) as usize;
         let dur = p.duration_ms.eval(x).max(0.0) * 1e-3 * p.particles.sample_rate;
@@ -250,11 +250,11 @@ impl BurstState {
                 Envelope::Uniform => u * dur,
             };
             let offset = (rise + t).round() as u64;
-            self.engine
+            self.scheduler
                 .schedule(&p.pool, &mut self.pool, at + offset, db, params, rng);
         }
         if let (Some(pool), Some(st)) = (&p.tail, &mut self.tail) {
-            self.engine.schedule(pool, st, at, db, params, rng);
+            self.scheduler.schedule(pool, st, at, db, params, rng);
         }
     }
 
@@ -265,6 +265,6 @@ impl BurstState {
         out_l: &mut [f32],
         out_r: &mut [f32],
     ) {
-        self.engine.render_period(now, interp, out_l, out_r);
+        self.scheduler.render_period(now, interp, out_l, out_r);
     }
 }

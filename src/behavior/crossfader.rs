@@ -19,11 +19,11 @@ use serde::{Deserialize, Serialize};
 
 use super::{check_param, FieldPath, Report};
 use crate::clip::playback::PlaybackClip;
+use crate::clip::CONTROL_FRAMES;
+use crate::clip::{step_for, ClipReader};
 use crate::dsp::filter::{FilterKind, LowPass};
 use crate::interp::{Interpolator, MAX_RATE};
 use crate::param::{Curve, ParamSpec};
-use crate::render::voice::{step_for, Voice};
-use crate::render::CONTROL_FRAMES;
 
 /// How two neighbouring layers share the sound between their keys.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -354,7 +354,7 @@ pub(crate) struct LayerProgram {
     pub(crate) gain: f32,
     pub(crate) pan: f32,
     pub(crate) rate_limits: [f64; 2],
-    /// Clip rate / engine rate: the rate that plays the clip at its own pitch.
+    /// Clip rate / output rate: the rate that plays the clip at its own pitch.
     pub(crate) rate_scale: f64,
     /// Loop length in frames.
     pub(crate) loop_frames: f64,
@@ -601,7 +601,7 @@ fn neighbours(keys: impl Iterator<Item = f64> + Clone, v: f64) -> (usize, usize,
 
 #[derive(Debug, Clone)]
 struct LayerState {
-    voice: Voice,
+    reader: ClipReader,
     filter: Option<[LowPass; 2]>,
     /// Whether the layer sounded in the previous period (else it re-syncs on entry).
     audible: bool,
@@ -621,7 +621,7 @@ pub(crate) struct CrossfaderState {
 }
 
 impl CrossfaderState {
-    /// A crossfader whose engine clock starts at a random point drawn from `rng`,
+    /// A crossfader whose shared clock starts at a random point drawn from `rng`,
     /// so two instances of one behaviour never play in lock-step (which would comb
     /// filter), while one seed always starts in the same place.
     pub(crate) fn new(prog: Arc<CrossfaderProgram>, rng: &mut impl rand::Rng) -> Self {
@@ -629,7 +629,7 @@ impl CrossfaderState {
             .layers
             .iter()
             .map(|l| LayerState {
-                voice: Voice::new(l.clip.clone()),
+                reader: ClipReader::new(l.clip.clone()),
                 filter: l
                     .filtered
                     .then(|| [LowPass::new(prog.filter, prog.filter_q); 2]),
@@ -659,9 +659,9 @@ impl CrossfaderState {
             .fold(0.0, f64::max);
         self.tau = unit(rng) * span;
         for (l, p) in self.layers.iter_mut().zip(&self.prog.layers) {
-            l.voice = Voice::new(p.clip.clone());
+            l.reader = ClipReader::new(p.clip.clone());
             if p.free_running {
-                l.voice.seek_loop(unit(rng) * p.loop_frames);
+                l.reader.seek_loop(unit(rng) * p.loop_frames);
             }
             l.audible = false;
             if let Some(f) = &mut l.filter {
@@ -736,12 +736,12 @@ impl CrossfaderState {
             let clamped = follow.clamp(lp.rate_limits[0], lp.rate_limits[1]);
             let rate = clamped * (semis / 12.0).exp2() * lp.rate_scale;
             let state = &mut self.layers[i];
-            let silent = g == 0.0 && state.voice.gain() == [0.0; 2];
+            let silent = g == 0.0 && state.reader.gain() == [0.0; 2];
             let locked = !lp.free_running && clamped == follow;
             if silent {
                 state.audible = false;
                 if !locked {
-                    state.voice.skip(step_for(rate), frames);
+                    state.reader.skip(step_for(rate), frames);
                 }
                 continue;
             }
@@ -750,13 +750,13 @@ impl CrossfaderState {
                 let per_key = if prog.pitch_follow { lp.key } else { 1.0 };
                 let phase = |tau: f64| lp.offset + tau / per_key * lp.rate_scale;
                 if !state.audible {
-                    state.voice.seek_loop(phase(tau_start));
+                    state.reader.seek_loop(phase(tau_start));
                 }
-                // Steer the step so the voice lands on the locked phase at the end of
+                // Steer the step so the reader lands on the locked phase at the end of
                 // the period: no drift, ever, and no jumps (at most ±0.5 % pitch).
                 let target = phase(self.tau).rem_euclid(lp.loop_frames);
                 let err = wrap_half(
-                    target - state.voice.position() - rate * frames as f64,
+                    target - state.reader.position() - rate * frames as f64,
                     lp.loop_frames,
                 );
                 let correction = (err / frames as f64).clamp(-0.005 * rate, 0.005 * rate);
@@ -764,13 +764,13 @@ impl CrossfaderState {
             }
             state.audible = true;
             match &mut state.filter {
-                None => state.voice.render(interp, step, gains, out_l, out_r),
+                None => state.reader.render(interp, step, gains, out_l, out_r),
                 Some(filters) => {
                     let (sl, sr) = self.scratch.split_at_mut(CONTROL_FRAMES);
                     let (sl, sr) = (&mut sl[..frames], &mut sr[..frames]);
                     sl.fill(0.0);
                     sr.fill(0.0);
-                    state.voice.render(interp, step, gains, sl, sr);
+                    state.reader.render(interp, step, gains, sl, sr);
                     for (f, buf) in filters.iter_mut().zip([&mut *sl, &mut *sr]) {
                         f.set_cutoff(cutoff.min(1e6) as f32, prog.sample_rate as f32);
                         f.process(buf);
@@ -818,7 +818,7 @@ impl CrossfaderState {
                     1.0
                 };
                 let rate = follow.clamp(lp.rate_limits[0], lp.rate_limits[1]) * lp.rate_scale;
-                state.voice.skip(step_for(rate), frames as usize);
+                state.reader.skip(step_for(rate), frames as usize);
             }
         }
     }

@@ -18,8 +18,8 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use super::particles::{
-    default_max_particles, default_steal_fade_ms, finite, CapSettings, ParticleEngine, Particles,
-    PoolProgram, PoolSettings, PoolState, Rate, RateProgram, Steal,
+    default_max_particles, default_steal_fade_ms, finite, CapSettings, Particles, PoolProgram,
+    PoolSettings, PoolState, Rate, RateProgram, Scheduler, Steal,
 };
 use super::{check_param, FieldPath, Report};
 use crate::interp::Interpolator;
@@ -293,7 +293,7 @@ impl CycleProgram {
 #[derive(Debug, Clone)]
 pub(crate) struct CycleState {
     prog: Arc<CycleProgram>,
-    pub(crate) engine: ParticleEngine,
+    pub(crate) scheduler: Scheduler,
     sides: Vec<Vec<PoolState>>,
     start: Option<PoolState>,
     stop: Option<PoolState>,
@@ -311,7 +311,7 @@ pub(crate) struct CycleState {
 impl CycleState {
     pub(crate) fn new(prog: Arc<CycleProgram>) -> Self {
         Self {
-            engine: ParticleEngine::new(Arc::clone(&prog.particles)),
+            scheduler: Scheduler::new(Arc::clone(&prog.particles)),
             sides: prog
                 .sets
                 .iter()
@@ -330,7 +330,7 @@ impl CycleState {
     }
 
     pub(crate) fn reset(&mut self) {
-        self.engine.reset();
+        self.scheduler.reset();
         self.sides.iter_mut().flatten().for_each(PoolState::reset);
         self.start.iter_mut().for_each(PoolState::reset);
         self.stop.iter_mut().for_each(PoolState::reset);
@@ -372,7 +372,7 @@ impl CycleState {
         let side = (self.events % sides.len() as u64) as usize;
         let accent = p.accent_every > 0 && self.events.is_multiple_of(u64::from(p.accent_every));
         let db = p.gain_db + if accent { p.accent_db } else { 0.0 };
-        self.engine.schedule(
+        self.scheduler.schedule(
             &sides[side],
             &mut self.sides[set][side],
             at,
@@ -391,7 +391,8 @@ impl CycleState {
             (&p.stop, &mut self.stop)
         };
         if let (Some(pool), Some(st)) = (pool, state) {
-            self.engine.schedule(pool, st, at, p.gain_db, params, rng);
+            self.scheduler
+                .schedule(pool, st, at, p.gain_db, params, rng);
         }
         if starting {
             self.phase = 1.0;
@@ -469,6 +470,6 @@ impl CycleState {
         out_r: &mut [f32],
     ) {
         self.walk(now, out_l.len() as f64, params, rng);
-        self.engine.render_period(now, interp, out_l, out_r);
+        self.scheduler.render_period(now, interp, out_l, out_r);
     }
 }

@@ -6,7 +6,7 @@
 //! `[[flow.pool.scale]]` entries let parameters move the particles' gain, pitch,
 //! stereo spread and cutoff. An optional `[flow.bed]` runs beneath: it is a whole
 //! crossfader (the same settings, compiled and rendered by the same code), e.g. a
-//! light and a heavy rain loop crossfaded by intensity. The voice cap bounds the
+//! light and a heavy rain loop crossfaded by intensity. The particle cap bounds the
 //! cost whatever the rate.
 
 use std::collections::BTreeMap;
@@ -17,8 +17,8 @@ use serde::{Deserialize, Serialize};
 
 use super::crossfader::{CrossfaderProgram, CrossfaderSettings, CrossfaderState};
 use super::particles::{
-    default_max_particles, default_steal_fade_ms, finite, unit, CapSettings, ParticleEngine,
-    Particles, PoolProgram, PoolSettings, PoolState, Rate, RateProgram, Steal,
+    default_max_particles, default_steal_fade_ms, finite, unit, CapSettings, Particles,
+    PoolProgram, PoolSettings, PoolState, Rate, RateProgram, Scheduler, Steal,
 };
 use super::{FieldPath, Report};
 use crate::interp::Interpolator;
@@ -149,7 +149,7 @@ impl FlowProgram {
 #[derive(Debug, Clone)]
 pub(crate) struct FlowState {
     prog: Arc<FlowProgram>,
-    pub(crate) engine: ParticleEngine,
+    pub(crate) scheduler: Scheduler,
     pool: PoolState,
     /// Expected-arrival units left before the next arrival (an Exp(1) draw used up
     /// by `rate · dt`, so a changing rate is followed exactly).
@@ -168,7 +168,7 @@ impl FlowState {
             .as_ref()
             .map(|b| CrossfaderState::new(Arc::clone(b), rng));
         Self {
-            engine: ParticleEngine::new(Arc::clone(&prog.particles)),
+            scheduler: Scheduler::new(Arc::clone(&prog.particles)),
             pool: PoolState::new(&prog.pool),
             need: exp1(rng),
             bed,
@@ -180,7 +180,7 @@ impl FlowState {
         if let Some(b) = &mut self.bed {
             b.reset(rng);
         }
-        self.engine.reset();
+        self.scheduler.reset();
         self.pool.reset();
         self.need = exp1(rng);
     }
@@ -208,21 +208,27 @@ impl FlowState {
             t += self.need / per_frame;
             self.need = exp1(rng);
             let at = now + (t.floor() as u64).min(out_l.len() as u64 - 1);
-            self.engine
+            self.scheduler
                 .schedule(&p.pool, &mut self.pool, at, p.gain_db, params, rng);
             if p.cluster_probability > 0.0 && unit(rng) < p.cluster_probability {
                 let [a, b] = p.cluster_size;
                 let n = a + (unit(rng) * f64::from(b - a + 1)) as u32;
                 for _ in 0..n.min(b) {
                     let dt = (unit(rng) * p.cluster_spread) as u64;
-                    self.engine
-                        .schedule(&p.pool, &mut self.pool, at + dt, p.gain_db, params, rng);
+                    self.scheduler.schedule(
+                        &p.pool,
+                        &mut self.pool,
+                        at + dt,
+                        p.gain_db,
+                        params,
+                        rng,
+                    );
                 }
             }
         }
         if let Some(b) = &mut self.bed {
             b.render_period(params, interp, out_l, out_r);
         }
-        self.engine.render_period(now, interp, out_l, out_r);
+        self.scheduler.render_period(now, interp, out_l, out_r);
     }
 }

@@ -6,13 +6,21 @@
 
 mod bank;
 pub(crate) mod playback;
+mod reader;
 mod resample;
 mod wav;
 
 pub use bank::Bank;
 pub use playback::{Padded, PlaybackClip, Region};
+pub use reader::{step_for, ClipReader};
 pub use resample::resample;
 pub use wav::{load_wav, read_wav, WavError};
+
+/// Frames per control period. Parameters are smoothed, curves evaluated and gains
+/// ramped once per period, on a grid fixed in absolute time — which is what makes
+/// output independent of the block sizes a caller asks for. Clip readers render
+/// at most one period at a time.
+pub const CONTROL_FRAMES: usize = 64;
 
 /// Loop region of a clip, in frames: `start` inclusive, `end` exclusive.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

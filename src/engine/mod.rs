@@ -15,9 +15,9 @@
 //! #     [parameters.rpm]\nmin = 500.0\nmax = 8000.0\ndefault = 1000.0\n\
 //! #     [crossfader]\ndrive = \"rpm\"\n[[crossfader.layer]]\nclip = \"hum\"\nkey = 1000.0\n")?;
 //! # let path = dir.join("hum.toml");
-//! use animaudio::{Behavior, EngineConfig, Program};
+//! use animaudio::{Behavior, CompileOptions, Program};
 //!
-//! let program = Program::compile(&Behavior::load(&path)?, &EngineConfig::default())?;
+//! let program = Program::compile(&Behavior::load(&path)?, &CompileOptions::default())?;
 //! let (mut engine, mut renderer) = Engine::new(EngineSettings::default());
 //! let car = engine.load(program, 10)?; // priority 10
 //! let rpm = engine.program(car).param_id("rpm")?;
@@ -38,14 +38,13 @@
 //! ```
 
 mod command;
-#[allow(clippy::module_inception)]
-mod engine;
+mod control;
 mod event;
 mod renderer;
 mod voices;
 
 pub use command::StopMode;
-pub use engine::{Engine, EngineError, EngineSettings, ProgramId, StartOptions};
+pub use control::{Engine, EngineError, EngineSettings, ProgramId, StartOptions};
 pub use event::{EngineStats, Event, InstanceHandle};
 pub use renderer::Renderer;
 pub use voices::AUDIBLE_GAIN;

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use rtrb::{Consumer, Producer};
 
-use crate::render::CONTROL_FRAMES;
+use crate::clip::CONTROL_FRAMES;
 
 use super::command::{Command, CommandKind, Garbage, StopMode};
 use super::event::{Event, InstanceHandle, SharedStats};

@@ -71,30 +71,6 @@ pub enum Interpolation {
     Sinc,
 }
 
-/// The three quality tiers users choose from (`--quality`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Quality {
-    /// Linear interpolation: for previews and low-end platforms.
-    Draft,
-    /// Cubic Hermite: the default for games.
-    #[default]
-    Game,
-    /// Band-limited windowed sinc: offline renders and reference comparisons.
-    Reference,
-}
-
-impl Quality {
-    /// The interpolation tier this quality uses.
-    pub fn interpolation(self) -> Interpolation {
-        match self {
-            Quality::Draft => Interpolation::Linear,
-            Quality::Game => Interpolation::Cubic,
-            Quality::Reference => Interpolation::Sinc,
-        }
-    }
-}
-
 /// Where a kernel reads: output frame `k` reads source position
 /// `start + (frac + k·step) / 2^FRAC_BITS`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

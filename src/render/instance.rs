@@ -7,12 +7,12 @@ use crate::behavior::burst::BurstState;
 use crate::behavior::crossfader::CrossfaderState;
 use crate::behavior::cycle::CycleState;
 use crate::behavior::flow::FlowState;
-use crate::behavior::particles::ParticleEngine;
+use crate::behavior::particles::Scheduler;
 use crate::interp::Interpolator;
 use crate::param::{ParamError, ParamSpec, Smoother};
 use crate::program::{AlgorithmProgram, ParamId, Program, TriggerId};
 
-use super::CONTROL_FRAMES;
+use crate::clip::CONTROL_FRAMES;
 
 #[derive(Debug, Clone)]
 enum AlgorithmState {
@@ -24,12 +24,12 @@ enum AlgorithmState {
 }
 
 impl AlgorithmState {
-    fn particles(&self) -> Option<&ParticleEngine> {
+    fn particles(&self) -> Option<&Scheduler> {
         match self {
             AlgorithmState::Crossfader(_) => None,
-            AlgorithmState::Burst(s) => Some(&s.engine),
-            AlgorithmState::Flow(s) => Some(&s.engine),
-            AlgorithmState::Cycle(s, _) => Some(&s.engine),
+            AlgorithmState::Burst(s) => Some(&s.scheduler),
+            AlgorithmState::Flow(s) => Some(&s.scheduler),
+            AlgorithmState::Cycle(s, _) => Some(&s.scheduler),
         }
     }
 }
@@ -93,7 +93,7 @@ pub struct Instance {
 
 impl Instance {
     pub(crate) fn new(program: &Program, seed: u64) -> Self {
-        let rate = program.config().sample_rate;
+        let rate = program.options().sample_rate;
         let tick = CONTROL_FRAMES as f64 / rate;
         let params: Vec<ParamState> = program
             .params()
@@ -191,19 +191,19 @@ impl Instance {
         self.triggers.is_empty()
             && match &self.state {
                 AlgorithmState::Crossfader(_) | AlgorithmState::Flow(_) => false,
-                AlgorithmState::Burst(s) => s.engine.is_idle(),
-                AlgorithmState::Cycle(s, _) => s.is_stopped() && s.engine.is_idle(),
+                AlgorithmState::Burst(s) => s.scheduler.is_idle(),
+                AlgorithmState::Cycle(s, _) => s.is_stopped() && s.scheduler.is_idle(),
             }
     }
 
     /// Particles sounding now and not being stolen (never above the voice cap).
     pub fn live_particles(&self) -> usize {
-        self.state.particles().map_or(0, ParticleEngine::live)
+        self.state.particles().map_or(0, Scheduler::live)
     }
 
     /// Particles sounding now, including stolen ones fading out.
     pub fn sounding_particles(&self) -> usize {
-        self.state.particles().map_or(0, ParticleEngine::sounding)
+        self.state.particles().map_or(0, Scheduler::sounding)
     }
 
     /// Particles started, stolen and dropped (queue full) since the start or reset.
@@ -490,10 +490,10 @@ impl Instance {
                 if let Some(bed) = &mut s.bed {
                     bed.skip(&self.values, n);
                 }
-                s.engine.skip(self.clock, n);
+                s.scheduler.skip(self.clock, n);
             }
-            AlgorithmState::Burst(s) => s.engine.skip(self.clock, n),
-            AlgorithmState::Cycle(s, _) => s.engine.skip(self.clock, n),
+            AlgorithmState::Burst(s) => s.scheduler.skip(self.clock, n),
+            AlgorithmState::Cycle(s, _) => s.scheduler.skip(self.clock, n),
         }
         self.clock += n;
         skipped + n

@@ -3,7 +3,7 @@
 use crate::param::{Automation, ParamError};
 use crate::program::{ParamId, Program};
 
-use super::CONTROL_FRAMES;
+use crate::clip::CONTROL_FRAMES;
 
 /// What to render.
 #[derive(Debug, Clone, PartialEq)]
@@ -104,7 +104,7 @@ pub fn render_offline(
     if !(opts.seconds.is_finite() && opts.seconds > 0.0 && opts.seconds <= 86_400.0) {
         return Err(RenderError::Duration(opts.seconds));
     }
-    let rate = program.config().sample_rate;
+    let rate = program.options().sample_rate;
     let total = (opts.seconds * rate).round() as u64;
     let automation: Vec<(ParamId, &Automation)> = opts
         .automation

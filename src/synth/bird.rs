@@ -245,7 +245,7 @@ impl Model for Settings {
         let noise: Vec<f64> = (0..frames)
             .map(|_| 2.0 * rng.random::<f64>() - 1.0)
             .collect();
-        let mut voice = Syrinx::new(
+        let mut state = Syrinx::new(
             self,
             rate,
             Self::oversampling(ctx.quality),
@@ -254,7 +254,7 @@ impl Model for Settings {
         );
         let mut out = vec![0.0f32; frames];
         for block in out.chunks_mut(BLOCK) {
-            voice.process(block);
+            state.process(block);
         }
         Ok(vec![Take {
             suffix: None,

@@ -375,15 +375,15 @@ impl Model for Settings {
 
     fn render(&self, ctx: &SynthContext, rng: &mut SynthRng) -> Result<Vec<Take>, Problem> {
         let frames = ctx.frames();
-        let mut voice = Voice::new(self, ctx, rng);
+        let mut state = State::new(self, ctx, rng);
         let mut out = vec![0.0f32; frames];
         for block in out.chunks_mut(BLOCK) {
-            if voice.is_done() {
+            if state.is_done() {
                 break;
             }
-            voice.process(rng, block);
+            state.process(rng, block);
         }
-        if !voice.is_done() {
+        if !state.is_done() {
             // Cut short by `seconds`: fade the last few milliseconds rather than
             // stopping on a step.
             let fade = ((END_FADE_S * ctx.sample_rate) as usize).min(frames);
@@ -441,7 +441,7 @@ fn muzzle_pulse(m: &Muzzle, fs: f64, os: usize, max_frames: usize) -> Vec<f64> {
 }
 
 /// The gunshot's running state. `process` does not allocate.
-struct Voice {
+struct State {
     frame: usize,
     dry: f64,
     pulse: Vec<f64>,
@@ -463,7 +463,7 @@ struct Voice {
     f32_state: bool,
 }
 
-impl Voice {
+impl State {
     fn new(s: &Settings, ctx: &SynthContext, rng: &mut SynthRng) -> Self {
         let fs = ctx.sample_rate;
         let (os, order, precision) = tier(ctx.quality);

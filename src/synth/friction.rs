@@ -343,10 +343,10 @@ impl Model for Settings {
     }
 
     fn render(&self, ctx: &SynthContext, rng: &mut SynthRng) -> Result<Vec<Take>, Problem> {
-        let mut voice = FrictionVoice::new(self, ctx, rng);
+        let mut state = FrictionState::new(self, ctx, rng);
         let mut samples = vec![0.0f32; ctx.frames()];
         for block in samples.chunks_mut(BLOCK) {
-            voice.process(block);
+            state.process(block);
         }
         Ok(vec![Take {
             suffix: None,
@@ -469,9 +469,9 @@ impl Profile {
     }
 }
 
-/// A running scrape or roll (the model's voice). Allocates only in [`FrictionVoice::new`].
+/// A running scrape or roll (the model's running state). Allocates only in [`FrictionState::new`].
 #[derive(Debug, Clone)]
-pub struct FrictionVoice {
+pub struct FrictionState {
     s: Settings,
     seconds: f64,
     sub_steps: u32,
@@ -499,8 +499,8 @@ pub struct FrictionVoice {
     passivity: Passivity,
 }
 
-impl FrictionVoice {
-    /// A voice for `ctx`; the surface profile is drawn from `rng`.
+impl FrictionState {
+    /// A state for `ctx`; the surface profile is drawn from `rng`.
     pub fn new(s: &Settings, ctx: &SynthContext, rng: &mut SynthRng) -> Self {
         let (sub_steps, precision, max_modes) = match ctx.quality {
             Quality::Draft => (1, Precision::F32, 8),
@@ -682,7 +682,7 @@ impl FrictionVoice {
 
     /// Render the next `out.len()` frames into `out` (overwriting it). Real-time
     /// safe: no allocation. The output does not depend on how it is split into
-    /// blocks (the body is culled on the voice's own frame grid).
+    /// blocks (the body is culled on the state's own frame grid).
     pub fn process(&mut self, out: &mut [f32]) {
         for o in out.iter_mut() {
             let mut sum = 0.0;

@@ -5,10 +5,10 @@
 //! `Settings` struct whose every field documents its unit and valid range; the
 //! [`Model`] trait is how a patch validates, describes and renders it.
 //!
-//! Models render in fixed blocks through a voice that does not allocate, and stop
+//! Models render in fixed blocks through a state that does not allocate, and stop
 //! computing what has become inaudible: modes at or above Nyquist are dropped when a
 //! body is built, modes whose amplitude has fallen below the audibility threshold are
-//! zeroed (exactly — no denormal tails) and skipped, and a voice with no energy left
+//! zeroed (exactly — no denormal tails) and skipped, and a state with no energy left
 //! stops costing anything.
 //!
 //! Randomness comes only from the [`SynthRng`] a model is handed, and a model draws
@@ -23,7 +23,7 @@ pub mod waveguide;
 
 pub mod bird;
 pub mod blast;
-pub mod engine;
+pub mod combustion;
 pub mod friction;
 pub mod mass_spring;
 pub mod modal;
@@ -117,7 +117,7 @@ pub enum ModelKind {
     /// Wind and whooshes: filtered noise with gusts.
     Wind,
     /// A combustion engine rendering a crossfader's RPM × load loop set.
-    Engine,
+    Combustion,
     /// A gunshot: a combustion blast through a barrel, the mechanism and a tail.
     Blast,
     /// Bird-like chirps from a syrinx model (a driven oscillating membrane).
@@ -134,7 +134,7 @@ impl ModelKind {
             ModelKind::Stochastic => "stochastic",
             ModelKind::Friction => "friction",
             ModelKind::Wind => "wind",
-            ModelKind::Engine => "engine",
+            ModelKind::Combustion => "combustion",
             ModelKind::Blast => "blast",
             ModelKind::Bird => "bird",
         }

@@ -25,7 +25,7 @@ use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::{
-    bird, blast, check_fields, engine, friction, mass_spring, modal, stochastic, string, wind,
+    bird, blast, check_fields, combustion, friction, mass_spring, modal, stochastic, string, wind,
     Field, Model, ModelKind, Problem, SynthContext, SynthRng,
 };
 use crate::clip::Clip;
@@ -91,9 +91,9 @@ pub struct PatchFile {
     /// Settings of the wind model.
     #[serde(default)]
     pub wind: Option<wind::Settings>,
-    /// Settings of the engine model.
+    /// Settings of the combustion-engine model.
     #[serde(default)]
-    pub engine: Option<engine::Settings>,
+    pub combustion: Option<combustion::Settings>,
     /// Settings of the blast (gunshot) model.
     #[serde(default)]
     pub blast: Option<blast::Settings>,
@@ -149,7 +149,7 @@ fn model_value(f: &PatchFile) -> Option<toml::Value> {
         ModelKind::Stochastic => v(&f.stochastic),
         ModelKind::Friction => v(&f.friction),
         ModelKind::Wind => v(&f.wind),
-        ModelKind::Engine => v(&f.engine),
+        ModelKind::Combustion => v(&f.combustion),
         ModelKind::Blast => v(&f.blast),
         ModelKind::Bird => v(&f.bird),
     }
@@ -171,7 +171,7 @@ fn model_from(kind: ModelKind, table: toml::Value) -> Result<Box<dyn Model>, Str
         ModelKind::Stochastic => de::<stochastic::Settings>(table),
         ModelKind::Friction => de::<friction::Settings>(table),
         ModelKind::Wind => de::<wind::Settings>(table),
-        ModelKind::Engine => de::<engine::Settings>(table),
+        ModelKind::Combustion => de::<combustion::Settings>(table),
         ModelKind::Blast => de::<blast::Settings>(table),
         ModelKind::Bird => de::<bird::Settings>(table),
     }

@@ -6,14 +6,14 @@
 //! heel then a toe) or held at a floor (`sustain`, for rain that never stops). Every
 //! sample a collision happens with probability `rate_hz · E / fs`, so the collision
 //! rate follows the energy. Each push makes one collision at once (the heel always
-//! sounds). A collision strikes the next of a small pool of particle voices: a
+//! sounds). A collision strikes the next of a small pool of particle grains: a
 //! [`ResonatorBank`] with the particle's modes, each retuned by a random jitter for
 //! this collision, struck with an impulse of size √E (the particle speed) times a
 //! random spread. A collision may also release an air bubble (rain): a damped
 //! sinusoid at the Minnaert frequency of its radius whose pitch rises as it rings.
 //!
 //! Randomness: the system generator decides *when* collisions happen; every particle
-//! voice has its own generator, seeded from the render's generator, that decides
+//! grain has its own generator, seeded from the render's generator, that decides
 //! *how* it sounds. Every tier draws the same numbers in the same order.
 
 use rand::{Rng, RngExt, SeedableRng};
@@ -26,7 +26,7 @@ use crate::Quality;
 
 /// Frames per processing block.
 const BLOCK: usize = 256;
-/// Silent modes are culled every this many frames (on the voice's own clock, so
+/// Silent modes are culled every this many frames (on the grain's own clock, so
 /// the output does not depend on how it is split into blocks).
 /// Frames scanned per pass (bounds the collisions held at once).
 const SCAN: usize = 256;
@@ -105,9 +105,9 @@ pub struct Settings {
     /// Relative frequency jitter per collision: f·(1 ± jitter), 0..=0.9.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub jitter: Option<f64>,
-    /// Particle voices ringing at once (round robin), 1..=64.
+    /// Particle grains ringing at once (round robin), 1..=64.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub voices: Option<u32>,
+    pub grains: Option<u32>,
     /// Probability that a collision releases an air bubble, 0..=1.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bubbles: Option<f64>,
@@ -140,7 +140,7 @@ pub struct Params {
     pub push_decay: f64,
     pub amplitude_spread: f64,
     pub jitter: f64,
-    pub voices: u32,
+    pub grains: u32,
     pub bubbles: f64,
     pub bubble_radius_min_mm: f64,
     pub bubble_radius_max_mm: f64,
@@ -171,7 +171,7 @@ impl Params {
             push_decay: 0.7,
             amplitude_spread: 0.9,
             jitter: 0.35,
-            voices: 12,
+            grains: 12,
             bubbles: 0.0,
             bubble_radius_min_mm: 0.5,
             bubble_radius_max_mm: 3.0,
@@ -198,7 +198,7 @@ impl Params {
                 push_decay: 0.6,
                 amplitude_spread: 0.7,
                 jitter: 0.5,
-                voices: 16,
+                grains: 16,
                 gain: 0.15,
                 modes: modes(&[
                     (550.0, 0.006, 1.0),
@@ -215,7 +215,7 @@ impl Params {
                 push_period_s: 0.14,
                 push_decay: 0.85,
                 jitter: 0.6,
-                voices: 16,
+                grains: 16,
                 gain: 0.3,
                 modes: modes(&[
                     (2500.0, 0.004, 1.0),
@@ -234,7 +234,7 @@ impl Params {
                 push_decay: 1.0,
                 amplitude_spread: 0.5,
                 jitter: 0.05,
-                voices: 8,
+                grains: 8,
                 modes: modes(&[(3200.0, 0.008, 1.0)]),
                 ..base
             },
@@ -244,7 +244,7 @@ impl Params {
                 sustain: 1.0,
                 pushes: 0,
                 jitter: 0.4,
-                voices: 16,
+                grains: 16,
                 bubbles: 0.4,
                 bubble_radius_min_mm: 0.4,
                 bubble_radius_max_mm: 2.5,
@@ -272,7 +272,7 @@ impl Settings {
             push_decay: self.push_decay.unwrap_or(p.push_decay),
             amplitude_spread: self.amplitude_spread.unwrap_or(p.amplitude_spread),
             jitter: self.jitter.unwrap_or(p.jitter),
-            voices: self.voices.unwrap_or(p.voices),
+            grains: self.grains.unwrap_or(p.grains),
             bubbles: self.bubbles.unwrap_or(p.bubbles),
             bubble_radius_min_mm: self.bubble_radius_min_mm.unwrap_or(p.bubble_radius_min_mm),
             bubble_radius_max_mm: self.bubble_radius_max_mm.unwrap_or(p.bubble_radius_max_mm),
@@ -344,11 +344,11 @@ impl Model for Settings {
                 "relative frequency jitter per collision",
             ),
             Field::new(
-                "voices",
-                f64::from(p.voices),
+                "grains",
+                f64::from(p.grains),
                 "",
                 (1.0, 64.0),
-                "particle voices ringing at once",
+                "particle grains ringing at once",
             ),
             Field::new(
                 "bubbles",
@@ -442,9 +442,9 @@ impl Model for Settings {
     }
 }
 
-/// One particle voice: a resonator bank and its own generator.
+/// One particle (grain): a resonator bank and its own generator.
 #[derive(Debug, Clone)]
-struct Voice {
+struct Grain {
     bank: ResonatorBank,
     rng: SynthRng,
     specs: Vec<ModeSpec>,
@@ -453,12 +453,12 @@ struct Voice {
     next: f64,
 }
 
-/// A collision found while scanning a block: which voice, where, how hard, and the
-/// voice's jittered mode frequencies from then on.
+/// A collision found while scanning a block: which grain, where, how hard, and the
+/// grain's jittered mode frequencies from then on.
 #[derive(Debug, Clone, Copy)]
 struct Hit {
     frame: usize,
-    voice: usize,
+    grain: usize,
     now: f64,
     next: f64,
     freqs: [f64; MAX_MODES],
@@ -485,7 +485,7 @@ fn turn(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
     (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0)
 }
 
-/// A running particle system (the model's voice). Allocates only in [`Particles::new`].
+/// A running particle system (the model's grain). Allocates only in [`Particles::new`].
 #[derive(Debug, Clone)]
 pub struct Particles {
     rate_per_sample: f64,
@@ -503,7 +503,7 @@ pub struct Particles {
     gain: f64,
     sub_sample: bool,
     modes: Vec<ParticleMode>,
-    voices: Vec<Voice>,
+    grains: Vec<Grain>,
     next_voice: usize,
     bubble_chance: f64,
     radius_min_m: f64,
@@ -516,13 +516,13 @@ pub struct Particles {
     collisions: u64,
     /// Collisions of the block being rendered (at most one per frame).
     hits: Vec<Hit>,
-    /// One voice's input for the block being rendered.
+    /// One grain's input for the block being rendered.
     input: Vec<f32>,
 }
 
 impl Particles {
     /// A system ready to run; generators are seeded from `rng` (system first, then
-    /// one per voice).
+    /// one per grain).
     pub fn new(p: &Params, ctx: &SynthContext, rng: &mut SynthRng) -> Self {
         let fs = ctx.sample_rate;
         let (precision, used_modes, sub_sample) = match ctx.quality {
@@ -540,12 +540,12 @@ impl Particles {
                 gain: m.gain,
             })
             .collect();
-        let voices = (0..p.voices.max(1))
+        let grains = (0..p.grains.max(1))
             .map(|_| {
                 // Declared now, so retuning on a collision never allocates.
                 let mut bank = ResonatorBank::new(fs, precision);
                 bank.set_modes(&specs);
-                Voice {
+                Grain {
                     bank,
                     rng: SynthRng::seed_from_u64(rng.next_u64()),
                     specs: specs.clone(),
@@ -569,7 +569,7 @@ impl Particles {
             gain: p.gain,
             sub_sample,
             modes: p.modes.clone(),
-            voices,
+            grains,
             next_voice: 0,
             bubble_chance: p.bubbles,
             radius_min_m: p.bubble_radius_min_mm * 1e-3,
@@ -595,12 +595,12 @@ impl Particles {
         self.energy
     }
 
-    /// Nothing left to sound: no energy, no pushes to come, every voice silent.
+    /// Nothing left to sound: no energy, no pushes to come, every grain silent.
     pub fn is_finished(&self) -> bool {
         self.energy == 0.0
             && self.next_push >= self.pushes
             && self
-                .voices
+                .grains
                 .iter()
                 .all(|v| v.bank.is_silent() && v.next == 0.0)
             && self.bubbles.iter().all(|b| b.amp == 0.0)
@@ -621,9 +621,9 @@ impl Particles {
 
     /// Two passes over at most [`SCAN`] frames: first the system (energy, pushes,
     /// collisions, bubbles) sample by sample, noting each collision; then each
-    /// voice's resonators over the whole chunk at once, split only where a
-    /// collision retunes and strikes it. Voices cost a block call, not a call per
-    /// sample, and a silent voice with no hit costs nothing.
+    /// grain's resonators over the whole chunk at once, split only where a
+    /// collision retunes and strikes it. Grains cost a block call, not a call per
+    /// sample, and a silent grain with no hit costs nothing.
     fn process_chunk(&mut self, out: &mut [f32]) {
         self.hits.clear();
         for (n, o) in out.iter_mut().enumerate() {
@@ -666,9 +666,9 @@ impl Particles {
         }
         let len = out.len();
         let input = &mut self.input[..len];
-        for (index, v) in self.voices.iter_mut().enumerate() {
+        for (index, v) in self.grains.iter_mut().enumerate() {
             let carry = std::mem::take(&mut v.next);
-            let mut hits = self.hits.iter().filter(|h| h.voice == index).peekable();
+            let mut hits = self.hits.iter().filter(|h| h.grain == index).peekable();
             if carry == 0.0 && hits.peek().is_none() {
                 v.bank.ring(out);
                 continue;
@@ -700,12 +700,12 @@ impl Particles {
         let delta = self.rng.random::<f64>();
         let amp = self.energy.sqrt() * self.gain;
         let index = self.next_voice;
-        self.next_voice = (index + 1) % self.voices.len();
-        let v = &mut self.voices[index];
+        self.next_voice = (index + 1) % self.grains.len();
+        let v = &mut self.grains[index];
         let impulse = amp * (1.0 - self.spread * v.rng.random::<f64>());
         let mut hit = Hit {
             frame,
-            voice: index,
+            grain: index,
             now: impulse,
             next: 0.0,
             freqs: [0.0; MAX_MODES],

@@ -95,7 +95,7 @@ impl Default for Settings {
 const DISPERSION_SECTIONS: usize = 4;
 /// Largest loop gain at DC, so the loop always loses energy.
 const MAX_LOOP_GAIN: f64 = 0.999_999;
-/// A voice whose recent output peak falls below this is finished (−140 dBFS).
+/// A state whose recent output peak falls below this is finished (−140 dBFS).
 const SILENCE: f64 = 1e-7;
 /// Frames per processing block.
 const BLOCK: usize = 256;
@@ -175,9 +175,9 @@ impl Model for Settings {
         let excitation = self.excitation_signal(ctx.sample_rate, rng);
         let mut out = vec![0.0f32; ctx.frames()];
         match ctx.quality {
-            Quality::Reference => StringVoice::<f64>::new(&design, excitation).render(&mut out),
+            Quality::Reference => StringState::<f64>::new(&design, excitation).render(&mut out),
             Quality::Draft | Quality::Game => {
-                StringVoice::<f32>::new(&design, excitation).render(&mut out);
+                StringState::<f32>::new(&design, excitation).render(&mut out);
             }
         }
         Ok(vec![Take {
@@ -446,7 +446,7 @@ impl Real for f64 {
 const MAX_TAPS: usize = 4;
 
 /// A running string. All buffers are allocated in `new`; `process` does not allocate.
-struct StringVoice<T: Real> {
+struct StringState<T: Real> {
     line: Vec<T>,
     pos: usize,
     /// Low-pass: taps and the two previous inputs.
@@ -467,7 +467,7 @@ struct StringVoice<T: Real> {
     finished: bool,
 }
 
-impl<T: Real> StringVoice<T> {
+impl<T: Real> StringState<T> {
     fn new(d: &LoopDesign, excitation: Vec<f64>) -> Self {
         let mut fb = [T::default(); MAX_TAPS];
         let mut fa = [T::default(); MAX_TAPS];
@@ -548,7 +548,7 @@ impl<T: Real> StringVoice<T> {
             *o = y.to_f64() as f32;
         }
         // The line holds the last N outputs: once the excitation is over and all of
-        // them are inaudible the voice stops (and its state is left, not decayed into
+        // them are inaudible the state stops (and its state is left, not decayed into
         // denormals).
         if self.at >= self.excitation.len() && self.line.iter().all(|v| v.to_f64().abs() < SILENCE)
         {

@@ -277,10 +277,10 @@ impl Model for Settings {
     }
 
     fn render(&self, ctx: &SynthContext, rng: &mut SynthRng) -> Result<Vec<Take>, Problem> {
-        let mut voice = WindVoice::new(self, ctx, rng);
+        let mut state = WindState::new(self, ctx, rng);
         let mut samples = vec![0.0f32; ctx.frames()];
         for block in samples.chunks_mut(BLOCK) {
-            voice.process(block);
+            state.process(block);
         }
         Ok(vec![Take {
             suffix: None,
@@ -356,9 +356,9 @@ impl SmoothNoise {
     }
 }
 
-/// A running wind or whoosh (the model's voice). Allocates only in [`WindVoice::new`].
+/// A running wind or whoosh (the model's running state). Allocates only in [`WindState::new`].
 #[derive(Debug, Clone)]
-pub struct WindVoice {
+pub struct WindState {
     settings: Settings,
     sample_rate: f64,
     control_every: u64,
@@ -377,8 +377,8 @@ pub struct WindVoice {
     rng: SynthRng,
 }
 
-impl WindVoice {
-    /// A voice for `ctx`: the gust shapes are drawn from `rng`, then the noise
+impl WindState {
+    /// A state for `ctx`: the gust shapes are drawn from `rng`, then the noise
     /// generator is seeded from it.
     pub fn new(settings: &Settings, ctx: &SynthContext, rng: &mut SynthRng) -> Self {
         let fs = ctx.sample_rate;
@@ -391,7 +391,7 @@ impl WindVoice {
         let period = settings.gust.period_s * fs;
         let gust_slow = SmoothNoise::new(frames, period, rng);
         let gust_fast = SmoothNoise::new(frames, period / 3.0, rng);
-        let mut voice = Self {
+        let mut state = Self {
             settings: settings.clone(),
             sample_rate: fs,
             control_every,
@@ -408,9 +408,9 @@ impl WindVoice {
             frame: 0,
             rng: SynthRng::seed_from_u64(rng.next_u64()),
         };
-        voice.position_m = voice.start_position();
-        voice.control();
-        voice
+        state.position_m = state.start_position();
+        state.control();
+        state
     }
 
     /// Air speed now, m/s.

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use animaudio::{Behavior, EngineConfig, Program};
+use animaudio::{Behavior, CompileOptions, Program};
 
 /// A directory removed when dropped.
 pub struct TempDir(pub PathBuf);
@@ -72,7 +72,7 @@ pub fn noise(frames: usize, seed: u64, amp: f32) -> Vec<f32> {
 }
 
 /// Compile the behaviour `toml` written into `dir` as `name.toml`.
-pub fn compile(dir: &TempDir, name: &str, toml: &str, config: &EngineConfig) -> Program {
+pub fn compile(dir: &TempDir, name: &str, toml: &str, config: &CompileOptions) -> Program {
     let path = dir.path(&format!("{name}.toml"));
     std::fs::write(&path, toml).expect("write behaviour");
     let b = Behavior::load(&path).unwrap_or_else(|e| panic!("{e}"));

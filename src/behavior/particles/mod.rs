@@ -13,13 +13,13 @@
 //! * **Per-particle ranges** for gain (dB), pitch (semitones), pan, start jitter (ms)
 //!   and low-pass cutoff (Hz), each optionally moved by a parameter through a curve
 //!   (`[[….scale]]`).
-//! * A **voice cap** per instance with priority stealing (`quietest` or `oldest`); a
+//! * A **particle cap** per instance with priority stealing (`quietest` or `oldest`); a
 //!   stolen particle fades out linearly over `steal_fade_ms`, so no sample step is
 //!   larger than its gain divided by the fade length.
 //! * Particles start at **sample-accurate** positions inside a control period.
 //!
 //! This file holds the settings, their validation and the compiled form;
-//! `engine.rs` the running state. Everything is allocated when an instance starts;
+//! `scheduler.rs` the running state. Everything is allocated when an instance starts;
 //! scheduling, starting, stealing and rendering never allocate.
 
 use std::collections::BTreeMap;
@@ -134,7 +134,7 @@ pub struct PoolSettings {
     #[serde(default)]
     pub start_jitter_ms: [f64; 2],
     /// Low-pass cutoff range in Hz `[low, high]` (> 0); none when absent. A
-    /// particle whose cutoff is at or above 0.45 × the engine rate is not filtered.
+    /// particle whose cutoff is at or above 0.45 × the output rate is not filtered.
     #[serde(default)]
     pub lowpass_hz: Option<[f64; 2]>,
     /// The particles' low-pass: `one-pole` (6 dB/oct, cheapest; default) or
@@ -156,7 +156,7 @@ fn one_pole() -> FilterKind {
     FilterKind::OnePole
 }
 
-/// How a full voice cap picks the particle to cut.
+/// How a full particle cap picks the particle to cut.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Steal {
@@ -167,7 +167,7 @@ pub enum Steal {
     Oldest,
 }
 
-/// The voice-cap fields every particle algorithm has.
+/// The particle-cap fields every particle algorithm has.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct CapSettings {
     pub(crate) max_particles: usize,
@@ -415,7 +415,7 @@ impl RateProgram {
 #[derive(Debug, Clone)]
 pub(crate) struct ParticleClip {
     pub(crate) clip: Arc<PlaybackClip>,
-    /// Clip rate / engine rate.
+    /// Clip rate / output rate.
     pub(crate) rate_scale: f64,
 }
 
@@ -617,7 +617,7 @@ fn bag_for(weights: &[f64]) -> Vec<u32> {
     bag
 }
 
-/// The particle machinery compiled for one behaviour: its clip table and voice cap.
+/// The particle machinery compiled for one behaviour: its clip table and particle cap.
 #[derive(Debug, Clone)]
 pub(crate) struct Particles {
     pub(crate) clips: Vec<ParticleClip>,
@@ -649,7 +649,7 @@ impl Particles {
 
     pub(crate) fn describe(&self) -> String {
         format!(
-            "voice cap {} particles; when full the {} fades out over {:.1} ms",
+            "particle cap {} particles; when full the {} fades out over {:.1} ms",
             self.cap,
             match self.steal {
                 Steal::Quietest => "quietest",
@@ -660,8 +660,8 @@ impl Particles {
     }
 }
 
-mod engine;
+mod scheduler;
 #[cfg(test)]
 mod tests;
 
-pub(crate) use engine::{unit, ParticleEngine, PoolState};
+pub(crate) use scheduler::{unit, PoolState, Scheduler};

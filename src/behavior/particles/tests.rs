@@ -1,6 +1,6 @@
 //! Unit tests of the pool tables and the particle filter.
 
-use super::engine::ParticleFilter;
+use super::scheduler::ParticleFilter;
 use super::*;
 
 #[test]

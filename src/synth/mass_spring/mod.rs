@@ -513,7 +513,7 @@ impl Model for Settings {
             .collect();
         let (net, st) = self.network(ctx, snap)?;
         let pickup: Vec<f64> = (0..net.len()).map(|_| 0.5 + rng.random::<f64>()).collect();
-        let mut voice = Voice {
+        let mut state = State {
             prev_v: vec![0.0; net.len()],
             net,
             nx: st.nx,
@@ -527,10 +527,10 @@ impl Model for Settings {
             dc_y: 0.0,
         };
         // Settle under the walker's weight first, so the render starts with the load on.
-        voice.settle();
+        state.settle();
         let mut out = vec![0.0f32; ctx.frames()];
         for block in out.chunks_mut(BLOCK) {
-            voice.process(block);
+            state.process(block);
         }
         Ok(vec![Take {
             suffix: None,
@@ -546,7 +546,7 @@ impl Model for Settings {
 
 /// A network under a walker, heard as the pickup-weighted acceleration of its masses
 /// (a small radiator's pressure follows its volume acceleration).
-struct Voice {
+struct State {
     net: Network,
     nx: usize,
     ny: usize,
@@ -560,7 +560,7 @@ struct Voice {
     dc_y: f64,
 }
 
-impl Voice {
+impl State {
     /// Apply the walker's weight at time `t` (s): spread along the length over the
     /// nearest columns and split between the nearest rows.
     fn load(&mut self, t: f64) {

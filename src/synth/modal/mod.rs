@@ -50,7 +50,7 @@
 //! every tier. Modes at or above Nyquist, modes the strikes excite below the
 //! threshold and modes with a T60 under half a millisecond (they die inside the
 //! contact) are left out; modes that decay below the threshold are culled and the
-//! voice stops when none is left.
+//! state stops when none is left.
 
 use serde::{Deserialize, Serialize};
 
@@ -69,7 +69,7 @@ pub use shapes::{mode_weight, shape_ratios};
 const LN_1000: f64 = 6.907_755_278_982_137;
 /// Modes shorter than this (T60, seconds) are part of the click, not the ring.
 const MIN_T60_S: f64 = 5e-4;
-/// Frames per voice block.
+/// Frames per state block.
 const BLOCK: usize = 256;
 /// A take cut short while ringing fades out over this long (seconds).
 const FADE_S: f64 = 0.005;
@@ -448,9 +448,9 @@ struct Body {
 }
 
 /// A rendering modal sound: bodies and their scheduled hits. Built with
-/// [`Voice::new`] (allocates); [`Voice::process`] does not allocate.
+/// [`ModalState::new`] (allocates); [`ModalState::process`] does not allocate.
 #[derive(Debug, Clone)]
-pub struct Voice {
+pub struct ModalState {
     bodies: Vec<Body>,
     input: Vec<f32>,
     frame: usize,
@@ -658,7 +658,7 @@ enum ModeFreq {
     Hz(f64),
 }
 
-impl Voice {
+impl ModalState {
     /// Build the bodies and hits of one take. Draws all its random numbers here.
     ///
     /// # Errors
@@ -1113,12 +1113,12 @@ impl Model for Settings {
     }
 
     fn render(&self, ctx: &SynthContext, rng: &mut SynthRng) -> Result<Vec<Take>, Problem> {
-        let mut voice = Voice::new(self, ctx, rng)?;
+        let mut state = ModalState::new(self, ctx, rng)?;
         let frames = ctx.frames();
         let mut out = vec![0.0f32; frames];
         let mut sounding = true;
         for block in out.chunks_mut(BLOCK) {
-            sounding = voice.process(block);
+            sounding = state.process(block);
             if !sounding {
                 break;
             }

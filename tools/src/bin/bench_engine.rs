@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use animaudio::engine::{
     Engine, EngineError, EngineSettings, InstanceHandle, ProgramId, StartOptions,
 };
-use animaudio::{Behavior, EngineConfig, ParamId, Program, Quality, TriggerId};
+use animaudio::{Behavior, CompileOptions, ParamId, Program, Quality, TriggerId};
 
 const RATE: f64 = 48_000.0;
 const BLOCK: usize = 256;
@@ -48,7 +48,7 @@ fn noise(frames: usize, seed: u64, amp: f32) -> Vec<f32> {
 }
 
 /// The particle behaviours of the mix, over generated clips.
-fn particle_programs(dir: &Path, config: &EngineConfig) -> Vec<Program> {
+fn particle_programs(dir: &Path, config: &CompileOptions) -> Vec<Program> {
     for i in 0..4 {
         write_mono(
             &dir.join(format!("p{i}.wav")),
@@ -91,7 +91,7 @@ struct Mix {
 
 impl Mix {
     fn new(root: &Path, dir: &Path) -> Self {
-        let config = EngineConfig {
+        let config = CompileOptions {
             sample_rate: RATE,
             quality: Quality::Game,
         };

@@ -11,10 +11,10 @@ use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use animaudio::clip::{step_for, ClipReader};
 use animaudio::clip::{LoopPoints, PlaybackClip};
 use animaudio::interp::Interpolator;
-use animaudio::render::{step_for, Voice};
-use animaudio::{Behavior, EngineConfig, Instance, Program, Quality, CONTROL_FRAMES};
+use animaudio::{Behavior, CompileOptions, Instance, Program, Quality, CONTROL_FRAMES};
 
 const RATE: f64 = 48_000.0;
 const BLOCK: usize = 256;
@@ -174,7 +174,7 @@ fn main() {
         let mut cols = Vec::new();
         let mut skipped = None;
         for quality in [Quality::Draft, Quality::Game, Quality::Reference] {
-            let config = EngineConfig {
+            let config = CompileOptions {
                 sample_rate: RATE,
                 quality,
             };
@@ -220,7 +220,7 @@ fn main() {
         "quality", "flow ×RT", "+1-pole ×RT", "64 voices ×RT", "flow/voices",
     );
     for quality in [Quality::Draft, Quality::Game, Quality::Reference] {
-        let config = EngineConfig {
+        let config = CompileOptions {
             sample_rate: RATE,
             quality,
         };
@@ -237,16 +237,16 @@ fn main() {
             })
             .collect();
         let interp = Interpolator::new(quality.interpolation());
-        let mut voices: Vec<(Voice, u32, f32)> = (0..64)
+        let mut voices: Vec<(ClipReader, u32, f32)> = (0..64)
             .map(|i| {
-                let mut v = Voice::new(clips[i % 8].clone());
+                let mut v = ClipReader::new(clips[i % 8].clone());
                 v.seek_loop(i as f64 * 997.0);
                 let rate = 0.84 + 0.35 * ((i * 37) % 101) as f64 / 101.0;
                 (v, step_for(rate), ((i * 53) % 21) as f32 / 10.0 - 1.0)
             })
             .collect();
         let periods = (seconds * RATE) as usize / CONTROL_FRAMES;
-        let time_voices = |voices: &mut [(Voice, u32, f32)]| {
+        let time_voices = |voices: &mut [(ClipReader, u32, f32)]| {
             let mut l = [0.0f32; CONTROL_FRAMES];
             let mut r = [0.0f32; CONTROL_FRAMES];
             let t = Instant::now();

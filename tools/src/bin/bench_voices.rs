@@ -1,4 +1,4 @@
-//! Voice throughput: N plain looped voices (rate ≠ 1, gain smoothing and panning
+//! ClipReader throughput: N plain looped voices (rate ≠ 1, gain smoothing and panning
 //! included, stereo out, 48 kHz) and one car-engine crossfader, per interpolation tier.
 //!
 //! `cargo run --release -p animaudio-tools --bin bench_voices [-- --quick]`
@@ -12,9 +12,9 @@ use std::path::Path;
 use std::time::Instant;
 
 use animaudio::clip::{load_wav, LoopPoints, PlaybackClip};
+use animaudio::clip::{step_for, ClipReader};
 use animaudio::interp::{Interpolation, Interpolator};
-use animaudio::render::{step_for, Voice};
-use animaudio::{Behavior, EngineConfig, Program, Quality, CONTROL_FRAMES};
+use animaudio::{Behavior, CompileOptions, Program, Quality, CONTROL_FRAMES};
 
 const RATE: f64 = 48_000.0;
 
@@ -24,7 +24,11 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// Seconds to render `periods` control periods of `voices`.
-fn time_voices(interp: &Interpolator, voices: &mut [(Voice, u32, f32)], periods: usize) -> f64 {
+fn time_voices(
+    interp: &Interpolator,
+    voices: &mut [(ClipReader, u32, f32)],
+    periods: usize,
+) -> f64 {
     let mut l = [0.0f32; CONTROL_FRAMES];
     let mut r = [0.0f32; CONTROL_FRAMES];
     let start = Instant::now();
@@ -69,9 +73,9 @@ fn main() {
     ] {
         let interp = Interpolator::new(kind);
         for n in [1usize, 64, 256, 1024] {
-            let mut voices: Vec<(Voice, u32, f32)> = (0..n)
+            let mut voices: Vec<(ClipReader, u32, f32)> = (0..n)
                 .map(|i| {
-                    let mut v = Voice::new(pc.clone());
+                    let mut v = ClipReader::new(pc.clone());
                     v.seek_loop(i as f64 * 997.0);
                     let rate = 0.71 + 0.7 * ((i * 37) % 101) as f64 / 101.0;
                     let rate = if (rate - 1.0).abs() < 1e-3 {
@@ -109,7 +113,7 @@ fn main() {
     for quality in [Quality::Draft, Quality::Game, Quality::Reference] {
         let program = Program::compile(
             &behavior,
-            &EngineConfig {
+            &CompileOptions {
                 sample_rate: RATE,
                 quality,
             },

@@ -536,14 +536,14 @@ impl Model for Settings {
                     tier,
                 );
                 let intake = self.intake_noise(&loop_, load, &cylinders, fs, rng);
-                let mut voice = Voice::new(self, fs, tier);
+                let mut state = State::new(self, fs, tier);
                 let mut out = vec![0.0f32; loop_.frames];
                 // Run the exhaust past its transient on the periodic excitation, then
                 // capture one period.
                 let warm_periods = (settle / loop_.frames as f64).ceil().max(1.0) as usize;
                 for _ in 0..=warm_periods {
                     for (x, o) in excitation.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
-                        voice.process(x, o);
+                        state.process(x, o);
                     }
                 }
                 for (o, n) in out.iter_mut().zip(&intake) {
@@ -824,16 +824,16 @@ fn add_burst(out: &mut [f64], start: f64, tau: f64, gain: f64, table: &[f64], at
     }
 }
 
-/// The exhaust and its output filters: one voice per take. `process` does not allocate.
+/// The exhaust and its output filters: one state per take. `process` does not allocate.
 #[derive(Debug, Clone)]
-struct Voice {
+struct State {
     pipe: Waveguide,
     radiation: OnePole,
     muffler: Svf,
     f32_state: bool,
 }
 
-impl Voice {
+impl State {
     fn new(s: &Settings, fs: f64, tier: Tier) -> Self {
         Self {
             pipe: Waveguide::new(&s.tube(fs), tier.order, tier.precision),

@@ -202,7 +202,7 @@ impl Engine {
         priority: u8,
     ) -> Result<ProgramId, EngineError> {
         let program = program.into();
-        let rate = program.config().sample_rate;
+        let rate = program.options().sample_rate;
         if rate != self.settings.sample_rate {
             return Err(EngineError::SampleRate {
                 name: program.name().to_owned(),

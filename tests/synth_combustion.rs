@@ -8,11 +8,11 @@ use util::rms;
 use std::path::Path;
 
 use animaudio::render::{render_offline, RenderOptions};
-use animaudio::synth::engine::Settings;
+use animaudio::synth::combustion::Settings;
 use animaudio::synth::resonator::Precision;
 use animaudio::synth::waveguide::{Tube, Waveguide};
 use animaudio::synth::{check_fields, Model, Patch, SynthContext, SynthRng, Take};
-use animaudio::{Behavior, EngineConfig, Program, Quality};
+use animaudio::{Behavior, CompileOptions, Program, Quality};
 use rand::SeedableRng;
 
 const FS: f64 = 48_000.0;
@@ -331,42 +331,42 @@ fn a_lossless_waveguide_stays_bounded() {
 #[test]
 fn refuses_nan_negative_and_huge_settings() {
     let bad = [
-        ("cylinders = 0", "engine.cylinders"),
-        ("cylinders = 40", "engine.cylinders"),
-        ("rpms = [1000.0, nan]", "engine.rpms[1]"),
-        ("rpms = [-3000.0]", "engine.rpms[0]"),
+        ("cylinders = 0", "combustion.cylinders"),
+        ("cylinders = 40", "combustion.cylinders"),
+        ("rpms = [1000.0, nan]", "combustion.rpms[1]"),
+        ("rpms = [-3000.0]", "combustion.rpms[0]"),
         (
             "firing_angles_deg = [0.0, 900.0]\ncylinders = 2",
-            "engine.firing_angles_deg[1]",
+            "combustion.firing_angles_deg[1]",
         ),
         (
             "firing_angles_deg = [0.0, 90.0]",
-            "engine.firing_angles_deg",
+            "combustion.firing_angles_deg",
         ),
-        ("loads = { on = 2.0 }", "engine.loads.on"),
-        ("loads = { \"On Throttle\" = 1.0 }", "engine.loads"),
-        ("exhaust.length_m = -1.0", "engine.exhaust.length_m"),
-        ("exhaust.speed_m_s = inf", "engine.exhaust.speed_m_s"),
+        ("loads = { on = 2.0 }", "combustion.loads.on"),
+        ("loads = { \"On Throttle\" = 1.0 }", "combustion.loads"),
+        ("exhaust.length_m = -1.0", "combustion.exhaust.length_m"),
+        ("exhaust.speed_m_s = inf", "combustion.exhaust.speed_m_s"),
         (
             "exhaust.end_reflection = 1.5",
-            "engine.exhaust.end_reflection",
+            "combustion.exhaust.end_reflection",
         ),
-        ("pulse.width_deg = 0.0", "engine.pulse.width_deg"),
-        ("intake.level = 1e30", "engine.intake.level"),
+        ("pulse.width_deg = 0.0", "combustion.pulse.width_deg"),
+        ("intake.level = 1e30", "combustion.intake.level"),
     ];
     for (line, field) in bad {
-        let src = format!("model = \"engine\"\nseconds = 0.2\n[engine]\n{line}\n");
+        let src = format!("model = \"combustion\"\nseconds = 0.2\n[combustion]\n{line}\n");
         let err = Patch::parse(&src, Path::new("e.toml")).expect_err(line);
         let msg = err.to_string();
         println!("{line:<44} → {msg}");
         assert!(msg.contains(field), "{line}: {msg}");
     }
     // A short pipe at a low rate is too short for the waveguide.
-    let src = "model = \"engine\"\nsample_rate = 8000\n[engine]\nexhaust = { length_m = 0.1, speed_m_s = 1500.0 }\n";
+    let src = "model = \"combustion\"\nsample_rate = 8000\n[combustion]\nexhaust = { length_m = 0.1, speed_m_s = 1500.0 }\n";
     let msg = Patch::parse(src, Path::new("e.toml"))
         .unwrap_err()
         .to_string();
-    assert!(msg.contains("engine.exhaust.length_m"), "{msg}");
+    assert!(msg.contains("combustion.exhaust.length_m"), "{msg}");
 }
 
 #[test]
@@ -390,7 +390,7 @@ fn tiers_draw_the_same_noise_and_agree() {
 fn the_car_engine_behaviour_tracks_an_rpm_sweep_without_clicks() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let b = Behavior::load(root.join("behaviors/car_engine.toml")).unwrap();
-    let p = Program::compile(&b, &EngineConfig::default()).unwrap();
+    let p = Program::compile(&b, &CompileOptions::default()).unwrap();
     let seconds = 4.0;
     let opts = RenderOptions {
         seconds,

@@ -1,4 +1,4 @@
-//! A voice: one playback of a [`PlaybackClip`], with a rate, a gain ramp per channel
+//! The clip reader: one playback of a [`PlaybackClip`], with a rate, a gain ramp per channel
 //! and its position carried exactly between calls.
 
 use std::sync::Arc;
@@ -15,7 +15,7 @@ pub fn step_for(rate: f64) -> u32 {
 ///
 /// `render` is real-time safe: it never allocates, locks or blocks.
 #[derive(Debug, Clone)]
-pub struct Voice {
+pub struct ClipReader {
     clip: Arc<PlaybackClip>,
     in_loop: bool,
     /// Position within the current region, in 2^-FRAC_BITS frames.
@@ -24,8 +24,8 @@ pub struct Voice {
     finished: bool,
 }
 
-impl Voice {
-    /// A voice at the start of `clip`, silent (its gains ramp from 0).
+impl ClipReader {
+    /// A reader at the start of `clip`, silent (its gains ramp from 0).
     pub fn new(clip: Arc<PlaybackClip>) -> Self {
         let in_loop = clip.intro.frames() == 0 && clip.looped.is_some();
         Self {
@@ -239,7 +239,7 @@ mod tests {
     #[test]
     fn a_loop_plays_round_and_round_at_unit_rate() {
         let clip = looped((0..10).map(|i| i as f32).collect());
-        let mut v = Voice::new(clip);
+        let mut v = ClipReader::new(clip);
         v.gain = [1.0, 1.0];
         let interp = Interpolator::new(Interpolation::Linear);
         let (mut l, mut r) = (vec![0.0; 25], vec![0.0; 25]);
@@ -253,7 +253,7 @@ mod tests {
     fn render_mono_matches_the_left_of_a_hard_left_render() {
         let clip = looped((0..50).map(|i| (i as f32 * 0.37).sin()).collect());
         let interp = Interpolator::new(Interpolation::Cubic);
-        let (mut a, mut b) = (Voice::new(clip.clone()), Voice::new(clip));
+        let (mut a, mut b) = (ClipReader::new(clip.clone()), ClipReader::new(clip));
         let (mut l, mut r, mut m) = (vec![0.0; 77], vec![0.0; 77], vec![0.0; 77]);
         let step = step_for(1.37);
         a.render(&interp, step, [0.8, 0.0], &mut l, &mut r);
@@ -274,7 +274,7 @@ mod tests {
             },
             0,
         );
-        let mut v = Voice::new(clip);
+        let mut v = ClipReader::new(clip);
         v.gain = [1.0, 1.0];
         let interp = Interpolator::new(Interpolation::Nearest);
         let (mut l, mut r) = (vec![0.0; 16], vec![0.0; 16]);

@@ -1,14 +1,14 @@
 //! The running state of the particle machinery: pool draws, queued and sounding
-//! particles, the voice cap and stealing. Allocated when an instance starts;
+//! particles, the particle cap and stealing. Allocated when an instance starts;
 //! nothing here allocates afterwards.
 
 use std::sync::Arc;
 
 use super::{Choice, Particles, PoolProgram, ScaleTarget, Steal};
+use crate::clip::CONTROL_FRAMES;
+use crate::clip::{step_for, ClipReader};
 use crate::dsp::filter::{FilterKind, LowPass};
 use crate::interp::Interpolator;
-use crate::render::voice::{step_for, Voice};
-use crate::render::CONTROL_FRAMES;
 /// A uniform draw in `[0, 1)` with 53 bits of resolution.
 pub(crate) fn unit(rng: &mut impl rand::Rng) -> f64 {
     (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
@@ -125,7 +125,7 @@ pub(crate) struct Pending {
 
 #[derive(Debug, Clone)]
 struct Slot {
-    voice: Voice,
+    reader: ClipReader,
     active: bool,
     /// Target gains (left, right).
     gains: [f32; 2],
@@ -140,7 +140,7 @@ struct Slot {
     fade_start: usize,
     born: u64,
     filter: Option<[ParticleFilter; 2]>,
-    /// For a filtered mono clip: the voice renders the mono signal (its gains are
+    /// For a filtered mono clip: the reader renders the mono signal (its gains are
     /// `[level, 0]`), which is filtered once and then panned by these gains.
     mono_pan: Option<[f32; 2]>,
 }
@@ -201,9 +201,9 @@ impl ParticleFilter {
     }
 }
 
-/// Per-instance particle state: the voice slots and the queue of scheduled particles.
+/// Per-instance particle state: the particle slots and the queue of scheduled particles.
 #[derive(Debug, Clone)]
-pub(crate) struct ParticleEngine {
+pub(crate) struct Scheduler {
     prog: Arc<Particles>,
     slots: Vec<Slot>,
     /// Indices of the active slots (render order).
@@ -222,13 +222,13 @@ pub(crate) struct ParticleEngine {
     pub(crate) stolen: u64,
 }
 
-impl ParticleEngine {
+impl Scheduler {
     pub(crate) fn new(prog: Arc<Particles>) -> Self {
         let silent = Arc::clone(&prog.clips[0].clip);
         // Twice the cap: every live particle may have a stolen one fading beside it.
         let slots: Vec<Slot> = (0..2 * prog.cap)
             .map(|_| Slot {
-                voice: Voice::new(Arc::clone(&silent)),
+                reader: ClipReader::new(Arc::clone(&silent)),
                 active: false,
                 gains: [0.0; 2],
                 level: 0.0,
@@ -387,7 +387,7 @@ impl ParticleEngine {
                     .map(|&i| i as usize)
                     .filter(|&i| slots[i].fade_step != [0.0; 2])
                     .min_by(|&a, &b| {
-                        let (a, b) = (slots[a].voice.gain(), slots[b].voice.gain());
+                        let (a, b) = (slots[a].reader.gain(), slots[b].reader.gain());
                         (a[0] + a[1]).total_cmp(&(b[0] + b[1]))
                     }) {
                     Some(i) => i,
@@ -415,8 +415,8 @@ impl ParticleEngine {
             [g * pan[0], g * pan[1]]
         };
         let s = &mut self.slots[free];
-        s.voice = Voice::new(Arc::clone(&pc.clip));
-        s.voice.set_gain(gains);
+        s.reader = ClipReader::new(Arc::clone(&pc.clip));
+        s.reader.set_gain(gains);
         s.active = true;
         s.gains = gains;
         s.level = g;
@@ -446,7 +446,7 @@ impl ParticleEngine {
         for &i in &self.order {
             let s = &mut self.slots[i as usize];
             s.start = 0;
-            s.voice.skip(s.step, frames as usize);
+            s.reader.skip(s.step, frames as usize);
         }
         loop {
             let mut best: Option<usize> = None;
@@ -460,14 +460,14 @@ impl ParticleEngine {
             let played = end - p.at.max(now);
             if let Some(i) = self.start(p, 0) {
                 let s = &mut self.slots[i];
-                s.voice.skip(s.step, played as usize);
+                s.reader.skip(s.step, played as usize);
             }
         }
         let mut k = 0;
         while k < self.order.len() {
             let i = self.order[k] as usize;
             let s = &mut self.slots[i];
-            if s.voice.is_finished() {
+            if s.reader.is_finished() {
                 if s.fade_step == [0.0; 2] {
                     self.live -= 1;
                 }
@@ -515,12 +515,12 @@ impl ParticleEngine {
             if !fading && s.filter.is_none() {
                 // The common case: a steady, unfiltered particle.
                 let g = s.gains;
-                s.voice
+                s.reader
                     .render(interp, s.step, g, &mut out_l[start..], &mut out_r[start..]);
             } else {
                 Self::render_slow(s, &mut self.scratch, start, interp, out_l, out_r);
             }
-            let done = s.voice.is_finished() || (fading && s.voice.gain() == [0.0; 2]);
+            let done = s.reader.is_finished() || (fading && s.reader.gain() == [0.0; 2]);
             if done {
                 if !fading {
                     self.live -= 1;
@@ -558,16 +558,16 @@ impl ParticleEngine {
             }
             let n = hi - lo;
             let target = if fade {
-                let g = s.voice.gain();
+                let g = s.reader.gain();
                 [
                     (g[0] - s.fade_step[0] * n as f32).max(0.0),
                     (g[1] - s.fade_step[1] * n as f32).max(0.0),
                 ]
             } else {
-                s.voice.gain()
+                s.reader.gain()
             };
             match &mut s.filter {
-                None => s.voice.render(
+                None => s.reader.render(
                     interp,
                     s.step,
                     target,
@@ -579,10 +579,10 @@ impl ParticleEngine {
                     let (sl, sr) = (&mut sl[..n], &mut sr[..n]);
                     sl.fill(0.0);
                     if s.mono_pan.is_some() {
-                        s.voice.render_mono(interp, s.step, target[0], sl);
+                        s.reader.render_mono(interp, s.step, target[0], sl);
                     } else {
                         sr.fill(0.0);
-                        s.voice.render(interp, s.step, target, sl, sr);
+                        s.reader.render(interp, s.step, target, sl, sr);
                     }
                     filters[0].process(sl);
                     match s.mono_pan {
