@@ -4,13 +4,19 @@
 //! Loading parses and validates a file; every problem found is reported at once, each
 //! with the file, the line and the field it is about. Compiling (see
 //! [`Program`](crate::Program)) then resolves clips.
+//!
+//! Each algorithm is a folder here — its settings (what the file says), its
+//! compiled form and its running state — behind the traits of `algorithm.rs`; the
+//! registry below lists them, one line each.
 
-mod align;
+mod algorithm;
 pub mod burst;
+pub(crate) mod compile;
 pub mod crossfader;
 pub mod cycle;
 pub mod flow;
 pub mod particles;
+mod validate;
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -20,6 +26,9 @@ use serde::{Deserialize, Serialize};
 
 pub(crate) use crate::diagnostic::Report;
 pub use crate::diagnostic::{Diagnostic, FieldPath, Seg};
+pub(crate) use algorithm::{
+    algorithms, AlgorithmSettings, CompiledAlgorithm, Described, Rng, RunningAlgorithm,
+};
 pub use burst::BurstSettings;
 pub use crossfader::CrossfaderSettings;
 pub use cycle::CycleSettings;
@@ -27,58 +36,21 @@ pub use flow::FlowSettings;
 
 use crate::param::ParamSpec;
 
-/// The four algorithms.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum AlgorithmKind {
+algorithms! {
     /// Persistent sounds: looped layers keyed on a parameter, crossfaded and pitch-tracked.
-    Crossfader,
+    crossfader => Crossfader(CrossfaderSettings),
     /// Non-repetitive one-shots: a trigger spawns particles over a time envelope.
-    Burst,
+    burst => Burst(BurstSettings),
     /// Soundscapes: particles arriving as a random process, over optional bed loops.
-    Flow,
+    flow => Flow(FlowSettings),
     /// Cyclical sounds: events at a rate or on triggers, with variation and sets.
-    Cycle,
+    cycle => Cycle(CycleSettings),
 }
 
 impl fmt::Display for AlgorithmKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            AlgorithmKind::Crossfader => "crossfader",
-            AlgorithmKind::Burst => "burst",
-            AlgorithmKind::Flow => "flow",
-            AlgorithmKind::Cycle => "cycle",
-        })
+        f.write_str(self.name())
     }
-}
-
-/// A behaviour file as written, after parsing and validation.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BehaviorFile {
-    /// Display name; defaults to the file stem.
-    #[serde(default)]
-    pub name: Option<String>,
-    /// Which algorithm renders this behaviour.
-    pub algorithm: AlgorithmKind,
-    /// Directory of the bank the clips come from, relative to this file.
-    pub bank: String,
-    /// Named parameters the game drives (sorted by name; a parameter's index in
-    /// this order is its [`ParamId`](crate::ParamId)).
-    #[serde(default)]
-    pub parameters: BTreeMap<String, ParamSpec>,
-    /// Settings of the crossfader algorithm (required when `algorithm = "crossfader"`).
-    #[serde(default)]
-    pub crossfader: Option<CrossfaderSettings>,
-    /// Settings of the burst algorithm (required when `algorithm = "burst"`).
-    #[serde(default)]
-    pub burst: Option<BurstSettings>,
-    /// Settings of the flow algorithm (required when `algorithm = "flow"`).
-    #[serde(default)]
-    pub flow: Option<FlowSettings>,
-    /// Settings of the cycle algorithm (required when `algorithm = "cycle"`).
-    #[serde(default)]
-    pub cycle: Option<CycleSettings>,
 }
 
 /// A loaded, validated behaviour: its settings plus where it came from.
@@ -198,19 +170,13 @@ impl Behavior {
 impl BehaviorFile {
     fn validate(&self, r: &mut Report<'_>) {
         for (name, p) in &self.parameters {
-            validate_param(name, p, &FieldPath::key("parameters").k(name), r);
+            validate::validate_param(name, p, &FieldPath::key("parameters").k(name), r);
         }
-        let p = &self.parameters;
-        let given = [
-            (AlgorithmKind::Crossfader, self.crossfader.is_some()),
-            (AlgorithmKind::Burst, self.burst.is_some()),
-            (AlgorithmKind::Flow, self.flow.is_some()),
-            (AlgorithmKind::Cycle, self.cycle.is_some()),
-        ];
-        for (kind, present) in given {
-            if present && kind != self.algorithm {
+        let tables = self.tables();
+        for (kind, table) in &tables {
+            if table.is_some() && *kind != self.algorithm {
                 r.error(
-                    &FieldPath::key(&kind.to_string()),
+                    &FieldPath::key(kind.name()),
                     format!(
                         "[{kind}] settings in a behaviour whose algorithm is {}",
                         self.algorithm
@@ -218,127 +184,20 @@ impl BehaviorFile {
                 );
             }
         }
-        let at = FieldPath::key(&self.algorithm.to_string());
-        let missing = given
-            .iter()
-            .any(|&(k, present)| k == self.algorithm && !present);
-        if missing {
-            r.error(
+        match self.settings() {
+            Some(s) => s.validate(&self.parameters, &FieldPath::key(self.algorithm.name()), r),
+            None => r.error(
                 &FieldPath::key("algorithm"),
                 format!("algorithm = \"{0}\" needs a [{0}] table", self.algorithm),
-            );
-        }
-        match self.algorithm {
-            AlgorithmKind::Crossfader => {
-                if let Some(c) = &self.crossfader {
-                    c.validate(p, &at, r);
-                }
-            }
-            AlgorithmKind::Burst => {
-                if let Some(c) = &self.burst {
-                    c.validate(p, &at, r);
-                }
-            }
-            AlgorithmKind::Flow => {
-                if let Some(c) = &self.flow {
-                    c.validate(p, &at, r);
-                }
-            }
-            AlgorithmKind::Cycle => {
-                if let Some(c) = &self.cycle {
-                    c.validate(p, &at, r);
-                }
-            }
-        }
-    }
-}
-
-fn validate_param(name: &str, p: &ParamSpec, at: &FieldPath, r: &mut Report<'_>) {
-    let fields = [
-        ("min", p.min),
-        ("max", p.max),
-        ("default", p.default),
-        ("smoothing_ms", p.smoothing_ms),
-    ];
-    let mut finite = true;
-    for (field, v) in fields {
-        if !v.is_finite() {
-            r.error(&at.k(field), format!("{v} is not a finite number"));
-            finite = false;
-        }
-    }
-    if !finite {
-        return;
-    }
-    if p.max <= p.min {
-        r.error(
-            &at.k("max"),
-            format!(
-                "parameter {name}: max ({}) must be greater than min ({})",
-                p.max, p.min
             ),
-        );
-    } else if !(p.min..=p.max).contains(&p.default) {
-        r.error(
-            &at.k("default"),
-            format!(
-                "parameter {name}: default {} is outside {}..{}",
-                p.default, p.min, p.max
-            ),
-        );
-    }
-    if p.smoothing_ms < 0.0 {
-        r.error(&at.k("smoothing_ms"), "must be ≥ 0");
-    }
-    if p.is_switch() {
-        let n = p.values.len() as f64;
-        if p.min != 0.0 || p.max != n - 1.0 {
-            r.error(
-                &at.k("values"),
-                format!(
-                    "switch {name}: {} values need min = 0 and max = {}",
-                    p.values.len(),
-                    n - 1.0
-                ),
-            );
-        }
-        if p.values.len() < 2 {
-            r.error(&at.k("values"), "a switch needs at least two values");
-        }
-        for (i, v) in p.values.iter().enumerate() {
-            if v.trim().is_empty() || v.parse::<f64>().is_ok() {
-                r.error(
-                    &at.k("values").i(i),
-                    "a value name must be a non-empty word, not a number",
-                );
-            } else if p.values[..i].contains(v) {
-                r.error(&at.k("values").i(i), format!("value {v:?} is named twice"));
-            }
         }
     }
-}
 
-/// Validate that `name` is a declared parameter; returns whether it is.
-pub(crate) fn check_param(
-    params: &BTreeMap<String, ParamSpec>,
-    name: &str,
-    at: &FieldPath,
-    r: &mut Report<'_>,
-) -> bool {
-    if params.contains_key(name) {
-        return true;
+    /// The chosen algorithm's settings (present once the file is validated).
+    pub(crate) fn settings(&self) -> Option<&dyn AlgorithmSettings> {
+        self.tables()
+            .into_iter()
+            .find(|(kind, _)| *kind == self.algorithm)
+            .and_then(|(_, table)| table)
     }
-    let known: Vec<&str> = params.keys().map(String::as_str).collect();
-    r.error(
-        at,
-        format!(
-            "no parameter named {name:?} (declared: {})",
-            if known.is_empty() {
-                "none".to_owned()
-            } else {
-                known.join(", ")
-            }
-        ),
-    );
-    false
 }

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use rtrb::{Consumer, Producer, RingBuffer};
 
 use crate::param::ParamError;
-use crate::program::{AlgorithmProgram, ParamId, Program, TriggerId};
+use crate::program::{ParamId, Program, TriggerId};
 
 use super::command::{Command, CommandKind, Garbage, StopMode};
 use super::event::{EngineStats, Event, InstanceHandle, SharedStats};
@@ -289,14 +289,7 @@ impl Engine {
             instance.jump_param(p, v)?;
             targets[p.0] = instance.param(p);
         }
-        let (hold, never_finishes) = match &program.algorithm {
-            AlgorithmProgram::Crossfader(_) | AlgorithmProgram::Flow(_) => (None, true),
-            AlgorithmProgram::Burst(_) => (None, false),
-            AlgorithmProgram::Cycle(c) => (
-                c.hold.as_ref().and_then(|h| program.trigger_id(h).ok()),
-                false,
-            ),
-        };
+        let (hold, never_finishes) = (program.hold_trigger(), program.never_finishes());
         let generation = self.slots[slot as usize].generation.wrapping_add(1);
         let handle = InstanceHandle { slot, generation };
         let fade_frames = (fade * self.settings.sample_rate).round() as u64;

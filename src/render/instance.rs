@@ -1,38 +1,13 @@
 //! An instance: one playing copy of a program with its own parameters and random stream.
 
 use rand::SeedableRng;
-use rand_pcg::Pcg64Mcg;
 
-use crate::behavior::burst::BurstState;
-use crate::behavior::crossfader::CrossfaderState;
-use crate::behavior::cycle::CycleState;
-use crate::behavior::flow::FlowState;
 use crate::behavior::particles::Scheduler;
+use crate::behavior::{Rng, RunningAlgorithm};
+use crate::clip::CONTROL_FRAMES;
 use crate::interp::Interpolator;
 use crate::param::{ParamError, ParamSpec, Smoother};
-use crate::program::{AlgorithmProgram, ParamId, Program, TriggerId};
-
-use crate::clip::CONTROL_FRAMES;
-
-#[derive(Debug, Clone)]
-enum AlgorithmState {
-    Crossfader(CrossfaderState),
-    Burst(BurstState),
-    Flow(FlowState),
-    /// The cycle, and which of the program's triggers is its hold trigger.
-    Cycle(CycleState, Option<usize>),
-}
-
-impl AlgorithmState {
-    fn particles(&self) -> Option<&Scheduler> {
-        match self {
-            AlgorithmState::Crossfader(_) => None,
-            AlgorithmState::Burst(s) => Some(&s.scheduler),
-            AlgorithmState::Flow(s) => Some(&s.scheduler),
-            AlgorithmState::Cycle(s, _) => Some(&s.scheduler),
-        }
-    }
-}
+use crate::program::{ParamId, Program, TriggerId};
 
 /// Pending triggers an instance holds at most (a full queue refuses more).
 pub const TRIGGER_QUEUE: usize = 64;
@@ -76,7 +51,7 @@ struct ParamState {
 pub struct Instance {
     params: Vec<ParamState>,
     values: Vec<f64>,
-    state: AlgorithmState,
+    state: Box<dyn RunningAlgorithm>,
     interp: Interpolator,
     sample_rate: f64,
     /// Planar stereo: left in `[..CONTROL_FRAMES]`, right after.
@@ -85,7 +60,7 @@ pub struct Instance {
     served: usize,
     clock: u64,
     seed: u64,
-    rng: Pcg64Mcg,
+    rng: Rng,
     triggers: Vec<PendingTrigger>,
     /// The instance has nothing left to play (a finished burst): periods are skipped.
     idle: bool,
@@ -114,21 +89,8 @@ impl Instance {
                 ),
             })
             .collect();
-        let mut rng = Pcg64Mcg::seed_from_u64(seed);
-        let state = match &program.algorithm {
-            AlgorithmProgram::Crossfader(p) => {
-                AlgorithmState::Crossfader(CrossfaderState::new(p.clone(), &mut rng))
-            }
-            AlgorithmProgram::Burst(p) => AlgorithmState::Burst(BurstState::new(p.clone())),
-            AlgorithmProgram::Flow(p) => AlgorithmState::Flow(FlowState::new(p.clone(), &mut rng)),
-            AlgorithmProgram::Cycle(p) => {
-                let hold = p
-                    .hold
-                    .as_ref()
-                    .and_then(|h| program.triggers().iter().position(|t| t == h));
-                AlgorithmState::Cycle(CycleState::new(p.clone()), hold)
-            }
-        };
+        let mut rng = Rng::seed_from_u64(seed);
+        let state = std::sync::Arc::clone(&program.algorithm).start(&mut rng);
         Self {
             values: params.iter().map(|p| p.spec.default).collect(),
             params,
@@ -188,28 +150,23 @@ impl Instance {
     /// trigger. Crossfaders and flows never finish; a cycle finishes when stopped
     /// and silent.
     pub fn is_finished(&self) -> bool {
-        self.triggers.is_empty()
-            && match &self.state {
-                AlgorithmState::Crossfader(_) | AlgorithmState::Flow(_) => false,
-                AlgorithmState::Burst(s) => s.scheduler.is_idle(),
-                AlgorithmState::Cycle(s, _) => s.is_stopped() && s.scheduler.is_idle(),
-            }
+        self.triggers.is_empty() && self.state.is_finished()
     }
 
     /// Particles sounding now and not being stolen (never above the voice cap).
     pub fn live_particles(&self) -> usize {
-        self.state.particles().map_or(0, Scheduler::live)
+        self.state.scheduler().map_or(0, Scheduler::live)
     }
 
     /// Particles sounding now, including stolen ones fading out.
     pub fn sounding_particles(&self) -> usize {
-        self.state.particles().map_or(0, Scheduler::sounding)
+        self.state.scheduler().map_or(0, Scheduler::sounding)
     }
 
     /// Particles started, stolen and dropped (queue full) since the start or reset.
     pub fn particle_counts(&self) -> (u64, u64, u64) {
         self.state
-            .particles()
+            .scheduler()
             .map_or((0, 0, 0), |e| (e.started, e.stolen, e.dropped))
     }
 
@@ -281,13 +238,8 @@ impl Instance {
             p.smoother.jump(t);
             *v = t;
         }
-        self.rng = Pcg64Mcg::seed_from_u64(self.seed);
-        match &mut self.state {
-            AlgorithmState::Crossfader(s) => s.reset(&mut self.rng),
-            AlgorithmState::Burst(s) => s.reset(),
-            AlgorithmState::Flow(s) => s.reset(&mut self.rng),
-            AlgorithmState::Cycle(s, _) => s.reset(),
-        }
+        self.rng = Rng::seed_from_u64(self.seed);
+        self.state.reset(&mut self.rng);
         self.triggers.clear();
         self.idle = false;
         self.served = CONTROL_FRAMES;
@@ -307,9 +259,7 @@ impl Instance {
             // keep the clock, until a trigger or a parameter change wakes it.
             return;
         }
-        if let AlgorithmState::Cycle(s, _) = &mut self.state {
-            s.begin_period(&self.values);
-        }
+        self.state.begin_period(&self.values);
         // Deliver this period's triggers in time order (then in the order given).
         loop {
             let mut best: Option<usize> = None;
@@ -321,31 +271,12 @@ impl Instance {
             let Some(b) = best else { break };
             let t = self.triggers.remove(b);
             let at = t.at.max(now);
-            let offset = (at - now) as usize;
-            match &mut self.state {
-                AlgorithmState::Crossfader(_) | AlgorithmState::Flow(_) => {}
-                AlgorithmState::Burst(s) => s.trigger(at, t.intensity, &self.values, &mut self.rng),
-                AlgorithmState::Cycle(s, hold) => s.trigger(
-                    Some(t.id) == *hold,
-                    now,
-                    offset,
-                    t.intensity,
-                    &self.values,
-                    &mut self.rng,
-                ),
-            }
+            self.state
+                .trigger(t.id, at, now, t.intensity, &self.values, &mut self.rng);
         }
         let (l, r) = self.period.split_at_mut(CONTROL_FRAMES);
-        match &mut self.state {
-            AlgorithmState::Crossfader(s) => s.render_period(&self.values, &self.interp, l, r),
-            AlgorithmState::Burst(s) => s.render_period(now, &self.interp, l, r),
-            AlgorithmState::Flow(s) => {
-                s.render_period(now, &self.values, &self.interp, &mut self.rng, l, r);
-            }
-            AlgorithmState::Cycle(s, _) => {
-                s.render_period(now, &self.values, &self.interp, &mut self.rng, l, r);
-            }
-        }
+        self.state
+            .render_period(now, &self.values, &self.interp, &mut self.rng, l, r);
         self.idle = self.is_finished() && self.params.iter().all(|p| p.smoother.is_settled());
     }
 
@@ -484,17 +415,7 @@ impl Instance {
             }
         }
         let n = periods * CONTROL_FRAMES as u64;
-        match &mut self.state {
-            AlgorithmState::Crossfader(s) => s.skip(&self.values, n),
-            AlgorithmState::Flow(s) => {
-                if let Some(bed) = &mut s.bed {
-                    bed.skip(&self.values, n);
-                }
-                s.scheduler.skip(self.clock, n);
-            }
-            AlgorithmState::Burst(s) => s.scheduler.skip(self.clock, n),
-            AlgorithmState::Cycle(s, _) => s.scheduler.skip(self.clock, n),
-        }
+        self.state.skip(self.clock, &self.values, n);
         self.clock += n;
         skipped + n
     }

@@ -27,8 +27,9 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use super::{check_param, FieldPath, Report};
+use super::validate::check_param;
 use crate::clip::playback::PlaybackClip;
+use crate::diagnostic::{FieldPath, Report};
 use crate::dsp::filter::FilterKind;
 use crate::param::{Curve, ParamSpec};
 
@@ -664,4 +665,4 @@ mod scheduler;
 #[cfg(test)]
 mod tests;
 
-pub(crate) use scheduler::{unit, PoolState, Scheduler};
+pub(crate) use scheduler::{PoolState, Scheduler};

@@ -8,12 +8,8 @@ use super::{Choice, Particles, PoolProgram, ScaleTarget, Steal};
 use crate::clip::CONTROL_FRAMES;
 use crate::clip::{step_for, ClipReader};
 use crate::dsp::filter::{FilterKind, LowPass};
+use crate::dsp::random::unit;
 use crate::interp::Interpolator;
-/// A uniform draw in `[0, 1)` with 53 bits of resolution.
-pub(crate) fn unit(rng: &mut impl rand::Rng) -> f64 {
-    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-}
-
 fn between(rng: &mut impl rand::Rng, r: [f64; 2]) -> f64 {
     if r[0] == r[1] {
         // Still draw, so that changing a range never shifts the rest of the stream.

@@ -7,7 +7,7 @@
 //! first coarsely on box-filtered, decimated copies, then sample-exactly around the
 //! best coarse lag.
 
-use super::crossfader::LayerProgram;
+use super::layer::LayerProgram;
 use crate::interp::PAD;
 
 /// What the analysis found.

@@ -1,0 +1,194 @@
+//! The compile context every algorithm's settings compile in: the clip loader
+//! (clips resolved in the bank, converted to the output rate, laid out for the
+//! interpolators), the behaviour's parameters, the trigger list and the report
+//! that collects problems with the file, line and field they are about.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use super::particles::{ParticleClip, PoolProgram, PoolSettings};
+use crate::clip::playback::PlaybackClip;
+use crate::clip::{resample, Bank, Clip, LoopPoints};
+use crate::diagnostic::{FieldPath, Report};
+use crate::param::ParamSpec;
+
+/// Everything an algorithm's settings compile against.
+pub(crate) struct Compiler<'a> {
+    /// Loads and converts the clips.
+    pub(crate) loader: ClipLoader,
+    /// The behaviour's parameters, in id order.
+    pub(crate) params: &'a [(String, ParamSpec)],
+    /// Problems found, each naming its file, line and field.
+    pub(crate) report: Report<'a>,
+    /// The triggers the program will answer to, in id order (an algorithm adds its own).
+    pub(crate) triggers: Vec<String>,
+    /// Output sample rate in Hz.
+    pub(crate) sample_rate: f64,
+}
+
+impl<'a> Compiler<'a> {
+    /// Whether no problem has been reported yet.
+    pub(crate) fn ok(&self) -> bool {
+        self.report.diagnostics.is_empty()
+    }
+}
+
+/// The index of a validated parameter (`params` as in [`Compiler::params`]).
+pub(crate) fn param_index(params: &[(String, ParamSpec)]) -> impl Fn(&str) -> usize + '_ {
+    |name| {
+        params
+            .iter()
+            .position(|(n, _)| n == name)
+            .expect("validated")
+    }
+}
+
+type LoopKey = (String, Option<[u64; 2]>, usize);
+
+/// Loads clips for one compile: looped clips for crossfader layers (cached by
+/// name, loop and seam crossfade) and one-shots for particle pools (one table
+/// shared by every pool of the behaviour).
+pub(crate) struct ClipLoader {
+    bank: Bank,
+    pub(crate) sample_rate: f64,
+    pub(crate) sources: BTreeMap<String, String>,
+    /// Keyed by clip name, loop points and seam crossfade.
+    loops: BTreeMap<LoopKey, Arc<PlaybackClip>>,
+    pub(crate) one_shots: Vec<ParticleClip>,
+    one_shot_index: BTreeMap<String, u32>,
+}
+
+impl ClipLoader {
+    /// A loader reading clips from `bank`, converting them to `sample_rate`.
+    pub(crate) fn new(bank: Bank, sample_rate: f64) -> Self {
+        Self {
+            bank,
+            sample_rate,
+            sources: BTreeMap::new(),
+            loops: BTreeMap::new(),
+            one_shots: Vec::new(),
+            one_shot_index: BTreeMap::new(),
+        }
+    }
+
+    /// A looped clip for a layer; `None` (with the problem reported) if it fails.
+    pub(crate) fn load_loop(
+        &mut self,
+        name: &str,
+        loop_frames: Option<[u64; 2]>,
+        xf_frames: usize,
+        at: &FieldPath,
+        report: &mut Report<'_>,
+    ) -> Option<Arc<PlaybackClip>> {
+        let key = (name.to_owned(), loop_frames, xf_frames);
+        if let Some(c) = self.loops.get(&key) {
+            return Some(c.clone());
+        }
+        let clip = match self.bank.load(name) {
+            Ok(c) => c,
+            Err(e) => {
+                report.error(&at.k("clip"), e.to_string());
+                return None;
+            }
+        };
+        let clip = match set_loop(clip, loop_frames) {
+            Ok(c) => c,
+            Err(msg) => {
+                report.error(&at.k("loop"), msg);
+                return None;
+            }
+        };
+        self.sources
+            .insert(name.to_owned(), describe_source(&self.bank, name, &clip));
+        let converted = resample(&clip, self.sample_rate);
+        let pc = PlaybackClip::new(&converted, xf_frames);
+        self.loops.insert(key, pc.clone());
+        Some(pc)
+    }
+
+    /// Load every clip of a pool as a one-shot (any loop points are ignored).
+    pub(crate) fn load_pool(
+        &mut self,
+        pool: &PoolSettings,
+        at: &FieldPath,
+        report: &mut Report<'_>,
+    ) {
+        for (i, entry) in pool.clips.iter().enumerate() {
+            let name = entry.name();
+            if self.one_shot_index.contains_key(name) {
+                continue;
+            }
+            let mut clip = match self.bank.load(name) {
+                Ok(c) => c,
+                Err(e) => {
+                    report.error(&at.k("clips").i(i), e.to_string());
+                    continue;
+                }
+            };
+            if clip.frames() == 0 {
+                report.error(&at.k("clips").i(i), format!("clip {name:?} is empty"));
+                continue;
+            }
+            clip.loop_points = None;
+            self.sources
+                .insert(name.to_owned(), describe_source(&self.bank, name, &clip));
+            let converted = resample(&clip, self.sample_rate);
+            let pc = PlaybackClip::new(&converted, 0);
+            self.one_shot_index
+                .insert(name.to_owned(), self.one_shots.len() as u32);
+            self.one_shots.push(ParticleClip {
+                rate_scale: pc.sample_rate / self.sample_rate,
+                clip: pc,
+            });
+        }
+    }
+
+    /// Compile a pool whose clips [`load_pool`](Self::load_pool) has loaded.
+    pub(crate) fn build_pool(
+        &self,
+        pool: &PoolSettings,
+        index: &dyn Fn(&str) -> usize,
+    ) -> PoolProgram {
+        PoolProgram::build(
+            pool,
+            &|name| self.one_shot_index[name],
+            index,
+            self.sample_rate,
+        )
+    }
+}
+
+fn set_loop(mut clip: Clip, frames: Option<[u64; 2]>) -> Result<Clip, String> {
+    let n = clip.frames() as u64;
+    match frames {
+        Some([start, end]) => {
+            if end > n {
+                return Err(format!(
+                    "loop end {end} is past the end of the clip ({n} frames)"
+                ));
+            }
+            clip.loop_points = Some(LoopPoints {
+                start: start as usize,
+                end: end as usize,
+            });
+        }
+        None if clip.loop_points.is_none() => {
+            clip.loop_points = Some(LoopPoints {
+                start: 0,
+                end: n as usize,
+            });
+        }
+        None => {}
+    }
+    Ok(clip)
+}
+
+fn describe_source(bank: &Bank, name: &str, clip: &Clip) -> String {
+    format!(
+        "← {} ({} ch, {} Hz, {} frames)",
+        bank.path_of(name).display(),
+        clip.channels.len(),
+        clip.sample_rate,
+        clip.frames()
+    )
+}

@@ -1,0 +1,274 @@
+//! The compiled crossfader: layers sorted into sets, laws resolved per pair of
+//! neighbours (the `auto` law from the measured correlation), routes resolved.
+
+use std::sync::Arc;
+
+use super::layer::LayerProgram;
+use super::settings::{CrossfaderSettings, Law, LayerSettings, RouteSettings, RouteTarget};
+use crate::behavior::compile::ClipLoader;
+use crate::clip::PlaybackClip;
+use crate::diagnostic::{FieldPath, Report};
+use crate::dsp::filter::FilterKind;
+use crate::param::Curve;
+
+/// A route resolved at compile time.
+#[derive(Debug, Clone)]
+pub(crate) struct RouteProgram {
+    pub(crate) param: usize,
+    pub(crate) target: RouteTarget,
+    pub(crate) curve: Curve,
+    /// Which layers it applies to.
+    pub(crate) layers: Vec<bool>,
+}
+
+/// How a pair of neighbours is crossfaded, resolved from the law.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum PairLaw {
+    EqualPower,
+    EqualGain,
+    Curve(Curve),
+    /// Power-normalised for correlation ρ.
+    Correlated(f64),
+}
+
+impl PairLaw {
+    /// Gains of the lower and upper neighbour at position `t` in `0..=1`.
+    pub(crate) fn gains(&self, t: f64) -> (f64, f64) {
+        match self {
+            PairLaw::EqualPower => {
+                let a = t * std::f64::consts::FRAC_PI_2;
+                (a.cos(), a.sin())
+            }
+            PairLaw::EqualGain => (1.0 - t, t),
+            PairLaw::Curve(c) => (c.eval(1.0 - t), c.eval(t)),
+            PairLaw::Correlated(rho) => {
+                let (a, b) = (1.0 - t, t);
+                let p = a * a + b * b + 2.0 * a * b * rho;
+                let g = 1.0 / p.sqrt();
+                (a * g, b * g)
+            }
+        }
+    }
+
+    pub(crate) fn describe(&self) -> String {
+        match self {
+            PairLaw::EqualPower => "equal-power".into(),
+            PairLaw::EqualGain => "equal-gain".into(),
+            PairLaw::Curve(_) => "curve".into(),
+            PairLaw::Correlated(rho) => format!("auto (measured ρ = {rho:.2})"),
+        }
+    }
+}
+
+/// One set of layers on the drive axis, sorted by key.
+#[derive(Debug, Clone)]
+pub(crate) struct SetProgram {
+    pub(crate) name: String,
+    pub(crate) key: f64,
+    /// Layer indices sorted by key.
+    pub(crate) layers: Vec<usize>,
+    /// Law of each neighbouring pair (`layers.len() − 1` entries).
+    pub(crate) pairs: Vec<PairLaw>,
+}
+
+/// A compiled crossfader.
+#[derive(Debug, Clone)]
+pub(crate) struct CrossfaderProgram {
+    pub(crate) drive: usize,
+    pub(crate) axis: Option<(usize, PairLaw)>,
+    pub(crate) sets: Vec<SetProgram>,
+    pub(crate) layers: Vec<LayerProgram>,
+    pub(crate) routes: Vec<RouteProgram>,
+    pub(crate) pitch_follow: bool,
+    pub(crate) filter: FilterKind,
+    pub(crate) filter_q: f32,
+    pub(crate) gain: f32,
+    pub(crate) sample_rate: f64,
+}
+
+pub(crate) fn db_to_gain(db: f64) -> f64 {
+    10f64.powf(db / 20.0)
+}
+
+/// Inputs the program builder needs from the compile step.
+pub(crate) struct ResolvedLayer {
+    pub(crate) clip: Arc<PlaybackClip>,
+}
+
+impl CrossfaderProgram {
+    /// Build from validated settings and the clips each layer resolved to
+    /// (`clips[i]` for `settings.layer[i]`), at `sample_rate`.
+    pub(crate) fn build(
+        s: &CrossfaderSettings,
+        param_index: &dyn Fn(&str) -> usize,
+        clips: Vec<ResolvedLayer>,
+        sample_rate: f64,
+    ) -> Self {
+        let set_names: Vec<(String, f64)> = match &s.second_axis {
+            Some(a) => {
+                let mut v: Vec<(String, f64)> =
+                    a.sets.iter().map(|(n, &k)| (n.clone(), k)).collect();
+                v.sort_by(|x, y| x.1.total_cmp(&y.1));
+                v
+            }
+            None => vec![(String::new(), 0.0)],
+        };
+        let route_pitch: Vec<bool> = (0..s.layer.len())
+            .map(|i| {
+                s.route
+                    .iter()
+                    .any(|r| r.target == RouteTarget::Pitch && route_applies(r, &s.layer[i]))
+            })
+            .collect();
+        let layers: Vec<LayerProgram> = s
+            .layer
+            .iter()
+            .zip(clips)
+            .enumerate()
+            .map(|(i, (l, c))| {
+                let loop_frames = c.clip.loop_frames().unwrap_or(c.clip.intro.frames()) as f64;
+                LayerProgram {
+                    rate_scale: c.clip.sample_rate / sample_rate,
+                    clip: c.clip,
+                    key: l.key,
+                    set: l
+                        .set
+                        .as_ref()
+                        .and_then(|n| set_names.iter().position(|(sn, _)| sn == n))
+                        .unwrap_or(0),
+                    gain: db_to_gain(l.gain_db) as f32,
+                    pan: l.pan as f32,
+                    rate_limits: l.rate_limits.unwrap_or(s.rate_limits),
+                    loop_frames,
+                    offset: 0.0,
+                    filtered: s
+                        .route
+                        .iter()
+                        .any(|r| r.target == RouteTarget::Cutoff && route_applies(r, l)),
+                    free_running: route_pitch[i],
+                }
+            })
+            .collect();
+        let mut program = Self {
+            drive: param_index(&s.drive),
+            axis: s.second_axis.as_ref().map(|a| {
+                let law = match a.law {
+                    Law::EqualGain => PairLaw::EqualGain,
+                    Law::Curve => PairLaw::Curve(
+                        s.law_curve
+                            .clone()
+                            .unwrap_or_else(|| Curve::linear([0.0, 1.0], [0.0, 1.0])),
+                    ),
+                    _ => PairLaw::EqualPower,
+                };
+                (param_index(&a.parameter), law)
+            }),
+            sets: Vec::new(),
+            routes: s
+                .route
+                .iter()
+                .map(|r| RouteProgram {
+                    param: param_index(&r.parameter),
+                    target: r.target,
+                    curve: r.curve.clone(),
+                    layers: s.layer.iter().map(|l| route_applies(r, l)).collect(),
+                })
+                .collect(),
+            layers,
+            pitch_follow: s.pitch_follow,
+            filter: s.filter,
+            filter_q: s.filter_q as f32,
+            gain: db_to_gain(s.gain_db) as f32,
+            sample_rate,
+        };
+        for (si, (name, key)) in set_names.into_iter().enumerate() {
+            let mut idx: Vec<usize> = (0..program.layers.len())
+                .filter(|&i| program.layers[i].set == si)
+                .collect();
+            idx.sort_by(|&a, &b| program.layers[a].key.total_cmp(&program.layers[b].key));
+            let mut pairs = Vec::new();
+            for w in idx.windows(2) {
+                let (lo, hi) = (w[0], w[1]);
+                let analysis = if s.align || s.law == Law::Auto {
+                    Some(super::align::analyse(
+                        &program.layers[lo],
+                        &program.layers[hi],
+                        s.pitch_follow,
+                    ))
+                } else {
+                    None
+                };
+                if let (true, Some(a)) = (s.align, &analysis) {
+                    program.layers[hi].offset = a.offset;
+                }
+                pairs.push(match s.law {
+                    Law::EqualPower => PairLaw::EqualPower,
+                    Law::EqualGain => PairLaw::EqualGain,
+                    Law::Curve => PairLaw::Curve(s.law_curve.clone().expect("validated")),
+                    Law::Auto => PairLaw::Correlated(
+                        analysis
+                            .map_or(0.0, |a| if s.align { a.best } else { a.at_zero })
+                            .clamp(0.0, 1.0),
+                    ),
+                });
+            }
+            program.sets.push(SetProgram {
+                name,
+                key,
+                layers: idx,
+                pairs,
+            });
+        }
+        program
+    }
+}
+
+fn route_applies(r: &RouteSettings, l: &LayerSettings) -> bool {
+    r.set.as_ref().is_none_or(|s| l.set.as_ref() == Some(s))
+        && (r.layers.is_empty() || r.layers.contains(&l.clip))
+}
+
+/// Find the neighbours of `v` among sorted keys: `(lower index, upper index, t)`.
+pub(super) fn neighbours(keys: impl Iterator<Item = f64> + Clone, v: f64) -> (usize, usize, f64) {
+    let n = keys.clone().count();
+    let mut prev: Option<(usize, f64)> = None;
+    for (i, k) in keys.enumerate() {
+        if v < k {
+            return match prev {
+                None => (i, i, 0.0),
+                Some((j, kj)) => (j, i, ((v - kj) / (k - kj)).clamp(0.0, 1.0)),
+            };
+        }
+        prev = Some((i, k));
+    }
+    (n.saturating_sub(1), n.saturating_sub(1), 0.0)
+}
+
+/// Compile crossfader settings — a crossfader behaviour, or a flow's bed — loading
+/// its layers through `loader`. `None` when a clip failed (reported under `at`).
+pub(crate) fn compile(
+    s: &CrossfaderSettings,
+    at: &FieldPath,
+    loader: &mut ClipLoader,
+    index: &dyn Fn(&str) -> usize,
+    report: &mut Report<'_>,
+) -> Option<CrossfaderProgram> {
+    let xf_frames = (s.loop_crossfade_ms * 1e-3 * loader.sample_rate).round() as usize;
+    let before = report.diagnostics.len();
+    let mut layers = Vec::with_capacity(s.layer.len());
+    for (i, l) in s.layer.iter().enumerate() {
+        let la = at.k("layer").i(i);
+        if let Some(clip) = loader.load_loop(&l.clip, l.loop_frames, xf_frames, &la, report) {
+            layers.push(ResolvedLayer { clip });
+        }
+    }
+    if report.diagnostics.len() > before {
+        return None;
+    }
+    Some(CrossfaderProgram::build(
+        s,
+        index,
+        layers,
+        loader.sample_rate,
+    ))
+}

@@ -1,0 +1,97 @@
+//! A playing flow.
+
+use std::sync::Arc;
+
+use super::program::FlowProgram;
+use crate::behavior::crossfader::CrossfaderState;
+use crate::behavior::particles::{PoolState, Scheduler};
+use crate::dsp::random::unit;
+use crate::interp::Interpolator;
+
+/// A playing flow.
+#[derive(Debug, Clone)]
+pub(crate) struct FlowState {
+    prog: Arc<FlowProgram>,
+    pub(crate) scheduler: Scheduler,
+    pool: PoolState,
+    /// Expected-arrival units left before the next arrival (an Exp(1) draw used up
+    /// by `rate · dt`, so a changing rate is followed exactly).
+    need: f64,
+    pub(crate) bed: Option<CrossfaderState>,
+}
+
+fn exp1(rng: &mut impl rand::Rng) -> f64 {
+    -(1.0 - unit(rng)).ln()
+}
+
+impl FlowState {
+    pub(crate) fn new(prog: Arc<FlowProgram>, rng: &mut impl rand::Rng) -> Self {
+        let bed = prog
+            .bed
+            .as_ref()
+            .map(|b| CrossfaderState::new(Arc::clone(b), rng));
+        Self {
+            scheduler: Scheduler::new(Arc::clone(&prog.particles)),
+            pool: PoolState::new(&prog.pool),
+            need: exp1(rng),
+            bed,
+            prog,
+        }
+    }
+
+    pub(crate) fn restart(&mut self, rng: &mut impl rand::Rng) {
+        if let Some(b) = &mut self.bed {
+            b.restart(rng);
+        }
+        self.scheduler.reset();
+        self.pool.reset();
+        self.need = exp1(rng);
+    }
+
+    /// Render `[now, now + out_l.len())`. Real-time safe.
+    pub(crate) fn render(
+        &mut self,
+        now: u64,
+        params: &[f64],
+        interp: &Interpolator,
+        rng: &mut impl rand::Rng,
+        out_l: &mut [f32],
+        out_r: &mut [f32],
+    ) {
+        let p = Arc::clone(&self.prog);
+        let frames = out_l.len() as f64;
+        let per_frame = p.rate.eval(params) / p.particles.sample_rate;
+        let mut t = 0.0;
+        while per_frame > 0.0 && t <= frames {
+            let left = frames - t;
+            if per_frame * left < self.need {
+                self.need -= per_frame * left;
+                break;
+            }
+            t += self.need / per_frame;
+            self.need = exp1(rng);
+            let at = now + (t.floor() as u64).min(out_l.len() as u64 - 1);
+            self.scheduler
+                .schedule(&p.pool, &mut self.pool, at, p.gain_db, params, rng);
+            if p.cluster_probability > 0.0 && unit(rng) < p.cluster_probability {
+                let [a, b] = p.cluster_size;
+                let n = a + (unit(rng) * f64::from(b - a + 1)) as u32;
+                for _ in 0..n.min(b) {
+                    let dt = (unit(rng) * p.cluster_spread) as u64;
+                    self.scheduler.schedule(
+                        &p.pool,
+                        &mut self.pool,
+                        at + dt,
+                        p.gain_db,
+                        params,
+                        rng,
+                    );
+                }
+            }
+        }
+        if let Some(b) = &mut self.bed {
+            b.render(params, interp, out_l, out_r);
+        }
+        self.scheduler.render_period(now, interp, out_l, out_r);
+    }
+}
