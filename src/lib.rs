@@ -18,28 +18,55 @@
 //! ```
 #![warn(missing_docs)]
 
+/// Declares a module or re-export that is public with the `internals` feature
+/// (benchmarks and tests reach the kernels, clip readers and model internals
+/// through it) and crate-private otherwise, so the default API stays small.
+macro_rules! internal {
+    ($(#[$m:meta])* mod $name:ident;) => {
+        #[cfg(feature = "internals")]
+        $(#[$m])*
+        pub mod $name;
+        #[cfg(not(feature = "internals"))]
+        #[allow(dead_code, unreachable_pub)]
+        $(#[$m])*
+        pub(crate) mod $name;
+    };
+    (use $($tree:tt)+) => {
+        #[cfg(feature = "internals")]
+        pub use $($tree)+
+        #[cfg(not(feature = "internals"))]
+        #[allow(unused_imports)]
+        pub(crate) use $($tree)+
+    };
+}
+
 pub mod behavior;
 pub mod clip;
-pub mod diagnostic;
+mod diagnostic;
 mod dsp;
 pub mod engine;
-pub mod interp;
+internal! { mod interp; }
 pub mod param;
 #[cfg(feature = "playback")]
 pub mod playback;
 mod program;
 mod quality;
-pub mod render;
+mod render;
 pub mod sink;
 pub mod synth;
 
-pub use behavior::{Behavior, BehaviorError, Diagnostic};
-pub use clip::CONTROL_FRAMES;
+pub use behavior::{Behavior, BehaviorError};
+pub use clip::{Bank, Clip, CONTROL_FRAMES};
+pub use diagnostic::Diagnostic;
 pub use dsp::filter::FilterKind;
 pub use engine::{
-    Engine, EngineError, EngineSettings, InstanceHandle, Renderer, StartOptions, StopMode,
+    Engine, EngineError, EngineSettings, Event, InstanceHandle, Renderer, StartOptions, StopMode,
 };
 pub use interp::Interpolation;
+pub use param::{Automation, ParamError, ParamSpec};
 pub use program::{CompileOptions, ParamId, Program, TriggerId};
 pub use quality::Quality;
-pub use render::{render_offline, Instance, RenderOptions, Trigger, TriggerError};
+pub use render::{
+    render_offline, Instance, RenderError, RenderOptions, Trigger, TriggerError, TRIGGER_QUEUE,
+};
+pub use synth::{Patch, PatchError};

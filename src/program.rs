@@ -1,6 +1,8 @@
 //! Compiling a behaviour into a [`Program`]: clips resolved and converted to the
 //! engine rate, curves and crossfade laws resolved, layers aligned. Everything that
 //! allocates or reads files happens here, so that rendering never has to.
+//! (Instances are started from a program by [`Program::instance`], defined with
+//! [`Instance`](crate::Instance) in `render/`, which builds on this module.)
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -11,7 +13,6 @@ use crate::behavior::{Behavior, BehaviorError, CompiledAlgorithm, Described, Fie
 use crate::clip::Bank;
 use crate::interp::Interpolator;
 use crate::param::{Automation, AutomationError, ParamError, ParamSpec};
-use crate::render::Instance;
 use crate::Quality;
 
 /// Engine-wide settings a behaviour is compiled for.
@@ -214,11 +215,6 @@ impl Program {
             other => other,
         };
         Ok((n, a))
-    }
-
-    /// Start an instance with its own parameter values and random stream.
-    pub fn instance(&self, seed: u64) -> Instance {
-        Instance::new(self, seed)
     }
 
     /// The trigger that is held rather than fired (a cycle's `hold`), if any.

@@ -7,11 +7,11 @@ use util::rms;
 
 use std::path::Path;
 
-use animaudio::render::{render_offline, RenderOptions};
 use animaudio::synth::combustion::Settings;
 use animaudio::synth::resonator::Precision;
 use animaudio::synth::waveguide::{Tube, Waveguide};
 use animaudio::synth::{check_fields, Model, Patch, SynthContext, SynthRng, Take};
+use animaudio::{render_offline, RenderOptions};
 use animaudio::{Behavior, CompileOptions, Program, Quality};
 use rand::SeedableRng;
 

@@ -6,14 +6,15 @@
 
 mod bank;
 pub(crate) mod playback;
+#[cfg_attr(not(feature = "internals"), allow(dead_code))]
 mod reader;
 mod resample;
 mod wav;
 
 pub use bank::Bank;
-pub use playback::{Padded, PlaybackClip, Region};
-pub use reader::{step_for, ClipReader};
-pub use resample::resample;
+internal! { use playback::{Padded, PlaybackClip, Region}; }
+internal! { use reader::{step_for, ClipReader}; }
+internal! { use resample::resample; }
 pub use wav::{load_wav, read_wav, WavError};
 
 /// Frames per control period. Parameters are smoothed, curves evaluated and gains

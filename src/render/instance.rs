@@ -66,8 +66,15 @@ pub struct Instance {
     idle: bool,
 }
 
+impl Program {
+    /// Start an instance with its own parameter values and random stream.
+    pub fn instance(&self, seed: u64) -> Instance {
+        Instance::new(self, seed)
+    }
+}
+
 impl Instance {
-    pub(crate) fn new(program: &Program, seed: u64) -> Self {
+    fn new(program: &Program, seed: u64) -> Self {
         let rate = program.options().sample_rate;
         let tick = CONTROL_FRAMES as f64 / rate;
         let params: Vec<ParamState> = program

@@ -18,8 +18,8 @@
 mod field;
 pub(crate) mod filters;
 mod patch;
-pub mod resonator;
-pub mod waveguide;
+internal! { mod resonator; }
+internal! { mod waveguide; }
 
 pub mod bird;
 pub mod blast;
