@@ -1,4 +1,5 @@
 //! Small DSP building blocks shared by the clip loader, the interpolators and the algorithms.
 
 pub(crate) mod filter;
+pub(crate) mod simd;
 pub(crate) mod window;

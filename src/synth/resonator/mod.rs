@@ -47,6 +47,7 @@ mod scalar;
 #[cfg(target_arch = "x86_64")]
 mod x86;
 
+use crate::dsp::simd::Isa;
 use scalar::{Lanes, Real, CHUNK, W32, W64};
 
 /// One mode as declared by a model.
@@ -93,31 +94,6 @@ const F32_DECAY_TOLERANCE: f64 = 1e-3;
 const F32_ANGLE_TOLERANCE: f64 = 1e-6;
 /// Marks a mode that is not in a packed set.
 const OFF: u32 = u32::MAX;
-
-/// Which kernel family runs the bank.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Isa {
-    Scalar,
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-    #[cfg(target_arch = "x86_64")]
-    Avx512,
-}
-
-impl Isa {
-    fn detect() -> Self {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if is_x86_feature_detected!("avx2") {
-                if is_x86_feature_detected!("avx512f") {
-                    return Isa::Avx512;
-                }
-                return Isa::Avx2;
-            }
-        }
-        Isa::Scalar
-    }
-}
 
 /// A declared mode.
 #[derive(Debug, Clone, Copy)]
@@ -296,18 +272,7 @@ impl ResonatorBank {
     /// or `"avx512f"` — or `None` if this CPU or build lacks it. Every family gives
     /// bit-identical output; this exists for tests and benchmarks.
     pub fn with_backend(sample_rate: f64, precision: Precision, backend: &str) -> Option<Self> {
-        let isa = match backend {
-            "scalar" => Isa::Scalar,
-            #[cfg(target_arch = "x86_64")]
-            "avx2" if is_x86_feature_detected!("avx2") => Isa::Avx2,
-            #[cfg(target_arch = "x86_64")]
-            "avx512f"
-                if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("avx512f") =>
-            {
-                Isa::Avx512
-            }
-            _ => return None,
-        };
+        let isa = Isa::from_name(backend)?;
         let mut bank = Self::new(sample_rate, precision);
         bank.isa = isa;
         Some(bank)
@@ -315,13 +280,7 @@ impl ResonatorBank {
 
     /// The kernel family in use: `"scalar"`, `"avx2"` or `"avx512f"`.
     pub fn backend(&self) -> &'static str {
-        match self.isa {
-            Isa::Scalar => "scalar",
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => "avx2",
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => "avx512f",
-        }
+        self.isa.name()
     }
 
     /// Set the amplitude below which a mode is zeroed and skipped.
