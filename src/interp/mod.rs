@@ -42,6 +42,7 @@ mod tests;
 #[cfg(target_arch = "x86_64")]
 mod x86;
 
+use crate::dsp::simd::Isa;
 use sinc::{SincParams, SincTable};
 
 /// Fractional bits of a source position.
@@ -117,34 +118,6 @@ pub struct Ramp {
     pub step: f32,
 }
 
-/// Which kernel family an [`Interpolator`] runs. Chosen once, in the constructor.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Isa {
-    /// The scalar reference kernels.
-    Scalar,
-    /// AVX2, 8 lanes.
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-    /// AVX-512F, 16 lanes (nearest, linear, cubic); AVX2 for sinc.
-    #[cfg(target_arch = "x86_64")]
-    Avx512,
-}
-
-impl Isa {
-    fn detect() -> Self {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if is_x86_feature_detected!("avx2") {
-                if is_x86_feature_detected!("avx512f") {
-                    return Isa::Avx512;
-                }
-                return Isa::Avx2;
-            }
-        }
-        Isa::Scalar
-    }
-}
-
 /// Fraction of a fixed-point position as f32 in `[0, 1)`; exact (22-bit integer times a
 /// power of two), so every kernel derives the same value.
 #[inline]
@@ -195,21 +168,9 @@ impl Interpolator {
     /// this CPU or build lacks it. All families give bit-identical output; this exists
     /// so benchmarks and tests can compare them. Prefer [`new`](Self::new).
     pub fn with_backend(kind: Interpolation, backend: &str) -> Option<Self> {
-        let isa = match backend {
-            "scalar" => Isa::Scalar,
-            #[cfg(target_arch = "x86_64")]
-            "avx2" if is_x86_feature_detected!("avx2") => Isa::Avx2,
-            #[cfg(target_arch = "x86_64")]
-            "avx512f"
-                if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("avx512f") =>
-            {
-                Isa::Avx512
-            }
-            _ => return None,
-        };
         Some(Self {
             kind,
-            isa,
+            isa: Isa::from_name(backend)?,
             table: SincTable::get(),
         })
     }
@@ -223,13 +184,9 @@ impl Interpolator {
     /// `"avx2"` or `"avx512f"`.
     pub fn backend(&self) -> &'static str {
         match self.isa {
-            Isa::Scalar => "scalar",
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => "avx2",
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 if self.kind == Interpolation::Sinc => "avx2",
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => "avx512f",
+            Isa::Avx512 if self.kind == Interpolation::Sinc => Isa::Avx2.name(),
+            isa => isa.name(),
         }
     }
 
@@ -293,33 +250,9 @@ impl Interpolator {
             Isa::Scalar => 0,
             #[cfg(target_arch = "x86_64")]
             isa => {
-                // SAFETY: the features were detected in `new`; `in_range` checked every
-                // index the tier reads.
-                unsafe {
-                    let base = src.as_ptr().add(span.start);
-                    let avail = src.len() - span.start;
-                    match self.kind {
-                        Interpolation::Nearest if isa == Isa::Avx512 => {
-                            x86::nearest_avx512::mix(base, avail, span, gain, out)
-                        }
-                        Interpolation::Linear if isa == Isa::Avx512 => {
-                            x86::linear_avx512::mix(base, avail, span, gain, out)
-                        }
-                        Interpolation::Cubic if isa == Isa::Avx512 => {
-                            x86::cubic_avx512::mix(base, avail, span, gain, out)
-                        }
-                        Interpolation::Nearest => {
-                            x86::nearest_avx2::mix(base, avail, span, gain, out)
-                        }
-                        Interpolation::Linear => {
-                            x86::linear_avx2::mix(base, avail, span, gain, out)
-                        }
-                        Interpolation::Cubic => x86::cubic_avx2::mix(base, avail, span, gain, out),
-                        Interpolation::Sinc => {
-                            x86::sinc_mix_avx2(self.table, base, span, gain, out)
-                        }
-                    }
-                }
+                // SAFETY: `isa` is only ever a family this CPU runs (`Isa::detect`,
+                // `Isa::from_name`); `in_range` checked every index the tier reads.
+                unsafe { x86::mix(isa, self.kind, self.table, src, span, gain, out) }
             }
         };
         if done < frames {
@@ -358,33 +291,7 @@ impl Interpolator {
             #[cfg(target_arch = "x86_64")]
             isa => {
                 // SAFETY: as in `mix`.
-                unsafe {
-                    let base = src.as_ptr().add(span.start);
-                    let avail = src.len() - span.start;
-                    match self.kind {
-                        Interpolation::Nearest if isa == Isa::Avx512 => {
-                            x86::nearest_avx512::mix_pan(base, avail, span, &gains, out_l, out_r)
-                        }
-                        Interpolation::Linear if isa == Isa::Avx512 => {
-                            x86::linear_avx512::mix_pan(base, avail, span, &gains, out_l, out_r)
-                        }
-                        Interpolation::Cubic if isa == Isa::Avx512 => {
-                            x86::cubic_avx512::mix_pan(base, avail, span, &gains, out_l, out_r)
-                        }
-                        Interpolation::Nearest => {
-                            x86::nearest_avx2::mix_pan(base, avail, span, &gains, out_l, out_r)
-                        }
-                        Interpolation::Linear => {
-                            x86::linear_avx2::mix_pan(base, avail, span, &gains, out_l, out_r)
-                        }
-                        Interpolation::Cubic => {
-                            x86::cubic_avx2::mix_pan(base, avail, span, &gains, out_l, out_r)
-                        }
-                        Interpolation::Sinc => {
-                            x86::sinc_pan_avx2(self.table, base, span, &gains, out_l, out_r)
-                        }
-                    }
-                }
+                unsafe { x86::mix_pan(isa, self.kind, self.table, src, span, &gains, out_l, out_r) }
             }
         };
         if done < frames {

@@ -29,18 +29,7 @@ impl Rng {
 
 /// Every kernel family this CPU can run, the reference first.
 fn families() -> Vec<Isa> {
-    #[allow(unused_mut)] // only x86_64 pushes more
-    let mut v = vec![Isa::Scalar];
-    #[cfg(target_arch = "x86_64")]
-    {
-        if is_x86_feature_detected!("avx2") {
-            v.push(Isa::Avx2);
-        }
-        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("avx512f") {
-            v.push(Isa::Avx512);
-        }
-    }
-    v
+    Isa::supported().collect()
 }
 
 fn with_isa(kind: Interpolation, isa: Isa) -> Interpolator {

@@ -24,27 +24,44 @@
 //!
 //! Every path reads the same sample values, so the choice never changes a result.
 //!
+//! # One driver, two widths
+//!
+//! The nearest, linear and cubic kernels and their `mix` / `mix_pan` loops are written
+//! once, generic over a [`Width`]: a marker type ([`Avx2`], 8 lanes, or [`Avx512`], 16
+//! lanes) whose associated functions are the few intrinsics the kernels use, plus the
+//! width's own window fetch (the paths above). The generic code is `#[inline(always)]`
+//! and instantiated only inside the `#[target_feature]` entry points ([`drive_avx2`],
+//! [`drive_avx512`]), so each instance compiles to straight-line code for its
+//! instruction set, as if written out by hand. Sinc has an AVX2 kernel only; AVX-512
+//! CPUs run it too.
+//!
 //! # Safety
 //!
-//! Every function here requires (a) that the CPU supports the features it enables;
+//! Every function here requires (a) that the CPU supports the features it enables (for
+//! the generic code: the features of its [`Width`]);
 //! (b) that the span was bounds-checked by `Interpolator` against `src`, so that every
-//! index the tier reads lies inside `src` — `base` is `src.as_ptr().add(span.start)` and
-//! `avail` is `src.len() - span.start`, which bounds the windows; (c) fewer than 2^24
+//! index the tier reads lies inside `src` — inside, `base` is `src.as_ptr().add(span.start)`
+//! and `avail` is `src.len() - span.start`, which bounds the windows; (c) fewer than 2^24
 //! frames, so that frame numbers counted in f32 (stepped by the lane count) stay exact.
 
 use std::arch::x86_64::*;
 
 use super::scalar::gain_at;
 use super::sinc::{phase, SincParams, SincTable, HALF_TAPS, TABLE_LAST, TAPS};
-use super::{frac_f32, Ramp, Span, FRAC_BITS, FRAC_ONE};
+use super::{frac_f32, Interpolation, Ramp, Span, FRAC_BITS, FRAC_ONE};
+use crate::dsp::simd::Isa;
 
 const FRAC_MASK: i32 = (FRAC_ONE - 1) as i32;
 const INV_ONE: f32 = 1.0 / FRAC_ONE as f32;
 const FRAC_BITS_I: i32 = FRAC_BITS as i32;
 
-/// Fetch paths (const-generic parameters of the sample functions).
+/// Fetch paths (const-generic parameters of the sample functions): one permute per
+/// neighbour from a window (AVX2: an 8-sample load per neighbour; AVX-512: a 32-sample
+/// window) …
 const ONE: u8 = 0;
+/// … two permutes and a blend per neighbour (AVX2: 16 samples; AVX-512: 64) …
 const TWO: u8 = 1;
+/// … or one gather per neighbour.
 const GATHER: u8 = 2;
 
 /// Largest offset, from the first lane's integer index, of `lanes` consecutive positions
@@ -88,258 +105,547 @@ fn window_frames(span: Span, n: usize, lanes: usize, avail: usize, extent: usize
 }
 
 // ---------------------------------------------------------------------------------------
-// AVX2, 8 lanes
+// The lane widths
 // ---------------------------------------------------------------------------------------
 
-#[target_feature(enable = "avx2")]
-#[inline]
-fn frac8(p: __m256i) -> __m256 {
-    let m = _mm256_and_si256(p, _mm256_set1_epi32(FRAC_MASK));
-    _mm256_mul_ps(_mm256_cvtepi32_ps(m), _mm256_set1_ps(INV_ONE))
+/// A lane width: its vector types and the intrinsics the kernels use.
+///
+/// Every `unsafe fn` here may be called only on a CPU with the width's features, and only
+/// from the generic code below, which is instantiated only inside `#[target_feature]`
+/// entry points: `#[inline(always)]` makes them part of those functions, compiled for
+/// their features. The memory functions also need every address they touch to lie in
+/// `src` or the output (see the module documentation).
+trait Width {
+    /// f32 lanes per vector.
+    const LANES: usize;
+    /// `LANES` f32.
+    type F: Copy;
+    /// `LANES` i32.
+    type I: Copy;
+    /// The fetch path for blocks of a tier reading `taps` neighbours at `step`, and the
+    /// window extent past the first lane's index `i0 - before` it needs.
+    fn plan(step: u32, taps: usize) -> (u8, usize);
+    /// Every lane `x`.
+    unsafe fn splat(x: f32) -> Self::F;
+    /// Every lane `x`.
+    unsafe fn splat_i(x: i32) -> Self::I;
+    /// `0, 1, …, LANES − 1`.
+    unsafe fn lane_index() -> Self::I;
+    unsafe fn add(a: Self::F, b: Self::F) -> Self::F;
+    unsafe fn sub(a: Self::F, b: Self::F) -> Self::F;
+    unsafe fn mul(a: Self::F, b: Self::F) -> Self::F;
+    unsafe fn add_i(a: Self::I, b: Self::I) -> Self::I;
+    unsafe fn sub_i(a: Self::I, b: Self::I) -> Self::I;
+    /// The low 32 bits of each lane's product.
+    unsafe fn mullo_i(a: Self::I, b: Self::I) -> Self::I;
+    unsafe fn and_i(a: Self::I, b: Self::I) -> Self::I;
+    /// Each lane shifted right (logically) by [`FRAC_BITS`]: a position's integer part.
+    unsafe fn int_part(p: Self::I) -> Self::I;
+    /// Each lane converted to f32.
+    unsafe fn to_f32(i: Self::I) -> Self::F;
+    /// `LANES` samples from `p` (unaligned).
+    unsafe fn load(p: *const f32) -> Self::F;
+    /// `LANES` samples to `p` (unaligned).
+    unsafe fn store(p: *mut f32, v: Self::F);
+    /// Lane `l` is `base[idx[l]]`.
+    unsafe fn gather(base: *const f32, idx: Self::I) -> Self::F;
+    /// Neighbour `t` of lane `l` is `w[rel[l] + t]`, for `t < N`, fetched by path `P`
+    /// ([`ONE`] or [`TWO`]) from the window of the extent [`plan`](Self::plan) gave.
+    unsafe fn window<const N: usize, const P: u8>(w: *const f32, rel: Self::I) -> [Self::F; N];
 }
 
-/// The fetch path for 8-lane blocks of a tier reading `taps` neighbours, and the window
-/// extent past the first lane's index `i0 - before` it needs.
-fn plan8(step: u32, taps: usize) -> (u8, usize) {
-    let rel = max_rel(step, 8);
-    if rel < 8 {
-        (ONE, taps + 7)
-    } else if rel as usize + taps - 1 < 16 {
-        (TWO, 16)
-    } else {
-        (GATHER, 0)
+/// AVX2, 8 lanes.
+enum Avx2 {}
+
+// SAFETY (every function of the impl): each is one or a few AVX2 intrinsics, which
+// need only what the trait requires of its callers: an AVX2 CPU, and for `load`,
+// `store`, `gather` and `window` addresses inside `src` or the output.
+impl Width for Avx2 {
+    const LANES: usize = 8;
+    type F = __m256;
+    type I = __m256i;
+
+    fn plan(step: u32, taps: usize) -> (u8, usize) {
+        let rel = max_rel(step, 8);
+        if rel < 8 {
+            (ONE, taps + 7)
+        } else if rel as usize + taps - 1 < 16 {
+            (TWO, 16)
+        } else {
+            (GATHER, 0)
+        }
+    }
+    #[inline(always)]
+    unsafe fn splat(x: f32) -> __m256 {
+        _mm256_set1_ps(x)
+    }
+    #[inline(always)]
+    unsafe fn splat_i(x: i32) -> __m256i {
+        _mm256_set1_epi32(x)
+    }
+    #[inline(always)]
+    unsafe fn lane_index() -> __m256i {
+        _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)
+    }
+    #[inline(always)]
+    unsafe fn add(a: __m256, b: __m256) -> __m256 {
+        _mm256_add_ps(a, b)
+    }
+    #[inline(always)]
+    unsafe fn sub(a: __m256, b: __m256) -> __m256 {
+        _mm256_sub_ps(a, b)
+    }
+    #[inline(always)]
+    unsafe fn mul(a: __m256, b: __m256) -> __m256 {
+        _mm256_mul_ps(a, b)
+    }
+    #[inline(always)]
+    unsafe fn add_i(a: __m256i, b: __m256i) -> __m256i {
+        _mm256_add_epi32(a, b)
+    }
+    #[inline(always)]
+    unsafe fn sub_i(a: __m256i, b: __m256i) -> __m256i {
+        _mm256_sub_epi32(a, b)
+    }
+    #[inline(always)]
+    unsafe fn mullo_i(a: __m256i, b: __m256i) -> __m256i {
+        _mm256_mullo_epi32(a, b)
+    }
+    #[inline(always)]
+    unsafe fn and_i(a: __m256i, b: __m256i) -> __m256i {
+        _mm256_and_si256(a, b)
+    }
+    #[inline(always)]
+    unsafe fn int_part(p: __m256i) -> __m256i {
+        _mm256_srli_epi32::<FRAC_BITS_I>(p)
+    }
+    #[inline(always)]
+    unsafe fn to_f32(i: __m256i) -> __m256 {
+        _mm256_cvtepi32_ps(i)
+    }
+    #[inline(always)]
+    unsafe fn load(p: *const f32) -> __m256 {
+        _mm256_loadu_ps(p)
+    }
+    #[inline(always)]
+    unsafe fn store(p: *mut f32, v: __m256) {
+        _mm256_storeu_ps(p, v)
+    }
+    #[inline(always)]
+    unsafe fn gather(base: *const f32, idx: __m256i) -> __m256 {
+        _mm256_i32gather_ps::<4>(base, idx)
+    }
+    #[inline(always)]
+    unsafe fn window<const N: usize, const P: u8>(w: *const f32, rel: __m256i) -> [__m256; N] {
+        let mut x = [_mm256_setzero_ps(); N];
+        if P == ONE {
+            // Offsets below 8: one 8-sample load per neighbour, permuted.
+            for (t, v) in x.iter_mut().enumerate() {
+                *v = _mm256_permutevar8x32_ps(_mm256_loadu_ps(w.add(t)), rel);
+            }
+        } else {
+            // Offsets below 16: two loads; the permutes use the low 3 index bits.
+            let lo = _mm256_loadu_ps(w);
+            let hi = _mm256_loadu_ps(w.add(8));
+            let seven = _mm256_set1_epi32(7);
+            let mut r = rel;
+            for v in x.iter_mut() {
+                let from_hi = _mm256_castsi256_ps(_mm256_cmpgt_epi32(r, seven));
+                let a = _mm256_permutevar8x32_ps(lo, r);
+                let b = _mm256_permutevar8x32_ps(hi, r);
+                *v = _mm256_blendv_ps(a, b, from_hi);
+                r = _mm256_add_epi32(r, _mm256_set1_epi32(1));
+            }
+        }
+        x
     }
 }
 
+/// AVX-512F, 16 lanes.
+enum Avx512 {}
+
+// SAFETY (every function of the impl): each is one or a few AVX-512F intrinsics, which
+// need only what the trait requires of its callers: an AVX-512F CPU, and for `load`,
+// `store`, `gather` and `window` addresses inside `src` or the output.
+impl Width for Avx512 {
+    const LANES: usize = 16;
+    type F = __m512;
+    type I = __m512i;
+
+    fn plan(step: u32, taps: usize) -> (u8, usize) {
+        let reach = max_rel(step, 16) as usize + taps - 1;
+        if reach < 32 {
+            (ONE, 32)
+        } else if reach < 64 {
+            (TWO, 64)
+        } else {
+            (GATHER, 0)
+        }
+    }
+    #[inline(always)]
+    unsafe fn splat(x: f32) -> __m512 {
+        _mm512_set1_ps(x)
+    }
+    #[inline(always)]
+    unsafe fn splat_i(x: i32) -> __m512i {
+        _mm512_set1_epi32(x)
+    }
+    #[inline(always)]
+    unsafe fn lane_index() -> __m512i {
+        _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)
+    }
+    #[inline(always)]
+    unsafe fn add(a: __m512, b: __m512) -> __m512 {
+        _mm512_add_ps(a, b)
+    }
+    #[inline(always)]
+    unsafe fn sub(a: __m512, b: __m512) -> __m512 {
+        _mm512_sub_ps(a, b)
+    }
+    #[inline(always)]
+    unsafe fn mul(a: __m512, b: __m512) -> __m512 {
+        _mm512_mul_ps(a, b)
+    }
+    #[inline(always)]
+    unsafe fn add_i(a: __m512i, b: __m512i) -> __m512i {
+        _mm512_add_epi32(a, b)
+    }
+    #[inline(always)]
+    unsafe fn sub_i(a: __m512i, b: __m512i) -> __m512i {
+        _mm512_sub_epi32(a, b)
+    }
+    #[inline(always)]
+    unsafe fn mullo_i(a: __m512i, b: __m512i) -> __m512i {
+        _mm512_mullo_epi32(a, b)
+    }
+    #[inline(always)]
+    unsafe fn and_i(a: __m512i, b: __m512i) -> __m512i {
+        _mm512_and_si512(a, b)
+    }
+    #[inline(always)]
+    unsafe fn int_part(p: __m512i) -> __m512i {
+        _mm512_srli_epi32::<FRAC_BITS>(p)
+    }
+    #[inline(always)]
+    unsafe fn to_f32(i: __m512i) -> __m512 {
+        _mm512_cvtepi32_ps(i)
+    }
+    #[inline(always)]
+    unsafe fn load(p: *const f32) -> __m512 {
+        _mm512_loadu_ps(p)
+    }
+    #[inline(always)]
+    unsafe fn store(p: *mut f32, v: __m512) {
+        _mm512_storeu_ps(p, v)
+    }
+    #[inline(always)]
+    unsafe fn gather(base: *const f32, idx: __m512i) -> __m512 {
+        _mm512_i32gather_ps::<4>(idx, base)
+    }
+    #[inline(always)]
+    unsafe fn window<const N: usize, const P: u8>(w: *const f32, rel: __m512i) -> [__m512; N] {
+        let mut x = [_mm512_setzero_ps(); N];
+        let mut rel = rel;
+        let w0 = _mm512_loadu_ps(w);
+        let w1 = _mm512_loadu_ps(w.add(16));
+        if P == ONE {
+            // Offsets below 32: one two-source permute per neighbour.
+            for v in x.iter_mut() {
+                *v = _mm512_permutex2var_ps(w0, rel, w1);
+                rel = _mm512_add_epi32(rel, _mm512_set1_epi32(1));
+            }
+        } else {
+            // Offsets below 64: the permutes use the low 5 index bits; bit 5 picks the half.
+            let w2 = _mm512_loadu_ps(w.add(32));
+            let w3 = _mm512_loadu_ps(w.add(48));
+            for v in x.iter_mut() {
+                let upper = _mm512_cmpge_epi32_mask(rel, _mm512_set1_epi32(32));
+                let a = _mm512_permutex2var_ps(w0, rel, w1);
+                let b = _mm512_permutex2var_ps(w2, rel, w3);
+                *v = _mm512_mask_blend_ps(upper, a, b);
+                rel = _mm512_add_epi32(rel, _mm512_set1_epi32(1));
+            }
+        }
+        x
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Nearest, linear and cubic, for any width
+// ---------------------------------------------------------------------------------------
+
+/// Each lane's position fraction as f32 (as `frac_f32`).
+#[inline(always)]
+unsafe fn frac<W: Width>(p: W::I) -> W::F {
+    let m = W::and_i(p, W::splat_i(FRAC_MASK));
+    W::mul(W::to_f32(m), W::splat(INV_ONE))
+}
+
 /// The `N` consecutive neighbours (`i - before .. i - before + N`) of each lane's index,
-/// fetched by path `F`.
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn taps8<const N: usize, const F: u8>(
+/// fetched by path `P`; `p0` is the first lane's position.
+#[inline(always)]
+unsafe fn taps<W: Width, const N: usize, const P: u8>(
     base: *const f32,
     before: usize,
-    p: __m256i,
+    p: W::I,
     p0: u32,
-) -> [__m256; N] {
-    let i = _mm256_srli_epi32::<FRAC_BITS_I>(p);
-    let mut x = [_mm256_setzero_ps(); N];
-    if F == GATHER {
+) -> [W::F; N] {
+    let i = W::int_part(p);
+    if P == GATHER {
+        let mut x = [W::splat(0.0); N];
         let mut b = base.sub(before);
         for v in x.iter_mut() {
-            *v = _mm256_i32gather_ps::<4>(b, i);
+            *v = W::gather(b, i);
             b = b.add(1);
         }
         return x;
     }
     let i0 = (p0 >> FRAC_BITS) as usize;
-    let rel = _mm256_sub_epi32(i, _mm256_set1_epi32(i0 as i32));
-    let w = base.add(i0).sub(before);
-    if F == ONE {
-        for (t, v) in x.iter_mut().enumerate() {
-            *v = _mm256_permutevar8x32_ps(_mm256_loadu_ps(w.add(t)), rel);
-        }
-    } else {
-        let lo = _mm256_loadu_ps(w);
-        let hi = _mm256_loadu_ps(w.add(8));
-        let seven = _mm256_set1_epi32(7);
-        let mut r = rel;
-        for v in x.iter_mut() {
-            let from_hi = _mm256_castsi256_ps(_mm256_cmpgt_epi32(r, seven));
-            let a = _mm256_permutevar8x32_ps(lo, r);
-            let b = _mm256_permutevar8x32_ps(hi, r);
-            *v = _mm256_blendv_ps(a, b, from_hi);
-            r = _mm256_add_epi32(r, _mm256_set1_epi32(1));
-        }
+    let rel = W::sub_i(i, W::splat_i(i0 as i32));
+    W::window::<N, P>(base.add(i0).sub(before), rel)
+}
+
+/// A tier's per-lane arithmetic: the f32 operations of its scalar reference, in order.
+trait Tier {
+    /// Neighbours read.
+    const TAPS: usize;
+    /// Of which before the position's integer part.
+    const BEFORE: usize;
+    /// The interpolated samples at positions `p` (first lane `p0`), fetched by path `P`.
+    unsafe fn sample<W: Width, const P: u8>(base: *const f32, p: W::I, p0: u32) -> W::F;
+}
+
+enum Nearest {}
+enum Linear {}
+enum Cubic {}
+
+// SAFETY (the three impls): arithmetic on `taps`, whose requirements the callers meet.
+impl Tier for Nearest {
+    const TAPS: usize = 1;
+    const BEFORE: usize = 0;
+    #[inline(always)]
+    unsafe fn sample<W: Width, const P: u8>(base: *const f32, p: W::I, p0: u32) -> W::F {
+        let [x0] = taps::<W, 1, P>(base, 0, p, p0);
+        x0
     }
-    x
 }
 
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn nearest8<const F: u8>(base: *const f32, p: __m256i, p0: u32) -> __m256 {
-    let [x0] = taps8::<1, F>(base, 0, p, p0);
-    x0
+impl Tier for Linear {
+    const TAPS: usize = 2;
+    const BEFORE: usize = 0;
+    #[inline(always)]
+    unsafe fn sample<W: Width, const P: u8>(base: *const f32, p: W::I, p0: u32) -> W::F {
+        let [x0, x1] = taps::<W, 2, P>(base, 0, p, p0);
+        W::add(x0, W::mul(W::sub(x1, x0), frac::<W>(p)))
+    }
 }
 
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn linear8<const F: u8>(base: *const f32, p: __m256i, p0: u32) -> __m256 {
-    let [x0, x1] = taps8::<2, F>(base, 0, p, p0);
-    _mm256_add_ps(x0, _mm256_mul_ps(_mm256_sub_ps(x1, x0), frac8(p)))
+impl Tier for Cubic {
+    const TAPS: usize = 4;
+    const BEFORE: usize = 1;
+    #[inline(always)]
+    unsafe fn sample<W: Width, const P: u8>(base: *const f32, p: W::I, p0: u32) -> W::F {
+        let [xm1, x0, x1, x2] = taps::<W, 4, P>(base, 1, p, p0);
+        let f = frac::<W>(p);
+        let half = W::splat(0.5);
+        let c1 = W::mul(half, W::sub(x1, xm1));
+        let d = W::sub(x0, x1);
+        let c3 = W::add(d, W::mul(half, W::add(d, W::sub(x2, xm1))));
+        let c2 = W::add(W::sub(xm1, x0), W::sub(c1, c3));
+        let f2 = W::mul(f, f);
+        let lo = W::add(W::mul(c1, f), x0);
+        let hi = W::add(W::mul(c3, f), c2);
+        W::add(lo, W::mul(hi, f2))
+    }
 }
 
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn cubic8<const F: u8>(base: *const f32, p: __m256i, p0: u32) -> __m256 {
-    let [xm1, x0, x1, x2] = taps8::<4, F>(base, 1, p, p0);
-    let f = frac8(p);
-    let half = _mm256_set1_ps(0.5);
-    let c1 = _mm256_mul_ps(half, _mm256_sub_ps(x1, xm1));
-    let d = _mm256_sub_ps(x0, x1);
-    let c3 = _mm256_add_ps(
-        d,
-        _mm256_mul_ps(half, _mm256_add_ps(d, _mm256_sub_ps(x2, xm1))),
-    );
-    let c2 = _mm256_add_ps(_mm256_sub_ps(xm1, x0), _mm256_sub_ps(c1, c3));
-    let f2 = _mm256_mul_ps(f, f);
-    let lo = _mm256_add_ps(_mm256_mul_ps(c1, f), x0);
-    let hi = _mm256_add_ps(_mm256_mul_ps(c3, f), c2);
-    _mm256_add_ps(lo, _mm256_mul_ps(hi, f2))
-}
-
-/// Loop state of an 8-lane driver: positions, first-lane position, frame numbers.
-#[derive(Clone, Copy)]
-struct Pos8 {
-    p: __m256i,
+/// Loop state of a driver: positions, first-lane position, frame numbers (as f32).
+struct Pos<W: Width> {
+    p: W::I,
     p0: u32,
-    kf: __m256,
+    kf: W::F,
     k: usize,
 }
 
-impl Pos8 {
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    fn new(span: Span) -> Self {
-        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+impl<W: Width> Pos<W> {
+    #[inline(always)]
+    unsafe fn new(span: Span) -> Self {
+        let lane = W::lane_index();
         Self {
-            p: _mm256_add_epi32(
-                _mm256_set1_epi32(span.frac as i32),
-                _mm256_mullo_epi32(lane, _mm256_set1_epi32(span.step as i32)),
+            p: W::add_i(
+                W::splat_i(span.frac as i32),
+                W::mullo_i(lane, W::splat_i(span.step as i32)),
             ),
             p0: span.frac,
-            kf: _mm256_cvtepi32_ps(lane),
+            kf: W::to_f32(lane),
             k: 0,
         }
     }
 
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    fn advance(&mut self, step: u32) {
-        let dp = step.wrapping_mul(8);
-        self.p = _mm256_add_epi32(self.p, _mm256_set1_epi32(dp as i32));
+    #[inline(always)]
+    unsafe fn advance(&mut self, step: u32) {
+        let dp = step.wrapping_mul(W::LANES as u32);
+        self.p = W::add_i(self.p, W::splat_i(dp as i32));
         self.p0 = self.p0.wrapping_add(dp);
-        self.kf = _mm256_add_ps(self.kf, _mm256_set1_ps(8.0));
-        self.k += 8;
+        self.kf = W::add(self.kf, W::splat(W::LANES as f32));
+        self.k += W::LANES;
     }
 }
 
-/// Generates a module with the AVX2 `mix` / `mix_pan` drivers around an 8-lane sample
-/// function reading `taps` neighbours starting `before` samples before the position.
-macro_rules! avx2_drivers {
-    ($module:ident, $sample:ident, $taps:expr, $before:expr) => {
-        pub(super) mod $module {
-            use super::*;
-
-            #[target_feature(enable = "avx2")]
-            #[inline]
-            unsafe fn mix_run<const F: u8>(
-                base: *const f32,
-                step: u32,
-                gain: Ramp,
-                o: *mut f32,
-                at: &mut Pos8,
-                end: usize,
-            ) {
-                let (g0, gd) = (_mm256_set1_ps(gain.start), _mm256_set1_ps(gain.step));
-                while at.k < end {
-                    let s = $sample::<F>(base, at.p, at.p0);
-                    let g = _mm256_add_ps(g0, _mm256_mul_ps(at.kf, gd));
-                    let acc = _mm256_loadu_ps(o.add(at.k));
-                    _mm256_storeu_ps(o.add(at.k), _mm256_add_ps(acc, _mm256_mul_ps(s, g)));
-                    at.advance(step);
-                }
-            }
-
-            #[target_feature(enable = "avx2")]
-            pub(in crate::interp) unsafe fn mix(
-                base: *const f32,
-                avail: usize,
-                span: Span,
-                gain: Ramp,
-                out: &mut [f32],
-            ) -> usize {
-                let n = out.len() / 8 * 8;
-                let (fetch, extent) = plan8(span.step, $taps);
-                let fast = if fetch == GATHER {
-                    0
-                } else {
-                    window_frames(span, n, 8, avail + $before, extent)
-                };
-                let o = out.as_mut_ptr();
-                let mut at = Pos8::new(span);
-                match fetch {
-                    ONE => mix_run::<ONE>(base, span.step, gain, o, &mut at, fast),
-                    TWO => mix_run::<TWO>(base, span.step, gain, o, &mut at, fast),
-                    _ => {}
-                }
-                mix_run::<GATHER>(base, span.step, gain, o, &mut at, n);
-                n
-            }
-
-            #[target_feature(enable = "avx2")]
-            #[inline]
-            unsafe fn pan_run<const F: u8>(
-                base: *const f32,
-                step: u32,
-                gains: &[Ramp; 2],
-                o: [*mut f32; 2],
-                at: &mut Pos8,
-                end: usize,
-            ) {
-                let (l0, ld) = (
-                    _mm256_set1_ps(gains[0].start),
-                    _mm256_set1_ps(gains[0].step),
-                );
-                let (r0, rd) = (
-                    _mm256_set1_ps(gains[1].start),
-                    _mm256_set1_ps(gains[1].step),
-                );
-                while at.k < end {
-                    let s = $sample::<F>(base, at.p, at.p0);
-                    let gl = _mm256_add_ps(l0, _mm256_mul_ps(at.kf, ld));
-                    let gr = _mm256_add_ps(r0, _mm256_mul_ps(at.kf, rd));
-                    let (ol, or) = (o[0].add(at.k), o[1].add(at.k));
-                    let al = _mm256_loadu_ps(ol);
-                    let ar = _mm256_loadu_ps(or);
-                    _mm256_storeu_ps(ol, _mm256_add_ps(al, _mm256_mul_ps(s, gl)));
-                    _mm256_storeu_ps(or, _mm256_add_ps(ar, _mm256_mul_ps(s, gr)));
-                    at.advance(step);
-                }
-            }
-
-            #[target_feature(enable = "avx2")]
-            pub(in crate::interp) unsafe fn mix_pan(
-                base: *const f32,
-                avail: usize,
-                span: Span,
-                gains: &[Ramp; 2],
-                out_l: &mut [f32],
-                out_r: &mut [f32],
-            ) -> usize {
-                let n = out_l.len().min(out_r.len()) / 8 * 8;
-                let (fetch, extent) = plan8(span.step, $taps);
-                let fast = if fetch == GATHER {
-                    0
-                } else {
-                    window_frames(span, n, 8, avail + $before, extent)
-                };
-                let o = [out_l.as_mut_ptr(), out_r.as_mut_ptr()];
-                let mut at = Pos8::new(span);
-                match fetch {
-                    ONE => pan_run::<ONE>(base, span.step, gains, o, &mut at, fast),
-                    TWO => pan_run::<TWO>(base, span.step, gains, o, &mut at, fast),
-                    _ => {}
-                }
-                pan_run::<GATHER>(base, span.step, gains, o, &mut at, n);
-                n
-            }
+/// Frames `at.k .. end` (whole vectors) by fetch path `P`, into `C` outputs with their
+/// own gain ramps: output `c` gets `+= sample · (start_c + k · step_c)`.
+#[inline(always)]
+unsafe fn run<W: Width, T: Tier, const C: usize, const P: u8>(
+    base: *const f32,
+    step: u32,
+    gains: &[Ramp; C],
+    out: [*mut f32; C],
+    at: &mut Pos<W>,
+    end: usize,
+) {
+    let g0 = gains.map(|g| W::splat(g.start));
+    let gd = gains.map(|g| W::splat(g.step));
+    while at.k < end {
+        let s = T::sample::<W, P>(base, at.p, at.p0);
+        for ((o, &g0), &gd) in out.iter().zip(&g0).zip(&gd) {
+            let g = W::add(g0, W::mul(at.kf, gd));
+            let o = o.add(at.k);
+            W::store(o, W::add(W::load(o), W::mul(s, g)));
         }
-    };
+        at.advance(step);
+    }
 }
 
-avx2_drivers!(nearest_avx2, nearest8, 1, 0);
-avx2_drivers!(linear_avx2, linear8, 2, 0);
-avx2_drivers!(cubic_avx2, cubic8, 4, 1);
+/// The whole vectors among `frames` frames of tier `T` into `C` outputs: the windowed
+/// path while the windows fit in `src`, then gathers. Returns the frames done.
+#[inline(always)]
+unsafe fn drive<W: Width, T: Tier, const C: usize>(
+    base: *const f32,
+    avail: usize,
+    span: Span,
+    gains: &[Ramp; C],
+    out: [*mut f32; C],
+    frames: usize,
+) -> usize {
+    let n = frames / W::LANES * W::LANES;
+    let (fetch, extent) = W::plan(span.step, T::TAPS);
+    let fast = if fetch == GATHER {
+        0
+    } else {
+        window_frames(span, n, W::LANES, avail + T::BEFORE, extent)
+    };
+    let mut at = Pos::<W>::new(span);
+    match fetch {
+        ONE => run::<W, T, C, ONE>(base, span.step, gains, out, &mut at, fast),
+        TWO => run::<W, T, C, TWO>(base, span.step, gains, out, &mut at, fast),
+        _ => {}
+    }
+    run::<W, T, C, GATHER>(base, span.step, gains, out, &mut at, n);
+    n
+}
+
+/// [`drive`] compiled for AVX2.
+#[target_feature(enable = "avx2")]
+unsafe fn drive_avx2<T: Tier, const C: usize>(
+    base: *const f32,
+    avail: usize,
+    span: Span,
+    gains: &[Ramp; C],
+    out: [*mut f32; C],
+    frames: usize,
+) -> usize {
+    drive::<Avx2, T, C>(base, avail, span, gains, out, frames)
+}
+
+/// [`drive`] compiled for AVX-512F.
+#[target_feature(enable = "avx512f")]
+unsafe fn drive_avx512<T: Tier, const C: usize>(
+    base: *const f32,
+    avail: usize,
+    span: Span,
+    gains: &[Ramp; C],
+    out: [*mut f32; C],
+    frames: usize,
+) -> usize {
+    drive::<Avx512, T, C>(base, avail, span, gains, out, frames)
+}
+
+/// [`drive`] on the family `isa` (nothing for the scalar reference).
+#[inline(always)]
+unsafe fn drive_on<T: Tier, const C: usize>(
+    isa: Isa,
+    base: *const f32,
+    avail: usize,
+    span: Span,
+    gains: &[Ramp; C],
+    out: [*mut f32; C],
+    frames: usize,
+) -> usize {
+    match isa {
+        Isa::Scalar => 0,
+        Isa::Avx2 => drive_avx2::<T, C>(base, avail, span, gains, out, frames),
+        Isa::Avx512 => drive_avx512::<T, C>(base, avail, span, gains, out, frames),
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Entry points
+// ---------------------------------------------------------------------------------------
+
+/// `Interpolator::mix` of tier `kind` on the family `isa`: returns the frames done, from
+/// the first (whole vectors; every frame for sinc, none for the scalar family).
+pub(super) unsafe fn mix(
+    isa: Isa,
+    kind: Interpolation,
+    table: &SincTable,
+    src: &[f32],
+    span: Span,
+    gain: Ramp,
+    out: &mut [f32],
+) -> usize {
+    // SAFETY: the span was checked against `src`, so `span.start <= src.len()`.
+    let base = src.as_ptr().add(span.start);
+    let avail = src.len() - span.start;
+    let (gains, frames, o) = ([gain], out.len(), [out.as_mut_ptr()]);
+    match kind {
+        Interpolation::Nearest => drive_on::<Nearest, 1>(isa, base, avail, span, &gains, o, frames),
+        Interpolation::Linear => drive_on::<Linear, 1>(isa, base, avail, span, &gains, o, frames),
+        Interpolation::Cubic => drive_on::<Cubic, 1>(isa, base, avail, span, &gains, o, frames),
+        Interpolation::Sinc if isa == Isa::Scalar => 0,
+        Interpolation::Sinc => sinc_mix_avx2(table, base, span, gain, out),
+    }
+}
+
+/// `Interpolator::mix_pan` of tier `kind` on the family `isa`, like [`mix`]; the outputs
+/// have one length.
+#[allow(clippy::too_many_arguments)] // `mix`'s arguments and a second output
+pub(super) unsafe fn mix_pan(
+    isa: Isa,
+    kind: Interpolation,
+    table: &SincTable,
+    src: &[f32],
+    span: Span,
+    gains: &[Ramp; 2],
+    out_l: &mut [f32],
+    out_r: &mut [f32],
+) -> usize {
+    // SAFETY: as in `mix`.
+    let base = src.as_ptr().add(span.start);
+    let avail = src.len() - span.start;
+    let frames = out_l.len().min(out_r.len());
+    let o = [out_l.as_mut_ptr(), out_r.as_mut_ptr()];
+    match kind {
+        Interpolation::Nearest => drive_on::<Nearest, 2>(isa, base, avail, span, gains, o, frames),
+        Interpolation::Linear => drive_on::<Linear, 2>(isa, base, avail, span, gains, o, frames),
+        Interpolation::Cubic => drive_on::<Cubic, 2>(isa, base, avail, span, gains, o, frames),
+        Interpolation::Sinc if isa == Isa::Scalar => 0,
+        Interpolation::Sinc => sinc_pan_avx2(table, base, span, gains, out_l, out_r),
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Sinc, AVX2
+// ---------------------------------------------------------------------------------------
 
 /// One sinc output sample at a rate > 1 (as `sinc::sample_wide`), vectorised across
 /// taps (8 strided partial sums).
@@ -419,7 +725,7 @@ unsafe fn sinc_any(table: &SincTable, sp: &SincParams, base: *const f32, p: u32)
 
 /// Sinc `mix`, every frame (no scalar tail needed).
 #[target_feature(enable = "avx2")]
-pub(super) unsafe fn sinc_mix_avx2(
+unsafe fn sinc_mix_avx2(
     table: &SincTable,
     base: *const f32,
     span: Span,
@@ -436,7 +742,7 @@ pub(super) unsafe fn sinc_mix_avx2(
 
 /// Sinc `mix_pan`, every frame.
 #[target_feature(enable = "avx2")]
-pub(super) unsafe fn sinc_pan_avx2(
+unsafe fn sinc_pan_avx2(
     table: &SincTable,
     base: *const f32,
     span: Span,
@@ -454,264 +760,3 @@ pub(super) unsafe fn sinc_pan_avx2(
     }
     n
 }
-
-// ---------------------------------------------------------------------------------------
-// AVX-512F, 16 lanes (nearest, linear, cubic; sinc uses AVX2 on these CPUs)
-// ---------------------------------------------------------------------------------------
-
-/// A 32-sample window, one two-source permute per neighbour.
-const WINDOW: u8 = 0;
-/// A 64-sample window, two permutes and a blend per neighbour.
-const WIDE: u8 = 1;
-
-/// The fetch path for 16-lane blocks of a tier reading `taps` neighbours, and the window
-/// extent it needs.
-fn plan16(step: u32, taps: usize) -> (u8, usize) {
-    let reach = max_rel(step, 16) as usize + taps - 1;
-    if reach < 32 {
-        (WINDOW, 32)
-    } else if reach < 64 {
-        (WIDE, 64)
-    } else {
-        (GATHER, 0)
-    }
-}
-
-#[target_feature(enable = "avx512f")]
-#[inline]
-fn frac16(p: __m512i) -> __m512 {
-    let m = _mm512_and_si512(p, _mm512_set1_epi32(FRAC_MASK));
-    _mm512_mul_ps(_mm512_cvtepi32_ps(m), _mm512_set1_ps(INV_ONE))
-}
-
-/// The `N` consecutive neighbours (`i - before .. i - before + N`) of each lane's index,
-/// fetched by path `F`.
-#[target_feature(enable = "avx512f")]
-#[inline]
-unsafe fn taps16<const N: usize, const F: u8>(
-    base: *const f32,
-    before: usize,
-    p: __m512i,
-    p0: u32,
-) -> [__m512; N] {
-    let i = _mm512_srli_epi32::<FRAC_BITS>(p);
-    let mut x = [_mm512_setzero_ps(); N];
-    if F == GATHER {
-        let mut b = base.sub(before);
-        for v in x.iter_mut() {
-            *v = _mm512_i32gather_ps::<4>(i, b);
-            b = b.add(1);
-        }
-        return x;
-    }
-    let i0 = (p0 >> FRAC_BITS) as usize;
-    let w = base.add(i0).sub(before);
-    let mut rel = _mm512_sub_epi32(i, _mm512_set1_epi32(i0 as i32));
-    let w0 = _mm512_loadu_ps(w);
-    let w1 = _mm512_loadu_ps(w.add(16));
-    if F == WINDOW {
-        for v in x.iter_mut() {
-            *v = _mm512_permutex2var_ps(w0, rel, w1);
-            rel = _mm512_add_epi32(rel, _mm512_set1_epi32(1));
-        }
-    } else {
-        let w2 = _mm512_loadu_ps(w.add(32));
-        let w3 = _mm512_loadu_ps(w.add(48));
-        for v in x.iter_mut() {
-            // The permutes use the low 5 index bits; bit 5 picks the half.
-            let upper = _mm512_cmpge_epi32_mask(rel, _mm512_set1_epi32(32));
-            let a = _mm512_permutex2var_ps(w0, rel, w1);
-            let b = _mm512_permutex2var_ps(w2, rel, w3);
-            *v = _mm512_mask_blend_ps(upper, a, b);
-            rel = _mm512_add_epi32(rel, _mm512_set1_epi32(1));
-        }
-    }
-    x
-}
-
-#[target_feature(enable = "avx512f")]
-#[inline]
-unsafe fn nearest16<const F: u8>(base: *const f32, p: __m512i, p0: u32) -> __m512 {
-    let [x0] = taps16::<1, F>(base, 0, p, p0);
-    x0
-}
-
-#[target_feature(enable = "avx512f")]
-#[inline]
-unsafe fn linear16<const F: u8>(base: *const f32, p: __m512i, p0: u32) -> __m512 {
-    let [x0, x1] = taps16::<2, F>(base, 0, p, p0);
-    _mm512_add_ps(x0, _mm512_mul_ps(_mm512_sub_ps(x1, x0), frac16(p)))
-}
-
-#[target_feature(enable = "avx512f")]
-#[inline]
-unsafe fn cubic16<const F: u8>(base: *const f32, p: __m512i, p0: u32) -> __m512 {
-    let [xm1, x0, x1, x2] = taps16::<4, F>(base, 1, p, p0);
-    let f = frac16(p);
-    let half = _mm512_set1_ps(0.5);
-    let c1 = _mm512_mul_ps(half, _mm512_sub_ps(x1, xm1));
-    let d = _mm512_sub_ps(x0, x1);
-    let c3 = _mm512_add_ps(
-        d,
-        _mm512_mul_ps(half, _mm512_add_ps(d, _mm512_sub_ps(x2, xm1))),
-    );
-    let c2 = _mm512_add_ps(_mm512_sub_ps(xm1, x0), _mm512_sub_ps(c1, c3));
-    let f2 = _mm512_mul_ps(f, f);
-    let lo = _mm512_add_ps(_mm512_mul_ps(c1, f), x0);
-    let hi = _mm512_add_ps(_mm512_mul_ps(c3, f), c2);
-    _mm512_add_ps(lo, _mm512_mul_ps(hi, f2))
-}
-
-/// Loop state of a 16-lane driver.
-#[derive(Clone, Copy)]
-struct Pos16 {
-    p: __m512i,
-    p0: u32,
-    kf: __m512,
-    k: usize,
-}
-
-impl Pos16 {
-    #[target_feature(enable = "avx512f")]
-    #[inline]
-    fn new(span: Span) -> Self {
-        let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-        Self {
-            p: _mm512_add_epi32(
-                _mm512_set1_epi32(span.frac as i32),
-                _mm512_mullo_epi32(lane, _mm512_set1_epi32(span.step as i32)),
-            ),
-            p0: span.frac,
-            kf: _mm512_cvtepi32_ps(lane),
-            k: 0,
-        }
-    }
-
-    #[target_feature(enable = "avx512f")]
-    #[inline]
-    fn advance(&mut self, step: u32) {
-        let dp = step.wrapping_mul(16);
-        self.p = _mm512_add_epi32(self.p, _mm512_set1_epi32(dp as i32));
-        self.p0 = self.p0.wrapping_add(dp);
-        self.kf = _mm512_add_ps(self.kf, _mm512_set1_ps(16.0));
-        self.k += 16;
-    }
-}
-
-/// Generates a module with the AVX-512 `mix` / `mix_pan` drivers around a 16-lane sample
-/// function reading `taps` neighbours starting `before` samples before the position.
-macro_rules! avx512_drivers {
-    ($module:ident, $sample:ident, $taps:expr, $before:expr) => {
-        pub(super) mod $module {
-            use super::*;
-
-            #[target_feature(enable = "avx512f")]
-            #[inline]
-            unsafe fn mix_run<const F: u8>(
-                base: *const f32,
-                step: u32,
-                gain: Ramp,
-                o: *mut f32,
-                at: &mut Pos16,
-                end: usize,
-            ) {
-                let (g0, gd) = (_mm512_set1_ps(gain.start), _mm512_set1_ps(gain.step));
-                while at.k < end {
-                    let s = $sample::<F>(base, at.p, at.p0);
-                    let g = _mm512_add_ps(g0, _mm512_mul_ps(at.kf, gd));
-                    let acc = _mm512_loadu_ps(o.add(at.k));
-                    _mm512_storeu_ps(o.add(at.k), _mm512_add_ps(acc, _mm512_mul_ps(s, g)));
-                    at.advance(step);
-                }
-            }
-
-            #[target_feature(enable = "avx512f")]
-            pub(in crate::interp) unsafe fn mix(
-                base: *const f32,
-                avail: usize,
-                span: Span,
-                gain: Ramp,
-                out: &mut [f32],
-            ) -> usize {
-                let n = out.len() / 16 * 16;
-                let (fetch, extent) = plan16(span.step, $taps);
-                let fast = if fetch == GATHER {
-                    0
-                } else {
-                    window_frames(span, n, 16, avail + $before, extent)
-                };
-                let o = out.as_mut_ptr();
-                let mut at = Pos16::new(span);
-                match fetch {
-                    WINDOW => mix_run::<WINDOW>(base, span.step, gain, o, &mut at, fast),
-                    WIDE => mix_run::<WIDE>(base, span.step, gain, o, &mut at, fast),
-                    _ => {}
-                }
-                mix_run::<GATHER>(base, span.step, gain, o, &mut at, n);
-                n
-            }
-
-            #[target_feature(enable = "avx512f")]
-            #[inline]
-            unsafe fn pan_run<const F: u8>(
-                base: *const f32,
-                step: u32,
-                gains: &[Ramp; 2],
-                o: [*mut f32; 2],
-                at: &mut Pos16,
-                end: usize,
-            ) {
-                let (l0, ld) = (
-                    _mm512_set1_ps(gains[0].start),
-                    _mm512_set1_ps(gains[0].step),
-                );
-                let (r0, rd) = (
-                    _mm512_set1_ps(gains[1].start),
-                    _mm512_set1_ps(gains[1].step),
-                );
-                while at.k < end {
-                    let s = $sample::<F>(base, at.p, at.p0);
-                    let gl = _mm512_add_ps(l0, _mm512_mul_ps(at.kf, ld));
-                    let gr = _mm512_add_ps(r0, _mm512_mul_ps(at.kf, rd));
-                    let (ol, or) = (o[0].add(at.k), o[1].add(at.k));
-                    let al = _mm512_loadu_ps(ol);
-                    let ar = _mm512_loadu_ps(or);
-                    _mm512_storeu_ps(ol, _mm512_add_ps(al, _mm512_mul_ps(s, gl)));
-                    _mm512_storeu_ps(or, _mm512_add_ps(ar, _mm512_mul_ps(s, gr)));
-                    at.advance(step);
-                }
-            }
-
-            #[target_feature(enable = "avx512f")]
-            pub(in crate::interp) unsafe fn mix_pan(
-                base: *const f32,
-                avail: usize,
-                span: Span,
-                gains: &[Ramp; 2],
-                out_l: &mut [f32],
-                out_r: &mut [f32],
-            ) -> usize {
-                let n = out_l.len().min(out_r.len()) / 16 * 16;
-                let (fetch, extent) = plan16(span.step, $taps);
-                let fast = if fetch == GATHER {
-                    0
-                } else {
-                    window_frames(span, n, 16, avail + $before, extent)
-                };
-                let o = [out_l.as_mut_ptr(), out_r.as_mut_ptr()];
-                let mut at = Pos16::new(span);
-                match fetch {
-                    WINDOW => pan_run::<WINDOW>(base, span.step, gains, o, &mut at, fast),
-                    WIDE => pan_run::<WIDE>(base, span.step, gains, o, &mut at, fast),
-                    _ => {}
-                }
-                pan_run::<GATHER>(base, span.step, gains, o, &mut at, n);
-                n
-            }
-        }
-    };
-}
-
-avx512_drivers!(nearest_avx512, nearest16, 1, 0);
-avx512_drivers!(linear_avx512, linear16, 2, 0);
-avx512_drivers!(cubic_avx512, cubic16, 4, 1);
