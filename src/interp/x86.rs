@@ -154,6 +154,19 @@ trait Width {
     unsafe fn window<const N: usize, const P: u8>(w: *const f32, rel: Self::I) -> [Self::F; N];
 }
 
+/// Defines [`Width`] functions that are one intrinsic each:
+/// `name(args) -> type = intrinsic;` calls the intrinsic on the arguments in order.
+macro_rules! one_intrinsic {
+    ($($name:ident($($arg:ident: $t:ty),*) -> $r:ty = $intrinsic:expr;)*) => {
+        $(
+            #[inline(always)]
+            unsafe fn $name($($arg: $t),*) -> $r {
+                $intrinsic($($arg),*)
+            }
+        )*
+    };
+}
+
 /// AVX2, 8 lanes.
 enum Avx2 {}
 
@@ -175,61 +188,24 @@ impl Width for Avx2 {
             (GATHER, 0)
         }
     }
-    #[inline(always)]
-    unsafe fn splat(x: f32) -> __m256 {
-        _mm256_set1_ps(x)
-    }
-    #[inline(always)]
-    unsafe fn splat_i(x: i32) -> __m256i {
-        _mm256_set1_epi32(x)
+    one_intrinsic! {
+        splat(x: f32) -> __m256 = _mm256_set1_ps;
+        splat_i(x: i32) -> __m256i = _mm256_set1_epi32;
+        add(a: __m256, b: __m256) -> __m256 = _mm256_add_ps;
+        sub(a: __m256, b: __m256) -> __m256 = _mm256_sub_ps;
+        mul(a: __m256, b: __m256) -> __m256 = _mm256_mul_ps;
+        add_i(a: __m256i, b: __m256i) -> __m256i = _mm256_add_epi32;
+        sub_i(a: __m256i, b: __m256i) -> __m256i = _mm256_sub_epi32;
+        mullo_i(a: __m256i, b: __m256i) -> __m256i = _mm256_mullo_epi32;
+        and_i(a: __m256i, b: __m256i) -> __m256i = _mm256_and_si256;
+        int_part(p: __m256i) -> __m256i = _mm256_srli_epi32::<FRAC_BITS_I>;
+        to_f32(i: __m256i) -> __m256 = _mm256_cvtepi32_ps;
+        load(p: *const f32) -> __m256 = _mm256_loadu_ps;
+        store(p: *mut f32, v: __m256) -> () = _mm256_storeu_ps;
     }
     #[inline(always)]
     unsafe fn lane_index() -> __m256i {
         _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)
-    }
-    #[inline(always)]
-    unsafe fn add(a: __m256, b: __m256) -> __m256 {
-        _mm256_add_ps(a, b)
-    }
-    #[inline(always)]
-    unsafe fn sub(a: __m256, b: __m256) -> __m256 {
-        _mm256_sub_ps(a, b)
-    }
-    #[inline(always)]
-    unsafe fn mul(a: __m256, b: __m256) -> __m256 {
-        _mm256_mul_ps(a, b)
-    }
-    #[inline(always)]
-    unsafe fn add_i(a: __m256i, b: __m256i) -> __m256i {
-        _mm256_add_epi32(a, b)
-    }
-    #[inline(always)]
-    unsafe fn sub_i(a: __m256i, b: __m256i) -> __m256i {
-        _mm256_sub_epi32(a, b)
-    }
-    #[inline(always)]
-    unsafe fn mullo_i(a: __m256i, b: __m256i) -> __m256i {
-        _mm256_mullo_epi32(a, b)
-    }
-    #[inline(always)]
-    unsafe fn and_i(a: __m256i, b: __m256i) -> __m256i {
-        _mm256_and_si256(a, b)
-    }
-    #[inline(always)]
-    unsafe fn int_part(p: __m256i) -> __m256i {
-        _mm256_srli_epi32::<FRAC_BITS_I>(p)
-    }
-    #[inline(always)]
-    unsafe fn to_f32(i: __m256i) -> __m256 {
-        _mm256_cvtepi32_ps(i)
-    }
-    #[inline(always)]
-    unsafe fn load(p: *const f32) -> __m256 {
-        _mm256_loadu_ps(p)
-    }
-    #[inline(always)]
-    unsafe fn store(p: *mut f32, v: __m256) {
-        _mm256_storeu_ps(p, v)
     }
     #[inline(always)]
     unsafe fn gather(base: *const f32, idx: __m256i) -> __m256 {
@@ -282,61 +258,24 @@ impl Width for Avx512 {
             (GATHER, 0)
         }
     }
-    #[inline(always)]
-    unsafe fn splat(x: f32) -> __m512 {
-        _mm512_set1_ps(x)
-    }
-    #[inline(always)]
-    unsafe fn splat_i(x: i32) -> __m512i {
-        _mm512_set1_epi32(x)
+    one_intrinsic! {
+        splat(x: f32) -> __m512 = _mm512_set1_ps;
+        splat_i(x: i32) -> __m512i = _mm512_set1_epi32;
+        add(a: __m512, b: __m512) -> __m512 = _mm512_add_ps;
+        sub(a: __m512, b: __m512) -> __m512 = _mm512_sub_ps;
+        mul(a: __m512, b: __m512) -> __m512 = _mm512_mul_ps;
+        add_i(a: __m512i, b: __m512i) -> __m512i = _mm512_add_epi32;
+        sub_i(a: __m512i, b: __m512i) -> __m512i = _mm512_sub_epi32;
+        mullo_i(a: __m512i, b: __m512i) -> __m512i = _mm512_mullo_epi32;
+        and_i(a: __m512i, b: __m512i) -> __m512i = _mm512_and_si512;
+        int_part(p: __m512i) -> __m512i = _mm512_srli_epi32::<FRAC_BITS>;
+        to_f32(i: __m512i) -> __m512 = _mm512_cvtepi32_ps;
+        load(p: *const f32) -> __m512 = _mm512_loadu_ps;
+        store(p: *mut f32, v: __m512) -> () = _mm512_storeu_ps;
     }
     #[inline(always)]
     unsafe fn lane_index() -> __m512i {
         _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)
-    }
-    #[inline(always)]
-    unsafe fn add(a: __m512, b: __m512) -> __m512 {
-        _mm512_add_ps(a, b)
-    }
-    #[inline(always)]
-    unsafe fn sub(a: __m512, b: __m512) -> __m512 {
-        _mm512_sub_ps(a, b)
-    }
-    #[inline(always)]
-    unsafe fn mul(a: __m512, b: __m512) -> __m512 {
-        _mm512_mul_ps(a, b)
-    }
-    #[inline(always)]
-    unsafe fn add_i(a: __m512i, b: __m512i) -> __m512i {
-        _mm512_add_epi32(a, b)
-    }
-    #[inline(always)]
-    unsafe fn sub_i(a: __m512i, b: __m512i) -> __m512i {
-        _mm512_sub_epi32(a, b)
-    }
-    #[inline(always)]
-    unsafe fn mullo_i(a: __m512i, b: __m512i) -> __m512i {
-        _mm512_mullo_epi32(a, b)
-    }
-    #[inline(always)]
-    unsafe fn and_i(a: __m512i, b: __m512i) -> __m512i {
-        _mm512_and_si512(a, b)
-    }
-    #[inline(always)]
-    unsafe fn int_part(p: __m512i) -> __m512i {
-        _mm512_srli_epi32::<FRAC_BITS>(p)
-    }
-    #[inline(always)]
-    unsafe fn to_f32(i: __m512i) -> __m512 {
-        _mm512_cvtepi32_ps(i)
-    }
-    #[inline(always)]
-    unsafe fn load(p: *const f32) -> __m512 {
-        _mm512_loadu_ps(p)
-    }
-    #[inline(always)]
-    unsafe fn store(p: *mut f32, v: __m512) {
-        _mm512_storeu_ps(p, v)
     }
     #[inline(always)]
     unsafe fn gather(base: *const f32, idx: __m512i) -> __m512 {
