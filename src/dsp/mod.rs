@@ -2,4 +2,5 @@
 
 pub(crate) mod filter;
 pub(crate) mod random;
+pub(crate) mod simd;
 pub(crate) mod window;
