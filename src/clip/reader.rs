@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use crate::clip::playback::{PlaybackClip, Region};
-use crate::interp::{Interpolator, Ramp, Span, FRAC_BITS, FRAC_ONE, MAX_RATE, MAX_SPAN, PAD};
+use crate::interp::{Interpolator, Slope, Span, FRAC_BITS, FRAC_ONE, MAX_RATE, MAX_SPAN, PAD};
 
 /// The fixed-point step for a playback rate, clamped to `0 ..= MAX_RATE`.
 pub fn step_for(rate: f64) -> u32 {
@@ -189,11 +189,11 @@ impl ClipReader {
                 step,
             };
             let k = done as f32;
-            let rl = Ramp {
+            let rl = Slope {
                 start: self.gain[0] + d[0] * k,
                 step: d[0],
             };
-            let rr = Ramp {
+            let rr = Slope {
                 start: self.gain[1] + d[1] * k,
                 step: d[1],
             };

@@ -16,7 +16,7 @@
 //! quality and speed figures.
 //!
 //! ```
-//! use animaudio::interp::{Interpolation, Interpolator, Ramp, Span, FRAC_ONE, PAD};
+//! use animaudio::interp::{Interpolation, Interpolator, Slope, Span, FRAC_ONE, PAD};
 //!
 //! // A clip with guard samples on both sides.
 //! let mut src = vec![0.0f32; PAD + 1000 + PAD];
@@ -28,7 +28,7 @@
 //! // Audio side: 64 frames at 1.5x speed, fading in, panned left.
 //! let span = Span { start: PAD, frac: 0, step: FRAC_ONE / 2 * 3 };
 //! let (mut left, mut right) = ([0.0f32; 64], [0.0f32; 64]);
-//! let fade = |g: f32| Ramp { start: 0.0, step: g / 64.0 };
+//! let fade = |g: f32| Slope { start: 0.0, step: g / 64.0 };
 //! cubic.mix_pan(&src, span, fade(0.8), fade(0.2), &mut left, &mut right);
 //! assert!(left[63].abs() > right[63].abs());
 //! ```
@@ -85,9 +85,10 @@ pub struct Span {
     pub step: u32,
 }
 
-/// A linear gain ramp: frame `k` gets `start + k as f32 * step`.
+/// A gain moving linearly across one kernel call: frame `k` gets
+/// `start + k as f32 * step` (the stateful ramp is [`crate::engine`]'s `Ramp`).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Ramp {
+pub struct Slope {
     /// Gain at frame 0.
     pub start: f32,
     /// Gain change per frame.
@@ -209,7 +210,7 @@ impl Interpolator {
     ///
     /// Real-time safe. If the span would read outside `src` (a caller bug) nothing is
     /// mixed (and debug builds panic).
-    pub fn mix(&self, src: &[f32], span: Span, gain: Ramp, out: &mut [f32]) {
+    pub fn mix(&self, src: &[f32], span: Span, gain: Slope, out: &mut [f32]) {
         let frames = out.len();
         if frames == 0 {
             return;
@@ -242,8 +243,8 @@ impl Interpolator {
         &self,
         src: &[f32],
         span: Span,
-        gain_l: Ramp,
-        gain_r: Ramp,
+        gain_l: Slope,
+        gain_r: Slope,
         out_l: &mut [f32],
         out_r: &mut [f32],
     ) {

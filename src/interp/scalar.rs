@@ -8,7 +8,7 @@
 //! the indexing here never fails; it stays checked because this is the readable version.
 
 use super::sinc::{self, SincParams, SincTable};
-use super::{frac_f32, Interpolation, Ramp, Span, FRAC_BITS};
+use super::{frac_f32, Interpolation, Slope, Span, FRAC_BITS};
 
 /// Source position offset of frame `k` (fits in `u32` by the caller's contract).
 #[inline]
@@ -18,7 +18,7 @@ pub(super) fn pos(span: Span, k: usize) -> u32 {
 
 /// Gain of frame `k`.
 #[inline]
-pub(super) fn gain_at(r: Ramp, k: usize) -> f32 {
+pub(super) fn gain_at(r: Slope, k: usize) -> f32 {
     r.start + k as f32 * r.step
 }
 
@@ -56,7 +56,7 @@ pub(super) fn cubic(src: &[f32], span: Span, p: u32) -> f32 {
     (c1 * f + x0) + (c3 * f + c2) * f2
 }
 
-fn mix_with(span: Span, gain: Ramp, out: &mut [f32], k0: usize, s: impl Fn(u32) -> f32) {
+fn mix_with(span: Span, gain: Slope, out: &mut [f32], k0: usize, s: impl Fn(u32) -> f32) {
     for (k, o) in out.iter_mut().enumerate().skip(k0) {
         *o += s(pos(span, k)) * gain_at(gain, k);
     }
@@ -64,7 +64,7 @@ fn mix_with(span: Span, gain: Ramp, out: &mut [f32], k0: usize, s: impl Fn(u32) 
 
 fn mix_pan_with(
     span: Span,
-    gains: [Ramp; 2],
+    gains: [Slope; 2],
     out_l: &mut [f32],
     out_r: &mut [f32],
     k0: usize,
@@ -83,7 +83,7 @@ pub(super) fn mix(
     table: &'static SincTable,
     src: &[f32],
     span: Span,
-    gain: Ramp,
+    gain: Slope,
     out: &mut [f32],
     k0: usize,
 ) {
@@ -107,7 +107,7 @@ pub(super) fn mix_pan(
     table: &'static SincTable,
     src: &[f32],
     span: Span,
-    gains: [Ramp; 2],
+    gains: [Slope; 2],
     out_l: &mut [f32],
     out_r: &mut [f32],
     k0: usize,

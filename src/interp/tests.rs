@@ -70,11 +70,11 @@ fn simd_kernels_match_scalar_reference_bit_for_bit() {
         // The contract: frac + frames·step fits in u32 (≤ 1023 samples at rate 8).
         let fit = (u64::from(u32::MAX) - u64::from(span.frac)) / u64::from(step);
         let frames = rng.below(max_frames.min(fit) + 1) as usize;
-        let gl = Ramp {
+        let gl = Slope {
             start: rng.signed(),
             step: rng.signed() * 0.01,
         };
-        let gr = Ramp {
+        let gr = Slope {
             start: rng.signed(),
             step: rng.signed() * 0.01,
         };
@@ -122,7 +122,7 @@ fn play_sine(kind: Interpolation, freq: f64, rate: f64, frames: usize) -> (Vec<f
     let it = Interpolator::new(kind);
     let mut out = vec![0.0f32; frames];
     let mut pos: u64 = (PAD as u64) << FRAC_BITS; // absolute fixed-point position
-    let unit = Ramp {
+    let unit = Slope {
         start: 1.0,
         step: 0.0,
     };
@@ -202,7 +202,7 @@ fn integer_positions_reproduce_the_source() {
         frac: 0,
         step: FRAC_ONE,
     };
-    let unit = Ramp {
+    let unit = Slope {
         start: 1.0,
         step: 0.0,
     };
@@ -233,7 +233,7 @@ fn gain_ramp_is_applied_and_mixed_in() {
     it.mix(
         &src,
         span,
-        Ramp {
+        Slope {
             start: 0.0,
             step: 0.25,
         },
@@ -274,7 +274,7 @@ fn out_of_range_spans_mix_nothing() {
         for isa in families() {
             let it = with_isa(kind, isa);
             for (span, frames) in out_of_range_cases(kind) {
-                let g = Ramp {
+                let g = Slope {
                     start: 1.0,
                     step: 0.0,
                 };
@@ -293,7 +293,7 @@ fn out_of_range_spans_mix_nothing() {
 #[test]
 fn out_of_range_spans_assert_in_debug() {
     let src = vec![1.0f32; 200];
-    let g = Ramp {
+    let g = Slope {
         start: 1.0,
         step: 0.0,
     };

@@ -48,7 +48,7 @@ use std::arch::x86_64::*;
 
 use super::scalar::gain_at;
 use super::sinc::{phase, SincParams, SincTable, HALF_TAPS, TABLE_LAST, TAPS};
-use super::{frac_f32, Interpolation, Ramp, Span, FRAC_BITS, FRAC_ONE};
+use super::{frac_f32, Interpolation, Slope, Span, FRAC_BITS, FRAC_ONE};
 use crate::dsp::simd::Isa;
 
 const FRAC_MASK: i32 = (FRAC_ONE - 1) as i32;
@@ -437,7 +437,7 @@ impl<W: Width> Pos<W> {
 unsafe fn run<W: Width, T: Tier, const C: usize, const P: u8>(
     base: *const f32,
     step: u32,
-    gains: &[Ramp; C],
+    gains: &[Slope; C],
     out: [*mut f32; C],
     at: &mut Pos<W>,
     end: usize,
@@ -462,7 +462,7 @@ unsafe fn drive<W: Width, T: Tier, const C: usize>(
     base: *const f32,
     avail: usize,
     span: Span,
-    gains: &[Ramp; C],
+    gains: &[Slope; C],
     out: [*mut f32; C],
     frames: usize,
 ) -> usize {
@@ -489,7 +489,7 @@ unsafe fn drive_avx2<T: Tier, const C: usize>(
     base: *const f32,
     avail: usize,
     span: Span,
-    gains: &[Ramp; C],
+    gains: &[Slope; C],
     out: [*mut f32; C],
     frames: usize,
 ) -> usize {
@@ -502,7 +502,7 @@ unsafe fn drive_avx512<T: Tier, const C: usize>(
     base: *const f32,
     avail: usize,
     span: Span,
-    gains: &[Ramp; C],
+    gains: &[Slope; C],
     out: [*mut f32; C],
     frames: usize,
 ) -> usize {
@@ -516,7 +516,7 @@ unsafe fn drive_on<T: Tier, const C: usize>(
     base: *const f32,
     avail: usize,
     span: Span,
-    gains: &[Ramp; C],
+    gains: &[Slope; C],
     out: [*mut f32; C],
     frames: usize,
 ) -> usize {
@@ -539,7 +539,7 @@ pub(super) unsafe fn mix(
     table: &SincTable,
     src: &[f32],
     span: Span,
-    gain: Ramp,
+    gain: Slope,
     out: &mut [f32],
 ) -> usize {
     // SAFETY: the span was checked against `src`, so `span.start <= src.len()`.
@@ -564,7 +564,7 @@ pub(super) unsafe fn mix_pan(
     table: &SincTable,
     src: &[f32],
     span: Span,
-    gains: &[Ramp; 2],
+    gains: &[Slope; 2],
     out_l: &mut [f32],
     out_r: &mut [f32],
 ) -> usize {
@@ -668,7 +668,7 @@ unsafe fn sinc_mix_avx2(
     table: &SincTable,
     base: *const f32,
     span: Span,
-    gain: Ramp,
+    gain: Slope,
     out: &mut [f32],
 ) -> usize {
     let sp = SincParams::new(span.step);
@@ -685,7 +685,7 @@ unsafe fn sinc_pan_avx2(
     table: &SincTable,
     base: *const f32,
     span: Span,
-    gains: &[Ramp; 2],
+    gains: &[Slope; 2],
     out_l: &mut [f32],
     out_r: &mut [f32],
 ) -> usize {

@@ -13,7 +13,7 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use animaudio::interp::{Interpolation, Interpolator, Ramp, Span, FRAC_BITS, FRAC_ONE, PAD};
+use animaudio::interp::{Interpolation, Interpolator, Slope, Span, FRAC_BITS, FRAC_ONE, PAD};
 
 const SAMPLE_RATE: f64 = 48_000.0;
 const TONE_HZ: f64 = 1_000.0;
@@ -66,7 +66,7 @@ fn span_at(pos: u64, step: u32) -> Span {
 fn render(it: &Interpolator, src: &[f32], step: u32, frames: usize) -> Vec<f32> {
     let mut out = vec![0.0f32; frames];
     let mut pos = (PAD as u64) << FRAC_BITS;
-    let unit = Ramp {
+    let unit = Slope {
         start: 1.0,
         step: 0.0,
     };
@@ -113,11 +113,11 @@ fn time_pan(
     let mut l = Aligned([0.0f32; MAX_BLOCK]);
     let mut r = Aligned([0.0f32; MAX_BLOCK]);
     let (l, r) = (&mut l.0, &mut r.0);
-    let gl = Ramp {
+    let gl = Slope {
         start: 0.7,
         step: -1e-4,
     };
-    let gr = Ramp {
+    let gr = Slope {
         start: 0.3,
         step: 1e-4,
     };
