@@ -1,21 +1,43 @@
-//! animaudio — animated audio for games.
+//! animaudio — animated audio for games: sounds that never repeat and react to
+//! the game.
 //!
-//! A sound designer writes a *behaviour* (a TOML file: an algorithm, its clips and
-//! how game parameters drive it); the engine compiles it into a [`Program`] and
-//! renders [`Instance`]s of it that never repeat exactly and react to the game.
+//! A sound designer writes a *behaviour* (a TOML file: one of four algorithms —
+//! crossfader, burst, flow, cycle — its clips, and how game parameters drive it).
+//! The way through the library follows the data:
+//!
+//! 1. [`Behavior::load`] parses and validates a file; every problem is a
+//!    [`Diagnostic`] naming the file, line and field.
+//! 2. [`Program::compile`] loads its clips, converts them to the output rate and lays
+//!    them out ([`CompileOptions`]: sample rate and [`Quality`] tier). A program is
+//!    immutable and cheap to share.
+//! 3. [`Program::instance`] starts an [`Instance`]: its own parameter values and
+//!    seeded random stream. [`Instance::process`] renders interleaved stereo and never
+//!    allocates, locks or blocks.
+//! 4. In a game, an [`Engine`] on the game thread starts, stops and steers instances,
+//!    and its [`Renderer`] mixes them on the audio thread (voice cap, virtual voices,
+//!    sample-accurate triggers); they share only lock-free rings.
+//! 5. Offline, [`render_offline`] renders [`RenderOptions`] (automation, triggers) in
+//!    one call.
 //!
 //! ```no_run
 //! use animaudio::{Behavior, CompileOptions, Program};
 //!
 //! let behavior = Behavior::load("behaviors/car_engine.toml")?;
 //! let program = Program::compile(&behavior, &CompileOptions::default())?;
-//! let mut engine = program.instance(7);
+//! let mut car = program.instance(7);
 //! let rpm = program.param_id("rpm")?;
-//! engine.set_param(rpm, 4500.0)?;
+//! car.set_param(rpm, 4500.0)?;
 //! let mut block = vec![0.0f32; 2 * 256]; // 256 stereo frames, interleaved
-//! engine.process(&mut block);             // real-time safe: no allocation
+//! car.process(&mut block);                // real-time safe: no allocation
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+//!
+//! Banks are rendered by physical-modelling [`Patch`]es ([`synth`]). The crate's
+//! layering and invariants are described in `ARCHITECTURE.md`.
+//!
+//! Features: `cli` (default; the `animaudio` binary's dependencies), `playback`
+//! (live output through cpal), `internals` (kernels and model internals, for the
+//! benchmarks and tests; not a stable API).
 #![warn(missing_docs)]
 
 /// Declares a module or re-export that is public with the `internals` feature

@@ -1,5 +1,5 @@
 //! Compiling a behaviour into a [`Program`]: clips resolved and converted to the
-//! engine rate, curves and crossfade laws resolved, layers aligned. Everything that
+//! output rate, curves and crossfade laws resolved, layers aligned. Everything that
 //! allocates or reads files happens here, so that rendering never has to.
 //! (Instances are started from a program by [`Program::instance`], defined with
 //! [`Instance`](crate::Instance) in `render/`, which builds on this module.)
@@ -68,7 +68,7 @@ impl Program {
             report.error(
                 &FieldPath::default(),
                 format!(
-                    "engine sample rate {} Hz is outside 8000..=384000",
+                    "output sample rate {} Hz is outside 8000..=384000",
                     options.sample_rate
                 ),
             );

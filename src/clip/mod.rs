@@ -1,6 +1,6 @@
 //! Clips — pieces of audio as f32 frames — and banks, the named sets they live in.
 //!
-//! A clip is loaded from a WAV file (`wav`), converted to the engine rate
+//! A clip is loaded from a WAV file (`wav`), converted to the output rate
 //! (`resample`) and, at compile time, laid out with guard samples for the
 //! interpolators (`playback`).
 
