@@ -3,16 +3,13 @@
 //! bubbles ring at their Minnaert pitch and rise, beds loop seamlessly, and bad
 //! settings are refused.
 
-mod alloc_guard;
-use alloc_guard::allocations;
+use crate::alloc_guard::allocations;
 
-mod util;
-
+use crate::util::{error_db, frequency, max_jump};
 use animaudio::synth::stochastic::{Params, ParticleMode, Particles, Preset, Settings};
 use animaudio::synth::{check_fields, Model, Patch, SynthContext, SynthOptions, SynthRng};
 use animaudio::Quality;
 use rand::SeedableRng;
-use util::{error_db, frequency, max_jump};
 
 const RATE: f64 = 48_000.0;
 

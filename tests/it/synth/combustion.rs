@@ -2,8 +2,7 @@
 //! and uneven firing), load, a passive exhaust waveguide, refused settings, and the
 //! car_engine behaviour tracking an rpm sweep.
 
-mod util;
-use util::rms;
+use crate::util::rms;
 
 use std::path::Path;
 

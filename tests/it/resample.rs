@@ -1,8 +1,7 @@
 //! Load-time resampler: measured on what a listener hears (frequency, SNR, aliasing,
 //! loop seams), through the public API.
 
-mod util;
-use util::rms;
+use crate::util::rms;
 
 use std::f64::consts::TAU;
 

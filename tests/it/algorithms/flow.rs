@@ -1,11 +1,9 @@
 //! Flows: the arrival rate follows its parameter (before and after a ramp), a bed
 //! crossfades beneath, the cost stays bounded, and block size changes nothing.
 
-mod util;
-
+use crate::util::*;
 use animaudio::param::Automation;
 use animaudio::{render_offline, CompileOptions, Program, Quality, RenderOptions};
-use util::*;
 
 const RATE: u32 = 8_000;
 

@@ -1,11 +1,9 @@
 //! The `animaudio` binary end to end: exit codes, messages and files.
 
-mod util;
-
 use std::path::Path;
 use std::process::{Command, Output};
 
-use util::TempDir;
+use crate::util::TempDir;
 
 fn animaudio(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_animaudio"))
@@ -235,3 +233,5 @@ fn inspect_describes_wavs_and_behaviours() {
     assert!(!o.status.success());
     assert!(text(&o.stderr).contains("nothing.wav"));
 }
+
+mod play;

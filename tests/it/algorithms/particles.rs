@@ -1,10 +1,8 @@
 //! The particle scheduler shared by burst, flow and cycle: clip choice, onsets on
 //! their sample, the voice cap and its fades, and bad input caught at compile time.
 
-mod util;
-
+use crate::util::*;
 use animaudio::{Behavior, CompileOptions, Quality};
-use util::*;
 
 const RATE: u32 = 8_000;
 

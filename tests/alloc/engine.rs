@@ -2,14 +2,13 @@
 //! `Renderer::process` while every algorithm is started, swept, triggered,
 //! virtualised by the voice cap, re-gained and stopped in every mode.
 
-mod alloc_guard;
-use alloc_guard::allocations;
+use crate::alloc_guard::allocations;
 
 use animaudio::engine::{Engine, EngineSettings, Event, StartOptions, StopMode};
 use animaudio::Quality;
 
-mod fixtures;
-mod util;
+use crate::fixtures;
+use crate::util;
 
 #[test]
 fn the_renderer_never_allocates() {

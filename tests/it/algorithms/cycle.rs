@@ -2,11 +2,9 @@
 //! sides alternate, a held trigger's tail plays once on release, and block size
 //! changes nothing.
 
-mod util;
-
+use crate::util::*;
 use animaudio::param::Automation;
 use animaudio::{render_offline, CompileOptions, Program, Quality, RenderOptions, Trigger};
-use util::*;
 
 const RATE: u32 = 8_000;
 

@@ -1,8 +1,7 @@
 //! The audio path never allocates: a counting global allocator watches
 //! `Instance::process`, `set_param` and `reset` through sweeps, steps and silence.
 
-mod alloc_guard;
-use alloc_guard::allocations;
+use crate::alloc_guard::allocations;
 
 use animaudio::{Behavior, CompileOptions, Program, Quality};
 
@@ -44,7 +43,7 @@ fn rendering_a_crossfader_never_allocates() {
     }
 }
 
-mod util;
+use crate::util;
 
 /// Compile a particle behaviour over a small fixture bank.
 fn particle_program(dir: &util::TempDir, name: &str, toml: &str, quality: Quality) -> Program {

@@ -1,11 +1,9 @@
 //! The crossfader, measured as a listener would hear it: pitch, power across a
 //! crossfade, loop seams, smoothing, determinism and block-size invariance.
 
-mod util;
-
+use crate::util::*;
 use animaudio::param::Automation;
 use animaudio::{render_offline, CompileOptions, Instance, Program, Quality, RenderOptions};
-use util::*;
 
 const RATE: u32 = 48_000;
 

@@ -3,11 +3,9 @@
 //! retuning while ringing, SIMD against the scalar reference, material partials,
 //! strike position at a node, footstep timing, and no allocation while rendering.
 
-mod util;
-use util::rms;
+use crate::util::rms;
 
-mod alloc_guard;
-use alloc_guard::allocations;
+use crate::alloc_guard::allocations;
 
 use animaudio::synth::modal::{
     shape_ratios, BodyMode, ContactKind, CustomMode, HuntCrossley, Material, ModalState, Pattern,

@@ -5,8 +5,7 @@ use std::process::Command;
 
 use animaudio::synth::{ModelKind, Patch, PatchError, Rendered, SynthOptions};
 
-mod util;
-use util::TempDir;
+use crate::util::TempDir;
 
 /// A committed one-shot patch (the first in name order whose model renders one
 /// take per variation), as text with its path.

@@ -1,8 +1,7 @@
 //! The bird model: chirps sweep the way they are set, are silent below the phonation
 //! threshold, and stay finite and deterministic.
 
-mod util;
-use util::rms;
+use crate::util::rms;
 
 use animaudio::synth::bird::Settings;
 use animaudio::synth::{Model, SynthContext, SynthRng};

@@ -2,16 +2,13 @@
 //! whoosh peaks at the pass and sweeps down, beds loop seamlessly, bad settings are
 //! refused, and renders are deterministic.
 
-mod alloc_guard;
-use alloc_guard::allocations;
+use crate::alloc_guard::allocations;
 
-mod util;
-
+use crate::util::{error_db, max_jump, rms};
 use animaudio::synth::wind::{Gust, Kind, Settings};
 use animaudio::synth::{check_fields, Model, Patch, SynthContext, SynthOptions, SynthRng};
 use animaudio::Quality;
 use rand::SeedableRng;
-use util::{error_db, max_jump, rms};
 
 const RATE: f64 = 48_000.0;
 

@@ -1,10 +1,8 @@
 //! Bursts: intensity drives count and energy, seeds vary the result, the same seed
 //! repeats it bit for bit, and a finished burst reports it and goes quiet.
 
-mod util;
-
+use crate::util::*;
 use animaudio::{render_offline, CompileOptions, Program, Quality, RenderOptions, Trigger};
-use util::*;
 
 const RATE: u32 = 48_000;
 

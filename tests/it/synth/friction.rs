@@ -2,11 +2,9 @@
 //! stiffness and normal force, it never emits NaN, it sounds while it rubs and falls
 //! silent after, and bad settings are refused.
 
-mod util;
-use util::{error_db, rms};
+use crate::util::{error_db, rms};
 
-mod alloc_guard;
-use alloc_guard::allocations;
+use crate::alloc_guard::allocations;
 
 use animaudio::synth::friction::{FrictionState, Motion, Settings, PASSIVITY_TOLERANCE};
 use animaudio::synth::{check_fields, Model, SynthContext, SynthRng};

@@ -1,8 +1,8 @@
 //! The real-time engine: determinism against the offline renderer, handles,
 //! a full queue, stop modes, gains, and virtual instances.
 
-mod fixtures;
-mod util;
+use crate::fixtures;
+use crate::util;
 
 use animaudio::engine::{Engine, EngineError, EngineSettings, Event, StartOptions, StopMode};
 use animaudio::{render_offline, Program, Quality, RenderOptions};

@@ -1,8 +1,7 @@
 //! Mass–spring networks: stability at the edge of each integrator's bound, accuracy
 //! against the analytic spring, energy conservation, breaking, and the model's refusals.
 
-mod util;
-use util::rms;
+use crate::util::rms;
 
 use animaudio::synth::mass_spring::{
     Integrator, Network, NetworkSpec, Settings, SpringSpec, Stepping,

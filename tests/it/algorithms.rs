@@ -1,0 +1,7 @@
+//! The behaviour algorithms, rendered through `Program` and `Instance`.
+
+mod burst;
+mod crossfader;
+mod cycle;
+mod flow;
+mod particles;
