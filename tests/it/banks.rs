@@ -2,21 +2,11 @@
 //! drift from their recipes. After changing a model or a patch, regenerate with
 //! `cargo run --release -p animaudio-tools --bin gen_banks`.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use animaudio::synth::Patch;
 
-fn patches() -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/synth");
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .expect("samples/synth exists")
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    v.sort();
-    v
-}
+use crate::util::patches;
 
 /// Every WAV a patch makes equals the committed file, byte for byte.
 #[test]

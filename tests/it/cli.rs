@@ -1,17 +1,8 @@
 //! The `animaudio` binary end to end: exit codes, messages and files.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-use crate::util::TempDir;
-
-fn animaudio(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_animaudio"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run animaudio")
-}
+use crate::util::{animaudio, TempDir};
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()

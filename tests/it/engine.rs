@@ -3,6 +3,7 @@
 
 use crate::fixtures;
 use crate::util;
+use crate::util::identical;
 
 use animaudio::engine::{Engine, EngineError, EngineSettings, Event, StartOptions, StopMode};
 use animaudio::{render_offline, Program, Quality, RenderOptions};
@@ -21,10 +22,6 @@ fn render(renderer: &mut animaudio::Renderer, frames: usize, block: usize) -> Ve
         renderer.process(chunk);
     }
     out
-}
-
-fn identical(a: &[f32], b: &[f32]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// Drive `program` through the engine with the commands `render_offline` applies,

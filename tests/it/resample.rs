@@ -1,7 +1,7 @@
 //! Load-time resampler: measured on what a listener hears (frequency, SNR, aliasing,
 //! loop seams), through the public API.
 
-use crate::util::rms;
+use crate::util::{frequency, rms};
 
 use std::f64::consts::TAU;
 
@@ -33,20 +33,6 @@ fn snr_db(got: &[f32], want: impl Fn(usize) -> f64, range: std::ops::Range<usize
         err += e * e;
     }
     10.0 * (sig / err).log10()
-}
-
-/// Frequency from interpolated upward zero crossings.
-fn zero_crossing_freq(x: &[f32], rate: f64) -> f64 {
-    let mut crossings = Vec::new();
-    for i in 1..x.len() {
-        let (a, b) = (f64::from(x[i - 1]), f64::from(x[i]));
-        if a < 0.0 && b >= 0.0 {
-            crossings.push((i - 1) as f64 + a / (a - b));
-        }
-    }
-    let n = crossings.len();
-    assert!(n >= 2, "no crossings");
-    (n - 1) as f64 / (crossings[n - 1] - crossings[0]) * rate
 }
 
 /// Edges excluded from quality measurements: more than the filter reach.
@@ -83,7 +69,7 @@ fn upsampled_sine_keeps_frequency_and_snr() {
         );
         println!("44.1k -> 48k, 1 kHz, channel {ch}: SNR {snr:.1} dB");
         assert!(snr > 90.0, "SNR {snr:.1} dB");
-        let f = zero_crossing_freq(&out.channels[ch][range.clone()], dst_rate);
+        let f = frequency(&out.channels[ch][range.clone()], dst_rate);
         assert!((f - 1000.0).abs() < 0.01, "frequency {f} Hz");
     }
 }
@@ -211,7 +197,7 @@ fn looped_sine_stays_seamless_with_a_whole_number_of_frames() {
         assert!(loop_snr > 90.0 && intro_snr > 90.0);
         // Playing the loop twice in a row is the same sine, across the seam.
         let twice: Vec<f32> = x[lp.start..lp.end].repeat(2);
-        let f = zero_crossing_freq(&twice, rate);
+        let f = frequency(&twice, rate);
         assert!((f - freq).abs() < 0.01, "looped frequency {f} Hz");
     }
 }

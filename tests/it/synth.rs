@@ -11,3 +11,18 @@ mod settings;
 mod stochastic;
 mod string;
 mod wind;
+
+use animaudio::synth::SynthContext;
+use animaudio::Quality;
+
+/// The sample rate every model is rendered at here.
+const RATE: f64 = 48_000.0;
+
+/// A synthesis context at [`RATE`].
+fn ctx(quality: Quality, seconds: f64) -> SynthContext {
+    SynthContext {
+        sample_rate: RATE,
+        quality,
+        seconds,
+    }
+}

@@ -71,6 +71,28 @@ pub fn noise(frames: usize, seed: u64, amp: f32) -> Vec<f32> {
         .collect()
 }
 
+/// The committed synth patches, `samples/synth/*.toml`, in name order.
+pub fn patches() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/synth");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("samples/synth exists")
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+/// Run the `animaudio` binary with `args`, from the repository root.
+pub fn animaudio(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_animaudio"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run animaudio")
+}
+
 /// Compile the behaviour `toml` written into `dir` as `name.toml`.
 pub fn compile(dir: &TempDir, name: &str, toml: &str, config: &CompileOptions) -> Program {
     let path = dir.path(&format!("{name}.toml"));
@@ -101,6 +123,16 @@ pub fn error_db(x: &[f32], reference: &[f32]) -> f64 {
     10.0 * (e / r).max(1e-30).log10()
 }
 
+/// Largest absolute sample.
+pub fn peak(x: &[f32]) -> f32 {
+    x.iter().fold(0.0f32, |m, s| m.max(s.abs()))
+}
+
+/// The same length and the same samples, bit for bit.
+pub fn identical(a: &[f32], b: &[f32]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
 /// Largest absolute sample-to-sample difference.
 pub fn max_jump(x: &[f32]) -> f32 {
     x.windows(2)
@@ -108,18 +140,33 @@ pub fn max_jump(x: &[f32]) -> f32 {
         .fold(0.0, f32::max)
 }
 
-/// Frequency of a steady tone from its rising zero crossings (linearly
-/// interpolated), averaged over the whole signal.
-pub fn frequency(x: &[f32], rate: f64) -> f64 {
+/// Times of the rising zero crossings of `x`, in frames, linearly interpolated
+/// between the samples either side.
+pub fn zero_crossings(x: &[f32]) -> Vec<f64> {
     let mut crossings = Vec::new();
     for (i, w) in x.windows(2).enumerate() {
         if w[0] <= 0.0 && w[1] > 0.0 {
             crossings.push(i as f64 + f64::from(w[0] / (w[0] - w[1])));
         }
     }
+    crossings
+}
+
+/// Frequency of a steady tone from its rising zero crossings (linearly
+/// interpolated), averaged over the whole signal.
+pub fn frequency(x: &[f32], rate: f64) -> f64 {
+    let crossings = zero_crossings(x);
     assert!(crossings.len() > 2, "no tone found");
     let periods = (crossings.len() - 1) as f64;
     rate * periods / (crossings[crossings.len() - 1] - crossings[0])
+}
+
+/// Brightness as the RMS frequency (square root of the second spectral moment),
+/// from the power of the first difference: E[Δx²] = E[x²]·4·sin²(πf/fs) for a tone.
+pub fn rms_frequency(x: &[f32], rate: f64) -> f64 {
+    let p: f64 = x.iter().map(|&s| f64::from(s).powi(2)).sum();
+    let d: f64 = x.windows(2).map(|w| f64::from(w[1] - w[0]).powi(2)).sum();
+    rate / std::f64::consts::PI * ((d / p).sqrt() / 2.0).min(1.0).asin()
 }
 
 pub fn db(x: f64) -> f64 {
@@ -166,20 +213,16 @@ pub fn check_block_invariance(
         let mut inst = program.instance(seed);
         setup(&mut inst);
         let got = render_blocks(&mut inst, frames, block);
-        let same = got
-            .iter()
-            .zip(&want)
-            .all(|(a, b)| a.to_bits() == b.to_bits());
-        assert!(same, "blocks of {block} frames differ from blocks of 64");
+        assert!(
+            identical(&got, &want),
+            "blocks of {block} frames differ from blocks of 64"
+        );
     }
     reference.reset();
     setup(&mut reference);
     let again = render_blocks(&mut reference, frames, 64);
     assert!(
-        again
-            .iter()
-            .zip(&want)
-            .all(|(a, b)| a.to_bits() == b.to_bits()),
+        identical(&again, &want),
         "reset() does not reproduce the first render"
     );
 }

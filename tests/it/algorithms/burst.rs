@@ -104,7 +104,7 @@ fn seeds_differ_and_the_same_seed_is_bit_identical() {
     let a = render(&p, 7, &[(0.1, 0.8), (1.0, 0.5)], 2.0);
     let b = render(&p, 7, &[(0.1, 0.8), (1.0, 0.5)], 2.0);
     let c = render(&p, 8, &[(0.1, 0.8), (1.0, 0.5)], 2.0);
-    assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(identical(&a, &b));
     let diff = a.iter().zip(&c).filter(|(x, y)| x != y).count();
     assert!(
         diff > a.len() / 10,
@@ -163,13 +163,6 @@ fn block_size_does_not_change_a_burst() {
         inst.trigger_at(hit, 37, 0.9).unwrap();
         inst.trigger_at(hit, 12_345, 0.4).unwrap();
     });
-}
-
-fn animaudio(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_animaudio"))
-        .args(args)
-        .output()
-        .expect("run animaudio")
 }
 
 #[test]

@@ -305,7 +305,7 @@ fn the_same_seed_renders_identically_and_another_seed_differs() {
     let a = render_offline(&p, &opts(5), &mut |_, _| {}).unwrap();
     let b = render_offline(&p, &opts(5), &mut |_, _| {}).unwrap();
     let c = render_offline(&p, &opts(6), &mut |_, _| {}).unwrap();
-    assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(identical(&a, &b));
     assert!(a != c, "a different seed starts the engine clock elsewhere");
     assert!(rms(&a) > 0.01, "it makes sound");
 }
@@ -332,12 +332,7 @@ fn output_does_not_depend_on_block_size_and_reset_repeats_it() {
     assert!(rms(&want) > 0.01);
     for block in [1, 7, 64, 512] {
         let got = render(&mut p.instance(9), block);
-        assert!(
-            got.iter()
-                .zip(&want)
-                .all(|(a, b)| a.to_bits() == b.to_bits()),
-            "block size {block} differs"
-        );
+        assert!(identical(&got, &want), "block size {block} differs");
     }
     reference.reset();
     assert_eq!(

@@ -231,10 +231,7 @@ fn the_cli_takes_switch_names_and_refuses_unknown_ones() {
             "8000",
         ];
         v.extend_from_slice(args);
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_animaudio"))
-            .args(&v)
-            .output()
-            .expect("run animaudio");
+        let o = animaudio(&v);
         (
             o.status.success(),
             String::from_utf8_lossy(&o.stderr).into_owned(),

@@ -1,21 +1,17 @@
 //! The bird model: chirps sweep the way they are set, are silent below the phonation
 //! threshold, and stay finite and deterministic.
 
-use crate::util::rms;
+use crate::util::{rms, zero_crossings};
 
 use animaudio::synth::bird::Settings;
-use animaudio::synth::{Model, SynthContext, SynthRng};
+use animaudio::synth::{Model, SynthRng};
 use animaudio::Quality;
 use rand::SeedableRng;
 
-const RATE: f64 = 48_000.0;
+use super::{ctx, RATE};
 
 fn render(s: &Settings, q: Quality, seconds: f64) -> Vec<f32> {
-    let ctx = SynthContext {
-        sample_rate: RATE,
-        quality: q,
-        seconds,
-    };
+    let ctx = ctx(q, seconds);
     let mut rng = SynthRng::seed_from_u64(5);
     s.render(&ctx, &mut rng)
         .unwrap()
@@ -27,13 +23,7 @@ fn render(s: &Settings, q: Quality, seconds: f64) -> Vec<f32> {
 
 /// Frequency from upward zero crossings (linearly interpolated) in `x[a..b]`.
 fn zero_crossing_hz(x: &[f32], a: usize, b: usize) -> f64 {
-    let mut times = Vec::new();
-    for i in a.max(1)..b {
-        let (p, c) = (f64::from(x[i - 1]), f64::from(x[i]));
-        if p < 0.0 && c >= 0.0 {
-            times.push(i as f64 - 1.0 + p / (p - c));
-        }
-    }
+    let times = zero_crossings(&x[a.saturating_sub(1)..b]);
     assert!(times.len() > 4, "too few crossings in {a}..{b}");
     (times.len() - 1) as f64 * RATE / (times[times.len() - 1] - times[0])
 }
@@ -116,11 +106,7 @@ fn trill_modulates_pitch_and_variations_differ() {
     assert!(hi / lo > 1.15, "trill range {lo}..{hi}");
     // Two generators, two chirp sets; one generator, the same one.
     let d = Settings::default();
-    let ctx = SynthContext {
-        sample_rate: RATE,
-        quality: Quality::Game,
-        seconds: 0.5,
-    };
+    let ctx = ctx(Quality::Game, 0.5);
     let a = d.render(&ctx, &mut SynthRng::seed_from_u64(1)).unwrap();
     let b = d.render(&ctx, &mut SynthRng::seed_from_u64(1)).unwrap();
     let c = d.render(&ctx, &mut SynthRng::seed_from_u64(2)).unwrap();

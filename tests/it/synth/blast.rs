@@ -4,18 +4,14 @@
 use std::path::Path;
 
 use animaudio::synth::blast::Settings;
-use animaudio::synth::{check_fields, Model, Patch, SynthContext, SynthOptions, SynthRng};
+use animaudio::synth::{check_fields, Model, Patch, SynthOptions, SynthRng};
 use animaudio::Quality;
 use rand::SeedableRng;
 
-const FS: f64 = 48_000.0;
+use super::{ctx, RATE};
 
 fn render(s: &Settings, seconds: f64, quality: Quality) -> Vec<f32> {
-    let ctx = SynthContext {
-        sample_rate: FS,
-        quality,
-        seconds,
-    };
+    let ctx = ctx(quality, seconds);
     assert!(check_fields(&s.fields()).is_empty());
     assert!(s.check(&ctx).is_empty());
     let takes = s.render(&ctx, &mut SynthRng::seed_from_u64(5)).unwrap();
@@ -56,11 +52,11 @@ fn a_shot_starts_within_a_millisecond_peaks_then_decays() {
     let onset = x.iter().position(|v| v.abs() > 0.01 * top).unwrap();
     println!(
         "shot: onset (−40 dB re peak) at {:.3} ms, peak at {:.3} ms",
-        onset as f64 / FS * 1e3,
-        at as f64 / FS * 1e3
+        onset as f64 / RATE * 1e3,
+        at as f64 / RATE * 1e3
     );
-    assert!(onset as f64 / FS < 1e-3, "onset within the first ms");
-    assert!(at as f64 / FS < 5e-3, "peak within 5 ms");
+    assert!(onset as f64 / RATE < 1e-3, "onset within the first ms");
+    assert!(at as f64 / RATE < 5e-3, "peak within 5 ms");
     let env = envelope_db(&x, 480); // 10 ms windows
     println!(
         "shot envelope, 10 ms windows (dB): {:?}",
@@ -124,7 +120,7 @@ fn an_explosion_is_lower_and_longer_than_a_shot() {
             .filter(|w| (w[0] < 0.0) != (w[1] < 0.0))
             .count() as f64
             / seg.len() as f64
-            * FS
+            * RATE
             / 2.0
     };
     let long = |x: &[f32]| {
@@ -149,9 +145,9 @@ fn a_shot_ends_in_exact_silence_and_stops_computing() {
     let last = x.iter().rposition(|v| *v != 0.0).unwrap();
     println!(
         "shot: last non-zero sample at {:.3} s of 10 s",
-        last as f64 / FS
+        last as f64 / RATE
     );
-    assert!((last as f64 / FS) < 1.5, "the voice stops once silent");
+    assert!((last as f64 / RATE) < 1.5, "the voice stops once silent");
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //! and uneven firing), load, a passive exhaust waveguide, refused settings, and the
 //! car_engine behaviour tracking an rpm sweep.
 
-use crate::util::rms;
+use crate::util::{db, rms};
 
 use std::path::Path;
 
@@ -10,18 +10,14 @@ use animaudio::render::{render_offline, RenderOptions};
 use animaudio::synth::combustion::Settings;
 use animaudio::synth::resonator::Precision;
 use animaudio::synth::waveguide::{Tube, Waveguide};
-use animaudio::synth::{check_fields, Model, Patch, SynthContext, SynthRng, Take};
+use animaudio::synth::{check_fields, Model, Patch, SynthRng, Take};
 use animaudio::{Behavior, CompileOptions, Program, Quality};
 use rand::SeedableRng;
 
-const FS: f64 = 48_000.0;
+use super::{ctx, RATE};
 
 fn render(s: &Settings, seconds: f64, quality: Quality) -> Vec<Take> {
-    let ctx = SynthContext {
-        sample_rate: FS,
-        quality,
-        seconds,
-    };
+    let ctx = ctx(quality, seconds);
     assert!(check_fields(&s.fields()).is_empty());
     assert!(s.check(&ctx).is_empty(), "{:?}", s.check(&ctx));
     s.render(&ctx, &mut SynthRng::seed_from_u64(7)).unwrap()
@@ -42,10 +38,6 @@ fn samples(t: &Take) -> &[f32] {
 fn rpm_of(t: &Take) -> f64 {
     let s = t.suffix.as_deref().unwrap();
     s.rsplit('_').next().unwrap().parse().unwrap()
-}
-
-fn db(x: f64) -> f64 {
-    20.0 * x.max(1e-12).log10()
 }
 
 /// Frames summed by [`autocorr`]: enough for several periods of the slowest engine
@@ -96,9 +88,9 @@ fn autocorr_peak(x: &[f32], lo: usize, hi: usize) -> (f64, f64) {
 /// firing period) and its relative error.
 fn firing_error(x: &[f32], rpm: f64, cylinders: u32) -> (f64, f64) {
     let want = rpm / 60.0 * f64::from(cylinders) / 2.0;
-    let period = FS / want;
+    let period = RATE / want;
     let (lag, _) = autocorr_peak(x, (0.6 * period) as usize, (1.4 * period) as usize);
-    let got = FS / lag;
+    let got = RATE / lag;
     (got, (got - want) / want)
 }
 
@@ -120,7 +112,7 @@ fn every_loop_is_whole_cycles_with_a_seam_like_any_other_step() {
         let x = samples(t);
         let lp = t.clip.loop_points.unwrap();
         assert_eq!((lp.start, lp.end), (0, x.len()), "loops the whole clip");
-        let cycles = x.len() as f64 * rpm_of(t) / (120.0 * FS);
+        let cycles = x.len() as f64 * rpm_of(t) / (120.0 * RATE);
         assert!(
             (cycles - cycles.round()).abs() < 0.01,
             "{:?}: {cycles} cycles",
@@ -202,15 +194,15 @@ fn an_uneven_firing_order_puts_the_cycle_frequency_first() {
     for t in render(&s, 0.24, Quality::Game) {
         let x = samples(&t);
         let rpm = rpm_of(&t);
-        let cycle = FS * 120.0 / rpm;
+        let cycle = RATE * 120.0 / rpm;
         let firing = cycle / 2.0;
         let (_, r_firing) = autocorr_peak(x, (0.6 * firing) as usize, (1.4 * firing) as usize);
         let (lag, r_cycle) = autocorr_peak(x, (0.8 * cycle) as usize, (1.2 * cycle) as usize);
-        let err = (FS / lag - rpm / 120.0) / (rpm / 120.0);
+        let err = (RATE / lag - rpm / 120.0) / (rpm / 120.0);
         println!(
             "V-twin {:<9} cycle {:7.2} Hz (error {:+.3} %), r(cycle) {r_cycle:.3} vs best r near the mean firing interval {r_firing:.3}",
             t.suffix.as_deref().unwrap(),
-            FS / lag,
+            RATE / lag,
             100.0 * err
         );
         assert!(err.abs() < 0.005);
@@ -263,13 +255,13 @@ fn a_lossless_waveguide_stays_bounded() {
         (5, Precision::F64),
     ] {
         let tube = Tube {
-            sample_rate: FS,
+            sample_rate: RATE,
             length_m: 0.7777,
             speed_m_s: 343.0,
             end_reflection: 1.0,
             valve_reflection: 1.0,
-            end_cutoff_hz: FS,
-            loss_hz: FS,
+            end_cutoff_hz: RATE,
+            loss_hz: RATE,
         };
         let mut wg = Waveguide::new(&tube, order, precision);
         let mut first = 0.0f64;
@@ -310,13 +302,13 @@ fn a_lossless_waveguide_stays_bounded() {
     }
     // Exactly integer delay and no filters: the energy is conserved exactly.
     let tube = Tube {
-        sample_rate: FS,
+        sample_rate: RATE,
         length_m: 1.0,
         speed_m_s: 480.0,
         end_reflection: 1.0,
         valve_reflection: 1.0,
-        end_cutoff_hz: FS,
-        loss_hz: FS,
+        end_cutoff_hz: RATE,
+        loss_hz: RATE,
     };
     let mut wg = Waveguide::new(&tube, 3, Precision::F64);
     wg.step(1.0);
@@ -476,7 +468,7 @@ fn the_committed_bank_is_whole_seamless_cycles() {
             bytes += std::fs::metadata(&path).unwrap().len();
             let clip = animaudio::clip::load_wav(&path).unwrap();
             let x = &clip.channels[0];
-            let cycles = x.len() as f64 * f64::from(rpm) / (120.0 * FS);
+            let cycles = x.len() as f64 * f64::from(rpm) / (120.0 * RATE);
             assert!(
                 (cycles - cycles.round()).abs() < 0.01,
                 "{path:?}: {cycles} cycles"

@@ -7,17 +7,11 @@ use crate::util::{error_db, rms};
 use crate::alloc_guard::allocations;
 
 use animaudio::synth::friction::{FrictionState, Motion, Settings, PASSIVITY_TOLERANCE};
-use animaudio::synth::{check_fields, Model, SynthContext, SynthRng};
+use animaudio::synth::{check_fields, Model, SynthRng};
 use animaudio::Quality;
 use rand::SeedableRng;
 
-fn ctx(quality: Quality, seconds: f64) -> SynthContext {
-    SynthContext {
-        sample_rate: 48_000.0,
-        quality,
-        seconds,
-    }
-}
+use super::ctx;
 
 fn run(s: &Settings, quality: Quality, seconds: f64) -> (FrictionState, Vec<f32>) {
     let c = ctx(quality, seconds);

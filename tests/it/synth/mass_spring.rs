@@ -1,16 +1,17 @@
 //! Mass–spring networks: stability at the edge of each integrator's bound, accuracy
 //! against the analytic spring, energy conservation, breaking, and the model's refusals.
 
-use crate::util::rms;
+use crate::util::{peak, rms};
 
 use animaudio::synth::mass_spring::{
     Integrator, Network, NetworkSpec, Settings, SpringSpec, Stepping,
 };
-use animaudio::synth::{Model, SynthContext, SynthRng};
+use animaudio::synth::{Model, SynthRng};
 use animaudio::Quality;
 use rand::{RngExt, SeedableRng};
 
-const RATE: f64 = 48_000.0;
+use super::{ctx, RATE};
+
 const DT: f64 = 1.0 / RATE;
 
 fn spring(a: usize, b: Option<usize>, k: f64) -> SpringSpec {
@@ -334,14 +335,6 @@ fn overstrained_spring_breaks_with_a_transient() {
     }
 }
 
-fn ctx(q: Quality) -> SynthContext {
-    SynthContext {
-        sample_rate: RATE,
-        quality: q,
-        seconds: 0.5,
-    }
-}
-
 #[test]
 fn model_refuses_unstable_settings_by_field() {
     let stiff = Settings {
@@ -350,7 +343,7 @@ fn model_refuses_unstable_settings_by_field() {
         substepping: false,
         ..Settings::default()
     };
-    let p = stiff.check(&ctx(Quality::Game));
+    let p = stiff.check(&ctx(Quality::Game, 0.5));
     assert_eq!(p.len(), 1);
     assert_eq!(p[0].field, "substepping");
     println!("refusal: {}", p[0]);
@@ -359,12 +352,12 @@ fn model_refuses_unstable_settings_by_field() {
         substepping: true,
         ..stiff
     };
-    assert!(ok.check(&ctx(Quality::Game)).is_empty());
+    assert!(ok.check(&ctx(Quality::Game, 0.5)).is_empty());
     let ee = Settings {
         integrator: Some(Integrator::ExplicitEuler),
         ..Settings::default()
     };
-    assert_eq!(ee.check(&ctx(Quality::Game))[0].field, "integrator");
+    assert_eq!(ee.check(&ctx(Quality::Game, 0.5))[0].field, "integrator");
 }
 
 #[test]
@@ -377,7 +370,7 @@ fn plank_renders_finite_and_tiers_agree() {
     for q in [Quality::Draft, Quality::Game, Quality::Reference] {
         let mut rng = SynthRng::seed_from_u64(1);
         let x = s
-            .render(&ctx(q), &mut rng)
+            .render(&ctx(q, 0.5), &mut rng)
             .unwrap()
             .remove(0)
             .clip
@@ -401,11 +394,7 @@ fn plank_renders_finite_and_tiers_agree() {
 }
 
 fn render_model(s: &Settings, q: Quality, seconds: f64) -> Vec<f32> {
-    let ctx = SynthContext {
-        sample_rate: RATE,
-        quality: q,
-        seconds,
-    };
+    let ctx = ctx(q, seconds);
     let mut rng = SynthRng::seed_from_u64(4);
     s.render(&ctx, &mut rng)
         .unwrap()
@@ -459,7 +448,6 @@ fn plank_snaps_audibly_and_rings_on() {
     unbreakable.strain_limit = 10.0;
     let x = render_model(&s, Quality::Game, 0.6);
     let y = render_model(&unbreakable, Quality::Game, 0.6);
-    let peak = |v: &[f32]| v.iter().fold(0.0f32, |m, s| m.max(s.abs()));
     let at = x.iter().position(|v| v.abs() == peak(&x)).unwrap();
     let db = 20.0 * f64::from(peak(&x) / peak(&y)).log10();
     let tail = &x[x.len() - 4800..];

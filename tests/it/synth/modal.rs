@@ -3,7 +3,7 @@
 //! retuning while ringing, SIMD against the scalar reference, material partials,
 //! strike position at a node, footstep timing, and no allocation while rendering.
 
-use crate::util::rms;
+use crate::util::{identical, peak, rms};
 
 use crate::alloc_guard::allocations;
 
@@ -12,20 +12,13 @@ use animaudio::synth::modal::{
     Settings, Shape, Tier,
 };
 use animaudio::synth::resonator::{ModeSpec, Precision, ResonatorBank};
-use animaudio::synth::{Model, SynthContext, SynthRng};
+use animaudio::synth::{Model, SynthRng};
 use animaudio::Quality;
 use rand::SeedableRng;
 
-const FS: f64 = 48_000.0;
-const TIERS: [Quality; 3] = [Quality::Draft, Quality::Game, Quality::Reference];
+use super::{ctx, RATE};
 
-fn ctx(quality: Quality, seconds: f64) -> SynthContext {
-    SynthContext {
-        sample_rate: FS,
-        quality,
-        seconds,
-    }
-}
+const TIERS: [Quality; 3] = [Quality::Draft, Quality::Game, Quality::Reference];
 
 fn render(s: &Settings, quality: Quality, seconds: f64, seed: u64) -> Vec<f32> {
     let mut rng = SynthRng::seed_from_u64(seed);
@@ -36,7 +29,7 @@ fn render(s: &Settings, quality: Quality, seconds: f64, seed: u64) -> Vec<f32> {
 /// Magnitude of the Hann-windowed DFT of `x` at `hz`.
 fn dft(x: &[f32], hz: f64) -> f64 {
     let n = x.len() as f64;
-    let w = std::f64::consts::TAU * hz / FS;
+    let w = std::f64::consts::TAU * hz / RATE;
     let (mut re, mut im) = (0.0, 0.0);
     for (i, &v) in x.iter().enumerate() {
         let win = 0.5 - 0.5 * (std::f64::consts::TAU * i as f64 / n).cos();
@@ -95,7 +88,7 @@ fn q_of_1e5_decays_at_the_set_rate_at_every_precision() {
         // Q = ω/(2σ): σ = πf/Q, T60 = ln 1000 / σ.
         let t60 = 1000f64.ln() * q / (std::f64::consts::PI * f);
         for precision in [Precision::F32, Precision::F64] {
-            let mut bank = ResonatorBank::new(FS, precision);
+            let mut bank = ResonatorBank::new(RATE, precision);
             bank.set_modes(&[ModeSpec {
                 freq_hz: f,
                 t60_s: t60,
@@ -108,10 +101,10 @@ fn q_of_1e5_decays_at_the_set_rate_at_every_precision() {
                 pole.radius
             );
             bank.strike(0.5);
-            let y = ring(&mut bank, seconds * FS as usize, 512);
+            let y = ring(&mut bank, seconds * RATE as usize, 512);
             // Windows of one second hold whole periods: RMS = A·e^{−σt}/√2 closely.
             let points: Vec<(f64, f64)> = y
-                .chunks(FS as usize)
+                .chunks(RATE as usize)
                 .enumerate()
                 .map(|(i, w)| (i as f64 + 0.5, rms(w).ln()))
                 .collect();
@@ -136,7 +129,7 @@ fn f32_poles_stay_inside_the_unit_circle_at_the_edges() {
     for f in [1.0, 5.0, 20.0, 1e3, 12e3, 23_999.0] {
         for t60 in [1e-4, 0.01, 1.0, 1e3, 1e6, 1e12] {
             for precision in [Precision::F32, Precision::F64] {
-                let mut bank = ResonatorBank::new(FS, precision);
+                let mut bank = ResonatorBank::new(RATE, precision);
                 bank.set_modes(&[ModeSpec {
                     freq_hz: f,
                     t60_s: t60,
@@ -155,7 +148,7 @@ fn f32_poles_stay_inside_the_unit_circle_at_the_edges() {
 
 #[test]
 fn modes_at_and_above_nyquist_are_dropped_and_never_alias() {
-    let mut bank = ResonatorBank::new(FS, Precision::F32);
+    let mut bank = ResonatorBank::new(RATE, Precision::F32);
     let spec = |freq_hz| ModeSpec {
         freq_hz,
         t60_s: 1.0,
@@ -225,7 +218,7 @@ fn hunt_crossley_never_gains_energy() {
                             restitution: e,
                             hammer_kg: 0.05,
                         };
-                        let c = hc.collide(v0, FS, Tier::of(q).contact_steps);
+                        let c = hc.collide(v0, RATE, Tier::of(q).contact_steps);
                         assert!(c.impulses.iter().all(|j| j.is_finite() && *j >= 0.0));
                         let gain = c.rebound_speed / v0 - 1.0;
                         assert!(
@@ -252,7 +245,7 @@ fn hunt_crossley_never_gains_energy() {
         hammer_kg: 0.05,
     };
     let worst = [1e7, 1e10, 1e13]
-        .map(|k| hc(k).collide(1.0, FS, 64).rebound_speed - 1.0)
+        .map(|k| hc(k).collide(1.0, RATE, 64).rebound_speed - 1.0)
         .map(f64::abs);
     println!("elastic Hunt-Crossley at draft sub-steps, |rebound/impact - 1| for k 1e7, 1e10, 1e13: {:.1e} {:.1e} {:.1e}", worst[0], worst[1], worst[2]);
     // On a light, yielding body (a 10 g plate's modes up to 20 kHz, 50 g hammer): the
@@ -273,7 +266,7 @@ fn hunt_crossley_never_gains_energy() {
                     restitution: e,
                     hammer_kg: 0.05,
                 };
-                let c = h.collide_with(&body, 1.0, FS, Tier::of(q).contact_steps);
+                let c = h.collide_with(&body, 1.0, RATE, Tier::of(q).contact_steps);
                 let e_in = 0.5 * 0.05;
                 let e_out = 0.5 * 0.05 * c.end_velocity.powi(2) + c.body_energy;
                 assert!(c.impulses.iter().all(|j| j.is_finite()));
@@ -307,7 +300,7 @@ fn hunt_crossley_never_gains_energy() {
 #[test]
 fn the_tail_reaches_exact_zero_and_the_voice_stops() {
     for precision in [Precision::F32, Precision::F64] {
-        let mut bank = ResonatorBank::new(FS, precision);
+        let mut bank = ResonatorBank::new(RATE, precision);
         let modes: Vec<ModeSpec> = (0..64)
             .map(|i| ModeSpec {
                 freq_hz: 50.0 + 300.0 * i as f64,
@@ -317,7 +310,7 @@ fn the_tail_reaches_exact_zero_and_the_voice_stops() {
             .collect();
         bank.set_modes(&modes);
         bank.strike(1.0);
-        let y = ring(&mut bank, 20 * FS as usize, 256);
+        let y = ring(&mut bank, 20 * RATE as usize, 256);
         assert!(
             bank.is_silent(),
             "{precision:?}: {} modes left",
@@ -327,9 +320,9 @@ fn the_tail_reaches_exact_zero_and_the_voice_stops() {
         let last_sound = y.iter().rposition(|v| *v != 0.0).unwrap();
         println!(
             "{precision:?}: 64 modes (T60 ≤ 3.7 s) silent after {:.2} s; then exact zeros",
-            last_sound as f64 / FS
+            last_sound as f64 / RATE
         );
-        assert!(last_sound < 10 * FS as usize);
+        assert!(last_sound < 10 * RATE as usize);
     }
     for q in TIERS {
         let mut rng = SynthRng::seed_from_u64(5);
@@ -343,7 +336,7 @@ fn the_tail_reaches_exact_zero_and_the_voice_stops() {
         assert_eq!(voice.active_modes(), 0);
         println!(
             "{q:?}: wood hit released after {:.2} s",
-            blocks as f64 * 256.0 / FS
+            blocks as f64 * 256.0 / RATE
         );
     }
 }
@@ -353,7 +346,7 @@ fn an_hour_long_tone_keeps_its_amplitude() {
     // Release builds compute the full hour; debug builds (cargo test) one minute.
     let seconds = if cfg!(debug_assertions) { 60 } else { 3600 };
     let t60 = 1e9;
-    let mut bank = ResonatorBank::new(FS, Quality::Draft.into_precision());
+    let mut bank = ResonatorBank::new(RATE, Quality::Draft.into_precision());
     bank.set_modes(&[ModeSpec {
         freq_hz: 440.0,
         t60_s: t60,
@@ -403,7 +396,7 @@ impl TierPrecision for Quality {
 
 #[test]
 fn retuning_every_block_keeps_energy_continuous() {
-    let mut bank = ResonatorBank::new(FS, Precision::F32);
+    let mut bank = ResonatorBank::new(RATE, Precision::F32);
     let specs = |k: usize| -> Vec<ModeSpec> {
         (0..16)
             .map(|i| {
@@ -427,7 +420,7 @@ fn retuning_every_block_keeps_energy_continuous() {
     bank.set_modes(&specs(0));
     bank.strike(1.0);
     let block = 64;
-    let r_min: f64 = 10f64.powf(-3.0 / (0.8 * FS));
+    let r_min: f64 = 10f64.powf(-3.0 / (0.8 * RATE));
     let mut e = bank.energy();
     let mut peak = 0.0f32;
     for k in 1..2000 {
@@ -466,7 +459,7 @@ fn simd_kernels_match_the_scalar_reference_bit_for_bit() {
         .collect();
     for count in [1, 7, 16, 33, 100] {
         let run = |backend: &str, block: usize| -> Option<Vec<f32>> {
-            let mut bank = ResonatorBank::with_backend(FS, Precision::F32, backend)?;
+            let mut bank = ResonatorBank::with_backend(RATE, Precision::F32, backend)?;
             bank.set_modes(&specs[..count]);
             bank.strike(0.3);
             let mut out = vec![0.0f32; 300];
@@ -485,11 +478,10 @@ fn simd_kernels_match_the_scalar_reference_bit_for_bit() {
                 let Some(out) = run(backend, block) else {
                     continue;
                 };
-                let same = out
-                    .iter()
-                    .zip(&reference)
-                    .all(|(a, b)| a.to_bits() == b.to_bits());
-                assert!(same, "{count} modes, {backend}, blocks of {block}");
+                assert!(
+                    identical(&out, &reference),
+                    "{count} modes, {backend}, blocks of {block}"
+                );
             }
         }
     }
@@ -603,14 +595,11 @@ fn a_footstep_is_heel_then_toe_60_to_120_ms_apart() {
     for seed in 0..8 {
         let y = render(&s, Quality::Game, 0.4, seed);
         // Onsets: 1 ms frames whose peak jumps above 4× the previous 5 ms.
-        let env: Vec<f32> = y
-            .chunks(48)
-            .map(|c| c.iter().fold(0.0f32, |m, v| m.max(v.abs())))
-            .collect();
-        let top = env.iter().fold(0.0f32, |m, v| m.max(*v));
+        let env: Vec<f32> = y.chunks(48).map(peak).collect();
+        let top = peak(&env);
         let onsets: Vec<usize> = (5..env.len())
             .filter(|&i| {
-                let before = env[i - 5..i].iter().fold(0.0f32, |m, v| m.max(*v));
+                let before = peak(&env[i - 5..i]);
                 env[i] > 4.0 * before && env[i] > 0.05 * top
             })
             .collect();
@@ -640,11 +629,7 @@ fn fragments_bounce_with_decaying_strength() {
     // Bounces at 0, ~60, ~90, ~105 ms: each onset's peak is below the previous one.
     let peaks: Vec<f32> = [(0.0, 0.03), (0.045, 0.08), (0.08, 0.098), (0.098, 0.115)]
         .iter()
-        .map(|(a, b)| {
-            y[(a * FS) as usize..(b * FS) as usize]
-                .iter()
-                .fold(0.0f32, |m, v| m.max(v.abs()))
-        })
+        .map(|(a, b)| peak(&y[(a * RATE) as usize..(b * RATE) as usize]))
         .collect();
     println!("fragment bounce peaks: {peaks:?}");
     assert!(peaks.windows(2).all(|w| w[1] < w[0]) && peaks[3] > 0.0);

@@ -1,24 +1,15 @@
 //! Patch files: variations, `vary`, loops, errors and the `synth` command.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use animaudio::synth::{ModelKind, Patch, PatchError, Rendered, SynthOptions};
 
-use crate::util::TempDir;
+use crate::util::{animaudio, patches, TempDir};
 
 /// A committed one-shot patch (the first in name order whose model renders one
 /// take per variation), as text with its path.
 fn one_shot() -> (String, PathBuf) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/synth");
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .expect("samples/synth")
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    v.sort();
-    for p in v {
+    for p in patches() {
         let patch = Patch::load(&p).unwrap_or_else(|e| panic!("{e}"));
         if patch.file.model != ModelKind::Combustion && patch.file.loop_crossfade.is_none() {
             return (std::fs::read_to_string(&p).expect("readable"), p);
@@ -165,13 +156,6 @@ fn bad_patches_name_file_line_and_field() {
         Err(e @ PatchError::Read { .. }) => assert!(e.to_string().contains("no/such/patch.toml")),
         other => panic!("{other:?}"),
     }
-}
-
-fn animaudio(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_animaudio"))
-        .args(args)
-        .output()
-        .expect("runs")
 }
 
 #[test]

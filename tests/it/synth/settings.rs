@@ -4,22 +4,11 @@
 //! finite audio.
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
 
 use animaudio::synth::{Patch, PatchError, SynthOptions};
 use animaudio::Quality;
 
-fn patches() -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/synth");
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .expect("samples/synth exists")
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    v.sort();
-    v
-}
+use crate::util::patches;
 
 /// Segments of a field path (`modes[2].ratio` → key modes, index 2, key ratio).
 enum Seg {

@@ -5,33 +5,17 @@
 
 use crate::alloc_guard::allocations;
 
-use crate::util::{error_db, frequency, max_jump};
+use crate::util::{error_db, frequency, max_jump, peak, rms_frequency};
 use animaudio::synth::stochastic::{Params, ParticleMode, Particles, Preset, Settings};
-use animaudio::synth::{check_fields, Model, Patch, SynthContext, SynthOptions, SynthRng};
+use animaudio::synth::{check_fields, Model, Patch, SynthOptions, SynthRng};
 use animaudio::Quality;
 use rand::SeedableRng;
 
-const RATE: f64 = 48_000.0;
-
-fn ctx(quality: Quality, seconds: f64) -> SynthContext {
-    SynthContext {
-        sample_rate: RATE,
-        quality,
-        seconds,
-    }
-}
-
-/// Brightness as the RMS frequency (square root of the second spectral moment),
-/// from the power of the first difference: E[Δx²] = E[x²]·4·sin²(πf/fs) for a tone.
-fn rms_frequency(x: &[f32]) -> f64 {
-    let p: f64 = x.iter().map(|&s| f64::from(s).powi(2)).sum();
-    let d: f64 = x.windows(2).map(|w| f64::from(w[1] - w[0]).powi(2)).sum();
-    RATE / std::f64::consts::PI * ((d / p).sqrt() / 2.0).min(1.0).asin()
-}
+use super::{ctx, RATE};
 
 /// From the first to the last sample within 40 dB of the peak, in seconds.
 fn duration_40db(x: &[f32]) -> f64 {
-    let peak = x.iter().fold(0.0f32, |m, s| m.max(s.abs()));
+    let peak = peak(x);
     let loud = |s: &f32| s.abs() >= peak * 0.01;
     let first = x.iter().position(loud).unwrap_or(0);
     let last = x.iter().rposition(loud).unwrap_or(0);
@@ -130,7 +114,7 @@ fn footsteps_have_their_length_and_sand_is_darker_than_gravel() {
         let clips = render_patch(path, &SynthOptions::default());
         assert_eq!(clips.len(), 8, "{path}: 8 variations");
         let durations: Vec<f64> = clips.iter().map(|c| duration_40db(c)).collect();
-        let mean = clips.iter().map(|c| rms_frequency(c)).sum::<f64>() / clips.len() as f64;
+        let mean = clips.iter().map(|c| rms_frequency(c, RATE)).sum::<f64>() / clips.len() as f64;
         println!("{path}: durations (−40 dB) {durations:.2?} s, mean RMS frequency {mean:.0} Hz");
         for (c, d) in clips.iter().zip(&durations) {
             assert!(c.iter().all(|s| s.is_finite()));

@@ -2,19 +2,16 @@
 //! follows the setting, and finite, deterministic output.
 
 use animaudio::synth::string::{measure_pitch_hz, LoopDesign, Settings};
-use animaudio::synth::{Model, SynthContext, SynthRng};
+use animaudio::synth::{Model, SynthRng};
 use animaudio::Quality;
 use rand::SeedableRng;
 
-const RATE: f64 = 48_000.0;
+use super::{ctx, RATE};
+
 const NOTES: [f64; 7] = [40.0, 110.0, 220.0, 440.0, 880.0, 1760.0, 3520.0];
 
 fn render(s: &Settings, q: Quality, seconds: f64) -> Vec<f32> {
-    let ctx = SynthContext {
-        sample_rate: RATE,
-        quality: q,
-        seconds,
-    };
+    let ctx = ctx(q, seconds);
     let mut rng = SynthRng::seed_from_u64(7);
     let takes = s.render(&ctx, &mut rng).expect("renders");
     takes.into_iter().next().unwrap().clip.channels.remove(0)
@@ -144,11 +141,7 @@ fn too_stiff_is_refused_by_field() {
         stiffness: 0.9,
         ..Settings::default()
     };
-    let ctx = SynthContext {
-        sample_rate: RATE,
-        quality: Quality::Reference,
-        seconds: 0.1,
-    };
+    let ctx = ctx(Quality::Reference, 0.1);
     let p = s.check(&ctx);
     assert_eq!(p.len(), 1, "{p:?}");
     assert_eq!(p[0].field, "stiffness");

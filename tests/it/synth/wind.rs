@@ -4,31 +4,19 @@
 
 use crate::alloc_guard::allocations;
 
-use crate::util::{error_db, max_jump, rms};
+use crate::util::{error_db, max_jump, rms, rms_frequency};
 use animaudio::synth::wind::{Gust, Kind, Settings};
-use animaudio::synth::{check_fields, Model, Patch, SynthContext, SynthOptions, SynthRng};
+use animaudio::synth::{check_fields, Model, Patch, SynthOptions, SynthRng};
 use animaudio::Quality;
 use rand::SeedableRng;
 
-const RATE: f64 = 48_000.0;
+use super::{ctx, RATE};
 
 fn render(s: &Settings, quality: Quality, seconds: f64, seed: u64) -> Vec<f32> {
-    let c = SynthContext {
-        sample_rate: RATE,
-        quality,
-        seconds,
-    };
+    let c = ctx(quality, seconds);
     let mut rng = SynthRng::seed_from_u64(seed);
     let take = s.render(&c, &mut rng).expect("renders");
     take[0].clip.channels[0].clone()
-}
-
-/// RMS frequency (square root of the second spectral moment), from the power of
-/// the first difference.
-fn rms_frequency(x: &[f32]) -> f64 {
-    let p: f64 = x.iter().map(|&s| f64::from(s).powi(2)).sum();
-    let d: f64 = x.windows(2).map(|w| f64::from(w[1] - w[0]).powi(2)).sum();
-    RATE / std::f64::consts::PI * ((d / p).sqrt() / 2.0).min(1.0).asin()
 }
 
 fn steady(speed: f64) -> Settings {
@@ -47,7 +35,7 @@ fn brightness_and_level_rise_with_speed() {
     let mut last = (0.0, 0.0);
     for speed in [3.0, 8.0, 20.0] {
         let x = render(&steady(speed), Quality::Game, 0.5, 1);
-        let (level, bright) = (rms(&x), rms_frequency(&x));
+        let (level, bright) = (rms(&x), rms_frequency(&x, RATE));
         println!("wind at {speed} m/s: RMS {level:.4}, RMS frequency {bright:.0} Hz");
         assert!(x.iter().all(|s| s.is_finite()));
         assert!(level > 1.5 * last.0, "level rises with speed");
@@ -101,8 +89,8 @@ fn a_whoosh_peaks_at_the_pass_and_sweeps_down() {
     // Equal speeds either side of the pass (±0.1 s): only Doppler tells them apart.
     let at = |t: f64| &x[((t - 0.05) * RATE) as usize..((t + 0.05) * RATE) as usize];
     let (before, after) = (
-        rms_frequency(at(s.pass.time_s - 0.1)),
-        rms_frequency(at(s.pass.time_s + 0.1)),
+        rms_frequency(at(s.pass.time_s - 0.1), RATE),
+        rms_frequency(at(s.pass.time_s + 0.1), RATE),
     );
     println!("whoosh: loudest at {t_peak:.3} s (pass at {} s); RMS frequency {before:.0} Hz before, {after:.0} Hz after", s.pass.time_s);
     assert!(
@@ -228,11 +216,7 @@ fn output_is_block_size_invariant_and_process_never_allocates() {
         kind: Kind::Whoosh,
         ..Settings::default()
     };
-    let c = SynthContext {
-        sample_rate: RATE,
-        quality: Quality::Game,
-        seconds: 0.5,
-    };
+    let c = ctx(Quality::Game, 0.5);
     let render = |block: usize| {
         let mut rng = SynthRng::seed_from_u64(6);
         let mut voice = WindState::new(&s, &c, &mut rng);
