@@ -1,19 +1,8 @@
 //! The `animaudio` binary end to end: exit codes, messages and files.
 
-mod util;
-
 use std::path::Path;
-use std::process::{Command, Output};
 
-use util::TempDir;
-
-fn animaudio(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_animaudio"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run animaudio")
-}
+use crate::util::{animaudio, TempDir};
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
@@ -235,3 +224,5 @@ fn inspect_describes_wavs_and_behaviours() {
     assert!(!o.status.success());
     assert!(text(&o.stderr).contains("nothing.wav"));
 }
+
+mod play;

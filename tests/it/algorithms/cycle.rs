@@ -2,11 +2,9 @@
 //! sides alternate, a held trigger's tail plays once on release, and block size
 //! changes nothing.
 
-mod util;
-
+use crate::util::*;
 use animaudio::param::Automation;
 use animaudio::{render_offline, CompileOptions, Program, Quality, RenderOptions, Trigger};
-use util::*;
 
 const RATE: u32 = 8_000;
 
@@ -233,10 +231,7 @@ fn the_cli_takes_switch_names_and_refuses_unknown_ones() {
             "8000",
         ];
         v.extend_from_slice(args);
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_animaudio"))
-            .args(&v)
-            .output()
-            .expect("run animaudio");
+        let o = animaudio(&v);
         (
             o.status.success(),
             String::from_utf8_lossy(&o.stderr).into_owned(),

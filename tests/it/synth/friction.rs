@@ -2,24 +2,16 @@
 //! stiffness and normal force, it never emits NaN, it sounds while it rubs and falls
 //! silent after, and bad settings are refused.
 
-mod util;
-use util::{error_db, rms};
+use crate::util::{error_db, rms};
 
-mod alloc_guard;
-use alloc_guard::allocations;
+use crate::alloc_guard::allocations;
 
 use animaudio::synth::friction::{FrictionState, Motion, Settings, PASSIVITY_TOLERANCE};
-use animaudio::synth::{check_fields, Model, SynthContext, SynthRng};
+use animaudio::synth::{check_fields, Model, SynthRng};
 use animaudio::Quality;
 use rand::SeedableRng;
 
-fn ctx(quality: Quality, seconds: f64) -> SynthContext {
-    SynthContext {
-        sample_rate: 48_000.0,
-        quality,
-        seconds,
-    }
-}
+use super::ctx;
 
 fn run(s: &Settings, quality: Quality, seconds: f64) -> (FrictionState, Vec<f32>) {
     let c = ctx(quality, seconds);
