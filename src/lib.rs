@@ -42,4 +42,7 @@ pub use engine::{
 pub use interp::Interpolation;
 pub use program::{CompileOptions, ParamId, Program, TriggerId};
 pub use quality::Quality;
-pub use render::{render_offline, Instance, RenderOptions, Trigger, TriggerError};
+pub use render::{
+    render, render_offline, Instance, RenderOptions, Scenario, Sink, SinkError, Trigger,
+    TriggerError,
+};

@@ -1,6 +1,6 @@
 //! Clips — pieces of audio as f32 frames — and banks, the named sets they live in.
 //!
-//! A clip is loaded from a WAV file (`wav`), converted to the engine rate
+//! A clip is loaded from a WAV file (`wav`; `wav_encode` writes them), converted to the engine rate
 //! (`resample`) and, at compile time, laid out with guard samples for the
 //! interpolators (`playback`).
 
@@ -9,12 +9,14 @@ pub(crate) mod playback;
 mod reader;
 mod resample;
 mod wav;
+mod wav_encode;
 
 pub use bank::Bank;
 pub use playback::{Padded, PlaybackClip, Region};
 pub use reader::{step_for, ClipReader};
 pub use resample::resample;
 pub use wav::{load_wav, read_wav, WavError};
+pub use wav_encode::{encode_wav, SampleFormat, WavEncoder};
 
 /// Frames per control period. Parameters are smoothed, curves evaluated and gains
 /// ramped once per period, on a grid fixed in absolute time — which is what makes

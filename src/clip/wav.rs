@@ -19,6 +19,8 @@
 
 use std::path::{Path, PathBuf};
 
+use dasp_sample::{Sample, I24};
+
 use super::{Clip, LoopPoints};
 
 /// Why a WAV file could not be loaded. Every variant names the file, and its
@@ -449,18 +451,18 @@ fn decode_samples(
     let width = usize::from(format.bits / 8);
     let mut channels: Vec<Vec<f32>> = (0..n_ch).map(|_| Vec::with_capacity(frames)).collect();
     for (i, sample) in data.chunks_exact(width).enumerate() {
+        // dasp's integer → f32 conversions divide by 2^(bits-1), as this loader
+        // always has; the tests below check them against the formulas they replaced.
         let value = match (format.encoding, width) {
-            (Encoding::Int, 1) => (f32::from(sample[0]) - 128.0) / 128.0,
-            (Encoding::Int, 2) => f32::from(i16::from_le_bytes([sample[0], sample[1]])) / 32_768.0,
+            (Encoding::Int, 1) => sample[0].to_sample::<f32>(),
+            (Encoding::Int, 2) => i16::from_le_bytes([sample[0], sample[1]]).to_sample::<f32>(),
             (Encoding::Int, 3) => {
                 // Put the 24 bits at the top of an i32 and shift back down to sign-extend.
                 let v = i32::from_le_bytes([0, sample[0], sample[1], sample[2]]) >> 8;
-                v as f32 / 8_388_608.0
+                I24::new_unchecked(v).to_sample::<f32>()
             }
             (Encoding::Int, _) => {
-                let v = i32::from_le_bytes([sample[0], sample[1], sample[2], sample[3]]);
-                // Exact in f64; a single rounding to f32 afterwards.
-                (f64::from(v) / 2_147_483_648.0) as f32
+                i32::from_le_bytes([sample[0], sample[1], sample[2], sample[3]]).to_sample::<f32>()
             }
             (Encoding::Float, 4) => {
                 f32::from_le_bytes([sample[0], sample[1], sample[2], sample[3]])
@@ -527,4 +529,71 @@ fn parse_smpl(smpl: &[u8], frames: usize, path: &Path) -> Result<Option<LoopPoin
         start: start as usize,
         end: end as usize,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    //! dasp's conversions against the ones this loader had before it used dasp:
+    //! decoded clips feed every render, so one ulp would change output.
+    use dasp_sample::{Sample, I24};
+
+    fn same(a: f32, b: f32) -> bool {
+        a.to_bits() == b.to_bits()
+    }
+
+    #[test]
+    fn eight_sixteen_and_twenty_four_bits_are_bit_identical_for_every_value() {
+        for s in 0..=u8::MAX {
+            assert!(
+                same(s.to_sample::<f32>(), (f32::from(s) - 128.0) / 128.0),
+                "{s}"
+            );
+        }
+        for s in i16::MIN..=i16::MAX {
+            assert!(same(s.to_sample::<f32>(), f32::from(s) / 32_768.0), "{s}");
+        }
+        for v in -(1 << 23)..(1 << 23) {
+            let got = I24::new_unchecked(v).to_sample::<f32>();
+            assert!(same(got, v as f32 / 8_388_608.0), "{v}");
+        }
+    }
+
+    #[test]
+    fn thirty_two_bits_round_once_like_the_exact_f64_quotient() {
+        // dasp rounds `v as f32` then scales by 2^-31 (exact); the old formula
+        // scaled exactly in f64 then rounded once. Scaling by a power of two
+        // commutes with rounding when nothing is subnormal, so they agree. Checked
+        // where rounding decides: around every halfway point between neighbouring
+        // f32s, in each binade above 2^24 (strided), with both signs, plus the ends.
+        let old = |v: i32| (f64::from(v) / 2_147_483_648.0) as f32;
+        let check = |v: i32| assert!(same(v.to_sample::<f32>(), old(v)), "{v}");
+        for shift in 1..=7u32 {
+            let (lo, hi) = (1i64 << (23 + shift), 1i64 << (24 + shift));
+            let step = 1i64 << shift;
+            let mut base = lo;
+            while base < hi {
+                for d in [-1, 0, 1] {
+                    let v = (base + step / 2 + d) as i32;
+                    check(v);
+                    check(-v);
+                }
+                base += step * 997;
+            }
+        }
+        for v in [
+            i32::MIN,
+            i32::MIN + 1,
+            -1,
+            0,
+            1,
+            (1 << 24) + 1,
+            i32::MAX - 1,
+            i32::MAX,
+        ] {
+            check(v);
+        }
+        for v in (-(1 << 20)..(1 << 20)).map(|k: i32| k.wrapping_mul(2_047)) {
+            check(v);
+        }
+    }
 }

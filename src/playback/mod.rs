@@ -5,6 +5,11 @@
 //! only renders, converts and counts: no allocation, lock or I/O. Stream errors are
 //! recorded with a flag the control side polls ([`Output::error`]), so a device
 //! that disappears ends playback with a message, never a hang or a panic.
+//!
+//! Live output is not a [`Sink`](crate::Sink): the device pulls on its own clock,
+//! and the renderer runs inside its callback so that a command reaches the next
+//! callback rather than waiting behind a ring of already-rendered audio. A
+//! [`Scenario`] drives it through the engine with [`send_cues`].
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -12,7 +17,8 @@ use std::sync::{Arc, Mutex};
 use cpal::traits::{DeviceTrait, HostTrait, StreamTrait};
 use cpal::{FromSample, SizedSample};
 
-use crate::engine::Renderer;
+use crate::engine::{Engine, EngineError, InstanceHandle, Renderer};
+use crate::render::{Action, Scenario};
 
 /// Why playback could not start.
 #[derive(Debug, thiserror::Error)]
@@ -251,4 +257,29 @@ where
         },
         None,
     )
+}
+
+/// Send the cues of `scenario` due before renderer frame `until` to instance `h`,
+/// each stamped with its frame: the live counterpart of the offline renderer's
+/// [`Scenario::apply`]. Call it from the control loop with `until` a little ahead
+/// of what the device has played (the cues are then in the queue before the
+/// renderer reaches their frames). The instance must have been started at
+/// renderer frame 0, as one started before [`Output::start`] is.
+///
+/// # Errors
+/// [`EngineError`] for a stale handle or a full queue; the cue that failed is
+/// dropped and the next call goes on after it.
+pub fn send_cues(
+    engine: &mut Engine,
+    h: InstanceHandle,
+    scenario: &mut Scenario,
+    until: u64,
+) -> Result<(), EngineError> {
+    while let Some(cue) = scenario.next_cue(until) {
+        match cue.action {
+            Action::SetParam(p, v) => engine.set_param_at(h, p, v, 0.0, cue.frame)?,
+            Action::Trigger(t, i) => engine.trigger_at(h, t, cue.frame, i)?,
+        }
+    }
+    Ok(())
 }

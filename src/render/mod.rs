@@ -1,8 +1,13 @@
 //! Rendering: instances of compiled programs produce stereo audio in caller-provided
-//! buffers; the offline renderer drives them with automation.
+//! buffers; a scenario drives them with automation and triggers, and the offline
+//! renderer streams the result into a sink.
 
 mod instance;
 mod offline;
+mod scenario;
+mod sink;
 
 pub use instance::{Instance, TriggerError, TRIGGER_QUEUE};
-pub use offline::{render_offline, RenderError, RenderOptions, Trigger};
+pub use offline::{render, render_offline, RenderError, RenderOptions, Trigger};
+pub use scenario::{Action, Cue, Scenario};
+pub use sink::{Sink, SinkError};

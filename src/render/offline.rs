@@ -1,9 +1,16 @@
-//! Offline rendering: run an instance for a duration under parameter automation.
+//! Offline rendering: run an instance for a duration under a [`Scenario`], block
+//! by block into a [`Sink`].
 
 use crate::param::{Automation, ParamError};
-use crate::program::{ParamId, Program};
+use crate::{Program, CONTROL_FRAMES};
 
-use crate::clip::CONTROL_FRAMES;
+use super::scenario::Scenario;
+use super::sink::{Sink, SinkError};
+
+/// Control periods rendered between two writes to the sink: 64 periods are 4096
+/// stereo frames, 32 KiB of f32 — small enough to stay in cache, large enough that
+/// a file sink's per-call cost does not show.
+const BLOCK_PERIODS: usize = 64;
 
 /// What to render.
 #[derive(Debug, Clone, PartialEq)]
@@ -85,73 +92,74 @@ pub enum RenderError {
     /// The duration is not a positive finite number of seconds (or over 24 h).
     #[error("--seconds {0}: must be a positive number of seconds, at most 86400")]
     Duration(f64),
+    /// The sink refused the audio (a file could not be written, …).
+    #[error(transparent)]
+    Sink(#[from] SinkError),
 }
 
-/// Render `opts.seconds` of `program` to interleaved stereo f32.
+/// Render `opts.seconds` of `program` into `sink`, as interleaved stereo f32
+/// written block by block (memory use does not grow with the length), then
+/// [`finish`](Sink::finish) the sink.
 ///
 /// Automation is evaluated at every control period (every [`CONTROL_FRAMES`]
 /// frames) and followed through each parameter's smoothing; at time 0 parameters
 /// start at their automated value. `progress` is called now and then with
 /// `(frames done, frames total)`.
 ///
+/// Everything the options could be refused for is checked before the first write,
+/// so a bad argument never reaches the sink.
+///
 /// # Errors
-/// [`RenderError`] for an unknown parameter, a non-finite value or a bad duration.
+/// [`RenderError`] for an unknown parameter, a non-finite value, a bad duration,
+/// or a sink that refuses (the sink is then not finished).
+pub fn render(
+    program: &Program,
+    opts: &RenderOptions,
+    sink: &mut dyn Sink,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<(), RenderError> {
+    let mut scenario = Scenario::new(program, opts)?;
+    let total = scenario.frames();
+    let mut inst = program.instance(opts.seed);
+    for (id, v) in scenario.initial_values() {
+        inst.jump_param(id, v)?;
+    }
+    let mut block = vec![0.0f32; 2 * CONTROL_FRAMES * BLOCK_PERIODS];
+    let mut done = 0u64;
+    while done < total {
+        let frames = (total - done).min((CONTROL_FRAMES * BLOCK_PERIODS) as u64) as usize;
+        let out = &mut block[..2 * frames];
+        for chunk in out.chunks_mut(2 * CONTROL_FRAMES) {
+            let end = done + (chunk.len() / 2) as u64;
+            scenario.apply(&mut inst, end)?;
+            inst.process(chunk);
+            done = end;
+            if done.is_multiple_of(CONTROL_FRAMES as u64 * 256) || done == total {
+                progress(done, total);
+            }
+        }
+        sink.write(out)?;
+    }
+    sink.finish()?;
+    Ok(())
+}
+
+/// Render `opts.seconds` of `program` to interleaved stereo f32 in memory: the
+/// convenience form of [`render`] with a `Vec` as the sink.
+///
+/// # Errors
+/// As [`render`].
 pub fn render_offline(
     program: &Program,
     opts: &RenderOptions,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Vec<f32>, RenderError> {
-    if !(opts.seconds.is_finite() && opts.seconds > 0.0 && opts.seconds <= 86_400.0) {
-        return Err(RenderError::Duration(opts.seconds));
-    }
-    let rate = program.options().sample_rate;
-    let total = (opts.seconds * rate).round() as u64;
-    let automation: Vec<(ParamId, &Automation)> = opts
-        .automation
-        .iter()
-        .map(|(n, a)| Ok((program.param_id(n)?, a)))
-        .collect::<Result<_, ParamError>>()?;
-    let mut triggers: Vec<(u64, crate::TriggerId, f64)> = Vec::with_capacity(opts.triggers.len());
-    for t in &opts.triggers {
-        let id = match &t.name {
-            Some(n) => program.trigger_id(n)?,
-            None => match program.triggers().first() {
-                Some(first) => program.trigger_id(first)?,
-                None => {
-                    return Err(RenderError::Trigger(format!(
-                        "behaviour {} has no triggers",
-                        program.name()
-                    )))
-                }
-            },
-        };
-        triggers.push(((t.seconds * rate).round() as u64, id, t.intensity));
-    }
-    triggers.sort_by_key(|t| t.0);
-    let mut next_trigger = 0;
-    let mut inst = program.instance(opts.seed);
-    for (id, a) in &automation {
-        inst.jump_param(*id, a.value_at(0.0, opts.seconds))?;
-    }
-    let mut out = vec![0.0f32; total as usize * 2];
-    let mut done = 0u64;
-    for chunk in out.chunks_mut(2 * CONTROL_FRAMES) {
-        let t = done as f64 / rate;
-        for (id, a) in &automation {
-            inst.set_param(*id, a.value_at(t, opts.seconds))?;
-        }
-        let end = done + (chunk.len() / 2) as u64;
-        while next_trigger < triggers.len() && triggers[next_trigger].0 < end {
-            let (at, id, intensity) = triggers[next_trigger];
-            inst.trigger_at(id, at, intensity)
-                .map_err(|e| RenderError::Trigger(e.to_string()))?;
-            next_trigger += 1;
-        }
-        inst.process(chunk);
-        done += (chunk.len() / 2) as u64;
-        if done.is_multiple_of(CONTROL_FRAMES as u64 * 256) || done == total {
-            progress(done, total);
-        }
-    }
+    let frames = if opts.seconds.is_finite() && (0.0..=86_400.0).contains(&opts.seconds) {
+        (opts.seconds * program.options().sample_rate).round() as usize
+    } else {
+        0
+    };
+    let mut out = Vec::with_capacity(2 * frames);
+    render(program, opts, &mut out, progress)?;
     Ok(out)
 }

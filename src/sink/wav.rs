@@ -1,46 +1,26 @@
 //! Writing WAV files atomically: into a temporary file beside the target, then
 //! renamed over it, so an interrupted render never leaves a half-written file under
-//! the target's name.
+//! the target's name and a failed one never touches an existing target.
 
 use std::fs::File;
-use std::io::{Cursor, Write};
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
+use crate::clip::{SampleFormat, WavEncoder};
 
-/// Sample encoding of a written WAV.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SampleFormat {
-    /// 16-bit PCM, rounded to nearest, clipped at full scale.
-    #[default]
-    Pcm16,
-    /// 32-bit IEEE float, exactly the rendered values.
-    Float32,
-}
+use super::{Sink, SinkError};
 
-/// Why a WAV could not be written.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum SinkError {
-    /// Creating, writing or renaming the file failed.
-    #[error("{}: {source}", path.display())]
-    Io {
-        /// The file being written.
-        path: PathBuf,
-        /// The I/O error.
-        #[source]
-        source: std::io::Error,
-    },
-    /// The WAV encoder refused.
-    #[error("{}: {source}", path.display())]
-    Encode {
-        /// The file being written.
-        path: PathBuf,
-        /// The encoder's error.
-        #[source]
-        source: hound::Error,
-    },
+/// A WAV file being written block by block. Samples stream into a temporary file
+/// in the target's directory (`.NAME.tmpPID`); [`finish`](Sink::finish) patches the
+/// RIFF and data sizes, syncs the data to disk and renames the file over the
+/// target. Dropped unfinished (an error, a panic), it removes the temporary file;
+/// killed outright, it leaves at most the temporary file, never a truncated target.
+#[derive(Debug)]
+pub struct WavFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    /// `None` once finished (or after a failed finish).
+    encoder: Option<WavEncoder<BufWriter<File>>>,
 }
 
 fn tmp_path(path: &Path) -> PathBuf {
@@ -48,6 +28,108 @@ fn tmp_path(path: &Path) -> PathBuf {
         .file_name()
         .map_or_else(|| "out.wav".into(), |n| n.to_string_lossy().into_owned());
     path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
+}
+
+impl WavFile {
+    /// Start writing a WAV of `channels` interleaved channels at `sample_rate` Hz
+    /// that will appear at `path` when finished.
+    ///
+    /// # Errors
+    /// [`SinkError`] naming the temporary file when it cannot be created (e.g. the
+    /// directory does not exist).
+    pub fn create(
+        path: &Path,
+        channels: u16,
+        sample_rate: u32,
+        format: SampleFormat,
+    ) -> Result<Self, SinkError> {
+        let tmp = tmp_path(path);
+        let file = File::create(&tmp).map_err(|source| SinkError::Io {
+            path: tmp.clone(),
+            source,
+        })?;
+        // From here on, dropping `sink` on an error removes the temporary file.
+        let mut sink = Self {
+            path: path.to_owned(),
+            tmp,
+            encoder: None,
+        };
+        let encoder = WavEncoder::new(BufWriter::new(file), channels, sample_rate, format)
+            .map_err(|e| sink.error(e))?;
+        sink.encoder = Some(encoder);
+        Ok(sink)
+    }
+
+    /// The file that appears when the sink is finished.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// hound reports I/O failures wrapped in its own error; unwrap them so the
+    /// message is the operating system's.
+    fn error(&self, e: hound::Error) -> SinkError {
+        match e {
+            hound::Error::IoError(source) => SinkError::Io {
+                path: self.tmp.clone(),
+                source,
+            },
+            source => SinkError::Encode {
+                path: self.tmp.clone(),
+                source,
+            },
+        }
+    }
+
+    fn complete(&mut self) -> Result<(), SinkError> {
+        let Some(encoder) = self.encoder.take() else {
+            return Err(SinkError::Finished);
+        };
+        let io = |source| SinkError::Io {
+            path: self.tmp.clone(),
+            source,
+        };
+        // Reopen for the sync: hound's finalize consumes the writer, and the
+        // temporary file is ours alone.
+        encoder.finish().map_err(|e| self.error(e))?;
+        File::options()
+            .write(true)
+            .open(&self.tmp)
+            .and_then(|f| f.sync_all())
+            .map_err(io)?;
+        // Durable before the rename makes it visible.
+        std::fs::rename(&self.tmp, &self.path).map_err(|source| SinkError::Io {
+            path: self.path.clone(),
+            source,
+        })
+    }
+}
+
+impl Sink for WavFile {
+    fn write(&mut self, interleaved: &[f32]) -> Result<(), SinkError> {
+        let Some(encoder) = self.encoder.as_mut() else {
+            return Err(SinkError::Finished);
+        };
+        match encoder.write(interleaved) {
+            Ok(()) => Ok(()),
+            Err(e) => Err(self.error(e)),
+        }
+    }
+
+    fn finish(&mut self) -> Result<(), SinkError> {
+        let result = self.complete();
+        if result.is_err() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+        result
+    }
+}
+
+impl Drop for WavFile {
+    fn drop(&mut self) {
+        if self.encoder.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 /// Write interleaved `samples` with `channels` channels at `sample_rate` Hz to `path`, atomically.
@@ -61,82 +143,7 @@ pub fn write_wav(
     sample_rate: u32,
     format: SampleFormat,
 ) -> Result<(), SinkError> {
-    let tmp = tmp_path(path);
-    let result = write_to(&tmp, samples, channels, sample_rate, format).and_then(|()| {
-        std::fs::rename(&tmp, path).map_err(|source| SinkError::Io {
-            path: path.to_owned(),
-            source,
-        })
-    });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
-}
-
-fn write_to(
-    tmp: &Path,
-    samples: &[f32],
-    channels: u16,
-    sample_rate: u32,
-    format: SampleFormat,
-) -> Result<(), SinkError> {
-    let bytes =
-        encode_wav(samples, channels, sample_rate, format).map_err(|source| SinkError::Encode {
-            path: tmp.to_owned(),
-            source,
-        })?;
-    let io = |source| SinkError::Io {
-        path: tmp.to_owned(),
-        source,
-    };
-    let mut file = File::create(tmp).map_err(io)?;
-    file.write_all(&bytes).map_err(io)?;
-    // Make the data durable before the rename makes it visible.
-    file.sync_all().map_err(io)
-}
-
-/// The bytes of a WAV file holding interleaved `samples`, exactly as
-/// [`write_wav`] writes them (so a file on disk can be compared with a render).
-/// Non-finite samples are written as 0.
-///
-/// # Errors
-/// The encoder refuses (e.g. more samples than a WAV can hold).
-pub fn encode_wav(
-    samples: &[f32],
-    channels: u16,
-    sample_rate: u32,
-    format: SampleFormat,
-) -> Result<Vec<u8>, hound::Error> {
-    let (bits, sample_format) = match format {
-        SampleFormat::Pcm16 => (16, hound::SampleFormat::Int),
-        SampleFormat::Float32 => (32, hound::SampleFormat::Float),
-    };
-    let spec = hound::WavSpec {
-        channels,
-        sample_rate,
-        bits_per_sample: bits,
-        sample_format,
-    };
-    let mut cursor = Cursor::new(Vec::with_capacity(
-        44 + samples.len() * usize::from(bits / 8),
-    ));
-    let mut w = hound::WavWriter::new(&mut cursor, spec)?;
-    match format {
-        SampleFormat::Pcm16 => {
-            let mut w16 = w.get_i16_writer(samples.len() as u32);
-            for &s in samples {
-                let s = if s.is_finite() { s } else { 0.0 };
-                w16.write_sample((s * 32768.0).round().clamp(-32768.0, 32767.0) as i16);
-            }
-            w16.flush()?;
-        }
-        SampleFormat::Float32 => {
-            for &s in samples {
-                w.write_sample(if s.is_finite() { s } else { 0.0 })?;
-            }
-        }
-    }
-    w.finalize()?;
-    Ok(cursor.into_inner())
+    let mut sink = WavFile::create(path, channels, sample_rate, format)?;
+    sink.write(samples)?;
+    sink.finish()
 }

@@ -29,8 +29,8 @@ use super::{
     Field, Model, ModelKind, Problem, SynthContext, SynthRng,
 };
 use crate::clip::Clip;
+use crate::clip::{encode_wav, SampleFormat};
 use crate::diagnostic::{Diagnostic, FieldPath, Report};
-use crate::sink::{encode_wav, SampleFormat};
 use crate::Quality;
 
 /// A patch file as written.

@@ -1,10 +1,14 @@
 //! An allocation guard for tests: a counting global allocator and
 //! [`allocations`], which runs a closure and returns how many allocator calls it
-//! made on the calling thread. Include it with `mod alloc_guard;` in a test binary
-//! that must prove a path never allocates.
+//! made on the calling thread, and [`peak_bytes`], which returns the most memory
+//! that was allocated at once while it ran. Include it with `mod alloc_guard;` in a
+//! test binary that must prove a path never allocates or stays within a budget.
+// Each test binary that includes this uses one of the two measurements.
+#![allow(dead_code)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
 
@@ -22,18 +26,44 @@ fn note() {
     });
 }
 
+/// Bytes allocated and not yet freed, by every thread of the process.
+static LIVE: AtomicUsize = AtomicUsize::new(0);
+/// The largest `LIVE` has been since [`peak_bytes`] last reset it.
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+fn grow(bytes: usize) {
+    let live = LIVE.fetch_add(bytes, Ordering::Relaxed) + bytes;
+    PEAK.fetch_max(live, Ordering::Relaxed);
+}
+
+fn shrink(bytes: usize) {
+    LIVE.fetch_sub(bytes, Ordering::Relaxed);
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         note();
-        unsafe { System.alloc(layout) }
+        let p = unsafe { System.alloc(layout) };
+        if !p.is_null() {
+            grow(layout.size());
+        }
+        p
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         note();
-        unsafe { System.dealloc(ptr, layout) }
+        unsafe { System.dealloc(ptr, layout) };
+        shrink(layout.size());
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
         note();
-        unsafe { System.realloc(ptr, layout, new_size) }
+        let p = unsafe { System.realloc(ptr, layout, new_size) };
+        if !p.is_null() {
+            // Counted as the new block arriving before the old one leaves, which is
+            // what a moving realloc holds at its peak.
+            grow(new_size);
+            shrink(layout.size());
+        }
+        p
     }
 }
 
@@ -48,4 +78,14 @@ pub fn allocations(f: impl FnOnce()) -> usize {
     f();
     WATCHING.with(|w| w.set(false));
     COUNT.with(Cell::get)
+}
+
+/// Run `f` and return its result with the most heap it held at once, in bytes
+/// above what was already allocated when it started. The count is process-wide:
+/// run it in a test binary whose other tests cannot run at the same time.
+pub fn peak_bytes<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    let base = LIVE.load(Ordering::Relaxed);
+    PEAK.store(base, Ordering::Relaxed);
+    let r = f();
+    (r, PEAK.load(Ordering::Relaxed).saturating_sub(base))
 }

@@ -1,9 +1,7 @@
 //! `animaudio play`: live playback through the engine and cpal, driven by typed
 //! commands on standard input.
 
-use std::path::PathBuf;
-
-use crate::QualityArg;
+use super::args::ScenarioArgs;
 
 /// Command help, shared by `--help` and the `help` command.
 pub(crate) const COMMANDS: &str = "\
@@ -20,23 +18,12 @@ While it plays, type commands on standard input, one per line:
 #[derive(clap::Args)]
 #[command(after_help = COMMANDS)]
 pub(crate) struct PlayArgs {
-    /// The behaviour file.
-    behaviour: PathBuf,
-    /// Stop after this many seconds (default: when told to quit).
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Stop after this many seconds (default: when told to quit; ramps then
+    /// last 10 s).
     #[arg(long)]
     seconds: Option<f64>,
-    /// Seed of the random stream.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Parameter automation as for `render` (ramps last --seconds, default 10).
-    #[arg(long = "param", value_name = "NAME=SPEC")]
-    params: Vec<String>,
-    /// Fire a trigger at a time, as for `render`: [NAME@]SECONDS[:INTENSITY].
-    #[arg(long = "trigger", value_name = "[NAME@]S[:I]")]
-    triggers: Vec<String>,
-    /// Interpolation quality.
-    #[arg(long, value_enum, default_value = "game")]
-    quality: QualityArg,
     /// Frames per device callback (default: the device's choice).
     #[arg(long)]
     buffer: Option<u32>,
@@ -67,12 +54,11 @@ mod live {
     use std::sync::mpsc;
     use std::time::{Duration, Instant};
 
-    use anyhow::{bail, Context, Result};
+    use anyhow::{bail, Result};
 
     use animaudio::engine::{Engine, EngineSettings, Event, StartOptions, StopMode};
-    use animaudio::param::Automation;
-    use animaudio::playback::{default_output, Output, OutputSettings};
-    use animaudio::{Behavior, CompileOptions, ParamId, Program, Trigger, TriggerId};
+    use animaudio::playback::{default_output, send_cues, Output, OutputSettings};
+    use animaudio::{ParamId, Program, Scenario, TriggerId};
 
     use super::{PlayArgs, COMMANDS};
 
@@ -112,6 +98,19 @@ mod live {
             .position(|(n, _)| n == name)
             .expect("param_id found it");
         Ok((id, i))
+    }
+
+    /// Update the shown values of automated parameters to time `t`.
+    fn follow(
+        program: &Program,
+        scenario: &Scenario,
+        automated: &[usize],
+        values: &mut [f64],
+        t: f64,
+    ) {
+        for ((_, v), &i) in scenario.values_at(t).zip(automated) {
+            values[i] = program.params()[i].1.clamp(v);
+        }
     }
 
     enum Line {
@@ -179,39 +178,17 @@ mod live {
 
     pub(crate) fn run(a: &PlayArgs) -> Result<ExitCode> {
         let (device, rate) = default_output()?;
-        let behavior = Behavior::load(&a.behaviour).map_err(|e| anyhow::anyhow!("{e}"))?;
-        let config = CompileOptions {
-            sample_rate: f64::from(rate),
-            quality: a.quality.into(),
-        };
-        let program = Program::compile(&behavior, &config).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let program = a.scenario.compile(rate)?;
+        let triggers = a.scenario.parse_triggers()?;
         let duration = a.seconds.unwrap_or(10.0);
-        if !(duration.is_finite() && duration > 0.0) {
-            bail!("--seconds {duration}: must be a positive number");
-        }
-        let automation: Vec<(ParamId, usize, Automation)> = a
-            .params
+        let opts = a.scenario.options(&program, duration, triggers)?;
+        let mut scenario = Scenario::new(&program, &opts)?;
+        // Where each automated parameter sits in `program.params()`, for `show`.
+        let automated: Vec<usize> = opts
+            .automation
             .iter()
-            .map(|p| {
-                let (n, au) = program.parse_automation(p)?;
-                let (id, i) = param_named(&program, &n)?;
-                Ok((id, i, au))
-            })
-            .collect::<Result<_>>()
-            .context("--param")?;
-        let mut triggers: Vec<(u64, TriggerId, f64)> = Vec::new();
-        for t in &a.triggers {
-            let t = Trigger::parse(t)
-                .map_err(anyhow::Error::msg)
-                .context("--trigger")?;
-            let (id, _) = trigger_named(&program, t.name.as_deref()).context("--trigger")?;
-            triggers.push((
-                (t.seconds * f64::from(rate)).round() as u64,
-                id,
-                t.intensity,
-            ));
-        }
-        triggers.sort_by_key(|t| t.0);
+            .map(|(n, _)| param_named(&program, n).map(|(_, i)| i))
+            .collect::<Result<_>>()?;
 
         let (mut engine, renderer) = Engine::new(EngineSettings {
             sample_rate: f64::from(rate),
@@ -221,19 +198,12 @@ mod live {
         });
         let id = engine.load(program.clone(), 0)?;
         let mut values: Vec<f64> = program.params().iter().map(|(_, s)| s.default).collect();
-        let initial: Vec<(ParamId, f64)> = automation
-            .iter()
-            .map(|(p, i, au)| {
-                let v = au.value_at(0.0, duration);
-                values[*i] = program.params()[*i].1.clamp(v);
-                (*p, v)
-            })
-            .collect();
+        follow(&program, &scenario, &automated, &mut values, 0.0);
         let h = engine.start(
             id,
             StartOptions {
-                seed: Some(a.seed),
-                params: initial,
+                seed: Some(opts.seed),
+                params: scenario.initial_values().collect(),
                 ..StartOptions::default()
             },
         )?;
@@ -275,7 +245,6 @@ mod live {
         });
 
         let start = Instant::now();
-        let mut next_trigger = 0;
         let mut status = ExitCode::SUCCESS;
         // The control loop: 60 Hz, like a game's.
         loop {
@@ -294,18 +263,12 @@ mod live {
                 status = ExitCode::FAILURE;
                 break;
             }
-            for (p, i, au) in &automation {
-                let v = au.value_at(t, duration);
-                if engine.set_param(h, *p, v, 0.0).is_ok() {
-                    values[*i] = program.params()[*i].1.clamp(v);
-                }
-            }
-            // Timed triggers are sent 100 ms ahead, stamped with their frame.
-            let ahead = frames + u64::from(rate) / 10;
-            while next_trigger < triggers.len() && triggers[next_trigger].0 <= ahead {
-                let (at, tid, i) = triggers[next_trigger];
-                let _ = engine.trigger_at(h, tid, at, i);
-                next_trigger += 1;
+            // The scenario's cues go 100 ms ahead of the device, stamped with
+            // their frames, so they land where an offline render puts them.
+            follow(&program, &scenario, &automated, &mut values, t);
+            if let Err(e) = send_cues(&mut engine, h, &mut scenario, frames + u64::from(rate) / 10)
+            {
+                eprintln!("error: {e}");
             }
             let mut quit = false;
             while let Ok(line) = rx.try_recv() {

@@ -1,0 +1,95 @@
+//! Arguments shared by `render` and `play`: the behaviour, its seed, automation,
+//! triggers and quality, and how they become [`RenderOptions`].
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::ValueEnum;
+
+use animaudio::{Behavior, CompileOptions, Program, Quality, RenderOptions, Trigger};
+
+use super::behavior_error;
+
+#[derive(Clone, Copy, ValueEnum)]
+pub(crate) enum QualityArg {
+    /// Linear interpolation.
+    Draft,
+    /// Cubic Hermite interpolation.
+    Game,
+    /// Band-limited windowed sinc.
+    Reference,
+}
+
+impl From<QualityArg> for Quality {
+    fn from(q: QualityArg) -> Self {
+        match q {
+            QualityArg::Draft => Quality::Draft,
+            QualityArg::Game => Quality::Game,
+            QualityArg::Reference => Quality::Reference,
+        }
+    }
+}
+
+#[derive(clap::Args)]
+pub(crate) struct ScenarioArgs {
+    /// The behaviour file.
+    pub(crate) behaviour: PathBuf,
+    /// Seed of the random stream.
+    #[arg(long, default_value_t = 0)]
+    pub(crate) seed: u64,
+    /// Parameter automation: NAME=V (constant), NAME=A..B (ramp over --seconds)
+    /// or NAME=T:V,T:V,... (breakpoints, T in seconds). Switch parameters take
+    /// their value names: surface=gravel or surface=0:gravel,4:metal. Repeatable.
+    #[arg(long = "param", value_name = "NAME=SPEC")]
+    pub(crate) params: Vec<String>,
+    /// Fire a trigger: [NAME@]SECONDS[:INTENSITY] (default: the behaviour's first
+    /// trigger, intensity 1; intensity 0 releases a hold trigger). Repeatable.
+    #[arg(long = "trigger", value_name = "[NAME@]S[:I]")]
+    pub(crate) triggers: Vec<String>,
+    /// Interpolation quality.
+    #[arg(long, value_enum, default_value = "game")]
+    pub(crate) quality: QualityArg,
+}
+
+impl ScenarioArgs {
+    /// The `--trigger`s, parsed (before anything is loaded, so a typo is reported
+    /// first).
+    pub(crate) fn parse_triggers(&self) -> Result<Vec<Trigger>> {
+        self.triggers
+            .iter()
+            .map(|t| Trigger::parse(t).map_err(anyhow::Error::msg))
+            .collect::<Result<Vec<_>>>()
+            .context("--trigger")
+    }
+
+    /// Load the behaviour and compile it for `rate` Hz at the chosen quality.
+    pub(crate) fn compile(&self, rate: u32) -> Result<Program> {
+        let behavior = Behavior::load(&self.behaviour).map_err(behavior_error)?;
+        let options = CompileOptions {
+            sample_rate: f64::from(rate),
+            quality: self.quality.into(),
+        };
+        Program::compile(&behavior, &options).map_err(behavior_error)
+    }
+
+    /// What to render or play: automation spans `seconds`.
+    pub(crate) fn options(
+        &self,
+        program: &Program,
+        seconds: f64,
+        triggers: Vec<Trigger>,
+    ) -> Result<RenderOptions> {
+        let automation = self
+            .params
+            .iter()
+            .map(|p| program.parse_automation(p))
+            .collect::<Result<Vec<_>, _>>()
+            .context("--param")?;
+        Ok(RenderOptions {
+            seconds,
+            seed: self.seed,
+            automation,
+            triggers,
+        })
+    }
+}

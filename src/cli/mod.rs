@@ -1,0 +1,25 @@
+//! The subcommands, one file each; `args` holds what `render` and `play` share.
+
+pub(crate) mod args;
+pub(crate) mod inspect;
+pub(crate) mod play;
+pub(crate) mod render;
+pub(crate) mod synth;
+pub(crate) mod validate;
+
+use std::path::Path;
+
+use animaudio::BehaviorError;
+
+/// A behaviour error's message: its diagnostics, one per line.
+pub(crate) fn behavior_error(e: BehaviorError) -> anyhow::Error {
+    anyhow::anyhow!("{e}")
+}
+
+/// Whether a TOML file is a patch (it names a `model`) rather than a behaviour.
+pub(crate) fn is_patch(file: &Path) -> bool {
+    std::fs::read_to_string(file)
+        .ok()
+        .and_then(|s| s.parse::<toml::Table>().ok())
+        .is_some_and(|t| t.contains_key("model") && !t.contains_key("algorithm"))
+}
