@@ -4,8 +4,9 @@
 //! not depend on the sinks built on it: a WAV file ([`crate::sink::WavFile`]) and
 //! memory (`Vec<f32>`, below). Live output is not a `Sink`: a device pulls samples
 //! on its own clock and interactive commands must reach the very next callback, so
-//! `playback::Output` (feature `playback`) runs the engine's `Renderer` inside the callback instead of being pushed blocks through a ring
-//! (which would add the ring's length to the latency of every command).
+//! `playback::Output` (feature `playback`) runs the engine's `Renderer` inside the
+//! callback instead of being pushed blocks through a ring (which would add the
+//! ring's length to the latency of every command).
 
 use std::path::PathBuf;
 
