@@ -89,6 +89,7 @@ pub use param::{Automation, ParamError, ParamSpec};
 pub use program::{CompileOptions, ParamId, Program, TriggerId};
 pub use quality::Quality;
 pub use render::{
-    render_offline, Instance, RenderError, RenderOptions, Trigger, TriggerError, TRIGGER_QUEUE,
+    render, render_offline, Action, Cue, Instance, RenderError, RenderOptions, Scenario, Sink,
+    SinkError, Trigger, TriggerError, TRIGGER_QUEUE,
 };
 pub use synth::{Patch, PatchError};

@@ -1,6 +1,7 @@
 //! Clips — pieces of audio as f32 frames — and banks, the named sets they live in.
 //!
-//! A clip is loaded from a WAV file (`wav`), converted to the output rate
+//! A clip is loaded from a WAV file (`wav`; `wav_encode` writes them), converted to
+//! the output rate
 //! (`resample`) and, at compile time, laid out with guard samples for the
 //! interpolators (`playback`).
 
@@ -10,12 +11,14 @@ pub(crate) mod playback;
 mod reader;
 mod resample;
 mod wav;
+mod wav_encode;
 
 pub use bank::Bank;
 internal! { use playback::{Padded, PlaybackClip, Region}; }
 internal! { use reader::{step_for, ClipReader}; }
 internal! { use resample::resample; }
 pub use wav::{load_wav, read_wav, WavError};
+pub use wav_encode::{encode_wav, SampleFormat, WavEncoder};
 
 /// Frames per control period. Parameters are smoothed, curves evaluated and gains
 /// ramped once per period, on a grid fixed in absolute time — which is what makes
