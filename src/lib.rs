@@ -16,8 +16,10 @@
 //! 4. In a game, an [`Engine`] on the game thread starts, stops and steers instances,
 //!    and its [`Renderer`] mixes them on the audio thread (voice cap, virtual voices,
 //!    sample-accurate triggers); they share only lock-free rings.
-//! 5. Offline, [`render_offline`] renders [`RenderOptions`] (automation, triggers) in
-//!    one call.
+//! 5. Offline, [`render`] streams [`RenderOptions`] (automation, triggers, as a
+//!    [`Scenario`]) block by block into a [`Sink`] — a WAV file
+//!    ([`sink::WavFile`], written atomically) or memory; [`render_offline`] returns
+//!    the samples in one call.
 //!
 //! ```no_run
 //! use animaudio::{Behavior, CompileOptions, Program};
