@@ -42,7 +42,7 @@ pub struct ParamId(pub(crate) usize);
 pub struct TriggerId(pub(crate) usize);
 
 /// A compiled behaviour, immutable and cheap to share: start any number of
-/// [`Instance`]s from it.
+/// [`Instance`](crate::Instance)s from it.
 #[derive(Debug, Clone)]
 pub struct Program {
     name: String,

@@ -6,9 +6,9 @@
 //! shallower negative phase (Friedlander, 1946; Kinney & Graham, *Explosive Shocks
 //! in Air*, 1985). The shock front is a step, so the pulse is generated oversampled
 //! and decimated through a band-limiting filter. It excites the *barrel*, a short
-//! [`Waveguide`] (breech reflecting, muzzle open), whose output is mixed with the
+//! `Waveguide` (breech reflecting, muzzle open), whose output is mixed with the
 //! pulse itself. The *mechanism* (hammer, bolt) is a few metal modes in a
-//! [`ResonatorBank`] at the ratios of a free–free bar (1 : 2.756 : 5.404 : 8.933,
+//! `ResonatorBank` at the ratios of a free–free bar (1 : 2.756 : 5.404 : 8.933,
 //! Euler–Bernoulli beam theory). The *tail* is what the surroundings send back:
 //! discrete slap-back echoes of the low-passed blast (a wall or tree line tens of
 //! metres away) and a diffuse decaying noise (the ground, the terrain), low-passed

@@ -13,7 +13,7 @@
 //! off-throttle ones softer, with more intake hiss and the odd overrun crackle
 //! (unburnt fuel igniting in the hot pipe).
 //!
-//! The exhaust is a [`Waveguide`]: a tube of given length and speed of sound with a
+//! The exhaust is a `Waveguide`: a tube of given length and speed of sound with a
 //! reflecting valve end and an open end whose reflection is low-passed (an open pipe
 //! end reflects long wavelengths and radiates short ones). What leaves the open end
 //! is high-passed (radiation) and low-passed (muffler).

@@ -15,7 +15,7 @@
 //! weight and the load `N` meets the surface through a one-sided spring (a simple
 //! impact model), so it may leave the surface and land again on the bumps.
 //!
-//! In both, the reaction forces drive the body, a [`ResonatorBank`] (a heavy body:
+//! In both, the reaction forces drive the body, a `ResonatorBank` (a heavy body:
 //! its motion does not feed back into the contact). The body is driven by the rate
 //! of change of the force (what a compact radiator radiates), so a static load is
 //! silent.

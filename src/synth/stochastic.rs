@@ -7,7 +7,7 @@
 //! sample a collision happens with probability `rate_hz · E / fs`, so the collision
 //! rate follows the energy. Each push makes one collision at once (the heel always
 //! sounds). A collision strikes the next of a small pool of particle grains: a
-//! [`ResonatorBank`] with the particle's modes, each retuned by a random jitter for
+//! `ResonatorBank` with the particle's modes, each retuned by a random jitter for
 //! this collision, struck with an impulse of size √E (the particle speed) times a
 //! random spread. A collision may also release an air bubble (rain): a damped
 //! sinusoid at the Minnaert frequency of its radius whose pitch rises as it rings.
