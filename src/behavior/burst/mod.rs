@@ -19,9 +19,7 @@ use crate::behavior::algorithm::{
     AlgorithmSettings, CompiledAlgorithm, Described, Rng, RunningAlgorithm,
 };
 use crate::behavior::compile::Compiler;
-use crate::behavior::particles::Scheduler;
 use crate::diagnostic::{FieldPath, Report};
-use crate::interp::Interpolator;
 use crate::param::ParamSpec;
 
 pub(crate) use program::{compile, BurstProgram};
@@ -49,51 +47,5 @@ impl CompiledAlgorithm for BurstProgram {
 
     fn never_finishes(&self) -> bool {
         false
-    }
-}
-
-impl RunningAlgorithm for BurstState {
-    fn reset(&mut self, _rng: &mut Rng) {
-        self.restart();
-    }
-
-    fn trigger(
-        &mut self,
-        _id: usize,
-        at: u64,
-        _now: u64,
-        intensity: f64,
-        params: &[f64],
-        rng: &mut Rng,
-    ) {
-        self.fire(at, intensity, params, rng);
-    }
-
-    fn render_period(
-        &mut self,
-        now: u64,
-        _params: &[f64],
-        interp: &Interpolator,
-        _rng: &mut Rng,
-        left: &mut [f32],
-        right: &mut [f32],
-    ) {
-        self.scheduler.render_period(now, interp, left, right);
-    }
-
-    fn skip(&mut self, now: u64, _params: &[f64], frames: u64) {
-        self.scheduler.skip(now, frames);
-    }
-
-    fn is_finished(&self) -> bool {
-        self.scheduler.is_idle()
-    }
-
-    fn scheduler(&self) -> Option<&Scheduler> {
-        Some(&self.scheduler)
-    }
-
-    fn clone_box(&self) -> Box<dyn RunningAlgorithm> {
-        Box::new(self.clone())
     }
 }

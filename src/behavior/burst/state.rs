@@ -4,8 +4,10 @@ use std::sync::Arc;
 
 use super::program::BurstProgram;
 use super::settings::Envelope;
+use crate::behavior::algorithm::{Rng, RunningAlgorithm};
 use crate::behavior::particles::{PoolState, Scheduler};
 use crate::dsp::random::unit;
+use crate::interp::Interpolator;
 
 /// A playing burst.
 #[derive(Debug, Clone)]
@@ -67,5 +69,51 @@ impl BurstState {
         if let (Some(pool), Some(st)) = (&p.tail, &mut self.tail) {
             self.scheduler.schedule(pool, st, at, db, params, rng);
         }
+    }
+}
+
+impl RunningAlgorithm for BurstState {
+    fn reset(&mut self, _rng: &mut Rng) {
+        self.restart();
+    }
+
+    fn trigger(
+        &mut self,
+        _id: usize,
+        at: u64,
+        _now: u64,
+        intensity: f64,
+        params: &[f64],
+        rng: &mut Rng,
+    ) {
+        self.fire(at, intensity, params, rng);
+    }
+
+    fn render_period(
+        &mut self,
+        now: u64,
+        _params: &[f64],
+        interp: &Interpolator,
+        _rng: &mut Rng,
+        left: &mut [f32],
+        right: &mut [f32],
+    ) {
+        self.scheduler.render_period(now, interp, left, right);
+    }
+
+    fn skip(&mut self, now: u64, _params: &[f64], frames: u64) {
+        self.scheduler.skip(now, frames);
+    }
+
+    fn is_finished(&self) -> bool {
+        self.scheduler.is_idle()
+    }
+
+    fn scheduler(&self) -> Option<&Scheduler> {
+        Some(&self.scheduler)
+    }
+
+    fn clone_box(&self) -> Box<dyn RunningAlgorithm> {
+        Box::new(self.clone())
     }
 }

@@ -22,9 +22,7 @@ use crate::behavior::algorithm::{
     AlgorithmSettings, CompiledAlgorithm, Described, Rng, RunningAlgorithm,
 };
 use crate::behavior::compile::Compiler;
-use crate::behavior::particles::Scheduler;
 use crate::diagnostic::{FieldPath, Report};
-use crate::interp::Interpolator;
 use crate::param::ParamSpec;
 
 pub(crate) use program::{compile, CycleProgram};
@@ -56,56 +54,5 @@ impl CompiledAlgorithm for CycleProgram {
 
     fn never_finishes(&self) -> bool {
         false
-    }
-}
-
-impl RunningAlgorithm for CycleState {
-    fn reset(&mut self, _rng: &mut Rng) {
-        self.restart();
-    }
-
-    fn begin_period(&mut self, params: &[f64]) {
-        self.begin(params);
-    }
-
-    fn trigger(
-        &mut self,
-        id: usize,
-        at: u64,
-        now: u64,
-        intensity: f64,
-        params: &[f64],
-        rng: &mut Rng,
-    ) {
-        let hold = Some(id) == self.prog.hold_trigger;
-        self.fire(hold, now, (at - now) as usize, intensity, params, rng);
-    }
-
-    fn render_period(
-        &mut self,
-        now: u64,
-        params: &[f64],
-        interp: &Interpolator,
-        rng: &mut Rng,
-        left: &mut [f32],
-        right: &mut [f32],
-    ) {
-        self.render(now, params, interp, rng, left, right);
-    }
-
-    fn skip(&mut self, now: u64, _params: &[f64], frames: u64) {
-        self.scheduler.skip(now, frames);
-    }
-
-    fn is_finished(&self) -> bool {
-        self.is_stopped() && self.scheduler.is_idle()
-    }
-
-    fn scheduler(&self) -> Option<&Scheduler> {
-        Some(&self.scheduler)
-    }
-
-    fn clone_box(&self) -> Box<dyn RunningAlgorithm> {
-        Box::new(self.clone())
     }
 }

@@ -3,6 +3,7 @@
 use std::sync::Arc;
 
 use super::program::CycleProgram;
+use crate::behavior::algorithm::{Rng, RunningAlgorithm};
 use crate::behavior::particles::{PoolState, Scheduler};
 use crate::interp::Interpolator;
 
@@ -62,17 +63,6 @@ impl CycleState {
     /// Whether the cycle is neither running nor held.
     pub(crate) fn is_stopped(&self) -> bool {
         !self.running && !self.held
-    }
-
-    /// Start a period at absolute frame `now`: take the rate for it. Call before
-    /// any trigger of the period.
-    pub(crate) fn begin(&mut self, params: &[f64]) {
-        self.walked = 0.0;
-        self.per_frame = self
-            .prog
-            .rate
-            .as_ref()
-            .map_or(0.0, |r| r.eval(params) / self.prog.particles.sample_rate);
     }
 
     /// One event at absolute frame `at`.
@@ -176,17 +166,61 @@ impl CycleState {
         // The walk from here on sees the new state; a press fires at once.
         self.running = press && self.per_frame > 0.0;
     }
+}
 
-    pub(crate) fn render(
+impl RunningAlgorithm for CycleState {
+    fn reset(&mut self, _rng: &mut Rng) {
+        self.restart();
+    }
+
+    fn begin_period(&mut self, params: &[f64]) {
+        self.walked = 0.0;
+        self.per_frame = self
+            .prog
+            .rate
+            .as_ref()
+            .map_or(0.0, |r| r.eval(params) / self.prog.particles.sample_rate);
+    }
+
+    fn trigger(
+        &mut self,
+        id: usize,
+        at: u64,
+        now: u64,
+        intensity: f64,
+        params: &[f64],
+        rng: &mut Rng,
+    ) {
+        let hold = Some(id) == self.prog.hold_trigger;
+        self.fire(hold, now, (at - now) as usize, intensity, params, rng);
+    }
+
+    fn render_period(
         &mut self,
         now: u64,
         params: &[f64],
         interp: &Interpolator,
-        rng: &mut impl rand::Rng,
+        rng: &mut Rng,
         out_l: &mut [f32],
         out_r: &mut [f32],
     ) {
         self.walk(now, out_l.len() as f64, params, rng);
         self.scheduler.render_period(now, interp, out_l, out_r);
+    }
+
+    fn skip(&mut self, now: u64, _params: &[f64], frames: u64) {
+        self.scheduler.skip(now, frames);
+    }
+
+    fn is_finished(&self) -> bool {
+        self.is_stopped() && self.scheduler.is_idle()
+    }
+
+    fn scheduler(&self) -> Option<&Scheduler> {
+        Some(&self.scheduler)
+    }
+
+    fn clone_box(&self) -> Box<dyn RunningAlgorithm> {
+        Box::new(self.clone())
     }
 }

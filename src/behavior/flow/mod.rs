@@ -21,9 +21,7 @@ use crate::behavior::algorithm::{
 };
 use crate::behavior::compile::Compiler;
 use crate::behavior::crossfader;
-use crate::behavior::particles::Scheduler;
 use crate::diagnostic::{FieldPath, Report};
-use crate::interp::Interpolator;
 use crate::param::ParamSpec;
 
 pub(crate) use program::{compile, FlowProgram};
@@ -54,42 +52,5 @@ impl CompiledAlgorithm for FlowProgram {
 
     fn never_finishes(&self) -> bool {
         true
-    }
-}
-
-impl RunningAlgorithm for FlowState {
-    fn reset(&mut self, rng: &mut Rng) {
-        self.restart(rng);
-    }
-
-    fn render_period(
-        &mut self,
-        now: u64,
-        params: &[f64],
-        interp: &Interpolator,
-        rng: &mut Rng,
-        left: &mut [f32],
-        right: &mut [f32],
-    ) {
-        self.render(now, params, interp, rng, left, right);
-    }
-
-    fn skip(&mut self, now: u64, params: &[f64], frames: u64) {
-        if let Some(bed) = &mut self.bed {
-            bed.advance(params, frames);
-        }
-        self.scheduler.skip(now, frames);
-    }
-
-    fn is_finished(&self) -> bool {
-        false
-    }
-
-    fn scheduler(&self) -> Option<&Scheduler> {
-        Some(&self.scheduler)
-    }
-
-    fn clone_box(&self) -> Box<dyn RunningAlgorithm> {
-        Box::new(self.clone())
     }
 }

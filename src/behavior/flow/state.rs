@@ -3,6 +3,7 @@
 use std::sync::Arc;
 
 use super::program::FlowProgram;
+use crate::behavior::algorithm::{Rng, RunningAlgorithm};
 use crate::behavior::crossfader::CrossfaderState;
 use crate::behavior::particles::{PoolState, Scheduler};
 use crate::dsp::random::unit;
@@ -47,14 +48,19 @@ impl FlowState {
         self.pool.reset();
         self.need = exp1(rng);
     }
+}
 
-    /// Render `[now, now + out_l.len())`. Real-time safe.
-    pub(crate) fn render(
+impl RunningAlgorithm for FlowState {
+    fn reset(&mut self, rng: &mut Rng) {
+        self.restart(rng);
+    }
+
+    fn render_period(
         &mut self,
         now: u64,
         params: &[f64],
         interp: &Interpolator,
-        rng: &mut impl rand::Rng,
+        rng: &mut Rng,
         out_l: &mut [f32],
         out_r: &mut [f32],
     ) {
@@ -93,5 +99,24 @@ impl FlowState {
             b.render(params, interp, out_l, out_r);
         }
         self.scheduler.render_period(now, interp, out_l, out_r);
+    }
+
+    fn skip(&mut self, now: u64, params: &[f64], frames: u64) {
+        if let Some(bed) = &mut self.bed {
+            bed.advance(params, frames);
+        }
+        self.scheduler.skip(now, frames);
+    }
+
+    fn is_finished(&self) -> bool {
+        false
+    }
+
+    fn scheduler(&self) -> Option<&Scheduler> {
+        Some(&self.scheduler)
+    }
+
+    fn clone_box(&self) -> Box<dyn RunningAlgorithm> {
+        Box::new(self.clone())
     }
 }
