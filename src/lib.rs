@@ -63,6 +63,8 @@ macro_rules! internal {
 }
 
 pub mod behavior;
+#[cfg(feature = "capi")]
+pub mod capi;
 pub mod clip;
 mod diagnostic;
 mod dsp;

@@ -477,6 +477,15 @@ impl Engine {
         self.send(0, CommandKind::SetMaster { gain, ramp_frames })
     }
 
+    /// The program an instance plays, while it is alive (to check that a parameter
+    /// or trigger id belongs to it).
+    ///
+    /// # Errors
+    /// [`EngineError::StaleHandle`] once the instance has finished.
+    pub fn program_of(&self, h: InstanceHandle) -> Result<ProgramId, EngineError> {
+        self.live(h).map(|m| ProgramId(m.program))
+    }
+
     /// Whether the handle's instance is still alive (not yet reported finished).
     pub fn is_alive(&self, h: InstanceHandle) -> bool {
         self.live(h).is_ok()

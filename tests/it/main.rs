@@ -17,6 +17,7 @@ mod util;
 
 mod algorithms;
 mod banks;
+mod capi;
 mod cli;
 mod engine;
 mod layers;
