@@ -3,4 +3,7 @@
 //! what the Rust engine renders. (The allocation proof of `animaudio_render` is in
 //! `tests/alloc/capi.rs`; the C and C++ examples are compiled and run by `.ci/run`.)
 
+mod calls;
+mod ffi;
 mod header;
+mod identity;

@@ -1,0 +1,142 @@
+//! Small helpers to call the C interface from Rust as C would.
+#![allow(dead_code)]
+
+use std::ffi::CStr;
+
+use animaudio::capi::*;
+
+/// An engine and its renderer, created through the C interface.
+pub struct Pair {
+    pub engine: *mut AnimaudioEngine,
+    pub renderer: *mut AnimaudioRenderer,
+}
+
+impl Pair {
+    pub fn new(settings: &AnimaudioSettings) -> Self {
+        let (mut engine, mut renderer) = (std::ptr::null_mut(), std::ptr::null_mut());
+        // SAFETY: valid settings and out-pointers.
+        let s = unsafe { animaudio_engine_create(settings, &mut engine, &mut renderer) };
+        assert_eq!(s, ANIMAUDIO_OK, "{}", last_error());
+        Self { engine, renderer }
+    }
+
+    /// Load behaviour text whose bank is relative to `dir`.
+    pub fn load_memory(&self, toml: &str, dir: &str) -> Result<AnimaudioProgram, AnimaudioStatus> {
+        let mut p = AnimaudioProgram::default();
+        // SAFETY: a live engine; (pointer, length) strings; a writable handle.
+        let s = unsafe {
+            animaudio_load_behavior_memory(
+                self.engine,
+                toml.as_ptr().cast(),
+                toml.len(),
+                dir.as_ptr().cast(),
+                dir.len(),
+                0,
+                &mut p,
+            )
+        };
+        if s == ANIMAUDIO_OK {
+            Ok(p)
+        } else {
+            Err(s)
+        }
+    }
+
+    pub fn param(
+        &self,
+        p: AnimaudioProgram,
+        name: &str,
+    ) -> Result<AnimaudioParam, AnimaudioStatus> {
+        let mut id = AnimaudioParam::default();
+        // SAFETY: a live engine, a (pointer, length) name, a writable id.
+        let s = unsafe {
+            animaudio_param_id(self.engine, p, name.as_ptr().cast(), name.len(), &mut id)
+        };
+        if s == ANIMAUDIO_OK {
+            Ok(id)
+        } else {
+            Err(s)
+        }
+    }
+
+    pub fn trigger(
+        &self,
+        p: AnimaudioProgram,
+        name: &str,
+    ) -> Result<AnimaudioTrigger, AnimaudioStatus> {
+        let mut id = AnimaudioTrigger::default();
+        // SAFETY: a live engine, a (pointer, length) name, a writable id.
+        let s = unsafe {
+            animaudio_trigger_id(self.engine, p, name.as_ptr().cast(), name.len(), &mut id)
+        };
+        if s == ANIMAUDIO_OK {
+            Ok(id)
+        } else {
+            Err(s)
+        }
+    }
+
+    pub fn start(
+        &self,
+        p: AnimaudioProgram,
+        o: &AnimaudioStartOptions,
+    ) -> Result<AnimaudioInstance, AnimaudioStatus> {
+        let mut h = AnimaudioInstance::default();
+        // SAFETY: a live engine, valid options, a writable handle.
+        let s = unsafe { animaudio_start(self.engine, p, o, &mut h) };
+        if s == ANIMAUDIO_OK {
+            Ok(h)
+        } else {
+            Err(s)
+        }
+    }
+
+    pub fn render(&self, out: &mut [f32]) -> AnimaudioStatus {
+        // SAFETY: a live renderer and `out.len() / 2` stereo frames of buffer.
+        unsafe { animaudio_render(self.renderer, out.as_mut_ptr(), out.len() / 2) }
+    }
+
+    pub fn events(&self) -> Vec<AnimaudioEvent> {
+        let mut all = Vec::new();
+        loop {
+            let mut buf = [AnimaudioEvent::default(); 2];
+            let mut n = 0;
+            // SAFETY: a live engine, two writable events, a writable count.
+            let s =
+                unsafe { animaudio_poll_events(self.engine, buf.as_mut_ptr(), buf.len(), &mut n) };
+            assert_eq!(s, ANIMAUDIO_OK);
+            all.extend_from_slice(&buf[..n]);
+            if n < buf.len() {
+                return all;
+            }
+        }
+    }
+}
+
+impl Drop for Pair {
+    fn drop(&mut self) {
+        // SAFETY: created by `animaudio_engine_create`, destroyed once here.
+        unsafe {
+            animaudio_engine_destroy(self.engine);
+            animaudio_renderer_destroy(self.renderer);
+        }
+    }
+}
+
+/// This thread's last error message.
+pub fn last_error() -> String {
+    // SAFETY: `animaudio_last_error` returns a NUL-terminated string valid until
+    // the next call on this thread; it is copied at once.
+    unsafe { CStr::from_ptr(animaudio_last_error()) }
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// Settings for the tests: 48 kHz, a few instances.
+pub fn settings() -> AnimaudioSettings {
+    AnimaudioSettings {
+        max_instances: 16,
+        max_voices: 16,
+        ..animaudio_settings_default()
+    }
+}
