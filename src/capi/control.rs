@@ -841,3 +841,31 @@ pub unsafe extern "C" fn animaudio_stats(
     // caller's promise, as stated above).
     unsafe { with_engine(engine, body) }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::ffi::CStr;
+
+    #[test]
+    fn a_panic_becomes_a_code_and_poisons_the_engine() {
+        let (mut e, mut r) = (std::ptr::null_mut(), std::ptr::null_mut());
+        // SAFETY: valid out-pointers; the engine is live until destroyed below.
+        unsafe {
+            assert_eq!(
+                animaudio_engine_create(std::ptr::null(), &mut e, &mut r),
+                ANIMAUDIO_OK
+            );
+            let s = with_engine(e, |_| panic!("a bug"));
+            assert_eq!(s, ANIMAUDIO_ERROR_PANIC);
+            let message = CStr::from_ptr(animaudio_last_error()).to_str().unwrap();
+            assert!(message.contains("a bug"), "{message}");
+            assert_eq!(
+                animaudio_set_master_gain(e, 1.0, 0.0),
+                ANIMAUDIO_ERROR_POISONED
+            );
+            animaudio_engine_destroy(e);
+            animaudio_renderer_destroy(r);
+        }
+    }
+}

@@ -1,6 +1,6 @@
 //! Proofs that the audio path never allocates, under the counting global allocator
 //! of `tests/alloc_guard`: `Instance` (crossfader and particle algorithms) and the
-//! engine's `Renderer`.
+//! engine's `Renderer`, and the C interface's `animaudio_render`.
 //!
 //! A binary of its own, not a module of `tests/it`: a "never allocates" proof is
 //! only as good as the first call it watches, so these run in a process where no
@@ -10,10 +10,13 @@
 
 #[path = "../alloc_guard/mod.rs"]
 mod alloc_guard;
+#[path = "../it/capi/ffi.rs"]
+mod capi_ffi;
 #[path = "../it/fixtures.rs"]
 mod fixtures;
 #[path = "../it/util.rs"]
 mod util;
 
+mod capi;
 mod engine;
 mod instance;
