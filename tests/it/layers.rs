@@ -18,6 +18,7 @@ const LAYERS: &[&[&str]] = &[
     &["engine"],
     &["sink"],
     &["playback"],
+    &["capi"],
 ];
 
 fn layer_of(module: &str) -> Option<usize> {
