@@ -32,14 +32,8 @@ struct Car {
 
 impl Car {
     fn rpm(&self) -> f64 {
-        let rpm = self.speed * RATIOS[self.gear];
-        if rpm < 850.0 {
-            850.0
-        } else if rpm > 7000.0 {
-            7000.0
-        } else {
-            rpm
-        }
+        // As car.c's comparisons: below 850, 850; above 7000, 7000.
+        (self.speed * RATIOS[self.gear]).clamp(850.0, 7000.0)
     }
 
     fn step(&mut self, t: f64, dt: f64) {
