@@ -8,7 +8,7 @@
  * for C and C++ game engines.
  *
  * Build the libraries with
- * `cargo rustc --release --lib --features capi --crate-type staticlib,cdylib`
+ * `cargo rustc --release --lib --no-default-features --features capi --crate-type staticlib,cdylib`
  * (target/release/libanimaudio.a and libanimaudio.so); link the static one with
  * the system libraries that `-- --print native-static-libs` lists (on Linux
  * `-lgcc_s -lutil -lrt -lpthread -lm -ldl -lc`). The header,

@@ -5,7 +5,7 @@
  * out; the audio is rendered in 256-frame blocks, as a device callback would pull
  * it, and written to a 32-bit float WAV.
  *
- *   cargo rustc --release --lib --features capi --crate-type staticlib,cdylib
+ *   cargo rustc --release --lib --no-default-features --features capi --crate-type staticlib,cdylib
  *   cc -std=c11 -O2 -ffp-contract=off -I examples/c examples/c/car.c \
  *      target/release/libanimaudio.a -lm -lpthread -ldl -o car
  *   ./car behaviors/car_engine.toml car.wav

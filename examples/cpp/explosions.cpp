@@ -3,7 +3,7 @@
 // and schedules explosions a few milliseconds ahead, sample-accurately. It also
 // shows the error path: a behaviour with a mistake, and a stale handle.
 //
-//   cargo rustc --release --lib --features capi --crate-type staticlib,cdylib
+//   cargo rustc --release --lib --no-default-features --features capi --crate-type staticlib,cdylib
 //   g++ -std=c++17 -O2 -I examples/c -I examples/cpp examples/cpp/explosions.cpp
 //       -L target/release -lanimaudio -Wl,-rpath,target/release -lpthread -o explosions
 //   ./explosions .
