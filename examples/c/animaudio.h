@@ -37,7 +37,7 @@
  *
  * HANDLES. Engines and renderers are opaque pointers. Programs (loaded
  * behaviours), instances, parameters and triggers are small value handles with
- * generations: a handle to a finished instance, to another engine's program, or a
+ * generations: a handle to a finished instance, one from another engine, or a
  * zeroed one is refused with an error code, never undefined behaviour. Null
  * pointers and out-of-range lengths are refused too. Strings are passed as a
  * pointer and a length in bytes (UTF-8, no terminating NUL needed), so C++'s
@@ -84,7 +84,8 @@ typedef struct AnimaudioSettings {
   double sample_rate;
   // Instances alive at once at most, real and virtual (1 to 65536).
   uint32_t max_instances;
-  // Instances rendered at once at most (the voice cap); the rest are virtual.
+  // Instances rendered at once at most (the voice cap; 1 to 65536, and at most
+  // `max_instances` are used); the rest are virtual.
   uint32_t max_voices;
   // Commands waiting for the audio side at most (1 to 1048576); more are
   // refused with `ANIMAUDIO_ERROR_QUEUE_FULL`.
@@ -150,7 +151,8 @@ typedef struct AnimaudioStartOptions {
 } AnimaudioStartOptions;
 
 // A playing instance. The generation makes the handle stale once the instance has
-// finished (`ANIMAUDIO_EVENT_FINISHED`), even after its slot is reused.
+// finished (`ANIMAUDIO_EVENT_FINISHED`), even after its slot is reused; it is also
+// keyed to its engine, so that another engine refuses it.
 typedef struct AnimaudioInstance {
   // The engine's instance slot.
   uint32_t slot;
@@ -286,38 +288,6 @@ typedef struct AnimaudioStats {
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
-
-// Render `frames` frames of interleaved stereo (`2 * frames` floats: left,
-// right, left, ...) into `out`, overwriting it. Any block size; the output does
-// not depend on it. Audio thread; real-time safe: it never allocates, locks,
-// blocks or does I/O, and it does not set `animaudio_last_error`.
-//
-// Returns `ANIMAUDIO_ERROR_NULL_POINTER` for a null renderer or buffer,
-// `ANIMAUDIO_ERROR_MISALIGNED` for a buffer not aligned for `float`,
-// `ANIMAUDIO_ERROR_LENGTH` if `2 * frames` floats overflow the address space (the
-// buffer is then untouched), and `ANIMAUDIO_ERROR_PANIC` or
-// `ANIMAUDIO_ERROR_POISONED` with the buffer silenced.
-//
-// # Safety
-// `renderer` is null or from `animaudio_engine_create`, not destroyed and used by
-// no other thread during the call; `out` points to `2 * frames` writable floats.
-AnimaudioStatus animaudio_render(struct AnimaudioRenderer *renderer, float *out, size_t frames);
-
-// Frames this renderer has produced so far (0 for null). Audio thread (or any
-// thread while it is not rendering); real-time safe.
-//
-// # Safety
-// `renderer` is null or a live renderer not being used by another thread.
-uint64_t animaudio_renderer_frames_rendered(const struct AnimaudioRenderer *renderer);
-
-// Destroy a renderer (null is ignored), freeing the instances still playing.
-// Call it once the audio stream no longer renders, outside the audio callback
-// (it frees memory). Any thread.
-//
-// # Safety
-// `renderer` is null or from `animaudio_engine_create`, not yet destroyed and not
-// in use; it is not used again.
-void animaudio_renderer_destroy(struct AnimaudioRenderer *renderer);
 
 // The version of the library, as a NUL-terminated string ("0.1.0"); static.
 // Any thread.
@@ -561,6 +531,38 @@ AnimaudioStatus animaudio_frames_rendered(struct AnimaudioEngine *engine, uint64
 // `engine` as for every control call; `stats` points to a writable
 // `AnimaudioStats`.
 AnimaudioStatus animaudio_stats(struct AnimaudioEngine *engine, struct AnimaudioStats *stats);
+
+// Render `frames` frames of interleaved stereo (`2 * frames` floats: left,
+// right, left, ...) into `out`, overwriting it. Any block size; the output does
+// not depend on it. Audio thread; real-time safe: it never allocates, locks,
+// blocks or does I/O, and it does not set `animaudio_last_error`.
+//
+// Returns `ANIMAUDIO_ERROR_NULL_POINTER` for a null renderer or buffer,
+// `ANIMAUDIO_ERROR_MISALIGNED` for a buffer not aligned for `float`,
+// `ANIMAUDIO_ERROR_LENGTH` if `2 * frames` floats overflow the address space (the
+// buffer is then untouched), and `ANIMAUDIO_ERROR_PANIC` or
+// `ANIMAUDIO_ERROR_POISONED` with the buffer silenced.
+//
+// # Safety
+// `renderer` is null or from `animaudio_engine_create`, not destroyed and used by
+// no other thread during the call; `out` points to `2 * frames` writable floats.
+AnimaudioStatus animaudio_render(struct AnimaudioRenderer *renderer, float *out, size_t frames);
+
+// Frames this renderer has produced so far (0 for null). Audio thread (or any
+// thread while it is not rendering); real-time safe.
+//
+// # Safety
+// `renderer` is null or a live renderer not being used by another thread.
+uint64_t animaudio_renderer_frames_rendered(const struct AnimaudioRenderer *renderer);
+
+// Destroy a renderer (null is ignored), freeing the instances still playing.
+// Call it once the audio stream no longer renders, outside the audio callback
+// (it frees memory). Any thread.
+//
+// # Safety
+// `renderer` is null or from `animaudio_engine_create`, not yet destroyed and not
+// in use; it is not used again.
+void animaudio_renderer_destroy(struct AnimaudioRenderer *renderer);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -13,8 +13,8 @@ use crate::engine::{
 use crate::program::{CompileOptions, ParamId, Program, TriggerId};
 use crate::quality::Quality;
 
-use super::audio::AnimaudioRenderer;
 use super::guard::{self, guard, out, Failure};
+use super::renderer::AnimaudioRenderer;
 use super::*;
 
 /// The control side of an engine (opaque): owned by the control thread.
@@ -22,6 +22,10 @@ pub struct AnimaudioEngine {
     engine: Engine,
     /// Distinguishes this engine's program handles from another's (never 0).
     tag: u32,
+    /// Mixed into instance generations, so that another engine's (or a zeroed)
+    /// instance handle does not match (its top bit is set: a real generation,
+    /// counting a slot's reuses, never reaches it).
+    key: u32,
     quality: Quality,
     programs: Vec<ProgramId>,
     /// Events received and not yet polled.
@@ -71,10 +75,17 @@ impl AnimaudioEngine {
         }
     }
 
-    fn instance(h: AnimaudioInstance) -> InstanceHandle {
+    fn instance(&self, h: AnimaudioInstance) -> InstanceHandle {
         InstanceHandle {
             slot: h.slot,
-            generation: h.generation,
+            generation: h.generation ^ self.key,
+        }
+    }
+
+    fn c_instance(&self, h: InstanceHandle) -> AnimaudioInstance {
+        AnimaudioInstance {
+            slot: h.slot,
+            generation: h.generation ^ self.key,
         }
     }
 
@@ -272,8 +283,7 @@ pub unsafe extern "C" fn animaudio_engine_create(
         let settings = EngineSettings {
             sample_rate: s.sample_rate,
             max_instances: within("max_instances", s.max_instances, 65_536)?,
-            max_voices: within("max_voices", s.max_voices.max(1), 65_536)?
-                .min(s.max_instances as usize),
+            max_voices: within("max_voices", s.max_voices, 65_536)?.min(s.max_instances as usize),
             command_capacity: within("command_capacity", s.command_capacity, 1 << 20)?,
             event_capacity: within("event_capacity", s.event_capacity, 1 << 20)?,
         };
@@ -286,6 +296,7 @@ pub unsafe extern "C" fn animaudio_engine_create(
         let e = Box::new(AnimaudioEngine {
             engine: e,
             tag,
+            key: tag.wrapping_mul(0x9E37_79B9) | 0x8000_0000,
             quality,
             programs: Vec::new(),
             events: VecDeque::with_capacity(settings.event_capacity),
@@ -548,10 +559,7 @@ pub unsafe extern "C" fn animaudio_start_at(
             params,
         };
         let h = e.engine.start_at(id, opts, frame)?;
-        out.write(AnimaudioInstance {
-            slot: h.slot,
-            generation: h.generation,
-        });
+        out.write(e.c_instance(h));
         Ok(())
     };
     // SAFETY: `engine` is null or live and used by this thread alone (the
@@ -583,7 +591,7 @@ pub unsafe extern "C" fn animaudio_stop(
                 ))
             }
         };
-        Ok(e.engine.stop(AnimaudioEngine::instance(instance), mode)?)
+        Ok(e.engine.stop(e.instance(instance), mode)?)
     };
     // SAFETY: `engine` is null or live and used by this thread alone (the
     // caller's promise, as stated above).
@@ -625,7 +633,7 @@ pub unsafe extern "C" fn animaudio_set_param_at(
     frame: u64,
 ) -> AnimaudioStatus {
     let body = |e: &mut AnimaudioEngine| {
-        let h = AnimaudioEngine::instance(instance);
+        let h = e.instance(instance);
         let p = e.param(h, param)?;
         Ok(e.engine.set_param_at(h, p, value, ramp_s, frame)?)
     };
@@ -665,7 +673,7 @@ pub unsafe extern "C" fn animaudio_trigger_at(
     intensity: f64,
 ) -> AnimaudioStatus {
     let body = |e: &mut AnimaudioEngine| {
-        let h = AnimaudioEngine::instance(instance);
+        let h = e.instance(instance);
         let t = e.trigger(h, trigger)?;
         Ok(e.engine.trigger_at(h, t, frame, intensity)?)
     };
@@ -686,7 +694,7 @@ pub unsafe extern "C" fn animaudio_set_gain(
     ramp_s: f64,
 ) -> AnimaudioStatus {
     let body = |e: &mut AnimaudioEngine| {
-        let h = AnimaudioEngine::instance(instance);
+        let h = e.instance(instance);
         Ok(e.engine.set_gain(h, gain, ramp_s)?)
     };
     // SAFETY: `engine` is null or live and used by this thread alone (the
@@ -722,7 +730,7 @@ pub unsafe extern "C" fn animaudio_is_alive(
     // SAFETY: the caller's promise, as stated above.
     let _ = unsafe {
         with_engine(engine, |e| {
-            alive = e.engine.is_alive(AnimaudioEngine::instance(instance));
+            alive = e.engine.is_alive(e.instance(instance));
             Ok(())
         })
     };
@@ -769,6 +777,7 @@ pub unsafe extern "C" fn animaudio_poll_events(
         };
         e.events.extend(e.engine.update());
         let n = out.len().min(e.events.len());
+        let key = e.key;
         for (slot, event) in out.iter_mut().zip(e.events.drain(..n)) {
             let (kind, h) = match event {
                 Event::Finished(h) => (ANIMAUDIO_EVENT_FINISHED, h),
@@ -780,7 +789,7 @@ pub unsafe extern "C" fn animaudio_poll_events(
                 kind,
                 instance: AnimaudioInstance {
                     slot: h.slot,
-                    generation: h.generation,
+                    generation: h.generation ^ key,
                 },
             });
         }

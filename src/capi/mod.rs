@@ -31,7 +31,7 @@
 //!
 //! HANDLES. Engines and renderers are opaque pointers. Programs (loaded
 //! behaviours), instances, parameters and triggers are small value handles with
-//! generations: a handle to a finished instance, to another engine's program, or a
+//! generations: a handle to a finished instance, one from another engine, or a
 //! zeroed one is refused with an error code, never undefined behaviour. Null
 //! pointers and out-of-range lengths are refused too. Strings are passed as a
 //! pointer and a length in bytes (UTF-8, no terminating NUL needed), so C++'s
@@ -49,12 +49,12 @@
 //! at the same frames, the output is bit-identical to the Rust engine's.
 #![deny(unsafe_op_in_unsafe_fn)]
 
-mod audio;
 mod control;
 mod guard;
+mod renderer;
 
-pub use audio::*;
 pub use control::*;
+pub use renderer::*;
 
 /// The result of a call: `ANIMAUDIO_OK` or one of the `ANIMAUDIO_ERROR_…` codes.
 pub type AnimaudioStatus = i32;
@@ -147,7 +147,8 @@ pub struct AnimaudioSettings {
     pub sample_rate: f64,
     /// Instances alive at once at most, real and virtual (1 to 65536).
     pub max_instances: u32,
-    /// Instances rendered at once at most (the voice cap); the rest are virtual.
+    /// Instances rendered at once at most (the voice cap; 1 to 65536, and at most
+    /// `max_instances` are used); the rest are virtual.
     pub max_voices: u32,
     /// Commands waiting for the audio side at most (1 to 1048576); more are
     /// refused with `ANIMAUDIO_ERROR_QUEUE_FULL`.
@@ -172,7 +173,8 @@ pub struct AnimaudioProgram {
 }
 
 /// A playing instance. The generation makes the handle stale once the instance has
-/// finished (`ANIMAUDIO_EVENT_FINISHED`), even after its slot is reused.
+/// finished (`ANIMAUDIO_EVENT_FINISHED`), even after its slot is reused; it is also
+/// keyed to its engine, so that another engine refuses it.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct AnimaudioInstance {

@@ -233,6 +233,18 @@ fn stale_zeroed_and_foreign_handles_are_refused() {
 
     let h = pair.start(car, &defaults).unwrap();
     let x = pair.param(car, "x").unwrap();
+    // Another engine's instance, in the same slot with the same reuse count.
+    let theirs = other.start(foreign, &defaults).unwrap();
+    assert_eq!(theirs.slot, h.slot);
+    // SAFETY: a live engine; handles by value.
+    unsafe {
+        assert_eq!(
+            animaudio_stop(pair.engine, theirs, ANIMAUDIO_STOP_IMMEDIATE, 0.0),
+            ANIMAUDIO_ERROR_STALE_HANDLE
+        );
+        assert_eq!(animaudio_is_alive(pair.engine, theirs), 0);
+        assert_eq!(animaudio_is_alive(other.engine, theirs), 1);
+    }
     let burst_x = pair.param(burst, "x").unwrap();
     let hit = pair.trigger(burst, "hit").unwrap();
     assert_eq!(pair.param(car, "nope"), Err(ANIMAUDIO_ERROR_UNKNOWN_NAME));
