@@ -198,6 +198,14 @@ int main(int argc, char **argv) {
                    animaudio_is_alive(engine, events[i].instance));
         }
     }
+    /* Mistakes are codes, never undefined behaviour: a stale handle, a null buffer. */
+    AnimaudioStatus stale = animaudio_set_param(engine, car_sound, rpm, 3000.0, 0.0);
+    AnimaudioStatus null = animaudio_render(renderer, NULL, BLOCK);
+    printf("after it finished: %s (%s); a null buffer: %s\n", animaudio_status_name(stale),
+           animaudio_last_error(), animaudio_status_name(null));
+    if (stale != ANIMAUDIO_ERROR_STALE_HANDLE || null != ANIMAUDIO_ERROR_NULL_POINTER) {
+        return 1;
+    }
     AnimaudioStats stats;
     check(animaudio_stats(engine, &stats), "stats");
 
