@@ -78,7 +78,14 @@ impl Program {
             behavior.file.parameters.clone().into_iter().collect();
         let settings = behavior.file.settings().expect("validated");
         let mut cx = Compiler {
-            loader: ClipLoader::new(Bank::new(behavior.bank_dir()), options.sample_rate),
+            loader: ClipLoader::new(
+                if behavior.file.clips_outside_bank {
+                    Bank::unconfined(behavior.bank_dir())
+                } else {
+                    Bank::new(behavior.bank_dir())
+                },
+                options.sample_rate,
+            ),
             params: &params,
             report,
             triggers: Vec::new(),

@@ -165,6 +165,10 @@ macro_rules! algorithms {
             pub algorithm: AlgorithmKind,
             /// Directory of the bank the clips come from, relative to this file.
             pub bank: String,
+            /// Let clip names leave the bank (`../other/x`, absolute paths). Default
+            /// false: a clip name is a path inside the bank.
+            #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+            pub clips_outside_bank: bool,
             /// Named parameters the game drives (sorted by name; a parameter's index
             /// in this order is its [`ParamId`](crate::ParamId)).
             #[serde(default)]

@@ -56,7 +56,13 @@ pub(crate) struct ClipLoader {
     loops: BTreeMap<LoopKey, Arc<PlaybackClip>>,
     pub(crate) one_shots: Vec<ParticleClip>,
     one_shot_index: BTreeMap<String, u32>,
+    /// Samples (frames × channels) of every clip converted so far.
+    converted: u64,
 }
+
+/// Samples (frames × channels, at the output rate) one behaviour's clips may hold
+/// in all once converted: 2²⁷, 512 MiB of f32 — about 23 minutes of stereo at 48 kHz.
+pub const MAX_CONVERTED_SAMPLES: u64 = 1 << 27;
 
 impl ClipLoader {
     /// A loader reading clips from `bank`, converting them to `sample_rate`.
@@ -68,7 +74,24 @@ impl ClipLoader {
             loops: BTreeMap::new(),
             one_shots: Vec::new(),
             one_shot_index: BTreeMap::new(),
+            converted: 0,
         }
+    }
+
+    /// Count `clip` against [`MAX_CONVERTED_SAMPLES`] before it is converted to the
+    /// output rate (which would allocate it), refusing it when it does not fit.
+    fn reserve(&mut self, name: &str, clip: &Clip) -> Result<(), String> {
+        let ratio = self.sample_rate / clip.sample_rate.max(1.0);
+        let samples = (clip.frames() as f64 * ratio).ceil() * clip.channels.len() as f64;
+        let total = self.converted as f64 + samples;
+        if !(total <= MAX_CONVERTED_SAMPLES as f64) {
+            return Err(format!(
+                "clip {name:?} is too long: at {} Hz it needs {samples:.0} samples, and a behaviour's clips may hold {MAX_CONVERTED_SAMPLES} in all ({} used)",
+                self.sample_rate, self.converted
+            ));
+        }
+        self.converted = total as u64;
+        Ok(())
     }
 
     /// A looped clip for a layer; `None` (with the problem reported) if it fails.
@@ -98,6 +121,10 @@ impl ClipLoader {
                 return None;
             }
         };
+        if let Err(msg) = self.reserve(name, &clip) {
+            report.error(&at.k("clip"), msg);
+            return None;
+        }
         self.sources
             .insert(name.to_owned(), describe_source(&self.bank, name, &clip));
         let converted = resample(&clip, self.sample_rate);
@@ -130,6 +157,10 @@ impl ClipLoader {
                 continue;
             }
             clip.loop_points = None;
+            if let Err(msg) = self.reserve(name, &clip) {
+                report.error(&at.k("clips").i(i), msg);
+                continue;
+            }
             self.sources
                 .insert(name.to_owned(), describe_source(&self.bank, name, &clip));
             let converted = resample(&clip, self.sample_rate);

@@ -11,12 +11,37 @@ use super::{load_wav, Clip, WavError};
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Bank {
     dir: PathBuf,
+    /// Whether clip names must stay inside `dir`.
+    confined: bool,
 }
 
 impl Bank {
-    /// A bank rooted at `dir`.
+    /// A bank rooted at `dir`. Clip names are paths inside it (`debris/debris_01`);
+    /// a name with `..`, a root or a drive is refused by [`load`](Self::load).
     pub fn new(dir: impl Into<PathBuf>) -> Self {
-        Self { dir: dir.into() }
+        Self {
+            dir: dir.into(),
+            confined: true,
+        }
+    }
+
+    /// A bank rooted at `dir` whose clip names may lead anywhere (a behaviour's
+    /// `clips_outside_bank = true`).
+    pub fn unconfined(dir: impl Into<PathBuf>) -> Self {
+        Self {
+            dir: dir.into(),
+            confined: false,
+        }
+    }
+
+    /// Whether a clip name stays inside the bank: relative, with no `..` (checked
+    /// on the name as written; a symbolic link inside the bank is followed).
+    pub fn is_inside(name: &str) -> bool {
+        use std::path::Component;
+        !name.contains('\\')
+            && Path::new(name)
+                .components()
+                .all(|c| matches!(c, Component::Normal(_) | Component::CurDir))
     }
 
     /// The directory.
@@ -54,6 +79,11 @@ impl Bank {
     /// # Errors
     /// [`WavError`] naming the file.
     pub fn load(&self, name: &str) -> Result<Clip, WavError> {
+        if self.confined && !Self::is_inside(name) {
+            return Err(WavError::OutsideBank {
+                path: self.path_of(name),
+            });
+        }
         load_wav(&self.path_of(name))
     }
 }

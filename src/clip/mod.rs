@@ -17,7 +17,9 @@ pub use bank::Bank;
 internal! { use playback::{Padded, PlaybackClip, Region}; }
 internal! { use reader::{step_for, ClipReader}; }
 internal! { use resample::resample; }
-pub use wav::{load_wav, read_wav, WavError};
+pub use wav::{
+    load_wav, read_wav, WavError, MAX_FLOAT_SAMPLE, MAX_WAV_BYTES, MAX_WAV_RATE, MIN_WAV_RATE,
+};
 pub use wav_encode::{encode_wav, SampleFormat, WavEncoder};
 
 /// Frames per control period. Parameters are smoothed, curves evaluated and gains

@@ -14,7 +14,8 @@
 //!   (1994), "Sampler Chunk".
 //!
 //! Accepted: integer PCM of 8 (unsigned), 16, 24 and 32 bits, IEEE float of 32 and
-//! 64 bits, mono or stereo, any non-zero sample rate, plain or extensible headers.
+//! 64 bits (samples within ±16), mono or stereo, 1 kHz to 768 kHz, plain or extensible
+//! headers, in regular files of at most 256 MiB.
 //! Integers are scaled by `1 / 2^(bits-1)`, so full-scale negative is exactly -1.0.
 
 use std::path::{Path, PathBuf};
@@ -66,6 +67,27 @@ pub enum WavError {
         /// The feature, e.g. "format tag 0x0011 (IMA ADPCM)" or "6 channels".
         what: String,
     },
+    /// The path is not a regular file (a directory, device, FIFO or socket).
+    #[error("{}: not a regular file", path.display())]
+    NotAFile {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The file, or the clip it decodes or converts to, is larger than the engine
+    /// loads.
+    #[error("{}: too large: {what}", path.display())]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// What is too large, with the limit.
+        what: String,
+    },
+    /// The clip name leads outside the bank (`..`, an absolute path).
+    #[error("{}: outside the bank (clip names are paths inside the bank; set clips_outside_bank = true to allow others)", path.display())]
+    OutsideBank {
+        /// The file the name resolves to.
+        path: PathBuf,
+    },
     /// A valid WAV file with no sample frames.
     #[error("{}: no audio (zero frames)", path.display())]
     Empty {
@@ -81,7 +103,7 @@ pub enum WavError {
 /// [`WavError::NotFound`] if the file does not exist, [`WavError::Io`] if it cannot
 /// be read, and otherwise whatever [`read_wav`] returns.
 pub fn load_wav(path: &Path) -> Result<Clip, WavError> {
-    let bytes = std::fs::read(path).map_err(|source| match source.kind() {
+    let io = |source: std::io::Error| match source.kind() {
         std::io::ErrorKind::NotFound => WavError::NotFound {
             path: path.to_owned(),
         },
@@ -89,9 +111,51 @@ pub fn load_wav(path: &Path) -> Result<Clip, WavError> {
             path: path.to_owned(),
             source,
         },
-    })?;
+    };
+    // Only regular files (a symlink is followed to its target): a device such as
+    // /dev/zero would be read until memory runs out, a FIFO would block forever.
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        return Err(WavError::NotAFile {
+            path: path.to_owned(),
+        });
+    }
+    if meta.len() > MAX_WAV_BYTES {
+        return Err(WavError::TooLarge {
+            path: path.to_owned(),
+            what: format!("{} bytes (at most {MAX_WAV_BYTES})", meta.len()),
+        });
+    }
+    let mut bytes = Vec::new();
+    // Read at most one byte past the limit, in case the file grew since.
+    std::io::Read::read_to_end(
+        &mut std::io::Read::take(std::fs::File::open(path).map_err(io)?, MAX_WAV_BYTES + 1),
+        &mut bytes,
+    )
+    .map_err(io)?;
+    if bytes.len() as u64 > MAX_WAV_BYTES {
+        return Err(WavError::TooLarge {
+            path: path.to_owned(),
+            what: format!("more than {MAX_WAV_BYTES} bytes"),
+        });
+    }
     read_wav(&bytes, path)
 }
+
+/// Largest WAV file the loader reads, in bytes (256 MiB).
+pub const MAX_WAV_BYTES: u64 = 256 << 20;
+
+/// Lowest sample rate a WAV may declare, in Hz.
+pub const MIN_WAV_RATE: u32 = 1_000;
+
+/// Highest sample rate a WAV may declare, in Hz.
+pub const MAX_WAV_RATE: u32 = 768_000;
+
+/// Largest magnitude of a float sample. Float WAVs may go past full scale (±1,
+/// headroom that a later gain brings back), up to +24 dBFS; beyond that a file
+/// is refused as corrupt.
+pub const MAX_FLOAT_SAMPLE: f32 = 16.0;
+
 
 /// Decode WAV bytes into a clip (`path` names the clip, via its stem, and the errors).
 ///
@@ -409,6 +473,11 @@ fn parse_fmt(fmt: &[u8], path: &Path) -> Result<Format, WavError> {
     if sample_rate == 0 {
         return Err(malformed("zero sample rate".to_owned()));
     }
+    if !(MIN_WAV_RATE..=MAX_WAV_RATE).contains(&sample_rate) {
+        return Err(unsupported(format!(
+            "sample rate {sample_rate} Hz (clips load at {MIN_WAV_RATE}..={MAX_WAV_RATE} Hz)"
+        )));
+    }
     if bits == 0 {
         return Err(malformed("zero bits per sample".to_owned()));
     }
@@ -477,6 +546,15 @@ fn decode_samples(
             return Err(WavError::Malformed {
                 path: path.to_owned(),
                 reason: format!("non-finite float sample at frame {}", i / n_ch),
+            });
+        }
+        if value.abs() > MAX_FLOAT_SAMPLE {
+            return Err(WavError::Malformed {
+                path: path.to_owned(),
+                reason: format!(
+                    "float sample {value:e} at frame {} is beyond ±{MAX_FLOAT_SAMPLE} (+24 dBFS)",
+                    i / n_ch
+                ),
             });
         }
         channels[i % n_ch].push(value);

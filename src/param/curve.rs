@@ -34,13 +34,17 @@ pub struct Curve {
     #[serde(default)]
     pub shape: Shape,
     /// Input range (parameter units); the two values must differ. Default `[0, 1]`.
-    #[serde(default = "unit")]
+    #[serde(default = "unit", deserialize_with = "super::exact::array")]
     pub from: [f64; 2],
     /// Output range (units of the target: dB, semitones, Hz…). Default `[0, 1]`.
-    #[serde(default = "unit")]
+    #[serde(default = "unit", deserialize_with = "super::exact::array")]
     pub to: [f64; 2],
     /// For `breakpoints`: at least two `[input, output]` pairs, inputs strictly increasing.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "super::exact::vec"
+    )]
     pub points: Vec<[f64; 2]>,
 }
 
@@ -69,6 +73,28 @@ pub enum CurveError {
     /// Breakpoints fewer than two, or inputs not increasing.
     #[error("points: {0}")]
     Points(&'static str),
+    /// A number beyond [`MAX_CURVE_MAGNITUDE`], or a non-zero one below
+    /// [`MIN_CURVE_MAGNITUDE`] (subnormal or nearly so), where the arithmetic of
+    /// the shapes would overflow or lose every digit.
+    #[error("{field}: {value} is outside the curve range (0, or ±{MIN_CURVE_MAGNITUDE:e} ..= ±{MAX_CURVE_MAGNITUDE:e})")]
+    Magnitude {
+        /// `from`, `to` or `points`.
+        field: &'static str,
+        /// The value.
+        value: f64,
+    },
+}
+
+/// Largest magnitude of any number in a curve. With every number within it (and
+/// non-zero ones above [`MIN_CURVE_MAGNITUDE`]) every shape evaluates to a finite
+/// number between its end points, whatever the input.
+pub const MAX_CURVE_MAGNITUDE: f64 = 1e12;
+
+/// Smallest magnitude of a non-zero number in a curve.
+pub const MIN_CURVE_MAGNITUDE: f64 = 1e-12;
+
+fn magnitude_ok(v: f64) -> bool {
+    v == 0.0 || (MIN_CURVE_MAGNITUDE..=MAX_CURVE_MAGNITUDE).contains(&v.abs())
 }
 
 impl Curve {
@@ -105,11 +131,22 @@ impl Curve {
                         value: v,
                     });
                 }
+                if let Some(&v) = self.points.iter().flatten().find(|v| !magnitude_ok(**v)) {
+                    return Err(CurveError::Magnitude {
+                        field: "points",
+                        value: v,
+                    });
+                }
                 if self.points.windows(2).any(|w| w[1][0] <= w[0][0]) {
                     return Err(CurveError::Points("inputs must be strictly increasing"));
                 }
             }
             _ => {
+                for (field, vals) in [("from", &self.from), ("to", &self.to)] {
+                    if let Some(&v) = vals.iter().find(|v| !magnitude_ok(**v)) {
+                        return Err(CurveError::Magnitude { field, value: v });
+                    }
+                }
                 if self.from[0] == self.from[1] {
                     return Err(CurveError::EmptyInput);
                 }

@@ -3,10 +3,11 @@
 
 mod automation;
 mod curve;
+pub(crate) mod exact;
 mod smoother;
 
 pub use automation::{Automation, AutomationError};
-pub use curve::{Curve, CurveError, Shape};
+pub use curve::{Curve, CurveError, Shape, MAX_CURVE_MAGNITUDE, MIN_CURVE_MAGNITUDE};
 pub use smoother::Smoother;
 
 use serde::{Deserialize, Serialize};

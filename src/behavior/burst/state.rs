@@ -7,6 +7,9 @@ use super::settings::Envelope;
 use crate::behavior::particles::{PoolState, Scheduler};
 use crate::dsp::random::unit;
 
+/// Particles one burst can spawn at most (the `count` curve's validated bound).
+const MAX_COUNT: f64 = 1000.0;
+
 /// A playing burst.
 #[derive(Debug, Clone)]
 pub(crate) struct BurstState {
@@ -49,8 +52,11 @@ impl BurstState {
         if let (Some(pool), Some(st)) = (&p.body, &mut self.body) {
             self.scheduler.schedule(pool, st, at, db, params, rng);
         }
-        let count = p.count.eval(x).round().max(0.0) as usize;
+        // Validation keeps `count` within 0..=1000 and `duration_ms` finite; the
+        // bounds here only make a burst end whatever the curves say.
+        let count = p.count.eval(x).round().clamp(0.0, MAX_COUNT) as usize;
         let dur = p.duration_ms.eval(x).max(0.0) * 1e-3 * p.particles.sample_rate;
+        let dur = if dur.is_finite() { dur } else { 0.0 };
         let tau = (dur / 3.0).max(1.0);
         for _ in 0..count {
             let rise = p.attack * unit(rng);

@@ -59,9 +59,12 @@ pub struct CrossfaderSettings {
     pub pitch_follow: bool,
     /// Default bounds of the pitch-follow rate `[lowest, highest]`, within
     /// `(0, 8]`. Default `[0.25, 4.0]`.
-    #[serde(default = "default_rate_limits")]
+    #[serde(
+        default = "default_rate_limits",
+        deserialize_with = "crate::param::exact::array"
+    )]
     pub rate_limits: [f64; 2],
-    /// Bake a crossfade of this many milliseconds (≥ 0) into each loop seam, for
+    /// Bake a crossfade of this many milliseconds (0..=10000) into each loop seam, for
     /// recordings whose loops are not seamless. 0 (default) plays loops as they are.
     #[serde(default)]
     pub loop_crossfade_ms: f64,
@@ -121,11 +124,15 @@ pub struct LayerSettings {
     #[serde(default)]
     pub pan: f64,
     /// Pitch-follow rate bounds for this layer (overrides the crossfader's).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::param::exact::option")]
     pub rate_limits: Option<[f64; 2]>,
     /// Loop `[start, end)` in frames of the WAV file; default: the file's `smpl`
     /// loop, or the whole file.
-    #[serde(default, rename = "loop")]
+    #[serde(
+        default,
+        rename = "loop",
+        deserialize_with = "crate::param::exact::option"
+    )]
     pub loop_frames: Option<[u64; 2]>,
 }
 
@@ -146,6 +153,13 @@ pub struct RouteSettings {
     #[serde(default)]
     pub layers: Vec<String>,
 }
+
+/// Layers a crossfader may hold.
+pub const MAX_LAYERS: usize = 256;
+/// Sets a second axis may hold.
+pub const MAX_SETS: usize = 64;
+/// Routes a crossfader may hold.
+pub const MAX_ROUTES: usize = 256;
 
 fn yes() -> bool {
     true
@@ -199,9 +213,9 @@ impl CrossfaderSettings {
         }
         check_limits(r, &at.k("rate_limits"), self.rate_limits);
         if finite(r, &at.k("loop_crossfade_ms"), self.loop_crossfade_ms)
-            && self.loop_crossfade_ms < 0.0
+            && !(0.0..=10_000.0).contains(&self.loop_crossfade_ms)
         {
-            r.error(&at.k("loop_crossfade_ms"), "must be ≥ 0");
+            r.error(&at.k("loop_crossfade_ms"), "must be within 0..=10000 ms");
         }
         if finite(r, &at.k("filter_q"), self.filter_q) && !(0.1..=20.0).contains(&self.filter_q) {
             r.error(&at.k("filter_q"), "must be within 0.1..=20");
@@ -240,6 +254,50 @@ impl CrossfaderSettings {
                 &at.k("layer"),
                 "a crossfader needs at least one [[crossfader.layer]]",
             );
+        }
+        if self.layer.len() > MAX_LAYERS {
+            r.error(
+                &at.k("layer"),
+                format!(
+                    "{} layers: a crossfader holds at most {MAX_LAYERS}",
+                    self.layer.len()
+                ),
+            );
+            // Each layer is checked below in constant time, but one bad field
+            // repeated over a huge list would bury the message: stop here.
+            return;
+        }
+        if self.route.len() > MAX_ROUTES {
+            r.error(
+                &at.k("route"),
+                format!(
+                    "{} routes: a crossfader holds at most {MAX_ROUTES}",
+                    self.route.len()
+                ),
+            );
+            return;
+        }
+        if let Some(axis) = &self.second_axis {
+            if axis.sets.len() > MAX_SETS {
+                r.error(
+                    &at.k("second_axis").k("sets"),
+                    format!(
+                        "{} sets: a second axis holds at most {MAX_SETS}",
+                        axis.sets.len()
+                    ),
+                );
+            } else {
+                // A set without layers would leave the crossfade between sets with
+                // nothing to play at that key.
+                for name in axis.sets.keys() {
+                    if !self.layer.iter().any(|l| l.set.as_ref() == Some(name)) {
+                        r.error(
+                            &at.k("second_axis").k("sets").k(name),
+                            format!("set {name:?} has no layers: give it at least one [[crossfader.layer]] with set = {name:?}"),
+                        );
+                    }
+                }
+            }
         }
         let sets = self.second_axis.as_ref().map(|a| &a.sets);
         let mut seen: BTreeMap<(Option<&str>, u64), usize> = BTreeMap::new();
@@ -302,6 +360,13 @@ impl CrossfaderSettings {
                 if !sets.is_some_and(|sets| sets.contains_key(s)) {
                     r.error(&ra.k("set"), format!("no set named {s:?}"));
                 }
+            }
+            if route.layers.len() > MAX_LAYERS {
+                r.error(
+                    &ra.k("layers"),
+                    format!("{} names: at most {MAX_LAYERS}", route.layers.len()),
+                );
+                continue;
             }
             for (j, name) in route.layers.iter().enumerate() {
                 if !self.layer.iter().any(|l| &l.clip == name) {

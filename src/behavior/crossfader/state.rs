@@ -96,6 +96,10 @@ impl CrossfaderState {
                 continue;
             }
             let set = &prog.sets[si];
+            // Validation refuses a set without layers; never index into one.
+            if set.layers.is_empty() {
+                continue;
+            }
             let (lo, hi, t) = neighbours(set.layers.iter().map(|&i| prog.layers[i].key), v);
             if lo == hi {
                 self.weights[set.layers[lo]] += sg;

@@ -6,6 +6,9 @@ use super::program::CycleProgram;
 use crate::behavior::particles::{PoolState, Scheduler};
 use crate::interp::Interpolator;
 
+/// Events one control period can hold at most (a bound that valid rates never reach).
+const MAX_EVENTS_PER_PERIOD: u32 = 4096;
+
 /// A playing cycle.
 #[derive(Debug, Clone)]
 pub(crate) struct CycleState {
@@ -134,7 +137,15 @@ impl CycleState {
             return;
         }
         let mut t = self.walked;
+        // Valid rates (≤ 10,000 per second at ≥ 8 kHz) give at most 80 events per
+        // period; the budget ends the walk whatever the rate, even a non-finite one.
+        let mut budget = MAX_EVENTS_PER_PERIOD;
         loop {
+            if budget == 0 || !self.per_frame.is_finite() {
+                self.phase = 0.0;
+                break;
+            }
+            budget -= 1;
             if self.phase >= 1.0 - 1e-9 {
                 self.event(at(t), params, rng);
                 self.phase = 0.0;

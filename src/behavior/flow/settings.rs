@@ -21,7 +21,10 @@ pub struct FlowSettings {
     #[serde(default)]
     pub cluster_probability: f64,
     /// Extra particles in a cluster `[min, max]`. Default `[1, 3]`.
-    #[serde(default = "default_cluster_size")]
+    #[serde(
+        default = "default_cluster_size",
+        deserialize_with = "crate::param::exact::array"
+    )]
     pub cluster_size: [u32; 2],
     /// A cluster's particles follow within this many ms (> 0). Default 100.
     #[serde(default = "default_cluster_spread")]

@@ -20,6 +20,9 @@ pub(crate) struct FlowState {
     pub(crate) bed: Option<CrossfaderState>,
 }
 
+/// Arrivals one control period can hold at most (a bound that valid rates never reach).
+const MAX_ARRIVALS_PER_PERIOD: u32 = 4096;
+
 fn exp1(rng: &mut impl rand::Rng) -> f64 {
     -(1.0 - unit(rng)).ln()
 }
@@ -62,7 +65,12 @@ impl FlowState {
         let frames = out_l.len() as f64;
         let per_frame = p.rate.eval(params) / p.particles.sample_rate;
         let mut t = 0.0;
-        while per_frame > 0.0 && t <= frames {
+        // Validation bounds the rate (≤ 10,000 per second, at an output rate of at
+        // least 8 kHz: at most 80 arrivals in a period); the budget makes the loop end
+        // whatever the rate is, even a non-finite one.
+        let mut budget = MAX_ARRIVALS_PER_PERIOD;
+        while per_frame > 0.0 && per_frame.is_finite() && t <= frames && budget > 0 {
+            budget -= 1;
             let left = frames - t;
             if per_frame * left < self.need {
                 self.need -= per_frame * left;

@@ -123,20 +123,20 @@ pub struct PoolSettings {
     #[serde(default = "one")]
     pub avoid_last: usize,
     /// Gain range in dB `[low, high]`, each within −120..=24. Default `[0, 0]`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::param::exact::array")]
     pub gain_db: [f64; 2],
     /// Pitch range in semitones `[low, high]`, within −36..=36. Default `[0, 0]`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::param::exact::array")]
     pub pitch_semitones: [f64; 2],
     /// Pan range `[low, high]`, within −1 (left) ..= 1 (right). Default `[0, 0]`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::param::exact::array")]
     pub pan: [f64; 2],
     /// Start delay range in ms `[low, high]`, ≥ 0. Default `[0, 0]`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::param::exact::array")]
     pub start_jitter_ms: [f64; 2],
     /// Low-pass cutoff range in Hz `[low, high]` (> 0); none when absent. A
     /// particle whose cutoff is at or above 0.45 × the output rate is not filtered.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::param::exact::option")]
     pub lowpass_hz: Option<[f64; 2]>,
     /// The particles' low-pass: `one-pole` (6 dB/oct, cheapest; default) or
     /// `biquad` (12 dB/oct, Butterworth).
@@ -149,6 +149,13 @@ pub struct PoolSettings {
     #[serde(default)]
     pub scale: Vec<ScaleSettings>,
 }
+
+/// Clips a pool may hold.
+pub const MAX_POOL_CLIPS: usize = 1024;
+/// Largest `avoid_last`.
+pub const MAX_AVOID_LAST: usize = 64;
+/// `[[….scale]]` entries a pool may hold.
+pub const MAX_SCALES: usize = 64;
 
 fn one() -> usize {
     1
@@ -228,6 +235,26 @@ impl PoolSettings {
                 "the clip pool is empty: name at least one clip",
             );
         }
+        if self.clips.len() > MAX_POOL_CLIPS {
+            r.error(
+                &at.k("clips"),
+                format!(
+                    "{} clips: a pool holds at most {MAX_POOL_CLIPS}",
+                    self.clips.len()
+                ),
+            );
+            return;
+        }
+        if self.scale.len() > MAX_SCALES {
+            r.error(
+                &at.k("scale"),
+                format!(
+                    "{} scale entries: a pool holds at most {MAX_SCALES}",
+                    self.scale.len()
+                ),
+            );
+            return;
+        }
         let mut total = 0.0;
         let mut weights_ok = true;
         for (i, c) in self.clips.iter().enumerate() {
@@ -251,7 +278,12 @@ impl PoolSettings {
                 "all weights are zero: no clip could ever play",
             );
         }
-        if self.choice == Choice::AvoidLast
+        if self.choice == Choice::AvoidLast && self.avoid_last > MAX_AVOID_LAST {
+            r.error(
+                &at.k("avoid_last"),
+                format!("must be at most {MAX_AVOID_LAST}"),
+            );
+        } else if self.choice == Choice::AvoidLast
             && !(1..self.clips.len().max(2)).contains(&self.avoid_last)
         {
             r.error(
@@ -427,9 +459,12 @@ pub(crate) struct PoolProgram {
     pub(crate) clips: Vec<u32>,
     pub(crate) names: Vec<String>,
     pub(crate) weights: Vec<f64>,
-    /// For no-repeat: row `i` is the cumulative distribution of the next clip after
-    /// clip `i` (row `n` is the first draw).
-    pub(crate) next_cdf: Vec<Vec<f64>>,
+    /// The cumulative distribution of the weights (the first draw, and the
+    /// fallback of `avoid-last`).
+    pub(crate) first_cdf: Vec<f64>,
+    /// For no-repeat: the distribution of the next clip after each clip (built
+    /// only for `choice = "no-repeat"`).
+    pub(crate) next: NextTable,
     pub(crate) choice: Choice,
     pub(crate) avoid_last: usize,
     /// Shuffle bag contents (pool positions), length ≥ clip count.
@@ -462,7 +497,12 @@ impl PoolProgram {
         Self {
             clips: s.clips.iter().map(|c| clip_index(c.name())).collect(),
             names: s.clips.iter().map(|c| c.name().to_owned()).collect(),
-            next_cdf: no_repeat_table(&weights),
+            first_cdf: weight_cdf(&weights),
+            next: if s.choice == Choice::NoRepeat {
+                NextTable::build(&weights)
+            } else {
+                NextTable::Rows(Vec::new())
+            },
             bag: bag_for(&weights),
             weights,
             choice: s.choice,
@@ -547,11 +587,120 @@ impl PoolProgram {
     }
 }
 
+/// Pools up to this size keep the full no-repeat table (`n + 1` rows, solved as
+/// it always was, so their draws stay bit-identical); larger pools use the
+/// factored form, linear in memory and time.
+const FULL_TABLE_CLIPS: usize = 64;
+
+/// The cumulative distribution of the normalised weights: row `n` of
+/// [`no_repeat_table`], computed the same way.
+fn weight_cdf(weights: &[f64]) -> Vec<f64> {
+    let total: f64 = weights.iter().sum();
+    let w: Vec<f64> = weights.iter().map(|x| x / total.max(1e-300)).collect();
+    let sum: f64 = w.iter().sum();
+    let mut acc = 0.0;
+    w.iter()
+        .map(|x| {
+            acc += x / sum;
+            acc
+        })
+        .collect()
+}
+
+/// How a no-repeat pool draws the clip after the last one.
+#[derive(Debug, Clone)]
+pub(crate) enum NextTable {
+    /// Row `i` is the cumulative distribution of the next clip after clip `i`
+    /// (pools of at most [`FULL_TABLE_CLIPS`] clips; row `n` is the first draw).
+    Rows(Vec<Vec<f64>>),
+    /// The same chain in factored form: the flow matrix is `dᵢwᵢ · wⱼdⱼ` off the
+    /// diagonal, so `P(j | i) ∝ vⱼ = wⱼdⱼ` for `j ≠ i`. `cum` holds the running
+    /// sums of `v`; a draw excluding `i` is one binary search.
+    Factored { v: Vec<f64>, cum: Vec<f64> },
+}
+
+impl NextTable {
+    fn build(weights: &[f64]) -> Self {
+        if weights.len() <= FULL_TABLE_CLIPS {
+            return NextTable::Rows(no_repeat_table(weights));
+        }
+        let v = factored_flow(weights);
+        let mut acc = 0.0;
+        let cum = v
+            .iter()
+            .map(|x| {
+                acc += x;
+                acc
+            })
+            .collect();
+        NextTable::Factored { v, cum }
+    }
+
+    /// The pool position after `last` for a uniform draw `u` in `[0, 1)`, or
+    /// `None` when the first-draw distribution applies (no last clip, or no other
+    /// clip to go to). Real-time safe: no allocation, O(log n) for large pools.
+    pub(crate) fn next(&self, last: usize, u: f64) -> Option<usize> {
+        match self {
+            NextTable::Rows(rows) => rows.get(last).map(|row| {
+                row.iter()
+                    .position(|&c| u < c)
+                    .unwrap_or(row.len().saturating_sub(1))
+            }),
+            NextTable::Factored { v, cum } => {
+                let n = v.len();
+                let total = cum.last().copied().unwrap_or(0.0);
+                let before = if last == 0 { 0.0 } else { cum[last - 1] };
+                let rest = total - v[last];
+                if rest.is_nan() || rest <= 0.0 {
+                    return None;
+                }
+                let mut x = u * rest;
+                if x >= before {
+                    x += v[last];
+                }
+                let j = cum.partition_point(|&c| c <= x).min(n - 1);
+                Some(j)
+            }
+        }
+    }
+}
+
+/// The Sinkhorn scaling of [`no_repeat_table`] in O(n) per sweep: row `i`'s sum
+/// `Σⱼ≠ᵢ wᵢwⱼdⱼ` is `wᵢ(S − wᵢdᵢ)` with `S = Σⱼ wⱼdⱼ`, kept up to date as the
+/// sweep moves. Returns `vⱼ = wⱼdⱼ` (the weights themselves when the scaling has
+/// no finite solution: one weight above all the others together).
+fn factored_flow(weights: &[f64]) -> Vec<f64> {
+    let n = weights.len();
+    let total: f64 = weights.iter().sum();
+    let w: Vec<f64> = weights.iter().map(|x| x / total.max(1e-300)).collect();
+    let mut d = vec![1.0; n];
+    for _ in 0..500 {
+        let mut sum: f64 = w.iter().zip(&d).map(|(w, d)| w * d).sum();
+        for i in 0..n {
+            if w[i] == 0.0 {
+                continue;
+            }
+            let s = w[i] * (sum - w[i] * d[i]);
+            if s > 0.0 {
+                let new = (d[i] * w[i] / s).sqrt();
+                sum += w[i] * (new - d[i]);
+                d[i] = new;
+            }
+        }
+    }
+    let v: Vec<f64> = w.iter().zip(&d).map(|(w, d)| w * d).collect();
+    if v.iter().all(|x| x.is_finite()) {
+        v
+    } else {
+        w
+    }
+}
+
 /// The no-repeat transition table: a symmetric flow matrix `F` with zero diagonal
 /// and row sums equal to the normalised weights (Sinkhorn scaling of `wᵢwⱼ`), so
 /// that the chain `P(j | i) = Fᵢⱼ / wᵢ` never repeats and visits each clip in
 /// proportion to its weight. Row `n` is the first draw (the weights themselves).
-fn no_repeat_table(weights: &[f64]) -> Vec<Vec<f64>> {
+pub(crate) fn no_repeat_table(weights: &[f64]) -> Vec<Vec<f64>> {
     let n = weights.len();
     let total: f64 = weights.iter().sum();
     let w: Vec<f64> = weights.iter().map(|x| x / total.max(1e-300)).collect();

@@ -59,8 +59,10 @@ impl PoolState {
         let n = p.clips.len();
         let i = match p.choice {
             Choice::NoRepeat => {
-                let row = self.last.map_or(n, |l| l as usize);
-                pick_cdf(&p.next_cdf[row], unit(rng))
+                let u = unit(rng);
+                self.last
+                    .and_then(|l| p.next.next(l as usize, u))
+                    .unwrap_or_else(|| pick_cdf(&p.first_cdf, u))
             }
             Choice::Shuffle => {
                 if self.bag_left == 0 {
@@ -92,7 +94,7 @@ impl PoolState {
                         break;
                     }
                 }
-                let pick = pick.unwrap_or_else(|| pick_cdf(&p.next_cdf[n], unit(rng)));
+                let pick = pick.unwrap_or_else(|| pick_cdf(&p.first_cdf, unit(rng)));
                 let k = self.recent.len();
                 self.recent.copy_within(0..k - 1, 1);
                 self.recent[0] = pick as u32;
