@@ -22,7 +22,7 @@ pub(crate) struct PlayArgs {
     scenario: ScenarioArgs,
     /// Stop after this many seconds (default: when told to quit; ramps then
     /// last 10 s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     seconds: Option<f64>,
     /// Frames per device callback (default: the device's choice).
     #[arg(long)]

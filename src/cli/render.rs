@@ -27,8 +27,8 @@ pub(crate) struct RenderArgs {
     /// Output WAV file (written atomically).
     #[arg(short, long)]
     output: PathBuf,
-    /// Length in seconds.
-    #[arg(long, default_value_t = 10.0)]
+    /// Length in seconds (at least one frame, at most 86400).
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     seconds: f64,
     /// Output sample rate in Hz.
     #[arg(long, default_value_t = 48_000)]

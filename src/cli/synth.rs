@@ -7,7 +7,7 @@ use anyhow::Result;
 
 use animaudio::clip::Clip;
 use animaudio::sink::{write_wav, SampleFormat};
-use animaudio::synth::{Patch, SynthOptions};
+use animaudio::synth::{Patch, Rendered, SynthOptions};
 
 use super::args::QualityArg;
 
@@ -37,14 +37,16 @@ pub(crate) fn run(a: &SynthArgs) -> Result<ExitCode> {
         quality: a.quality.map(Into::into),
         model_level: false,
     };
-    let takes = patch.render(&opts)?;
     let stem = a
         .output
         .file_stem()
         .map_or_else(|| patch.name.clone(), |s| s.to_string_lossy().into_owned());
-    let single = takes.len() == 1;
-    for t in &takes {
-        // The output names the clip; the patch's own name is replaced by the stem.
+    // One take on its own is written under the output's name; more are named
+    // beside it. Whether there are more is known once the first variation is done,
+    // so the first variation's takes wait for the second (or the end).
+    let several = opts.variations.unwrap_or(patch.file.variations) > 1;
+    let mut held: Vec<Rendered> = Vec::new();
+    let write = |t: &Rendered, single: bool| -> Result<()> {
         let name = if single {
             a.output.clone()
         } else {
@@ -52,12 +54,41 @@ pub(crate) fn run(a: &SynthArgs) -> Result<ExitCode> {
             a.output.with_file_name(format!("{stem}{tail}.wav"))
         };
         write_clip(&name, &t.clip)?;
+        let peak = t.clip.peak();
         println!(
             "{}: {:.3} s, peak {:.2} dBFS",
             name.display(),
             t.clip.seconds(),
-            20.0 * f64::from(t.clip.peak().max(1e-10)).log10()
+            20.0 * f64::from(peak.max(1e-10)).log10()
         );
+        let clipped = t
+            .clip
+            .channels
+            .iter()
+            .flatten()
+            .filter(|s| s.abs() > 32_767.0 / 32_768.0)
+            .count();
+        if clipped > 0 {
+            eprintln!(
+                "warning: {}: {clipped} of {} samples clipped in 16-bit PCM (peak {:.2} dBFS); set the patch's peak_db to normalise",
+                name.display(),
+                t.clip.channels.iter().map(Vec::len).sum::<usize>(),
+                20.0 * f64::from(peak).log10()
+            );
+        }
+        Ok(())
+    };
+    patch.render_each(&opts, &mut |t| -> Result<()> {
+        if several {
+            write(&t, false)
+        } else {
+            held.push(t);
+            Ok(())
+        }
+    })?;
+    let single = held.len() == 1;
+    for t in &held {
+        write(t, single)?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -18,7 +18,8 @@ pub enum SampleFormat {
     Float32,
 }
 
-/// One f32 sample as 16-bit PCM: non-finite → 0, ×32768, rounded to nearest (ties
+/// One f32 sample as 16-bit PCM (the encoder refuses non-finite ones before this;
+/// they would map to 0): ×32768, rounded to nearest (ties
 /// away from zero), clipped to `-32768..=32767`.
 ///
 /// Not `dasp_sample`'s `f32 → i16`: that one truncates toward zero and assumes
@@ -79,12 +80,18 @@ impl<W: Write + Seek> WavEncoder<W> {
         })
     }
 
-    /// Append interleaved samples (any number; frames may span calls). Non-finite
-    /// samples are written as 0.
+    /// Append interleaved samples (any number; frames may span calls).
     ///
     /// # Errors
-    /// Writing failed, or the data would pass the 4 GiB a WAV can hold.
+    /// Writing failed, the data would pass the 4 GiB a WAV can hold, or a sample is
+    /// NaN or infinite (nothing of the block is written: a non-finite sample is a
+    /// bug upstream, reported rather than hidden as silence).
     pub fn write(&mut self, samples: &[f32]) -> Result<(), hound::Error> {
+        if samples.iter().any(|s| !s.is_finite()) {
+            return Err(hound::Error::FormatError(
+                "a non-finite sample (NaN or infinity) reached the WAV writer: a bug, please report it",
+            ));
+        }
         let width = match self.format {
             SampleFormat::Pcm16 => 2,
             SampleFormat::Float32 => 4,
@@ -122,8 +129,7 @@ impl<W: Write + Seek> WavEncoder<W> {
 }
 
 /// The bytes of a WAV file holding interleaved `samples`, exactly as the WAV file
-/// sink writes them (so a file on disk can be compared with a render). Non-finite
-/// samples are written as 0.
+/// sink writes them (so a file on disk can be compared with a render).
 ///
 /// # Errors
 /// The encoder refuses (e.g. more samples than a WAV can hold).

@@ -92,6 +92,9 @@ pub enum RenderError {
     /// The duration is not a positive finite number of seconds (or over 24 h).
     #[error("--seconds {0}: must be a positive number of seconds, at most 86400")]
     Duration(f64),
+    /// The duration is shorter than one frame at the output rate.
+    #[error("--seconds {0}: shorter than one frame at {1} Hz")]
+    TooShort(f64, f64),
     /// The sink refused the audio (a file could not be written, …).
     #[error(transparent)]
     Sink(#[from] SinkError),

@@ -61,6 +61,9 @@ impl Scenario {
             return Err(RenderError::Duration(opts.seconds));
         }
         let rate = program.options().sample_rate;
+        if (opts.seconds * rate).round() < 1.0 {
+            return Err(RenderError::TooShort(opts.seconds, rate));
+        }
         let automation = opts
             .automation
             .iter()

@@ -32,6 +32,15 @@ pub enum SinkError {
         #[source]
         source: hound::Error,
     },
+    /// The target cannot be written as a file (a directory, a device, a FIFO, a
+    /// symbolic link, a path ending in a separator).
+    #[error("{}: {what}", path.display())]
+    Target {
+        /// The target.
+        path: PathBuf,
+        /// What it is.
+        what: String,
+    },
     /// The sink was written to after [`Sink::finish`].
     #[error("the sink is already finished")]
     Finished,

@@ -14,7 +14,13 @@ use super::{Sink, SinkError};
 /// in the target's directory (`.NAME.tmpPID`); [`finish`](Sink::finish) patches the
 /// RIFF and data sizes, syncs the data to disk and renames the file over the
 /// target. Dropped unfinished (an error, a panic), it removes the temporary file;
-/// killed outright, it leaves at most the temporary file, never a truncated target.
+/// killed outright, it leaves at most the temporary file, never a truncated target,
+/// and the next sink created for the same target removes such leftovers (those
+/// whose process is gone; on systems without `/proc`, they stay).
+///
+/// The target must be a regular file or not exist yet: a directory, a device, a
+/// FIFO or a symbolic link is refused, not replaced (write to a link's target by
+/// naming the target).
 #[derive(Debug)]
 pub struct WavFile {
     path: PathBuf,
@@ -23,11 +29,73 @@ pub struct WavFile {
     encoder: Option<WavEncoder<BufWriter<File>>>,
 }
 
+/// The temporary file's name for `name` written by process `pid`.
+fn tmp_name(name: &str, pid: u32) -> String {
+    format!(".{name}.tmp{pid}")
+}
+
 fn tmp_path(path: &Path) -> PathBuf {
     let name = path
         .file_name()
         .map_or_else(|| "out.wav".into(), |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
+    path.with_file_name(tmp_name(&name, std::process::id()))
+}
+
+/// Remove temporaries of `path` left by processes that no longer run (a render
+/// killed mid-write). Only where `/proc` tells which processes run.
+fn remove_stale_temporaries(path: &Path) {
+    let proc = Path::new("/proc/self");
+    if !proc.exists() {
+        return;
+    }
+    let Some(name) = path.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+        return;
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let prefix = tmp_name(&name, 0);
+    let prefix = &prefix[..prefix.len() - 1];
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let file = e.file_name();
+        let file = file.to_string_lossy();
+        let Some(pid) = file.strip_prefix(prefix).and_then(|p| p.parse::<u32>().ok()) else {
+            continue;
+        };
+        let regular = e.file_type().is_ok_and(|t| t.is_file());
+        if regular
+            && pid != std::process::id()
+            && !Path::new(&format!("/proc/{pid}")).exists()
+        {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+/// Refuse a target that is not a regular file (or absent), or that names a directory.
+fn check_target(path: &Path) -> Result<(), SinkError> {
+    let refuse = |what: &str| SinkError::Target {
+        path: path.to_owned(),
+        what: what.to_owned(),
+    };
+    let text = path.as_os_str().to_string_lossy();
+    if text.is_empty() || text.ends_with('/') || text.ends_with(std::path::MAIN_SEPARATOR) {
+        return Err(refuse("names a directory, not a file"));
+    }
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => Err(refuse(
+            "is a symbolic link: refusing to replace it (name its target instead)",
+        )),
+        Ok(m) if m.is_dir() => Err(refuse("is a directory")),
+        Ok(m) if !m.is_file() => Err(refuse(
+            "is not a regular file (a device, FIFO or socket): refusing to replace it",
+        )),
+        _ => Ok(()),
+    }
 }
 
 impl WavFile {
@@ -35,17 +103,20 @@ impl WavFile {
     /// that will appear at `path` when finished.
     ///
     /// # Errors
-    /// [`SinkError`] naming the temporary file when it cannot be created (e.g. the
-    /// directory does not exist).
+    /// [`SinkError::Target`] when `path` is not a regular file (or absent);
+    /// [`SinkError`] naming `path` when the temporary file cannot be created (e.g.
+    /// the directory does not exist).
     pub fn create(
         path: &Path,
         channels: u16,
         sample_rate: u32,
         format: SampleFormat,
     ) -> Result<Self, SinkError> {
+        check_target(path)?;
+        remove_stale_temporaries(path);
         let tmp = tmp_path(path);
         let file = File::create(&tmp).map_err(|source| SinkError::Io {
-            path: tmp.clone(),
+            path: path.to_owned(),
             source,
         })?;
         // From here on, dropping `sink` on an error removes the temporary file.
@@ -66,15 +137,16 @@ impl WavFile {
     }
 
     /// hound reports I/O failures wrapped in its own error; unwrap them so the
-    /// message is the operating system's.
+    /// message is the operating system's. Errors name the target, not the
+    /// temporary file the user never asked for.
     fn error(&self, e: hound::Error) -> SinkError {
         match e {
             hound::Error::IoError(source) => SinkError::Io {
-                path: self.tmp.clone(),
+                path: self.path.clone(),
                 source,
             },
             source => SinkError::Encode {
-                path: self.tmp.clone(),
+                path: self.path.clone(),
                 source,
             },
         }
@@ -85,7 +157,7 @@ impl WavFile {
             return Err(SinkError::Finished);
         };
         let io = |source| SinkError::Io {
-            path: self.tmp.clone(),
+            path: self.path.clone(),
             source,
         };
         // Reopen for the sync: hound's finalize consumes the writer, and the

@@ -462,6 +462,21 @@ impl Model for Settings {
         if self.rpms.is_empty() {
             p.push(Problem::new("rpms", "needs at least one key rpm"));
         }
+        if self.rpms.len() > 64 {
+            p.push(Problem::new("rpms", "at most 64 key rpms"));
+        }
+        // Takes are named by their rpm: two alike would write the same file.
+        for (i, r) in self.rpms.iter().enumerate() {
+            if let Some(j) = self.rpms[..i]
+                .iter()
+                .position(|q| rpm_label(*q) == rpm_label(*r))
+            {
+                p.push(Problem::new(
+                    format!("rpms[{i}]"),
+                    format!("{r} rpm repeats rpms[{j}] (takes are named by their rpm)"),
+                ));
+            }
+        }
         if self.loads.is_empty() {
             p.push(Problem::new("loads", "needs at least one load set"));
         }

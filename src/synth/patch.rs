@@ -251,6 +251,13 @@ pub struct Patch {
 /// Largest `seconds` a patch may ask for.
 const MAX_SECONDS: f64 = 600.0;
 
+/// Most variations a patch or `--variations` may ask for.
+pub const MAX_VARIATIONS: u32 = 999;
+
+/// Most frames a take may have (`seconds × sample_rate`): 600 s at 48 kHz. A take
+/// and its model's working buffers are held in memory while it renders.
+pub const MAX_TAKE_FRAMES: f64 = 28_800_000.0;
+
 impl Patch {
     /// Read, parse and validate a patch.
     ///
@@ -312,8 +319,22 @@ impl Patch {
 
     fn validate(&self, r: &mut Report<'_>) {
         let f = &self.file;
-        if !(1..=999).contains(&f.variations) {
-            r.error(&FieldPath::key("variations"), "must be in 1..=999");
+        if !(1..=MAX_VARIATIONS).contains(&f.variations) {
+            r.error(
+                &FieldPath::key("variations"),
+                format!("must be in 1..={MAX_VARIATIONS}"),
+            );
+        }
+        if f.seconds * f64::from(f.sample_rate) > MAX_TAKE_FRAMES {
+            r.error(
+                &FieldPath::key("seconds"),
+                format!(
+                    "{} s at {} Hz is {:.0} frames a take: at most {MAX_TAKE_FRAMES} (600 s at 48 kHz)",
+                    f.seconds,
+                    f.sample_rate,
+                    f.seconds * f64::from(f.sample_rate)
+                ),
+            );
         }
         if !(f.seconds.is_finite() && f.seconds > 0.0 && f.seconds <= MAX_SECONDS) {
             r.error(
@@ -360,6 +381,7 @@ impl Patch {
         };
         // Settings are checked as written, and at both ends of every varied range.
         let mut seen = std::collections::BTreeSet::new();
+        let mut as_written = std::collections::BTreeSet::new();
         let mut variants = vec![(None, value.clone())];
         for (key, range) in &f.vary {
             let at = FieldPath::key("vary").k(key);
@@ -392,6 +414,14 @@ impl Patch {
                 problems = model.check(&ctx);
             }
             for p in problems {
+                // A problem the settings have as written is reported once, under
+                // its own field, not again under every varied key.
+                let own = (p.field.clone(), p.message.clone());
+                if varied.is_none() {
+                    as_written.insert(own);
+                } else if as_written.contains(&own) {
+                    continue;
+                }
                 let (at, msg) = match &varied {
                     None => (table.join(&p.field), p.message),
                     Some(at) => (
@@ -438,6 +468,35 @@ impl Patch {
     /// # Errors
     /// [`PatchError::Invalid`] for what only rendering can discover (named by field).
     pub fn render(&self, opts: &SynthOptions) -> Result<Vec<Rendered>, PatchError> {
+        let mut out = Vec::new();
+        self.render_each(opts, &mut |r| -> Result<(), PatchError> {
+            out.push(r);
+            Ok(())
+        })?;
+        Ok(out)
+    }
+
+    /// Render every variation, handing each clip to `emit` as soon as its
+    /// variation is done, so that only one variation's takes are in memory at a
+    /// time. Stops at the first error, `emit`'s included.
+    ///
+    /// # Errors
+    /// As [`Patch::render`], or what `emit` returns.
+    pub fn render_each<E: From<PatchError>>(
+        &self,
+        opts: &SynthOptions,
+        emit: &mut dyn FnMut(Rendered) -> Result<(), E>,
+    ) -> Result<(), E> {
+        if let Some(v) = opts.variations {
+            if !(1..=MAX_VARIATIONS).contains(&v) {
+                let mut r = Report::new(&self.path, &self.source);
+                r.error(
+                    &FieldPath::key("variations"),
+                    format!("--variations {v} must be in 1..={MAX_VARIATIONS}"),
+                );
+                return Err(PatchError::Invalid(r.diagnostics).into());
+            }
+        }
         let variations = opts.variations.unwrap_or(self.file.variations).max(1);
         let seed = opts.seed.unwrap_or(self.file.seed);
         let mut ctx = self.context(opts.quality.unwrap_or(self.file.quality.into()));
@@ -448,23 +507,24 @@ impl Patch {
         if let Some(x) = crossfade {
             ctx.seconds += x as f64 / ctx.sample_rate;
         }
-        let mut out = Vec::new();
         for index in 0..variations {
             let (model, mut rng) = self.variation(seed, index)?;
             let problems = model.check(&ctx);
             if let Some(p) = problems.into_iter().next() {
-                return Err(self.invalid(&p.field, p.message));
+                return Err(self.invalid(&p.field, p.message).into());
             }
             let mut takes = model
                 .render(&ctx, &mut rng)
                 .map_err(|p: Problem| self.invalid(&p.field, p.message))?;
             for t in &mut takes {
                 if t.clip.channels.iter().flatten().any(|s| !s.is_finite()) {
-                    return Err(self.invalid(
-                        "",
-                        "the model produced a non-finite sample (a bug in the model: please report it)"
-                            .to_owned(),
-                    ));
+                    return Err(self
+                        .invalid(
+                            "",
+                            "the model produced a non-finite sample (a bug in the model: please report it)"
+                                .to_owned(),
+                        )
+                        .into());
                 }
                 match crossfade {
                     Some(x) => make_loop(&mut t.clip, x),
@@ -491,10 +551,10 @@ impl Patch {
                 if let Some(s) = &t.suffix {
                     let _ = write!(stem, "_{s}");
                 }
-                out.push(Rendered { stem, clip: t.clip });
+                emit(Rendered { stem, clip: t.clip })?;
             }
         }
-        Ok(out)
+        Ok(())
     }
 
     /// The bank files this patch makes: each clip's path in [`Patch::output_dir`]
