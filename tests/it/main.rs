@@ -19,6 +19,8 @@ mod algorithms;
 mod banks;
 mod cli;
 mod engine;
+mod fuzz;
+mod hostile;
 mod layers;
 mod resample;
 mod synth;

@@ -1,1 +1,2 @@
 //! Shared helpers for the animaudio tools.
+pub mod fuzz_case;

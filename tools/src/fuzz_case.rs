@@ -1,0 +1,150 @@
+//! One fuzz case, end to end: what the `fuzz` tool runs on every mutated input
+//! and what the reproducer test (`tests/it/fuzz.rs`, which includes this file)
+//! runs on every saved one. Inputs are behaviours, patches and WAV files; each
+//! goes through parse → validate → compile → render of a short block, and the
+//! only acceptable outcomes are success or a clean error. A panic is a failure
+//! (the caller catches it); a hang or a memory bomb would stop the process, which
+//! the `fuzz` tool's watchdog and allocation limit turn into failures too.
+
+use std::path::Path;
+
+use animaudio::synth::SynthOptions;
+use animaudio::{Behavior, CompileOptions, Patch, Program};
+
+/// Frames rendered per case: 64 control periods.
+pub const RENDER_FRAMES: usize = 4096;
+
+/// Longest take a fuzzed patch renders (its `seconds` is cut to this): the case
+/// is about the patch's numbers, not about its length.
+pub const PATCH_SECONDS: f64 = 0.01;
+
+/// What a case came to (either is fine; only panics, hangs and aborts are not).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Refused with an error.
+    Refused,
+    /// Accepted and rendered.
+    Rendered,
+}
+
+/// Parse, validate, compile and render a behaviour given as text, as if read from
+/// `path` (which anchors its bank).
+pub fn behaviour(source: &str, path: &Path, seed: u64) -> Outcome {
+    let Ok(b) = Behavior::parse(source, path) else {
+        return Outcome::Refused;
+    };
+    let rate = [48_000.0, 44_100.0, 8_000.0][(seed % 3) as usize];
+    let opts = CompileOptions {
+        sample_rate: rate,
+        ..CompileOptions::default()
+    };
+    let Ok(program) = Program::compile(&b, &opts) else {
+        return Outcome::Refused;
+    };
+    render(&program, seed);
+    Outcome::Rendered
+}
+
+/// Render a short block of `program`, moving every parameter to its ends and
+/// firing every trigger at full and zero intensity.
+pub fn render(program: &Program, seed: u64) {
+    let mut inst = program.instance(seed);
+    let params: Vec<_> = program
+        .params()
+        .iter()
+        .map(|(n, spec)| (program.param_id(n).expect("declared"), spec.min, spec.max))
+        .collect();
+    let triggers: Vec<_> = program
+        .triggers()
+        .iter()
+        .map(|t| program.trigger_id(t).expect("declared"))
+        .collect();
+    let mut out = vec![0.0f32; 2 * 512];
+    for block in 0..RENDER_FRAMES / 512 {
+        for (k, &(id, lo, hi)) in params.iter().enumerate() {
+            let v = match (block + k + seed as usize) % 4 {
+                0 => lo,
+                1 => hi,
+                2 => 0.5 * (lo + hi),
+                _ => lo + (hi - lo) * 0.9,
+            };
+            let _ = inst.set_param(id, v);
+            if block == 0 {
+                let _ = inst.jump_param(id, v);
+            }
+        }
+        for &t in &triggers {
+            let _ = inst.trigger(t, if block % 3 == 2 { 0.0 } else { 1.0 });
+        }
+        inst.process(&mut out);
+    }
+}
+
+/// Parse and validate a patch given as text, then render it cut to
+/// [`PATCH_SECONDS`] and one variation.
+pub fn patch(source: &str, path: &Path) -> Outcome {
+    let Ok(mut p) = Patch::parse(source, path) else {
+        return Outcome::Refused;
+    };
+    p.file.seconds = p.file.seconds.min(PATCH_SECONDS);
+    if let Some(x) = &mut p.file.loop_crossfade {
+        *x = x.min(p.file.seconds / 2.0);
+    }
+    let opts = SynthOptions {
+        variations: Some(1),
+        ..SynthOptions::default()
+    };
+    match p.render(&opts) {
+        Ok(_) => Outcome::Rendered,
+        Err(_) => Outcome::Refused,
+    }
+}
+
+/// Load WAV bytes as a clip of the bank at `bank` (written there as
+/// `fuzz/case.wav`), then compile and render it as a particle and as a looped
+/// layer.
+pub fn wav(bytes: &[u8], bank: &Path, seed: u64) -> Outcome {
+    let dir = bank.join("fuzz");
+    let _ = std::fs::create_dir_all(&dir);
+    if std::fs::write(dir.join("case.wav"), bytes).is_err() {
+        return Outcome::Refused;
+    }
+    let behaviour_path = bank.join("fuzz.toml");
+    let burst = r#"
+algorithm = "burst"
+bank = "."
+[parameters.x]
+min = 0.0
+max = 1.0
+default = 0.0
+[burst]
+trigger = "hit"
+count = { from = [0.0, 1.0], to = [2.0, 8.0] }
+duration_ms = { from = [0.0, 1.0], to = [5.0, 40.0] }
+pool = { clips = ["fuzz/case"], pitch_semitones = [-12.0, 12.0] }
+"#;
+    let layer = r#"
+algorithm = "crossfader"
+bank = "."
+[parameters.rpm]
+min = 500.0
+max = 8000.0
+default = 1000.0
+[crossfader]
+drive = "rpm"
+loop_crossfade_ms = 2.0
+[[crossfader.layer]]
+clip = "fuzz/case"
+key = 1000.0
+[[crossfader.layer]]
+clip = "fuzz/case"
+key = 4000.0
+"#;
+    let mut any = Outcome::Refused;
+    for source in [burst, layer] {
+        if behaviour(source, &behaviour_path, seed) == Outcome::Rendered {
+            any = Outcome::Rendered;
+        }
+    }
+    any
+}
