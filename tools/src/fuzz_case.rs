@@ -33,7 +33,13 @@ pub fn behaviour(source: &str, path: &Path, seed: u64) -> Outcome {
     let Ok(b) = Behavior::parse(source, path) else {
         return Outcome::Refused;
     };
-    let rate = [48_000.0, 44_100.0, 8_000.0][(seed % 3) as usize];
+    // Mostly at the clips' own rate (designing a resampling filter, once per clip,
+    // costs more than all the rest of a case); one case in 32 converts.
+    let rate = match seed % 64 {
+        0 => 44_100.0,
+        1 => 8_000.0,
+        _ => 48_000.0,
+    };
     let opts = CompileOptions {
         sample_rate: rate,
         ..CompileOptions::default()

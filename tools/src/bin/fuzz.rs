@@ -19,7 +19,7 @@
 //! * a **memory bomb** — the allocator refuses (aborts on) any single request
 //!   above 1 GiB.
 //!
-//! Before each case its input is written to `target/fuzz/current.*`, so a hang
+//! Before each case its input is written to `target/fuzz/current.<kind>`, so a hang
 //! or an abort leaves it behind; failures are saved under `tests/fuzz/` as
 //! `<kind>-<seed>-<case>.<ext>`, where the reproducer test (`tests/it/fuzz.rs`)
 //! runs every one of them. Exit status 1 when anything failed.
@@ -110,6 +110,9 @@ impl Kind {
 // ───────────────────────────── TOML mutation ─────────────────────────────
 
 fn hostile_value(rng: &mut Rng, old: &Value) -> Value {
+    // A number mostly stays a number (so the case gets past the parser and reaches
+    // validation, compile and render); one time in four anything goes.
+    let numeric = matches!(old, Value::Float(_) | Value::Integer(_)) && !rng.chance(25);
     let floats = [
         f64::NAN,
         f64::INFINITY,
@@ -147,7 +150,7 @@ fn hostile_value(rng: &mut Rng, old: &Value) -> Value {
         1025,
         100_000,
     ];
-    match rng.below(10) {
+    match if numeric { rng.below(6) } else { rng.below(10) } {
         0..=3 => Value::Float(floats[rng.below(floats.len())]),
         4..=5 => Value::Integer(ints[rng.below(ints.len())]),
         6 => match rng.below(5) {
@@ -221,7 +224,12 @@ fn mutate_toml(rng: &mut Rng, source: &str) -> String {
     let Ok(mut doc) = source.parse::<toml::Table>().map(Value::Table) else {
         return source.to_owned();
     };
-    for _ in 0..1 + rng.below(3) {
+    let n = match rng.below(10) {
+        0..=6 => 1,
+        7..=8 => 2,
+        _ => 3,
+    };
+    for _ in 0..n {
         let mut all = Vec::new();
         paths(&doc, &mut Vec::new(), &mut all);
         let path = all[rng.below(all.len())].clone();
@@ -372,8 +380,15 @@ fn wav_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// A short copy of a committed WAV: its first `frames` frames, re-encoded.
-fn shorten(bytes: &[u8], path: &Path, frames: usize, format: SampleFormat) -> Option<Vec<u8>> {
+/// A short copy of a committed WAV: its first `frames` frames, re-encoded (at
+/// `rate` when given).
+fn shorten(
+    bytes: &[u8],
+    path: &Path,
+    frames: usize,
+    format: SampleFormat,
+    rate: Option<u32>,
+) -> Option<Vec<u8>> {
     let clip = read_wav(bytes, path).ok()?;
     let n = clip.frames().min(frames);
     let mut inter = Vec::with_capacity(n * clip.channels.len());
@@ -385,15 +400,16 @@ fn shorten(bytes: &[u8], path: &Path, frames: usize, format: SampleFormat) -> Op
     encode_wav(
         &inter,
         clip.channels.len() as u16,
-        clip.sample_rate.round() as u32,
+        rate.unwrap_or(clip.sample_rate.round() as u32),
         format,
     )
     .ok()
 }
 
 /// The mirror of `samples/` the fuzzed behaviours draw on: every committed clip
-/// cut to its first 1024 frames, so a compile costs microseconds, not the
-/// seconds of resampling and aligning the real banks.
+/// cut to its first 1024 frames and labelled 48 kHz (the rate most cases compile
+/// at), so a compile costs microseconds, not the seconds of resampling and
+/// aligning the real banks.
 fn mirror(root: &Path, work: &Path) -> Vec<Vec<u8>> {
     let mut wavs = Vec::new();
     wav_files(&root.join("samples"), &mut wavs);
@@ -406,13 +422,13 @@ fn mirror(root: &Path, work: &Path) -> Vec<Vec<u8>> {
         } else {
             SampleFormat::Float32
         };
-        if let Some(short) = shorten(&bytes, p, 1024, SampleFormat::Pcm16) {
+        if let Some(short) = shorten(&bytes, p, 1024, SampleFormat::Pcm16, Some(48_000)) {
             let dest = work.join(rel);
             let _ = std::fs::create_dir_all(dest.parent().expect("in samples/"));
             let _ = std::fs::write(&dest, &short);
         }
         if i % 4 == 0 {
-            if let Some(s) = shorten(&bytes, p, 600, format) {
+            if let Some(s) = shorten(&bytes, p, 600, format, None) {
                 seeds.push(s);
             }
         }
@@ -474,91 +490,125 @@ fn main() {
     let patches = toml_files(&root.join("samples/synth"));
     let saved = root.join("tests/fuzz");
 
-    // The watchdog: one case may take 10 s at most.
-    let started = Arc::new(AtomicU64::new(0));
+    // The watchdog: one case may take 10 s at most. Each kind runs on a thread of
+    // its own (the machine's cores are the limit), each with its own clock.
+    let kinds: Vec<Kind> = [Kind::Behaviour, Kind::Patch, Kind::Wav]
+        .into_iter()
+        .filter(|k| a.only.is_none_or(|o| o == *k))
+        .collect();
+    let t0 = Instant::now();
+    let clocks: Arc<Vec<AtomicU64>> = Arc::new(kinds.iter().map(|_| AtomicU64::new(0)).collect());
     {
-        let started = Arc::clone(&started);
-        let t0 = Instant::now();
+        let clocks = Arc::clone(&clocks);
         std::thread::spawn(move || loop {
             std::thread::sleep(Duration::from_millis(500));
-            let s = started.load(Ordering::Relaxed);
-            if s != 0 && t0.elapsed().as_millis() as u64 > s + 10_000 {
-                eprintln!(
-                    "HANG: a case ran over 10 s; its input is target/fuzz/current.* (save it under tests/fuzz/)"
-                );
-                std::process::exit(1);
+            for c in clocks.iter() {
+                let s = c.load(Ordering::Relaxed);
+                if s != 0 && t0.elapsed().as_millis() as u64 > s + 10_000 {
+                    eprintln!(
+                        "HANG: a case ran over 10 s; its input is target/fuzz/current.* (save it under tests/fuzz/)"
+                    );
+                    std::process::exit(1);
+                }
             }
         });
     }
-    let t0 = Instant::now();
     std::panic::set_hook(Box::new(|_| {}));
-    let mut failures = 0;
-    for kind in [Kind::Behaviour, Kind::Patch, Kind::Wav] {
-        if a.only.is_some_and(|k| k != kind) {
-            continue;
-        }
-        let k0 = Instant::now();
-        let (mut refused, mut rendered, mut panicked) = (0u64, 0u64, 0u64);
-        for case in 0..a.cases {
-            let mut rng = Rng(a.seed ^ (case.wrapping_mul(0xA24B_AED4_963E_E407)) ^ kind as u64);
-            rng.next();
-            let (input, source_name): (Vec<u8>, String) = match kind {
-                Kind::Behaviour => {
-                    let (p, s) = &behaviours[rng.below(behaviours.len())];
-                    (mutate_toml(&mut rng, s).into_bytes(), p.display().to_string())
-                }
-                Kind::Patch => {
-                    let (p, s) = &patches[rng.below(patches.len())];
-                    (mutate_toml(&mut rng, s).into_bytes(), p.display().to_string())
-                }
-                Kind::Wav => (
-                    mutate_wav(&mut rng, &wav_seeds[rng.below(wav_seeds.len())]),
-                    "a committed WAV".into(),
-                ),
-            };
-            let current = work.join(format!("current.{}", kind.ext()));
-            let _ = std::fs::write(&current, &input);
-            started.store(t0.elapsed().as_millis() as u64 + 1, Ordering::Relaxed);
-            let result = catch_unwind(AssertUnwindSafe(|| run(kind, &input, &work, case)));
-            started.store(0, Ordering::Relaxed);
-            match result {
-                Ok(Outcome::Refused) => refused += 1,
-                Ok(Outcome::Rendered) => rendered += 1,
-                Err(e) => {
-                    panicked += 1;
-                    failures += 1;
-                    let msg = e
-                        .downcast_ref::<String>()
-                        .cloned()
-                        .or_else(|| e.downcast_ref::<&str>().map(|s| (*s).to_owned()))
-                        .unwrap_or_default();
-                    let file = saved.join(format!(
-                        "{}-{}-{case}.{}",
-                        kind.name(),
-                        a.seed,
-                        kind.ext()
-                    ));
-                    let _ = std::fs::create_dir_all(&saved);
-                    let _ = std::fs::write(&file, &input);
-                    eprintln!(
-                        "PANIC ({msg}) on a mutation of {source_name}: saved as {}",
-                        file.display()
-                    );
-                }
-            }
-        }
-        println!(
-            "{:<9} {:>8} cases in {:>6.1} s: {rendered} rendered, {refused} refused, {panicked} panicked",
-            kind.name(),
-            a.cases,
-            k0.elapsed().as_secs_f64()
-        );
-    }
+    let corpus = Arc::new(Corpus {
+        behaviours,
+        patches,
+        wav_seeds,
+        work,
+        saved,
+    });
+    let handles: Vec<_> = kinds
+        .iter()
+        .enumerate()
+        .map(|(slot, &kind)| {
+            let corpus = Arc::clone(&corpus);
+            let clocks = Arc::clone(&clocks);
+            let (cases, seed) = (a.cases, a.seed);
+            std::thread::spawn(move || {
+                fuzz_kind(kind, cases, seed, &corpus, &clocks[slot], t0)
+            })
+        })
+        .collect();
+    let failures: u64 = handles
+        .into_iter()
+        .map(|h| h.join().expect("a fuzz thread"))
+        .sum();
     println!("total {:.1} s", t0.elapsed().as_secs_f64());
     if failures > 0 {
         eprintln!("{failures} failure(s)");
         std::process::exit(1);
     }
+}
+
+struct Corpus {
+    behaviours: Vec<(PathBuf, String)>,
+    patches: Vec<(PathBuf, String)>,
+    wav_seeds: Vec<Vec<u8>>,
+    work: PathBuf,
+    saved: PathBuf,
+}
+
+/// Run `cases` cases of `kind`; returns the number that failed.
+fn fuzz_kind(kind: Kind, cases: u64, seed: u64, c: &Corpus, clock: &AtomicU64, t0: Instant) -> u64 {
+    let k0 = Instant::now();
+    let (mut refused, mut rendered, mut panicked) = (0u64, 0u64, 0u64);
+    for case in 0..cases {
+        let mut rng = Rng(seed ^ case.wrapping_mul(0xA24B_AED4_963E_E407) ^ ((kind as u64) << 56));
+        rng.next();
+        let (input, source_name): (Vec<u8>, String) = match kind {
+            Kind::Behaviour => {
+                let (p, s) = &c.behaviours[rng.below(c.behaviours.len())];
+                (mutate_toml(&mut rng, s).into_bytes(), p.display().to_string())
+            }
+            Kind::Patch => {
+                let (p, s) = &c.patches[rng.below(c.patches.len())];
+                (mutate_toml(&mut rng, s).into_bytes(), p.display().to_string())
+            }
+            Kind::Wav => {
+                let pick = rng.below(c.wav_seeds.len());
+                (
+                    mutate_wav(&mut rng, &c.wav_seeds[pick]),
+                    "a committed WAV".into(),
+                )
+            }
+        };
+        let current = c.work.join(format!("current.{}", kind.name()));
+        let _ = std::fs::write(&current, &input);
+        clock.store(t0.elapsed().as_millis() as u64 + 1, Ordering::Relaxed);
+        let result = catch_unwind(AssertUnwindSafe(|| run(kind, &input, &c.work, case)));
+        clock.store(0, Ordering::Relaxed);
+        match result {
+            Ok(Outcome::Refused) => refused += 1,
+            Ok(Outcome::Rendered) => rendered += 1,
+            Err(e) => {
+                panicked += 1;
+                let msg = e
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| e.downcast_ref::<&str>().map(|s| (*s).to_owned()))
+                    .unwrap_or_default();
+                let file = c
+                    .saved
+                    .join(format!("{}-{seed}-{case}.{}", kind.name(), kind.ext()));
+                let _ = std::fs::create_dir_all(&c.saved);
+                let _ = std::fs::write(&file, &input);
+                eprintln!(
+                    "PANIC ({msg}) on a mutation of {source_name}: saved as {}",
+                    file.display()
+                );
+            }
+        }
+    }
+    println!(
+        "{:<9} {cases:>8} cases in {:>6.1} s: {rendered} rendered, {refused} refused, {panicked} panicked",
+        kind.name(),
+        k0.elapsed().as_secs_f64()
+    );
+    panicked
 }
 
 fn run(kind: Kind, input: &[u8], work: &Path, case: u64) -> Outcome {
