@@ -84,7 +84,7 @@ impl ClipLoader {
         let ratio = self.sample_rate / clip.sample_rate.max(1.0);
         let samples = (clip.frames() as f64 * ratio).ceil() * clip.channels.len() as f64;
         let total = self.converted as f64 + samples;
-        if !(total <= MAX_CONVERTED_SAMPLES as f64) {
+        if total.is_nan() || total > MAX_CONVERTED_SAMPLES as f64 {
             return Err(format!(
                 "clip {name:?} is too long: at {} Hz it needs {samples:.0} samples, and a behaviour's clips may hold {MAX_CONVERTED_SAMPLES} in all ({} used)",
                 self.sample_rate, self.converted

@@ -156,7 +156,6 @@ pub const MAX_WAV_RATE: u32 = 768_000;
 /// is refused as corrupt.
 pub const MAX_FLOAT_SAMPLE: f32 = 16.0;
 
-
 /// Decode WAV bytes into a clip (`path` names the clip, via its stem, and the errors).
 ///
 /// Never panics, whatever the bytes. Unknown chunks (`LIST`, `fact`, `cue `, ...)

@@ -37,9 +37,7 @@ where
     D: Deserializer<'de>,
     T: Deserialize<'de>,
 {
-    Option::<Vec<T>>::deserialize(d)?
-        .map(to_array)
-        .transpose()
+    Option::<Vec<T>>::deserialize(d)?.map(to_array).transpose()
 }
 
 /// `Vec<[T; N]>`, refusing inner arrays of any other length.

@@ -128,7 +128,9 @@ fn the_flow_arrival_loop_ends_at_the_highest_valid_rate() {
 }
 
 fn pool_of(n: usize, choice: &str) -> String {
-    let clips: Vec<String> = (0..n).map(|i| format!("{{ clip = \"a\", weight = {}.0 }}", 1 + i % 7)).collect();
+    let clips: Vec<String> = (0..n)
+        .map(|i| format!("{{ clip = \"a\", weight = {}.0 }}", 1 + i % 7))
+        .collect();
     format!(
         r#"
 algorithm = "flow"
@@ -146,7 +148,12 @@ fn large_pools_compile_in_linear_time_and_oversized_ones_are_refused() {
     let dir = TempDir::new("hostile-pool");
     click(&dir, "a");
     let t = Instant::now();
-    let program = util::compile(&dir, "p", &pool_of(1024, "no-repeat"), &CompileOptions::default());
+    let program = util::compile(
+        &dir,
+        "p",
+        &pool_of(1024, "no-repeat"),
+        &CompileOptions::default(),
+    );
     let mut inst = program.instance(3);
     let mut out = vec![0.0; 2 * 48_000];
     inst.process(&mut out);
@@ -154,7 +161,10 @@ fn large_pools_compile_in_linear_time_and_oversized_ones_are_refused() {
     // and much more in a debug one; the factored one is linear.
     assert!(t.elapsed().as_secs_f64() < 20.0);
     let e = errors(&pool_of(1025, "shuffle"), &dir);
-    assert!(e.contains("flow.pool.clips") && e.contains("at most 1024"), "{e}");
+    assert!(
+        e.contains("flow.pool.clips") && e.contains("at most 1024"),
+        "{e}"
+    );
 }
 
 /// A canonical 16-bit mono header declaring `rate`, with `frames` frames of silence.
@@ -208,7 +218,10 @@ pool = { clips = ["a"] }
     )
     .unwrap_err()
     .to_string();
-    assert!(e.contains("burst.pool.clips[0]") && e.contains("too long"), "{e}");
+    assert!(
+        e.contains("burst.pool.clips[0]") && e.contains("too long"),
+        "{e}"
+    );
 }
 
 #[cfg(unix)]
@@ -241,7 +254,10 @@ fn synth_variations_are_range_checked() {
     ]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(!r.status.success());
-    assert!(err.contains("variations") && err.contains("1..=999"), "{err}");
+    assert!(
+        err.contains("variations") && err.contains("1..=999"),
+        "{err}"
+    );
     assert!(std::fs::read_dir(&out.0).unwrap().next().is_none());
 }
 
@@ -252,7 +268,9 @@ fn a_patch_take_longer_than_the_frame_limit_is_refused() {
         .replace("\nseconds =", "\n#seconds =")
         .replace("\nsample_rate =", "\n#sample_rate =")
         .replacen("\n[", "\nseconds = 600.0\nsample_rate = 384000\n\n[", 1);
-    let e = Patch::parse(&src, Path::new("p.toml")).unwrap_err().to_string();
+    let e = Patch::parse(&src, Path::new("p.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("seconds") && e.contains("frames a take"), "{e}");
 }
 
@@ -267,7 +285,10 @@ fn crossfader_layer_counts_are_bounded_and_refused_fast() {
     }
     let t = Instant::now();
     let e = errors(&src, &dir);
-    assert!(e.contains("crossfader.layer") && e.contains("at most 256"), "{e}");
+    assert!(
+        e.contains("crossfader.layer") && e.contains("at most 256"),
+        "{e}"
+    );
     assert!(t.elapsed().as_secs_f64() < 30.0);
 }
 
@@ -275,7 +296,10 @@ fn crossfader_layer_counts_are_bounded_and_refused_fast() {
 fn float_samples_far_beyond_full_scale_are_refused() {
     let dir = TempDir::new("hostile-float");
     util::write_mono(&dir.path("a.wav"), &[0.5, 1e30, 0.0], 48_000);
-    let e = animaudio::Bank::new(&dir.0).load("a").unwrap_err().to_string();
+    let e = animaudio::Bank::new(&dir.0)
+        .load("a")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("beyond ±16"), "{e}");
     // Headroom within +24 dBFS loads.
     util::write_mono(&dir.path("b.wav"), &[0.5, 8.0, 0.0], 48_000);
@@ -304,7 +328,10 @@ fn ranges_with_extra_elements_are_refused() {
         "algorithm = \"burst\"\nbank = \".\"\n[burst]\ntrigger = \"t\"\ncount = { from = [0.0, 1.0, 5.0], to = [1.0, 2.0] }\nduration_ms = { from = [0.0, 1.0], to = [5.0, 40.0] }\npool = { clips = [\"a\"] }\n",
         &dir,
     );
-    assert!(e.contains("burst.count") && e.contains("exactly two"), "{e}");
+    assert!(
+        e.contains("burst.count") && e.contains("exactly two"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -350,7 +377,9 @@ fn duplicate_rpms_are_refused() {
             "rpms = [1000, 2000, 3000, 4000, 5000, 6000, 7000]",
             "rpms = [1000, 1000]",
         );
-    let e = Patch::parse(&src, Path::new("e.toml")).unwrap_err().to_string();
+    let e = Patch::parse(&src, Path::new("e.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("rpms[1]") && e.contains("repeats"), "{e}");
 }
 
@@ -403,17 +432,37 @@ fn io_errors_name_the_output_once() {
 fn an_output_naming_a_directory_is_refused_clearly() {
     let dir = TempDir::new("hostile-dir");
     for o in [format!("{}/", dir.0.display()), dir.0.display().to_string()] {
-        let r = util::animaudio(&["render", "behaviors/rain.toml", "-o", &o, "--seconds", "0.1"]);
+        let r = util::animaudio(&[
+            "render",
+            "behaviors/rain.toml",
+            "-o",
+            &o,
+            "--seconds",
+            "0.1",
+        ]);
         let err = String::from_utf8_lossy(&r.stderr);
-        assert!(err.contains("directory") && !err.contains("Not a directory"), "{err}");
+        assert!(
+            err.contains("directory") && !err.contains("Not a directory"),
+            "{err}"
+        );
     }
 }
 
 #[test]
 fn negative_seconds_get_the_real_message() {
-    let r = util::animaudio(&["render", "behaviors/rain.toml", "-o", "/tmp/x.wav", "--seconds", "-1"]);
+    let r = util::animaudio(&[
+        "render",
+        "behaviors/rain.toml",
+        "-o",
+        "/tmp/x.wav",
+        "--seconds",
+        "-1",
+    ]);
     let err = String::from_utf8_lossy(&r.stderr);
-    assert!(err.contains("--seconds -1") && err.contains("positive"), "{err}");
+    assert!(
+        err.contains("--seconds -1") && err.contains("positive"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -463,6 +512,9 @@ fn non_regular_targets_are_refused_not_replaced() {
         let e = WavFile::create(t, 2, 48_000, SampleFormat::Pcm16).unwrap_err();
         assert!(e.to_string().contains("refusing"), "{}: {e}", t.display());
     }
-    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
     assert_eq!(std::fs::read(dir.path("real.wav")).unwrap(), b"keep");
 }

@@ -261,7 +261,14 @@ fn mutate_toml(rng: &mut Rng, source: &str) -> String {
                 let x = t[k].clone();
                 let keys: Vec<String> = t.keys().cloned().collect();
                 let other = keys[rng.below(keys.len())].clone();
-                t.insert(if rng.chance(50) { other } else { format!("{k}_") }, x);
+                t.insert(
+                    if rng.chance(50) {
+                        other
+                    } else {
+                        format!("{k}_")
+                    },
+                    x,
+                );
             }
             (_, Value::Table(t), Seg::Key(k)) => {
                 let new = hostile_value(rng, &t[k]);
@@ -324,7 +331,11 @@ fn mutate_wav(rng: &mut Rng, seed: &[u8]) -> Vec<u8> {
             }
             // An oversized or odd chunk length, at a chunk header or anywhere.
             2 => {
-                let at = if rng.chance(50) { 4 } else { 16 + 24 * rng.below(2) };
+                let at = if rng.chance(50) {
+                    4
+                } else {
+                    16 + 24 * rng.below(2)
+                };
                 let v = [u32::MAX, 0, 1, 0x7FFF_FFFF, b.len() as u32 * 2][rng.below(5)];
                 put32(&mut b, at, v);
             }
@@ -415,7 +426,9 @@ fn mirror(root: &Path, work: &Path) -> Vec<Vec<u8>> {
     wav_files(&root.join("samples"), &mut wavs);
     let mut seeds = Vec::new();
     for (i, p) in wavs.iter().enumerate() {
-        let Ok(bytes) = std::fs::read(p) else { continue };
+        let Ok(bytes) = std::fs::read(p) else {
+            continue;
+        };
         let rel = p.strip_prefix(root).unwrap_or(p);
         let format = if i % 2 == 0 {
             SampleFormat::Pcm16
@@ -465,7 +478,9 @@ fn args() -> Result<Args, String> {
                 })
             }
             "-h" | "--help" => {
-                return Err("usage: fuzz [--cases N] [--seed S] [--only behaviour|patch|wav]".into())
+                return Err(
+                    "usage: fuzz [--cases N] [--seed S] [--only behaviour|patch|wav]".into(),
+                )
             }
             other => return Err(format!("unknown argument {other}")),
         }
@@ -528,9 +543,7 @@ fn main() {
             let corpus = Arc::clone(&corpus);
             let clocks = Arc::clone(&clocks);
             let (cases, seed) = (a.cases, a.seed);
-            std::thread::spawn(move || {
-                fuzz_kind(kind, cases, seed, &corpus, &clocks[slot], t0)
-            })
+            std::thread::spawn(move || fuzz_kind(kind, cases, seed, &corpus, &clocks[slot], t0))
         })
         .collect();
     let failures: u64 = handles
@@ -562,11 +575,17 @@ fn fuzz_kind(kind: Kind, cases: u64, seed: u64, c: &Corpus, clock: &AtomicU64, t
         let (input, source_name): (Vec<u8>, String) = match kind {
             Kind::Behaviour => {
                 let (p, s) = &c.behaviours[rng.below(c.behaviours.len())];
-                (mutate_toml(&mut rng, s).into_bytes(), p.display().to_string())
+                (
+                    mutate_toml(&mut rng, s).into_bytes(),
+                    p.display().to_string(),
+                )
             }
             Kind::Patch => {
                 let (p, s) = &c.patches[rng.below(c.patches.len())];
-                (mutate_toml(&mut rng, s).into_bytes(), p.display().to_string())
+                (
+                    mutate_toml(&mut rng, s).into_bytes(),
+                    p.display().to_string(),
+                )
             }
             Kind::Wav => {
                 let pick = rng.below(c.wav_seeds.len());
@@ -618,9 +637,10 @@ fn run(kind: Kind, input: &[u8], work: &Path, case: u64) -> Outcome {
             &work.join("behaviors/fuzz.toml"),
             case,
         ),
-        Kind::Patch => {
-            fuzz_case::patch(&String::from_utf8_lossy(input), &work.join("synth/fuzz.toml"))
-        }
+        Kind::Patch => fuzz_case::patch(
+            &String::from_utf8_lossy(input),
+            &work.join("synth/fuzz.toml"),
+        ),
         Kind::Wav => fuzz_case::wav(input, &work.join("samples"), case),
     }
 }
