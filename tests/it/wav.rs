@@ -480,10 +480,12 @@ fn missing_file_is_not_found() {
 }
 
 #[test]
-fn a_directory_is_an_io_error() {
-    let e = load_wav(&std::env::temp_dir()).unwrap_err();
-    assert!(matches!(e, WavError::Io { .. }), "{e:?}");
-    assert!(std::error::Error::source(&e).is_some());
+fn a_directory_is_not_a_regular_file() {
+    // Refused before it is opened (as devices and FIFOs are: see hostile.rs).
+    let dir = std::env::temp_dir();
+    let e = load_wav(&dir).unwrap_err();
+    assert!(matches!(e, WavError::NotAFile { .. }), "{e:?}");
+    names_file(&e, &dir);
 }
 
 #[test]

@@ -66,3 +66,30 @@ fn a_dominant_weight_still_never_repeats() {
 fn bags_hold_clips_in_proportion() {
     assert_eq!(bag_for(&[1.0, 2.0, 0.0, 1.0]), vec![0, 1, 1, 3]);
 }
+
+#[test]
+fn the_factored_no_repeat_table_draws_as_the_full_table_does() {
+    // Above FULL_TABLE_CLIPS the factored form is used; it must give the chain the
+    // full table gives (same P(j | i)), and never the last clip again.
+    let w: Vec<f64> = (0..80).map(|i| f64::from(1 + (i * 7) % 11)).collect();
+    let full = no_repeat_table(&w);
+    let NextTable::Factored { v, .. } = NextTable::build(&w) else {
+        panic!("80 clips use the factored form");
+    };
+    let table = NextTable::build(&w);
+    for i in [0, 1, 40, 79] {
+        let rest: f64 = v.iter().sum::<f64>() - v[i];
+        for j in 0..w.len() {
+            let p_full = full[i][j] - if j == 0 { 0.0 } else { full[i][j - 1] };
+            let p_fact = if i == j { 0.0 } else { v[j] / rest };
+            assert!(
+                (p_full - p_fact).abs() < 1e-9,
+                "{i}→{j}: {p_full} vs {p_fact}"
+            );
+        }
+        for k in 0..1000 {
+            let u = f64::from(k) / 1000.0;
+            assert_ne!(table.next(i, u), Some(i), "u = {u}");
+        }
+    }
+}
