@@ -20,6 +20,8 @@ mod banks;
 mod capi;
 mod cli;
 mod engine;
+mod fuzz;
+mod hostile;
 mod layers;
 mod resample;
 mod synth;
