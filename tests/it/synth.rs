@@ -8,6 +8,7 @@ mod mass_spring;
 mod modal;
 mod patch;
 mod settings;
+mod stability;
 mod stochastic;
 mod string;
 mod wind;
