@@ -19,9 +19,16 @@
 //!
 //! Quality tiers:
 //! - draft: f32 state, linear-interpolation fractional delay (its magnitude droop is
-//!   compensated at f0, but high partials die faster and vary with the note);
+//!   compensated at f0, but high partials die faster and vary with the note); where
+//!   the droop is more than the loop can make up (long decays of high notes) the
+//!   first-order Thiran allpass instead;
 //! - game: f32 state, first-order Thiran allpass;
-//! - reference: f64 state, third-order Thiran allpass.
+//! - reference: f64 state, third-order Thiran allpass (lower orders where a short
+//!   period leaves no room for it).
+//!
+//! The loop gain is set per group delay of the loop at f0 (the time a resonance
+//! takes to go round), which is what makes the fundamental's T60 exact with
+//! stiffness too, where the dispersion's group and phase delays part.
 //!
 //! Every tier draws the same random numbers (the pluck's noise burst).
 
@@ -93,6 +100,8 @@ impl Default for Settings {
 
 /// Number of first-order allpasses that make up the stiffness.
 const DISPERSION_SECTIONS: usize = 4;
+/// ln 1000: a T60 in amplitude decay rates.
+const LN_1000: f64 = 6.907_755_278_982_137;
 /// Largest loop gain at DC, so the loop always loses energy.
 const MAX_LOOP_GAIN: f64 = 0.999_999;
 /// A state whose recent output peak falls below this is finished (−140 dBFS).
@@ -329,6 +338,11 @@ pub struct LoopDesign {
     frac_a: Vec<f64>,
     /// Dispersion allpass coefficient (≤ 0).
     pub dispersion: f64,
+    /// Dispersion sections in the loop (none at zero stiffness).
+    pub sections: usize,
+    /// Whether the loop gain reaches the set decay at f0 (false only if no
+    /// fractional filter of the tier could, which the filter choice avoids).
+    reaches_decay: bool,
     /// Loop low-pass taps `[t0, t1, t0]` times the loop gain.
     lowpass: [f64; 2],
     /// Total loop phase delay at f0, in samples: equals `rate / f0` by construction.
@@ -338,31 +352,89 @@ pub struct LoopDesign {
 impl LoopDesign {
     /// Design the loop for `s` at `rate` and tier `q`.
     ///
+    /// The tier's fractional filter is used where it fits: a Thiran allpass of order
+    /// n needs about n − ½ samples of the period, so a short period (a high note at a
+    /// low rate, or much of it taken by the dispersion) steps down to a lower order,
+    /// and the draft tier's linear interpolation, whose magnitude droops at f0, gives
+    /// way to the first-order allpass where the droop is more than the loop gain can
+    /// make up (long decays of high notes). Each step down is less accurate for the
+    /// high partials, never for the pitch or the decay of the fundamental.
+    ///
     /// # Errors
-    /// A [`Problem`] on `stiffness` when the dispersion alone delays more than one period.
+    /// A [`Problem`] on `stiffness` when the dispersion alone leaves no room in the
+    /// period for any fractional filter; it names the largest stiffness that fits.
     pub fn new(s: &Settings, rate: f64, q: Quality) -> Result<Self, Problem> {
+        let candidates: &[FractionalDelay] = match q {
+            Quality::Draft => &[FractionalDelay::Linear, FractionalDelay::Thiran(1)],
+            Quality::Game => &[FractionalDelay::Thiran(1), FractionalDelay::Linear],
+            Quality::Reference => &[
+                FractionalDelay::Thiran(3),
+                FractionalDelay::Thiran(2),
+                FractionalDelay::Thiran(1),
+                FractionalDelay::Linear,
+            ],
+        };
+        let mut fitted = None;
+        for &f in candidates {
+            if let Some(d) = Self::with_filter(s, rate, f) {
+                if d.reaches_decay || fitted.is_none() {
+                    let done = d.reaches_decay;
+                    fitted = Some(d);
+                    if done {
+                        break;
+                    }
+                }
+            }
+        }
+        fitted.ok_or_else(|| {
+            let f0 = s.pitch_hz();
+            // The largest stiffness that leaves room for the linear interpolator.
+            let (mut lo, mut hi) = (0.0, s.stiffness);
+            for _ in 0..40 {
+                let m = 0.5 * (lo + hi);
+                let probe = Settings {
+                    stiffness: m,
+                    ..s.clone()
+                };
+                if Self::with_filter(&probe, rate, FractionalDelay::Linear).is_some() {
+                    lo = m;
+                } else {
+                    hi = m;
+                }
+            }
+            Problem::new(
+                "stiffness",
+                format!(
+                    "{} is too stiff for {f0:.1} Hz at {rate} Hz: the dispersion filters alone \
+                     fill the {:.2} samples of one period; at most {:.3} fits",
+                    s.stiffness,
+                    rate / f0,
+                    (lo * 1000.0).floor() / 1000.0
+                ),
+            )
+        })
+    }
+
+    /// The loop with fractional filter `fractional`, or `None` if it does not fit
+    /// in the period.
+    fn with_filter(s: &Settings, rate: f64, fractional: FractionalDelay) -> Option<Self> {
         let f0 = s.pitch_hz();
         let period = rate / f0;
         let w0 = 2.0 * std::f64::consts::PI * f0 / rate;
         let c = -s.stiffness;
+        // At zero stiffness each section is a plain unit delay: it joins the line,
+        // which leaves the short periods of high notes room for the fractional filter.
+        let sections = if c == 0.0 { 0 } else { DISPERSION_SECTIONS };
         let ap_b = [c, 1.0];
         let ap_a = [1.0, c];
         let ap_nominal = (1.0 - c) / (1.0 + c);
-        let tau_disp = DISPERSION_SECTIONS as f64 * phase_delay(&ap_b, &ap_a, w0, ap_nominal);
+        let tau_disp = sections as f64 * phase_delay(&ap_b, &ap_a, w0, ap_nominal);
         // The symmetric low-pass delays exactly one sample.
         let rest = period - 1.0 - tau_disp;
-        let fractional = FractionalDelay::for_quality(q);
         let (lo, hi) = fractional.range();
         let delay = (rest - lo).floor();
         if delay < 1.0 {
-            return Err(Problem::new(
-                "stiffness",
-                format!(
-                    "{} is too stiff for {f0:.1} Hz: the dispersion filters alone delay {tau_disp:.2} \
-                     of the {period:.2} samples of one period",
-                    s.stiffness
-                ),
-            ));
+            return None;
         }
         let target = rest - delay;
         // Solve τ_frac(d, ω0) = target by bisection (τ grows with d).
@@ -389,8 +461,21 @@ impl LoopDesign {
         let (frac_b, frac_a) = fractional.coefficients(fraction);
         let loop_delay = delay + 1.0 + tau_disp + tau(fraction);
 
-        // Gains: per period the fundamental must fall to ρ = 10^(−3/(T60·f0)).
-        let rho = 10f64.powf(-3.0 / (s.decay_s * f0));
+        // Gains. A loop's resonance decays by its gain once per *group* delay of the
+        // loop at f0, not per period: where the dispersion's group delay is below its
+        // phase delay (a stiff string) a gain set per period decays too fast. So the
+        // gain at f0 is e^(−σ·τ_g) with σ = ln 1000 / (T60·rate) per sample.
+        let group = |b: &[f64], a: &[f64], nominal: f64| {
+            let dw = 1e-5 * w0;
+            let (lo_w, hi_w) = (w0 - dw, w0 + dw);
+            (phase_delay(b, a, hi_w, nominal) * hi_w - phase_delay(b, a, lo_w, nominal) * lo_w)
+                / (2.0 * dw)
+        };
+        let tau_g = delay
+            + 1.0
+            + sections as f64 * group(&ap_b, &ap_a, ap_nominal)
+            + group(&frac_b, &frac_a, fraction);
+        let rho = (-LN_1000 * tau_g / (s.decay_s * rate)).exp();
         let (fr, fi) = response(&frac_b, &frac_a, w0);
         let frac_mag = (fr * fr + fi * fi).sqrt();
         let cw = w0.cos();
@@ -401,19 +486,22 @@ impl LoopDesign {
             let need = rho / (MAX_LOOP_GAIN * frac_mag);
             bright = ((need - 0.5 * (1.0 + cw)) / (0.5 * (1.0 - cw))).clamp(0.0, 1.0);
         }
+        let reaches_decay = rho / (lp_mag(bright) * frac_mag) <= MAX_LOOP_GAIN;
         let g = (rho / (lp_mag(bright) * frac_mag)).min(MAX_LOOP_GAIN);
         // Taps [t0, t1, t0] with t1 + 2·t0 = 1 (DC gain 1) and t1 − 2·t0 = bright.
         let t0 = 0.25 * (1.0 - bright);
         let t1 = 0.5 * (1.0 + bright);
-        Ok(Self {
+        Some(Self {
             delay: delay as usize,
             fractional,
             fraction,
             frac_b,
             frac_a,
             dispersion: c,
+            sections,
             lowpass: [g * t0, g * t1],
             loop_delay,
+            reaches_decay,
         })
     }
 }
@@ -454,6 +542,7 @@ struct StringState<T: Real> {
     lp_x: [T; 2],
     /// Dispersion allpasses: coefficient, previous input and output per section.
     ap_c: T,
+    sections: usize,
     ap_x: [T; DISPERSION_SECTIONS],
     ap_y: [T; DISPERSION_SECTIONS],
     /// Fractional filter: b, a (a[0] = 1), input and output history.
@@ -483,6 +572,7 @@ impl<T: Real> StringState<T> {
             lp: [T::of(d.lowpass[0]), T::of(d.lowpass[1])],
             lp_x: [T::default(); 2],
             ap_c: T::of(d.dispersion),
+            sections: d.sections,
             ap_x: [T::default(); DISPERSION_SECTIONS],
             ap_y: [T::default(); DISPERSION_SECTIONS],
             fb,
@@ -517,7 +607,7 @@ impl<T: Real> StringState<T> {
             self.lp_x[1] = self.lp_x[0];
             self.lp_x[0] = v;
             // Dispersion: y = c·x + x[−1] − c·y[−1].
-            for k in 0..DISPERSION_SECTIONS {
+            for k in 0..self.sections {
                 let y = self.ap_c * (w - self.ap_y[k]) + self.ap_x[k];
                 self.ap_x[k] = w;
                 self.ap_y[k] = y;

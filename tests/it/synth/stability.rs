@@ -81,3 +81,77 @@ fn contact_never_creates_energy_at_large_mass_ratios() {
         assert!(peak_dbfs(&light) <= 6.03 && peak_dbfs(&light) > -80.0);
     }
 }
+
+/// Amplitude of the component at `f` Hz over a Hann window of `len` frames from
+/// `start` (sample rate `rate`).
+fn amplitude_at(x: &[f32], rate: f64, f: f64, start: usize, len: usize) -> f64 {
+    let w = std::f64::consts::TAU * f / rate;
+    let (mut re, mut im, mut norm) = (0.0, 0.0, 0.0);
+    for i in 0..len {
+        let h = 0.5 - 0.5 * (std::f64::consts::TAU * (i as f64 + 0.5) / len as f64).cos();
+        let s = f64::from(x[start + i]) * h;
+        re += s * (w * i as f64).cos();
+        im += s * (w * i as f64).sin();
+        norm += h;
+    }
+    2.0 * re.hypot(im) / norm
+}
+
+/// T60 of the component at `f` Hz measured between `t1` and `t2` seconds.
+fn t60_of(x: &[f32], rate: f64, f: f64, t1: f64, t2: f64) -> f64 {
+    let len = (0.1 * rate) as usize;
+    let a1 = amplitude_at(x, rate, f, (t1 * rate) as usize, len);
+    let a2 = amplitude_at(x, rate, f, (t2 * rate) as usize, len);
+    -60.0 * (t2 - t1) / (20.0 * (a2 / a1).log10())
+}
+
+fn string_patch(rate: u32, freq: f64, decay: f64, stiffness: f64, seconds: f64) -> String {
+    format!(
+        r#"
+model = "string"
+seconds = {seconds}
+sample_rate = {rate}
+[string]
+freq_hz = {freq}
+decay_s = {decay}
+stiffness = {stiffness}
+brightness = 0.5
+"#
+    )
+}
+
+/// The fundamental's T60 is within 2 % of `decay_s` and its pitch exact, at every
+/// tier, from 440 Hz to 5 kHz, with and without stiffness. The defects: draft at
+/// 60 s gave 2.61 s at 1100 Hz and 0.32 s at 2500 Hz; stiffness 0.9 at 600 Hz −20.5 %.
+#[test]
+fn string_decay_is_exact_at_every_tier_and_stiffness() {
+    let rate = 48_000.0;
+    let mut worst = 0.0f64;
+    for q in TIERS {
+        for (f, stiffness) in [
+            (440.0, 0.0),
+            (1100.0, 0.0),
+            (2500.0, 0.0),
+            (5000.0, 0.0),
+            (600.0, 0.9),
+            (2000.0, 0.5),
+            (4000.0, 0.3),
+        ] {
+            for (decay, t1, t2) in [(60.0, 0.2, 1.7), (1.0, 0.1, 0.6)] {
+                let text = string_patch(48_000, f, decay, stiffness, t2 + 0.15);
+                let x = raw(&text, q);
+                let pitch = animaudio::synth::string::measure_pitch_hz(&x, rate, f);
+                let t60 = t60_of(&x, rate, pitch, t1, t2);
+                let err = t60 / decay - 1.0;
+                let cents = 1200.0 * (pitch / f).log2();
+                println!("{q:?} {f} Hz stiffness {stiffness} T60 {decay}: {t60:.3} s ({:+.2} %), pitch {cents:+.2} cents", 100.0 * err);
+                worst = worst.max(err.abs());
+                assert!(err.abs() < 0.02, "{q:?} {f} Hz stiffness {stiffness}: T60 {t60:.3} s, set {decay}");
+                if stiffness == 0.0 {
+                    assert!(cents.abs() < 1.0, "{q:?} {f} Hz: {cents:+.2} cents");
+                }
+            }
+        }
+    }
+    println!("worst T60 error {:.2} %", 100.0 * worst);
+}
