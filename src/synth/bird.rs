@@ -20,7 +20,9 @@
 //! length and pressure are jittered from the variation's generator.
 //!
 //! Tiers (oversampling of the nonlinear oscillator; all f64): draft 2×, game 4×,
-//! reference 8×. The oscillator's step is semi-implicit Euler with its linear
+//! reference 8×, raised where a strongly driven labium (high pressure and
+//! nonlinearity: a relaxation oscillation) changes faster than that resolves. The
+//! oscillator's step is semi-implicit Euler with its linear
 //! frequency pre-warped, so the pitch is exact at every rate; the oversampled signal
 //! is averaged down to the output rate. Every tier draws the same random numbers
 //! (breath noise at the output rate, four draws per syllable).
@@ -289,6 +291,12 @@ struct Syrinx {
 /// States below this are zeroed between syllables (no denormal tails).
 const TINY: f64 = 1e-12;
 
+/// Largest turn (radians) or damping exponent of one oscillator step.
+const MAX_CHANGE_PER_STEP: f64 = 1.0;
+/// Most oscillator steps per output sample (a cost bound, reached only at the top of
+/// every range at once at a low output rate).
+const MAX_STEPS: usize = 256;
+
 impl Syrinx {
     fn new(s: &Settings, rate: f64, os: usize, syllables: Vec<Syllable>, noise: Vec<f64>) -> Self {
         let fc = s.tract_hz.min(0.45 * rate);
@@ -326,8 +334,21 @@ impl Syrinx {
         Some((f.min(0.45 * self.rate), p))
     }
 
+    /// Oscillator steps for this output sample: the tier's oversampling, raised
+    /// where a step would turn the oscillation by more than a radian, or where the
+    /// nonlinear damping, at most about `ε·ω·3(p − 1)` on the limit cycle (x² up to
+    /// 4(p − 1)), would change the velocity by more than e per step. High pressure
+    /// and nonlinearity make a relaxation oscillator whose fast jumps a coarse step
+    /// overshoots, to where the damping then freezes the labium for good (the draft
+    /// tier fell exactly silent); gentler settings keep the tier's own step.
+    fn steps(&self, f: f64, a: f64) -> usize {
+        let turn = std::f64::consts::TAU * f / self.rate;
+        let stiff = (3.0 * self.s.nonlinearity * a.max(0.0)).max(1.0);
+        let need = (turn * stiff / MAX_CHANGE_PER_STEP).ceil() as usize;
+        need.clamp(self.os, MAX_STEPS)
+    }
+
     fn process(&mut self, out: &mut [f32]) {
-        let h = 1.0 / (self.rate * self.os as f64);
         let eps = self.s.nonlinearity;
         for o in out.iter_mut() {
             let frame = self.frame;
@@ -335,12 +356,14 @@ impl Syrinx {
             let mut acc = 0.0;
             if let Some((f, p)) = self.control(frame) {
                 let p = p * (1.0 + self.s.breath_noise * self.noise[frame]);
+                let a = p - 1.0;
+                let os = self.steps(f, a);
+                let h = 1.0 / (self.rate * os as f64);
                 // Pre-warp: semi-implicit Euler rings at (2/h)·asin(ωh/2).
                 let w = 2.0 / h * (std::f64::consts::PI * f * h).sin();
-                let a = p - 1.0;
                 // The breath noise also nudges the labium, so it can start from rest.
                 self.v += 1e-3 * w * self.s.breath_noise.max(1e-3) * self.noise[frame];
-                for _ in 0..self.os {
+                for _ in 0..os {
                     // The damping acts on v through its exact exponential, so a
                     // strongly damped (or strongly driven) step can never overshoot:
                     // explicit damping goes unstable once h·damping > 2, which high
@@ -350,7 +373,7 @@ impl Syrinx {
                     self.x += h * self.v;
                     acc += self.v / w;
                 }
-                acc /= self.os as f64;
+                acc /= os as f64;
             } else {
                 // Between syllables the labium is held shut.
                 self.x = 0.0;

@@ -155,3 +155,55 @@ fn string_decay_is_exact_at_every_tier_and_stiffness() {
     }
     println!("worst T60 error {:.2} %", 100.0 * worst);
 }
+
+/// Seconds from the first to the last sample above −60 dB of the peak.
+fn sounding_s(x: &[f32], rate: f64) -> f64 {
+    let p = x.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+    let on = |v: &f32| v.abs() >= 1e-3 * p && p > 0.0;
+    match (x.iter().position(on), x.iter().rposition(on)) {
+        (Some(a), Some(b)) => (b + 1 - a) as f64 / rate,
+        _ => 0.0,
+    }
+}
+
+fn bird_patch(rate: u32, hz: f64, pressure: f64, nonlinearity: f64, syllable_s: f64) -> String {
+    format!(
+        r#"
+model = "bird"
+seconds = {}
+sample_rate = {rate}
+[bird]
+syllables = 1
+syllable_s = {syllable_s}
+start_hz = {hz}
+end_hz = {hz}
+pressure = {pressure}
+nonlinearity = {nonlinearity}
+jitter = 0.0
+"#,
+        syllable_s + 0.05
+    )
+}
+
+/// A strongly driven syrinx sings for the whole syllable at every tier. The defect:
+/// 1 kHz, pressure 10, nonlinearity 3, a 2 s syllable went exactly silent at
+/// 0.718 s at draft while game and reference sang to 1.968 s.
+#[test]
+fn bird_sings_the_whole_syllable_at_every_tier() {
+    for (rate, hz) in [(48_000, 1000.0), (48_000, 12000.0), (8_000, 3000.0)] {
+        let text = bird_patch(rate, hz, 10.0, 3.0, 2.0);
+        let lengths: Vec<f64> = TIERS
+            .iter()
+            .map(|&q| sounding_s(&raw(&text, q), f64::from(rate)))
+            .collect();
+        println!("bird {hz} Hz at {rate} Hz: sounding {lengths:?} s");
+        for (q, l) in TIERS.iter().zip(&lengths) {
+            // The pressure envelope 10·sin²(πu) is above threshold for 80 % of it.
+            assert!(*l > 1.5, "{q:?}: sounds for {l:.3} s of a 2 s syllable");
+            assert!((l / lengths[2] - 1.0).abs() < 0.1, "{q:?} unlike reference");
+        }
+        // Negative control: below the phonation threshold it stays silent.
+        let quiet = raw(&bird_patch(rate, hz, 0.5, 3.0, 0.5), Quality::Game);
+        assert!(peak_dbfs(&quiet) < peak_dbfs(&raw(&text, Quality::Game)) - 40.0);
+    }
+}
