@@ -29,7 +29,7 @@
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-use super::filters::{Decimator, OnePole, Svf, DECIMATE_HALF};
+use super::filters::{DcBlocker, Decimator, OnePole, Svf, DECIMATE_HALF};
 use super::resonator::{ModeSpec, Precision, ResonatorBank};
 use super::waveguide::{Tube, Waveguide};
 use super::{Field, Model, Problem, SynthContext, SynthRng, Take};
@@ -461,6 +461,10 @@ struct State {
     tail_rise: f64,
     tail_swell: f64,
     f32_state: bool,
+    /// A Friedlander pulse with a slow decay has a long negative phase whose
+    /// integral far outweighs the positive one: at a listener that is DC (and a
+    /// rising RMS while it lasts). Removed at the output.
+    dc: DcBlocker,
 }
 
 impl State {
@@ -530,6 +534,7 @@ impl State {
             tail_rise: (-1.0 / (t.attack_ms * 1e-3 * fs)).exp(),
             tail_swell: 1.0,
             f32_state: precision == Precision::F32,
+            dc: DcBlocker::new(fs),
         }
     }
 
@@ -548,7 +553,7 @@ impl State {
 
     /// Nothing is left to hear.
     fn is_done(&self) -> bool {
-        !self.dry_live() && !self.echoes_live() && !self.tail_live()
+        !self.dry_live() && !self.echoes_live() && !self.tail_live() && self.dc.is_silent()
     }
 
     /// Render the next `out.len()` frames into `out`.
@@ -596,7 +601,7 @@ impl State {
                 self.tail_env *= self.tail_decay;
                 self.tail_swell *= self.tail_rise;
             }
-            *o += y as f32;
+            *o += self.dc.step(y) as f32;
         }
         self.frame += out.len();
         self.click.cull();

@@ -1,5 +1,6 @@
-//! Small f64 filters shared by the synthesis models: a one-pole low-pass, a TPT
-//! state-variable filter and a circular decimator for oversampled parts.
+//! Small f64 filters shared by the synthesis models: a one-pole low-pass, a DC
+//! blocker, a TPT state-variable filter and a circular decimator for oversampled
+//! parts.
 
 use std::f64::consts::TAU;
 
@@ -31,6 +32,53 @@ impl OnePole {
             self.y + self.a * (x - self.y)
         };
         self.y
+    }
+}
+
+/// Corner of the models' DC blocker, Hz: below hearing, and well below the lowest
+/// sound any model is meant to make, so it only removes what a listener cannot hear
+/// but a mix pays for in headroom.
+pub(crate) const DC_CUTOFF_HZ: f64 = 10.0;
+
+/// Below this a DC blocker fed silence has nothing left (−200 dBFS): it stops
+/// exactly, so a model's tail still ends in exact zeros.
+const DC_FLUSH: f64 = 1e-10;
+
+/// A first-order DC blocker, `y = g·(x − x[−1]) + r·y[−1]`, with a zero at DC (a
+/// constant input gives exactly nothing after it settles) and unity gain at
+/// Nyquist. A pressure signal at a listener has no DC; models whose sources are
+/// one-sided (bubbles that all start in the same phase, a bristle force ramping
+/// while it sticks, a Friedlander pulse's long negative phase) put it through one.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct DcBlocker {
+    g: f64,
+    r: f64,
+    x1: f64,
+    y1: f64,
+}
+
+impl DcBlocker {
+    pub(crate) fn new(fs: f64) -> Self {
+        let r = (-TAU * DC_CUTOFF_HZ / fs).exp();
+        Self {
+            g: 0.5 * (1.0 + r),
+            r,
+            x1: 0.0,
+            y1: 0.0,
+        }
+    }
+
+    pub(crate) fn step(&mut self, x: f64) -> f64 {
+        let y = self.g * (x - self.x1) + self.r * self.y1;
+        self.x1 = x;
+        // Fed silence, the tail stops exactly instead of decaying into denormals.
+        self.y1 = if x == 0.0 && y.abs() < DC_FLUSH { 0.0 } else { y };
+        self.y1
+    }
+
+    /// Nothing stored: fed zeros it gives exact zeros.
+    pub(crate) fn is_silent(&self) -> bool {
+        self.x1 == 0.0 && self.y1 == 0.0
     }
 }
 

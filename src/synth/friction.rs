@@ -31,6 +31,7 @@
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
+use super::filters::DcBlocker;
 use super::resonator::{ModeSpec, Precision, ResonatorBank};
 use super::{Field, Model, Problem, SynthContext, SynthRng, Take};
 use crate::clip::Clip;
@@ -487,6 +488,9 @@ pub struct FrictionState {
     stretch: f64,
     /// The body force of the previous output sample.
     last_force: f64,
+    /// What the body radiates has no DC: while the probe sticks, the bristle force
+    /// ramps, and its constant rate of change would hold the body deflected.
+    dc: DcBlocker,
     /// Probe position and velocity (scrape, along the surface) or ball height and
     /// vertical velocity (roll).
     x: f64,
@@ -544,6 +548,7 @@ impl FrictionState {
             drive_x: 0.0,
             stretch: 0.0,
             last_force: 0.0,
+            dc: DcBlocker::new(ctx.sample_rate),
             x,
             v: 0.0,
             z: 0.0,
@@ -696,7 +701,8 @@ impl FrictionState {
             // A compact radiator radiates the rate of change of the force: a static
             // load is silent (and puts no DC into the body).
             let force = sum / f64::from(self.sub_steps);
-            *o = self.body.step(self.s.gain * (force - self.last_force)) as f32;
+            let y = self.body.step(self.s.gain * (force - self.last_force));
+            *o = self.dc.step(y) as f32;
             self.last_force = force;
             self.frame += 1;
             if self.frame.is_multiple_of(CULL_EVERY) {

@@ -19,6 +19,7 @@
 use rand::{Rng, RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
+use super::filters::DcBlocker;
 use super::resonator::{ModeSpec, Precision, ResonatorBank};
 use super::{Field, Model, Problem, SynthContext, SynthRng, Take};
 use crate::clip::Clip;
@@ -515,6 +516,9 @@ pub struct Particles {
     rng: SynthRng,
     collisions: u64,
     /// Collisions of the block being rendered (at most one per frame).
+    /// Bubbles all start in the same phase, so each leaves a little DC; thousands
+    /// a second sum to an offset larger than the sound. Removed at the output.
+    dc: DcBlocker,
     hits: Vec<Hit>,
     /// One grain's input for the block being rendered.
     input: Vec<f32>,
@@ -580,6 +584,7 @@ impl Particles {
             sample_rate: fs,
             rng: system,
             collisions: 0,
+            dc: DcBlocker::new(fs),
             hits: Vec::with_capacity(SCAN),
             input: vec![0.0; SCAN],
         }
@@ -604,6 +609,7 @@ impl Particles {
                 .iter()
                 .all(|v| v.bank.is_silent() && v.next == 0.0)
             && self.bubbles.iter().all(|b| b.amp == 0.0)
+            && self.dc.is_silent()
     }
 
     /// Render the next `out.len()` frames into `out` (overwriting it). Real-time
@@ -691,6 +697,9 @@ impl Particles {
                 from = h.frame;
             }
             v.bank.process(&input[from..], &mut out[from..]);
+        }
+        for o in out.iter_mut() {
+            *o = self.dc.step(f64::from(*o)) as f32;
         }
     }
 

@@ -207,3 +207,87 @@ fn bird_sings_the_whole_syllable_at_every_tier() {
         assert!(peak_dbfs(&quiet) < peak_dbfs(&raw(&text, Quality::Game)) - 40.0);
     }
 }
+
+/// Mean, RMS and the mean over the standard deviation of `x`, leaving out `skip`
+/// seconds at each end (onsets, and the drive's fade in and out).
+fn dc_stats(x: &[f32], rate: f64, skip: f64) -> (f64, f64, f64) {
+    let n = ((skip * rate) as usize).min(x.len() / 2);
+    let x = &x[n..x.len() - n];
+    let m = mean(x);
+    let rms = (x.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>() / x.len().max(1) as f64).sqrt();
+    (m, rms, m / std_dev(x).max(1e-30))
+}
+
+fn scrape_patch(normal_force: f64, seconds: f64) -> String {
+    format!(
+        r#"
+model = "friction"
+seconds = {seconds}
+[friction]
+motion = "scrape"
+speed_mps = 0.3
+normal_force_n = {normal_force}
+"#
+    )
+}
+
+fn rain_patch(rate_hz: f64, bubbles: f64, seconds: f64) -> String {
+    format!(
+        r#"
+model = "stochastic"
+seconds = {seconds}
+[stochastic]
+preset = "rain"
+rate_hz = {rate_hz}
+bubbles = {bubbles}
+"#
+    )
+}
+
+fn blast_patch(decay: f64, duration_ms: f64, seconds: f64) -> String {
+    format!(
+        r#"
+model = "blast"
+seconds = {seconds}
+[blast.muzzle]
+decay = {decay}
+duration_ms = {duration_ms}
+"#
+    )
+}
+
+/// What reaches a listener has no DC, and no rising RMS under a decaying source.
+/// The defects: a sticking scrape (1e3 N) sat at +0.381 with the AC 65 dB lower;
+/// rain at 5e4 drops/s had mean/std +3.6; a blast with muzzle decay 0.1 and 500 ms
+/// had a mean of −0.61 of its peak and an RMS rising over 3 s.
+#[test]
+fn no_dc_at_the_listener() {
+    let rate = 48_000.0;
+    for q in TIERS {
+        for force in [1e3, 1e4] {
+            let x = raw(&scrape_patch(force, 2.0), q);
+            let (m, rms, ratio) = dc_stats(&x, rate, 0.3);
+            println!("{q:?} scrape {force} N: mean {m:+.2e}, rms {rms:.2e}, mean/std {ratio:+.3}");
+            assert!(ratio.abs() < 0.05, "{q:?} scrape {force} N: mean/std {ratio:+.3}");
+        }
+        for (rate_hz, bubbles) in [(5e4, 0.3), (1e4, 1.0), (600.0, 0.3)] {
+            let x = raw(&rain_patch(rate_hz, bubbles, 1.5), q);
+            let (m, rms, ratio) = dc_stats(&x, rate, 0.5);
+            println!("{q:?} rain {rate_hz} Hz bubbles {bubbles}: mean {m:+.2e}, rms {rms:.2e}, mean/std {ratio:+.3}");
+            assert!(ratio.abs() < 0.05, "{q:?} rain {rate_hz}: mean/std {ratio:+.3}");
+        }
+        let x = raw(&blast_patch(0.1, 500.0, 3.0), q);
+        let p = x.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        let m = mean(&x) / f64::from(p);
+        let thirds: Vec<f64> = x
+            .chunks(x.len() / 3)
+            .take(3)
+            .map(|c| 10.0 * (c.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>() / c.len() as f64).log10())
+            .collect();
+        println!("{q:?} blast decay 0.1, 500 ms: mean {m:+.4} of peak, RMS by second {thirds:.1?} dB");
+        // What is left is the blocker passing the slope of the negative phase: it
+        // falls with it (the RMS test below), it does not sit.
+        assert!(m.abs() < 0.02, "{q:?} blast mean {m:+.3} of the peak");
+        assert!(thirds[1] < thirds[0] && thirds[2] < thirds[1], "{q:?} blast RMS rises: {thirds:?}");
+    }
+}
