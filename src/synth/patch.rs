@@ -466,9 +466,8 @@ impl Patch {
                             .to_owned(),
                     ));
                 }
-                match crossfade {
-                    Some(x) => make_loop(&mut t.clip, x),
-                    None => trim_silence(&mut t.clip),
+                if let Some(x) = crossfade {
+                    make_loop(&mut t.clip, x);
                 }
             }
             if let Some(db) = self.file.peak_db.filter(|_| !opts.model_level) {
@@ -482,6 +481,12 @@ impl Patch {
                         *s *= g;
                     }
                 }
+            }
+            // Silence is judged on the level that is written: trimmed before the
+            // peak is set, a quiet model lost everything below its own half step
+            // (a whole quiet wind, or a tail still at −52 dBFS once normalised).
+            for t in &mut takes {
+                trim_silence(&mut t.clip);
             }
             for t in takes {
                 let mut stem = self.name.clone();
@@ -592,8 +597,13 @@ fn set_number(v: &mut toml::Value, path: &str, x: f64) -> Result<(), String> {
     Ok(())
 }
 
-/// Drop a one-shot's trailing samples that are below half a 16-bit step (they would
-/// be written as zeros anyway). Loops keep their length.
+/// Longest fade-out given to a trimmed one-shot, seconds.
+const TRIM_FADE_S: f64 = 0.005;
+
+/// Drop a one-shot's trailing samples that are below half a 16-bit step at the level
+/// written (they would be written as zeros anyway), and fade the last few
+/// milliseconds kept (at most a quarter of what is left) so that the cut lands on
+/// zero whatever the model was doing there. Loops keep their length.
 fn trim_silence(clip: &mut Clip) {
     if clip.loop_points.is_some() {
         return;
@@ -603,8 +613,17 @@ fn trim_silence(clip: &mut Clip) {
         .rev()
         .find(|&i| clip.channels.iter().any(|c| c[i].abs() >= quiet))
         .map_or(1, |i| i + 1);
+    if last == clip.frames() {
+        // Nothing to cut: the model's own end is kept as it is.
+        return;
+    }
+    let fade = ((TRIM_FADE_S * clip.sample_rate) as usize).min(last / 4);
     for c in &mut clip.channels {
         c.truncate(last);
+        for (i, s) in c[last - fade..].iter_mut().enumerate() {
+            let g = 0.5 + 0.5 * (std::f64::consts::PI * (i + 1) as f64 / (fade + 1) as f64).cos();
+            *s = (f64::from(*s) * g) as f32;
+        }
     }
 }
 

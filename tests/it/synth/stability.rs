@@ -291,3 +291,48 @@ fn no_dc_at_the_listener() {
         assert!(thirds[1] < thirds[0] && thirds[2] < thirds[1], "{q:?} blast RMS rises: {thirds:?}");
     }
 }
+
+/// Silence is trimmed at the level written, after `peak_db`. The defect: a quiet
+/// wind (0.1 m/s, level exponent 4, peak −1 dBFS) was trimmed at its own level
+/// first and became a one-sample file.
+#[test]
+fn quiet_sounds_are_normalised_before_they_are_trimmed() {
+    let wind = r#"
+model = "wind"
+seconds = 3.0
+peak_db = -1.0
+[wind]
+speed_mps = 0.1
+level_exponent = 4.0
+"#;
+    for q in TIERS {
+        let x = render_with(wind, q, false).unwrap();
+        println!("{q:?} quiet wind: {} frames, peak {:.2} dBFS", x.len(), peak_dbfs(&x));
+        assert!(x.len() as f64 >= 0.99 * 3.0 * 48_000.0, "{q:?}: {} frames", x.len());
+        assert!((peak_dbfs(&x) + 1.0).abs() < 0.01);
+        // Negative control: its raw level is below half a 16-bit step throughout,
+        // which is what the old order trimmed on.
+        let r = raw(wind, q);
+        assert!(peak_dbfs(&r) < 20.0 * (0.5f64 / 32768.0).log10(), "{q:?}: raw {:.1}", peak_dbfs(&r));
+    }
+    // A decaying one-shot is cut where it falls below half a step of what is
+    // written, and fades into the cut: the last 5 ms hold at most a few steps.
+    let ring = r#"
+model = "modal"
+seconds = 4.0
+peak_db = -1.0
+[modal]
+fundamental_hz = 300.0
+modes = [{ ratio = 1.0, gain = 1.0, decay_s = 0.5 }]
+"#;
+    for q in TIERS {
+        let x = render_with(ring, q, false).unwrap();
+        let tail = &x[x.len() - 240..];
+        let step = 1.0 / 32768.0;
+        let end_db = peak_dbfs(tail);
+        println!("{q:?} ring: cut at {:.3} s, last 5 ms peak {end_db:.1} dBFS", x.len() as f64 / 48_000.0);
+        assert!(tail.iter().all(|v| v.abs() <= 4.0 * step), "{q:?}: ends at {end_db:.1} dBFS");
+        assert!(x.len() < 4 * 48_000, "{q:?}: the silence was not trimmed");
+        assert!(tail[tail.len() - 1].abs() <= 0.5 * step);
+    }
+}
