@@ -239,8 +239,12 @@ impl Default for Crackle {
 
 /// Longest loop rendered (a crossfader layer rarely needs more than a few seconds).
 const MAX_LOOP_S: f64 = 30.0;
-/// Longest time the exhaust may take to settle before a loop is captured.
-const MAX_SETTLE_S: f64 = 20.0;
+/// Longest time the exhaust may take to settle before a loop is captured. Every
+/// setting within the documented ranges settles within it: the slowest corner (a
+/// 10 m pipe at 200 m/s with both reflections at 0.99, 802 round trips of 0.1 s to
+/// −140 dB) takes about 80 s, which the warm-up simulates in a fraction of a
+/// second. It stays as a guard, not as a limit a valid patch can reach.
+const MAX_SETTLE_S: f64 = 100.0;
 /// Settled: the transient has decayed to this fraction (−140 dB).
 const SETTLED: f64 = 1e-7;
 /// Length of the crackle noise table (independent of rate and tier).

@@ -377,6 +377,10 @@ impl Default for Settings {
     }
 }
 
+/// Dynamic range every tier keeps below a strike's loudest mode (−80 dB, the draft
+/// tier's threshold): see [`ModalState::new`].
+const MIN_RANGE: f64 = 1e-4;
+
 /// The accuracy knobs of a tier (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tier {
@@ -688,6 +692,8 @@ impl ModalState {
             _ => 1.0,
         };
         let mut bodies = Vec::with_capacity(pieces.len());
+        let mut built = Vec::with_capacity(pieces.len());
+        let mut loudest = 0.0f64;
         let mut audible = false;
         for piece in &pieces {
             // Frequencies and decays of the modes this tier keeps.
@@ -733,13 +739,11 @@ impl ModalState {
                     (*h, s.drive(h.strength, &body, fs, &tier))
                 })
                 .collect();
-            // One spec list per hit: the hits strike at different points, so the
-            // gains differ; frequencies and decays are the same.
-            let mut specs = vec![Vec::with_capacity(count); drives.len()];
+            // The largest amplitude any hit gives each mode: |g·X(θ)|, X the hit's
+            // input spectrum at the mode; and each hit's gain per mode.
+            let mut per_mode = Vec::with_capacity(count);
             for (d, &(hz, t60)) in table.iter().zip(&modes) {
                 let theta = std::f64::consts::TAU * hz / fs;
-                // The largest amplitude any hit gives the mode: |g·X(θ)|, X the
-                // hit's input spectrum at the mode.
                 let gains: Vec<f64> = drives
                     .iter()
                     .map(|(hit, _)| d.weight * shape_at(d, hit) / norm)
@@ -759,7 +763,25 @@ impl ModalState {
                         (g * re.hypot(im)).abs()
                     })
                     .fold(0.0, f64::max);
-                let keep = peak >= tier.threshold && sounding(hz, t60);
+                let sounds = sounding(hz, t60);
+                if sounds {
+                    loudest = loudest.max(peak);
+                }
+                per_mode.push((hz, t60, gains, peak, sounds));
+            }
+            built.push((drives, per_mode));
+        }
+        // A quiet strike (a light tap, a heavy hammer on a soft body) keeps at least
+        // `MIN_RANGE` of dynamic range below its loudest mode at every tier, so that
+        // a tier whose fixed threshold would cull every mode still renders what the
+        // others render (quieter strikes are normalised up by `peak_db` anyway).
+        let threshold = tier.threshold.min(MIN_RANGE * loudest);
+        for (drives, per_mode) in built {
+            // One spec list per hit: the hits strike at different points, so the
+            // gains differ; frequencies and decays are the same.
+            let mut specs = vec![Vec::with_capacity(per_mode.len()); drives.len()];
+            for (hz, t60, gains, peak, sounds) in per_mode {
+                let keep = peak >= threshold && sounds;
                 audible |= keep;
                 for (spec, g) in specs.iter_mut().zip(&gains) {
                     spec.push(ModeSpec {
@@ -770,7 +792,7 @@ impl ModalState {
                 }
             }
             let mut bank = ResonatorBank::new(fs, tier.precision);
-            bank.set_threshold(tier.threshold);
+            bank.set_threshold(threshold);
             bank.set_modes(&specs[0]);
             let drives = drives
                 .into_iter()
@@ -786,8 +808,8 @@ impl ModalState {
         if !audible {
             return Err(Problem::new(
                 "fundamental_hz",
-                "no mode of this body is audible at this sample rate (all at or above \
-                 Nyquist, or excited below the threshold)",
+                "no mode of this body sounds at this sample rate (all at or above \
+                 Nyquist, or decaying faster than a modal body can)",
             ));
         }
         Ok(Self {

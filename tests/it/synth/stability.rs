@@ -336,3 +336,71 @@ modes = [{ ratio = 1.0, gain = 1.0, decay_s = 0.5 }]
         assert!(tail[tail.len() - 1].abs() <= 0.5 * step);
     }
 }
+
+/// A valid value is accepted at every tier, and a refusal's advice can be followed.
+/// The defects: a 5 kHz string at 32 kHz or 22.05 kHz refused "stiffness 0 is too
+/// stiff"; 3 kHz at 22.05 kHz refused at reference only; draft refused a wood strike
+/// of a 100 kg hammer and a strike of strength 0.001 as inaudible; the exhaust's
+/// range maximum reflection (0.99) refused as ringing too long.
+#[test]
+fn valid_settings_render_at_every_tier_and_refusals_can_be_followed() {
+    for (rate, f) in [(32_000, 5000.0), (22_050, 5000.0), (22_050, 3000.0)] {
+        let text = string_patch(rate, f, 1.0, 0.0, 0.6);
+        for q in TIERS {
+            let x = raw(&text, q);
+            let pitch = animaudio::synth::string::measure_pitch_hz(&x, f64::from(rate), f);
+            let cents = 1200.0 * (pitch / f).log2();
+            assert!(cents.abs() < 1.0, "{q:?} {f} Hz at {rate}: {cents:+.2} cents");
+        }
+    }
+    // Too stiff for the period: refused on the field, with a value that renders.
+    let err = render_with(&string_patch(48_000, 5000.0, 1.0, 0.9, 0.3), Quality::Reference, true)
+        .expect_err("0.9 at 5 kHz fills the period");
+    assert!(err.contains("string.stiffness") && err.contains("at most"), "{err}");
+    let most: f64 = err
+        .rsplit("at most ")
+        .next()
+        .and_then(|t| t.split(|c: char| !(c.is_ascii_digit() || c == '.')).next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no value in {err}"));
+    for q in TIERS {
+        raw(&string_patch(48_000, 5000.0, 1.0, most, 0.3), q);
+    }
+    let strike = |strength: f64, hammer: f64, body: f64| {
+        format!(
+            r#"
+model = "modal"
+seconds = 0.5
+[modal]
+material = "wood"
+body_kg = {body}
+[modal.strike]
+strength = {strength}
+[modal.contact]
+kind = "hunt-crossley"
+hammer_kg = {hammer}
+"#
+        )
+    };
+    for text in [strike(1.0, 100.0, 1.0), strike(0.001, 0.05, 1.0)] {
+        let levels: Vec<f64> = TIERS.iter().map(|&q| peak_dbfs(&raw(&text, q))).collect();
+        println!("quiet strike peaks by tier: {levels:.1?} dBFS");
+        assert!((levels[0] - levels[2]).abs() < 3.0, "draft unlike reference: {levels:?}");
+    }
+    let exhaust = r#"
+model = "combustion"
+seconds = 0.12
+[combustion]
+rpms = [1000]
+loads = { on = 1.0 }
+[combustion.exhaust]
+end_reflection = 0.99
+valve_reflection = 0.99
+length_m = 10.0
+speed_m_s = 200.0
+"#;
+    for q in TIERS {
+        let x = raw(exhaust, q);
+        assert!(x.iter().all(|v| v.is_finite()) && peak_dbfs(&x) > -100.0);
+    }
+}
