@@ -44,17 +44,34 @@ pub(crate) const DC_CUTOFF_HZ: f64 = 10.0;
 /// exactly, so a model's tail still ends in exact zeros.
 const DC_FLUSH: f64 = 1e-10;
 
-/// A first-order DC blocker, `y = g·(x − x[−1]) + r·y[−1]`, with a zero at DC (a
-/// constant input gives exactly nothing after it settles) and unity gain at
-/// Nyquist. A pressure signal at a listener has no DC; models whose sources are
-/// one-sided (bubbles that all start in the same phase, a bristle force ramping
-/// while it sticks, a Friedlander pulse's long negative phase) put it through one.
+/// One first-order section of [`DcBlocker`], `y = g·(x − x[−1]) + r·y[−1]`.
+#[derive(Debug, Clone, Copy)]
+struct DcSection {
+    x1: f64,
+    y1: f64,
+}
+
+impl DcSection {
+    fn step(&mut self, x: f64, g: f64, r: f64) -> f64 {
+        let y = g * (x - self.x1) + r * self.y1;
+        self.x1 = x;
+        // Fed silence, the tail stops exactly instead of decaying into denormals.
+        self.y1 = if x == 0.0 && y.abs() < DC_FLUSH { 0.0 } else { y };
+        self.y1
+    }
+}
+
+/// A DC blocker: two first-order sections `y = g·(x − x[−1]) + r·y[−1]`, so two
+/// zeros at DC (a constant input, and a steadily ramping one, give exactly nothing
+/// once settled) and unity gain at Nyquist. A pressure signal at a listener has no
+/// DC; models whose sources are one-sided (bubbles that all start in the same phase,
+/// a bristle force ramping while the probe sticks, more so while the drive speeds
+/// up, a Friedlander pulse's long negative phase) put their output through one.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct DcBlocker {
     g: f64,
     r: f64,
-    x1: f64,
-    y1: f64,
+    sections: [DcSection; 2],
 }
 
 impl DcBlocker {
@@ -63,22 +80,19 @@ impl DcBlocker {
         Self {
             g: 0.5 * (1.0 + r),
             r,
-            x1: 0.0,
-            y1: 0.0,
+            sections: [DcSection { x1: 0.0, y1: 0.0 }; 2],
         }
     }
 
     pub(crate) fn step(&mut self, x: f64) -> f64 {
-        let y = self.g * (x - self.x1) + self.r * self.y1;
-        self.x1 = x;
-        // Fed silence, the tail stops exactly instead of decaying into denormals.
-        self.y1 = if x == 0.0 && y.abs() < DC_FLUSH { 0.0 } else { y };
-        self.y1
+        let (g, r) = (self.g, self.r);
+        let y = self.sections[0].step(x, g, r);
+        self.sections[1].step(y, g, r)
     }
 
     /// Nothing stored: fed zeros it gives exact zeros.
     pub(crate) fn is_silent(&self) -> bool {
-        self.x1 == 0.0 && self.y1 == 0.0
+        self.sections.iter().all(|s| s.x1 == 0.0 && s.y1 == 0.0)
     }
 }
 

@@ -285,9 +285,7 @@ fn no_dc_at_the_listener() {
             .map(|c| 10.0 * (c.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>() / c.len() as f64).log10())
             .collect();
         println!("{q:?} blast decay 0.1, 500 ms: mean {m:+.4} of peak, RMS by second {thirds:.1?} dB");
-        // What is left is the blocker passing the slope of the negative phase: it
-        // falls with it (the RMS test below), it does not sit.
-        assert!(m.abs() < 0.02, "{q:?} blast mean {m:+.3} of the peak");
+        assert!(m.abs() < 0.005, "{q:?} blast mean {m:+.4} of the peak");
         assert!(thirds[1] < thirds[0] && thirds[2] < thirds[1], "{q:?} blast RMS rises: {thirds:?}");
     }
 }
@@ -403,4 +401,219 @@ speed_m_s = 200.0
         let x = raw(exhaust, q);
         assert!(x.iter().all(|v| v.is_finite()) && peak_dbfs(&x) > -100.0);
     }
+}
+
+/// The smallest patch of each model; the sweep draws settings into it.
+const SWEEP_BASES: [(&str, &str); 9] = [
+    ("modal", "[modal]\nmaterial = \"metal\"\n[modal.contact]\nkind = \"hunt-crossley\"\n"),
+    ("string", "[string]\n"),
+    ("mass-spring", "[mass_spring]\n"),
+    ("stochastic", "[stochastic]\npreset = \"rain\"\n"),
+    ("friction", "[friction]\n"),
+    ("wind", "[wind]\n"),
+    ("combustion", "[combustion]\nrpms = [2000]\nloads = { on = 1.0 }\n"),
+    ("blast", "[blast]\n"),
+    ("bird", "[bird]\n"),
+];
+
+/// Settings drawn per case, out of the model's fields.
+const SWEEP_FIELDS_PER_CASE: usize = 3;
+
+/// Cases per model: `ANIMAUDIO_SWEEP_CASES` or, for CI, 12 (× 3 tiers × 9 models
+/// = 324 renders).
+fn sweep_cases() -> usize {
+    std::env::var("ANIMAUDIO_SWEEP_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(12)
+}
+
+/// Set `path` (`strike.position`, `exhaust.length_m`) to `x` in the model's table,
+/// as an integer if the setting is one.
+fn set_setting(doc: &mut toml::Table, table: &str, path: &str, x: f64, integer: bool) -> bool {
+    let mut node = doc
+        .entry(table.to_owned())
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    let keys: Vec<&str> = path.split('.').collect();
+    for k in &keys[..keys.len() - 1] {
+        let Some(t) = node.as_table_mut() else { return false };
+        node = t
+            .entry((*k).to_owned())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    }
+    let Some(t) = node.as_table_mut() else { return false };
+    let v = if integer {
+        toml::Value::Integer(x.round() as i64)
+    } else {
+        toml::Value::Float(x)
+    };
+    t.insert(keys[keys.len() - 1].to_owned(), v);
+    true
+}
+
+/// A seeded sweep over every model's settings ranges, each case rendered at every
+/// tier at the model's own level and checked from the output: accepted or refused
+/// alike at every tier (a refusal naming a field); finite; DC at least 20 dB below
+/// the RMS; the same duration of sound (above −60 dB of the peak) within 10 % (or
+/// 10 ms) of the reference; the passive models (modal, string) never louder late
+/// than early and never past what a passive contact can give (modal: 8·v₀·√N;
+/// string: +40 dBFS); the string's fundamental at its T60 within
+/// 2 % and its pitch within a cent (draft: 5). Prints the counts.
+#[test]
+fn seeded_sweep_over_every_models_ranges() {
+    use rand::{RngExt, SeedableRng};
+    let started = std::time::Instant::now();
+    let rate = 48_000.0;
+    let cases = sweep_cases();
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(18);
+    let mut failures = Vec::new();
+    let mut summary = Vec::new();
+    for (model, base) in SWEEP_BASES {
+        let table = model.replace('-', "_");
+        let head = format!("model = \"{model}\"\nseconds = 0.4\n");
+        let base_text = format!("{head}{base}");
+        let fields = Patch::parse(&base_text, Path::new("sweep.toml"))
+            .unwrap_or_else(|e| panic!("{model}: {e}"))
+            .fields();
+        // Settings that are lists (`modes[2].ratio`) are left as the base has them.
+        let fields: Vec<_> = fields.into_iter().filter(|f| !f.name.contains('[')).collect();
+        let (mut rendered, mut refused, mut checked_t60) = (0, 0, 0);
+        for case in 0..cases {
+            let mut doc: toml::Table = base_text.parse().unwrap();
+            let mut drawn = Vec::new();
+            for _ in 0..SWEEP_FIELDS_PER_CASE {
+                let f = &fields[rng.random_range(0..fields.len())];
+                let u: f64 = rng.random();
+                // Log-uniform over ranges spanning decades, so both ends are reached.
+                let x = if f.min > 0.0 && f.max / f.min > 100.0 {
+                    f.min * (f.max / f.min).powf(u)
+                } else {
+                    f.min + (f.max - f.min) * u
+                };
+                let integer = f.value.fract() == 0.0 && f.min.fract() == 0.0 && f.max.fract() == 0.0
+                    && !base_text.contains(&format!("{} = {:.1}", f.name, f.value));
+                set_setting(&mut doc, &table, &f.name, x, integer);
+                drawn.push(format!("{} = {x:.4e}", f.name));
+            }
+            let mut text = toml::to_string(&doc).unwrap();
+            if Patch::parse(&text, Path::new("sweep.toml"))
+                .err()
+                .is_some_and(|e| e.to_string().contains("invalid type"))
+            {
+                // An integer setting written as a float (or the other way): redo
+                // the draws' types from what the parser says.
+                for d in &drawn {
+                    let (name, x) = d.split_once(" = ").unwrap();
+                    let x: f64 = x.parse().unwrap();
+                    let mut alt = doc.clone();
+                    set_setting(&mut alt, &table, name, x, true);
+                    let t = toml::to_string(&alt).unwrap();
+                    if !Patch::parse(&t, Path::new("sweep.toml"))
+                        .err()
+                        .is_some_and(|e| e.to_string().contains(&format!("{name}")) && e.to_string().contains("invalid type"))
+                    {
+                        doc = alt;
+                    }
+                }
+                text = toml::to_string(&doc).unwrap();
+            }
+            let label = format!("{model} case {case} ({})", drawn.join(", "));
+            let outs: Vec<Result<Vec<f32>, String>> =
+                TIERS.iter().map(|&q| render_with(&text, q, true)).collect();
+            if outs.iter().all(Result::is_err) {
+                refused += 1;
+                let e = outs[0].as_ref().unwrap_err();
+                if e.contains("invalid type") {
+                    // The sweep wrote a setting in a type the model does not take.
+                    continue;
+                }
+                if !e.contains(&format!("{table}.")) && !e.contains("seconds") {
+                    failures.push(format!("{label}: refused without naming a field: {e}"));
+                }
+                continue;
+            }
+            if let Some(i) = outs.iter().position(Result::is_err) {
+                failures.push(format!(
+                    "{label}: refused at {:?} only: {}",
+                    TIERS[i],
+                    outs[i].as_ref().unwrap_err()
+                ));
+                continue;
+            }
+            rendered += 3;
+            let outs: Vec<Vec<f32>> = outs.into_iter().map(Result::unwrap).collect();
+            let reference_len = sounding_s(&outs[2], rate);
+            for (q, x) in TIERS.iter().zip(&outs) {
+                if !x.iter().all(|v| v.is_finite()) {
+                    failures.push(format!("{label} {q:?}: non-finite"));
+                    continue;
+                }
+                let rms = (x.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>() / x.len() as f64).sqrt();
+                if rms > 0.0 && mean(x).abs() > 0.1 * rms {
+                    failures.push(format!("{label} {q:?}: mean {:+.2e} vs RMS {rms:.2e}", mean(x)));
+                }
+                let len = sounding_s(x, rate);
+                if (len - reference_len).abs() > (0.1 * reference_len).max(0.01) {
+                    failures.push(format!(
+                        "{label} {q:?}: sounds {len:.3} s, reference {reference_len:.3} s"
+                    ));
+                }
+                // A passive contact moves the hammer by at most 2·v₀ (a pulse: its
+                // impulse), and each of at most N modes rings at most at its gain
+                // (≤ 1, a few at a free bar's ends) times that: 8·v₀·√N bounds it.
+                let ceiling = if model == "modal" {
+                    let patch = Patch::parse(&text, Path::new("sweep.toml")).unwrap();
+                    let get = |n: &str| patch.fields().iter().find(|f| f.name == n).map(|f| f.value);
+                    let v0 = get("strike.strength").unwrap_or(1.0);
+                    let n = get("mode_count").unwrap_or(64.0);
+                    20.0 * (8.0 * v0 * n.sqrt()).log10()
+                } else {
+                    40.0
+                };
+                if matches!(model, "modal" | "string") {
+                    let half = x.len() / 2;
+                    let e1 = x[..half].iter().map(|&v| f64::from(v).powi(2)).sum::<f64>();
+                    let e2 = x[half..].iter().map(|&v| f64::from(v).powi(2)).sum::<f64>();
+                    if e2 > e1 * 1.26 || peak_dbfs(x) > ceiling {
+                        failures.push(format!(
+                            "{label} {q:?}: energy gain (halves {e1:.2e} → {e2:.2e}, peak {:.1} dBFS)",
+                            peak_dbfs(x)
+                        ));
+                    }
+                }
+            }
+            if model == "string" {
+                // The fundamental's decay and pitch, where the clip holds enough of it.
+                let patch = Patch::parse(&text, Path::new("sweep.toml")).unwrap();
+                let get = |n: &str| patch.fields().iter().find(|f| f.name == n).map(|f| f.value);
+                let (f, decay, transpose) = (get("freq_hz").unwrap(), get("decay_s").unwrap(), get("transpose").unwrap());
+                let f0 = f * (transpose / 12.0).exp2();
+                if decay >= 0.5 && f0 >= 60.0 {
+                    checked_t60 += 1;
+                    let long = format!("{}", text.replace("seconds = 0.4", "seconds = 0.8"));
+                    for q in TIERS {
+                        let x = raw(&long, q);
+                        if x.len() < (0.75 * rate) as usize {
+                            // Trimmed: quieter than half a 16-bit step at its own
+                            // level before the window ends (nothing to measure).
+                            continue;
+                        }
+                        let pitch = animaudio::synth::string::measure_pitch_hz(&x, rate, f0);
+                        let cents = 1200.0 * (pitch / f0).log2();
+                        let t60 = t60_of(&x, rate, pitch, 0.1, 0.6);
+                        let limit = if q == Quality::Draft { 5.0 } else { 1.0 };
+                        if cents.abs() > limit || (t60 / decay - 1.0).abs() > 0.02 {
+                            failures.push(format!("{label} {q:?}: {f0:.1} Hz T60 {decay:.3}: measured {t60:.3} s, {cents:+.2} cents"));
+                        }
+                    }
+                }
+            }
+        }
+        summary.push(format!("{model}: {cases} cases, {rendered} renders, {refused} refused at every tier, {checked_t60} T60/pitch checks"));
+    }
+    for s in &summary {
+        println!("{s}");
+    }
+    println!("sweep: {} s", started.elapsed().as_secs_f64());
+    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
 }
