@@ -56,7 +56,11 @@ impl DcSection {
         let y = g * (x - self.x1) + r * self.y1;
         self.x1 = x;
         // Fed silence, the tail stops exactly instead of decaying into denormals.
-        self.y1 = if x == 0.0 && y.abs() < DC_FLUSH { 0.0 } else { y };
+        self.y1 = if x == 0.0 && y.abs() < DC_FLUSH {
+            0.0
+        } else {
+            y
+        };
         self.y1
     }
 }

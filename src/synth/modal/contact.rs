@@ -290,7 +290,13 @@ impl HuntCrossley {
         let h = dt_sample / sub as f64;
         let mu = 1.5 * (1.0 - self.restitution) / v0;
         let (k, a, m) = (self.stiffness, self.exponent, self.hammer_kg);
-        let pot = |x: f64| if x > 0.0 { k * x.powf(a + 1.0) / (a + 1.0) } else { 0.0 };
+        let pot = |x: f64| {
+            if x > 0.0 {
+                k * x.powf(a + 1.0) / (a + 1.0)
+            } else {
+                0.0
+            }
+        };
         let pow_a = |x: f64| if x > 0.0 { x.powf(a) } else { 0.0 };
         let force = |x0: f64, x1: f64, p0: f64, v_pot0: f64| {
             if x0 <= 0.0 && x1 <= 0.0 {
@@ -313,7 +319,12 @@ impl HuntCrossley {
             .filter(|b| b.sigma < b.omega && b.receptance > 0.0)
             .map(|b| {
                 let w2 = b.omega * b.omega;
-                [w2, b.sigma, b.receptance, 2.0 + 0.5 * h * h * w2 + 2.0 * b.sigma * h]
+                [
+                    w2,
+                    b.sigma,
+                    b.receptance,
+                    2.0 + 0.5 * h * h * w2 + 2.0 * b.sigma * h,
+                ]
             })
             .collect();
         let c_modes: f64 = modes.iter().map(|c| h * h * c[2] / c[3]).sum();

@@ -30,7 +30,9 @@ fn raw(text: &str, quality: Quality) -> Vec<f32> {
 }
 
 fn peak_dbfs(x: &[f32]) -> f64 {
-    20.0 * f64::from(x.iter().fold(0.0f32, |m, v| m.max(v.abs()))).max(1e-30).log10()
+    20.0 * f64::from(x.iter().fold(0.0f32, |m, v| m.max(v.abs())))
+        .max(1e-30)
+        .log10()
 }
 
 fn mean(x: &[f32]) -> f64 {
@@ -146,7 +148,10 @@ fn string_decay_is_exact_at_every_tier_and_stiffness() {
                 let cents = 1200.0 * (pitch / f).log2();
                 println!("{q:?} {f} Hz stiffness {stiffness} T60 {decay}: {t60:.3} s ({:+.2} %), pitch {cents:+.2} cents", 100.0 * err);
                 worst = worst.max(err.abs());
-                assert!(err.abs() < 0.02, "{q:?} {f} Hz stiffness {stiffness}: T60 {t60:.3} s, set {decay}");
+                assert!(
+                    err.abs() < 0.02,
+                    "{q:?} {f} Hz stiffness {stiffness}: T60 {t60:.3} s, set {decay}"
+                );
                 if stiffness == 0.0 {
                     assert!(cents.abs() < 1.0, "{q:?} {f} Hz: {cents:+.2} cents");
                 }
@@ -268,13 +273,19 @@ fn no_dc_at_the_listener() {
             let x = raw(&scrape_patch(force, 2.0), q);
             let (m, rms, ratio) = dc_stats(&x, rate, 0.3);
             println!("{q:?} scrape {force} N: mean {m:+.2e}, rms {rms:.2e}, mean/std {ratio:+.3}");
-            assert!(ratio.abs() < 0.05, "{q:?} scrape {force} N: mean/std {ratio:+.3}");
+            assert!(
+                ratio.abs() < 0.05,
+                "{q:?} scrape {force} N: mean/std {ratio:+.3}"
+            );
         }
         for (rate_hz, bubbles) in [(5e4, 0.3), (1e4, 1.0), (600.0, 0.3)] {
             let x = raw(&rain_patch(rate_hz, bubbles, 1.5), q);
             let (m, rms, ratio) = dc_stats(&x, rate, 0.5);
             println!("{q:?} rain {rate_hz} Hz bubbles {bubbles}: mean {m:+.2e}, rms {rms:.2e}, mean/std {ratio:+.3}");
-            assert!(ratio.abs() < 0.05, "{q:?} rain {rate_hz}: mean/std {ratio:+.3}");
+            assert!(
+                ratio.abs() < 0.05,
+                "{q:?} rain {rate_hz}: mean/std {ratio:+.3}"
+            );
         }
         let x = raw(&blast_patch(0.1, 500.0, 3.0), q);
         let p = x.iter().fold(0.0f32, |m, v| m.max(v.abs()));
@@ -282,11 +293,19 @@ fn no_dc_at_the_listener() {
         let thirds: Vec<f64> = x
             .chunks(x.len() / 3)
             .take(3)
-            .map(|c| 10.0 * (c.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>() / c.len() as f64).log10())
+            .map(|c| {
+                10.0 * (c.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>() / c.len() as f64)
+                    .log10()
+            })
             .collect();
-        println!("{q:?} blast decay 0.1, 500 ms: mean {m:+.4} of peak, RMS by second {thirds:.1?} dB");
+        println!(
+            "{q:?} blast decay 0.1, 500 ms: mean {m:+.4} of peak, RMS by second {thirds:.1?} dB"
+        );
         assert!(m.abs() < 0.005, "{q:?} blast mean {m:+.4} of the peak");
-        assert!(thirds[1] < thirds[0] && thirds[2] < thirds[1], "{q:?} blast RMS rises: {thirds:?}");
+        assert!(
+            thirds[1] < thirds[0] && thirds[2] < thirds[1],
+            "{q:?} blast RMS rises: {thirds:?}"
+        );
     }
 }
 
@@ -305,13 +324,25 @@ level_exponent = 4.0
 "#;
     for q in TIERS {
         let x = render_with(wind, q, false).unwrap();
-        println!("{q:?} quiet wind: {} frames, peak {:.2} dBFS", x.len(), peak_dbfs(&x));
-        assert!(x.len() as f64 >= 0.99 * 3.0 * 48_000.0, "{q:?}: {} frames", x.len());
+        println!(
+            "{q:?} quiet wind: {} frames, peak {:.2} dBFS",
+            x.len(),
+            peak_dbfs(&x)
+        );
+        assert!(
+            x.len() as f64 >= 0.99 * 3.0 * 48_000.0,
+            "{q:?}: {} frames",
+            x.len()
+        );
         assert!((peak_dbfs(&x) + 1.0).abs() < 0.01);
         // Negative control: its raw level is below half a 16-bit step throughout,
         // which is what the old order trimmed on.
         let r = raw(wind, q);
-        assert!(peak_dbfs(&r) < 20.0 * (0.5f64 / 32768.0).log10(), "{q:?}: raw {:.1}", peak_dbfs(&r));
+        assert!(
+            peak_dbfs(&r) < 20.0 * (0.5f64 / 32768.0).log10(),
+            "{q:?}: raw {:.1}",
+            peak_dbfs(&r)
+        );
     }
     // A decaying one-shot is cut where it falls below half a step of what is
     // written, and fades into the cut: the last 5 ms hold at most a few steps.
@@ -328,8 +359,14 @@ modes = [{ ratio = 1.0, gain = 1.0, decay_s = 0.5 }]
         let tail = &x[x.len() - 240..];
         let step = 1.0 / 32768.0;
         let end_db = peak_dbfs(tail);
-        println!("{q:?} ring: cut at {:.3} s, last 5 ms peak {end_db:.1} dBFS", x.len() as f64 / 48_000.0);
-        assert!(tail.iter().all(|v| v.abs() <= 4.0 * step), "{q:?}: ends at {end_db:.1} dBFS");
+        println!(
+            "{q:?} ring: cut at {:.3} s, last 5 ms peak {end_db:.1} dBFS",
+            x.len() as f64 / 48_000.0
+        );
+        assert!(
+            tail.iter().all(|v| v.abs() <= 4.0 * step),
+            "{q:?}: ends at {end_db:.1} dBFS"
+        );
         assert!(x.len() < 4 * 48_000, "{q:?}: the silence was not trimmed");
         assert!(tail[tail.len() - 1].abs() <= 0.5 * step);
     }
@@ -348,13 +385,23 @@ fn valid_settings_render_at_every_tier_and_refusals_can_be_followed() {
             let x = raw(&text, q);
             let pitch = animaudio::synth::string::measure_pitch_hz(&x, f64::from(rate), f);
             let cents = 1200.0 * (pitch / f).log2();
-            assert!(cents.abs() < 1.0, "{q:?} {f} Hz at {rate}: {cents:+.2} cents");
+            assert!(
+                cents.abs() < 1.0,
+                "{q:?} {f} Hz at {rate}: {cents:+.2} cents"
+            );
         }
     }
     // Too stiff for the period: refused on the field, with a value that renders.
-    let err = render_with(&string_patch(48_000, 5000.0, 1.0, 0.9, 0.3), Quality::Reference, true)
-        .expect_err("0.9 at 5 kHz fills the period");
-    assert!(err.contains("string.stiffness") && err.contains("at most"), "{err}");
+    let err = render_with(
+        &string_patch(48_000, 5000.0, 1.0, 0.9, 0.3),
+        Quality::Reference,
+        true,
+    )
+    .expect_err("0.9 at 5 kHz fills the period");
+    assert!(
+        err.contains("string.stiffness") && err.contains("at most"),
+        "{err}"
+    );
     let most: f64 = err
         .rsplit("at most ")
         .next()
@@ -383,7 +430,10 @@ hammer_kg = {hammer}
     for text in [strike(1.0, 100.0, 1.0), strike(0.001, 0.05, 1.0)] {
         let levels: Vec<f64> = TIERS.iter().map(|&q| peak_dbfs(&raw(&text, q))).collect();
         println!("quiet strike peaks by tier: {levels:.1?} dBFS");
-        assert!((levels[0] - levels[2]).abs() < 3.0, "draft unlike reference: {levels:?}");
+        assert!(
+            (levels[0] - levels[2]).abs() < 3.0,
+            "draft unlike reference: {levels:?}"
+        );
     }
     let exhaust = r#"
 model = "combustion"
@@ -405,13 +455,19 @@ speed_m_s = 200.0
 
 /// The smallest patch of each model; the sweep draws settings into it.
 const SWEEP_BASES: [(&str, &str); 9] = [
-    ("modal", "[modal]\nmaterial = \"metal\"\n[modal.contact]\nkind = \"hunt-crossley\"\n"),
+    (
+        "modal",
+        "[modal]\nmaterial = \"metal\"\n[modal.contact]\nkind = \"hunt-crossley\"\n",
+    ),
     ("string", "[string]\n"),
     ("mass-spring", "[mass_spring]\n"),
     ("stochastic", "[stochastic]\npreset = \"rain\"\n"),
     ("friction", "[friction]\n"),
     ("wind", "[wind]\n"),
-    ("combustion", "[combustion]\nrpms = [2000]\nloads = { on = 1.0 }\n"),
+    (
+        "combustion",
+        "[combustion]\nrpms = [2000]\nloads = { on = 1.0 }\n",
+    ),
     ("blast", "[blast]\n"),
     ("bird", "[bird]\n"),
 ];
@@ -436,12 +492,16 @@ fn set_setting(doc: &mut toml::Table, table: &str, path: &str, x: f64, integer: 
         .or_insert_with(|| toml::Value::Table(toml::Table::new()));
     let keys: Vec<&str> = path.split('.').collect();
     for k in &keys[..keys.len() - 1] {
-        let Some(t) = node.as_table_mut() else { return false };
+        let Some(t) = node.as_table_mut() else {
+            return false;
+        };
         node = t
             .entry((*k).to_owned())
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
     }
-    let Some(t) = node.as_table_mut() else { return false };
+    let Some(t) = node.as_table_mut() else {
+        return false;
+    };
     let v = if integer {
         toml::Value::Integer(x.round() as i64)
     } else {
@@ -476,7 +536,10 @@ fn seeded_sweep_over_every_models_ranges() {
             .unwrap_or_else(|e| panic!("{model}: {e}"))
             .fields();
         // Settings that are lists (`modes[2].ratio`) are left as the base has them.
-        let fields: Vec<_> = fields.into_iter().filter(|f| !f.name.contains('[')).collect();
+        let fields: Vec<_> = fields
+            .into_iter()
+            .filter(|f| !f.name.contains('['))
+            .collect();
         let (mut rendered, mut refused, mut checked_t60) = (0, 0, 0);
         for case in 0..cases {
             let mut doc: toml::Table = base_text.parse().unwrap();
@@ -490,7 +553,9 @@ fn seeded_sweep_over_every_models_ranges() {
                 } else {
                     f.min + (f.max - f.min) * u
                 };
-                let integer = f.value.fract() == 0.0 && f.min.fract() == 0.0 && f.max.fract() == 0.0
+                let integer = f.value.fract() == 0.0
+                    && f.min.fract() == 0.0
+                    && f.max.fract() == 0.0
                     && !base_text.contains(&format!("{} = {:.1}", f.name, f.value));
                 set_setting(&mut doc, &table, &f.name, x, integer);
                 drawn.push(format!("{} = {x:.4e}", f.name));
@@ -510,7 +575,9 @@ fn seeded_sweep_over_every_models_ranges() {
                     let t = toml::to_string(&alt).unwrap();
                     if !Patch::parse(&t, Path::new("sweep.toml"))
                         .err()
-                        .is_some_and(|e| e.to_string().contains(&format!("{name}")) && e.to_string().contains("invalid type"))
+                        .is_some_and(|e| {
+                            e.to_string().contains(name) && e.to_string().contains("invalid type")
+                        })
                     {
                         doc = alt;
                     }
@@ -548,9 +615,13 @@ fn seeded_sweep_over_every_models_ranges() {
                     failures.push(format!("{label} {q:?}: non-finite"));
                     continue;
                 }
-                let rms = (x.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>() / x.len() as f64).sqrt();
+                let rms =
+                    (x.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>() / x.len() as f64).sqrt();
                 if rms > 0.0 && mean(x).abs() > 0.1 * rms {
-                    failures.push(format!("{label} {q:?}: mean {:+.2e} vs RMS {rms:.2e}", mean(x)));
+                    failures.push(format!(
+                        "{label} {q:?}: mean {:+.2e} vs RMS {rms:.2e}",
+                        mean(x)
+                    ));
                 }
                 let len = sounding_s(x, rate);
                 if (len - reference_len).abs() > (0.1 * reference_len).max(0.01) {
@@ -563,7 +634,8 @@ fn seeded_sweep_over_every_models_ranges() {
                 // (≤ 1, a few at a free bar's ends) times that: 8·v₀·√N bounds it.
                 let ceiling = if model == "modal" {
                     let patch = Patch::parse(&text, Path::new("sweep.toml")).unwrap();
-                    let get = |n: &str| patch.fields().iter().find(|f| f.name == n).map(|f| f.value);
+                    let get =
+                        |n: &str| patch.fields().iter().find(|f| f.name == n).map(|f| f.value);
                     let v0 = get("strike.strength").unwrap_or(1.0);
                     let n = get("mode_count").unwrap_or(64.0);
                     20.0 * (8.0 * v0 * n.sqrt()).log10()
@@ -586,11 +658,15 @@ fn seeded_sweep_over_every_models_ranges() {
                 // The fundamental's decay and pitch, where the clip holds enough of it.
                 let patch = Patch::parse(&text, Path::new("sweep.toml")).unwrap();
                 let get = |n: &str| patch.fields().iter().find(|f| f.name == n).map(|f| f.value);
-                let (f, decay, transpose) = (get("freq_hz").unwrap(), get("decay_s").unwrap(), get("transpose").unwrap());
+                let (f, decay, transpose) = (
+                    get("freq_hz").unwrap(),
+                    get("decay_s").unwrap(),
+                    get("transpose").unwrap(),
+                );
                 let f0 = f * (transpose / 12.0).exp2();
                 if decay >= 0.5 && f0 >= 60.0 {
                     checked_t60 += 1;
-                    let long = format!("{}", text.replace("seconds = 0.4", "seconds = 0.8"));
+                    let long = text.replace("seconds = 0.4", "seconds = 0.8");
                     for q in TIERS {
                         let x = raw(&long, q);
                         if x.len() < (0.75 * rate) as usize {
@@ -615,5 +691,10 @@ fn seeded_sweep_over_every_models_ranges() {
         println!("{s}");
     }
     println!("sweep: {} s", started.elapsed().as_secs_f64());
-    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} failures:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
