@@ -38,7 +38,7 @@ impl OnePole {
 /// Corner of the models' DC blocker, Hz: below hearing, and well below the lowest
 /// sound any model is meant to make, so it only removes what a listener cannot hear
 /// but a mix pays for in headroom.
-pub(crate) const DC_CUTOFF_HZ: f64 = 10.0;
+pub(crate) const DC_CUTOFF_HZ: f64 = 5.0;
 
 /// Below this a DC blocker fed silence has nothing left (−200 dBFS): it stops
 /// exactly, so a model's tail still ends in exact zeros.

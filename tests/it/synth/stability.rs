@@ -270,8 +270,9 @@ fn no_dc_at_the_listener() {
     let rate = 48_000.0;
     for q in TIERS {
         for force in [1e3, 1e4] {
-            let x = raw(&scrape_patch(force, 2.0), q);
-            let (m, rms, ratio) = dc_stats(&x, rate, 0.3);
+            // Measured once the blocker has settled from the drive's start.
+            let x = raw(&scrape_patch(force, 3.0), q);
+            let (m, rms, ratio) = dc_stats(&x, rate, 0.8);
             println!("{q:?} scrape {force} N: mean {m:+.2e}, rms {rms:.2e}, mean/std {ratio:+.3}");
             assert!(
                 ratio.abs() < 0.05,
