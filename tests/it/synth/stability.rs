@@ -591,6 +591,7 @@ fn seeded_sweep_over_every_models_ranges() {
             if outs.iter().all(Result::is_err) {
                 refused += 1;
                 let e = outs[0].as_ref().unwrap_err();
+                println!("{label}: refused: {e}");
                 if e.contains("invalid type") {
                     // The sweep wrote a setting in a type the model does not take.
                     continue;
