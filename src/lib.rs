@@ -64,6 +64,7 @@ macro_rules! internal {
     };
 }
 
+pub mod author;
 pub mod behavior;
 pub mod clip;
 mod diagnostic;

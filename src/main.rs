@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 mod cli;
 
@@ -22,11 +22,13 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a behaviour to a WAV file, deterministically under a seed.
+    #[command(after_help = cli::examples::RENDER)]
     Render(cli::render::RenderArgs),
     /// Play a behaviour live through the sound card, changing parameters and firing
     /// triggers with typed commands (needs the `playback` feature).
     Play(cli::play::PlayArgs),
     /// Check behaviour and patch files; prints every problem with file, line and field.
+    #[command(after_help = cli::examples::VALIDATE)]
     Validate {
         /// Behaviour or patch files (.toml).
         #[arg(required = true)]
@@ -37,12 +39,37 @@ enum Command {
     /// With --variations N (or the patch's own `variations`), writes N related but
     /// distinct clips next to OUTPUT: clip_01.wav … clip_NN.wav. Models that render
     /// a set (the engine's RPM × load loops) add the take's name: clip_on_3000.wav.
+    #[command(after_help = cli::examples::SYNTH)]
     Synth(cli::synth::SynthArgs),
     /// Describe a WAV file (format, length, peak, RMS), a behaviour (parameters,
     /// layers and the clips they resolve to) or a patch (its settings with units).
+    #[command(after_help = cli::examples::INSPECT)]
     Inspect {
         /// A .wav, behaviour .toml or patch .toml file.
         file: PathBuf,
+    },
+    /// Write a new behaviour under behaviors/, built from a folder of clips (or a
+    /// commented skeleton), or a new patch under samples/synth/.
+    #[command(subcommand)]
+    New(cli::new::NewCommand),
+    /// Change a field of a behaviour or patch, keeping its comments and layout.
+    ///
+    /// An edit that would make the file invalid is refused with the validation's
+    /// errors, and the file is left as it was; writes are atomic.
+    Edit(cli::edit::EditArgs),
+    /// Print the JSON Schema of behaviour or patch files, for editors (taplo).
+    #[command(after_help = cli::schema::AFTER_HELP)]
+    Schema {
+        /// Which files.
+        #[arg(value_enum)]
+        kind: cli::schema::SchemaKind,
+    },
+    /// Print a shell completion script.
+    #[command(after_help = cli::completions::AFTER_HELP)]
+    Completions {
+        /// The shell.
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
     },
 }
 
@@ -54,6 +81,10 @@ fn main() -> ExitCode {
         Command::Validate { files } => cli::validate::run(&files),
         Command::Synth(args) => cli::synth::run(&args),
         Command::Inspect { file } => cli::inspect::run(&file),
+        Command::New(cmd) => cli::new::run(&cmd),
+        Command::Edit(args) => cli::edit::run(&args),
+        Command::Schema { kind } => cli::schema::run(kind),
+        Command::Completions { shell } => cli::completions::run(shell, Cli::command()),
     };
     match result {
         Ok(code) => code,

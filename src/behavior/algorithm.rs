@@ -137,6 +137,7 @@ macro_rules! algorithms {
     ($( $(#[doc = $doc:literal])* $table:ident => $Kind:ident($Settings:ty) ),* $(,)?) => {
         /// The algorithms a behaviour can use.
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+        #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
         #[serde(rename_all = "kebab-case")]
         pub enum AlgorithmKind {
             $( $(#[doc = $doc])* $Kind, )*
@@ -156,6 +157,7 @@ macro_rules! algorithms {
 
         /// A behaviour file as written, after parsing and validation.
         #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+        #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
         #[serde(deny_unknown_fields)]
         pub struct BehaviorFile {
             /// Display name; defaults to the file stem.

@@ -1,9 +1,14 @@
 //! The subcommands, one file each; `args` holds what `render` and `play` share.
 
 pub(crate) mod args;
+pub(crate) mod completions;
+pub(crate) mod edit;
+pub(crate) mod examples;
 pub(crate) mod inspect;
+pub(crate) mod new;
 pub(crate) mod play;
 pub(crate) mod render;
+pub(crate) mod schema;
 pub(crate) mod synth;
 pub(crate) mod validate;
 

@@ -16,7 +16,7 @@ While it plays, type commands on standard input, one per line:
   quit                       fade out and exit (so does the end of the input, or Ctrl-D)";
 
 #[derive(clap::Args)]
-#[command(after_help = COMMANDS)]
+#[command(after_help = format!("{COMMANDS}\n\n{}", super::examples::PLAY))]
 pub(crate) struct PlayArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 /// Which low-pass a route's cutoff drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "kebab-case")]
 pub enum FilterKind {
     /// One pole, 6 dB/octave: cheap, gentle.

@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 /// The shape a curve follows between its end points.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "kebab-case")]
 pub enum Shape {
     /// Straight line.
@@ -28,6 +29,7 @@ pub enum Shape {
 /// `0..=1`, shaped, then mapped onto `to[0]..to[1]`. Inputs outside `from` clamp to
 /// the end values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Curve {
     /// The shape between the end points.

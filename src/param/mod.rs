@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 /// A named game-state input as a behaviour declares it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ParamSpec {
     /// Lowest value (in the parameter's own unit, e.g. rpm). Values below are clamped.

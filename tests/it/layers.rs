@@ -17,6 +17,7 @@ const LAYERS: &[&[&str]] = &[
     &["render"],
     &["engine"],
     &["sink"],
+    &["author", "picture"],
     &["playback"],
 ];
 

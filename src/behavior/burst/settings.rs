@@ -13,6 +13,7 @@ use crate::param::{Curve, ParamSpec};
 
 /// How particle start times are spread over a burst.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "kebab-case")]
 pub enum Envelope {
     /// Linear rise over `attack_ms`, then density decaying exponentially (time
@@ -25,6 +26,7 @@ pub enum Envelope {
 
 /// Settings of a burst behaviour (`[burst]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct BurstSettings {
     /// Name of the trigger that fires a burst. Default `"hit"`.

@@ -12,6 +12,7 @@ use crate::param::{Curve, ParamSpec};
 
 /// How two neighbouring layers share the sound between their keys.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "kebab-case")]
 pub enum Law {
     /// `cos`/`sin` gains: constant power for uncorrelated material (noise, crowds).
@@ -30,6 +31,7 @@ pub enum Law {
 
 /// What a route drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "kebab-case")]
 pub enum RouteTarget {
     /// Gain in dB, added to the layer's.
@@ -43,6 +45,7 @@ pub enum RouteTarget {
 
 /// Settings of a crossfader behaviour (`[crossfader]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct CrossfaderSettings {
     /// The parameter the layer keys are on (e.g. `rpm`).
@@ -91,6 +94,7 @@ pub struct CrossfaderSettings {
 
 /// The second axis (`[crossfader.second_axis]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SecondAxis {
     /// The parameter (e.g. `load`).
@@ -105,6 +109,7 @@ pub struct SecondAxis {
 
 /// One layer (`[[crossfader.layer]]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct LayerSettings {
     /// Clip name in the bank (file stem).
@@ -131,6 +136,7 @@ pub struct LayerSettings {
 
 /// A route (`[[crossfader.route]]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RouteSettings {
     /// Source parameter.

@@ -13,6 +13,7 @@ use crate::param::ParamSpec;
 
 /// One clip set (`[[cycle.set]]`): what plays for one value of the switch.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct CycleSet {
     /// The switch value this set plays for (a name from the switch parameter's
@@ -26,6 +27,7 @@ pub struct CycleSet {
 
 /// Settings of a cycle behaviour (`[cycle]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct CycleSettings {
     /// Events per second: a number or `{ parameter, curve }`; none for triggered

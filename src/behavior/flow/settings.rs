@@ -13,6 +13,7 @@ use crate::param::ParamSpec;
 
 /// Settings of a flow behaviour (`[flow]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct FlowSettings {
     /// Arrivals per second: a number, or `{ parameter, curve }` (0..=10000).

@@ -35,6 +35,7 @@ use crate::param::{Curve, ParamSpec};
 
 /// One entry of a pool's `clips`: a name, or a name with a weight.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(untagged)]
 pub enum ClipEntry {
     /// A clip name (weight 1).
@@ -67,6 +68,7 @@ impl ClipEntry {
 
 /// How a pool avoids repeating itself.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "kebab-case")]
 pub enum Choice {
     /// Never the same clip twice in a row; long-run frequencies follow the weights
@@ -83,6 +85,7 @@ pub enum Choice {
 
 /// What a `[[….scale]]` entry moves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "kebab-case")]
 pub enum ScaleTarget {
     /// The curve's output (dB) is added to every particle's gain.
@@ -99,6 +102,7 @@ pub enum ScaleTarget {
 
 /// A parameter moving one of a pool's ranges (`[[….scale]]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ScaleSettings {
     /// Which range.
@@ -111,6 +115,7 @@ pub struct ScaleSettings {
 
 /// A pool of clips and the ranges its particles are drawn from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PoolSettings {
     /// The clips: names, or `{ clip, weight }` tables. At least one.
@@ -159,6 +164,7 @@ fn one_pole() -> FilterKind {
 
 /// How a full particle cap picks the particle to cut.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "kebab-case")]
 pub enum Steal {
     /// The particle with the lowest gain.
@@ -325,6 +331,7 @@ pub(crate) fn curve_range(c: &Curve) -> (f64, f64) {
 /// A rate (events or particles per second): a fixed number, or a parameter
 /// through a curve (`{ parameter = "speed", curve = { … } }`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(untagged)]
 pub enum Rate {
     /// A fixed rate per second, ≥ 0.

@@ -1,0 +1,33 @@
+//! `animaudio schema`: JSON Schemas for editors (taplo).
+
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::ValueEnum;
+
+#[derive(Clone, Copy, ValueEnum)]
+pub(crate) enum SchemaKind {
+    /// Behaviour files (behaviors/*.toml).
+    #[value(alias = "behavior")]
+    Behaviour,
+    /// Synthesis patches (samples/synth/*.toml).
+    Patch,
+}
+
+pub(crate) const AFTER_HELP: &str = "\
+Scenes and platform profiles do not exist yet, so neither do their schemas.
+
+Examples:
+  animaudio schema behaviour > behaviors/behaviour.schema.json
+  animaudio schema patch > samples/synth/patch.schema.json
+then start a file with   #:schema ./behaviour.schema.json   and taplo (Even Better
+TOML) completes and checks its fields.";
+
+pub(crate) fn run(kind: SchemaKind) -> Result<ExitCode> {
+    let schema = match kind {
+        SchemaKind::Behaviour => animaudio::author::schema::behaviour(),
+        SchemaKind::Patch => animaudio::author::schema::patch(),
+    };
+    println!("{}", serde_json::to_string_pretty(&schema)?);
+    Ok(ExitCode::SUCCESS)
+}
