@@ -70,7 +70,11 @@ impl fmt::Display for FieldPath {
 }
 
 /// One problem in a behaviour or patch file.
-#[derive(Debug, Clone, PartialEq, Eq)]
+///
+/// Displayed as `file:line: field: message`, then `--> file:line:col`, the
+/// offending line with a caret under the spot and, for a misspelt key or value,
+/// "did you mean …?".
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct Diagnostic {
     /// The file.
     pub file: PathBuf,
@@ -80,6 +84,13 @@ pub struct Diagnostic {
     pub field: String,
     /// What is wrong, in words.
     pub message: String,
+    /// 1-based column (in characters) of the spot on its line, when known.
+    pub column: Option<usize>,
+    /// The offending line and a caret line under the spot, ready to print (empty
+    /// when the spot is not known).
+    pub excerpt: String,
+    /// A suggestion, e.g. "did you mean `smoothing_ms`?".
+    pub help: Option<String>,
 }
 
 impl fmt::Display for Diagnostic {
@@ -91,8 +102,61 @@ impl fmt::Display for Diagnostic {
         if !self.field.is_empty() {
             write!(f, ": {}", self.field)?;
         }
-        write!(f, ": {}", self.message)
+        write!(f, ": {}", self.message)?;
+        if let (Some(line), Some(col)) = (self.line, self.column) {
+            let pad = " ".repeat(line.to_string().len());
+            write!(f, "\n{pad}--> {}:{line}:{col}", self.file.display())?;
+        }
+        if !self.excerpt.is_empty() {
+            write!(f, "\n{}", self.excerpt.trim_end())?;
+        }
+        if let Some(help) = &self.help {
+            write!(f, "\n  = {help}")?;
+        }
+        Ok(())
     }
+}
+
+/// The candidate closest to `word` by edit distance, if it is close enough to be a
+/// likely misspelling ("did you mean `smoothing_ms`?").
+pub(crate) fn did_you_mean<'c>(
+    word: &str,
+    candidates: impl IntoIterator<Item = &'c str>,
+) -> Option<String> {
+    let limit = (word.chars().count() / 3).max(1);
+    candidates
+        .into_iter()
+        .filter(|c| *c != word)
+        .map(|c| (edit_distance(word, c), c))
+        .filter(|(d, _)| *d <= limit)
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, c)| format!("did you mean `{c}`?"))
+}
+
+/// Levenshtein distance, by characters (adjacent swaps count 1).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.chars().collect();
+    let b: Vec<char> = b.chars().collect();
+    let mut prev2: Vec<usize> = Vec::new();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for i in 1..=a.len() {
+        let mut cur = vec![i; b.len() + 1];
+        for j in 1..=b.len() {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            cur[j] = (prev[j] + 1).min(cur[j - 1] + 1).min(prev[j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                cur[j] = cur[j].min(prev2[j - 2] + 1);
+            }
+        }
+        prev2 = std::mem::replace(&mut prev, cur);
+    }
+    prev[b.len()]
+}
+
+/// The words in backticks in a serde message (`unknown field `x`, expected one of
+/// `a`, `b``): the first is what was written, the rest what was expected.
+fn backticked(message: &str) -> Vec<&str> {
+    message.split('`').skip(1).step_by(2).collect()
 }
 
 /// Collects diagnostics for one file, resolving field paths to line numbers.
@@ -121,61 +185,222 @@ impl<'a> Report<'a> {
             + 1
     }
 
-    /// Line where `path` is written, or of its nearest ancestor that is.
-    fn line_of_path(&self, path: &FieldPath) -> Option<usize> {
+    /// Where `path` is written: its value's span when the whole path is found and
+    /// is a value, else the key span of it or of its nearest ancestor that is.
+    fn span_of_path(&self, path: &FieldPath) -> Option<std::ops::Range<usize>> {
         let doc = self.doc.as_ref()?;
         let mut node = Node::Item(doc.as_item());
         let mut best = None;
+        let mut whole = true;
         for seg in &path.0 {
             let Some((next, span)) = node.child(seg) else {
+                whole = false;
                 break;
             };
             best = span.or(best);
             node = next;
         }
-        best.map(|s| self.line_of(s.start))
+        let value = match node {
+            Node::Item(i) => i.as_value().and_then(toml_edit::Value::span),
+            Node::Value(v) => v.span(),
+            Node::Table(_) => None,
+        };
+        if whole && !path.0.is_empty() {
+            value.or(best)
+        } else {
+            best
+        }
+    }
+
+    /// Column (1-based, in characters) of `offset` and an excerpt: the line and a
+    /// caret under `span` (clamped to the line).
+    fn excerpt(&self, span: std::ops::Range<usize>) -> (usize, String) {
+        let start = span.start.min(self.source.len());
+        let line_start = self.source[..start].rfind('\n').map_or(0, |i| i + 1);
+        let line_end = self.source[start..]
+            .find('\n')
+            .map_or(self.source.len(), |i| start + i);
+        let text = self.source[line_start..line_end].trim_end_matches('\r');
+        let col = self.source[line_start..start].chars().count() + 1;
+        let end = span.end.clamp(start, line_end);
+        let width = self.source[start..end].chars().count().max(1);
+        let n = self.line_of(start).to_string();
+        let pad = " ".repeat(n.len());
+        let lead: String = self.source[line_start..start]
+            .chars()
+            .map(|c| if c == '\t' { '\t' } else { ' ' })
+            .collect();
+        (
+            col,
+            format!("{pad} |\n{n} | {text}\n{pad} | {lead}{}", "^".repeat(width)),
+        )
+    }
+
+    fn push(
+        &mut self,
+        span: Option<std::ops::Range<usize>>,
+        field: String,
+        message: String,
+        help: Option<String>,
+    ) {
+        let line = span.as_ref().map(|s| self.line_of(s.start));
+        let (column, excerpt) = match span {
+            Some(s) => {
+                let (c, e) = self.excerpt(s);
+                (Some(c), e)
+            }
+            None => (None, String::new()),
+        };
+        self.diagnostics.push(Diagnostic {
+            file: self.file.to_owned(),
+            line,
+            field,
+            message,
+            column,
+            excerpt,
+            help,
+        });
     }
 
     /// Record a problem with the field at `path`.
     pub(crate) fn error(&mut self, path: &FieldPath, message: impl Into<String>) {
-        let line = self.line_of_path(path);
-        self.diagnostics.push(Diagnostic {
-            file: self.file.to_owned(),
-            line,
-            field: path.to_string(),
-            message: message.into(),
-        });
+        self.error_help(path, message, None);
+    }
+
+    /// Record a problem with the field at `path`, with a suggestion.
+    pub(crate) fn error_help(
+        &mut self,
+        path: &FieldPath,
+        message: impl Into<String>,
+        help: Option<String>,
+    ) {
+        let span = self.span_of_path(path);
+        self.push(span, path.to_string(), message.into(), help);
     }
 
     /// Record a parse or type error, at its line and, where the span falls in a
     /// field, naming that field (`modal.strike.position: invalid type …`).
+    ///
+    /// A misspelt key or value gets "did you mean …?", and a shape mistake (an
+    /// array of tables where one table belongs, or the other way round) is told in
+    /// the file's terms: which brackets to write.
     pub(crate) fn parse_error(&mut self, e: &toml::de::Error) {
-        let offset = e.span().map(|s| s.start);
-        let field = offset
-            .and_then(|o| {
-                let doc = self.doc.as_ref()?;
-                path_at(Node::Item(doc.as_item()), o, &FieldPath::default())
-            })
-            .map(|p| p.to_string())
-            .unwrap_or_default();
-        self.error_at(offset, field, e.message().trim().to_owned());
+        let span = e.span();
+        let path = span.as_ref().and_then(|s| {
+            let doc = self.doc.as_ref()?;
+            path_at(Node::Item(doc.as_item()), s.start, &FieldPath::default())
+        });
+        let field = path.as_ref().map(ToString::to_string).unwrap_or_default();
+        let message = e.message().trim().to_owned();
+        let mut help = None;
+        if message.starts_with("unknown field") || message.starts_with("unknown variant") {
+            if let Some((word, expected)) = backticked(&message).split_first() {
+                help = did_you_mean(word, expected.iter().copied());
+            }
+        }
+        let message = match path.as_ref().and_then(|p| self.shape(p, &message)) {
+            Some(m) => m,
+            None => match span
+                .as_ref()
+                .and_then(|s| self.header_shape(s.start, &message))
+            {
+                Some(m) => m,
+                None => plain(&message),
+            },
+        };
+        self.push(span, field, message, help);
+    }
+
+    /// A shape mistake reported at a table header (`[[crossfader]]` where a table
+    /// belongs; `[crossfader.layer]` twice where a list belongs).
+    fn header_shape(&self, offset: usize, message: &str) -> Option<String> {
+        let start = self.source[..offset.min(self.source.len())]
+            .rfind('\n')
+            .map_or(0, |i| i + 1);
+        let line = self.source[start..].lines().next()?.trim();
+        let line = line.split('#').next()?.trim();
+        if let Some(name) = line.strip_prefix("[[").and_then(|l| l.strip_suffix("]]")) {
+            if message.starts_with("invalid type") {
+                let name = name.trim();
+                return Some(format!(
+                    "`[[{name}]]` makes a list of tables, but {name} is one table: \
+                     write `[{name}]` (single brackets), once"
+                ));
+            }
+        } else if let Some(name) = line.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
+            let name = name.trim();
+            if message.contains("expected a sequence") || message.contains("expected an array") {
+                return Some(format!(
+                    "`[{name}]` is one table, but {name} is a list: write `[[{name}]]` \
+                     (double brackets) before each entry"
+                ));
+            }
+            if message.contains("duplicate key") {
+                return Some(format!(
+                    "`[{name}]` appears twice; a table is written once — if {name} is a \
+                     list, write `[[{name}]]` (double brackets) before each entry"
+                ));
+            }
+        }
+        None
+    }
+
+    /// A shape mistake in the file's own terms, if `message` is one.
+    fn shape(&self, path: &FieldPath, message: &str) -> Option<String> {
+        let doc = self.doc.as_ref()?;
+        let mut node = Node::Item(doc.as_item());
+        for seg in &path.0 {
+            node = node.child(seg)?.0;
+        }
+        let wants_table = message.contains("expected struct") || message.contains("expected a map");
+        let wants_list =
+            message.contains("expected a sequence") || message.contains("expected an array");
+        let name = path.to_string();
+        match node {
+            Node::Item(toml_edit::Item::ArrayOfTables(_)) if wants_table => Some(format!(
+                "`[[{name}]]` makes a list of tables, but {name} is one table: \
+                 write `[{name}]` (single brackets), once"
+            )),
+            Node::Item(toml_edit::Item::Table(_)) if wants_list => Some(format!(
+                "`[{name}]` is one table, but {name} is a list: write `[[{name}]]` \
+                 (double brackets) before each entry"
+            )),
+            Node::Item(i) if wants_table && i.is_array() => Some(format!(
+                "{name} is written as an array, but it is a table: `[{name}]` with its \
+                 fields below, or `{{ key = value, … }}`"
+            )),
+            Node::Item(i) if wants_list && i.is_inline_table() => Some(format!(
+                "{name} is written as a table, but it is a list: `[...]`, or `[[{name}]]` \
+                 before each entry"
+            )),
+            _ => None,
+        }
     }
 
     /// Record a problem at a known byte offset (from a parser error).
+    #[allow(dead_code)] // parse_error has its own path now; kept for other callers
     pub(crate) fn error_at(
         &mut self,
         offset: Option<usize>,
         field: String,
         message: impl Into<String>,
     ) {
-        let line = offset.map(|o| self.line_of(o));
-        self.diagnostics.push(Diagnostic {
-            file: self.file.to_owned(),
-            line,
-            field,
-            message: message.into(),
-        });
+        self.push(offset.map(|o| o..o + 1), field, message.into(), None);
     }
+}
+
+/// serde's names for TOML's shapes, in TOML's words.
+fn plain(message: &str) -> String {
+    let mut m = message.to_owned();
+    if let Some(i) = m.find("expected struct ") {
+        let end = m[i + 16..]
+            .find(|c: char| !c.is_alphanumeric() && c != '_')
+            .map_or(m.len(), |j| i + 16 + j);
+        m.replace_range(i..end, "expected a table");
+    }
+    m.replace("expected a sequence", "expected an array")
+        .replace("invalid type: sequence", "invalid type: array")
+        .replace("invalid type: map", "invalid type: table")
 }
 
 /// The deepest field whose key or value span holds `offset`.

@@ -49,7 +49,8 @@ fn num(v: f64) -> String {
 }
 
 /// The text of a new behaviour. With clips it is checked (parsed, validated and
-/// compiled as the file at `spec.path`) before it is returned; a skeleton is
+/// compiled as the file at `spec.path`, whose folder must exist so that the bank
+/// resolves) before it is returned; a skeleton is
 /// checked to parse and validate only, since its clips do not exist yet.
 ///
 /// # Errors

@@ -100,6 +100,7 @@ impl BehaviorError {
                 line: None,
                 field: String::new(),
                 message: source.to_string(),
+                ..Diagnostic::default()
             }],
             BehaviorError::Invalid(d) => d.clone(),
         }

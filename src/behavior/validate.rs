@@ -82,7 +82,8 @@ pub(crate) fn check_param(
         return true;
     }
     let known: Vec<&str> = params.keys().map(String::as_str).collect();
-    r.error(
+    let help = crate::diagnostic::did_you_mean(name, known.iter().copied());
+    r.error_help(
         at,
         format!(
             "no parameter named {name:?} (declared: {})",
@@ -92,6 +93,7 @@ pub(crate) fn check_param(
                 known.join(", ")
             }
         ),
+        help,
     );
     false
 }

@@ -108,6 +108,10 @@ pub(crate) fn run(cmd: &NewCommand) -> Result<ExitCode> {
             path.display()
         );
     }
+    // The check resolves the bank from the file's folder, so the folder must exist.
+    if !c.print {
+        std::fs::create_dir_all(&c.dir).map_err(|e| anyhow::anyhow!("{}: {e}", c.dir.display()))?;
+    }
     let text = new_behavior(&NewBehavior {
         algorithm,
         name: c.name.clone(),

@@ -204,6 +204,7 @@ impl PatchError {
                 line: None,
                 field: String::new(),
                 message: source.to_string(),
+                ..Diagnostic::default()
             }],
             PatchError::Invalid(d) => d.clone(),
         }

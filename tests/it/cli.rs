@@ -225,4 +225,5 @@ fn inspect_describes_wavs_and_behaviours() {
     assert!(text(&o.stderr).contains("nothing.wav"));
 }
 
+mod author;
 mod play;

@@ -1,0 +1,443 @@
+//! Authoring from the command line (issue 13): `new`, `edit`, `schema`,
+//! `completions`, the diagnostics people act on, and an example on every `--help`.
+
+use std::path::{Path, PathBuf};
+
+use crate::util::{animaudio, sine_loop, write_mono, TempDir};
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn run(args: &[&str]) -> (bool, String, String) {
+    let o = animaudio(args);
+    (o.status.success(), text(&o.stdout), text(&o.stderr))
+}
+
+/// The car engine behaviour copied into `dir`, its bank made absolute.
+fn engine_copy(dir: &TempDir) -> (PathBuf, String) {
+    let src = std::fs::read_to_string(root().join("behaviors/car_engine.toml")).unwrap();
+    let bank = root().join("samples/car_engine");
+    let src = src.replace(
+        "bank = \"../samples/car_engine\"",
+        &format!("bank = {:?}", bank.to_str().unwrap()),
+    );
+    let path = dir.path("car_engine.toml");
+    std::fs::write(&path, &src).unwrap();
+    (path, src)
+}
+
+/// A mono WAV with a `smpl` chunk looping frames `start..end`.
+fn write_looped(path: &Path, frames: usize, start: u32, end: u32) {
+    write_mono(path, &sine_loop(frames, 40, 0.5), 48_000);
+    let mut bytes = std::fs::read(path).unwrap();
+    let mut body = Vec::new();
+    for v in [
+        0u32,
+        0,
+        20_833,
+        60,
+        0,
+        0,
+        0,
+        1,
+        0,
+        0,
+        0,
+        start,
+        end - 1,
+        0,
+        0,
+    ] {
+        body.extend_from_slice(&v.to_le_bytes());
+    }
+    bytes.extend_from_slice(b"smpl");
+    bytes.extend_from_slice(&(body.len() as u32).to_le_bytes());
+    bytes.extend_from_slice(&body);
+    let riff = (bytes.len() - 8) as u32;
+    bytes[4..8].copy_from_slice(&riff.to_le_bytes());
+    std::fs::write(path, bytes).unwrap();
+}
+
+#[test]
+fn new_crossfader_reads_keys_sets_and_loops_from_the_clips() {
+    let dir = TempDir::new("author-new-xf");
+    let clips = dir.path("clips");
+    std::fs::create_dir_all(&clips).unwrap();
+    for (name, k) in [
+        ("hum_on_1000", 0),
+        ("hum_on_2000", 1),
+        ("hum_off_1000", 2),
+        ("hum_off_2000", 3),
+    ] {
+        write_looped(&clips.join(format!("{name}.wav")), 4800, 100 + k, 4700);
+    }
+    let out = dir.path("behaviors");
+    let (ok, _, err) = run(&[
+        "new",
+        "crossfader",
+        "hum",
+        "--clips",
+        clips.to_str().unwrap(),
+        "--dir",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let file = out.join("hum.toml");
+    let t = std::fs::read_to_string(&file).unwrap();
+    assert!(t.contains("# "), "commented:\n{t}");
+    assert_eq!(t.matches("[[crossfader.layer]]").count(), 4, "{t}");
+    assert!(
+        t.contains("clip = \"hum_on_2000\"\nkey = 2000.0\nset = \"on\""),
+        "{t}"
+    );
+    assert!(t.contains("sets = { off = 0.0, on = 1.0 }"), "{t}");
+    assert!(
+        t.contains("loop = [101, 4700]"),
+        "the smpl loop is read:\n{t}"
+    );
+    assert!(t.contains("bank = \"../clips\""), "{t}");
+    // It validates and renders at once.
+    let (ok, _, err) = run(&["validate", file.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let wav = dir.path("hum.wav");
+    let (ok, _, err) = run(&[
+        "render",
+        file.to_str().unwrap(),
+        "-o",
+        wav.to_str().unwrap(),
+        "--seconds",
+        "0.5",
+        "--param",
+        "intensity=1000..2000",
+    ]);
+    assert!(ok, "{err}");
+    // A second `new` refuses to overwrite.
+    let (ok, _, err) = run(&[
+        "new",
+        "crossfader",
+        "hum",
+        "--clips",
+        clips.to_str().unwrap(),
+        "--dir",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("already exists"), "{err}");
+}
+
+#[test]
+fn new_particle_behaviours_from_the_footsteps_validate_and_render() {
+    let dir = TempDir::new("author-new-particles");
+    let clips = root().join("samples/footsteps");
+    for (kind, trigger) in [("cycle", None), ("burst", Some("0.1")), ("flow", None)] {
+        let (ok, _, err) = run(&[
+            "new",
+            kind,
+            "x",
+            "--clips",
+            clips.to_str().unwrap(),
+            "--dir",
+            dir.0.to_str().unwrap(),
+            "--force",
+        ]);
+        assert!(ok, "{kind}: {err}");
+        let file = dir.path("x.toml");
+        let t = std::fs::read_to_string(&file).unwrap();
+        if kind == "cycle" {
+            // gravel_03.wav → switch value `gravel`.
+            assert!(
+                t.contains("values = [\"gravel\", \"metal\", \"sand\", \"wood\"]"),
+                "{t}"
+            );
+            assert!(t.contains("value = \"gravel\""), "{t}");
+        }
+        let wav = dir.path("x.wav");
+        let mut args = vec![
+            "render",
+            file.to_str().unwrap(),
+            "-o",
+            wav.to_str().unwrap(),
+            "--seconds",
+            "1",
+        ];
+        if let Some(t) = trigger {
+            args.extend(["--trigger", t]);
+        }
+        let (ok, _, err) = run(&args);
+        assert!(ok, "{kind}: {err}\n{t}");
+    }
+}
+
+#[test]
+fn new_without_clips_writes_a_skeleton_and_new_patch_a_checked_patch() {
+    let dir = TempDir::new("author-new-skeleton");
+    let (ok, out, err) = run(&["new", "burst", "glass", "--print"]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("algorithm = \"burst\"") && out.contains("CLIP_01"),
+        "{out}"
+    );
+    let (ok, _, err) = run(&[
+        "new",
+        "patch",
+        "modal",
+        "bell",
+        "--dir",
+        dir.0.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let patch = dir.path("bell.toml");
+    let t = std::fs::read_to_string(&patch).unwrap();
+    assert!(
+        t.contains("model = \"modal\"") && t.contains("Hz)"),
+        "units in comments:\n{t}"
+    );
+    let (ok, _, err) = run(&["validate", patch.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let (ok, _, err) = run(&["new", "patch", "banjo", "x", "--print"]);
+    assert!(!ok && err.contains("no model \"banjo\""), "{err}");
+}
+
+#[test]
+fn edit_set_changes_only_the_value_and_keeps_everything_else() {
+    let dir = TempDir::new("author-edit-set");
+    let (file, before) = engine_copy(&dir);
+    let f = file.to_str().unwrap();
+    let (ok, _, err) = run(&["edit", f, "set", "crossfader.law", "equal-gain"]);
+    assert!(ok, "{err}");
+    let after = std::fs::read_to_string(&file).unwrap();
+    assert_eq!(
+        after,
+        before.replacen("\nlaw = \"auto\"", "\nlaw = \"equal-gain\"", 1),
+        "byte-identical but for the value"
+    );
+    let (ok, _, err) = run(&["edit", f, "set", "parameters.rpm.max", "7500"]);
+    assert!(ok, "{err}");
+    let again = std::fs::read_to_string(&file).unwrap();
+    assert_eq!(again, after.replacen("max = 7000.0", "max = 7500.0", 1));
+    let leftovers = std::fs::read_dir(&dir.0)
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|e| e.file_name().to_string_lossy().contains("tmp"))
+        .count();
+    assert_eq!(leftovers, 0, "atomic writes leave no temporary file");
+}
+
+#[test]
+fn edit_add_remove_and_param_add() {
+    let dir = TempDir::new("author-edit-add");
+    let (file, before) = engine_copy(&dir);
+    let f = file.to_str().unwrap();
+    let layers = |t: &str| t.matches("[[crossfader.layer]]").count();
+    let (ok, _, err) = run(&[
+        "edit",
+        f,
+        "add",
+        "layer",
+        "clip=engine_on_7000",
+        "key=8000",
+        "set=on",
+    ]);
+    assert!(ok, "{err}");
+    let t = std::fs::read_to_string(&file).unwrap();
+    assert_eq!(layers(&t), layers(&before) + 1);
+    assert!(
+        t.contains("clip = \"engine_on_7000\"\nkey = 8000.0\nset = \"on\""),
+        "{t}"
+    );
+    let (ok, _, err) = run(&["edit", f, "remove", "layer", "3"]);
+    assert!(ok, "{err}");
+    let t = std::fs::read_to_string(&file).unwrap();
+    assert_eq!(layers(&t), layers(&before));
+    assert!(
+        !t.contains("clip = \"engine_on_4000\""),
+        "layer 3 (from 0) is gone"
+    );
+    let (ok, _, err) = run(&[
+        "edit",
+        f,
+        "param",
+        "add",
+        "speed",
+        "--min",
+        "0",
+        "--max",
+        "4",
+        "--default",
+        "1",
+    ]);
+    assert!(ok, "{err}");
+    let t = std::fs::read_to_string(&file).unwrap();
+    let at = t.find("[parameters.speed]").expect("added");
+    assert!(
+        at < t.find("[crossfader]").unwrap(),
+        "beside the other parameters"
+    );
+    assert!(
+        t[at..].starts_with("[parameters.speed]\nmin = 0.0\nmax = 4.0\ndefault = 1.0\n"),
+        "{}",
+        &t[at..at + 80]
+    );
+}
+
+#[test]
+fn an_invalid_edit_is_refused_and_the_file_left_alone() {
+    let dir = TempDir::new("author-edit-refused");
+    let (file, before) = engine_copy(&dir);
+    let f = file.to_str().unwrap();
+    let (ok, _, err) = run(&["edit", f, "set", "crossfader.law", "equal-gian"]);
+    assert!(!ok);
+    assert!(
+        err.contains("crossfader.law") && err.contains("did you mean `equal-gain`?"),
+        "{err}"
+    );
+    assert!(err.contains("unchanged"), "{err}");
+    let (ok, _, err) = run(&["edit", f, "set", "parameters.rpm.min", "9000"]);
+    assert!(!ok && err.contains("parameters.rpm"), "{err}");
+    let (ok, _, err) = run(&[
+        "edit",
+        f,
+        "add",
+        "layer",
+        "clip=no_such_clip",
+        "key=9000",
+        "set=on",
+    ]);
+    assert!(
+        !ok && err.contains("no_such_clip"),
+        "a missing clip is refused too: {err}"
+    );
+    let (ok, _, err) = run(&["edit", f, "set", "crossfader.nothing.here", "1"]);
+    assert!(!ok && err.contains("crossfader.nothing"), "{err}");
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), before, "untouched");
+    // --dry-run prints the diff and writes nothing.
+    let (ok, out, err) = run(&["edit", "--dry-run", f, "set", "crossfader.gain_db", "-3"]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("-gain_db = 0.0") && out.contains("+gain_db = -3.0"),
+        "{out}"
+    );
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), before, "dry run");
+}
+
+#[test]
+fn errors_point_at_line_column_with_a_caret_and_a_suggestion() {
+    let dir = TempDir::new("author-diagnostics");
+    let (_, src) = engine_copy(&dir);
+    let check = |name: &str, text: String, want: &[&str]| {
+        let p = dir.path(name);
+        std::fs::write(&p, text).unwrap();
+        let (ok, _, err) = run(&["validate", p.to_str().unwrap()]);
+        assert!(!ok, "{name} accepted");
+        for w in want {
+            assert!(err.contains(w), "{name}: missing {w:?} in\n{err}");
+        }
+    };
+    let line = |needle: &str| src.lines().position(|l| l == needle).unwrap() + 1;
+    let l = line("smoothing_ms = 40.0");
+    check(
+        "a.toml",
+        src.replacen("smoothing_ms = 40.0", "smothing_ms = 40.0", 1),
+        &[
+            &format!("a.toml:{l}: parameters.rpm.smothing_ms"),
+            &format!("a.toml:{l}:1"),
+            &format!("{l} | smothing_ms = 40.0"),
+            "| ^^^^^^^^^^^\n",
+            "did you mean `smoothing_ms`?",
+        ],
+    );
+    let l = line("drive = \"rpm\"");
+    check(
+        "b.toml",
+        src.replacen("drive = \"rpm\"", "drive = \"rmp\"", 1),
+        &[
+            &format!("b.toml:{l}:9"),
+            "|         ^^^^^",
+            "did you mean `rpm`?",
+        ],
+    );
+    check(
+        "c.toml",
+        src.replacen("\n[crossfader]\n", "\n[[crossfader]]\n", 1),
+        &[
+            "`[[crossfader]]` makes a list of tables",
+            "write `[crossfader]`",
+        ],
+    );
+    let one_layer = {
+        let first = src.find("[[crossfader.layer]]").unwrap();
+        let routes = src.find("# Routes").unwrap();
+        let second = first + 1 + src[first + 1..].find("[[crossfader.layer]]").unwrap();
+        format!("{}{}", &src[..second], &src[routes..]).replacen(
+            "[[crossfader.layer]]",
+            "[crossfader.layer]",
+            1,
+        )
+    };
+    check(
+        "d.toml",
+        one_layer,
+        &[
+            "`[crossfader.layer]` is one table",
+            "write `[[crossfader.layer]]`",
+        ],
+    );
+}
+
+#[test]
+fn schema_prints_json_schemas_editors_can_use() {
+    let (ok, out, err) = run(&["schema", "behaviour"]);
+    assert!(ok, "{err}");
+    let s: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    assert!(s["properties"]["algorithm"].is_object(), "{s}");
+    assert!(out.contains("smoothing_ms") && out.contains("equal-gain"));
+    let (ok, out, err) = run(&["schema", "patch"]);
+    assert!(ok, "{err}");
+    let s: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    assert!(
+        s["properties"]["modal"]["properties"]["fundamental_hz"]["maximum"].is_number(),
+        "{s}"
+    );
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    assert!(
+        readme.contains("#:schema"),
+        "the README shows how to attach it"
+    );
+}
+
+#[test]
+fn completions_and_an_example_on_every_help() {
+    for shell in ["bash", "zsh", "fish"] {
+        let (ok, out, err) = run(&["completions", shell]);
+        assert!(ok, "{err}");
+        assert!(
+            out.contains("animaudio") && out.contains("render"),
+            "{shell}"
+        );
+    }
+    for sub in [
+        vec!["render"],
+        vec!["play"],
+        vec!["validate"],
+        vec!["synth"],
+        vec!["inspect"],
+        vec!["new", "crossfader"],
+        vec!["new", "patch"],
+        vec!["edit"],
+        vec!["schema"],
+        vec!["completions"],
+    ] {
+        let mut args = sub.clone();
+        args.push("--help");
+        let (ok, out, err) = run(&args);
+        assert!(ok, "{sub:?}: {err}");
+        assert!(
+            out.contains("Examples:") && out.contains("animaudio "),
+            "{sub:?} --help has no example:\n{out}"
+        );
+    }
+}
