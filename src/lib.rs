@@ -72,6 +72,7 @@ mod dsp;
 pub mod engine;
 internal! { mod interp; }
 pub mod param;
+pub mod picture;
 #[cfg(feature = "playback")]
 pub mod playback;
 mod program;

@@ -47,6 +47,11 @@ enum Command {
     Inspect {
         /// A .wav, behaviour .toml or patch .toml file.
         file: PathBuf,
+        /// Also draw it as a PNG: a WAV's spectrogram over its waveform, or a
+        /// crossfader's crossfade gain of every layer over the driving parameter
+        /// (a panel per set).
+        #[arg(long, value_name = "PNG")]
+        png: Option<PathBuf>,
     },
     /// Write a new behaviour under behaviors/, built from a folder of clips (or a
     /// commented skeleton), or a new patch under samples/synth/.
@@ -80,7 +85,11 @@ fn main() -> ExitCode {
         Command::Play(args) => cli::play::run(&args),
         Command::Validate { files } => cli::validate::run(&files),
         Command::Synth(args) => cli::synth::run(&args),
-        Command::Inspect { file } => cli::inspect::run(&file),
+        Command::Inspect { file, png: None } => cli::inspect::run(&file),
+        Command::Inspect {
+            file,
+            png: Some(png),
+        } => cli::png::inspect(&file, &png).and_then(|()| cli::inspect::run(&file)),
         Command::New(cmd) => cli::new::run(&cmd),
         Command::Edit(args) => cli::edit::run(&args),
         Command::Schema { kind } => cli::schema::run(kind),

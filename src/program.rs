@@ -228,6 +228,19 @@ impl Program {
         self.algorithm.never_finishes()
     }
 
+    /// The parameter a crossfader's layers are keyed on; `None` for algorithms
+    /// without layers.
+    pub fn drive(&self) -> Option<&ParamSpec> {
+        self.algorithm.drive().map(|i| &self.params[i].1)
+    }
+
+    /// Each layer's drive-axis crossfade gain at drive value `v` (each set on its
+    /// own, before routes and the second axis), in layer order; empty for
+    /// algorithms without layers.
+    pub fn layer_gains(&self, v: f64) -> Vec<crate::behavior::crossfader::LayerGain> {
+        self.algorithm.layer_gains(v)
+    }
+
     /// A human-readable description: parameters, layers, the clips they resolve to,
     /// and the crossfade laws chosen.
     pub fn describe(&self) -> String {

@@ -56,6 +56,18 @@ pub(crate) trait CompiledAlgorithm: Debug + Send + Sync {
         true
     }
 
+    /// The parameter (an index into the program's) that layers are keyed on, for
+    /// algorithms with crossfaded layers.
+    fn drive(&self) -> Option<usize> {
+        None
+    }
+
+    /// The drive-axis crossfade gain of every layer at drive value `v` (each set
+    /// on its own, before routes): what `inspect --png` draws. Control side only.
+    fn layer_gains(&self, _v: f64) -> Vec<super::crossfader::LayerGain> {
+        Vec::new()
+    }
+
     /// The trigger (an index into the program's triggers) that is held rather
     /// than fired: pressed with an intensity above 0, released with 0.
     fn hold_trigger(&self) -> Option<usize> {

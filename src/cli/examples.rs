@@ -5,7 +5,8 @@ Examples:
   animaudio render behaviors/car_engine.toml -o engine.wav --seconds 8 \\
       --param rpm=800..7000 --param load=0:1,4:0
   animaudio render behaviors/explosion.toml -o boom.wav --seconds 3 --trigger 0.2:1 --seed 7
-  animaudio render behaviors/footsteps.toml -o steps.wav --param speed=1.4 --param surface=gravel";
+  animaudio render behaviors/footsteps.toml -o steps.wav --param speed=1.4 --param surface=gravel
+  animaudio render behaviors/car_engine.toml -o sweep.wav --param rpm=800..7000 --png sweep.png";
 
 pub(crate) const PLAY: &str = "\
 Examples:
@@ -26,4 +27,5 @@ pub(crate) const INSPECT: &str = "\
 Examples:
   animaudio inspect samples/car_engine/engine_on_3000.wav
   animaudio inspect behaviors/car_engine.toml
-  animaudio inspect samples/synth/bridge_creak.toml";
+  animaudio inspect samples/synth/bridge_creak.toml
+  animaudio inspect behaviors/car_engine.toml --png gains.png";

@@ -7,6 +7,7 @@ pub(crate) mod examples;
 pub(crate) mod inspect;
 pub(crate) mod new;
 pub(crate) mod play;
+pub(crate) mod png;
 pub(crate) mod render;
 pub(crate) mod schema;
 pub(crate) mod synth;

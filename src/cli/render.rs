@@ -36,6 +36,10 @@ pub(crate) struct RenderArgs {
     /// Sample format of the WAV.
     #[arg(long, value_enum, default_value = "pcm16")]
     format: FormatArg,
+    /// Also draw the render: spectrogram, waveform, a lane per --param (its range
+    /// bottom to top) and a red mark at each --trigger, as a PNG.
+    #[arg(long, value_name = "PNG")]
+    png: Option<PathBuf>,
 }
 
 pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
@@ -61,14 +65,30 @@ pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
         );
         b
     });
-    let result = render(&program, &opts, &mut sink, &mut |done, _| {
+    let mut progress = |done, _| {
         if let Some(b) = &bar {
             b.set_position(done);
         }
-    });
+    };
+    let mut picture = None;
+    let result = match &a.png {
+        None => render(&program, &opts, &mut sink, &mut progress),
+        Some(_) => {
+            let mut p = animaudio::picture::Picturing {
+                inner: &mut sink,
+                picture: animaudio::picture::RenderPicture::new(&program, &opts, a.rate, 1200),
+            };
+            let r = render(&program, &opts, &mut p, &mut progress);
+            picture = Some(p.picture);
+            r
+        }
+    };
     if let Some(b) = bar {
         b.finish_and_clear();
     }
     result?;
+    if let (Some(path), Some(p)) = (&a.png, picture) {
+        super::png::write(path, &p.image())?;
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -32,6 +32,7 @@ use crate::diagnostic::{FieldPath, Report};
 use crate::interp::Interpolator;
 use crate::param::ParamSpec;
 
+pub use program::LayerGain;
 pub(crate) use program::{compile, CrossfaderProgram};
 pub use settings::{
     CrossfaderSettings, Law, LayerSettings, RouteSettings, RouteTarget, SecondAxis,
@@ -62,6 +63,14 @@ impl CompiledAlgorithm for CrossfaderProgram {
 
     fn lists_clips(&self) -> bool {
         false
+    }
+
+    fn drive(&self) -> Option<usize> {
+        Some(self.drive)
+    }
+
+    fn layer_gains(&self, v: f64) -> Vec<LayerGain> {
+        self.layer_gains(v)
     }
 
     fn never_finishes(&self) -> bool {

@@ -86,6 +86,54 @@ pub(crate) struct CrossfaderProgram {
     pub(crate) sample_rate: f64,
 }
 
+/// One layer's crossfade gain at a drive value (see
+/// [`Program::layer_gains`](crate::Program::layer_gains)).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LayerGain {
+    /// The layer's clip.
+    pub clip: String,
+    /// Its set on the second axis (empty without one).
+    pub set: String,
+    /// Its key on the drive axis.
+    pub key: f64,
+    /// Its gain (linear, the layer's `gain_db` included).
+    pub gain: f64,
+}
+
+impl CrossfaderProgram {
+    /// Every layer's drive-axis gain at `v`, in layer order: the neighbours' pair
+    /// law, as the running state computes it, each set on its own.
+    pub(crate) fn layer_gains(&self, v: f64) -> Vec<LayerGain> {
+        let mut gains = vec![0.0; self.layers.len()];
+        for set in &self.sets {
+            let (lo, hi, t) = neighbours(set.layers.iter().map(|&i| self.layers[i].key), v);
+            if set.layers.is_empty() {
+                continue;
+            }
+            if lo == hi {
+                gains[set.layers[lo]] = 1.0;
+            } else {
+                let (a, b) = set.pairs[lo].gains(t);
+                gains[set.layers[lo]] = a;
+                gains[set.layers[hi]] = b;
+            }
+        }
+        self.layers
+            .iter()
+            .zip(gains)
+            .map(|(l, g)| LayerGain {
+                clip: l.clip.name.clone(),
+                set: self
+                    .sets
+                    .get(l.set)
+                    .map_or_else(String::new, |s| s.name.clone()),
+                key: l.key,
+                gain: g * f64::from(l.gain),
+            })
+            .collect()
+    }
+}
+
 pub(crate) fn db_to_gain(db: f64) -> f64 {
     10f64.powf(db / 20.0)
 }

@@ -441,3 +441,165 @@ fn completions_and_an_example_on_every_help() {
         );
     }
 }
+
+/// Decode a PNG: (width, height, RGB bytes).
+fn decode_png(path: &Path) -> (usize, usize, Vec<u8>) {
+    let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = dec.read_info().expect("a PNG");
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).expect("decodes");
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    buf.truncate(info.buffer_size());
+    (info.width as usize, info.height as usize, buf)
+}
+
+#[test]
+fn render_png_draws_lanes_that_follow_the_automation_and_marks_triggers() {
+    use animaudio::picture::{
+        GAP, LANE_COLOUR, LANE_HEIGHT, MARK_COLOUR, SPECTROGRAM_HEIGHT, WAVEFORM_HEIGHT,
+    };
+    let dir = TempDir::new("author-png-render");
+    let (wav, pic) = (dir.path("e.wav"), dir.path("e.png"));
+    let (ok, _, err) = run(&[
+        "render",
+        "behaviors/car_engine.toml",
+        "-o",
+        wav.to_str().unwrap(),
+        "--seconds",
+        "2",
+        "--param",
+        "rpm=800..7000",
+        "--param",
+        "load=0:1,1:0,2:1",
+        "--png",
+        pic.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (w, h, px) = decode_png(&pic);
+    let lanes_top = SPECTROGRAM_HEIGHT + GAP + WAVEFORM_HEIGHT + GAP;
+    assert_eq!((w, h), (1200, lanes_top + 2 * LANE_HEIGHT + GAP));
+    let at = |x: usize, y: usize| {
+        [
+            px[3 * (y * w + x)],
+            px[3 * (y * w + x) + 1],
+            px[3 * (y * w + x) + 2],
+        ]
+    };
+    // Where each lane's line is drawn in a column: the span of its pixels.
+    let span = |lane: usize, x: usize| {
+        let top = lanes_top + lane * (LANE_HEIGHT + GAP);
+        let ys: Vec<usize> = (top..top + LANE_HEIGHT)
+            .filter(|&y| at(x, y) == LANE_COLOUR)
+            .collect();
+        assert!(!ys.is_empty(), "lane {lane} has no line at column {x}");
+        (ys[0] - top, ys[ys.len() - 1] - top)
+    };
+    let expect = |u: f64| (1.0 - u) * (LANE_HEIGHT - 1) as f64;
+    for x in (0..w).step_by(50) {
+        let t = (x as f64 + 0.5) / w as f64; // fraction of the render
+                                             // rpm: 800 → 7000 over the render, on its range 800..7000.
+        let (lo, hi) = span(0, x);
+        let want = expect(t);
+        assert!(
+            lo as f64 - 1.0 <= want && want <= hi as f64 + 1.0,
+            "rpm lane at {x}: {lo}..{hi}, want {want}"
+        );
+        // load: 1 → 0 → 1 (breakpoints at 0, 1, 2 s of a 2 s render).
+        let (lo, hi) = span(1, x);
+        let want = expect((1.0 - 2.0 * t).abs());
+        assert!(
+            lo as f64 - 1.0 <= want && want <= hi as f64 + 1.0,
+            "load lane at {x}: {lo}..{hi}, want {want}"
+        );
+    }
+    // A burst with triggers: a mark at each trigger's column.
+    let pic = dir.path("x.png");
+    let (ok, _, err) = run(&[
+        "render",
+        "behaviors/explosion.toml",
+        "-o",
+        wav.to_str().unwrap(),
+        "--seconds",
+        "2",
+        "--trigger",
+        "0.5",
+        "--trigger",
+        "1.5:0.5",
+        "--png",
+        pic.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (w, _, px) = decode_png(&pic);
+    let red = |x: usize| [px[3 * x], px[3 * x + 1], px[3 * x + 2]] == MARK_COLOUR;
+    assert!(red(300) && red(900), "marks at 0.5 s and 1.5 s of 2 s");
+    assert_eq!(
+        (0..w).filter(|&x| red(x)).count(),
+        2,
+        "one mark per trigger"
+    );
+}
+
+#[test]
+fn inspect_png_draws_a_clip_spectrogram_and_crossfade_gains() {
+    use animaudio::picture::{CROSSFADE_HEIGHT, GAP, SPECTROGRAM_HEIGHT, WAVEFORM_HEIGHT};
+    let dir = TempDir::new("author-png-inspect");
+    let pic = dir.path("clip.png");
+    let (ok, out, err) = run(&[
+        "inspect",
+        "samples/car_engine/engine_on_3000.wav",
+        "--png",
+        pic.to_str().unwrap(),
+    ]);
+    assert!(ok && out.contains("sample rate"), "{err}");
+    let (w, h, px) = decode_png(&pic);
+    assert_eq!((w, h), (1200, SPECTROGRAM_HEIGHT + GAP + WAVEFORM_HEIGHT));
+    assert!(
+        px.chunks(3)
+            .filter(|p| p.iter().map(|&c| u32::from(c)).sum::<u32>() > 300)
+            .count()
+            > 10_000,
+        "a bright spectrogram"
+    );
+    let pic = dir.path("gains.png");
+    let (ok, _, err) = run(&[
+        "inspect",
+        "behaviors/car_engine.toml",
+        "--png",
+        pic.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (w, h, _) = decode_png(&pic);
+    assert_eq!(
+        (w, h),
+        (1200, 2 * CROSSFADE_HEIGHT + GAP),
+        "a panel per set (on, off)"
+    );
+    let (ok, _, err) = run(&[
+        "inspect",
+        "behaviors/explosion.toml",
+        "--png",
+        pic.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("only a crossfader"), "{err}");
+}
+
+#[test]
+fn layer_gains_cross_between_neighbouring_keys() {
+    let b = animaudio::Behavior::load(root().join("behaviors/car_engine.toml")).unwrap();
+    let p = animaudio::Program::compile(&b, &animaudio::CompileOptions::default()).unwrap();
+    assert!(p.drive().is_some());
+    let g = p.layer_gains(2500.0);
+    let on: Vec<_> = g
+        .iter()
+        .filter(|l| l.set == "on" && l.gain > 0.0)
+        .map(|l| l.key)
+        .collect();
+    assert_eq!(on, vec![2000.0, 3000.0], "{g:?}");
+    let at_key = p.layer_gains(3000.0);
+    let on: Vec<_> = at_key
+        .iter()
+        .filter(|l| l.set == "on" && l.gain > 1e-9)
+        .map(|l| l.key)
+        .collect();
+    assert_eq!(on, vec![3000.0]);
+}
