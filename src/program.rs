@@ -228,6 +228,11 @@ impl Program {
         self.algorithm.never_finishes()
     }
 
+    /// The names of the clips it plays (from its bank).
+    pub fn clips(&self) -> impl Iterator<Item = &str> {
+        self.sources.keys().map(String::as_str)
+    }
+
     /// The parameter a crossfader's layers are keyed on; `None` for algorithms
     /// without layers.
     pub fn drive(&self) -> Option<&ParamSpec> {

@@ -184,3 +184,80 @@ fn animaudio_play_takes_typed_commands_and_plays_them() {
     let played = std::fs::metadata(&capture).map_or(0, |m| m.len());
     assert!(played > 0, "nothing was played");
 }
+
+#[test]
+fn animaudio_play_reloads_the_behaviour_when_it_changes() {
+    use std::io::{BufRead, Write};
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = util::TempDir::new("play-reload");
+    std::fs::create_dir_all(dir.path("alsa")).unwrap();
+    std::fs::write(dir.path("alsa/asoundrc"), ASOUNDRC).unwrap();
+    // A one-layer sine crossfader: cheap to render, quick to recompile.
+    util::write_mono(
+        &dir.path("tone.wav"),
+        &util::sine_loop(4800, 100, 0.5),
+        48_000,
+    );
+    let behaviour = dir.path("tone.toml");
+    let text = |gain: &str| {
+        format!(
+            "algorithm = \"crossfader\"\nbank = \".\"\n[parameters.rpm]\nmin = 500.0\nmax = 2000.0\n\
+             default = 1000.0\n[crossfader]\ndrive = \"rpm\"\ngain_db = {gain}\n[[crossfader.layer]]\n\
+             clip = \"tone\"\nkey = 1000.0\n"
+        )
+    };
+    std::fs::write(&behaviour, text("0.0")).unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_animaudio"))
+        .args(["play", behaviour.to_str().unwrap(), "--buffer", "4096"])
+        .env("XDG_CONFIG_HOME", &dir.0)
+        .env("CPAL_CAPTURE", dir.path("play.raw"))
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run animaudio play");
+    let (tx, rx) = std::sync::mpsc::channel::<String>();
+    let stderr = child.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            let _ = tx.send(line);
+        }
+    });
+    let mut seen = String::new();
+    let mut wait_for = |what: &str| {
+        let until = Instant::now() + Duration::from_secs(30);
+        while !seen.contains(what) {
+            let left = until.saturating_duration_since(Instant::now());
+            match rx.recv_timeout(left) {
+                Ok(l) => seen += &(l + "\n"),
+                Err(_) => panic!("no {what:?} in:\n{seen}"),
+            }
+        }
+    };
+    let touch = |secs: u64| {
+        let f = std::fs::OpenOptions::new()
+            .write(true)
+            .open(&behaviour)
+            .unwrap();
+        f.set_modified(std::time::SystemTime::now() + Duration::from_secs(secs))
+            .unwrap();
+    };
+    wait_for("playing");
+    std::fs::write(&behaviour, text("-6.0")).unwrap();
+    touch(10);
+    wait_for("reloaded");
+    std::fs::write(
+        &behaviour,
+        text("-6.0").replace("drive = \"rpm\"", "drive = \"rmp\""),
+    )
+    .unwrap();
+    touch(20);
+    wait_for("the old version plays on");
+    assert!(seen.contains("did you mean `rpm`?"), "{seen}");
+    child.stdin.as_mut().unwrap().write_all(b"quit\n").unwrap();
+    let status = child.wait().unwrap();
+    assert!(status.success(), "{seen}");
+}

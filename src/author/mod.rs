@@ -1,7 +1,8 @@
 //! Authoring behaviours and patches from the command line, as a library: new files
 //! from a folder of clips ([`new_behavior`], [`new_patch`]), edits that keep a file's
-//! comments and layout ([`Edit`], [`edit_source`]), and the JSON Schemas editors
-//! check files against ([`schema`], feature `schema`).
+//! comments and layout ([`Edit`], [`edit_source`]), the JSON Schemas editors
+//! check files against (`schema`, feature `schema`), and live reload: a [`Watch`]
+//! on a behaviour and its clips, and [`crossfade_to`] to swap a new version in.
 //!
 //! Everything works on text and [`toml_edit`] documents: an edit changes the value it
 //! names and nothing else, so a file is byte-identical but for that value. An edit
@@ -26,13 +27,15 @@ mod names;
 mod new;
 #[cfg(feature = "schema")]
 pub mod schema;
+mod watch;
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 pub use diff::unified_diff;
-pub use edit::{edit_source, Edit, FileKind};
+pub use edit::{edit_source, Edit, FileKind, EDIT_USAGE};
 pub use new::{new_behavior, new_patch, NewBehavior};
+pub use watch::{crossfade_to, Watch};
 
 use crate::behavior::{Behavior, Diagnostic};
 use crate::program::{CompileOptions, Program};

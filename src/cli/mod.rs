@@ -8,6 +8,8 @@ pub(crate) mod inspect;
 pub(crate) mod new;
 pub(crate) mod play;
 pub(crate) mod png;
+#[cfg(feature = "playback")]
+pub(crate) mod reload;
 pub(crate) mod render;
 pub(crate) mod schema;
 pub(crate) mod synth;

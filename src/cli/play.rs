@@ -13,7 +13,9 @@ While it plays, type commands on standard input, one per line:
   gain DB                    master gain in dB (0 is unity)
   show                       print the current values
   help                       this list
-  quit                       fade out and exit (so does the end of the input, or Ctrl-D)";
+  quit                       fade out and exit (so does the end of the input, or Ctrl-D)
+Saving the behaviour file (or a clip of its bank) reloads it, crossfading to the new
+version; a file with errors prints them, and the old version plays on.";
 
 #[derive(clap::Args)]
 #[command(after_help = format!("{COMMANDS}\n\n{}", super::examples::PLAY))]
@@ -27,6 +29,9 @@ pub(crate) struct PlayArgs {
     /// Frames per device callback (default: the device's choice).
     #[arg(long)]
     buffer: Option<u32>,
+    /// Do not reload the behaviour when it (or one of its clips) changes on disk.
+    #[arg(long)]
+    no_reload: bool,
 }
 
 #[cfg(not(feature = "playback"))]
@@ -56,9 +61,10 @@ mod live {
 
     use anyhow::{bail, Result};
 
+    use animaudio::author::crossfade_to;
     use animaudio::engine::{Engine, EngineSettings, Event, StartOptions, StopMode};
     use animaudio::playback::{default_output, send_cues, Output, OutputSettings};
-    use animaudio::{ParamId, Program, Scenario, TriggerId};
+    use animaudio::{InstanceHandle, ParamId, Program, Scenario, TriggerId};
 
     use super::{PlayArgs, COMMANDS};
 
@@ -176,15 +182,79 @@ mod live {
         }))
     }
 
+    /// What a reload swaps in: the program, its scenario (cues up to `frames`
+    /// plus the look-ahead already sent), which parameters it automates, the values
+    /// shown, and the playing instance.
+    type Swapped = (Program, Scenario, Vec<usize>, Vec<f64>, InstanceHandle);
+
+    /// Crossfade from the playing instance `h` of `old` to a new instance of `new`
+    /// that starts where the old one is: the same parameter values (by name), the
+    /// rest of the scenario.
+    #[allow(clippy::too_many_arguments)]
+    fn swap(
+        a: &PlayArgs,
+        engine: &mut Engine,
+        h: InstanceHandle,
+        old: &Program,
+        values: &[f64],
+        new: Program,
+        frames: u64,
+        duration: f64,
+    ) -> Result<Swapped> {
+        let rate = new.options().sample_rate;
+        let opts = a
+            .scenario
+            .options(&new, duration, a.scenario.parse_triggers()?)?;
+        let mut scenario = Scenario::new(&new, &opts)?;
+        // What the old instance was already sent is not sent again.
+        while scenario.next_cue(frames + rate as u64 / 10).is_some() {}
+        let automated: Vec<usize> = opts
+            .automation
+            .iter()
+            .map(|(n, _)| param_named(&new, n).map(|(_, i)| i))
+            .collect::<Result<_>>()?;
+        let mut now: Vec<f64> = new
+            .params()
+            .iter()
+            .map(|(name, spec)| {
+                old.params()
+                    .iter()
+                    .position(|(n, _)| n == name)
+                    .map_or(spec.default, |i| spec.clamp(values[i]))
+            })
+            .collect();
+        follow(&new, &scenario, &automated, &mut now, frames as f64 / rate);
+        let params = new
+            .params()
+            .iter()
+            .zip(&now)
+            .map(|((name, _), &v)| Ok((new.param_id(name)?, v)))
+            .collect::<Result<_>>()?;
+        let start = StartOptions {
+            seed: Some(opts.seed),
+            params,
+            ..StartOptions::default()
+        };
+        let (_, h) = crossfade_to(engine, h, new.clone(), start, crate::cli::reload::FADE_S)?;
+        Ok((new, scenario, automated, now, h))
+    }
+
     pub(crate) fn run(a: &PlayArgs) -> Result<ExitCode> {
         let (device, rate) = default_output()?;
-        let program = a.scenario.compile(rate)?;
+        let watch = (!a.no_reload).then(|| {
+            let options = animaudio::CompileOptions {
+                sample_rate: f64::from(rate),
+                quality: a.scenario.quality.into(),
+            };
+            crate::cli::reload::watch(a.scenario.behaviour.clone(), options)
+        });
+        let mut program = a.scenario.compile(rate)?;
         let triggers = a.scenario.parse_triggers()?;
         let duration = a.seconds.unwrap_or(10.0);
         let opts = a.scenario.options(&program, duration, triggers)?;
         let mut scenario = Scenario::new(&program, &opts)?;
         // Where each automated parameter sits in `program.params()`, for `show`.
-        let automated: Vec<usize> = opts
+        let mut automated: Vec<usize> = opts
             .automation
             .iter()
             .map(|(n, _)| param_named(&program, n).map(|(_, i)| i))
@@ -199,7 +269,7 @@ mod live {
         let id = engine.load(program.clone(), 0)?;
         let mut values: Vec<f64> = program.params().iter().map(|(_, s)| s.default).collect();
         follow(&program, &scenario, &automated, &mut values, 0.0);
-        let h = engine.start(
+        let mut h = engine.start(
             id,
             StartOptions {
                 seed: Some(opts.seed),
@@ -243,6 +313,8 @@ mod live {
             }
             let _ = tx.send(None);
         });
+
+        let reloads = watch.map(|w| crate::cli::reload::spawn(w, &program));
 
         let start = Instant::now();
         let mut status = ExitCode::SUCCESS;
@@ -308,6 +380,23 @@ mod live {
             }
             if quit {
                 break;
+            }
+            while let Some(result) = reloads.as_ref().and_then(|r| r.try_recv().ok()) {
+                let behaviour = a.scenario.behaviour.display();
+                let swapped = result.map_err(|e| anyhow::anyhow!("{e}")).and_then(|new| {
+                    swap(a, &mut engine, h, &program, &values, new, frames, duration)
+                });
+                match swapped {
+                    Ok(s) => {
+                        (program, scenario, automated, values, h) = s;
+                        eprintln!("reloaded {behaviour}");
+                    }
+                    Err(e) => {
+                        eprintln!("{e:#}");
+                        eprintln!("reload: {behaviour} has errors; the old version plays on");
+                    }
+                }
+                let _ = std::io::stderr().flush();
             }
             engine.update().for_each(drop);
             std::thread::sleep(Duration::from_millis(16));

@@ -603,3 +603,112 @@ fn layer_gains_cross_between_neighbouring_keys() {
         .collect();
     assert_eq!(on, vec![3000.0]);
 }
+
+/// A one-layer crossfader over a 1 kHz sine loop, written into `dir`.
+fn sine_behaviour(dir: &TempDir, gain_db: f64) -> PathBuf {
+    write_mono(&dir.path("tone.wav"), &sine_loop(4800, 100, 0.5), 48_000);
+    let path = dir.path("tone.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "algorithm = \"crossfader\"\nbank = \".\"\n[parameters.rpm]\nmin = 500.0\nmax = 2000.0\ndefault = 1000.0\n\
+             [crossfader]\ndrive = \"rpm\"\ngain_db = {gain_db:?}\n[[crossfader.layer]]\nclip = \"tone\"\nkey = 1000.0\n"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+/// Make sure a poll sees `path` as changed, whatever the file system's clock.
+fn touch(path: &Path, secs: u64) {
+    let f = std::fs::OpenOptions::new().write(true).open(path).unwrap();
+    f.set_modified(std::time::SystemTime::now() + std::time::Duration::from_secs(secs))
+        .unwrap();
+}
+
+#[test]
+fn watch_recompiles_on_a_change_and_reports_errors_once() {
+    use animaudio::author::Watch;
+    use animaudio::{Behavior, CompileOptions, Program};
+    let dir = TempDir::new("author-watch");
+    let path = sine_behaviour(&dir, 0.0);
+    let program =
+        Program::compile(&Behavior::load(&path).unwrap(), &CompileOptions::default()).unwrap();
+    let mut watch = Watch::new(&path, CompileOptions::default())
+        .track(&program)
+        .with_settle(std::time::Duration::ZERO);
+    assert_eq!(
+        watch.files().len(),
+        2,
+        "the behaviour and its clip: {:?}",
+        watch.files()
+    );
+    assert!(watch.poll().is_none(), "nothing changed");
+    // The behaviour changes: a new program.
+    sine_behaviour(&dir, -6.0);
+    touch(&path, 10);
+    let p = watch.poll().expect("a change").expect("it compiles");
+    assert_eq!(p.name(), "tone");
+    assert!(watch.poll().is_none(), "once per change");
+    // A broken file: its errors, once; the caller keeps what it had.
+    let good = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, good.replace("drive = \"rpm\"", "drive = \"rmp\"")).unwrap();
+    touch(&path, 20);
+    let e = watch
+        .poll()
+        .expect("a change")
+        .expect_err("it does not compile");
+    assert!(e.to_string().contains("did you mean `rpm`?"), "{e}");
+    assert!(watch.poll().is_none(), "errors are reported once");
+    // Fixed again, then a clip changes: recompiled each time.
+    std::fs::write(&path, &good).unwrap();
+    touch(&path, 30);
+    assert!(watch.poll().expect("a change").is_ok());
+    write_mono(&dir.path("tone.wav"), &sine_loop(4800, 50, 0.5), 48_000);
+    touch(&dir.path("tone.wav"), 40);
+    assert!(watch.poll().expect("the clip changed").is_ok());
+}
+
+#[test]
+fn crossfade_to_swaps_programs_without_a_click() {
+    use animaudio::author::crossfade_to;
+    use animaudio::{Behavior, CompileOptions, Engine, EngineSettings, Program, StartOptions};
+    let dir = TempDir::new("author-swap");
+    let compile = |gain_db: f64| {
+        let path = sine_behaviour(&dir, gain_db);
+        Program::compile(&Behavior::load(&path).unwrap(), &CompileOptions::default()).unwrap()
+    };
+    let (a, b) = (compile(0.0), compile(-12.0));
+    let (mut engine, mut renderer) = Engine::new(EngineSettings {
+        max_instances: 4,
+        max_voices: 4,
+        ..EngineSettings::default()
+    });
+    let id = engine.load(a, 0).unwrap();
+    let h = engine.start(id, StartOptions::default()).unwrap();
+    let mut out = Vec::new();
+    let mut block = vec![0.0f32; 2 * 256];
+    for _ in 0..100 {
+        renderer.process(&mut block);
+        out.extend_from_slice(&block);
+    }
+    let steady = crate::util::max_jump(&crate::util::channel(&out[2 * 12_800..], 0));
+    let before = crate::util::rms(&out[2 * 12_800..]);
+    crossfade_to(&mut engine, h, b, StartOptions::default(), 0.1).unwrap();
+    let swap_at = out.len();
+    for _ in 0..100 {
+        renderer.process(&mut block);
+        out.extend_from_slice(&block);
+        engine.update().for_each(drop);
+    }
+    let left = crate::util::channel(&out, 0);
+    let jump = crate::util::max_jump(&left[swap_at / 2 - 10..]);
+    assert!(
+        jump <= steady * 1.01,
+        "a click at the swap: {jump} > {steady}"
+    );
+    let after = crate::util::rms(&out[out.len() - 2 * 4800..]);
+    let db = crate::util::db(after / before);
+    assert!((db + 12.0).abs() < 0.5, "the new version plays: {db:.2} dB");
+    assert!(!engine.is_alive(h), "the old instance is gone");
+}
