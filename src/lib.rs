@@ -37,9 +37,14 @@
 //! Banks are rendered by physical-modelling [`Patch`]es ([`synth`]). The crate's
 //! layering and invariants are described in `ARCHITECTURE.md`.
 //!
+//! Authoring — new behaviours from a folder of clips, edits that keep a file's
+//! comments, JSON Schemas, live reload — is in [`author`]; pictures of renders,
+//! clips and crossfades in [`picture`].
+//!
 //! Features: `cli` (default; the `animaudio` binary's dependencies), `playback`
-//! (live output through cpal), `internals` (kernels and model internals, for the
-//! benchmarks and tests; not a stable API).
+//! (live output through cpal), `schema` (JSON Schemas of behaviour and patch files,
+//! schemars; the CLI turns it on), `internals` (kernels and model internals, for
+//! the benchmarks and tests; not a stable API).
 #![warn(missing_docs)]
 
 /// Declares a module or re-export that is public with the `internals` feature

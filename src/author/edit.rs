@@ -79,8 +79,7 @@ pub enum Edit {
 }
 
 /// The edits `edit` understands, for help and errors.
-pub const EDIT_USAGE: &str = "\
-  set PATH VALUE              set a field: set crossfader.law equal-gain
+pub const EDIT_USAGE: &str = "  set PATH VALUE              set a field: set crossfader.law equal-gain
   add TABLE KEY=VALUE...      append to an array of tables: add layer clip=engine_on_8000 key=8000 set=on
   remove TABLE N              remove entry N (from 0): remove layer 3
   remove PATH                 remove a field: remove crossfader.filter_q

@@ -46,7 +46,7 @@ use crate::synth::Patch;
 #[non_exhaustive]
 pub enum AuthorError {
     /// A file or folder could not be read or written.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: cannot read or write it", path.display())]
     Io {
         /// The file or folder.
         path: PathBuf,

@@ -546,13 +546,13 @@ pub(crate) fn defaults(model: ModelKind) -> (toml::Table, Vec<Field>) {
 /// [`AuthorError::Edit`] for an unknown model, [`AuthorError::Invalid`] if the
 /// result does not check.
 pub fn new_patch(model: &str, name: &str, path: &Path) -> Result<String, AuthorError> {
-    let kind: ModelKind = toml::Value::String(model.to_owned())
-        .try_into()
-        .map_err(|_| {
-            AuthorError::Edit(format!(
-                "no model {model:?} (models: modal, string, mass-spring, stochastic, \
-                 friction, wind, combustion, blast, bird)"
-            ))
+    let kind = MODELS
+        .iter()
+        .find(|(n, _)| *n == model)
+        .map(|(_, k)| *k)
+        .ok_or_else(|| {
+            let names: Vec<&str> = MODELS.iter().map(|(n, _)| *n).collect();
+            AuthorError::Edit(format!("no model {model:?} (models: {})", names.join(", ")))
         })?;
     let (table, fields) = defaults(kind);
     let mut body = toml::Table::new();

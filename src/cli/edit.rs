@@ -72,6 +72,9 @@ pub(crate) fn run(a: &EditArgs) -> Result<ExitCode> {
         }
         Err(e) => return Err(e.into()),
     };
+    if text == source {
+        eprintln!("{}: no change", a.file.display());
+    }
     if dry_run {
         print!(
             "{}",

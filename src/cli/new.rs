@@ -83,6 +83,19 @@ fn done(path: &std::path::Path, text: &str, force: bool, print: bool) -> Result<
     Ok(ExitCode::SUCCESS)
 }
 
+/// A name becomes a file name: a plain word, no folders.
+fn plain(name: &str) -> Result<()> {
+    let ok = !name.is_empty()
+        && name != "."
+        && name != ".."
+        && !name.contains(['/', '\\'])
+        && !name.chars().any(char::is_control);
+    if !ok {
+        anyhow::bail!("NAME {name:?} must be a plain name (no folders; use --dir for where)");
+    }
+    Ok(())
+}
+
 pub(crate) fn run(cmd: &NewCommand) -> Result<ExitCode> {
     let (algorithm, c) = match cmd {
         NewCommand::Crossfader(c) => (AlgorithmKind::Crossfader, c),
@@ -96,11 +109,13 @@ pub(crate) fn run(cmd: &NewCommand) -> Result<ExitCode> {
             force,
             print,
         } => {
+            plain(name)?;
             let path = dir.join(format!("{name}.toml"));
             let text = new_patch(model, name, &path)?;
             return done(&path, &text, *force, *print);
         }
     };
+    plain(&c.name)?;
     let path = c.dir.join(format!("{}.toml", c.name));
     if path.exists() && !c.force && !c.print {
         anyhow::bail!(

@@ -105,9 +105,11 @@ impl Analysis {
             }
         }
         if self.total > 0 {
+            let width = self.width as u64;
             for (i, &m) in mono.iter().enumerate() {
                 let f = f0 + i as u64;
-                let x = ((f * self.width as u64 / self.total) as usize).min(self.width - 1);
+                let x =
+                    ((f * width).checked_div(self.total).unwrap_or(0) as usize).min(self.width - 1);
                 let e = &mut self.extremes[x];
                 e.0 = e.0.min(m);
                 e.1 = e.1.max(m);
@@ -260,7 +262,7 @@ impl Sink for Picturing<'_> {
 /// A clip's spectrogram over its waveform, `width` pixels wide.
 pub fn clip_picture(clip: &Clip, width: usize) -> Image {
     let frames = clip.frames();
-    let mut a = Analysis::new(f64::from(clip.sample_rate), frames as u64, width);
+    let mut a = Analysis::new(clip.sample_rate, frames as u64, width);
     let n = clip.channels.len().max(1) as f32;
     let mix: Vec<f32> = (0..frames)
         .map(|i| clip.channels.iter().map(|c| c[i]).sum::<f32>() / n)

@@ -25,6 +25,9 @@ impl Image {
     }
 
     /// The pixel at `(x, y)`.
+    ///
+    /// # Panics
+    /// If `(x, y)` is outside the image.
     pub fn get(&self, x: usize, y: usize) -> Rgb {
         self.pixels[y * self.width + x]
     }
