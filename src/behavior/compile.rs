@@ -87,7 +87,8 @@ impl ClipLoader {
         let clip = match self.bank.load(name) {
             Ok(c) => c,
             Err(e) => {
-                report.error(&at.k("clip"), e.to_string());
+                let help = missing_clip_help(&self.bank, name, &e);
+                report.error_help(&at.k("clip"), e.to_string(), help);
                 return None;
             }
         };
@@ -121,7 +122,8 @@ impl ClipLoader {
             let mut clip = match self.bank.load(name) {
                 Ok(c) => c,
                 Err(e) => {
-                    report.error(&at.k("clips").i(i), e.to_string());
+                    let help = missing_clip_help(&self.bank, name, &e);
+                    report.error_help(&at.k("clips").i(i), e.to_string(), help);
                     continue;
                 }
             };
@@ -191,4 +193,26 @@ fn describe_source(bank: &Bank, name: &str, clip: &Clip) -> String {
         clip.sample_rate,
         clip.frames()
     )
+}
+
+/// "did you mean `engine_on_3000`?" for a clip the bank does not have, from the
+/// names of the WAVs beside where it was looked for.
+fn missing_clip_help(bank: &Bank, name: &str, e: &crate::clip::WavError) -> Option<String> {
+    if !matches!(e, crate::clip::WavError::NotFound { .. }) {
+        return None;
+    }
+    let prefix = name.rsplit_once('/').map_or("", |(p, _)| p);
+    let names: Vec<String> = Bank::new(bank.dir().join(prefix))
+        .names()
+        .ok()?
+        .into_iter()
+        .map(|n| {
+            if prefix.is_empty() {
+                n
+            } else {
+                format!("{prefix}/{n}")
+            }
+        })
+        .collect();
+    crate::diagnostic::did_you_mean(name, names.iter().map(String::as_str))
 }
