@@ -386,6 +386,15 @@ fn errors_point_at_line_column_with_a_caret_and_a_suggestion() {
             "write `[[crossfader.layer]]`",
         ],
     );
+    check(
+        "e.toml",
+        src.replacen("clip = \"engine_on_3000\"", "clip = \"engine_on_300\"", 1),
+        &[
+            "crossfader.layer[2].clip",
+            "file not found",
+            "did you mean `engine_on_3000`?",
+        ],
+    );
 }
 
 #[test]
