@@ -244,7 +244,10 @@ impl<'a> Report<'a> {
         help: Option<String>,
     ) {
         let line = span.as_ref().map(|s| self.line_of(s.start));
-        let (column, excerpt) = match span {
+        // A span over the whole file (a field missing at the top) marks no spot.
+        let whole =
+            |s: &std::ops::Range<usize>| s.start == 0 && s.end >= self.source.trim_end().len();
+        let (column, excerpt) = match span.filter(|s| !whole(s)) {
             Some(s) => {
                 let (c, e) = self.excerpt(s);
                 (Some(c), e)
