@@ -56,6 +56,18 @@ pub(crate) trait CompiledAlgorithm: Debug + Send + Sync {
         true
     }
 
+    /// The parameter (an index into the program's) that layers are keyed on, for
+    /// algorithms with crossfaded layers.
+    fn drive(&self) -> Option<usize> {
+        None
+    }
+
+    /// The drive-axis crossfade gain of every layer at drive value `v` (each set
+    /// on its own, before routes): what `inspect --png` draws. Control side only.
+    fn layer_gains(&self, _v: f64) -> Vec<super::crossfader::LayerGain> {
+        Vec::new()
+    }
+
     /// The trigger (an index into the program's triggers) that is held rather
     /// than fired: pressed with an intensity above 0, released with 0.
     fn hold_trigger(&self) -> Option<usize> {
@@ -137,6 +149,7 @@ macro_rules! algorithms {
     ($( $(#[doc = $doc:literal])* $table:ident => $Kind:ident($Settings:ty) ),* $(,)?) => {
         /// The algorithms a behaviour can use.
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+        #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
         #[serde(rename_all = "kebab-case")]
         pub enum AlgorithmKind {
             $( $(#[doc = $doc])* $Kind, )*
@@ -156,6 +169,7 @@ macro_rules! algorithms {
 
         /// A behaviour file as written, after parsing and validation.
         #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+        #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
         #[serde(deny_unknown_fields)]
         pub struct BehaviorFile {
             /// Display name; defaults to the file stem.
