@@ -97,3 +97,21 @@ pub(crate) fn check_param(
     );
     false
 }
+
+/// Report `count` items (`noun`, e.g. "layers") over `max` in `holder` (e.g. "a
+/// crossfader"); returns whether it was over, so the caller can stop before checking
+/// each of a huge list.
+pub(crate) fn too_many(
+    r: &mut Report<'_>,
+    at: &FieldPath,
+    count: usize,
+    max: usize,
+    noun: &str,
+    holder: &str,
+) -> bool {
+    if count <= max {
+        return false;
+    }
+    r.error(at, format!("{count} {noun}: {holder} holds at most {max}"));
+    true
+}

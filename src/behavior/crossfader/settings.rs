@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::behavior::validate::check_param;
+use crate::behavior::validate::{check_param, too_many};
 use crate::diagnostic::{FieldPath, Report};
 use crate::dsp::filter::FilterKind;
 use crate::interp::MAX_RATE;
@@ -261,38 +261,38 @@ impl CrossfaderSettings {
                 "a crossfader needs at least one [[crossfader.layer]]",
             );
         }
-        if self.layer.len() > MAX_LAYERS {
-            r.error(
-                &at.k("layer"),
-                format!(
-                    "{} layers: a crossfader holds at most {MAX_LAYERS}",
-                    self.layer.len()
-                ),
-            );
+        if too_many(
+            r,
+            &at.k("layer"),
+            self.layer.len(),
+            MAX_LAYERS,
+            "layers",
+            "a crossfader",
+        ) {
             // Each layer is checked below in constant time, but one bad field
             // repeated over a huge list would bury the message: stop here.
             return;
         }
-        if self.route.len() > MAX_ROUTES {
-            r.error(
-                &at.k("route"),
-                format!(
-                    "{} routes: a crossfader holds at most {MAX_ROUTES}",
-                    self.route.len()
-                ),
-            );
+        if too_many(
+            r,
+            &at.k("route"),
+            self.route.len(),
+            MAX_ROUTES,
+            "routes",
+            "a crossfader",
+        ) {
             return;
         }
         if let Some(axis) = &self.second_axis {
-            if axis.sets.len() > MAX_SETS {
-                r.error(
-                    &at.k("second_axis").k("sets"),
-                    format!(
-                        "{} sets: a second axis holds at most {MAX_SETS}",
-                        axis.sets.len()
-                    ),
-                );
-            } else {
+            let sets_at = at.k("second_axis").k("sets");
+            if !too_many(
+                r,
+                &sets_at,
+                axis.sets.len(),
+                MAX_SETS,
+                "sets",
+                "a second axis",
+            ) {
                 // A set without layers would leave the crossfade between sets with
                 // nothing to play at that key.
                 for name in axis.sets.keys() {

@@ -27,7 +27,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use super::validate::check_param;
+use super::validate::{check_param, too_many};
 use crate::clip::playback::PlaybackClip;
 use crate::diagnostic::{FieldPath, Report};
 use crate::dsp::filter::FilterKind;
@@ -241,24 +241,21 @@ impl PoolSettings {
                 "the clip pool is empty: name at least one clip",
             );
         }
-        if self.clips.len() > MAX_POOL_CLIPS {
-            r.error(
-                &at.k("clips"),
-                format!(
-                    "{} clips: a pool holds at most {MAX_POOL_CLIPS}",
-                    self.clips.len()
-                ),
-            );
-            return;
-        }
-        if self.scale.len() > MAX_SCALES {
-            r.error(
-                &at.k("scale"),
-                format!(
-                    "{} scale entries: a pool holds at most {MAX_SCALES}",
-                    self.scale.len()
-                ),
-            );
+        if too_many(
+            r,
+            &at.k("clips"),
+            self.clips.len(),
+            MAX_POOL_CLIPS,
+            "clips",
+            "a pool",
+        ) || too_many(
+            r,
+            &at.k("scale"),
+            self.scale.len(),
+            MAX_SCALES,
+            "scale entries",
+            "a pool",
+        ) {
             return;
         }
         let mut total = 0.0;
