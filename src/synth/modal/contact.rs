@@ -104,7 +104,7 @@ impl HuntCrossley {
     /// in which the hammer moves freely and each mode evolves by its exact damped free
     /// solution (stable at any step); the force at the new penetration `x = y − Σu`
     /// and relative speed; the second half impulse. An implicit sub-step solves for
-    /// the penetration at its end (see [`implicit`](Self::implicit)).
+    /// the penetration at its end (see `implicit`).
     pub fn collide_with(
         &self,
         body: &[BodyMode],
