@@ -167,6 +167,33 @@ fn large_pools_compile_in_linear_time_and_oversized_ones_are_refused() {
     );
 }
 
+#[test]
+fn a_pool_with_too_many_scale_entries_is_refused() {
+    let dir = TempDir::new("hostile-scale");
+    click(&dir, "a");
+    let scale = |n: usize| {
+        let entries: Vec<String> = (0..n)
+            .map(|_| {
+                "[[flow.pool.scale]]\ntarget = \"gain\"\nparameter = \"x\"\n\
+                 curve = { shape = \"linear\", from = [0.0, 1.0], to = [0.0, -6.0] }\n"
+                    .to_owned()
+            })
+            .collect();
+        format!(
+            "algorithm = \"flow\"\nbank = \".\"\n[parameters.x]\nmin = 0.0\nmax = 1.0\n\
+             default = 0.0\n[flow]\nrate = 20.0\n[flow.pool]\nclips = [\"a\"]\n{}",
+            entries.join("")
+        )
+    };
+    // A negative control: the bound itself compiles.
+    assert_eq!(errors(&scale(64), &dir), "");
+    let e = errors(&scale(65), &dir);
+    assert!(
+        e.contains("flow.pool.scale") && e.contains("at most 64"),
+        "{e}"
+    );
+}
+
 /// A canonical 16-bit mono header declaring `rate`, with `frames` frames of silence.
 fn wav_bytes(rate: u32, frames: u32) -> Vec<u8> {
     let data = frames * 2;
