@@ -3,7 +3,7 @@
 //!
 //! Two areas are binaries of their own because they need their own process:
 //! `tests/alloc/` (the allocation proofs of the audio path, in a process where no
-//! other test has touched the library first) and `tests/playback.rs` (sets
+//! other test has touched the library first) and `tests/playback/` (sets
 //! process-wide environment variables for ALSA; `--features playback`).
 //!
 //! This binary installs the counting allocator of `tests/alloc_guard` too: the synth

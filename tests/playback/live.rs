@@ -1,16 +1,6 @@
-//! The real output path: play through cpal into ALSA's `file` plugin (no sound
-//! card needed, see HEADLESS-AUDIO.md) and compare the capture with the offline
-//! render of the same commands. Needs `--features playback` (and libasound2-dev).
-//!
-//! A binary of its own, not a module of `tests/it`: it sets process-wide environment
-//! variables (`XDG_CONFIG_HOME`, `CPAL_CAPTURE`) for ALSA, which would race with the
-//! other tests reading the environment (temporary directories, spawned commands).
-#![cfg(feature = "playback")]
+//! The live tests (feature `playback`); see `main.rs`.
 
-#[path = "it/fixtures.rs"]
-mod fixtures;
-#[path = "it/util.rs"]
-mod util;
+use super::{fixtures, util};
 
 use std::time::{Duration, Instant};
 

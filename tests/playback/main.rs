@@ -1,0 +1,25 @@
+//! The real output path: play through cpal into ALSA's `file` plugin (no sound
+//! card needed: docs/headless-audio.md says how) and compare the capture with the
+//! offline render of the same commands. Needs `--features playback` (and
+//! libasound2-dev): `cargo test --features playback --test playback`.
+//!
+//! A binary of its own, not a module of `tests/it`: it sets process-wide environment
+//! variables (`XDG_CONFIG_HOME`, `CPAL_CAPTURE`) for ALSA, which would race with the
+//! other tests reading the environment (temporary directories, spawned commands).
+
+#[cfg(feature = "playback")]
+#[path = "../it/fixtures.rs"]
+mod fixtures;
+#[cfg(feature = "playback")]
+mod live;
+#[cfg(feature = "playback")]
+#[path = "../it/util.rs"]
+mod util;
+
+/// Without the feature the live tests are not built: say so as an ignored test
+/// rather than a binary that reports "0 passed".
+#[cfg(not(feature = "playback"))]
+#[test]
+#[ignore = "needs the playback feature: cargo test --features playback --test playback \
+            (and libasound2-dev; docs/headless-audio.md)"]
+fn live_output_needs_the_playback_feature() {}
