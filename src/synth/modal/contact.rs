@@ -250,12 +250,7 @@ impl HuntCrossley {
             }
             impulses.push(j);
         }
-        // Samples after the hammer's last touch carry nothing.
-        let touched = impulses
-            .iter()
-            .rposition(|j| *j != 0.0)
-            .map_or(0, |i| i + 1);
-        impulses.truncate(touched.max(1));
+        drop_untouched(&mut impulses);
         // ½·M·(q̇² + ω²q²) per mode, with u = φ·q and receptance = φ²/M.
         let body_energy = u
             .iter()
@@ -412,11 +407,7 @@ impl HuntCrossley {
             }
             impulses.push(j);
         }
-        let touched = impulses
-            .iter()
-            .rposition(|j| *j != 0.0)
-            .map_or(0, |i| i + 1);
-        impulses.truncate(touched.max(1));
+        drop_untouched(&mut impulses);
         let body_energy = u
             .iter()
             .zip(&modes)
@@ -430,4 +421,14 @@ impl HuntCrossley {
             steps,
         }
     }
+}
+
+/// Samples after the hammer's last touch carry nothing: drop them (keeping one, so
+/// a collision always has an impulse to apply).
+fn drop_untouched(impulses: &mut Vec<f64>) {
+    let touched = impulses
+        .iter()
+        .rposition(|j| *j != 0.0)
+        .map_or(0, |i| i + 1);
+    impulses.truncate(touched.max(1));
 }
