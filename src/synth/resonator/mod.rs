@@ -210,6 +210,19 @@ impl<T: Real + Into<f64>> Set<T> {
         self.len = w;
     }
 
+    /// Active modes whose |z|² is below `t2` (the count as a plain loop over the
+    /// state, which vectorises: it runs every 64 samples).
+    fn quiet(&self, t2: T) -> usize
+    where
+        T: PartialOrd,
+    {
+        let (re, im) = (&self.re[..self.len], &self.im[..self.len]);
+        re.iter()
+            .zip(im)
+            .filter(|&(&r, &i)| r * r + i * i < t2)
+            .count()
+    }
+
     fn energy(&self) -> f64 {
         (0..self.len)
             .map(|s| {
@@ -417,9 +430,17 @@ impl ResonatorBank {
                 *x = f64::from(*i);
             }
             let driven = x[..len].iter().any(|&v| v != 0.0);
-            self.run(driven.then_some(&x[..len]), &mut y[..len]);
-            for (o, y) in out[done..done + len].iter_mut().zip(&y[..len]) {
-                *o += *y as f32;
+            if driven {
+                self.wake();
+            }
+            if len > 1 && self.wide.len == 0 {
+                let input = &input[done..done + len];
+                self.run_narrow(driven.then_some(input), &mut out[done..done + len]);
+            } else {
+                self.run(driven.then_some(&x[..len]), &mut y[..len]);
+                for (o, y) in out[done..done + len].iter_mut().zip(&y[..len]) {
+                    *o += *y as f32;
+                }
             }
             done += len;
         }
@@ -434,6 +455,8 @@ impl ResonatorBank {
             if self.is_silent() {
                 // Nothing rings: only the clock moves.
                 self.advance(len);
+            } else if len > 1 && self.wide.len == 0 {
+                self.run_narrow(None, &mut out[done..done + len]);
             } else {
                 self.run(None, &mut y[..len]);
                 for (o, y) in out[done..done + len].iter_mut().zip(&y[..len]) {
@@ -454,11 +477,11 @@ impl ResonatorBank {
         let t2_32 = t2 as f32;
         let quiet32 = |s: &Set<f32>, r: usize| s.re[r] * s.re[r] + s.im[r] * s.im[r] < t2_32;
         let quiet64 = |s: &Set<f64>, r: usize| s.re[r] * s.re[r] + s.im[r] * s.im[r] < t2;
-        let n32 = (0..self.narrow.len).fold(0u32, |c, r| c + u32::from(quiet32(&self.narrow, r)));
+        let n32 = self.narrow.quiet(t2_32);
         if n32 > 0 {
             self.narrow.retain(modes, |s, r| !quiet32(s, r));
         }
-        let n64 = (0..self.wide.len).fold(0u32, |c, r| c + u32::from(quiet64(&self.wide, r)));
+        let n64 = self.wide.quiet(t2);
         if n64 > 0 {
             self.wide.retain(modes, |s, r| !quiet64(s, r));
         }
@@ -502,14 +525,8 @@ impl ResonatorBank {
     fn run(&mut self, x: Option<&[f64]>, y: &mut [f64]) {
         let n = y.len();
         debug_assert!(self.phase + n <= CHUNK);
-        if x.is_some() && self.idle_driven > 0 {
-            for i in 0..self.modes.len() {
-                let m = self.modes[i];
-                if m.kept && m.slot == OFF && m.gain != 0.0 {
-                    self.activate(i, (0.0, 0.0));
-                }
-            }
-            self.idle_driven = 0;
+        if x.is_some() {
+            self.wake();
         }
         if n == 1 {
             // One sample (`step`): the reference itself, which every kernel matches.
@@ -551,6 +568,52 @@ impl ResonatorBank {
         }
         for (y, a) in y.iter_mut().zip(&y32) {
             *y += f64::from(*a);
+        }
+        self.advance(n);
+    }
+
+    /// Switch on the kept modes with a gain that are not active: an input reaches
+    /// them.
+    fn wake(&mut self) {
+        if self.idle_driven == 0 {
+            return;
+        }
+        for i in 0..self.modes.len() {
+            let m = self.modes[i];
+            if m.kept && m.slot == OFF && m.gain != 0.0 {
+                self.activate(i, (0.0, 0.0));
+            }
+        }
+        self.idle_driven = 0;
+    }
+
+    /// [`Self::run`] when no mode runs in f64 (`wide` is empty), over `out.len()`
+    /// samples (2 to the rest of the culling grid), adding the output to `out`
+    /// without the round trip through f64. The modes the input reaches are already
+    /// awake.
+    fn run_narrow(&mut self, x: Option<&[f32]>, out: &mut [f32]) {
+        let n = out.len();
+        debug_assert!(n > 1 && self.phase + n <= CHUNK && self.wide.len == 0);
+        if self.narrow.len > 0 {
+            let mut y32 = [0.0f32; CHUNK];
+            let isa = self.isa;
+            run_kernel::<f32, W32>(
+                isa,
+                self.narrow.lanes(W32),
+                x,
+                &mut y32[..n],
+                &mut self.acc32,
+            );
+            // `run` adds the f32 sum to an f64 zero and rounds the sum back to f32:
+            // exactly adding +0.0 in f32 (it turns −0.0 into +0.0, nothing else).
+            for (o, y) in out.iter_mut().zip(&y32[..n]) {
+                *o += *y + 0.0;
+            }
+        } else {
+            // Nothing active: `run` adds a zero.
+            for o in out.iter_mut() {
+                *o += 0.0;
+            }
         }
         self.advance(n);
     }

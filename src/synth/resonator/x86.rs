@@ -62,7 +62,7 @@ macro_rules! kernel {
         $name:ident, $feat:literal, $t:ty, $v:ty, lanes = $l:expr, per_group = $vpg:expr,
         tile = $tile:expr, width = $w:expr,
         $zero:ident, $load:ident, $store:ident, $set1:ident, $add:ident, $sub:ident, $mul:ident,
-        |$acc:ident| $reduce:expr
+        rows = $rows:ident
     ) => {
         #[doc = concat!("[`scalar::run`](super::scalar::run) with ", $feat, ".")]
         ///
@@ -80,7 +80,7 @@ macro_rules! kernel {
             #[allow(clippy::modulo_one)]
             #[target_feature(enable = $feat)]
             #[inline]
-            unsafe fn tile<const V: usize, const DRIVEN: bool>(
+            unsafe fn tile<const V: usize, const DRIVEN: bool, const FIRST: bool>(
                 s: &mut Lanes<'_, $t>,
                 base: usize,
                 x: *const $t,
@@ -112,9 +112,23 @@ macro_rules! kernel {
                         im[j] = $add($mul(pr[j], im[j]), $mul(pi[j], re[j]));
                         re[j] = r;
                     }
+                    // The lane sums run in registers and meet memory once per
+                    // sample: a load-add-store per vector to one address would chain
+                    // through store forwarding and cost more than the modes
+                    // themselves. The order of the adds (group order) is unchanged,
+                    // and the first tile starts from the zero the reference starts
+                    // from.
+                    let mut sum = [$zero(); $vpg];
+                    if !FIRST {
+                        for (h, a) in sum.iter_mut().enumerate() {
+                            *a = $load(acc.add((k * $vpg + h) * $l));
+                        }
+                    }
                     for j in 0..V {
-                        let a = acc.add((k * $vpg + j % $vpg) * $l);
-                        $store(a, $add($load(a), im[j]));
+                        sum[j % $vpg] = $add(sum[j % $vpg], im[j]);
+                    }
+                    for (h, a) in sum.iter().enumerate() {
+                        $store(acc.add((k * $vpg + h) * $l), *a);
                     }
                 }
                 for j in 0..V {
@@ -124,32 +138,148 @@ macro_rules! kernel {
                 }
             }
 
+            /// [`tile`] with its flags chosen at run time.
+            #[target_feature(enable = $feat)]
+            #[inline]
+            unsafe fn span<const V: usize>(
+                s: &mut Lanes<'_, $t>,
+                base: usize,
+                x: *const $t,
+                acc: *mut $t,
+                n: usize,
+                driven: bool,
+                first: bool,
+            ) {
+                match (driven, first) {
+                    (false, false) => tile::<V, false, false>(s, base, x, acc, n),
+                    (false, true) => tile::<V, false, true>(s, base, x, acc, n),
+                    (true, false) => tile::<V, true, false>(s, base, x, acc, n),
+                    (true, true) => tile::<V, true, true>(s, base, x, acc, n),
+                }
+            }
+
             let n = y.len();
             debug_assert!(n <= CHUNK && s.pr.len().is_multiple_of($w));
             let mut s = s;
             assert!(acc.len() >= n * $w);
-            acc[..n * $w].fill(0.0);
             let acc_ptr = acc.as_mut_ptr();
             let groups = s.pr.len() / $w;
+            if groups == 0 {
+                acc[..n * $w].fill(0.0);
+            }
             let xp = x.map_or(std::ptr::null(), <[$t]>::as_ptr);
             let mut group = 0;
             while group < groups {
                 let base = group * $w;
-                let whole = groups - group >= $tile;
-                match (whole, x.is_some()) {
-                    (true, false) => tile::<{ $tile * $vpg }, false>(&mut s, base, xp, acc_ptr, n),
-                    (true, true) => tile::<{ $tile * $vpg }, true>(&mut s, base, xp, acc_ptr, n),
-                    (false, false) => tile::<{ $vpg }, false>(&mut s, base, xp, acc_ptr, n),
-                    (false, true) => tile::<{ $vpg }, true>(&mut s, base, xp, acc_ptr, n),
+                // Whole tiles, then the rest as one narrower tile (1 to tile − 1
+                // groups), so that a few groups still run side by side.
+                let take = (groups - group).min($tile);
+                let (driven, first) = (x.is_some(), group == 0);
+                match take {
+                    1 => span::<{ $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first),
+                    2 => span::<{ 2 * $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first),
+                    3 => span::<{ 3 * $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first),
+                    _ => span::<{ 4 * $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first),
                 }
-                group += if whole { $tile } else { 1 };
+                group += take;
             }
-            for (k, y) in y.iter_mut().enumerate() {
-                let $acc = |h: usize| $load(acc_ptr.add((k * $vpg + h) * $l));
-                *y = $reduce;
-            }
+            $rows(acc_ptr, y);
         }
     };
+}
+
+/// `y[k]` = the halving sum of the 16 f32 lane accumulators of sample `k` (AVX2: two
+/// vectors per sample).
+///
+/// # Safety
+/// AVX2; `acc` holds 16 · `y.len()` values.
+#[target_feature(enable = "avx2")]
+unsafe fn rows_f32_avx2(acc: *const f32, y: &mut [f32]) {
+    for (k, y) in y.iter_mut().enumerate() {
+        let a = acc.add(k * W32);
+        *y = reduce16(_mm256_loadu_ps(a), _mm256_loadu_ps(a.add(8)));
+    }
+}
+
+/// As [`rows_f32_avx2`] for 8 f64 lanes.
+///
+/// # Safety
+/// AVX2; `acc` holds 8 · `y.len()` values.
+#[target_feature(enable = "avx2")]
+unsafe fn rows_f64_avx2(acc: *const f64, y: &mut [f64]) {
+    for (k, y) in y.iter_mut().enumerate() {
+        let a = acc.add(k * W64);
+        *y = reduce8(_mm256_loadu_pd(a), _mm256_loadu_pd(a.add(4)));
+    }
+}
+
+/// As [`rows_f64_avx2`] with AVX-512F (one vector per sample).
+///
+/// # Safety
+/// AVX-512F and AVX2; `acc` holds 8 · `y.len()` values.
+#[target_feature(enable = "avx512f,avx2")]
+unsafe fn rows_f64_avx512(acc: *const f64, y: &mut [f64]) {
+    for (k, y) in y.iter_mut().enumerate() {
+        *y = reduce8_zmm(_mm512_loadu_pd(acc.add(k * W64)));
+    }
+}
+
+/// As [`rows_f32_avx2`] with AVX-512F, 16 samples at a time: the four halving steps
+/// run across samples (two rows' halves side by side, then four rows' quarters, …),
+/// so each step is one vector add for several samples instead of a shuffle and an add
+/// per sample. Every sum is the reference's `a[l] + a[l + half]`, so the result is
+/// bit-identical; the last step leaves sample `j + 4i` in lane `4j + i`, which one
+/// permute puts in order. Left-over samples reduce one by one.
+///
+/// # Safety
+/// AVX-512F and AVX2; `acc` holds 16 · `y.len()` values.
+#[target_feature(enable = "avx512f,avx2")]
+unsafe fn rows_f32_avx512(acc: *const f32, y: &mut [f32]) {
+    let whole = y.len() / 16 * 16;
+    // Lane p of the last step holds sample 4·(p % 4) + p / 4: the inverse of itself.
+    let order = _mm512_setr_epi32(0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15);
+    for k0 in (0..whole).step_by(16) {
+        let row = |k: usize| _mm512_loadu_ps(acc.add((k0 + k) * W32));
+        // Half 8: [lanes 0..8 of row k | of row k + 1] + [lanes 8..16 of each].
+        let mut d = [_mm512_setzero_ps(); 8];
+        for (i, d) in d.iter_mut().enumerate() {
+            let (a, b) = (row(2 * i), row(2 * i + 1));
+            *d = _mm512_add_ps(
+                _mm512_shuffle_f32x4::<0b01_00_01_00>(a, b),
+                _mm512_shuffle_f32x4::<0b11_10_11_10>(a, b),
+            );
+        }
+        // Half 4: four rows' first quarters + their second quarters.
+        let mut e = [_mm512_setzero_ps(); 4];
+        for (i, e) in e.iter_mut().enumerate() {
+            let (a, b) = (d[2 * i], d[2 * i + 1]);
+            *e = _mm512_add_ps(
+                _mm512_shuffle_f32x4::<0b10_00_10_00>(a, b),
+                _mm512_shuffle_f32x4::<0b11_01_11_01>(a, b),
+            );
+        }
+        // Half 2, within each 128-bit block: block j of f[0] holds rows j and j + 4.
+        let mut f = [_mm512_setzero_ps(); 2];
+        for (i, f) in f.iter_mut().enumerate() {
+            let (a, b) = (e[2 * i], e[2 * i + 1]);
+            *f = _mm512_add_ps(
+                _mm512_shuffle_ps::<0b01_00_01_00>(a, b),
+                _mm512_shuffle_ps::<0b11_10_11_10>(a, b),
+            );
+        }
+        // Half 1: lane i of block j is row j + 4i.
+        let g = _mm512_add_ps(
+            _mm512_shuffle_ps::<0b10_00_10_00>(f[0], f[1]),
+            _mm512_shuffle_ps::<0b11_01_11_01>(f[0], f[1]),
+        );
+        _mm512_storeu_ps(
+            y.as_mut_ptr().add(k0),
+            _mm512_permutexvar_ps(order, g),
+        );
+    }
+    for (k, y) in y.iter_mut().enumerate().skip(whole) {
+        *y = reduce16_zmm(_mm512_loadu_ps(acc.add(k * W32)));
+    }
 }
 
 kernel!(
@@ -168,7 +298,7 @@ kernel!(
     _mm256_add_ps,
     _mm256_sub_ps,
     _mm256_mul_ps,
-    |a| reduce16(a(0), a(1))
+    rows = rows_f32_avx2
 );
 
 kernel!(
@@ -187,7 +317,7 @@ kernel!(
     _mm256_add_pd,
     _mm256_sub_pd,
     _mm256_mul_pd,
-    |a| reduce8(a(0), a(1))
+    rows = rows_f64_avx2
 );
 
 kernel!(
@@ -206,7 +336,7 @@ kernel!(
     _mm512_add_ps,
     _mm512_sub_ps,
     _mm512_mul_ps,
-    |a| reduce16_zmm(a(0))
+    rows = rows_f32_avx512
 );
 
 kernel!(
@@ -225,5 +355,5 @@ kernel!(
     _mm512_add_pd,
     _mm512_sub_pd,
     _mm512_mul_pd,
-    |a| reduce8_zmm(a(0))
+    rows = rows_f64_avx512
 );

@@ -442,11 +442,18 @@ fn retuning_every_block_keeps_energy_continuous() {
 
 #[test]
 fn simd_kernels_match_the_scalar_reference_bit_for_bit() {
+    // Mixed: every fifth mode decays too slowly for f32 and runs in f64. Narrow: every
+    // mode in f32, the banks' usual case, which skips the f64 sum.
+    for mixed in [true, false] {
+        kernels_match_the_reference(mixed);
+    }
+}
+
+fn kernels_match_the_reference(mixed: bool) {
     let specs: Vec<ModeSpec> = (0..100)
         .map(|i| ModeSpec {
             freq_hz: 30.0 + 251.3 * i as f64,
-            // Every fifth mode decays too slowly for f32 and runs in f64.
-            t60_s: if i % 5 == 0 {
+            t60_s: if mixed && i % 5 == 0 {
                 300.0
             } else {
                 0.05 + 0.02 * i as f64
@@ -457,7 +464,7 @@ fn simd_kernels_match_the_scalar_reference_bit_for_bit() {
     let input: Vec<f32> = (0..300)
         .map(|i| ((i * 7919 % 263) as f32 - 131.0) / 131.0)
         .collect();
-    for count in [1, 7, 16, 33, 100] {
+    for count in [1, 7, 16, 33, 64, 100] {
         let run = |backend: &str, block: usize| -> Option<Vec<f32>> {
             let mut bank = ResonatorBank::with_backend(RATE, Precision::F32, backend)?;
             bank.set_modes(&specs[..count]);
@@ -471,7 +478,9 @@ fn simd_kernels_match_the_scalar_reference_bit_for_bit() {
             out.push(bank.step(0.25) as f32);
             Some(out)
         };
-        let reference = run("scalar", 64).unwrap();
+        // One sample per call is the reference itself (`step`'s lane loop, summed in
+        // f64); every kernel and block size must give its bits.
+        let reference = run("scalar", 1).unwrap();
         assert!(reference.iter().any(|v| *v != 0.0));
         for backend in ["scalar", "avx2", "avx512f"] {
             for block in [1, 7, 64, 512] {
@@ -480,7 +489,7 @@ fn simd_kernels_match_the_scalar_reference_bit_for_bit() {
                 };
                 assert!(
                     identical(&out, &reference),
-                    "{count} modes, {backend}, blocks of {block}"
+                    "{count} modes (mixed precision: {mixed}), {backend}, blocks of {block}"
                 );
             }
         }

@@ -11,7 +11,10 @@
 //! 4. the error of one damped mode against the analytic `e^{−t/τ}·sin(ωt)` per
 //!    precision, and each modal-model tier against the reference tier, with ns/sample.
 //!
-//! The machine is shared: compare figures within one run only.
+//! Times are CPU time of the benchmark's thread (the machine is shared, and wall
+//! time counts what the scheduler gives to others); still, compare figures within
+//! one run only. Section 1a prints the issue's target (64 f32 modes on the default
+//! kernel, ≥ 8 × 10⁹ mode-updates/s) beside a plain-loop baseline from the same run.
 //!
 //! ```text
 //! cargo run --release -p animaudio-tools --bin bench_modal [-- --quick]
@@ -43,7 +46,19 @@ fn spread_modes(n: usize) -> Vec<ModeSpec> {
         .collect()
 }
 
-/// Median seconds to ring `bank` (struck) for `frames` frames, as runs of at most
+/// This thread's CPU time in seconds: the machine is shared by several builds and
+/// benchmarks, and wall time would count the time the scheduler gave to them.
+fn thread_cpu() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// Median CPU seconds to ring `bank` (struck) for `frames` frames, as runs of at most
 /// one second from a fresh clone each (so the modes stay above the threshold).
 fn time_ring(bank: &ResonatorBank, frames: usize, reps: usize) -> f64 {
     let mut out = vec![0.0f32; BLOCK];
@@ -56,13 +71,13 @@ fn time_ring(bank: &ResonatorBank, frames: usize, reps: usize) -> f64 {
                 while left > 0 {
                     let n = left.min(per_clone);
                     let mut b = bank.clone();
-                    let t0 = Instant::now();
+                    let t0 = thread_cpu();
                     for _ in 0..n / BLOCK {
                         out.fill(0.0);
                         b.ring(&mut out);
                         black_box(&out);
                     }
-                    t += t0.elapsed().as_secs_f64();
+                    t += thread_cpu() - t0;
                     assert_eq!(b.active(), bank.active(), "a mode fell silent while timed");
                     left -= n;
                 }
@@ -106,6 +121,101 @@ fn throughput(quick: bool) {
             }
         }
     }
+}
+
+/// The baseline: the same recurrence as a plain loop over 16-lane f32 arrays (what
+/// the compiler makes of it: AVX-512 on this machine), ringing `modes` from the
+/// bank's strike state, summing each sample's lanes in order. Median mode-updates
+/// per CPU second, measured like [`time_ring`].
+fn plain_loop(modes: &[ModeSpec], frames: usize, reps: usize) -> f64 {
+    const L: usize = 16;
+    let groups = modes.len().div_ceil(L);
+    let mut pr = vec![[0.0f32; L]; groups];
+    let mut pi = vec![[0.0f32; L]; groups];
+    let mut re0 = vec![[0.0f32; L]; groups];
+    for (i, m) in modes.iter().enumerate() {
+        let theta = std::f64::consts::TAU * m.freq_hz / RATE;
+        let r = 10f64.powf(-3.0 / (m.t60_s * RATE));
+        pr[i / L][i % L] = (r * theta.cos()) as f32;
+        pi[i / L][i % L] = (r * theta.sin()) as f32;
+        re0[i / L][i % L] = m.gain as f32;
+    }
+    let mut out = vec![0.0f32; BLOCK];
+    let per_clone = (RATE as usize / BLOCK) * BLOCK;
+    let t = median(
+        (0..reps)
+            .map(|_| {
+                let mut t = 0.0;
+                let mut left = frames;
+                while left > 0 {
+                    let n = left.min(per_clone);
+                    let mut re = re0.clone();
+                    let mut im = vec![[0.0f32; L]; groups];
+                    let t0 = thread_cpu();
+                    for _ in 0..n / BLOCK {
+                        for o in out.iter_mut() {
+                            let mut acc = [0.0f32; L];
+                            for (((pr, pi), re), im) in
+                                pr.iter().zip(&pi).zip(re.iter_mut()).zip(im.iter_mut())
+                            {
+                                for l in 0..L {
+                                    let r = pr[l] * re[l] - pi[l] * im[l];
+                                    im[l] = pr[l] * im[l] + pi[l] * re[l];
+                                    re[l] = r;
+                                    acc[l] += im[l];
+                                }
+                            }
+                            *o = acc.iter().sum();
+                        }
+                        black_box(&out);
+                    }
+                    t += thread_cpu() - t0;
+                    left -= n;
+                }
+                t
+            })
+            .collect(),
+    );
+    (modes.len() * frames) as f64 / t
+}
+
+/// The issue's figure: 64 f32 modes on the default kernel against the target and
+/// against the plain loop, in one run.
+fn target(quick: bool) {
+    println!();
+    println!("1a. target: 64 f32 modes, default kernel, mode-updates per CPU second");
+    let reps = if quick { 5 } else { 15 };
+    let modes = spread_modes(64);
+    let bank = struck(
+        ResonatorBank::new(RATE, Precision::F32).backend(),
+        Precision::F32,
+        &modes,
+    )
+    .expect("the default kernel");
+    let frames = if quick { 96_000 } else { 480_000 };
+    let kernel = (64 * frames) as f64 / time_ring(&bank, frames, reps);
+    let plain = plain_loop(&modes, frames, reps);
+    println!("   {:<34} {:>12} {:>14}", "", "updates/s", "÷ plain loop");
+    println!(
+        "   {:<34} {:>12} {:>14.2}",
+        format!("bank ({})", bank.backend()),
+        format!("{kernel:.2e}"),
+        kernel / plain
+    );
+    println!(
+        "   {:<34} {:>12} {:>14.2}",
+        "plain 16-lane loop (baseline)",
+        format!("{plain:.2e}"),
+        1.0
+    );
+    println!(
+        "   target ≥ 8.00e9 (issue 14); the bank {}",
+        if kernel >= 8e9 {
+            "meets it"
+        } else {
+            "does NOT meet it"
+        }
+    );
 }
 
 /// Per-sample calls, as models with feedback use the bank (`step`).
@@ -157,6 +267,7 @@ fn main() {
         ResonatorBank::new(RATE, Precision::F32).backend()
     );
     throughput(quick);
+    target(quick);
     stepping(quick);
     sparse(quick);
     denormal_tail(quick);
