@@ -488,6 +488,18 @@ impl Patch {
         opts: &SynthOptions,
         emit: &mut dyn FnMut(Rendered) -> Result<(), E>,
     ) -> Result<(), E> {
+        self.render_variations(opts, None, emit)
+    }
+
+    /// [`Patch::render_each`] for every variation, or for variation `only` (0-based)
+    /// alone: variations draw from seeds of their own, so rendering one alone gives
+    /// the same clips as rendering it among the others.
+    fn render_variations<E: From<PatchError>>(
+        &self,
+        opts: &SynthOptions,
+        only: Option<u32>,
+        emit: &mut dyn FnMut(Rendered) -> Result<(), E>,
+    ) -> Result<(), E> {
         if let Some(v) = opts.variations {
             if !(1..=MAX_VARIATIONS).contains(&v) {
                 let mut r = Report::new(&self.path, &self.source);
@@ -508,7 +520,7 @@ impl Patch {
         if let Some(x) = crossfade {
             ctx.seconds += x as f64 / ctx.sample_rate;
         }
-        for index in 0..variations {
+        for index in (0..variations).filter(|i| only.is_none_or(|o| o == *i)) {
             let (model, mut rng) = self.variation(seed, index)?;
             let problems = model.check(&ctx);
             if let Some(p) = problems.into_iter().next() {
@@ -570,11 +582,33 @@ impl Patch {
     /// # Errors
     /// As [`Patch::render`].
     pub fn bank_files(&self) -> Result<Option<Vec<BankFile>>, PatchError> {
+        self.bank_files_of(None)
+    }
+
+    /// The bank files of variation `index` (0-based, below `file.variations`) alone:
+    /// the same bytes [`Patch::bank_files`] makes for it, so that a generator may
+    /// make a bank's variations in parallel.
+    ///
+    /// # Errors
+    /// As [`Patch::render`].
+    pub fn variation_bank_files(&self, index: u32) -> Result<Option<Vec<BankFile>>, PatchError> {
+        self.bank_files_of(Some(index))
+    }
+
+    fn bank_files_of(&self, only: Option<u32>) -> Result<Option<Vec<BankFile>>, PatchError> {
         let Some(dir) = self.output_dir() else {
             return Ok(None);
         };
+        let mut rendered = Vec::new();
+        self.render_variations(&SynthOptions::default(), only, &mut |r| -> Result<
+            (),
+            PatchError,
+        > {
+            rendered.push(r);
+            Ok(())
+        })?;
         let mut files = Vec::new();
-        for r in self.render(&SynthOptions::default())? {
+        for r in rendered {
             let bytes = encode_wav(
                 &r.clip.interleaved(),
                 r.clip.channels.len() as u16,

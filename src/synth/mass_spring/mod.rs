@@ -515,6 +515,10 @@ impl Model for Settings {
         let pickup: Vec<f64> = (0..net.len()).map(|_| 0.5 + rng.random::<f64>()).collect();
         let mut state = State {
             prev_v: vec![0.0; net.len()],
+            forces: vec![0.0; net.len()],
+            columns: vec![0.0; st.nx],
+            rows: vec![0.0; st.ny],
+            arrived: 0.5 - 0.5 * std::f64::consts::PI.cos(),
             net,
             nx: st.nx,
             ny: st.ny,
@@ -558,11 +562,21 @@ struct State {
     prev_v: Vec<f64>,
     dc_x: f64,
     dc_y: f64,
+    /// Scratch of `load`: the force on each mass, the footprint's share of each
+    /// column and row.
+    forces: Vec<f64>,
+    columns: Vec<f64>,
+    rows: Vec<f64>,
+    /// The arrival ramp once the walker is on (`0.5 − 0.5·cos π`, computed once).
+    arrived: f64,
 }
 
 impl State {
     /// Apply the walker's weight at time `t` (s): spread along the length over the
     /// nearest columns and split between the nearest rows.
+    ///
+    /// Every mass's force is `−weight · column share · row share`, set in one pass
+    /// ([`Network::set_forces`]); the shares are zero outside the footprint.
     fn load(&mut self, t: f64) {
         let w = &self.walker;
         let pos = (w.start * self.length_m + w.speed_m_s * t).clamp(0.0, self.length_m);
@@ -571,7 +585,14 @@ impl State {
             1.0
         } else {
             let u = (t / w.arrive_s).clamp(0.0, 1.0);
-            0.5 - 0.5 * (std::f64::consts::PI * u).cos()
+            // The ends need no cosine: cos 0 = 1 exactly, and cos π once.
+            if u == 1.0 {
+                self.arrived
+            } else if u == 0.0 {
+                0.0
+            } else {
+                0.5 - 0.5 * (std::f64::consts::PI * u).cos()
+            }
         };
         let weight = arrival
             * w.weight_n
@@ -581,9 +602,14 @@ impl State {
         let x0 = col.floor();
         let frac = col - x0;
         // Across the width: the weight shifts from foot to foot, one sway cycle per
-        // two footfalls; split between the two nearest rows.
-        let side = 0.5 + w.sway * (std::f64::consts::PI * w.step_hz * t).sin();
-        let row = side * (self.ny - 1) as f64;
+        // two footfalls; split between the two nearest rows. (One row: row 0 takes
+        // it all, and the sway is not computed: `side · 0` is 0 for any side.)
+        let row = if self.ny > 1 {
+            let side = 0.5 + w.sway * (std::f64::consts::PI * w.step_hz * t).sin();
+            side * (self.ny - 1) as f64
+        } else {
+            0.0
+        };
         let y0 = row.floor();
         let yfrac = row - y0;
         let split = |i: usize, at: f64, frac: f64| {
@@ -595,9 +621,12 @@ impl State {
                 0.0
             }
         };
+        for (y, r) in self.rows.iter_mut().enumerate() {
+            *r = split(y, y0, yfrac);
+        }
         // Along the length: a cubic B-spline footprint over four masses, so the load
         // moves from mass to mass with a continuous rate (a two-mass split would
-        // click at every mass it passes).
+        // click at every mass it passes). Column x0 − 1 + j takes weight j.
         let t = frac;
         let spline = [
             (1.0 - t).powi(3) / 6.0,
@@ -605,18 +634,20 @@ impl State {
             (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0,
             t * t * t / 6.0,
         ];
-        for x in 0..self.nx {
-            let k = x as f64 - (x0 - 1.0);
-            let share = if (0.0..4.0).contains(&k) {
-                spline[k as usize]
-            } else {
-                0.0
-            };
-            for y in 0..self.ny {
-                let f = -weight * share * split(y, y0, yfrac);
-                self.net.set_force(x * self.ny + y, f);
+        self.columns.fill(0.0);
+        for (j, s) in spline.iter().enumerate() {
+            let x = x0 - 1.0 + j as f64;
+            if x >= 0.0 && x < self.nx as f64 {
+                self.columns[x as usize] = *s;
             }
         }
+        let ny = self.ny;
+        for (f, share) in self.forces.chunks_exact_mut(ny).zip(&self.columns) {
+            for (f, r) in f.iter_mut().zip(&self.rows) {
+                *f = -weight * share * r;
+            }
+        }
+        self.net.set_forces(&self.forces);
     }
 
     /// Let the structure settle under the walker on its way in: the 0.1 s before the
@@ -630,10 +661,7 @@ impl State {
             self.load((i as f64 - frames as f64) / self.rate);
             self.net.step();
             let keep = 1.0 - 0.01 * (1.0 - i as f64 / frames as f64).powi(2);
-            for m in 0..self.net.len() {
-                let (u, v) = (self.net.positions()[m], self.net.velocities()[m]);
-                self.net.set_state(m, u, keep * v);
-            }
+            self.net.scale_velocities(keep);
         }
         self.prev_v.copy_from_slice(self.net.velocities());
     }
@@ -647,14 +675,14 @@ impl State {
             self.net.step();
             self.frame += 1;
             let mut acc = 0.0;
-            for (i, (&v, pv)) in self
+            for ((&v, pv), p) in self
                 .net
                 .velocities()
                 .iter()
                 .zip(self.prev_v.iter_mut())
-                .enumerate()
+                .zip(&self.pickup)
             {
-                acc += self.pickup[i] * (v - *pv) * k;
+                acc += p * (v - *pv) * k;
                 *pv = v;
             }
             let y = acc - self.dc_x + r * self.dc_y;

@@ -132,11 +132,37 @@ pub struct NetworkSpec {
 #[derive(Debug, Clone, Copy)]
 struct Spring {
     spec: SpringSpec,
-    /// Rest offset from sliding (m).
-    offset: f64,
     /// Elongation at which it breaks (strain limit × length, m).
     break_at: f64,
     broken: bool,
+}
+
+/// The springs as structure-of-arrays, indexed like `Network::springs`: what the
+/// per-step loops read, without the spec's options and branches. The ground is mass
+/// `n`, whose displacement and velocity stay exactly 0.0, so a grounded spring
+/// computes `u[a] − 0.0` as the spec's form does and needs no branch.
+#[derive(Debug, Clone, Default)]
+struct Lines {
+    a: Vec<usize>,
+    b: Vec<usize>,
+    k: Vec<f64>,
+    c: Vec<f64>,
+    /// Rest offset from sliding (m).
+    offset: Vec<f64>,
+    /// The unbroken springs, in build order (the order their forces are summed in).
+    live: Vec<usize>,
+}
+
+/// A spring that can break or slip, with what its check reads.
+#[derive(Debug, Clone, Copy)]
+struct Watch {
+    spring: usize,
+    a: usize,
+    b: usize,
+    k: f64,
+    break_at: f64,
+    /// Static and kinetic friction (N); `None` for a spring that only breaks.
+    friction: Option<(f64, f64)>,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -161,9 +187,14 @@ pub struct Network {
     mass: Vec<f64>,
     inv_mass: Vec<f64>,
     air: f64,
+    /// `air · mass`, per mass (the damping force is `(α·m)·v`).
+    air_mass: Vec<f64>,
     springs: Vec<Spring>,
+    lines: Lines,
     /// Springs that can break or slip (the others need no check after a step).
-    watched: Vec<usize>,
+    watched: Vec<Watch>,
+    /// Displacements, velocities and accelerations of the `n` masses and the ground
+    /// (index `n`: `u` and `v` stay 0.0; `acc[n]` and `rhs[n]` are scratch).
     u: Vec<f64>,
     v: Vec<f64>,
     force: Vec<f64>,
@@ -284,6 +315,37 @@ impl Network {
             .filter_map(|s| s.b.map(|b| b.abs_diff(s.a)))
             .max()
             .unwrap_or(0);
+        let springs: Vec<Spring> = spec
+            .springs
+            .iter()
+            .map(|&spec| Spring {
+                spec,
+                break_at: spec.strain_limit * spec.length_m,
+                broken: false,
+            })
+            .collect();
+        let other = |s: &SpringSpec| s.b.unwrap_or(n);
+        let lines = Lines {
+            a: spec.springs.iter().map(|s| s.a).collect(),
+            b: spec.springs.iter().map(other).collect(),
+            k: spec.springs.iter().map(|s| s.k).collect(),
+            c: spec.springs.iter().map(|s| s.c).collect(),
+            offset: vec![0.0; spec.springs.len()],
+            live: (0..spec.springs.len()).collect(),
+        };
+        let watched = springs
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.spec.strain_limit.is_finite() || s.spec.friction.is_some())
+            .map(|(i, s)| Watch {
+                spring: i,
+                a: s.spec.a,
+                b: other(&s.spec),
+                k: s.spec.k,
+                break_at: s.break_at,
+                friction: s.spec.friction.map(|f| (f.static_n, f.kinetic_n)),
+            })
+            .collect();
         let mut net = Self {
             integrator,
             h,
@@ -292,27 +354,14 @@ impl Network {
             mass: spec.masses.clone(),
             inv_mass: spec.masses.iter().map(|m| 1.0 / m).collect(),
             air: spec.air_damping,
-            springs: spec
-                .springs
-                .iter()
-                .map(|&spec| Spring {
-                    spec,
-                    offset: 0.0,
-                    break_at: spec.strain_limit * spec.length_m,
-                    broken: false,
-                })
-                .collect(),
-            watched: spec
-                .springs
-                .iter()
-                .enumerate()
-                .filter(|(_, s)| s.strain_limit.is_finite() || s.friction.is_some())
-                .map(|(i, _)| i)
-                .collect(),
-            u: vec![0.0; n],
-            v: vec![0.0; n],
+            air_mass: spec.masses.iter().map(|m| spec.air_damping * m).collect(),
+            springs,
+            lines,
+            watched,
+            u: vec![0.0; n + 1],
+            v: vec![0.0; n + 1],
             force: vec![0.0; n],
-            acc: vec![0.0; n],
+            acc: vec![0.0; n + 1],
             acc_stale: true,
             bw,
             chol: if integrator == Integrator::Trapezoidal {
@@ -321,7 +370,7 @@ impl Network {
                 Vec::new()
             },
             inv_diag: vec![0.0; n],
-            rhs: vec![0.0; n],
+            rhs: vec![0.0; n + 1],
             snap_noise: spec.snap_noise.clone(),
             snaps: [Snap::default(); MAX_SNAPS],
             slips: 0,
@@ -344,28 +393,55 @@ impl Network {
 
     /// Number of masses.
     pub fn len(&self) -> usize {
-        self.u.len()
+        self.mass.len()
     }
 
     /// A network always has masses; for clippy's sake.
     pub fn is_empty(&self) -> bool {
-        self.u.is_empty()
+        self.mass.is_empty()
     }
 
     /// Displacements in m.
     pub fn positions(&self) -> &[f64] {
-        &self.u
+        &self.u[..self.mass.len()]
     }
 
     /// Velocities in m/s.
     pub fn velocities(&self) -> &[f64] {
-        &self.v
+        &self.v[..self.mass.len()]
+    }
+
+    /// Scale every velocity by `keep` (as [`Network::set_state`] with each mass's own
+    /// displacement and `keep` times its velocity would).
+    pub fn scale_velocities(&mut self, keep: f64) {
+        let n = self.mass.len();
+        for v in &mut self.v[..n] {
+            *v *= keep;
+        }
+        self.acc_stale = true;
+    }
+
+    /// Set the external force on every mass (N; `f` holds one per mass), held until
+    /// changed: [`Network::set_force`] for each, in one pass.
+    pub fn set_forces(&mut self, f: &[f64]) {
+        let n = self.mass.len();
+        for (((f, force), acc), inv) in f[..n]
+            .iter()
+            .zip(&mut self.force[..n])
+            .zip(&mut self.acc[..n])
+            .zip(&self.inv_mass)
+        {
+            let df = f - *force;
+            *force += df;
+            *acc += df * inv;
+        }
     }
 
     /// Set the initial displacement and velocity of mass `i`.
     pub fn set_state(&mut self, i: usize, u: f64, v: f64) {
-        self.u[i] = u;
-        self.v[i] = v;
+        let n = self.mass.len();
+        self.u[..n][i] = u;
+        self.v[..n][i] = v;
         self.acc_stale = true;
     }
 
@@ -413,17 +489,20 @@ impl Network {
         let elastic: f64 = self
             .springs
             .iter()
-            .filter(|s| !s.broken)
-            .map(|s| {
-                let e = self.elongation(s);
+            .enumerate()
+            .filter(|(_, s)| !s.broken)
+            .map(|(i, s)| {
+                let e = self.elongation(i);
                 0.5 * s.spec.k * e * e
             })
             .sum();
         kinetic + elastic
     }
 
-    fn elongation(&self, s: &Spring) -> f64 {
-        self.u[s.spec.a] - s.spec.b.map_or(0.0, |b| self.u[b]) - s.offset
+    /// Elongation of spring `i` about its slid rest offset.
+    fn elongation(&self, i: usize) -> f64 {
+        let l = &self.lines;
+        self.u[l.a[i]] - self.u[l.b[i]] - l.offset[i]
     }
 
     /// Advance by one output sample. Real-time safe: no allocation.
@@ -441,110 +520,105 @@ impl Network {
             }
             self.joints();
         }
+        let n = self.mass.len();
         // Velocities of a network at rest decay towards denormals: zero them first.
-        for v in &mut self.v {
+        for v in &mut self.v[..n] {
             if v.abs() < TINY_SPEED {
                 *v = 0.0;
             }
         }
-        if self
-            .u
-            .iter()
-            .chain(&self.v)
-            .any(|x| !x.is_finite() || x.abs() >= DIVERGED)
-        {
+        // `!(|x| < DIVERGED)` also holds for NaN and ±inf; folded without an early
+        // exit so that the loop vectorises.
+        let out = |x: &[f64]| x.iter().fold(false, |o, x| o | !(x.abs() < DIVERGED));
+        if out(&self.u[..n]) | out(&self.v[..n]) {
             self.u.fill(0.0);
             self.v.fill(0.0);
             self.diverged = true;
         }
     }
 
-    /// Accelerations at (u, v) into `acc`.
-    fn accelerations(&mut self, v: Option<&[f64]>) {
-        let v = v.unwrap_or(&self.v);
-        for ((a, f), (m, vi)) in self
-            .acc
+    /// Accelerations at (u, v) into `acc`. Each mass sums its spring forces in
+    /// build order, as the springs' own loop does.
+    fn accelerations(&mut self) {
+        let n = self.mass.len();
+        for (((a, f), am), vi) in self.acc[..n]
             .iter_mut()
             .zip(&self.force)
-            .zip(self.mass.iter().zip(v))
+            .zip(&self.air_mass)
+            .zip(&self.v[..n])
         {
-            *a = f - self.air * m * vi;
+            *a = f - am * vi;
         }
-        for s in &self.springs {
-            if s.broken {
-                continue;
-            }
-            let sp = &s.spec;
-            let (ub, vb) = sp.b.map_or((0.0, 0.0), |b| (self.u[b], v[b]));
-            let f = sp.k * (self.u[sp.a] - ub - s.offset) + sp.c * (v[sp.a] - vb);
-            self.acc[sp.a] -= f;
-            if let Some(b) = sp.b {
-                self.acc[b] += f;
-            }
+        let (u, v, acc) = (&self.u, &self.v, &mut self.acc);
+        let l = &self.lines;
+        for &s in &l.live {
+            let (a, b) = (l.a[s], l.b[s]);
+            let f = l.k[s] * (u[a] - u[b] - l.offset[s]) + l.c[s] * (v[a] - v[b]);
+            acc[a] -= f;
+            // The ground's entry (b = n) is scratch.
+            acc[b] += f;
         }
-        for (a, im) in self.acc.iter_mut().zip(&self.inv_mass) {
+        for (a, im) in self.acc[..n].iter_mut().zip(&self.inv_mass) {
             *a *= im;
         }
     }
 
     fn explicit_euler(&mut self) {
-        self.accelerations(None);
-        let h = self.h;
-        for i in 0..self.u.len() {
-            self.u[i] += h * self.v[i];
-            self.v[i] += h * self.acc[i];
+        self.accelerations();
+        let (h, n) = (self.h, self.mass.len());
+        for ((u, v), a) in self.u[..n].iter_mut().zip(&mut self.v[..n]).zip(&self.acc) {
+            *u += h * *v;
+            *v += h * a;
         }
     }
 
     fn symplectic_euler(&mut self) {
-        self.accelerations(None);
-        let h = self.h;
-        for i in 0..self.u.len() {
-            self.v[i] += h * self.acc[i];
-            self.u[i] += h * self.v[i];
+        self.accelerations();
+        let (h, n) = (self.h, self.mass.len());
+        for ((u, v), a) in self.u[..n].iter_mut().zip(&mut self.v[..n]).zip(&self.acc) {
+            *v += h * a;
+            *u += h * *v;
         }
     }
 
     fn verlet(&mut self) {
         if self.acc_stale {
-            self.accelerations(None);
+            self.accelerations();
             self.acc_stale = false;
         }
-        let h = self.h;
-        for i in 0..self.u.len() {
-            self.v[i] += 0.5 * h * self.acc[i];
-            self.u[i] += h * self.v[i];
+        let (h, n) = (self.h, self.mass.len());
+        // `0.5 * h * a` rounds as (0.5·h)·a.
+        let half = 0.5 * h;
+        for ((u, v), a) in self.u[..n].iter_mut().zip(&mut self.v[..n]).zip(&self.acc) {
+            *v += half * a;
+            *u += h * *v;
         }
         // Damping sees the half-step velocity (the scheme stays explicit).
-        self.accelerations(None);
-        for i in 0..self.u.len() {
-            self.v[i] += 0.5 * h * self.acc[i];
+        self.accelerations();
+        for (v, a) in self.v[..n].iter_mut().zip(&self.acc) {
+            *v += half * a;
         }
     }
 
     /// (M + h/2·C + h²/4·K)·v1 = M·v0 − h/2·C·v0 − h·K·(u0 + h/4·v0) + h·f, then
     /// u1 = u0 + h/2·(v0 + v1). `f` includes the slid rest offsets.
     fn trapezoidal(&mut self) {
-        let h = self.h;
-        for i in 0..self.u.len() {
+        let (h, n) = (self.h, self.mass.len());
+        for i in 0..n {
             self.rhs[i] = self.mass[i] * self.v[i] * (1.0 - 0.5 * h * self.air) + h * self.force[i];
         }
-        for s in &self.springs {
-            if s.broken {
-                continue;
-            }
-            let sp = &s.spec;
-            let (ub, vb) = sp.b.map_or((0.0, 0.0), |b| (self.u[b], self.v[b]));
-            let du = self.u[sp.a] - ub;
-            let dv = self.v[sp.a] - vb;
-            let f = h * (sp.k * (du + 0.25 * h * dv - s.offset) + 0.5 * sp.c * dv);
-            self.rhs[sp.a] -= f;
-            if let Some(b) = sp.b {
-                self.rhs[b] += f;
-            }
+        let l = &self.lines;
+        for &s in &l.live {
+            let (a, b) = (l.a[s], l.b[s]);
+            let du = self.u[a] - self.u[b];
+            let dv = self.v[a] - self.v[b];
+            let f = h * (l.k[s] * (du + 0.25 * h * dv - l.offset[s]) + 0.5 * l.c[s] * dv);
+            self.rhs[a] -= f;
+            // The ground's entry (b = n) is scratch.
+            self.rhs[b] += f;
         }
         self.solve();
-        for i in 0..self.u.len() {
+        for i in 0..n {
             self.u[i] += 0.5 * h * (self.v[i] + self.rhs[i]);
             self.v[i] = self.rhs[i];
         }
@@ -555,7 +629,7 @@ impl Network {
         if self.integrator != Integrator::Trapezoidal {
             return;
         }
-        let (n, bw, h) = (self.u.len(), self.bw, self.h);
+        let (n, bw, h) = (self.mass.len(), self.bw, self.h);
         let w = bw + 1;
         // chol[i·w + (i − j)] holds A[i][j] for i − bw ≤ j ≤ i.
         self.chol.fill(0.0);
@@ -594,7 +668,7 @@ impl Network {
 
     /// Solve (L·Lᵀ)·x = rhs in place.
     fn solve(&mut self) {
-        let (n, bw) = (self.u.len(), self.bw);
+        let (n, bw) = (self.mass.len(), self.bw);
         let w = bw + 1;
         for i in 0..n {
             let mut s = self.rhs[i];
@@ -616,47 +690,48 @@ impl Network {
     fn joints(&mut self) {
         let mut refactor = false;
         for w in 0..self.watched.len() {
-            let idx = self.watched[w];
-            let s = self.springs[idx];
-            if s.broken {
+            let j = self.watched[w];
+            if self.springs[j.spring].broken {
                 continue;
             }
-            let e = self.elongation(&s);
-            if e.abs() > s.break_at {
-                let spring = &mut self.springs[idx];
-                spring.broken = true;
+            let e = self.u[j.a] - self.u[j.b] - self.lines.offset[j.spring];
+            if e.abs() > j.break_at {
+                self.springs[j.spring].broken = true;
                 self.breaks += 1;
                 refactor = true;
+                let spec = self.springs[j.spring].spec;
                 if let Some(slot) = self
                     .snaps
                     .iter_mut()
                     .find(|x| x.at >= self.snap_noise.len())
                 {
                     *slot = Snap {
-                        a: s.spec.a,
-                        b: s.spec.b,
-                        amp: s.spec.k * e.abs(),
+                        a: spec.a,
+                        b: spec.b,
+                        amp: spec.k * e.abs(),
                         at: 0,
                     };
                 }
                 continue;
             }
-            if let Some(fr) = s.spec.friction {
-                let f = s.spec.k * e;
-                if f.abs() > fr.static_n && s.spec.k > 0.0 {
-                    let ds = e - e.signum() * fr.kinetic_n / s.spec.k;
-                    self.springs[idx].offset += ds;
+            if let Some((static_n, kinetic_n)) = j.friction {
+                let f = j.k * e;
+                if f.abs() > static_n && j.k > 0.0 {
+                    let ds = e - e.signum() * kinetic_n / j.k;
+                    self.lines.offset[j.spring] += ds;
                     self.slips += 1;
                     // Sliding the rest offset by ds changes the spring force by k·ds.
-                    let df = s.spec.k * ds;
-                    self.acc[s.spec.a] += df * self.inv_mass[s.spec.a];
-                    if let Some(b) = s.spec.b {
+                    let df = j.k * ds;
+                    self.acc[j.a] += df * self.inv_mass[j.a];
+                    if let Some(b) = self.springs[j.spring].spec.b {
                         self.acc[b] -= df * self.inv_mass[b];
                     }
                 }
             }
         }
         if refactor {
+            let springs = &self.springs;
+            self.lines.live.retain(|&s| !springs[s].broken);
             self.acc_stale = true;
             self.factor();
         }

@@ -1,6 +1,7 @@
 //! Mass–spring networks: stability at the edge of each integrator's bound, accuracy
 //! against the analytic spring, energy conservation, breaking, and the model's refusals.
 
+use crate::alloc_guard::allocations;
 use crate::util::{peak, rms};
 
 use animaudio::synth::mass_spring::{
@@ -465,4 +466,61 @@ fn plank_snaps_audibly_and_rings_on() {
         tail.iter().all(|v| v.is_finite()) && rms(tail) > 0.0,
         "the pieces keep moving"
     );
+}
+
+#[test]
+fn stepping_a_network_never_allocates_even_as_joints_slip_and_springs_break() {
+    // A chain whose middle spring breaks and whose grounded end joint slips while it
+    // is timed: the rare paths (the break's refactor, the splinter burst) included.
+    for integrator in [
+        Integrator::SymplecticEuler,
+        Integrator::Verlet,
+        Integrator::Trapezoidal,
+    ] {
+        let n = 8;
+        let mut springs = vec![spring(0, None, 4e4), spring(n - 1, None, 4e4)];
+        springs.extend((1..n).map(|x| spring(x - 1, Some(x), 4e4)));
+        springs[2 + n / 2 - 1].strain_limit = 3e-4;
+        springs.push(SpringSpec {
+            friction: Some(animaudio::synth::mass_spring::Friction {
+                static_n: 1.0,
+                kinetic_n: 0.8,
+            }),
+            ..spring(0, None, 2e4)
+        });
+        let spec = NetworkSpec {
+            masses: vec![0.05; n],
+            springs,
+            air_damping: 2.0,
+            snap_noise: (0..64)
+                .map(|i| ((i * 37 % 11) as f64 - 5.0) / 5.0)
+                .collect(),
+        };
+        let mut net = Network::new(
+            &spec,
+            integrator,
+            DT,
+            Stepping::Auto {
+                omega_dt: 0.5,
+                min: 1,
+            },
+        )
+        .unwrap();
+        let load: Vec<f64> = (0..n)
+            .map(|i| if i == n / 2 { -40.0 } else { 0.0 })
+            .collect();
+        let allocated = allocations(|| {
+            for _ in 0..4800 {
+                net.set_forces(&load);
+                net.step();
+            }
+        });
+        assert!(
+            net.breaks() > 0 && net.slips() > 0,
+            "{integrator:?}: the test should break a spring and slip a joint ({} breaks, {} slips)",
+            net.breaks(),
+            net.slips()
+        );
+        assert_eq!(allocated, 0, "{integrator:?}: stepping allocated");
+    }
 }

@@ -2,6 +2,8 @@
 //!
 //! Times are the fastest of several runs (the machine is shared).
 //!
+//! 0. The issue's target: the plank at the game tier in CPU ns per sample (thread
+//!    CPU time, medians), beside a fixed plain-loop baseline from the same run.
 //! 1. Per integrator × chain size: a chain of N masses between fixed ends, started in
 //!    its lowest mode shape, against the analytic solution `φ_i·cos(ω1·t)` (error
 //!    energy over signal energy, dB), and ns per output sample (48 kHz). The chain's
@@ -17,12 +19,121 @@
 
 use animaudio::synth::mass_spring;
 use animaudio::synth::string::{self, measure_pitch_hz};
+use animaudio::synth::{Model, SynthContext, SynthRng};
+use animaudio::Quality;
 use animaudio_tools::measure::mass_spring::{
     chain, chain_case, plan_stepping, render, F1, PLANS, RATE, TIERS,
 };
+use rand::SeedableRng;
+
+/// This thread's CPU time in seconds: the machine is shared by several builds and
+/// benchmarks, and wall time would count the time the scheduler gave to them.
+fn thread_cpu() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Median CPU ns per output sample of rendering `m` (one take of `seconds`, the
+/// settling included, as a bank render pays it).
+fn cpu_ns(m: &mass_spring::Settings, q: Quality, seconds: f64, reps: usize) -> f64 {
+    let ctx = SynthContext {
+        sample_rate: RATE,
+        quality: q,
+        seconds,
+    };
+    median(
+        (0..reps)
+            .map(|_| {
+                let mut rng = SynthRng::seed_from_u64(1);
+                let t0 = thread_cpu();
+                std::hint::black_box(m.render(&ctx, &mut rng).expect("renders"));
+                (thread_cpu() - t0) * 1e9 / ctx.frames() as f64
+            })
+            .collect(),
+    )
+}
+
+/// The fixed baseline: a chain of 24 masses between fixed ends stepped by a plain
+/// velocity-Verlet loop written here (no network, walker or joints), median CPU ns
+/// per step. It does not change with the library, so it puts runs made on a loaded
+/// machine, before and after a change, on one scale.
+fn baseline_ns(reps: usize) -> f64 {
+    const N: usize = 24;
+    let (k, m, h) = (6.75e6, 1.0 / 3.0, 1.0 / RATE);
+    let steps = 48_000;
+    median(
+        (0..reps)
+            .map(|_| {
+                let mut u = [0.0f64; N + 2];
+                let mut v = [0.0f64; N + 2];
+                let mut a = [0.0f64; N + 2];
+                u[N / 2] = 1e-3;
+                let t0 = thread_cpu();
+                for _ in 0..steps {
+                    for i in 1..=N {
+                        v[i] += 0.5 * h * a[i];
+                        u[i] += h * v[i];
+                    }
+                    for i in 1..=N {
+                        a[i] = k / m * (u[i - 1] - 2.0 * u[i] + u[i + 1]);
+                    }
+                    for i in 1..=N {
+                        v[i] += 0.5 * h * a[i];
+                    }
+                    std::hint::black_box(&mut u);
+                }
+                (thread_cpu() - t0) * 1e9 / steps as f64
+            })
+            .collect(),
+    )
+}
+
+/// The issue's figure: the plank at the game tier in CPU ns per sample, against the
+/// target and the fixed baseline, in one run.
+fn target(quick: bool) {
+    let reps = if quick { 3 } else { 9 };
+    let seconds = if quick { 0.25 } else { 1.0 };
+    println!("0. target: the plank at the game tier, CPU ns per output sample (48 kHz, {seconds} s takes, settling included)");
+    let base = baseline_ns(reps);
+    println!("{:<44} {:>12} {:>12}", "case", "ns/sample", "÷ baseline");
+    println!(
+        "{:<44} {base:>12.1} {:>12.2}",
+        "baseline: plain Verlet loop, 24-mass chain", 1.0
+    );
+    let plank = mass_spring::Settings::default();
+    let mut held = plank.clone();
+    held.joint.static_n = 1e5;
+    let mut two_rows = plank.clone();
+    two_rows.rows = 2;
+    let mut snap = plank.clone();
+    snap.strain_limit = 0.004;
+    snap.weak_strength = 0.175;
+    for (name, m) in [
+        ("plank 24 × 1, creaking (the default)", &plank),
+        ("plank 24 × 1, joints held", &held),
+        ("plank 24 × 2, creaking (bridge_creak)", &two_rows),
+        ("plank 24 × 1, breaking (bridge_snap)", &snap),
+    ] {
+        let ns = cpu_ns(m, Quality::Game, seconds, reps);
+        println!("{name:<44} {ns:>12.1} {:>12.2}", ns / base);
+    }
+    println!("target ≤ 400 ns/sample at the game tier (issue 14)");
+    println!();
+}
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
+    target(quick);
     let seconds = if quick { 0.25 } else { 1.0 };
     // The machine is shared: every time is the fastest of `reps` runs.
     let reps = if quick { 15 } else { 40 };

@@ -1,31 +1,61 @@
 //! Regenerates every bank under `samples/` from its patch under `samples/synth/`.
 //!
-//! Usage: `cargo run --release -p animaudio-tools --bin gen_banks [-- --check] [PATCH_NAME...]`
+//! Usage: `cargo run --release -p animaudio-tools --bin gen_banks [-- --check]
+//! [--threads N] [--speedup] [PATCH_NAME...]`
 //!
 //! Without `--check` it writes each clip (16-bit WAV, atomically: a temporary file
 //! renamed over the target). With `--check` it writes nothing and fails if any
 //! committed WAV differs from what its patch renders — the same comparison the
 //! `banks` test makes. Either way it lists WAVs in a bank directory that no patch
 //! makes (stale files to delete by hand) and the size of `samples/`.
+//!
+//! Clips render in parallel, one job per variation (variations draw from seeds of
+//! their own, so the bytes do not depend on the order or the thread count), on
+//! `--threads` threads (default: every core). `--speedup` writes nothing: it renders
+//! every bank on one thread and then on every core in the same run, checks that both
+//! made the same bytes, and prints the wall and CPU times and their ratios (on a
+//! shared machine the CPU time shows how much of the second core the run was given).
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use animaudio::synth::Patch;
+use animaudio::synth::{BankFile, Patch, PatchError};
+use rayon::prelude::*;
 
 /// Largest size of `samples/` in bytes.
 const BUDGET: u64 = 16 * 1024 * 1024;
 
+/// One clip job: a patch's variation.
+#[derive(Clone, Copy)]
+struct Job {
+    patch: usize,
+    variation: u32,
+}
+
+/// What a job made, the CPU time it took and the pool thread it ran on.
+type Made = (Result<Option<Vec<BankFile>>, PatchError>, Duration, usize);
+
 fn main() -> ExitCode {
     let mut check = false;
+    let mut speedup = false;
+    let mut threads = None;
     let mut only = Vec::new();
-    for a in std::env::args().skip(1) {
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
         match a.as_str() {
             "--check" => check = true,
+            "--speedup" => speedup = true,
+            "--threads" => match args.next().and_then(|n| n.parse::<usize>().ok()) {
+                Some(n) if n > 0 => threads = Some(n),
+                _ => {
+                    eprintln!("error: --threads needs a whole number of threads above 0");
+                    return ExitCode::FAILURE;
+                }
+            },
             "-h" | "--help" => {
-                println!("gen_banks [--check] [PATCH_NAME...]");
+                println!("gen_banks [--check] [--threads N] [--speedup] [PATCH_NAME...]");
                 return ExitCode::SUCCESS;
             }
             _ => only.push(a),
@@ -33,7 +63,7 @@ fn main() -> ExitCode {
     }
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let samples = root.join("samples");
-    let patches = match patch_files(&samples.join("synth")) {
+    let paths = match patch_files(&samples.join("synth")) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("error: {}: {e}", samples.join("synth").display());
@@ -41,55 +71,86 @@ fn main() -> ExitCode {
         }
     };
     let mut failed = false;
-    let mut made = BTreeSet::new();
-    let mut dirs = BTreeSet::new();
-    for path in patches {
+    let mut patches = Vec::new();
+    for path in paths {
         let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned());
         if !only.is_empty() && !only.iter().any(|o| Some(o) == stem.as_ref()) {
             continue;
         }
-        let t0 = Instant::now();
-        let files = match Patch::load(&path).and_then(|p| p.bank_files()) {
-            Ok(Some(f)) => f,
-            Ok(None) => {
+        match Patch::load(&path) {
+            Ok(p) if p.output_dir().is_none() => {
                 println!("{}: no output directory, skipped", path.display());
-                continue;
             }
+            Ok(p) => patches.push((stem.unwrap_or_default(), p)),
             Err(e) => {
                 eprintln!("{e}");
                 failed = true;
-                continue;
-            }
-        };
-        let mut bytes = 0;
-        let mut differ = 0;
-        for (file, data) in &files {
-            bytes += data.len();
-            made.insert(file.canonicalize().unwrap_or_else(|_| file.clone()));
-            if let Some(d) = file.parent() {
-                dirs.insert(d.to_owned());
-            }
-            if check {
-                if std::fs::read(file).ok().as_deref() != Some(data.as_slice()) {
-                    eprintln!(
-                        "{}: differs from its patch {}",
-                        file.display(),
-                        path.display()
-                    );
-                    differ += 1;
-                }
-            } else if let Err(e) = write_atomic(file, data) {
-                eprintln!("error: {}: {e}", file.display());
-                failed = true;
             }
         }
-        failed |= differ > 0;
+    }
+    let jobs: Vec<Job> = patches
+        .iter()
+        .enumerate()
+        .flat_map(|(patch, (_, p))| {
+            (0..p.file.variations.max(1)).map(move |variation| Job { patch, variation })
+        })
+        .collect();
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if speedup {
+        return speedup_table(&patches, &jobs, threads.unwrap_or(cores));
+    }
+    let (made, _) = run(&patches, &jobs, threads.unwrap_or(cores));
+
+    let mut made_files = BTreeSet::new();
+    let mut dirs = BTreeSet::new();
+    for (index, (stem, patch)) in patches.iter().enumerate() {
+        let mut bytes = 0;
+        let mut differ = 0;
+        let mut clips = 0;
+        let mut busy = Duration::ZERO;
+        let mut patch_failed = false;
+        for ((result, t, _), _) in made.iter().zip(&jobs).filter(|(_, j)| j.patch == index) {
+            busy += *t;
+            let files = match result {
+                Ok(Some(f)) => f,
+                Ok(None) => continue,
+                Err(e) => {
+                    if !patch_failed {
+                        eprintln!("{e}");
+                    }
+                    patch_failed = true;
+                    continue;
+                }
+            };
+            for (file, data) in files {
+                clips += 1;
+                bytes += data.len();
+                made_files.insert(file.canonicalize().unwrap_or_else(|_| file.clone()));
+                if let Some(d) = file.parent() {
+                    dirs.insert(d.to_owned());
+                }
+                if check {
+                    if std::fs::read(file).ok().as_deref() != Some(data.as_slice()) {
+                        eprintln!(
+                            "{}: differs from its patch {}",
+                            file.display(),
+                            patch.path.display()
+                        );
+                        differ += 1;
+                    }
+                } else if let Err(e) = write_atomic(file, data) {
+                    eprintln!("error: {}: {e}", file.display());
+                    failed = true;
+                }
+            }
+        }
+        failed |= differ > 0 || patch_failed;
+        if patch_failed {
+            continue;
+        }
         println!(
-            "{:<28} {:>3} clip(s) {:>9} bytes  {:>7.2} s{}",
-            stem.unwrap_or_default(),
-            files.len(),
-            bytes,
-            t0.elapsed().as_secs_f64(),
+            "{stem:<28} {clips:>3} clip(s) {bytes:>9} bytes  {:>7.2} s{}",
+            busy.as_secs_f64(),
             if differ > 0 {
                 format!("  {differ} DIFFER")
             } else {
@@ -100,7 +161,7 @@ fn main() -> ExitCode {
     for dir in &dirs {
         for wav in wavs(dir) {
             let canon = wav.canonicalize().unwrap_or_else(|_| wav.clone());
-            if only.is_empty() && !made.contains(&canon) {
+            if only.is_empty() && !made_files.contains(&canon) {
                 println!("stale: {} is made by no patch", wav.display());
             }
         }
@@ -120,6 +181,120 @@ fn main() -> ExitCode {
     } else {
         ExitCode::SUCCESS
     }
+}
+
+/// Render every job on `threads` threads; the results in job order, and the wall and
+/// process CPU time the whole took.
+fn run(patches: &[(String, Patch)], jobs: &[Job], threads: usize) -> (Vec<Made>, [Duration; 2]) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool");
+    let (wall0, cpu0) = (Instant::now(), cpu_time());
+    // One job per task (`with_max_len(1)`): clips differ in cost by 100×, so a thread
+    // that is done steals single clips rather than halves of what is left.
+    let made = pool.install(|| {
+        jobs.par_iter()
+            .with_max_len(1)
+            .map(|j| {
+                let t0 = thread_cpu_time();
+                let r = patches[j.patch].1.variation_bank_files(j.variation);
+                let thread = rayon::current_thread_index().unwrap_or(0);
+                (r, thread_cpu_time().saturating_sub(t0), thread)
+            })
+            .collect()
+    });
+    (made, [wall0.elapsed(), cpu_time().saturating_sub(cpu0)])
+}
+
+/// Every bank on one thread, then on `threads`, in one run: the times and ratios.
+fn speedup_table(patches: &[(String, Patch)], jobs: &[Job], threads: usize) -> ExitCode {
+    println!(
+        "gen_banks --speedup: {} clips of {} patches; 1 thread, then {threads} (this machine: {} cores, shared)",
+        jobs.len(),
+        patches.len(),
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    let (one, [w1, c1]) = run(patches, jobs, 1);
+    let (many, [wn, cn]) = run(patches, jobs, threads);
+    let same = one
+        .iter()
+        .zip(&many)
+        .all(|((a, ..), (b, ..))| match (a, b) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => false,
+        });
+    let longest = one.iter().map(|(_, t, _)| *t).max().unwrap_or_default();
+    // How evenly the jobs shared out: the speed-up the run would have had with a
+    // core of its own per thread (total CPU time over the busiest thread's).
+    let mut per_thread = vec![Duration::ZERO; threads];
+    for (_, t, thread) in &many {
+        per_thread[(*thread).min(threads - 1)] += *t;
+    }
+    let busiest = per_thread.iter().max().copied().unwrap_or_default();
+    let total: Duration = per_thread.iter().sum();
+    println!(
+        "   {:<10} {:>10} {:>10} {:>12}",
+        "threads", "wall s", "CPU s", "CPU / wall"
+    );
+    for (n, w, c) in [(1, w1, c1), (threads, wn, cn)] {
+        // CPU / wall is the cores the run was given on average (at most `n`).
+        println!(
+            "   {n:<10} {:>10.2} {:>10.2} {:>12.2}",
+            w.as_secs_f64(),
+            c.as_secs_f64(),
+            c.as_secs_f64() / w.as_secs_f64()
+        );
+    }
+    println!(
+        "   speed-up (wall, 1 thread / {threads}): {:.2}× (target ≥ 1.8×)",
+        w1.as_secs_f64() / wn.as_secs_f64()
+    );
+    println!(
+        "   CPU time ({threads} threads / 1): {:.2}× (1.00 = no parallel overhead); \
+         longest clip {:.2} s of {:.2} s",
+        cn.as_secs_f64() / c1.as_secs_f64(),
+        longest.as_secs_f64(),
+        w1.as_secs_f64()
+    );
+    println!(
+        "   shared out: the busiest of {threads} threads did {:.2} s of {:.2} s CPU: {:.2}× with a free core per thread",
+        busiest.as_secs_f64(),
+        total.as_secs_f64(),
+        total.as_secs_f64() / busiest.as_secs_f64()
+    );
+    println!(
+        "   same bytes on 1 and {threads} threads: {}",
+        if same { "yes" } else { "NO" }
+    );
+    if same {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
+}
+
+/// CPU time of the calling thread so far.
+fn thread_cpu_time() -> Duration {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: as in `cpu_time`.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+/// CPU time of the whole process so far (every thread, user and system).
+fn cpu_time() -> Duration {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant the
+    // platform defines.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
 }
 
 fn patch_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
