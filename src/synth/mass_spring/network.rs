@@ -137,10 +137,11 @@ struct Spring {
     broken: bool,
 }
 
-/// The springs as structure-of-arrays, indexed like `Network::springs`: what the
-/// per-step loops read, without the spec's options and branches. The ground is mass
-/// `n`, whose displacement and velocity stay exactly 0.0, so a grounded spring
-/// computes `u[a] − 0.0` as the spec's form does and needs no branch.
+/// The unbroken springs as structure-of-arrays, in build order (the order each mass
+/// sums their forces in): what the per-step loops read, without the spec's options
+/// and branches. The ground is mass `n`, whose displacement and velocity stay
+/// exactly 0.0, so a grounded spring computes `u[a] − 0.0` as the spec's form does
+/// and needs no branch. A break removes its spring in place.
 #[derive(Debug, Clone, Default)]
 struct Lines {
     a: Vec<usize>,
@@ -149,8 +150,41 @@ struct Lines {
     c: Vec<f64>,
     /// Rest offset from sliding (m).
     offset: Vec<f64>,
-    /// The unbroken springs, in build order (the order their forces are summed in).
-    live: Vec<usize>,
+    /// The spring each entry is.
+    id: Vec<usize>,
+    /// Each spring's entry, or [`BROKEN`].
+    slot: Vec<usize>,
+}
+
+/// The slot of a broken spring.
+const BROKEN: usize = usize::MAX;
+
+impl Lines {
+    /// Remove the entries of broken springs, keeping the order; allocates nothing.
+    fn drop_broken(&mut self, springs: &[Spring]) {
+        let mut w = 0;
+        for r in 0..self.id.len() {
+            let id = self.id[r];
+            if springs[id].broken {
+                self.slot[id] = BROKEN;
+                continue;
+            }
+            self.a[w] = self.a[r];
+            self.b[w] = self.b[r];
+            self.k[w] = self.k[r];
+            self.c[w] = self.c[r];
+            self.offset[w] = self.offset[r];
+            self.id[w] = id;
+            self.slot[id] = w;
+            w += 1;
+        }
+        for v in [&mut self.a, &mut self.b, &mut self.id] {
+            v.truncate(w);
+        }
+        for v in [&mut self.k, &mut self.c, &mut self.offset] {
+            v.truncate(w);
+        }
+    }
 }
 
 /// A spring that can break or slip, with what its check reads.
@@ -163,6 +197,19 @@ struct Watch {
     break_at: f64,
     /// Static and kinetic friction (N); `None` for a spring that only breaks.
     friction: Option<(f64, f64)>,
+}
+
+/// The watched springs' thresholds as arrays, for the branch-free test of whether
+/// any joint slips or breaks after a step (usually none does). A broken spring's
+/// thresholds are infinite, as is the slip threshold of a spring without friction
+/// or stiffness, so that they never call for the exact pass.
+#[derive(Debug, Clone, Default)]
+struct Alarm {
+    a: Vec<usize>,
+    b: Vec<usize>,
+    k: Vec<f64>,
+    break_at: Vec<f64>,
+    static_n: Vec<f64>,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -193,6 +240,7 @@ pub struct Network {
     lines: Lines,
     /// Springs that can break or slip (the others need no check after a step).
     watched: Vec<Watch>,
+    alarm: Alarm,
     /// Displacements, velocities and accelerations of the `n` masses and the ground
     /// (index `n`: `u` and `v` stay 0.0; `acc[n]` and `rhs[n]` are scratch).
     u: Vec<f64>,
@@ -331,9 +379,10 @@ impl Network {
             k: spec.springs.iter().map(|s| s.k).collect(),
             c: spec.springs.iter().map(|s| s.c).collect(),
             offset: vec![0.0; spec.springs.len()],
-            live: (0..spec.springs.len()).collect(),
+            id: (0..spec.springs.len()).collect(),
+            slot: (0..spec.springs.len()).collect(),
         };
-        let watched = springs
+        let watched: Vec<Watch> = springs
             .iter()
             .enumerate()
             .filter(|(_, s)| s.spec.strain_limit.is_finite() || s.spec.friction.is_some())
@@ -346,6 +395,19 @@ impl Network {
                 friction: s.spec.friction.map(|f| (f.static_n, f.kinetic_n)),
             })
             .collect();
+        let alarm = Alarm {
+            a: watched.iter().map(|w| w.a).collect(),
+            b: watched.iter().map(|w| w.b).collect(),
+            k: watched.iter().map(|w| w.k).collect(),
+            break_at: watched.iter().map(|w| w.break_at).collect(),
+            static_n: watched
+                .iter()
+                .map(|w| match w.friction {
+                    Some((static_n, _)) if w.k > 0.0 => static_n,
+                    _ => f64::INFINITY,
+                })
+                .collect(),
+        };
         let mut net = Self {
             integrator,
             h,
@@ -358,6 +420,7 @@ impl Network {
             springs,
             lines,
             watched,
+            alarm,
             u: vec![0.0; n + 1],
             v: vec![0.0; n + 1],
             force: vec![0.0; n],
@@ -499,10 +562,11 @@ impl Network {
         kinetic + elastic
     }
 
-    /// Elongation of spring `i` about its slid rest offset.
+    /// Elongation of unbroken spring `i` about its slid rest offset.
     fn elongation(&self, i: usize) -> f64 {
         let l = &self.lines;
-        self.u[l.a[i]] - self.u[l.b[i]] - l.offset[i]
+        let s = l.slot[i];
+        self.u[l.a[s]] - self.u[l.b[s]] - l.offset[s]
     }
 
     /// Advance by one output sample. Real-time safe: no allocation.
@@ -549,14 +613,29 @@ impl Network {
         {
             *a = f - am * vi;
         }
-        let (u, v, acc) = (&self.u, &self.v, &mut self.acc);
+        let (u, v, acc) = (&self.u[..=n], &self.v[..=n], &mut self.acc[..=n]);
         let l = &self.lines;
-        for &s in &l.live {
-            let (a, b) = (l.a[s], l.b[s]);
-            let f = l.k[s] * (u[a] - u[b] - l.offset[s]) + l.c[s] * (v[a] - v[b]);
-            acc[a] -= f;
-            // The ground's entry (b = n) is scratch.
-            acc[b] += f;
+        for ((((&a, &b), k), c), offset) in l.a.iter().zip(&l.b).zip(&l.k).zip(&l.c).zip(&l.offset)
+        {
+            assert!(a < n && b <= n);
+            // SAFETY: just checked: `u`, `v` and `acc` hold n + 1 entries. (The check
+            // is one compare per spring where indexing would make six, in the
+            // network's hottest loop; `new` refuses springs naming a mass that does
+            // not exist, so it never fails.)
+            let (ua, ub, va, vb) = unsafe {
+                (
+                    *u.get_unchecked(a),
+                    *u.get_unchecked(b),
+                    *v.get_unchecked(a),
+                    *v.get_unchecked(b),
+                )
+            };
+            let f = k * (ua - ub - offset) + c * (va - vb);
+            // SAFETY: as above. The ground's entry (b = n) is scratch.
+            unsafe {
+                *acc.get_unchecked_mut(a) -= f;
+                *acc.get_unchecked_mut(b) += f;
+            }
         }
         for (a, im) in self.acc[..n].iter_mut().zip(&self.inv_mass) {
             *a *= im;
@@ -608,7 +687,7 @@ impl Network {
             self.rhs[i] = self.mass[i] * self.v[i] * (1.0 - 0.5 * h * self.air) + h * self.force[i];
         }
         let l = &self.lines;
-        for &s in &l.live {
+        for s in 0..l.id.len() {
             let (a, b) = (l.a[s], l.b[s]);
             let du = self.u[a] - self.u[b];
             let dv = self.v[a] - self.v[b];
@@ -686,17 +765,38 @@ impl Network {
         }
     }
 
+    /// Whether any watched spring would slip or break now: the exact pass's tests
+    /// (`|e| > break_at`, `|k·e| > static_n`), without its branches.
+    fn alarmed(&self) -> bool {
+        let (u, al, l) = (&self.u, &self.alarm, &self.lines);
+        let ends = al.a.iter().zip(&al.b).zip(&self.watched);
+        let limits = al.k.iter().zip(&al.break_at).zip(&al.static_n);
+        let mut any = false;
+        for (((&a, &b), j), ((&k, &break_at), &static_n)) in ends.zip(limits) {
+            // A broken spring's thresholds are infinite: any offset does.
+            let offset = l.offset.get(l.slot[j.spring]).copied().unwrap_or(0.0);
+            let e = u[a] - u[b] - offset;
+            any |= (e.abs() > break_at) | ((k * e).abs() > static_n);
+        }
+        any
+    }
+
     /// Stick–slip and breaking, after each sub-step.
     fn joints(&mut self) {
+        if !self.alarmed() {
+            return;
+        }
         let mut refactor = false;
         for w in 0..self.watched.len() {
             let j = self.watched[w];
             if self.springs[j.spring].broken {
                 continue;
             }
-            let e = self.u[j.a] - self.u[j.b] - self.lines.offset[j.spring];
+            let e = self.u[j.a] - self.u[j.b] - self.lines.offset[self.lines.slot[j.spring]];
             if e.abs() > j.break_at {
                 self.springs[j.spring].broken = true;
+                self.alarm.break_at[w] = f64::INFINITY;
+                self.alarm.static_n[w] = f64::INFINITY;
                 self.breaks += 1;
                 refactor = true;
                 let spec = self.springs[j.spring].spec;
@@ -718,7 +818,7 @@ impl Network {
                 let f = j.k * e;
                 if f.abs() > static_n && j.k > 0.0 {
                     let ds = e - e.signum() * kinetic_n / j.k;
-                    self.lines.offset[j.spring] += ds;
+                    self.lines.offset[self.lines.slot[j.spring]] += ds;
                     self.slips += 1;
                     // Sliding the rest offset by ds changes the spring force by k·ds.
                     let df = j.k * ds;
@@ -730,8 +830,7 @@ impl Network {
             }
         }
         if refactor {
-            let springs = &self.springs;
-            self.lines.live.retain(|&s| !springs[s].broken);
+            self.lines.drop_broken(&self.springs);
             self.acc_stale = true;
             self.factor();
         }
