@@ -591,9 +591,12 @@ impl Network {
                 *v = 0.0;
             }
         }
-        // `!(|x| < DIVERGED)` also holds for NaN and ±inf; folded without an early
-        // exit so that the loop vectorises.
-        let out = |x: &[f64]| x.iter().fold(false, |o, x| o | !(x.abs() < DIVERGED));
+        // Folded without an early exit (and `|`, not `||`) so that the loop
+        // vectorises.
+        let out = |x: &[f64]| {
+            x.iter()
+                .fold(false, |o, x| o | !x.is_finite() | (x.abs() >= DIVERGED))
+        };
         if out(&self.u[..n]) | out(&self.v[..n]) {
             self.u.fill(0.0);
             self.v.fill(0.0);
