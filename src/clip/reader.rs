@@ -4,7 +4,14 @@
 use std::sync::Arc;
 
 use crate::clip::playback::{PlaybackClip, Region};
-use crate::interp::{Interpolator, Slope, Span, FRAC_BITS, FRAC_ONE, MAX_RATE, MAX_SPAN, PAD};
+use crate::clip::CONTROL_FRAMES;
+use crate::interp::{
+    Interpolator, PanVoice, Slope, Span, FRAC_BITS, FRAC_ONE, MANY_FRAMES, MAX_RATE, MAX_SPAN, PAD,
+};
+
+/// Voices handed to one batched kernel call at most ([`ClipReader::render_many`]).
+const BATCH: usize = 16;
+const _: () = assert!(MANY_FRAMES == CONTROL_FRAMES);
 
 /// The fixed-point step for a playback rate, clamped to `0 ..= MAX_RATE`.
 pub fn step_for(rate: f64) -> u32 {
@@ -147,6 +154,110 @@ impl ClipReader {
         self.render_into(interp, step, [gain, 0.0], out, None);
     }
 
+    /// Render one control period of many voices into `out_l` / `out_r`: the same
+    /// result, bit for bit, as [`render`](Self::render) on each reader in order with
+    /// `voice(i)`'s step and gains, but mono voices that need no wrap inside the
+    /// period (nearly all of them) go to the kernels in batches, which keep the
+    /// outputs in registers from voice to voice ([`Interpolator::mix_pan_many`]).
+    /// `voice` is asked twice per reader and must answer the same.
+    ///
+    /// Real-time safe.
+    pub fn render_many(
+        interp: &Interpolator,
+        readers: &mut [ClipReader],
+        voice: impl Fn(usize) -> (u32, [f32; 2]),
+        out_l: &mut [f32; CONTROL_FRAMES],
+        out_r: &mut [f32; CONTROL_FRAMES],
+    ) {
+        let mut i = 0;
+        while i < readers.len() {
+            // The run of batchable voices from `i` (at most `BATCH`).
+            let mut j = i;
+            {
+                let all: &[ClipReader] = readers;
+                let none = PanVoice {
+                    src: &[],
+                    span: Span {
+                        start: 0,
+                        frac: 0,
+                        step: 0,
+                    },
+                    gains: [Slope {
+                        start: 0.0,
+                        step: 0.0,
+                    }; 2],
+                };
+                let mut batch = [none; BATCH];
+                while j < all.len() && j - i < BATCH {
+                    let (step, gain) = voice(j);
+                    let Some(v) = all[j].whole_period(step, gain) else {
+                        break;
+                    };
+                    batch[j - i] = v;
+                    j += 1;
+                }
+                if j > i {
+                    interp.mix_pan_many(&batch[..j - i], out_l, out_r);
+                }
+            }
+            for (k, r) in readers.iter_mut().enumerate().take(j).skip(i) {
+                let (step, gain) = voice(k);
+                r.pos += u64::from(step) * CONTROL_FRAMES as u64;
+                r.wrap();
+                r.gain = gain;
+            }
+            if j == i {
+                let (step, gain) = voice(i);
+                readers[i].render(interp, step, gain, out_l, out_r);
+                j = i + 1;
+            }
+            i = j;
+        }
+    }
+
+    /// The one kernel call [`render`](Self::render) would make for a control period
+    /// at `step` ramping to `gain`, if it makes exactly one `mix_pan`: a mono clip,
+    /// playing and audible, whose period stays inside the current region and inside
+    /// `MAX_SPAN`. Its span and slopes are computed as `render_into` computes them.
+    fn whole_period(&self, step: u32, gain: [f32; 2]) -> Option<PanVoice<'_>> {
+        if self.finished || (self.gain == [0.0; 2] && gain == [0.0; 2]) {
+            return None;
+        }
+        let region = self.region();
+        let [mono] = region.channels.as_slice() else {
+            return None;
+        };
+        let end = (region.frames() as u64) << FRAC_BITS;
+        let span_total = u64::from(step) * CONTROL_FRAMES as u64;
+        if span_total > u64::from(MAX_SPAN) << FRAC_BITS || self.pos + span_total > end {
+            return None;
+        }
+        let inv = 1.0 / CONTROL_FRAMES as f32;
+        let d = [
+            (gain[0] - self.gain[0]) * inv,
+            (gain[1] - self.gain[1]) * inv,
+        ];
+        let k = 0.0f32;
+        Some(PanVoice {
+            src: mono.samples(),
+            span: Span {
+                start: PAD + (self.pos >> FRAC_BITS) as usize,
+                frac: (self.pos & u64::from(FRAC_ONE - 1)) as u32,
+                step,
+            },
+            gains: [
+                Slope {
+                    start: self.gain[0] + d[0] * k,
+                    step: d[0],
+                },
+                Slope {
+                    start: self.gain[1] + d[1] * k,
+                    step: d[1],
+                },
+            ],
+        })
+    }
+
     fn render_into(
         &mut self,
         interp: &Interpolator,
@@ -169,8 +280,12 @@ impl ClipReader {
             (gain[0] - self.gain[0]) * inv,
             (gain[1] - self.gain[1]) * inv,
         ];
-        let max_frames = if step == 0 {
-            usize::MAX
+        // The two divisions below bound a call; a period usually needs neither (the
+        // span is far below `MAX_SPAN` and the region's end far away), so they are
+        // skipped when a multiplication shows they cannot bind: same `n`, less time.
+        let span_total = u64::from(step) * frames as u64;
+        let max_frames = if span_total <= u64::from(MAX_SPAN) << FRAC_BITS {
+            frames
         } else {
             ((u64::from(MAX_SPAN) << FRAC_BITS) / u64::from(step)) as usize
         };
@@ -179,7 +294,7 @@ impl ClipReader {
             let region = self.region();
             let end = (region.frames() as u64) << FRAC_BITS;
             let mut n = (frames - done).min(max_frames);
-            if step > 0 {
+            if step > 0 && self.pos + u64::from(step) * n as u64 > end {
                 let to_end = (end - self.pos).div_ceil(u64::from(step));
                 n = n.min(to_end as usize);
             }
@@ -261,6 +376,76 @@ mod tests {
         assert_eq!(l, m);
         assert!(r.iter().all(|&x| x == 0.0));
         assert_eq!(a.position(), b.position());
+    }
+
+    /// `render_many` is `render` reader after reader, bit for bit, through loop seams,
+    /// one-shots ending mid-period, stereo clips and silent voices.
+    #[test]
+    fn render_many_is_render_voice_after_voice() {
+        let mono = looped((0..1000).map(|i| (i as f32 * 0.37).sin()).collect());
+        let short = looped((0..90).map(|i| (i as f32 * 0.21).cos()).collect());
+        let stereo = PlaybackClip::new(
+            &Clip {
+                name: "s".into(),
+                sample_rate: 48_000.0,
+                channels: vec![vec![0.5; 300], vec![-0.25; 300]],
+                loop_points: None,
+            },
+            0,
+        );
+        let one_shot = PlaybackClip::new(
+            &Clip {
+                name: "o".into(),
+                sample_rate: 48_000.0,
+                channels: vec![(0..200).map(|i| i as f32 / 200.0).collect()],
+                loop_points: None,
+            },
+            0,
+        );
+        let clips = [mono, short, stereo, one_shot];
+        let readers: Vec<ClipReader> = (0..40)
+            .map(|i| {
+                let mut r = ClipReader::new(clips[i % 4].clone());
+                r.seek_loop(i as f64 * 13.7);
+                r
+            })
+            .collect();
+        let voice = |p: usize| {
+            move |i: usize| {
+                let step = step_for(0.6 + 0.09 * ((i * 7 + p) % 23) as f64);
+                // Every fifth voice is silent in even periods.
+                let g = if i % 5 == 0 && p % 2 == 0 {
+                    0.0
+                } else {
+                    0.3 + 0.01 * i as f32
+                };
+                (step, [g, 0.7 * g])
+            }
+        };
+        for kind in [
+            Interpolation::Linear,
+            Interpolation::Cubic,
+            Interpolation::Sinc,
+        ] {
+            let interp = Interpolator::new(kind);
+            let (mut a, mut b) = (readers.clone(), readers.clone());
+            for p in 0..40 {
+                let (mut l, mut r) = ([0.1f32; CONTROL_FRAMES], [-0.1f32; CONTROL_FRAMES]);
+                let (mut l2, mut r2) = (l, r);
+                for (i, v) in a.iter_mut().enumerate() {
+                    let (step, gain) = voice(p)(i);
+                    v.render(&interp, step, gain, &mut l, &mut r);
+                }
+                ClipReader::render_many(&interp, &mut b, voice(p), &mut l2, &mut r2);
+                let bits = |x: &[f32]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&l), bits(&l2), "{kind:?} period {p} left");
+                assert_eq!(bits(&r), bits(&r2), "{kind:?} period {p} right");
+                for (x, y) in a.iter().zip(&b) {
+                    assert_eq!(x.position(), y.position());
+                    assert_eq!(x.is_finished(), y.is_finished());
+                }
+            }
+        }
     }
 
     #[test]

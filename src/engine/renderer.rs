@@ -292,7 +292,10 @@ impl Renderer {
                     p.ramping -= 1;
                 }
                 if ramp_frames == 0 {
-                    let _ = p.instance.set_param(param, value);
+                    // On its exact frame, as a trigger (a virtual instance: on resuming).
+                    let frame =
+                        p.instance.frames_rendered() + if p.is_virtual { 0 } else { at - now };
+                    let _ = p.instance.set_param_at(param, frame, value);
                 } else {
                     p.ramps[i] = ParamRamp {
                         from: p.targets[i],

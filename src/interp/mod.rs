@@ -95,6 +95,21 @@ pub struct Slope {
     pub step: f32,
 }
 
+/// Frames of one [`Interpolator::mix_pan_many`] call: one control period.
+pub const MANY_FRAMES: usize = 64;
+
+/// One mono voice of an [`Interpolator::mix_pan_many`] call: where it reads and its two
+/// gain ramps, as the arguments of [`Interpolator::mix_pan`].
+#[derive(Debug, Clone, Copy)]
+pub struct PanVoice<'a> {
+    /// The voice's source, with guard samples (see the module documentation).
+    pub src: &'a [f32],
+    /// Where it reads.
+    pub span: Span,
+    /// Left and right gain ramps.
+    pub gains: [Slope; 2],
+}
+
 /// Fraction of a fixed-point position as f32 in `[0, 1)`; exact (22-bit integer times a
 /// power of two), so every kernel derives the same value.
 #[inline]
@@ -234,6 +249,42 @@ impl Interpolator {
         };
         if done < frames {
             scalar::mix(self.kind, self.table, src, span, gain, out, done);
+        }
+    }
+
+    /// Mix several panned mono voices into one period of stereo output: the same
+    /// result, bit for bit, as [`mix_pan`](Self::mix_pan) on each voice in order, in
+    /// less time — the SIMD kernels keep the outputs in registers from voice to voice,
+    /// so a voice costs its interpolation only, not a pass over the outputs and a call.
+    /// Real-time safe; a voice whose span reads outside its source is skipped (and
+    /// debug builds panic), as in `mix_pan`.
+    pub fn mix_pan_many(
+        &self,
+        voices: &[PanVoice<'_>],
+        out_l: &mut [f32; MANY_FRAMES],
+        out_r: &mut [f32; MANY_FRAMES],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let ok = |v: &PanVoice<'_>| {
+                let fits = self.in_range(v.src, v.span, MANY_FRAMES);
+                debug_assert!(
+                    fits,
+                    "interp::mix_pan_many: span {:?} x {MANY_FRAMES} frames reads outside a source of {} samples",
+                    v.span,
+                    v.src.len()
+                );
+                fits
+            };
+            // SAFETY: `self.isa` is a family this CPU runs; `ok` bounds-checks every
+            // voice before the kernels read it.
+            if unsafe { x86::mix_pan_many(self.isa, self.kind, voices, &ok, out_l, out_r) } {
+                return;
+            }
+        }
+        for v in voices {
+            let [gl, gr] = v.gains;
+            self.mix_pan(v.src, v.span, gl, gr, out_l, out_r);
         }
     }
 

@@ -353,3 +353,70 @@ fn sinc_table_has_unit_dc_gain() {
     }
     assert_eq!(t.poly[15], t.k[0]); // phase 0, tap j = 0: the kernel's centre
 }
+
+/// `mix_pan_many` on every family equals `mix_pan` voice after voice on the scalar
+/// reference, bit for bit: batches mixing windowed voices, gathering rates (above the
+/// windows' reach) and voices at the very end of their source (the per-voice fallback).
+#[test]
+fn batched_voices_match_the_reference_voice_by_voice() {
+    let fams = families();
+    let mut rng = Rng(0xba7c4);
+    let frames = MANY_FRAMES;
+    let src_len = 2 * PAD + (frames + 2) * MAX_RATE as usize + 16;
+    let src: Vec<f32> = (0..src_len).map(|_| rng.signed()).collect();
+    let lo = (0.3 * FRAC_ONE as f64) as u64;
+    let hi = (MAX_RATE * FRAC_ONE as f64) as u64;
+    let mut compared = 0;
+    for trial in 0..400 {
+        let kind = TIERS[trial % 4];
+        let count = rng.below(20) as usize;
+        let voices: Vec<PanVoice<'_>> = (0..count)
+            .map(|v| {
+                let step = match (trial + v) % 5 {
+                    0 => FRAC_ONE,
+                    1 => hi as u32,
+                    _ => (lo + rng.below(hi - lo + 1)) as u32,
+                };
+                let span = Span {
+                    start: PAD + rng.below(8) as usize,
+                    frac: rng.below(u64::from(FRAC_ONE)) as u32,
+                    step,
+                };
+                // Every fourth voice: the source ends right after its last read.
+                let src: &[f32] = if v % 4 == 3 {
+                    let last = u64::from(span.frac) + (frames as u64 - 1) * u64::from(step);
+                    let (_, after) = with_isa(kind, Isa::Scalar).reach(step);
+                    &src[..span.start + (last >> FRAC_BITS) as usize + after + 1]
+                } else {
+                    &src
+                };
+                let mut slope = || Slope {
+                    start: rng.signed(),
+                    step: rng.signed() * 0.01,
+                };
+                PanVoice {
+                    src,
+                    span,
+                    gains: [slope(), slope()],
+                }
+            })
+            .collect();
+        let init: Vec<f32> = (0..2 * frames).map(|_| rng.signed()).collect();
+        let (mut want_l, mut want_r) = (init[..frames].to_vec(), init[frames..].to_vec());
+        let reference = with_isa(kind, Isa::Scalar);
+        for v in &voices {
+            reference.mix_pan(v.src, v.span, v.gains[0], v.gains[1], &mut want_l, &mut want_r);
+        }
+        for &isa in &fams {
+            let it = with_isa(kind, isa);
+            let mut l: [f32; MANY_FRAMES] = init[..frames].try_into().unwrap();
+            let mut r: [f32; MANY_FRAMES] = init[frames..].try_into().unwrap();
+            it.mix_pan_many(&voices, &mut l, &mut r);
+            let ctx = format!("{kind:?} {isa:?} trial {trial}, {count} voices");
+            assert_eq!(bits(&l), bits(&want_l), "left: {ctx}");
+            assert_eq!(bits(&r), bits(&want_r), "right: {ctx}");
+            compared += 1;
+        }
+    }
+    assert!(compared >= 400);
+}

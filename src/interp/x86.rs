@@ -48,7 +48,7 @@ use std::arch::x86_64::*;
 
 use super::scalar::gain_at;
 use super::sinc::{phase, SincParams, SincTable, HALF_TAPS, TABLE_LAST, TAPS};
-use super::{frac_f32, Interpolation, Slope, Span, FRAC_BITS, FRAC_ONE};
+use super::{frac_f32, Interpolation, PanVoice, Slope, Span, FRAC_BITS, FRAC_ONE, MANY_FRAMES};
 use crate::dsp::simd::Isa;
 
 const FRAC_MASK: i32 = (FRAC_ONE - 1) as i32;
@@ -525,6 +525,131 @@ unsafe fn drive_on<T: Tier, const C: usize>(
         Isa::Avx2 => drive_avx2::<T, C>(base, avail, span, gains, out, frames),
         Isa::Avx512 => drive_avx512::<T, C>(base, avail, span, gains, out, frames),
     }
+}
+
+// ---------------------------------------------------------------------------------------
+// Several panned voices per call, the outputs held in registers
+// ---------------------------------------------------------------------------------------
+
+/// `B` whole vectors (the whole call) of one voice by fetch path `P`, added into the
+/// stereo accumulators `acc` exactly as [`run`] adds into memory (`acc + s · g`, lane
+/// by lane), so the result is the same as mixing the voices one after the other.
+#[inline(always)]
+unsafe fn run_acc<W: Width, T: Tier, const B: usize, const P: u8>(
+    base: *const f32,
+    step: u32,
+    gains: &[Slope; 2],
+    acc: &mut [[W::F; B]; 2],
+    at: &mut Pos<W>,
+) {
+    let g0 = gains.map(|g| W::splat(g.start));
+    let gd = gains.map(|g| W::splat(g.step));
+    for b in 0..B {
+        let s = T::sample::<W, P>(base, at.p, at.p0);
+        for c in 0..2 {
+            let g = W::add(g0[c], W::mul(at.kf, gd[c]));
+            acc[c][b] = W::add(acc[c][b], W::mul(s, g));
+        }
+        at.advance(step);
+    }
+}
+
+/// Mono voices of tier `T` into stereo outputs of exactly `B · LANES` frames, in
+/// order. The outputs stay in registers across voices whose windows fit in their
+/// sources (the usual case); any other voice goes through [`drive`] and the scalar
+/// reference between a store and a reload. Voices that fail `ok` are skipped (as
+/// `mix_pan` skips an out-of-range span).
+#[inline(always)]
+unsafe fn drive_many<W: Width, T: Tier, const B: usize>(
+    voices: &[PanVoice<'_>],
+    ok: &dyn Fn(&PanVoice<'_>) -> bool,
+    out: [*mut f32; 2],
+) {
+    let n = B * W::LANES;
+    let mut acc = [[W::splat(0.0); B]; 2];
+    let load = |acc: &mut [[W::F; B]; 2]| {
+        for (c, o) in acc.iter_mut().zip(out) {
+            for (b, v) in c.iter_mut().enumerate() {
+                *v = W::load(o.add(b * W::LANES));
+            }
+        }
+    };
+    let store = |acc: &[[W::F; B]; 2]| {
+        for (c, o) in acc.iter().zip(out) {
+            for (b, v) in c.iter().enumerate() {
+                W::store(o.add(b * W::LANES), *v);
+            }
+        }
+    };
+    load(&mut acc);
+    for v in voices {
+        if !ok(v) {
+            continue;
+        }
+        // SAFETY: `ok` checked the span against `src`.
+        let base = v.src.as_ptr().add(v.span.start);
+        let avail = v.src.len() - v.span.start;
+        let (fetch, extent) = W::plan(v.span.step, T::TAPS);
+        let windowed = fetch != GATHER
+            && window_frames(v.span, n, W::LANES, avail + T::BEFORE, extent) == n;
+        if windowed {
+            let mut at = Pos::<W>::new(v.span);
+            if fetch == ONE {
+                run_acc::<W, T, B, ONE>(base, v.span.step, &v.gains, &mut acc, &mut at);
+            } else {
+                run_acc::<W, T, B, TWO>(base, v.span.step, &v.gains, &mut acc, &mut at);
+            }
+        } else {
+            store(&acc);
+            drive::<W, T, 2>(base, avail, v.span, &v.gains, out, n);
+            load(&mut acc);
+        }
+    }
+    store(&acc);
+}
+
+/// [`drive_many`] compiled for AVX2 (64 frames: 8 vectors).
+#[target_feature(enable = "avx2")]
+unsafe fn drive_many_avx2<T: Tier>(
+    voices: &[PanVoice<'_>],
+    ok: &dyn Fn(&PanVoice<'_>) -> bool,
+    out: [*mut f32; 2],
+) {
+    drive_many::<Avx2, T, 8>(voices, ok, out);
+}
+
+/// [`drive_many`] compiled for AVX-512F (64 frames: 4 vectors).
+#[target_feature(enable = "avx512f")]
+unsafe fn drive_many_avx512<T: Tier>(
+    voices: &[PanVoice<'_>],
+    ok: &dyn Fn(&PanVoice<'_>) -> bool,
+    out: [*mut f32; 2],
+) {
+    drive_many::<Avx512, T, 4>(voices, ok, out);
+}
+
+/// `Interpolator::mix_pan_many` of tier `kind` on the family `isa` for outputs of
+/// [`MANY_FRAMES`] frames: returns `false` (nothing done) for the scalar family and
+/// for sinc, which the caller then mixes voice by voice.
+pub(super) unsafe fn mix_pan_many(
+    isa: Isa,
+    kind: Interpolation,
+    voices: &[PanVoice<'_>],
+    ok: &dyn Fn(&PanVoice<'_>) -> bool,
+    out_l: &mut [f32; MANY_FRAMES],
+    out_r: &mut [f32; MANY_FRAMES],
+) -> bool {
+    let out = [out_l.as_mut_ptr(), out_r.as_mut_ptr()];
+    match (isa, kind) {
+        (Isa::Scalar, _) | (_, Interpolation::Sinc) => return false,
+        (Isa::Avx2, Interpolation::Nearest) => drive_many_avx2::<Nearest>(voices, ok, out),
+        (Isa::Avx2, Interpolation::Linear) => drive_many_avx2::<Linear>(voices, ok, out),
+        (Isa::Avx2, Interpolation::Cubic) => drive_many_avx2::<Cubic>(voices, ok, out),
+        (Isa::Avx512, Interpolation::Nearest) => drive_many_avx512::<Nearest>(voices, ok, out),
+        (Isa::Avx512, Interpolation::Linear) => drive_many_avx512::<Linear>(voices, ok, out),
+        (Isa::Avx512, Interpolation::Cubic) => drive_many_avx512::<Cubic>(voices, ok, out),
+    }
+    true
 }
 
 // ---------------------------------------------------------------------------------------

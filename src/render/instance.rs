@@ -12,6 +12,11 @@ use crate::program::{ParamId, Program, TriggerId};
 /// Pending triggers an instance holds at most (a full queue refuses more).
 pub const TRIGGER_QUEUE: usize = 64;
 
+/// Parameter changes an instance holds for later frames (see
+/// [`Instance::set_param_at`]); past it, a change coalesces with its parameter's last
+/// queued one or applies from the next period.
+pub const PARAM_QUEUE: usize = 64;
+
 /// Why a trigger was refused.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -32,6 +37,14 @@ struct PendingTrigger {
     intensity: f64,
 }
 
+/// A parameter change waiting for its frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PendingParam {
+    at: u64,
+    id: usize,
+    value: f64,
+}
+
 #[derive(Debug, Clone)]
 struct ParamState {
     name: std::sync::Arc<str>,
@@ -46,7 +59,8 @@ struct ParamState {
 /// sizes `process` is called with: the instance renders whole control periods of
 /// [`CONTROL_FRAMES`] and hands them out as asked; a parameter set between calls
 /// takes effect at the next period boundary. Callers whose blocks are multiples of
-/// [`CONTROL_FRAMES`] therefore see no added latency.
+/// [`CONTROL_FRAMES`] therefore see no added latency; [`set_param_at`](Self::set_param_at)
+/// lands a change on its exact frame.
 #[derive(Debug, Clone)]
 pub struct Instance {
     params: Vec<ParamState>,
@@ -62,6 +76,11 @@ pub struct Instance {
     seed: u64,
     rng: Rng,
     triggers: Vec<PendingTrigger>,
+    /// Parameter changes for frames inside later periods, in the order given.
+    changes: Vec<PendingParam>,
+    /// Per parameter, frames of the period being ticked already followed (0: none):
+    /// scratch for splitting a smoothing tick at a change's frame.
+    split: Vec<u32>,
     /// The instance has nothing left to play (a finished burst): periods are skipped.
     idle: bool,
 }
@@ -96,6 +115,7 @@ impl Instance {
                 ),
             })
             .collect();
+        let count = params.len();
         let mut rng = Rng::seed_from_u64(seed);
         let state = std::sync::Arc::clone(&program.algorithm).start(&mut rng);
         Self {
@@ -110,6 +130,8 @@ impl Instance {
             seed,
             rng,
             triggers: Vec::with_capacity(TRIGGER_QUEUE),
+            changes: Vec::with_capacity(PARAM_QUEUE),
+            split: vec![0; count],
             idle: false,
         }
     }
@@ -157,7 +179,7 @@ impl Instance {
     /// trigger. Crossfaders and flows never finish; a cycle finishes when stopped
     /// and silent.
     pub fn is_finished(&self) -> bool {
-        self.triggers.is_empty() && self.state.is_finished()
+        self.triggers.is_empty() && self.changes.is_empty() && self.state.is_finished()
     }
 
     /// Particles sounding now and not being stolen (never above the voice cap).
@@ -201,6 +223,40 @@ impl Instance {
             p.set_target(v);
             self.idle = false;
         }
+        Ok(())
+    }
+
+    /// Set a parameter at absolute frame `frame` (counted from the first frame this
+    /// instance rendered), sample-accurately: its smoothing starts at that frame, so
+    /// the value at every later period boundary is the one a change made exactly
+    /// there gives (within a period, algorithms ramp between boundary values as
+    /// always). A frame already rendered means the next one that is not, as
+    /// [`set_param`](Self::set_param). Real-time safe.
+    ///
+    /// At most [`PARAM_QUEUE`] changes wait for later periods; past that a change
+    /// replaces its parameter's last queued one (taking its frame), or applies from
+    /// the next period boundary if none is queued.
+    ///
+    /// # Errors
+    /// As [`set_param`](Self::set_param).
+    pub fn set_param_at(&mut self, id: ParamId, frame: u64, value: f64) -> Result<(), ParamError> {
+        let v = self.checked(id, value)?;
+        let next = self.clock + (CONTROL_FRAMES - self.served) as u64;
+        if frame <= next {
+            return self.set_param(id, v);
+        }
+        if self.changes.len() < PARAM_QUEUE {
+            self.changes.push(PendingParam {
+                at: frame,
+                id: id.0,
+                value: v,
+            });
+        } else if let Some(c) = self.changes.iter_mut().rev().find(|c| c.id == id.0) {
+            c.value = v;
+        } else {
+            self.params[id.0].smoother.set_target(v);
+        }
+        self.idle = false;
         Ok(())
     }
 
@@ -248,17 +304,63 @@ impl Instance {
         self.rng = Rng::seed_from_u64(self.seed);
         self.state.reset(&mut self.rng);
         self.triggers.clear();
+        self.changes.clear();
         self.idle = false;
         self.served = CONTROL_FRAMES;
         self.clock = 0;
     }
 
+    /// The earliest queued parameter change due before frame `end` (the first queued
+    /// among equals), taken off the queue.
+    fn take_change(&mut self, end: u64) -> Option<PendingParam> {
+        let mut best: Option<usize> = None;
+        for (i, c) in self.changes.iter().enumerate() {
+            if c.at < end && best.is_none_or(|b| c.at < self.changes[b].at) {
+                best = Some(i);
+            }
+        }
+        best.map(|b| self.changes.remove(b))
+    }
+
+    /// One smoothing tick for the period from `now`, with the changes queued inside
+    /// it applied at their frames: each splits its parameter's tick there.
+    fn tick_params_split(&mut self, now: u64) {
+        let period = CONTROL_FRAMES as u32;
+        while let Some(c) = self.take_change(now + u64::from(period)) {
+            let at = (c.at.max(now) - now) as u32;
+            let (p, done) = (&mut self.params[c.id].smoother, &mut self.split[c.id]);
+            if at > *done {
+                p.advance_part(f64::from(at - *done) / f64::from(period));
+                *done = at;
+            }
+            p.set_target(c.value);
+        }
+        for ((p, v), done) in self
+            .params
+            .iter_mut()
+            .zip(&mut self.values)
+            .zip(&mut self.split)
+        {
+            *v = if *done == 0 {
+                p.smoother.tick()
+            } else {
+                p.smoother
+                    .finish_tick(f64::from(period - *done) / f64::from(period))
+            };
+            *done = 0;
+        }
+    }
+
     fn render_period(&mut self) {
-        for (p, v) in self.params.iter_mut().zip(&mut self.values) {
-            *v = p.smoother.tick();
+        let now = self.clock;
+        if self.changes.is_empty() {
+            for (p, v) in self.params.iter_mut().zip(&mut self.values) {
+                *v = p.smoother.tick();
+            }
+        } else {
+            self.tick_params_split(now);
         }
         self.served = 0;
-        let now = self.clock;
         let end = now + CONTROL_FRAMES as u64;
         self.period.fill(0.0);
         if self.idle {
@@ -409,6 +511,10 @@ impl Instance {
         let periods = (frames - skipped) / CONTROL_FRAMES as u64;
         if periods == 0 {
             return skipped;
+        }
+        // Changes due in the skipped time take effect (unheard, a split tick is moot).
+        while let Some(c) = self.take_change(self.clock + periods * CONTROL_FRAMES as u64) {
+            self.params[c.id].smoother.set_target(c.value);
         }
         for (p, v) in self.params.iter_mut().zip(&mut self.values) {
             if periods > 4 {

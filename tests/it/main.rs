@@ -23,6 +23,7 @@ mod engine;
 mod fuzz;
 mod hostile;
 mod layers;
+mod params;
 mod resample;
 mod synth;
 mod wav;

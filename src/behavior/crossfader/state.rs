@@ -14,6 +14,9 @@ use crate::interp::Interpolator;
 struct LayerState {
     reader: ClipReader,
     filter: Option<[LowPass; 2]>,
+    /// Equal-power pan of a mono layer, `[cos, sin]` of its pan angle: fixed, so
+    /// computed once rather than every period.
+    pan: [f32; 2],
     /// Whether the layer sounded in the previous period (else it re-syncs on entry).
     audible: bool,
 }
@@ -28,6 +31,9 @@ pub(crate) struct CrossfaderState {
     tau: f64,
     layers: Vec<LayerState>,
     weights: Vec<f64>,
+    /// Each route's curve output this period: evaluated once, read by every layer it
+    /// applies to (a route's value does not depend on the layer).
+    route_values: Vec<f64>,
     scratch: Vec<f32>,
 }
 
@@ -44,11 +50,16 @@ impl CrossfaderState {
                 filter: l
                     .filtered
                     .then(|| [LowPass::new(prog.filter, prog.filter_q); 2]),
+                pan: {
+                    let angle = (l.pan + 1.0) * std::f32::consts::FRAC_PI_4;
+                    [angle.cos(), angle.sin()]
+                },
                 audible: false,
             })
             .collect();
         let mut s = Self {
             weights: vec![0.0; prog.layers.len()],
+            route_values: vec![0.0; prog.routes.len()],
             scratch: vec![0.0; 2 * CONTROL_FRAMES],
             layers,
             tau: 0.0,
@@ -130,29 +141,52 @@ impl CrossfaderState {
         let speed = if self.prog.pitch_follow { v } else { 1.0 };
         self.tau += speed * frames as f64;
         let prog = Arc::clone(&self.prog);
+        for (y, r) in self.route_values.iter_mut().zip(&prog.routes) {
+            *y = r.curve.eval(params[r.param]);
+        }
+        // `db_to_gain` of the last layer's dB: layers sharing their gain routes (the
+        // usual case) share one `powf`, with the same result.
+        let mut last_db: Option<(f64, f64)> = None;
         for (i, lp) in prog.layers.iter().enumerate() {
             let (mut db, mut semis, mut cutoff) = (0.0, 0.0, f64::INFINITY);
-            for r in prog.routes.iter().filter(|r| r.layers[i]) {
-                let y = r.curve.eval(params[r.param]);
+            for (r, &y) in prog.routes.iter().zip(&self.route_values) {
+                if !r.layers[i] {
+                    continue;
+                }
                 match r.target {
                     RouteTarget::Gain => db += y,
                     RouteTarget::Pitch => semis += y,
                     RouteTarget::Cutoff => cutoff = cutoff.min(y),
                 }
             }
-            let g = (self.weights[i] * db_to_gain(db)) as f32 * lp.gain * prog.gain;
+            let state = &mut self.layers[i];
+            let follow = if prog.pitch_follow { v / lp.key } else { 1.0 };
+            let clamped = follow.clamp(lp.rate_limits[0], lp.rate_limits[1]);
+            let locked = !lp.free_running && clamped == follow;
+            // A layer out of the crossfade, already at zero, that will re-sync on
+            // entry: nothing to compute (the gain below would be 0 · finite = 0)
+            // (`db` below 6000 keeps `db_to_gain` finite, so the product is exactly 0.)
+            if self.weights[i] == 0.0 && db < 6000.0 && state.reader.gain() == [0.0; 2] && locked {
+                state.audible = false;
+                continue;
+            }
+            let gain_of_db = match last_db {
+                Some((d, g)) if d.to_bits() == db.to_bits() => g,
+                _ => {
+                    let g = db_to_gain(db);
+                    last_db = Some((db, g));
+                    g
+                }
+            };
+            let g = (self.weights[i] * gain_of_db) as f32 * lp.gain * prog.gain;
             let gains = if lp.clip.channel_count() == 1 {
-                let angle = (lp.pan + 1.0) * std::f32::consts::FRAC_PI_4;
-                [g * angle.cos(), g * angle.sin()]
+                let [c, s] = state.pan;
+                [g * c, g * s]
             } else {
                 [g * (1.0 - lp.pan).min(1.0), g * (1.0 + lp.pan).min(1.0)]
             };
-            let follow = if prog.pitch_follow { v / lp.key } else { 1.0 };
-            let clamped = follow.clamp(lp.rate_limits[0], lp.rate_limits[1]);
             let rate = clamped * (semis / 12.0).exp2() * lp.rate_scale;
-            let state = &mut self.layers[i];
             let silent = g == 0.0 && state.reader.gain() == [0.0; 2];
-            let locked = !lp.free_running && clamped == follow;
             if silent {
                 state.audible = false;
                 if !locked {
