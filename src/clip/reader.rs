@@ -196,8 +196,14 @@ impl ClipReader {
                     batch[j - i] = v;
                     j += 1;
                 }
-                if j > i {
-                    interp.mix_pan_many(&batch[..j - i], out_l, out_r);
+                match j - i {
+                    0 => {}
+                    // One voice: a batch would only add a pass over the outputs.
+                    1 => {
+                        let [gl, gr] = batch[0].gains;
+                        interp.mix_pan(batch[0].src, batch[0].span, gl, gr, out_l, out_r);
+                    }
+                    n => interp.mix_pan_many(&batch[..n], out_l, out_r),
                 }
             }
             for (k, r) in readers.iter_mut().enumerate().take(j).skip(i) {

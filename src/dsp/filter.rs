@@ -88,6 +88,86 @@ impl LowPass {
         }
     }
 
+    /// Filter a stereo pair in place, `pair[0]` over `left` and `pair[1]` over
+    /// `right` (same lengths): bit for bit what [`process`](Self::process) on each
+    /// gives, in about half the time — a recursive filter waits on its own previous
+    /// output every sample, and two independent channels in one loop share that wait.
+    pub(crate) fn process_pair(pair: &mut [LowPass; 2], left: &mut [f32], right: &mut [f32]) {
+        let [a, b] = pair;
+        if a.kind != FilterKind::Biquad || b.kind != FilterKind::Biquad {
+            a.process(left);
+            b.process(right);
+            return;
+        }
+        let ([a1, a2, a3], [b1, b2, b3]) = (a.c, b.c);
+        let ([mut p1, mut p2], [mut q1, mut q2]) = (a.s, b.s);
+        for (x, y) in left.iter_mut().zip(right.iter_mut()) {
+            let v3 = *x - p2;
+            let v1 = a1 * p1 + a2 * v3;
+            let v2 = p2 + a2 * p1 + a3 * v3;
+            p1 = 2.0 * v1 - p1;
+            p2 = 2.0 * v2 - p2;
+            *x = v2;
+            let w3 = *y - q2;
+            let w1 = b1 * q1 + b2 * w3;
+            let w2 = q2 + b2 * q1 + b3 * w3;
+            q1 = 2.0 * w1 - q1;
+            q2 = 2.0 * w2 - q2;
+            *y = w2;
+        }
+        a.s = [p1, p2];
+        b.s = [q1, q2];
+        for s in a.s.iter_mut().chain(b.s.iter_mut()) {
+            if s.abs() < FLUSH {
+                *s = 0.0;
+            }
+        }
+    }
+
+    /// Filter two stereo pairs in place (`a` over `bufs[0..2]`, `b` over
+    /// `bufs[2..4]`, same lengths): bit for bit [`process`](Self::process) on each,
+    /// with four independent recursions sharing each sample's wait.
+    pub(crate) fn process_two_pairs(
+        a: &mut [LowPass; 2],
+        b: &mut [LowPass; 2],
+        bufs: [&mut [f32]; 4],
+    ) {
+        let biquads = a
+            .iter()
+            .chain(b.iter())
+            .all(|f| f.kind == FilterKind::Biquad);
+        let n = bufs.iter().map(|b| b.len()).min().unwrap_or(0);
+        let [l0, r0, l1, r1] = bufs;
+        if !biquads {
+            LowPass::process_pair(a, l0, r0);
+            LowPass::process_pair(b, l1, r1);
+            return;
+        }
+        let (l0, r0, l1, r1) = (&mut l0[..n], &mut r0[..n], &mut l1[..n], &mut r1[..n]);
+        let c = [a[0].c, a[1].c, b[0].c, b[1].c];
+        let mut st = [a[0].s, a[1].s, b[0].s, b[1].s];
+        for k in 0..n {
+            let mut x = [l0[k], r0[k], l1[k], r1[k]];
+            for ((x, [a1, a2, a3]), [s1, s2]) in x.iter_mut().zip(c).zip(st.iter_mut()) {
+                let v3 = *x - *s2;
+                let v1 = a1 * *s1 + a2 * v3;
+                let v2 = *s2 + a2 * *s1 + a3 * v3;
+                *s1 = 2.0 * v1 - *s1;
+                *s2 = 2.0 * v2 - *s2;
+                *x = v2;
+            }
+            [l0[k], r0[k], l1[k], r1[k]] = x;
+        }
+        for (f, s) in a.iter_mut().chain(b.iter_mut()).zip(st) {
+            f.s = s;
+            for s in &mut f.s {
+                if s.abs() < FLUSH {
+                    *s = 0.0;
+                }
+            }
+        }
+    }
+
     pub(crate) fn reset(&mut self) {
         self.s = [0.0; 2];
     }
@@ -124,6 +204,44 @@ mod tests {
             gain_at(FilterKind::Biquad, 1000.0, 8000.0) < 0.02,
             "12 dB/oct: 3 octaves ≈ −36 dB"
         );
+    }
+
+    #[test]
+    fn a_pair_filters_as_two_single_channels() {
+        for kind in [FilterKind::OnePole, FilterKind::Biquad] {
+            let mut one = [LowPass::new(kind, 0.7), LowPass::new(kind, 2.0)];
+            one[0].set_cutoff(900.0, 48_000.0);
+            one[1].set_cutoff(4000.0, 48_000.0);
+            let mut pair = one;
+            let x: Vec<f32> = (0..300)
+                .map(|n| ((n * 7919) % 200) as f32 / 100.0 - 1.0)
+                .collect();
+            let (mut l, mut r) = (x.clone(), x.iter().rev().copied().collect::<Vec<_>>());
+            let (mut l2, mut r2) = (l.clone(), r.clone());
+            for chunk in 0..3 {
+                let span = chunk * 100..(chunk + 1) * 100;
+                one[0].process(&mut l[span.clone()]);
+                one[1].process(&mut r[span.clone()]);
+                LowPass::process_pair(&mut pair, &mut l2[span.clone()], &mut r2[span]);
+            }
+            let bits = |v: &[f32]| v.iter().map(|s| s.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&l), bits(&l2), "{kind:?} left");
+            assert_eq!(bits(&r), bits(&r2), "{kind:?} right");
+            // Two pairs at once: the same again.
+            let mut two = [pair, pair];
+            let (mut a, mut b, mut c, mut d) = (x.clone(), x.clone(), x.clone(), x.clone());
+            b.reverse();
+            d.reverse();
+            let [p, q] = &mut two;
+            LowPass::process_two_pairs(p, q, [&mut a, &mut b, &mut c, &mut d]);
+            let mut again = pair;
+            let (mut e, mut f) = (x.clone(), x.iter().rev().copied().collect::<Vec<_>>());
+            LowPass::process_pair(&mut again, &mut e, &mut f);
+            for (got, want) in [(&a, &e), (&b, &f), (&c, &e), (&d, &f)] {
+                assert_eq!(bits(got), bits(want), "{kind:?} two pairs");
+            }
+            assert!(l.iter().zip(&x).any(|(a, b)| a != b), "the filter filtered");
+        }
     }
 
     #[test]

@@ -60,7 +60,7 @@ impl CrossfaderState {
         let mut s = Self {
             weights: vec![0.0; prog.layers.len()],
             route_values: vec![0.0; prog.routes.len()],
-            scratch: vec![0.0; 2 * CONTROL_FRAMES],
+            scratch: vec![0.0; 4 * CONTROL_FRAMES],
             layers,
             tau: 0.0,
             prog,
@@ -147,6 +147,11 @@ impl CrossfaderState {
         // `db_to_gain` of the last layer's dB: layers sharing their gain routes (the
         // usual case) share one `powf`, with the same result.
         let mut last_db: Option<(f64, f64)> = None;
+        let mut pending = Pending {
+            count: 0,
+            layers: [(0, 0.0); 2],
+        };
+        let rate_hz = prog.sample_rate as f32;
         for (i, lp) in prog.layers.iter().enumerate() {
             let (mut db, mut semis, mut cutoff) = (0.0, 0.0, f64::INFINITY);
             for (r, &y) in prog.routes.iter().zip(&self.route_values) {
@@ -212,22 +217,90 @@ impl CrossfaderState {
                 step = step_for(rate + correction);
             }
             state.audible = true;
-            match &mut state.filter {
-                None => state.reader.render(interp, step, gains, out_l, out_r),
-                Some(filters) => {
-                    let (sl, sr) = self.scratch.split_at_mut(CONTROL_FRAMES);
-                    let (sl, sr) = (&mut sl[..frames], &mut sr[..frames]);
-                    sl.fill(0.0);
-                    sr.fill(0.0);
-                    state.reader.render(interp, step, gains, sl, sr);
-                    for (f, buf) in filters.iter_mut().zip([&mut *sl, &mut *sr]) {
-                        f.set_cutoff(cutoff.min(1e6) as f32, prog.sample_rate as f32);
-                        f.process(buf);
-                    }
-                    out_l.iter_mut().zip(sl.iter()).for_each(|(o, s)| *o += s);
-                    out_r.iter_mut().zip(sr.iter()).for_each(|(o, s)| *o += s);
+            if state.filter.is_none() {
+                // Earlier filtered layers reach the outputs first, as they always have.
+                pending.flush(&mut self.layers, &mut self.scratch, out_l, out_r, rate_hz);
+                self.layers[i]
+                    .reader
+                    .render(interp, step, gains, out_l, out_r);
+            } else {
+                if pending.count == 2 {
+                    pending.flush(&mut self.layers, &mut self.scratch, out_l, out_r, rate_hz);
                 }
+                let slot =
+                    &mut self.scratch[2 * pending.count * CONTROL_FRAMES..][..2 * CONTROL_FRAMES];
+                let (sl, sr) = slot.split_at_mut(CONTROL_FRAMES);
+                let (sl, sr) = (&mut sl[..frames], &mut sr[..frames]);
+                sl.fill(0.0);
+                sr.fill(0.0);
+                self.layers[i].reader.render(interp, step, gains, sl, sr);
+                pending.layers[pending.count] = (i, cutoff);
+                pending.count += 1;
             }
+        }
+        pending.flush(&mut self.layers, &mut self.scratch, out_l, out_r, rate_hz);
+    }
+}
+
+/// Filtered layers of a period rendered into the scratch slots but not yet filtered:
+/// two are filtered together ([`LowPass::process_two_pairs`]), then added to the
+/// outputs in layer order, so the sum is the one layer-by-layer rendering gives.
+struct Pending {
+    count: usize,
+    /// (layer, cutoff in Hz) per scratch slot.
+    layers: [(usize, f64); 2],
+}
+
+impl Pending {
+    fn flush(
+        &mut self,
+        layers: &mut [LayerState],
+        scratch: &mut [f32],
+        out_l: &mut [f32],
+        out_r: &mut [f32],
+        rate_hz: f32,
+    ) {
+        let frames = out_l.len();
+        let count = std::mem::take(&mut self.count);
+        let [(a, cut_a), (b, cut_b)] = self.layers;
+        let (s0, s1) = scratch.split_at_mut(2 * CONTROL_FRAMES);
+        let (l0, r0) = s0.split_at_mut(CONTROL_FRAMES);
+        let (l1, r1) = s1[..2 * CONTROL_FRAMES].split_at_mut(CONTROL_FRAMES);
+        let (l0, r0, l1, r1) = (
+            &mut l0[..frames],
+            &mut r0[..frames],
+            &mut l1[..frames],
+            &mut r1[..frames],
+        );
+        let tune = |f: &mut [LowPass; 2], cutoff: f64| {
+            for f in f.iter_mut() {
+                f.set_cutoff(cutoff.min(1e6) as f32, rate_hz);
+            }
+        };
+        match count {
+            1 => {
+                let Some(fa) = layers[a].filter.as_mut() else {
+                    return;
+                };
+                tune(fa, cut_a);
+                LowPass::process_pair(fa, l0, r0);
+            }
+            2 => {
+                // Slots fill in layer order, so `a < b`.
+                let (lo, hi) = layers.split_at_mut(b);
+                let (Some(fa), Some(fb)) = (lo[a].filter.as_mut(), hi[0].filter.as_mut()) else {
+                    return;
+                };
+                tune(fa, cut_a);
+                tune(fb, cut_b);
+                LowPass::process_two_pairs(fa, fb, [&mut *l0, &mut *r0, &mut *l1, &mut *r1]);
+            }
+            _ => return,
+        }
+        let slots: [(&[f32], &[f32]); 2] = [(l0, r0), (l1, r1)];
+        for (sl, sr) in &slots[..count] {
+            out_l.iter_mut().zip(sl.iter()).for_each(|(o, s)| *o += s);
+            out_r.iter_mut().zip(sr.iter()).for_each(|(o, s)| *o += s);
         }
     }
 }

@@ -233,8 +233,15 @@ fn main() {
         "shared machine's preemptions: not a cost of the renderer, but what a device would see)\n"
     );
     println!(
-        "{:>9} {:>11} {:>10} {:>10} {:>9} | {:>10} {:>10}",
-        "instances", "median µs", "median %", "99.9th %", "max %", "wall med %", "wall 99.9%"
+        "{:>9} {:>11} {:>10} {:>10} {:>9} | {:>10} {:>10} | {:>8}",
+        "instances",
+        "median µs",
+        "median %",
+        "99.9th %",
+        "max %",
+        "wall med %",
+        "wall 99.9%",
+        "target"
     );
     let pct = |s: f64| 100.0 * s / period;
     for n in [1usize, 64, 256, 1024] {
@@ -255,7 +262,7 @@ fn main() {
         t.sort_by(f64::total_cmp);
         w.sort_by(f64::total_cmp);
         println!(
-            "{:>9} {:>11.1} {:>9.2}% {:>9.2}% {:>8.2}% | {:>9.2}% {:>9.2}%",
+            "{:>9} {:>11.1} {:>9.2}% {:>9.2}% {:>8.2}% | {:>9.2}% {:>9.2}% | {:>8}",
             n,
             percentile(&t, 0.5) * 1e6,
             pct(percentile(&t, 0.5)),
@@ -263,6 +270,8 @@ fn main() {
             pct(t[t.len() - 1]),
             pct(percentile(&w, 0.5)),
             pct(percentile(&w, 0.999)),
+            // Issue 14: 1,024 mixed instances in at most a fifth of the block (median).
+            if n == 1024 { "med <= 20%" } else { "-" },
         );
     }
 

@@ -7,9 +7,9 @@
 //! time. Medians of several repetitions; the machine is shared, so compare figures
 //! within one run.
 
+use animaudio_tools::measure::thread_cpu;
 use std::hint::black_box;
 use std::path::Path;
-use std::time::Instant;
 
 use animaudio::clip::{load_wav, LoopPoints, PlaybackClip};
 use animaudio::clip::{step_for, ClipReader};
@@ -32,7 +32,7 @@ fn time_voices(
 ) -> f64 {
     let mut l = [0.0f32; CONTROL_FRAMES];
     let mut r = [0.0f32; CONTROL_FRAMES];
-    let start = Instant::now();
+    let start = thread_cpu();
     for p in 0..periods {
         l.fill(0.0);
         r.fill(0.0);
@@ -44,7 +44,7 @@ fn time_voices(
         }
         black_box((&l, &r));
     }
-    start.elapsed().as_secs_f64()
+    thread_cpu() - start
 }
 
 /// As [`time_voices`] with each voice's pan `[cos, sin]` computed once (as the
@@ -58,7 +58,7 @@ fn time_voices_fixed_pan(
 ) -> f64 {
     let mut l = [0.0f32; CONTROL_FRAMES];
     let mut r = [0.0f32; CONTROL_FRAMES];
-    let start = Instant::now();
+    let start = thread_cpu();
     for p in 0..periods {
         l.fill(0.0);
         r.fill(0.0);
@@ -76,7 +76,7 @@ fn time_voices_fixed_pan(
         }
         black_box((&l, &r));
     }
-    start.elapsed().as_secs_f64()
+    thread_cpu() - start
 }
 
 /// The issue-14 target for a tier's voice throughput, in M voice-frames/s, if any.
@@ -104,7 +104,7 @@ fn main() {
     let budget = if quick { 2e6 } else { 2e7 }; // voice-frames per repetition
 
     println!("animaudio voice throughput — 48 kHz, stereo out, {CONTROL_FRAMES}-frame periods, mono looped 0.96 s clip");
-    println!("rates spread over 0.71..1.41 (never 1), per-period gain ramps, equal-power pan; median of {reps} runs, one core\n");
+    println!("rates spread over 0.71..1.41 (never 1), per-period gain ramps, equal-power pan; median of {reps} runs of this thread's CPU time, one core\n");
     println!(
         "per voice: one render() per voice, pan cos/sin every period (the loop as first written);"
     );
@@ -217,7 +217,7 @@ fn main() {
         // `set_param` (applied from the next period boundary), alternated per repetition.
         let mut run = |exact: bool| {
             let mut inst = program.instance(1);
-            let t = Instant::now();
+            let t = thread_cpu();
             for b in 0..blocks {
                 let (r, l) = (
                     800.0 + (b % 200) as f64 * 31.0,
@@ -234,7 +234,7 @@ fn main() {
                 inst.process(&mut block);
                 black_box(&block);
             }
-            t.elapsed().as_secs_f64()
+            thread_cpu() - t
         };
         run(false);
         let (mut plain, mut exact) = (Vec::new(), Vec::new());
