@@ -420,7 +420,7 @@ mod tests {
             move |i: usize| {
                 let step = step_for(0.6 + 0.09 * ((i * 7 + p) % 23) as f64);
                 // Every fifth voice is silent in even periods.
-                let g = if i % 5 == 0 && p % 2 == 0 {
+                let g = if i.is_multiple_of(5) && p.is_multiple_of(2) {
                     0.0
                 } else {
                     0.3 + 0.01 * i as f32

@@ -539,16 +539,16 @@ unsafe fn run_acc<W: Width, T: Tier, const B: usize, const P: u8>(
     base: *const f32,
     step: u32,
     gains: &[Slope; 2],
-    acc: &mut [[W::F; B]; 2],
+    acc: &mut [[W::F; 2]; B],
     at: &mut Pos<W>,
 ) {
     let g0 = gains.map(|g| W::splat(g.start));
     let gd = gains.map(|g| W::splat(g.step));
-    for b in 0..B {
+    for a in acc.iter_mut() {
         let s = T::sample::<W, P>(base, at.p, at.p0);
-        for c in 0..2 {
-            let g = W::add(g0[c], W::mul(at.kf, gd[c]));
-            acc[c][b] = W::add(acc[c][b], W::mul(s, g));
+        for ((v, &g0), &gd) in a.iter_mut().zip(&g0).zip(&gd) {
+            let g = W::add(g0, W::mul(at.kf, gd));
+            *v = W::add(*v, W::mul(s, g));
         }
         at.advance(step);
     }
@@ -566,17 +566,18 @@ unsafe fn drive_many<W: Width, T: Tier, const B: usize>(
     out: [*mut f32; 2],
 ) {
     let n = B * W::LANES;
-    let mut acc = [[W::splat(0.0); B]; 2];
-    let load = |acc: &mut [[W::F; B]; 2]| {
-        for (c, o) in acc.iter_mut().zip(out) {
-            for (b, v) in c.iter_mut().enumerate() {
+    // acc[b][c]: vector `b` of channel `c`.
+    let mut acc = [[W::splat(0.0); 2]; B];
+    let load = |acc: &mut [[W::F; 2]; B]| {
+        for (b, a) in acc.iter_mut().enumerate() {
+            for (v, o) in a.iter_mut().zip(out) {
                 *v = W::load(o.add(b * W::LANES));
             }
         }
     };
-    let store = |acc: &[[W::F; B]; 2]| {
-        for (c, o) in acc.iter().zip(out) {
-            for (b, v) in c.iter().enumerate() {
+    let store = |acc: &[[W::F; 2]; B]| {
+        for (b, a) in acc.iter().enumerate() {
+            for (v, o) in a.iter().zip(out) {
                 W::store(o.add(b * W::LANES), *v);
             }
         }

@@ -27,7 +27,7 @@ fn rendering_a_crossfader_never_allocates() {
                 inst.set_param(rpm, 800.0 + 17.0 * f64::from(i)).unwrap();
                 inst.set_param(load, f64::from(i % 50) / 49.0).unwrap();
                 // Sample-accurate changes queue without allocating.
-                let at = inst.frames_rendered() + 37 + u64::from(i % 90);
+                let at = inst.frames_rendered() + 37 + (i % 90) as u64;
                 inst.set_param_at(rpm, at, 900.0 + 13.0 * f64::from(i))
                     .unwrap();
                 let frames = [1, 7, 64, 300][i as usize % 4];
