@@ -101,6 +101,6 @@ pub use program::{CompileOptions, ParamId, Program, TriggerId};
 pub use quality::Quality;
 pub use render::{
     render, render_offline, Action, Cue, Instance, RenderError, RenderOptions, Scenario, Sink,
-    SinkError, Trigger, TriggerError, TRIGGER_QUEUE,
+    SinkError, Trigger, TriggerError, PARAM_QUEUE, TRIGGER_QUEUE,
 };
 pub use synth::{Patch, PatchError};

@@ -7,7 +7,7 @@ mod offline;
 mod scenario;
 mod sink;
 
-pub use instance::{Instance, TriggerError, TRIGGER_QUEUE};
+pub use instance::{Instance, TriggerError, PARAM_QUEUE, TRIGGER_QUEUE};
 pub use offline::{render, render_offline, RenderError, RenderOptions, Trigger};
 pub use scenario::{Action, Cue, Scenario};
 pub use sink::{Sink, SinkError};
