@@ -14,6 +14,9 @@ use crate::interp::Interpolator;
 struct LayerState {
     reader: ClipReader,
     filter: Option<[LowPass; 2]>,
+    /// Equal-power pan of a mono layer, `[cos, sin]` of its pan angle: fixed, so
+    /// computed once rather than every period.
+    pan: [f32; 2],
     /// Whether the layer sounded in the previous period (else it re-syncs on entry).
     audible: bool,
 }
@@ -28,6 +31,9 @@ pub(crate) struct CrossfaderState {
     tau: f64,
     layers: Vec<LayerState>,
     weights: Vec<f64>,
+    /// Each route's curve output this period: evaluated once, read by every layer it
+    /// applies to (a route's value does not depend on the layer).
+    route_values: Vec<f64>,
     scratch: Vec<f32>,
 }
 
@@ -44,12 +50,17 @@ impl CrossfaderState {
                 filter: l
                     .filtered
                     .then(|| [LowPass::new(prog.filter, prog.filter_q); 2]),
+                pan: {
+                    let angle = (l.pan + 1.0) * std::f32::consts::FRAC_PI_4;
+                    [angle.cos(), angle.sin()]
+                },
                 audible: false,
             })
             .collect();
         let mut s = Self {
             weights: vec![0.0; prog.layers.len()],
-            scratch: vec![0.0; 2 * CONTROL_FRAMES],
+            route_values: vec![0.0; prog.routes.len()],
+            scratch: vec![0.0; 4 * CONTROL_FRAMES],
             layers,
             tau: 0.0,
             prog,
@@ -130,29 +141,57 @@ impl CrossfaderState {
         let speed = if self.prog.pitch_follow { v } else { 1.0 };
         self.tau += speed * frames as f64;
         let prog = Arc::clone(&self.prog);
+        for (y, r) in self.route_values.iter_mut().zip(&prog.routes) {
+            *y = r.curve.eval(params[r.param]);
+        }
+        // `db_to_gain` of the last layer's dB: layers sharing their gain routes (the
+        // usual case) share one `powf`, with the same result.
+        let mut last_db: Option<(f64, f64)> = None;
+        let mut pending = Pending {
+            count: 0,
+            layers: [(0, 0.0); 2],
+        };
+        let rate_hz = prog.sample_rate as f32;
         for (i, lp) in prog.layers.iter().enumerate() {
             let (mut db, mut semis, mut cutoff) = (0.0, 0.0, f64::INFINITY);
-            for r in prog.routes.iter().filter(|r| r.layers[i]) {
-                let y = r.curve.eval(params[r.param]);
+            for (r, &y) in prog.routes.iter().zip(&self.route_values) {
+                if !r.layers[i] {
+                    continue;
+                }
                 match r.target {
                     RouteTarget::Gain => db += y,
                     RouteTarget::Pitch => semis += y,
                     RouteTarget::Cutoff => cutoff = cutoff.min(y),
                 }
             }
-            let g = (self.weights[i] * db_to_gain(db)) as f32 * lp.gain * prog.gain;
+            let state = &mut self.layers[i];
+            let follow = if prog.pitch_follow { v / lp.key } else { 1.0 };
+            let clamped = follow.clamp(lp.rate_limits[0], lp.rate_limits[1]);
+            let locked = !lp.free_running && clamped == follow;
+            // A layer out of the crossfade, already at zero, that will re-sync on
+            // entry: nothing to compute (the gain below would be 0 · finite = 0)
+            // (`db` below 6000 keeps `db_to_gain` finite, so the product is exactly 0.)
+            if self.weights[i] == 0.0 && db < 6000.0 && state.reader.gain() == [0.0; 2] && locked {
+                state.audible = false;
+                continue;
+            }
+            let gain_of_db = match last_db {
+                Some((d, g)) if d.to_bits() == db.to_bits() => g,
+                _ => {
+                    let g = db_to_gain(db);
+                    last_db = Some((db, g));
+                    g
+                }
+            };
+            let g = (self.weights[i] * gain_of_db) as f32 * lp.gain * prog.gain;
             let gains = if lp.clip.channel_count() == 1 {
-                let angle = (lp.pan + 1.0) * std::f32::consts::FRAC_PI_4;
-                [g * angle.cos(), g * angle.sin()]
+                let [c, s] = state.pan;
+                [g * c, g * s]
             } else {
                 [g * (1.0 - lp.pan).min(1.0), g * (1.0 + lp.pan).min(1.0)]
             };
-            let follow = if prog.pitch_follow { v / lp.key } else { 1.0 };
-            let clamped = follow.clamp(lp.rate_limits[0], lp.rate_limits[1]);
             let rate = clamped * (semis / 12.0).exp2() * lp.rate_scale;
-            let state = &mut self.layers[i];
             let silent = g == 0.0 && state.reader.gain() == [0.0; 2];
-            let locked = !lp.free_running && clamped == follow;
             if silent {
                 state.audible = false;
                 if !locked {
@@ -178,22 +217,90 @@ impl CrossfaderState {
                 step = step_for(rate + correction);
             }
             state.audible = true;
-            match &mut state.filter {
-                None => state.reader.render(interp, step, gains, out_l, out_r),
-                Some(filters) => {
-                    let (sl, sr) = self.scratch.split_at_mut(CONTROL_FRAMES);
-                    let (sl, sr) = (&mut sl[..frames], &mut sr[..frames]);
-                    sl.fill(0.0);
-                    sr.fill(0.0);
-                    state.reader.render(interp, step, gains, sl, sr);
-                    for (f, buf) in filters.iter_mut().zip([&mut *sl, &mut *sr]) {
-                        f.set_cutoff(cutoff.min(1e6) as f32, prog.sample_rate as f32);
-                        f.process(buf);
-                    }
-                    out_l.iter_mut().zip(sl.iter()).for_each(|(o, s)| *o += s);
-                    out_r.iter_mut().zip(sr.iter()).for_each(|(o, s)| *o += s);
+            if state.filter.is_none() {
+                // Earlier filtered layers reach the outputs first, as they always have.
+                pending.flush(&mut self.layers, &mut self.scratch, out_l, out_r, rate_hz);
+                self.layers[i]
+                    .reader
+                    .render(interp, step, gains, out_l, out_r);
+            } else {
+                if pending.count == 2 {
+                    pending.flush(&mut self.layers, &mut self.scratch, out_l, out_r, rate_hz);
                 }
+                let slot =
+                    &mut self.scratch[2 * pending.count * CONTROL_FRAMES..][..2 * CONTROL_FRAMES];
+                let (sl, sr) = slot.split_at_mut(CONTROL_FRAMES);
+                let (sl, sr) = (&mut sl[..frames], &mut sr[..frames]);
+                sl.fill(0.0);
+                sr.fill(0.0);
+                self.layers[i].reader.render(interp, step, gains, sl, sr);
+                pending.layers[pending.count] = (i, cutoff);
+                pending.count += 1;
             }
+        }
+        pending.flush(&mut self.layers, &mut self.scratch, out_l, out_r, rate_hz);
+    }
+}
+
+/// Filtered layers of a period rendered into the scratch slots but not yet filtered:
+/// two are filtered together ([`LowPass::process_two_pairs`]), then added to the
+/// outputs in layer order, so the sum is the one layer-by-layer rendering gives.
+struct Pending {
+    count: usize,
+    /// (layer, cutoff in Hz) per scratch slot.
+    layers: [(usize, f64); 2],
+}
+
+impl Pending {
+    fn flush(
+        &mut self,
+        layers: &mut [LayerState],
+        scratch: &mut [f32],
+        out_l: &mut [f32],
+        out_r: &mut [f32],
+        rate_hz: f32,
+    ) {
+        let frames = out_l.len();
+        let count = std::mem::take(&mut self.count);
+        let [(a, cut_a), (b, cut_b)] = self.layers;
+        let (s0, s1) = scratch.split_at_mut(2 * CONTROL_FRAMES);
+        let (l0, r0) = s0.split_at_mut(CONTROL_FRAMES);
+        let (l1, r1) = s1[..2 * CONTROL_FRAMES].split_at_mut(CONTROL_FRAMES);
+        let (l0, r0, l1, r1) = (
+            &mut l0[..frames],
+            &mut r0[..frames],
+            &mut l1[..frames],
+            &mut r1[..frames],
+        );
+        let tune = |f: &mut [LowPass; 2], cutoff: f64| {
+            for f in f.iter_mut() {
+                f.set_cutoff(cutoff.min(1e6) as f32, rate_hz);
+            }
+        };
+        match count {
+            1 => {
+                let Some(fa) = layers[a].filter.as_mut() else {
+                    return;
+                };
+                tune(fa, cut_a);
+                LowPass::process_pair(fa, l0, r0);
+            }
+            2 => {
+                // Slots fill in layer order, so `a < b`.
+                let (lo, hi) = layers.split_at_mut(b);
+                let (Some(fa), Some(fb)) = (lo[a].filter.as_mut(), hi[0].filter.as_mut()) else {
+                    return;
+                };
+                tune(fa, cut_a);
+                tune(fb, cut_b);
+                LowPass::process_two_pairs(fa, fb, [&mut *l0, &mut *r0, &mut *l1, &mut *r1]);
+            }
+            _ => return,
+        }
+        let slots: [(&[f32], &[f32]); 2] = [(l0, r0), (l1, r1)];
+        for (sl, sr) in &slots[..count] {
+            out_l.iter_mut().zip(sl.iter()).for_each(|(o, s)| *o += s);
+            out_r.iter_mut().zip(sr.iter()).for_each(|(o, s)| *o += s);
         }
     }
 }
