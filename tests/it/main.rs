@@ -23,6 +23,7 @@ mod engine;
 mod fuzz;
 mod hostile;
 mod layers;
+mod limiter;
 mod resample;
 mod synth;
 mod wav;

@@ -1,0 +1,355 @@
+//! The output limiter (issue 12, item 7), measured from outside: true peak by an
+//! oversampler of the test's own, pass-through bit for bit under the threshold,
+//! block-size independence, no click.
+
+use animaudio::{Limiter, LimiterSettings};
+
+use crate::util::{db, identical, noise};
+
+const RATE: f64 = 48_000.0;
+
+/// Taps each side of the point in the test's reconstruction: far longer than the
+/// limiter's 16-tap branches, with a different window (Blackman–Harris), so the two
+/// agree only as far as both approximate the ideal band-limited signal.
+const METER_HALF: usize = 32;
+
+/// The true peak (linear) of interleaved `x` measured at `factor`× oversampling by
+/// windowed-sinc reconstruction in f64, channel by channel. The test's meter, made
+/// independently of the limiter's detector.
+pub fn true_peak(x: &[f32], channels: usize, factor: usize) -> f64 {
+    let frames = x.len() / channels;
+    let half = METER_HALF as f64;
+    // taps[p][i]: weight of the sample i - METER_HALF + 1 frames from the point's floor.
+    let taps: Vec<Vec<f64>> = (0..factor)
+        .map(|p| {
+            let frac = p as f64 / factor as f64;
+            (0..2 * METER_HALF)
+                .map(|i| {
+                    let t = i as f64 - (METER_HALF as f64 - 1.0) - frac;
+                    let sinc = if t == 0.0 {
+                        1.0
+                    } else {
+                        (std::f64::consts::PI * t).sin() / (std::f64::consts::PI * t)
+                    };
+                    // Blackman–Harris over -half..half.
+                    let u = (t + half) / (2.0 * half);
+                    let w = if (0.0..=1.0).contains(&u) {
+                        let a = 2.0 * std::f64::consts::PI * u;
+                        0.35875 - 0.48829 * a.cos() + 0.14128 * (2.0 * a).cos()
+                            - 0.01168 * (3.0 * a).cos()
+                    } else {
+                        0.0
+                    };
+                    sinc * w
+                })
+                .collect()
+        })
+        .collect();
+    let mut peak = 0.0f64;
+    for c in 0..channels {
+        let s = |n: isize| {
+            if n < 0 || n as usize >= frames {
+                0.0
+            } else {
+                f64::from(x[n as usize * channels + c])
+            }
+        };
+        for n in 0..frames as isize {
+            peak = peak.max(s(n).abs());
+            for branch in &taps[1..] {
+                let y: f64 = branch
+                    .iter()
+                    .enumerate()
+                    .map(|(i, h)| h * s(n + i as isize - (METER_HALF as isize - 1)))
+                    .sum();
+                peak = peak.max(y.abs());
+            }
+        }
+    }
+    peak
+}
+
+fn dbtp(x: &[f32], channels: usize, factor: usize) -> f64 {
+    db(true_peak(x, channels, factor))
+}
+
+/// Run `x` through a fresh limiter in blocks of `block` frames, then flush, and drop
+/// the latency: the output lined up with the input.
+fn limit(x: &[f32], channels: usize, settings: &LimiterSettings, block: usize) -> Vec<f32> {
+    let mut lim = Limiter::new(RATE, channels, settings);
+    let mut out = x.to_vec();
+    for chunk in out.chunks_mut(block * channels) {
+        lim.process(chunk);
+    }
+    let mut tail = vec![0.0f32; lim.latency_frames() * channels];
+    lim.flush(&mut tail);
+    out.extend_from_slice(&tail);
+    out.drain(..lim.latency_frames() * channels);
+    out
+}
+
+/// Stereo from two mono signals.
+fn stereo(l: &[f32], r: &[f32]) -> Vec<f32> {
+    l.iter().zip(r).flat_map(|(&a, &b)| [a, b]).collect()
+}
+
+/// Sines near Nyquist whose samples miss the crests: the inter-sample peak is
+/// above every sample (the case a sample-peak limiter lets through).
+fn intersample_sine(frames: usize, freq: f64, amp: f32) -> Vec<f32> {
+    (0..frames)
+        .map(|n| amp * (2.0 * std::f64::consts::PI * freq * n as f64 / RATE + 0.25).sin() as f32)
+        .collect()
+}
+
+#[test]
+fn loud_signals_never_exceed_the_ceiling_in_true_peak() {
+    let frames = 24_000;
+    let cases: Vec<(&str, Vec<f32>)> = vec![
+        ("noise at +9 dBFS, 6 dB/oct above 8 kHz", {
+            let n = lowpass(&noise(frames, 3, 2.8), 8000.0);
+            stereo(&n, &lowpass(&noise(frames, 4, 2.8), 8000.0))
+        }),
+        ("12 kHz sine, samples at -1.4 dBFS, crests at +1.6", {
+            let s: Vec<f32> = (0..frames)
+                .map(|n| {
+                    1.2 * (std::f64::consts::FRAC_PI_2 * n as f64 + std::f64::consts::FRAC_PI_4)
+                        .sin() as f32
+                })
+                .collect();
+            stereo(&s, &s)
+        }),
+        ("white noise at +9 dBFS", {
+            stereo(&noise(frames, 5, 2.8), &noise(frames, 6, 2.8))
+        }),
+        ("noise at +9 dBFS, 12 dB/oct above 8 kHz", {
+            let n = lowpass(&lowpass(&noise(frames, 3, 2.8), 8000.0), 8000.0);
+            stereo(
+                &n,
+                &lowpass(&lowpass(&noise(frames, 4, 2.8), 8000.0), 8000.0),
+            )
+        }),
+        ("18 kHz sine +6 dB left, silence right", {
+            let s = intersample_sine(frames, 18_000.0, 2.0);
+            stereo(&s, &vec![0.0; frames])
+        }),
+        ("full-scale clicks every 10 ms", {
+            let c: Vec<f32> = (0..frames)
+                .map(|n| if n % 480 < 2 { 1.0 } else { 0.0 })
+                .collect();
+            stereo(&c, &c)
+        }),
+        ("square wave at +12 dBFS", {
+            let q: Vec<f32> = (0..frames)
+                .map(|n| if (n / 37) % 2 == 0 { 4.0 } else { -4.0 })
+                .collect();
+            stereo(&q, &q)
+        }),
+    ];
+    let cases: Vec<(&str, Vec<f32>)> = cases.into_iter().map(|(n, x)| (n, faded(x, 2))).collect();
+    for ceiling in [-1.0f32, -3.0, 0.0] {
+        let settings = LimiterSettings {
+            ceiling_dbtp: ceiling,
+            ..LimiterSettings::default()
+        };
+        for (name, x) in &cases {
+            let before = dbtp(x, 2, 4);
+            let y = limit(x, 2, &settings, 64);
+            let tp4 = dbtp(&y, 2, 4);
+            let tp8 = dbtp(&y, 2, 8);
+            println!(
+                "{name:48} ceiling {ceiling:+.1}: in {before:+6.2} dBTP, out {tp4:+.3} (4×) {tp8:+.3} (8×) dBTP"
+            );
+            assert!(
+                before > f64::from(ceiling),
+                "{name}: the case must need limiting"
+            );
+            // dBTP is what a 4× meter reads (BS.1770-4 Annex 2): within 0.02 dB of
+            // the ceiling (two different interpolators). At 8× a meter also sees the
+            // crests between the 4× points, which neither 4× filter can (up to
+            // 0.2 dB on noise here): bounded, and reported.
+            assert!(
+                tp4 <= f64::from(ceiling) + 0.02 && tp8 <= f64::from(ceiling) + 0.25,
+                "{name}: {tp4:+.3} dBTP (4×), {tp8:+.3} dBTP (8×) over the {ceiling} dBTP ceiling"
+            );
+        }
+    }
+}
+
+#[test]
+fn under_the_threshold_the_signal_passes_bit_identical() {
+    // A 1 kHz sine at -1.5 dBFS with noise on the right: true peak under -1 dBTP.
+    let frames = 96_000;
+    let s = intersample_sine(frames, 1000.0, 0.84);
+    let x = stereo(&s, &noise(frames, 9, 0.3));
+    assert!(dbtp(&x, 2, 8) < -1.0);
+    for block in [1, 7, 64, 512] {
+        let y = limit(&x, 2, &LimiterSettings::default(), block);
+        assert!(identical(&x, &y), "block {block}: not bit-identical");
+    }
+    // And after a loud passage has been limited and released, it is again.
+    let mut loud = x.clone();
+    for v in &mut loud[..2 * 4800] {
+        *v *= 4.0;
+    }
+    let y = limit(&loud, 2, &LimiterSettings::default(), 64);
+    let quiet_from = 2 * (4800 + 72_000); // 1.5 s of release later
+    assert!(!identical(&loud[..2 * 4800], &y[..2 * 4800]));
+    assert!(
+        identical(&loud[quiet_from..], &y[quiet_from..]),
+        "not back to pass-through 1.5 s after the loud part"
+    );
+}
+
+#[test]
+fn output_does_not_depend_on_block_sizes() {
+    let frames = 20_000;
+    let x = stereo(
+        &noise(frames, 5, 3.0),
+        &intersample_sine(frames, 9000.0, 1.5),
+    );
+    let reference = limit(&x, 2, &LimiterSettings::default(), 1);
+    for block in [7, 64, 512, 4096] {
+        assert!(
+            identical(
+                &reference,
+                &limit(&x, 2, &LimiterSettings::default(), block)
+            ),
+            "block {block}"
+        );
+    }
+}
+
+#[test]
+fn the_gain_ramps_over_the_lookahead_without_a_click() {
+    // A steady 200 Hz tone at -6 dBFS, then a +12 dB step: the gain must fall
+    // smoothly before the step and rise smoothly after it. Measured as the
+    // gain envelope (output / input where the input is not near zero).
+    let frames = 24_000;
+    let tone = intersample_sine(frames, 200.0, 0.5);
+    let mut x = tone.clone();
+    for v in &mut x[12_000..13_000] {
+        *v *= 4.0;
+    }
+    let y = limit(&x, 1, &LimiterSettings::default(), 64);
+    let lookahead = (0.002 * RATE) as usize;
+    let mut gains = Vec::new();
+    for n in 0..frames {
+        if x[n].abs() > 0.2 {
+            gains.push((n, f64::from(y[n]) / f64::from(x[n])));
+        }
+    }
+    let mut worst = 0.0f64;
+    for w in gains.windows(2) {
+        let ((a, ga), (b, gb)) = (w[0], w[1]);
+        if b - a == 1 {
+            worst = worst.max((gb - ga).abs());
+        }
+    }
+    // The deepest reduction is about 12 - 1 dB; spread over the lookahead a step
+    // per frame of (1 - 0.28) / 96 = 0.0075; twice that is still no click.
+    let depth = 1.0 - db_to_lin(-1.0) / 2.0;
+    println!(
+        "largest gain step per frame {worst:.4} (linear ramp would be {:.4})",
+        depth / lookahead as f64
+    );
+    assert!(worst < 2.0 * depth / lookahead as f64, "gain step {worst}");
+    // It starts falling before the loud part: the lookahead.
+    assert!(
+        gains
+            .iter()
+            .any(|&(n, g)| (12_000 - lookahead..12_000).contains(&n) && g < 0.99),
+        "the gain did not fall ahead of the step"
+    );
+}
+
+/// `x` with 5 ms raised-cosine fades at both ends: an abrupt start or end rings
+/// between samples by itself (the cut's overshoot, not the limiter's), and meters
+/// of different lengths read that ringing differently.
+fn faded(mut x: Vec<f32>, channels: usize) -> Vec<f32> {
+    let n = (0.005 * RATE) as usize;
+    let frames = x.len() / channels;
+    for i in 0..n {
+        let g = (0.5 - 0.5 * (std::f64::consts::PI * i as f64 / n as f64).cos()) as f32;
+        for c in 0..channels {
+            x[i * channels + c] *= g;
+            x[(frames - 1 - i) * channels + c] *= g;
+        }
+    }
+    x
+}
+
+/// A one-pole low-pass: the high-frequency roll-off of real recordings.
+fn lowpass(x: &[f32], hz: f64) -> Vec<f32> {
+    let a = 1.0 - (-2.0 * std::f64::consts::PI * hz / RATE).exp();
+    let mut y = 0.0f64;
+    x.iter()
+        .map(|&v| {
+            y += a * (f64::from(v) - y);
+            (2.0 * y) as f32
+        })
+        .collect()
+}
+
+fn db_to_lin(d: f64) -> f64 {
+    10f64.powf(d / 20.0)
+}
+
+#[test]
+fn disabled_it_passes_unchanged_and_counts_clipped_samples() {
+    let x: Vec<f32> = vec![0.5, 1.5, -1.2, 1.0, -1.0, 0.0, 2.0, 0.1];
+    let settings = LimiterSettings {
+        enabled: false,
+        ..LimiterSettings::default()
+    };
+    let mut lim = Limiter::new(RATE, 2, &settings);
+    assert_eq!(lim.latency_frames(), 0);
+    let mut y = x.clone();
+    lim.process(&mut y[..4]);
+    lim.process(&mut y[4..]);
+    assert!(identical(&x, &y));
+    assert_eq!(lim.clipped_samples(), 3);
+}
+
+#[test]
+fn settings_out_of_range_are_refused_by_field() {
+    let bad = [
+        (
+            LimiterSettings {
+                ceiling_dbtp: 1.0,
+                ..Default::default()
+            },
+            "ceiling_dbtp",
+        ),
+        (
+            LimiterSettings {
+                ceiling_dbtp: f32::NAN,
+                ..Default::default()
+            },
+            "ceiling_dbtp",
+        ),
+        (
+            LimiterSettings {
+                lookahead_ms: 0.0,
+                ..Default::default()
+            },
+            "lookahead_ms",
+        ),
+        (
+            LimiterSettings {
+                release_ms: f32::INFINITY,
+                ..Default::default()
+            },
+            "release_ms",
+        ),
+    ];
+    for (s, field) in bad {
+        let e = s.validate().unwrap_err();
+        assert_eq!(e.field, field);
+        assert!(e.to_string().starts_with(&format!("{field}: ")), "{e}");
+    }
+    assert!(LimiterSettings::default().validate().is_ok());
+    let parsed: LimiterSettings = toml::from_str("ceiling_dbtp = -2.0").unwrap();
+    assert_eq!(parsed.ceiling_dbtp, -2.0);
+    assert!(parsed.enabled);
+    assert!(toml::from_str::<LimiterSettings>("ceiling = -2.0").is_err());
+}
