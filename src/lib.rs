@@ -101,7 +101,7 @@ pub use param::{Automation, ParamError, ParamSpec};
 pub use program::{CompileOptions, ParamId, Program, TriggerId};
 pub use quality::Quality;
 pub use render::{
-    render, render_offline, Action, Cue, Instance, RenderError, RenderOptions, Scenario, Sink,
-    SinkError, Trigger, TriggerError, TRIGGER_QUEUE,
+    render, render_offline, render_with, Action, Cue, Instance, RenderError, RenderOptions,
+    RenderSummary, Scenario, Sink, SinkError, Trigger, TriggerError, TRIGGER_QUEUE,
 };
 pub use synth::{Patch, PatchError};

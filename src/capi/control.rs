@@ -286,6 +286,8 @@ pub unsafe extern "C" fn animaudio_engine_create(
             max_voices: within("max_voices", s.max_voices, 65_536)?.min(s.max_instances as usize),
             command_capacity: within("command_capacity", s.command_capacity, 1 << 20)?,
             event_capacity: within("event_capacity", s.event_capacity, 1 << 20)?,
+            // The output limiter at its defaults (−1 dBTP); not yet settable from C.
+            ..EngineSettings::default()
         };
         let quality = quality(s.quality)?;
         let (e, r) = Engine::new(settings);

@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::ValueEnum;
 
-use animaudio::{Behavior, CompileOptions, Program, Quality, RenderOptions, Trigger};
+use animaudio::{
+    Behavior, CompileOptions, LimiterSettings, Program, Quality, RenderOptions, Trigger,
+};
 
 use super::behavior_error;
 
@@ -49,6 +51,12 @@ pub(crate) struct ScenarioArgs {
     /// Interpolation quality.
     #[arg(long, value_enum, default_value = "game")]
     pub(crate) quality: QualityArg,
+    /// Ceiling of the output limiter in dBTP (true peak, 4x oversampled), -60 to 0.
+    #[arg(long, value_name = "DBTP", default_value_t = -1.0, allow_negative_numbers = true)]
+    pub(crate) ceiling: f32,
+    /// Turn the output limiter off (`render` then reports how many samples clipped).
+    #[arg(long, conflicts_with = "ceiling")]
+    pub(crate) no_limiter: bool,
 }
 
 impl ScenarioArgs {
@@ -60,6 +68,19 @@ impl ScenarioArgs {
             .map(|t| Trigger::parse(t).map_err(anyhow::Error::msg))
             .collect::<Result<Vec<_>>>()
             .context("--trigger")
+    }
+
+    /// The output limiter's settings from `--ceiling` and `--no-limiter`.
+    pub(crate) fn limiter(&self) -> Result<LimiterSettings> {
+        let settings = LimiterSettings {
+            ceiling_dbtp: self.ceiling,
+            enabled: !self.no_limiter,
+            ..LimiterSettings::default()
+        };
+        settings
+            .validate()
+            .map_err(|e| anyhow::anyhow!("--ceiling {}: {}", self.ceiling, e.message))?;
+        Ok(settings)
     }
 
     /// Load the behaviour and compile it for `rate` Hz at the chosen quality.

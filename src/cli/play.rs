@@ -240,6 +240,7 @@ mod live {
     }
 
     pub(crate) fn run(a: &PlayArgs) -> Result<ExitCode> {
+        let limiter = a.scenario.limiter()?;
         let (device, rate) = default_output()?;
         let watch = (!a.no_reload).then(|| {
             let options = animaudio::CompileOptions {
@@ -264,6 +265,7 @@ mod live {
             sample_rate: f64::from(rate),
             max_instances: 4,
             max_voices: 4,
+            limiter,
             ..EngineSettings::default()
         });
         let id = engine.load(program.clone(), 0)?;

@@ -8,7 +8,7 @@ use anyhow::Result;
 use clap::ValueEnum;
 
 use animaudio::sink::{SampleFormat, WavFile};
-use animaudio::{render, Scenario};
+use animaudio::{render_with, Scenario};
 
 use super::args::ScenarioArgs;
 
@@ -44,6 +44,7 @@ pub(crate) struct RenderArgs {
 
 pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
     let triggers = a.scenario.parse_triggers()?;
+    let limiter = a.scenario.limiter()?;
     let program = a.scenario.compile(a.rate)?;
     let opts = a.scenario.options(&program, a.seconds, triggers)?;
     // Refuse bad options before a file is created for them.
@@ -72,13 +73,13 @@ pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
     };
     let mut picture = None;
     let result = match &a.png {
-        None => render(&program, &opts, &mut sink, &mut progress),
+        None => render_with(&program, &opts, &limiter, &mut sink, &mut progress),
         Some(_) => {
             let mut p = animaudio::picture::Picturing {
                 inner: &mut sink,
                 picture: animaudio::picture::RenderPicture::new(&program, &opts, a.rate, 1200),
             };
-            let r = render(&program, &opts, &mut p, &mut progress);
+            let r = render_with(&program, &opts, &limiter, &mut p, &mut progress);
             picture = Some(p.picture);
             r
         }
@@ -86,7 +87,14 @@ pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    result?;
+    let summary = result?;
+    if !limiter.enabled {
+        // Off, nothing keeps the mix under full scale: say what a 16-bit file clipped.
+        println!(
+            "limiter off: {} samples clipped (over full scale)",
+            summary.clipped_samples
+        );
+    }
     if let (Some(path), Some(p)) = (&a.png, picture) {
         super::png::write(path, &p.image())?;
     }

@@ -5,6 +5,7 @@ use std::sync::Arc;
 
 use rtrb::{Consumer, Producer, RingBuffer};
 
+use crate::dsp::limiter::LimiterSettings;
 use crate::param::ParamError;
 use crate::program::{ParamId, Program, TriggerId};
 
@@ -27,6 +28,9 @@ pub struct EngineSettings {
     pub command_capacity: usize,
     /// Events waiting for the control side at most; more are counted as dropped.
     pub event_capacity: usize,
+    /// The output limiter over the mix (default −1 dBTP, on). Numbers out of range
+    /// are clamped; check them with [`LimiterSettings::validate`].
+    pub limiter: LimiterSettings,
 }
 
 impl Default for EngineSettings {
@@ -37,6 +41,7 @@ impl Default for EngineSettings {
             max_voices: 256,
             command_capacity: 16_384,
             event_capacity: 4096,
+            limiter: LimiterSettings::default(),
         }
     }
 }
@@ -167,6 +172,7 @@ impl Engine {
             settings.max_voices,
             settings.sample_rate,
             Arc::clone(&stats),
+            &settings.limiter,
         );
         let engine = Engine {
             commands: ctx,

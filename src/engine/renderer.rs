@@ -7,6 +7,7 @@ use std::sync::Arc;
 use rtrb::{Consumer, Producer};
 
 use crate::clip::CONTROL_FRAMES;
+use crate::dsp::limiter::{Limiter, LimiterSettings};
 
 use super::command::{Command, CommandKind, Garbage, StopMode};
 use super::event::{Event, InstanceHandle, SharedStats};
@@ -39,6 +40,8 @@ pub struct Renderer {
     virtual_pending: u64,
     /// The lowest priority among the real instances (`u8::MAX` with none).
     lowest_real: u8,
+    /// The output limiter: the last stage of every block.
+    limiter: Limiter,
 }
 
 /// Blocks between two choices of the real instances (about 43 ms at 256 frames and
@@ -64,6 +67,7 @@ impl Renderer {
         cap: usize,
         sample_rate: f64,
         stats: Arc<SharedStats>,
+        limiter: &LimiterSettings,
     ) -> Self {
         Self {
             commands,
@@ -81,6 +85,7 @@ impl Renderer {
             choose_in: 0,
             virtual_pending: 0,
             lowest_real: u8::MAX,
+            limiter: Limiter::new(sample_rate, 2, limiter),
         }
     }
 
@@ -92,6 +97,19 @@ impl Renderer {
     /// Output sample rate in Hz.
     pub fn sample_rate(&self) -> f64 {
         self.sample_rate
+    }
+
+    /// Frames by which the output lags the mix: the output limiter's lookahead (0
+    /// with the limiter off). A command stamped for frame `f` is heard at output
+    /// frame `f + latency_frames()`.
+    pub fn latency_frames(&self) -> usize {
+        self.limiter.latency_frames()
+    }
+
+    /// Output samples so far over full scale (what a fixed-point device clips);
+    /// stays 0 with the limiter on.
+    pub fn clipped_samples(&self) -> u64 {
+        self.limiter.clipped_samples()
     }
 
     /// Render interleaved stereo into `out` (overwriting it), `out.len() / 2` frames,
@@ -157,6 +175,9 @@ impl Renderer {
             self.clock += n;
             done += n;
         }
+        // --- Output limiter (issue 12, item 7): last, over the whole mix. ---
+        self.limiter.process(out);
+        // ---
         self.virtual_pending += frames;
         self.choose_in = self.choose_in.saturating_sub(1);
         if self.dead {

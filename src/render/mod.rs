@@ -8,6 +8,8 @@ mod scenario;
 mod sink;
 
 pub use instance::{Instance, TriggerError, TRIGGER_QUEUE};
-pub use offline::{render, render_offline, RenderError, RenderOptions, Trigger};
+pub use offline::{
+    render, render_offline, render_with, RenderError, RenderOptions, RenderSummary, Trigger,
+};
 pub use scenario::{Action, Cue, Scenario};
 pub use sink::{Sink, SinkError};

@@ -1,6 +1,7 @@
 //! Offline rendering: run an instance for a duration under a [`Scenario`], block
-//! by block into a [`Sink`].
+//! by block through the output [`Limiter`] into a [`Sink`].
 
+use crate::dsp::limiter::{Limiter, LimiterSettings, LimiterSettingsError};
 use crate::param::{Automation, ParamError};
 use crate::{Program, CONTROL_FRAMES};
 
@@ -98,11 +99,24 @@ pub enum RenderError {
     /// The sink refused the audio (a file could not be written, …).
     #[error(transparent)]
     Sink(#[from] SinkError),
+    /// A limiter setting is out of range.
+    #[error("limiter: {0}")]
+    Limiter(#[from] LimiterSettingsError),
+}
+
+/// What an offline render measured on its way out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub struct RenderSummary {
+    /// Samples written whose magnitude was over 1.0 (full scale): what a 16-bit
+    /// file clips. With the limiter on (ceiling ≤ 0 dBTP) it is 0.
+    pub clipped_samples: u64,
 }
 
 /// Render `opts.seconds` of `program` into `sink`, as interleaved stereo f32
 /// written block by block (memory use does not grow with the length), then
-/// [`finish`](Sink::finish) the sink.
+/// [`finish`](Sink::finish) the sink. The output limiter runs last, with its
+/// default settings (−1 dBTP); [`render_with`] chooses them.
 ///
 /// Automation is evaluated at every control period (every [`CONTROL_FRAMES`]
 /// frames) and followed through each parameter's smoothing; at time 0 parameters
@@ -121,30 +135,64 @@ pub fn render(
     sink: &mut dyn Sink,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<(), RenderError> {
+    render_with(program, opts, &LimiterSettings::default(), sink, progress).map(drop)
+}
+
+/// [`render`] with the output limiter's settings given (`enabled: false` turns
+/// it off), returning what the render measured: with the limiter off, how many
+/// samples clipped.
+///
+/// The limiter's lookahead delay is compensated: the instance renders
+/// [`Limiter::latency_frames`] frames past the end and the first that many are
+/// dropped, so the output lines up with the instance's (under the threshold it is
+/// the instance's output bit for bit), and the last frames are limited knowing what
+/// follows them, as in the [`Renderer`](crate::Renderer).
+///
+/// # Errors
+/// As [`render`], and [`RenderError::Limiter`] for a setting out of range.
+pub fn render_with(
+    program: &Program,
+    opts: &RenderOptions,
+    limiter: &LimiterSettings,
+    sink: &mut dyn Sink,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<RenderSummary, RenderError> {
+    limiter.validate()?;
     let mut scenario = Scenario::new(program, opts)?;
     let total = scenario.frames();
     let mut inst = program.instance(opts.seed);
     for (id, v) in scenario.initial_values() {
         inst.jump_param(id, v)?;
     }
+    let mut lim = Limiter::new(program.options().sample_rate, 2, limiter);
+    let latency = lim.latency_frames() as u64;
+    let mut skip = latency;
     let mut block = vec![0.0f32; 2 * CONTROL_FRAMES * BLOCK_PERIODS];
     let mut done = 0u64;
-    while done < total {
-        let frames = (total - done).min((CONTROL_FRAMES * BLOCK_PERIODS) as u64) as usize;
+    while done < total + latency {
+        let frames = (total + latency - done).min((CONTROL_FRAMES * BLOCK_PERIODS) as u64) as usize;
         let out = &mut block[..2 * frames];
         for chunk in out.chunks_mut(2 * CONTROL_FRAMES) {
             let end = done + (chunk.len() / 2) as u64;
             scenario.apply(&mut inst, end)?;
             inst.process(chunk);
             done = end;
-            if done.is_multiple_of(CONTROL_FRAMES as u64 * 256) || done == total {
+            if done.is_multiple_of(CONTROL_FRAMES as u64 * 256) && done < total {
                 progress(done, total);
             }
         }
-        sink.write(out)?;
+        lim.process(out);
+        let dropped = skip.min(frames as u64) as usize;
+        skip -= dropped as u64;
+        if dropped < frames {
+            sink.write(&out[2 * dropped..])?;
+        }
     }
+    progress(total, total);
     sink.finish()?;
-    Ok(())
+    Ok(RenderSummary {
+        clipped_samples: lim.clipped_samples(),
+    })
 }
 
 /// Render `opts.seconds` of `program` to interleaved stereo f32 in memory: the

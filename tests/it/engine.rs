@@ -6,12 +6,19 @@ use crate::util;
 use crate::util::identical;
 
 use animaudio::engine::{Engine, EngineError, EngineSettings, Event, StartOptions, StopMode};
-use animaudio::{render_offline, Program, Quality, RenderOptions};
+use animaudio::{render_offline, LimiterSettings, Program, Quality, RenderOptions};
 
+/// The tests' engine. The output limiter is off: these tests compare the mix with
+/// instances rendered alone, sample for sample at the same frames, which the
+/// limiter's lookahead delay would shift. The identity test below turns it on.
 fn settings() -> EngineSettings {
     EngineSettings {
         max_instances: 16,
         max_voices: 16,
+        limiter: LimiterSettings {
+            enabled: false,
+            ..LimiterSettings::default()
+        },
         ..EngineSettings::default()
     }
 }
@@ -25,11 +32,18 @@ fn render(renderer: &mut animaudio::Renderer, frames: usize, block: usize) -> Ve
 }
 
 /// Drive `program` through the engine with the commands `render_offline` applies,
-/// at the same frames, in blocks of `block` frames.
+/// at the same frames, in blocks of `block` frames. The output limiter's latency is
+/// dropped from the front (the engine renders that much longer), as offline render
+/// does, so the two line up.
 fn through_engine(program: &Program, seconds: f64, seed: u64, block: usize) -> Vec<f32> {
     let rate = program.options().sample_rate;
-    let total = (seconds * rate).round() as usize;
-    let (mut engine, mut renderer) = Engine::new(settings());
+    let (mut engine, mut renderer) = Engine::new(EngineSettings {
+        limiter: LimiterSettings::default(),
+        ..settings()
+    });
+    let latency = renderer.latency_frames();
+    assert!(latency > 0, "the limiter is on by default");
+    let total = (seconds * rate).round() as usize + latency;
     let fixtures::Started {
         handle: h,
         params: autos,
@@ -63,6 +77,7 @@ fn through_engine(program: &Program, seconds: f64, seed: u64, block: usize) -> V
         done = end;
         engine.update().for_each(drop);
     }
+    out.drain(..2 * latency);
     out
 }
 

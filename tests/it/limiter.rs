@@ -2,7 +2,10 @@
 //! oversampler of the test's own, pass-through bit for bit under the threshold,
 //! block-size independence, no click.
 
-use animaudio::{Limiter, LimiterSettings};
+use animaudio::{
+    render_with, Behavior, CompileOptions, Limiter, LimiterSettings, Program, RenderOptions,
+    Trigger,
+};
 
 use crate::util::{db, identical, noise};
 
@@ -45,6 +48,13 @@ pub fn true_peak(x: &[f32], channels: usize, factor: usize) -> f64 {
                 .collect()
         })
         .collect();
+    // Σ|h| of the worst branch: no point near samples all under `m` exceeds `m·bound`,
+    // so a block whose neighbourhood cannot beat the peak so far is skipped (exact).
+    let bound = taps
+        .iter()
+        .map(|b| b.iter().map(|h| h.abs()).sum::<f64>())
+        .fold(1.0, f64::max);
+    const BLOCK: usize = 64;
     let mut peak = 0.0f64;
     for c in 0..channels {
         let s = |n: isize| {
@@ -54,15 +64,31 @@ pub fn true_peak(x: &[f32], channels: usize, factor: usize) -> f64 {
                 f64::from(x[n as usize * channels + c])
             }
         };
-        for n in 0..frames as isize {
-            peak = peak.max(s(n).abs());
-            for branch in &taps[1..] {
-                let y: f64 = branch
-                    .iter()
-                    .enumerate()
-                    .map(|(i, h)| h * s(n + i as isize - (METER_HALF as isize - 1)))
-                    .sum();
-                peak = peak.max(y.abs());
+        let blocks = frames.div_ceil(BLOCK);
+        let block_max: Vec<f64> = (0..blocks)
+            .map(|b| {
+                (b * BLOCK..((b + 1) * BLOCK).min(frames))
+                    .map(|n| s(n as isize).abs())
+                    .fold(0.0, f64::max)
+            })
+            .collect();
+        for b in 0..blocks {
+            let near = block_max[b.saturating_sub(1)..(b + 2).min(blocks)]
+                .iter()
+                .fold(0.0f64, |a, &v| a.max(v));
+            if near * bound <= peak {
+                continue;
+            }
+            for n in (b * BLOCK) as isize..((b + 1) * BLOCK).min(frames) as isize {
+                peak = peak.max(s(n).abs());
+                for branch in &taps[1..] {
+                    let y: f64 = branch
+                        .iter()
+                        .enumerate()
+                        .map(|(i, h)| h * s(n + i as isize - (METER_HALF as isize - 1)))
+                        .sum();
+                    peak = peak.max(y.abs());
+                }
             }
         }
     }
@@ -352,4 +378,147 @@ fn settings_out_of_range_are_refused_by_field() {
     assert_eq!(parsed.ceiling_dbtp, -2.0);
     assert!(parsed.enabled);
     assert!(toml::from_str::<LimiterSettings>("ceiling = -2.0").is_err());
+}
+
+// --- Renders: the limiter as the last stage of `render` (issue 12, item 7). ---
+
+fn off() -> LimiterSettings {
+    LimiterSettings {
+        enabled: false,
+        ..LimiterSettings::default()
+    }
+}
+
+fn render_program(
+    program: &animaudio::Program,
+    seconds: f64,
+    seed: u64,
+    triggers: &[f64],
+    limiter: &LimiterSettings,
+) -> (Vec<f32>, u64) {
+    let opts = RenderOptions {
+        seconds,
+        seed,
+        automation: Vec::new(),
+        triggers: triggers
+            .iter()
+            .map(|&s| Trigger {
+                name: None,
+                seconds: s,
+                intensity: 1.0,
+            })
+            .collect(),
+    };
+    let mut out = Vec::new();
+    let summary = render_with(program, &opts, limiter, &mut out, &mut |_, _| {}).unwrap();
+    (out, summary.clipped_samples)
+}
+
+/// Renders that peak over the ceiling come out under it (true peak, the test's
+/// meters), and say how much they clipped with the limiter off.
+fn check_stack(name: &str, program: &animaudio::Program, seconds: f64, triggers: &[f64]) {
+    let mut worst_off = f64::MIN;
+    for seed in 1..=4 {
+        let (raw, clipped) = render_program(program, seconds, seed, triggers, &off());
+        let (limited, none) = render_program(
+            program,
+            seconds,
+            seed,
+            triggers,
+            &LimiterSettings::default(),
+        );
+        let (raw4, tp4, tp8) = (dbtp(&raw, 2, 4), dbtp(&limited, 2, 4), dbtp(&limited, 2, 8));
+        let sample_peak = db(f64::from(crate::util::peak(&raw)));
+        println!(
+            "{name} seed {seed}: off {sample_peak:+.2} dBFS sample peak, {raw4:+.2} dBTP, \
+             {clipped} samples clipped; on {tp4:+.3} dBTP (4×), {tp8:+.3} dBTP (8×), {none} clipped"
+        );
+        worst_off = worst_off.max(raw4);
+        assert_eq!(raw.len(), limited.len());
+        assert_eq!(none, 0);
+        assert!(
+            tp4 <= -1.0 + 0.02 && tp8 <= -1.0 + 0.25,
+            "{name} seed {seed}: {tp4:+.3} dBTP (4×), {tp8:+.3} (8×) over the -1 dBTP ceiling"
+        );
+    }
+    assert!(
+        worst_off > 0.0,
+        "{name}: the stack must be loud enough to need the limiter"
+    );
+}
+
+#[test]
+fn four_glass_shatters_50_ms_apart_stay_under_the_ceiling() {
+    let b = Behavior::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/behaviors/glass_shatter.toml"
+    ))
+    .unwrap();
+    let program = Program::compile(&b, &CompileOptions::default()).unwrap();
+    check_stack("4 glass_shatter", &program, 2.0, &[0.1, 0.15, 0.2, 0.25]);
+}
+
+#[test]
+fn a_burst_of_twelve_full_scale_crashes_stays_under_the_ceiling() {
+    // The committed glass breaks and debris, each normalised to a 0 dBFS peak: a
+    // burst of twelve within 40 ms.
+    let dir = crate::util::TempDir::new("limiter-crashes");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/samples");
+    let mut names = Vec::new();
+    for (i, path) in [
+        "glass/break_01",
+        "glass/break_02",
+        "glass/break_03",
+        "debris/debris_01",
+        "debris/debris_05",
+        "debris/debris_09",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let mut r = hound::WavReader::open(format!("{root}/{path}.wav")).unwrap();
+        let spec = r.spec();
+        let x: Vec<f32> = match spec.sample_format {
+            hound::SampleFormat::Float => r.samples::<f32>().map(Result::unwrap).collect(),
+            hound::SampleFormat::Int => {
+                let full = (1u64 << (spec.bits_per_sample - 1)) as f32;
+                r.samples::<i32>()
+                    .map(|s| s.unwrap() as f32 / full)
+                    .collect()
+            }
+        };
+        let mono: Vec<f32> = x.chunks(spec.channels as usize).map(|f| f[0]).collect();
+        let p = crate::util::peak(&mono);
+        let mono: Vec<f32> = mono.iter().map(|v| v / p).collect();
+        let name = format!("crash_{i}");
+        crate::util::write_mono(&dir.path(&format!("{name}.wav")), &mono, spec.sample_rate);
+        names.push(format!("\"{name}\""));
+    }
+    let toml = format!(
+        "algorithm = \"burst\"\nbank = \".\"\n[burst]\ncount = {{ to = [12.0, 12.0] }}\n\
+         duration_ms = {{ to = [40.0, 40.0] }}\nmax_particles = 16\n\
+         [burst.pool]\nclips = [{}]\npan = [-0.3, 0.3]\n",
+        names.join(", ")
+    );
+    let program = crate::util::compile(&dir, "crashes", &toml, &CompileOptions::default());
+    check_stack("12 crashes", &program, 2.0, &[0.1]);
+}
+
+#[test]
+fn a_render_under_the_threshold_is_the_instance_output_bit_for_bit() {
+    // The limiter's delay is compensated offline: a quiet render is exactly what
+    // the instance renders, not shifted.
+    let b = Behavior::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/behaviors/glass_shatter.toml"
+    ))
+    .unwrap();
+    let program = Program::compile(&b, &CompileOptions::default()).unwrap();
+    let (raw, _) = render_program(&program, 1.5, 3, &[0.1], &off());
+    assert!(
+        dbtp(&raw, 2, 8) < -1.5,
+        "one trigger must stay under the threshold"
+    );
+    let (limited, _) = render_program(&program, 1.5, 3, &[0.1], &LimiterSettings::default());
+    assert!(identical(&raw, &limited));
 }
