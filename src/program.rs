@@ -91,6 +91,7 @@ impl Program {
             triggers: Vec::new(),
             sample_rate: options.sample_rate,
         };
+        cx.loader.interpolation = options.quality.interpolation();
         let algorithm = match settings.compile(&mut cx) {
             Some(a) if cx.ok() => a,
             _ => return Err(BehaviorError::Invalid(cx.report.diagnostics)),

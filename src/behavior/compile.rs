@@ -58,6 +58,9 @@ pub(crate) struct ClipLoader {
     one_shot_index: BTreeMap<String, u32>,
     /// Samples (frames × channels) of every clip converted so far.
     converted: u64,
+    /// The interpolation the program plays its clips with (the crossfader's `auto`
+    /// law measures its layers as they will be heard). Sinc unless set.
+    pub(crate) interpolation: crate::interp::Interpolation,
 }
 
 /// Samples (frames × channels, at the output rate) one behaviour's clips may hold
@@ -75,6 +78,7 @@ impl ClipLoader {
             one_shots: Vec::new(),
             one_shot_index: BTreeMap::new(),
             converted: 0,
+            interpolation: crate::interp::Interpolation::Sinc,
         }
     }
 

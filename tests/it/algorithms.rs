@@ -2,6 +2,7 @@
 
 mod burst;
 mod crossfader;
+mod crossfader_bands;
 mod cycle;
 mod flow;
 mod particles;

@@ -7,8 +7,10 @@
 //! first coarsely on box-filtered, decimated copies, then sample-exactly around the
 //! best coarse lag.
 
+use super::bands::{band_correlations, BANDS};
 use super::layer::LayerProgram;
-use crate::interp::PAD;
+use crate::clip::{step_for, ClipReader, CONTROL_FRAMES};
+use crate::interp::{Interpolation, Interpolator, PAD};
 
 /// What the analysis found.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -19,6 +21,10 @@ pub(crate) struct Analysis {
     pub(crate) best: f64,
     /// Normalised correlation with no offset.
     pub(crate) at_zero: f64,
+    /// Correlation in each band of the `auto` law's split, at the best offset.
+    pub(crate) bands_best: [f64; BANDS],
+    /// The same with no offset.
+    pub(crate) bands_at_zero: [f64; BANDS],
 }
 
 /// Analysis length in output frames.
@@ -47,11 +53,45 @@ fn reader(l: &LayerProgram) -> impl Fn(f64) -> f64 + '_ {
     }
 }
 
+/// `frames` output frames of a layer's loop from `start` (frames of the loop) at
+/// `rate`, mono, read as playback reads it.
+fn played(
+    interp: &Interpolator,
+    l: &LayerProgram,
+    start: f64,
+    rate: f64,
+    frames: usize,
+) -> Vec<f64> {
+    let mut reader = ClipReader::new(l.clip.clone());
+    reader.seek_loop(start.rem_euclid(l.loop_frames));
+    // Full gain from the first frame (the reader ramps towards a new gain).
+    reader.set_gain([1.0, 1.0]);
+    let step = step_for(rate);
+    let (mut left, mut right) = ([0.0f32; CONTROL_FRAMES], [0.0f32; CONTROL_FRAMES]);
+    let mut out = Vec::with_capacity(frames);
+    while out.len() < frames {
+        left.fill(0.0);
+        right.fill(0.0);
+        reader.render(interp, step, [1.0, 1.0], &mut left, &mut right);
+        out.extend(left.iter().zip(&right).map(|(a, b)| f64::from(a + b)));
+    }
+    out.truncate(frames);
+    out
+}
+
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-pub(crate) fn analyse(lo: &LayerProgram, hi: &LayerProgram, pitch_follow: bool) -> Analysis {
+/// Analyse the pair at the midpoint of their keys, rendered at `sample_rate` (the
+/// output rate); the band correlations as played through `interpolation`.
+pub(crate) fn analyse(
+    lo: &LayerProgram,
+    hi: &LayerProgram,
+    pitch_follow: bool,
+    sample_rate: f64,
+    interpolation: Interpolation,
+) -> Analysis {
     let mid = 0.5 * (lo.key + hi.key);
     let (r_lo, r_hi) = if pitch_follow {
         (mid / lo.key * lo.rate_scale, mid / hi.key * hi.rate_scale)
@@ -106,9 +146,31 @@ pub(crate) fn analyse(lo: &LayerProgram, hi: &LayerProgram, pitch_follow: bool) 
             best = (lag, c);
         }
     }
+    // Band correlations over a whole turn of the longer loop (at most 4 s), not
+    // only the search window: the noisy highs of a recording vary along the loop,
+    // and playback goes through all of it.
+    let turn = out_len(lo, r_lo)
+        .max(out_len(hi, r_hi))
+        .clamp(N, (4.0 * sample_rate) as usize);
+    // Read through the program's own interpolator, as playback reads: a tier that
+    // aliases (cubic, reading fast) decorrelates the highs it folds down, and
+    // linear analysis would see its images as correlated highs.
+    let interp = Interpolator::new(interpolation);
+    let long_lo = played(&interp, lo, lo.offset, r_lo, turn);
+    let long_hi = |lag: isize| played(&interp, hi, lag as f64 * r_hi, r_hi, turn);
+    let bands_at = |lag: isize, fallback: f64| {
+        band_correlations(
+            &long_lo,
+            &long_hi(lag),
+            sample_rate,
+            fallback.clamp(0.0, 1.0),
+        )
+    };
     Analysis {
         offset: (best.0 as f64 * r_hi).rem_euclid(hi.loop_frames),
         best: best.1,
         at_zero,
+        bands_best: bands_at(best.0, best.1),
+        bands_at_zero: bands_at(0, at_zero),
     }
 }

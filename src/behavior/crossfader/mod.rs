@@ -9,10 +9,13 @@
 //!   derived from one shared integral of the drive value, so recordings of one engine
 //!   stay in step at every speed instead of drifting apart and comb-filtering. At
 //!   compile time each neighbour is aligned to the one below it by cross-correlation
-//!   (`align`), and the `auto` law measures how correlated the aligned pair is and
-//!   picks gains that keep the summed power constant for that correlation.
+//!   (`align`), and the `auto` law measures how correlated the aligned pair is, per
+//!   octave band, and keeps each band's summed power constant for its own
+//!   correlation (`bands.rs`: one equaliser over the pair's mix, only while it
+//!   crossfades).
 
 mod align;
+mod bands;
 mod layer;
 mod program;
 mod settings;
@@ -139,6 +142,14 @@ pub(crate) fn describe(c: &CrossfaderProgram, cx: &Described<'_>, s: &mut String
             );
             if let Some(pair) = set.pairs.get(j) {
                 let _ = writeln!(s, "      └ crossfade to next: {}", pair.describe());
+                if let Some(Some(bands)) = set.bands.get(j) {
+                    let rho: Vec<String> = bands.iter().map(|r| format!("{r:.2}")).collect();
+                    let _ = writeln!(
+                        s,
+                        "        per octave band (<88 Hz, 125 Hz … 8 kHz, >11 kHz): ρ = {}",
+                        rho.join(" ")
+                    );
+                }
             }
         }
     }

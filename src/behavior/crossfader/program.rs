@@ -3,12 +3,14 @@
 
 use std::sync::Arc;
 
+use super::bands::BANDS;
 use super::layer::LayerProgram;
 use super::settings::{CrossfaderSettings, Law, LayerSettings, RouteSettings, RouteTarget};
 use crate::behavior::compile::ClipLoader;
 use crate::clip::PlaybackClip;
 use crate::diagnostic::{FieldPath, Report};
 use crate::dsp::filter::FilterKind;
+use crate::interp::Interpolation;
 use crate::param::Curve;
 
 /// A route resolved at compile time.
@@ -69,6 +71,9 @@ pub(crate) struct SetProgram {
     pub(crate) layers: Vec<usize>,
     /// Law of each neighbouring pair (`layers.len() − 1` entries).
     pub(crate) pairs: Vec<PairLaw>,
+    /// With the `auto` law, each pair's correlation per band (`bands.rs`): the
+    /// pair's mix is equalised so each band keeps its own power.
+    pub(crate) bands: Vec<Option<[f64; BANDS]>>,
 }
 
 /// A compiled crossfader.
@@ -151,6 +156,7 @@ impl CrossfaderProgram {
         param_index: &dyn Fn(&str) -> usize,
         clips: Vec<ResolvedLayer>,
         sample_rate: f64,
+        interpolation: Interpolation,
     ) -> Self {
         let set_names: Vec<(String, f64)> = match &s.second_axis {
             Some(a) => {
@@ -235,6 +241,7 @@ impl CrossfaderProgram {
                 .collect();
             idx.sort_by(|&a, &b| program.layers[a].key.total_cmp(&program.layers[b].key));
             let mut pairs = Vec::new();
+            let mut bands = Vec::new();
             for w in idx.windows(2) {
                 let (lo, hi) = (w[0], w[1]);
                 let analysis = if s.align || s.law == Law::Auto {
@@ -242,6 +249,8 @@ impl CrossfaderProgram {
                         &program.layers[lo],
                         &program.layers[hi],
                         s.pitch_follow,
+                        sample_rate,
+                        interpolation,
                     ))
                 } else {
                     None
@@ -249,6 +258,14 @@ impl CrossfaderProgram {
                 if let (true, Some(a)) = (s.align, &analysis) {
                     program.layers[hi].offset = a.offset;
                 }
+                bands.push(match (&s.law, &analysis) {
+                    (Law::Auto, Some(a)) => Some(if s.align {
+                        a.bands_best
+                    } else {
+                        a.bands_at_zero
+                    }),
+                    _ => None,
+                });
                 pairs.push(match s.law {
                     Law::EqualPower => PairLaw::EqualPower,
                     Law::EqualGain => PairLaw::EqualGain,
@@ -265,6 +282,7 @@ impl CrossfaderProgram {
                 key,
                 layers: idx,
                 pairs,
+                bands,
             });
         }
         program
@@ -318,5 +336,6 @@ pub(crate) fn compile(
         index,
         layers,
         loader.sample_rate,
+        loader.interpolation,
     ))
 }

@@ -3,6 +3,7 @@
 
 use std::sync::Arc;
 
+use super::bands::{band_gains, BandEq, BANDS};
 use super::program::{db_to_gain, neighbours, CrossfaderProgram};
 use super::settings::RouteTarget;
 use crate::clip::{step_for, ClipReader, CONTROL_FRAMES};
@@ -29,6 +30,12 @@ pub(crate) struct CrossfaderState {
     layers: Vec<LayerState>,
     weights: Vec<f64>,
     scratch: Vec<f32>,
+    /// Per set: the per-band equaliser of its pair's mix (`auto` law), the band
+    /// gains this period (`None`: the set is not crossfading, no band work), and a
+    /// period of the set's mix (left then right).
+    eqs: Vec<BandEq>,
+    eq_gains: Vec<Option<[f32; BANDS]>>,
+    set_mix: Vec<f32>,
 }
 
 impl CrossfaderState {
@@ -50,6 +57,9 @@ impl CrossfaderState {
         let mut s = Self {
             weights: vec![0.0; prog.layers.len()],
             scratch: vec![0.0; 2 * CONTROL_FRAMES],
+            eqs: vec![BandEq::new(prog.sample_rate); prog.sets.len()],
+            eq_gains: vec![None; prog.sets.len()],
+            set_mix: vec![0.0; 2 * CONTROL_FRAMES * prog.sets.len()],
             layers,
             tau: 0.0,
             prog,
@@ -69,6 +79,7 @@ impl CrossfaderState {
             })
             .fold(0.0, f64::max);
         self.tau = unit(rng) * span;
+        self.eqs.iter_mut().for_each(BandEq::stop);
         for (l, p) in self.layers.iter_mut().zip(&self.prog.layers) {
             l.reader = ClipReader::new(p.clip.clone());
             if p.free_running {
@@ -84,6 +95,7 @@ impl CrossfaderState {
     /// Crossfade weight of every layer for drive value `v` and axis value `a`.
     fn compute_weights(&mut self, v: f64, a: f64) {
         self.weights.iter_mut().for_each(|w| *w = 0.0);
+        self.eq_gains.iter_mut().for_each(|g| *g = None);
         let prog = &*self.prog;
         let (s_lo, s_hi, s_t) = neighbours(prog.sets.iter().map(|s| s.key), a);
         let (g_lo, g_hi) = match &prog.axis {
@@ -107,6 +119,13 @@ impl CrossfaderState {
                 let (a, b) = set.pairs[lo].gains(t);
                 self.weights[set.layers[lo]] += sg * a;
                 self.weights[set.layers[hi]] += sg * b;
+                if let (Some(bands), super::program::PairLaw::Correlated(rho)) =
+                    (&set.bands[lo], &set.pairs[lo])
+                {
+                    if t > 0.0 && t < 1.0 {
+                        self.eq_gains[si] = Some(band_gains(*rho, bands, t));
+                    }
+                }
             }
         }
     }
@@ -130,6 +149,13 @@ impl CrossfaderState {
         let speed = if self.prog.pitch_follow { v } else { 1.0 };
         self.tau += speed * frames as f64;
         let prog = Arc::clone(&self.prog);
+        for (si, g) in self.eq_gains.iter().enumerate() {
+            if g.is_some() {
+                self.set_mix[si * 2 * CONTROL_FRAMES..][..2 * CONTROL_FRAMES].fill(0.0);
+            } else {
+                self.eqs[si].stop();
+            }
+        }
         for (i, lp) in prog.layers.iter().enumerate() {
             let (mut db, mut semis, mut cutoff) = (0.0, 0.0, f64::INFINITY);
             for r in prog.routes.iter().filter(|r| r.layers[i]) {
@@ -178,6 +204,14 @@ impl CrossfaderState {
                 step = step_for(rate + correction);
             }
             state.audible = true;
+            // A crossfading set's layers mix into the set's buffer, equalised below.
+            let (out_l, out_r): (&mut [f32], &mut [f32]) = if self.eq_gains[lp.set].is_some() {
+                let (l, r) = self.set_mix[lp.set * 2 * CONTROL_FRAMES..][..2 * CONTROL_FRAMES]
+                    .split_at_mut(CONTROL_FRAMES);
+                (&mut l[..frames], &mut r[..frames])
+            } else {
+                (&mut *out_l, &mut *out_r)
+            };
             match &mut state.filter {
                 None => state.reader.render(interp, step, gains, out_l, out_r),
                 Some(filters) => {
@@ -193,6 +227,16 @@ impl CrossfaderState {
                     out_l.iter_mut().zip(sl.iter()).for_each(|(o, s)| *o += s);
                     out_r.iter_mut().zip(sr.iter()).for_each(|(o, s)| *o += s);
                 }
+            }
+        }
+        for (si, g) in self.eq_gains.iter().enumerate() {
+            if let Some(g) = g {
+                let (l, r) = self.set_mix[si * 2 * CONTROL_FRAMES..][..2 * CONTROL_FRAMES]
+                    .split_at_mut(CONTROL_FRAMES);
+                let (l, r) = (&mut l[..frames], &mut r[..frames]);
+                self.eqs[si].process(g, l, r);
+                out_l.iter_mut().zip(l.iter()).for_each(|(o, s)| *o += s);
+                out_r.iter_mut().zip(r.iter()).for_each(|(o, s)| *o += s);
             }
         }
     }
@@ -217,6 +261,7 @@ impl CrossfaderState {
         let v = params[self.prog.drive];
         let speed = if self.prog.pitch_follow { v } else { 1.0 };
         self.tau += speed * frames as f64;
+        self.eqs.iter_mut().for_each(BandEq::stop);
         for (state, lp) in self.layers.iter_mut().zip(&self.prog.layers) {
             state.audible = false;
             if lp.free_running {
