@@ -92,6 +92,7 @@ pub use behavior::{Behavior, BehaviorError};
 pub use clip::{Bank, Clip, CONTROL_FRAMES};
 pub use diagnostic::Diagnostic;
 pub use dsp::filter::FilterKind;
+pub use dsp::limiter::{Limiter, LimiterSettings, LimiterSettingsError};
 pub use engine::{
     Engine, EngineError, EngineSettings, Event, InstanceHandle, Renderer, StartOptions, StopMode,
 };
@@ -100,7 +101,7 @@ pub use param::{Automation, ParamError, ParamSpec};
 pub use program::{CompileOptions, ParamId, Program, TriggerId};
 pub use quality::Quality;
 pub use render::{
-    render, render_offline, Action, Cue, Instance, RenderError, RenderOptions, Scenario, Sink,
-    SinkError, Trigger, TriggerError, PARAM_QUEUE, TRIGGER_QUEUE,
+    render, render_offline, render_with, Action, Cue, Instance, RenderError, RenderOptions,
+    RenderSummary, Scenario, Sink, SinkError, Trigger, TriggerError, PARAM_QUEUE, TRIGGER_QUEUE,
 };
 pub use synth::{Patch, PatchError};

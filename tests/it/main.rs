@@ -23,6 +23,7 @@ mod engine;
 mod fuzz;
 mod hostile;
 mod layers;
+mod limiter;
 mod params;
 mod resample;
 mod synth;

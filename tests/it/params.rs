@@ -7,7 +7,7 @@ use crate::util;
 use crate::util::identical;
 
 use animaudio::engine::{Engine, EngineSettings, StartOptions};
-use animaudio::{ParamId, Program, Quality};
+use animaudio::{LimiterSettings, ParamId, Program, Quality};
 
 /// The fixture crossfader: `x` (0..1, 50 ms smoothing, default 0.5) drives a gain route.
 fn crossfader(dir: &util::TempDir) -> (Program, ParamId) {
@@ -101,7 +101,14 @@ fn the_engine_lands_a_change_on_its_frame() {
     let dir = util::TempDir::new("params-engine");
     let (program, x) = crossfader(&dir);
     let engine_render = |at: u64, block: usize| {
-        let (mut engine, mut renderer) = Engine::new(EngineSettings::default());
+        // The limiter off: its lookahead delay would shift the mix against the instance.
+        let (mut engine, mut renderer) = Engine::new(EngineSettings {
+            limiter: LimiterSettings {
+                enabled: false,
+                ..LimiterSettings::default()
+            },
+            ..EngineSettings::default()
+        });
         let id = engine.load(program.clone(), 0).unwrap();
         let h = engine
             .start(

@@ -3,6 +3,7 @@
 
 use std::sync::Arc;
 
+use super::bands::{band_gains, BandEq, BANDS};
 use super::program::{db_to_gain, neighbours, CrossfaderProgram};
 use super::settings::RouteTarget;
 use crate::clip::{step_for, ClipReader, CONTROL_FRAMES};
@@ -35,6 +36,12 @@ pub(crate) struct CrossfaderState {
     /// applies to (a route's value does not depend on the layer).
     route_values: Vec<f64>,
     scratch: Vec<f32>,
+    /// Per set: the per-band equaliser of its pair's mix (`auto` law), the band
+    /// gains this period (`None`: the set is not crossfading, no band work), and a
+    /// period of the set's mix (left then right).
+    eqs: Vec<BandEq>,
+    eq_gains: Vec<Option<[f32; BANDS]>>,
+    set_mix: Vec<f32>,
 }
 
 impl CrossfaderState {
@@ -61,6 +68,9 @@ impl CrossfaderState {
             weights: vec![0.0; prog.layers.len()],
             route_values: vec![0.0; prog.routes.len()],
             scratch: vec![0.0; 4 * CONTROL_FRAMES],
+            eqs: vec![BandEq::new(prog.sample_rate); prog.sets.len()],
+            eq_gains: vec![None; prog.sets.len()],
+            set_mix: vec![0.0; 2 * CONTROL_FRAMES * prog.sets.len()],
             layers,
             tau: 0.0,
             prog,
@@ -80,6 +90,7 @@ impl CrossfaderState {
             })
             .fold(0.0, f64::max);
         self.tau = unit(rng) * span;
+        self.eqs.iter_mut().for_each(BandEq::stop);
         for (l, p) in self.layers.iter_mut().zip(&self.prog.layers) {
             l.reader = ClipReader::new(p.clip.clone());
             if p.free_running {
@@ -95,6 +106,7 @@ impl CrossfaderState {
     /// Crossfade weight of every layer for drive value `v` and axis value `a`.
     fn compute_weights(&mut self, v: f64, a: f64) {
         self.weights.iter_mut().for_each(|w| *w = 0.0);
+        self.eq_gains.iter_mut().for_each(|g| *g = None);
         let prog = &*self.prog;
         let (s_lo, s_hi, s_t) = neighbours(prog.sets.iter().map(|s| s.key), a);
         let (g_lo, g_hi) = match &prog.axis {
@@ -118,6 +130,13 @@ impl CrossfaderState {
                 let (a, b) = set.pairs[lo].gains(t);
                 self.weights[set.layers[lo]] += sg * a;
                 self.weights[set.layers[hi]] += sg * b;
+                if let (Some(bands), super::program::PairLaw::Correlated(rho)) =
+                    (&set.bands[lo], &set.pairs[lo])
+                {
+                    if t > 0.0 && t < 1.0 {
+                        self.eq_gains[si] = Some(band_gains(*rho, bands, t));
+                    }
+                }
             }
         }
     }
@@ -152,6 +171,13 @@ impl CrossfaderState {
             layers: [(0, 0.0); 2],
         };
         let rate_hz = prog.sample_rate as f32;
+        for (si, g) in self.eq_gains.iter().enumerate() {
+            if g.is_some() {
+                self.set_mix[si * 2 * CONTROL_FRAMES..][..2 * CONTROL_FRAMES].fill(0.0);
+            } else {
+                self.eqs[si].stop();
+            }
+        }
         for (i, lp) in prog.layers.iter().enumerate() {
             let (mut db, mut semis, mut cutoff) = (0.0, 0.0, f64::INFINITY);
             for (r, &y) in prog.routes.iter().zip(&self.route_values) {
@@ -217,7 +243,32 @@ impl CrossfaderState {
                 step = step_for(rate + correction);
             }
             state.audible = true;
-            if state.filter.is_none() {
+            if self.eq_gains[lp.set].is_some() {
+                // A crossfading set's layers mix into the set's buffer, equalised
+                // below; earlier filtered layers reach the outputs first.
+                pending.flush(&mut self.layers, &mut self.scratch, out_l, out_r, rate_hz);
+                let (ml, mr) = self.set_mix[lp.set * 2 * CONTROL_FRAMES..][..2 * CONTROL_FRAMES]
+                    .split_at_mut(CONTROL_FRAMES);
+                let (ml, mr) = (&mut ml[..frames], &mut mr[..frames]);
+                let state = &mut self.layers[i];
+                match &mut state.filter {
+                    None => state.reader.render(interp, step, gains, ml, mr),
+                    Some(filters) => {
+                        let (sl, sr) =
+                            self.scratch[..2 * CONTROL_FRAMES].split_at_mut(CONTROL_FRAMES);
+                        let (sl, sr) = (&mut sl[..frames], &mut sr[..frames]);
+                        sl.fill(0.0);
+                        sr.fill(0.0);
+                        state.reader.render(interp, step, gains, sl, sr);
+                        for f in filters.iter_mut() {
+                            f.set_cutoff(cutoff.min(1e6) as f32, rate_hz);
+                        }
+                        LowPass::process_pair(filters, sl, sr);
+                        ml.iter_mut().zip(sl.iter()).for_each(|(o, s)| *o += s);
+                        mr.iter_mut().zip(sr.iter()).for_each(|(o, s)| *o += s);
+                    }
+                }
+            } else if state.filter.is_none() {
                 // Earlier filtered layers reach the outputs first, as they always have.
                 pending.flush(&mut self.layers, &mut self.scratch, out_l, out_r, rate_hz);
                 self.layers[i]
@@ -239,6 +290,16 @@ impl CrossfaderState {
             }
         }
         pending.flush(&mut self.layers, &mut self.scratch, out_l, out_r, rate_hz);
+        for (si, g) in self.eq_gains.iter().enumerate() {
+            if let Some(g) = g {
+                let (l, r) = self.set_mix[si * 2 * CONTROL_FRAMES..][..2 * CONTROL_FRAMES]
+                    .split_at_mut(CONTROL_FRAMES);
+                let (l, r) = (&mut l[..frames], &mut r[..frames]);
+                self.eqs[si].process(g, l, r);
+                out_l.iter_mut().zip(l.iter()).for_each(|(o, s)| *o += s);
+                out_r.iter_mut().zip(r.iter()).for_each(|(o, s)| *o += s);
+            }
+        }
     }
 }
 
@@ -324,6 +385,7 @@ impl CrossfaderState {
         let v = params[self.prog.drive];
         let speed = if self.prog.pitch_follow { v } else { 1.0 };
         self.tau += speed * frames as f64;
+        self.eqs.iter_mut().for_each(BandEq::stop);
         for (state, lp) in self.layers.iter_mut().zip(&self.prog.layers) {
             state.audible = false;
             if lp.free_running {
