@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::sync::Arc;
 
-use crate::behavior::compile::{ClipLoader, Compiler};
+use crate::behavior::compile::{ClipLoader, ClipStore, Compiler};
 use crate::behavior::{Behavior, BehaviorError, CompiledAlgorithm, Described, FieldPath};
 use crate::clip::Bank;
 use crate::interp::Interpolator;
@@ -63,6 +63,20 @@ impl Program {
     /// [`BehaviorError::Invalid`] naming the file, line and field of every clip that
     /// could not be loaded or does not fit (missing file, corrupt WAV, bad loop).
     pub fn compile(behavior: &Behavior, options: &CompileOptions) -> Result<Self, BehaviorError> {
+        let bank = if behavior.file.clips_outside_bank {
+            Bank::unconfined(behavior.bank_dir())
+        } else {
+            Bank::new(behavior.bank_dir())
+        };
+        Self::compile_from(behavior, options, Arc::new(bank))
+    }
+
+    /// Compile `behavior` with its clips from `source` (a bundle) instead of its bank.
+    pub(crate) fn compile_from(
+        behavior: &Behavior,
+        options: &CompileOptions,
+        source: Arc<dyn ClipStore>,
+    ) -> Result<Self, BehaviorError> {
         let mut report = behavior.report();
         if !(8_000.0..=384_000.0).contains(&options.sample_rate) {
             report.error(
@@ -78,14 +92,7 @@ impl Program {
             behavior.file.parameters.clone().into_iter().collect();
         let settings = behavior.file.settings().expect("validated");
         let mut cx = Compiler {
-            loader: ClipLoader::new(
-                if behavior.file.clips_outside_bank {
-                    Bank::unconfined(behavior.bank_dir())
-                } else {
-                    Bank::new(behavior.bank_dir())
-                },
-                options.sample_rate,
-            ),
+            loader: ClipLoader::new(source, options.sample_rate),
             params: &params,
             report,
             triggers: Vec::new(),

@@ -49,7 +49,7 @@ type LoopKey = (String, Option<[u64; 2]>, usize);
 /// name, loop and seam crossfade) and one-shots for particle pools (one table
 /// shared by every pool of the behaviour).
 pub(crate) struct ClipLoader {
-    bank: Bank,
+    source: Arc<dyn ClipStore>,
     pub(crate) sample_rate: f64,
     pub(crate) sources: BTreeMap<String, String>,
     /// Keyed by clip name, loop points and seam crossfade.
@@ -65,10 +65,11 @@ pub(crate) struct ClipLoader {
 pub const MAX_CONVERTED_SAMPLES: u64 = 1 << 27;
 
 impl ClipLoader {
-    /// A loader reading clips from `bank`, converting them to `sample_rate`.
-    pub(crate) fn new(bank: Bank, sample_rate: f64) -> Self {
+    /// A loader reading clips from `source` (a [`Bank`] or a bundle), converting
+    /// them to `sample_rate`.
+    pub(crate) fn new(source: Arc<dyn ClipStore>, sample_rate: f64) -> Self {
         Self {
-            bank,
+            source,
             sample_rate,
             sources: BTreeMap::new(),
             loops: BTreeMap::new(),
@@ -107,18 +108,10 @@ impl ClipLoader {
         if let Some(c) = self.loops.get(&key) {
             return Some(c.clone());
         }
-        let clip = match self.bank.load(name) {
+        let (clip, converted) = match self.source.load(name, ClipUse::Loop(loop_frames), self.sample_rate) {
             Ok(c) => c,
             Err(e) => {
-                let help = missing_clip_help(&self.bank, name, &e);
-                report.error_help(&at.k("clip"), e.to_string(), help);
-                return None;
-            }
-        };
-        let clip = match set_loop(clip, loop_frames) {
-            Ok(c) => c,
-            Err(msg) => {
-                report.error(&at.k("loop"), msg);
+                report.error_help(&at.k(e.field), e.message, e.help);
                 return None;
             }
         };
@@ -127,8 +120,12 @@ impl ClipLoader {
             return None;
         }
         self.sources
-            .insert(name.to_owned(), describe_source(&self.bank, name, &clip));
-        let converted = resample(&clip, self.sample_rate);
+            .insert(name.to_owned(), self.source.describe(name, &clip));
+        let converted = if converted {
+            clip
+        } else {
+            resample(&clip, self.sample_rate)
+        };
         let pc = PlaybackClip::new(&converted, xf_frames);
         self.loops.insert(key, pc.clone());
         Some(pc)
@@ -146,11 +143,10 @@ impl ClipLoader {
             if self.one_shot_index.contains_key(name) {
                 continue;
             }
-            let mut clip = match self.bank.load(name) {
+            let (clip, converted) = match self.source.load(name, ClipUse::OneShot, self.sample_rate) {
                 Ok(c) => c,
                 Err(e) => {
-                    let help = missing_clip_help(&self.bank, name, &e);
-                    report.error_help(&at.k("clips").i(i), e.to_string(), help);
+                    report.error_help(&at.k("clips").i(i), e.message, e.help);
                     continue;
                 }
             };
@@ -158,14 +154,17 @@ impl ClipLoader {
                 report.error(&at.k("clips").i(i), format!("clip {name:?} is empty"));
                 continue;
             }
-            clip.loop_points = None;
             if let Err(msg) = self.reserve(name, &clip) {
                 report.error(&at.k("clips").i(i), msg);
                 continue;
             }
             self.sources
-                .insert(name.to_owned(), describe_source(&self.bank, name, &clip));
-            let converted = resample(&clip, self.sample_rate);
+                .insert(name.to_owned(), self.source.describe(name, &clip));
+            let converted = if converted {
+                clip
+            } else {
+                resample(&clip, self.sample_rate)
+            };
             let pc = PlaybackClip::new(&converted, 0);
             self.one_shot_index
                 .insert(name.to_owned(), self.one_shots.len() as u32);
@@ -216,14 +215,85 @@ fn set_loop(mut clip: Clip, frames: Option<[u64; 2]>) -> Result<Clip, String> {
     Ok(clip)
 }
 
-fn describe_source(bank: &Bank, name: &str, clip: &Clip) -> String {
-    format!(
-        "← {} ({} ch, {} Hz, {} frames)",
-        bank.path_of(name).display(),
-        clip.channels.len(),
-        clip.sample_rate,
-        clip.frames()
-    )
+/// How a behaviour asks for a clip: to play once (any loop points dropped), or
+/// looped with the behaviour's `loop` (in frames of the source) or the clip's own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub(crate) enum ClipUse {
+    /// A particle's clip, played once.
+    OneShot,
+    /// A layer's clip, looped.
+    Loop(Option<[u64; 2]>),
+}
+
+impl ClipUse {
+    /// The name a clip used this way has in a bundle: `name` for a one-shot,
+    /// `name@loop` looped at its own points, `name@A..B` looped at the behaviour's.
+    pub(crate) fn key(self, name: &str) -> String {
+        match self {
+            Self::OneShot => name.to_owned(),
+            Self::Loop(None) => format!("{name}@loop"),
+            Self::Loop(Some([a, b])) => format!("{name}@{a}..{b}"),
+        }
+    }
+}
+
+/// Why a clip could not be loaded, and which field of the behaviour is to blame.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct ClipLoadError {
+    /// `clip` (missing or corrupt) or `loop` (bad loop points).
+    pub(crate) field: &'static str,
+    pub(crate) message: String,
+    /// "did you mean …?"
+    pub(crate) help: Option<String>,
+}
+
+/// Where a compile's clips come from: a bank directory, or a bundle (which decodes
+/// them from its codec).
+pub(crate) trait ClipStore: Send + Sync {
+    /// The clip `name` used as `how` asks (its loop applied or dropped), at whatever
+    /// rate the store holds it, and whether it is already what resampling its
+    /// source to `rate` Hz gives (a bundle's clip exported for that rate), so the
+    /// loader does not resample it again.
+    fn load(&self, name: &str, how: ClipUse, rate: f64) -> Result<(Clip, bool), ClipLoadError>;
+    /// Where a loaded clip came from, for `inspect`.
+    fn describe(&self, name: &str, clip: &Clip) -> String;
+}
+
+impl ClipStore for Bank {
+    fn load(&self, name: &str, how: ClipUse, _rate: f64) -> Result<(Clip, bool), ClipLoadError> {
+        load_from_bank(self, name, how).map(|c| (c, false))
+    }
+
+    fn describe(&self, name: &str, clip: &Clip) -> String {
+        format!(
+            "← {} ({} ch, {} Hz, {} frames)",
+            self.path_of(name).display(),
+            clip.channels.len(),
+            clip.sample_rate,
+            clip.frames()
+        )
+    }
+}
+
+/// The clip `name` from `bank` used as `how` asks: its loop applied (the
+/// behaviour's, checked against the clip) or dropped.
+pub(crate) fn load_from_bank(bank: &Bank, name: &str, how: ClipUse) -> Result<Clip, ClipLoadError> {
+    let clip = bank.load(name).map_err(|e| ClipLoadError {
+        field: "clip",
+        help: missing_clip_help(bank, name, &e),
+        message: e.to_string(),
+    })?;
+    match how {
+        ClipUse::OneShot => Ok(Clip {
+            loop_points: None,
+            ..clip
+        }),
+        ClipUse::Loop(frames) => set_loop(clip, frames).map_err(|message| ClipLoadError {
+            field: "loop",
+            message,
+            help: None,
+        }),
+    }
 }
 
 /// "did you mean `engine_on_3000`?" for a clip the bank does not have, from the
