@@ -74,6 +74,7 @@ pub mod behavior;
 #[cfg(feature = "capi")]
 pub mod capi;
 pub mod clip;
+pub mod codec;
 mod diagnostic;
 mod dsp;
 pub mod engine;

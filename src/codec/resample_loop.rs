@@ -1,0 +1,1 @@
+//! Moving a loop onto a codec's frame grid. Skeleton.
