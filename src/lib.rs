@@ -71,6 +71,7 @@ macro_rules! internal {
 
 pub mod author;
 pub mod behavior;
+pub mod bundle;
 #[cfg(feature = "capi")]
 pub mod capi;
 pub mod clip;
@@ -78,9 +79,11 @@ pub mod codec;
 mod diagnostic;
 mod dsp;
 pub mod engine;
+pub mod export;
 internal! { mod interp; }
 pub mod param;
 pub mod picture;
+pub mod platform;
 #[cfg(feature = "playback")]
 pub mod playback;
 mod program;

@@ -41,11 +41,16 @@ enum Command {
     /// a set (the engine's RPM × load loops) add the take's name: clip_on_3000.wav.
     #[command(after_help = cli::examples::SYNTH)]
     Synth(cli::synth::SynthArgs),
+    /// Pack behaviours and their clips into one bundle per platform: clips resampled
+    /// to the platform's rate, encoded in its codecs (on every core), checked
+    /// against its memory budget. Unchanged inputs rewrite nothing.
+    #[command(after_help = cli::examples::EXPORT)]
+    Export(cli::export::ExportArgs),
     /// Describe a WAV file (format, length, peak, RMS), a behaviour (parameters,
     /// layers and the clips they resolve to) or a patch (its settings with units).
     #[command(after_help = cli::examples::INSPECT)]
     Inspect {
-        /// A .wav, behaviour .toml or patch .toml file.
+        /// A .wav, behaviour .toml, patch .toml or bundle file.
         file: PathBuf,
         /// Also draw it as a PNG: a WAV's spectrogram over its waveform, or a
         /// crossfader's crossfade gain of every layer over the driving parameter
@@ -99,6 +104,7 @@ fn main() -> ExitCode {
         Command::Play(args) => cli::play::run(&args),
         Command::Validate { files } => cli::validate::run(&files),
         Command::Synth(args) => cli::synth::run(&args),
+        Command::Export(args) => cli::export::run(&args),
         Command::Inspect { file, png: None } => cli::inspect::run(&file),
         Command::Inspect {
             file,

@@ -19,7 +19,8 @@
 //!   u32 behaviours, each: str name; str path; str source; u32 n; n × u32 clip
 //!   u32 clips, each: str key; u8 codec; u8 channels; u32 rate; u64 frames;
 //!     u8 looped; u64 loop start; u64 loop end; u64 offset (in data); u64 length;
-//!     u32 extra length + bytes; u32 CRC-32 of the clip's data; u32 source rate
+//!     u32 extra length + bytes; u32 CRC-32 of the clip's data; u32 source rate;
+//!     u64 exact rate (f64 bits: a loop stretched to whole frames moves it a little)
 //! data: each clip's payload at its offset, zero padding between
 //! ```
 //! `str` is a u32 byte length and UTF-8.
@@ -148,6 +149,7 @@ pub(crate) fn write(contents: &mut Contents, payloads: &[&[u8]]) -> Vec<u8> {
         w.bytes(&c.extra);
         w.u32(c.crc);
         w.u32(c.source_rate);
+        w.u64(c.exact_rate.to_bits());
     }
     let index = w.out;
     let index_len = index.len() as u64;
@@ -416,6 +418,7 @@ pub(crate) fn read(bytes: &[u8]) -> Result<(Contents, std::ops::Range<usize>), B
         let extra = r.bytes(MAX_EXTRA, "codec extra data").map_err(bad)?.to_vec();
         let crc = r.u32().map_err(bad)?;
         let source_rate = r.u32().map_err(bad)?;
+        let exact_rate = f64::from_bits(r.u64().map_err(bad)?);
         let clip_bad = |what: String| BundleError::Corrupt(format!("clip {key:?}: {what}"));
         let Some(codec) = codec_of(codec_byte) else {
             return Err(clip_bad(format!("codec {codec_byte} is not one this version knows (0..=4)")));
@@ -425,6 +428,11 @@ pub(crate) fn read(bytes: &[u8]) -> Result<(Contents, std::ops::Range<usize>), B
         }
         if !(crate::platform::MIN_RATE..=crate::platform::MAX_RATE).contains(&rate) {
             return Err(clip_bad(format!("rate {rate} Hz is out of range")));
+        }
+        if !(exact_rate.is_finite() && (exact_rate - f64::from(rate)).abs() <= 0.01 * f64::from(rate)) {
+            return Err(clip_bad(format!(
+                "exact rate {exact_rate} Hz is not within 1% of its rate {rate} Hz"
+            )));
         }
         if frames == 0 || frames > crate::codec::MAX_FRAMES as u64 {
             return Err(clip_bad(format!(
@@ -488,6 +496,7 @@ pub(crate) fn read(bytes: &[u8]) -> Result<(Contents, std::ops::Range<usize>), B
             extra,
             crc,
             source_rate,
+            exact_rate,
         });
     }
     if r.pos != index.len() {

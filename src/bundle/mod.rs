@@ -27,7 +27,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-pub(crate) use checksum::{crc32, ContentHash};
+pub(crate) use checksum::ContentHash;
 pub use format::{
     FORMAT_VERSION, MAGIC, MAX_BEHAVIOURS, MAX_BUNDLE_BYTES, MAX_CLIPS, MAX_EXTRA, MAX_STRING,
 };
@@ -74,7 +74,7 @@ pub struct BundledBehavior {
 }
 
 /// One clip in a bundle's table.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct BundledClip {
     /// Its name and use: `name` (one-shot), `name@loop`, `name@A..B`.
     pub key: String,
@@ -98,6 +98,9 @@ pub struct BundledClip {
     pub crc: u32,
     /// Rate of the source clip in Hz (before export resampled it).
     pub source_rate: u32,
+    /// The payload's exact rate in Hz: `rate`, unless a loop was stretched to a whole
+    /// number of frames (or codec frames), which moves it by a fraction of a hertz.
+    pub exact_rate: f64,
 }
 
 impl BundledClip {
@@ -108,7 +111,7 @@ impl BundledClip {
 }
 
 /// What a bundle holds, apart from the payload bytes.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Contents {
     pub(crate) platform: BundlePlatform,
     pub(crate) behaviours: Vec<BundledBehavior>,
@@ -183,8 +186,6 @@ pub struct Bundle {
     contents: Contents,
     /// The data section.
     data: Arc<[u8]>,
-    /// Clip index by key.
-    index: Arc<BTreeMap<String, usize>>,
 }
 
 impl Bundle {
@@ -215,17 +216,10 @@ impl Bundle {
             path: path.to_owned(),
             error,
         })?;
-        let index = contents
-            .clips
-            .iter()
-            .enumerate()
-            .map(|(i, c)| (c.key.clone(), i))
-            .collect();
         Ok(Self {
             path: path.to_owned(),
             contents,
             data: bytes[data].into(),
-            index: Arc::new(index),
         })
     }
 
@@ -314,11 +308,18 @@ impl Bundle {
             sample_rate,
             quality,
         };
+        // Keys are unique within one behaviour (two behaviours may hold clips of
+        // the same name from different banks, or exported at different rates).
+        let index: BTreeMap<String, usize> = b
+            .clips
+            .iter()
+            .map(|&i| (self.contents.clips[i as usize].key.clone(), i as usize))
+            .collect();
         let source = Arc::new(store::BundleClips {
             path: self.path.clone(),
             clips: self.contents.clips.clone().into(),
             data: self.data.clone(),
-            index: self.index.clone(),
+            index,
         });
         Program::compile_from(&behavior, &options, source)
             .map_err(|e| err(BundleError::Behaviour(e)))

@@ -18,11 +18,11 @@ pub(super) struct BundleClips {
     pub(super) path: PathBuf,
     pub(super) clips: Arc<[BundledClip]>,
     pub(super) data: Arc<[u8]>,
-    pub(super) index: Arc<BTreeMap<String, usize>>,
+    pub(super) index: BTreeMap<String, usize>,
 }
 
 impl ClipStore for BundleClips {
-    fn load(&self, name: &str, how: ClipUse) -> Result<Clip, ClipLoadError> {
+    fn load(&self, name: &str, how: ClipUse, rate: f64) -> Result<(Clip, bool), ClipLoadError> {
         let key = how.key(name);
         let missing = |message: String| ClipLoadError {
             field: "clip",
@@ -48,12 +48,14 @@ impl ClipStore for BundleClips {
             data: self.data[c.offset as usize..(c.offset + c.length) as usize].to_vec(),
             extra,
         };
-        Ok(Clip {
+        let clip = Clip {
             name: name.to_owned(),
-            sample_rate: f64::from(c.rate),
+            sample_rate: c.exact_rate,
             channels: decode_all(&enc),
             loop_points: c.loop_points,
-        })
+        };
+        // Exported for this very rate: the source was resampled to it already.
+        Ok((clip, f64::from(c.rate) == rate))
     }
 
     fn describe(&self, name: &str, clip: &Clip) -> String {

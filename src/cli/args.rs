@@ -32,8 +32,11 @@ impl From<QualityArg> for Quality {
 
 #[derive(clap::Args)]
 pub(crate) struct ScenarioArgs {
-    /// The behaviour file.
+    /// The behaviour file, or a bundle (`animaudio export`).
     pub(crate) behaviour: PathBuf,
+    /// With a bundle: which of its behaviours (default: its only one).
+    #[arg(long, value_name = "NAME")]
+    pub(crate) pick: Option<String>,
     /// Seed of the random stream.
     #[arg(long, default_value_t = 0)]
     pub(crate) seed: u64,
@@ -64,12 +67,32 @@ impl ScenarioArgs {
 
     /// Load the behaviour and compile it for `rate` Hz at the chosen quality.
     pub(crate) fn compile(&self, rate: u32) -> Result<Program> {
+        if super::is_bundle(&self.behaviour) {
+            return self.compile_bundle(rate);
+        }
         let behavior = Behavior::load(&self.behaviour).map_err(behavior_error)?;
         let options = CompileOptions {
             sample_rate: f64::from(rate),
             quality: self.quality.into(),
         };
         Program::compile(&behavior, &options).map_err(behavior_error)
+    }
+
+    /// The `--pick`ed behaviour of a bundle, compiled for `rate` Hz (its clips
+    /// decoded from the bundle and, off the platform's rate, resampled).
+    fn compile_bundle(&self, rate: u32) -> Result<Program> {
+        let bundle = animaudio::bundle::Bundle::open(&self.behaviour)?;
+        let name = match (&self.pick, bundle.behaviours()) {
+            (Some(n), _) => n.clone(),
+            (None, [only]) => only.name.clone(),
+            (None, all) => anyhow::bail!(
+                "{}: the bundle holds {} behaviours; choose one with --pick NAME ({})",
+                self.behaviour.display(),
+                all.len(),
+                all.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")
+            ),
+        };
+        Ok(bundle.program_at(&name, self.quality.into(), f64::from(rate))?)
     }
 
     /// What to render or play: automation spans `seconds`.

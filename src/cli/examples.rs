@@ -29,3 +29,11 @@ Examples:
   animaudio inspect behaviors/car_engine.toml
   animaudio inspect samples/synth/bridge_creak.toml
   animaudio inspect behaviors/car_engine.toml --png gains.png";
+
+pub(crate) const EXPORT: &str = "\
+Examples:
+  animaudio export behaviors/*.toml --platform ps2 -o build/ps2
+  animaudio export behaviors/*.toml --platform all -o build
+  animaudio export behaviors/rain.toml --platform gamecube -o build/gc --loose
+  animaudio inspect build/ps2/animaudio.bundle
+  animaudio render build/ps2/animaudio.bundle --pick car_engine -o engine.wav --param rpm=800..7000";

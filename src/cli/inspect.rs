@@ -52,6 +52,10 @@ pub(crate) fn run(file: &Path) -> Result<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     }
+    if super::is_bundle(file) {
+        print!("{}", animaudio::bundle::Bundle::open(file)?.describe());
+        return Ok(ExitCode::SUCCESS);
+    }
     if is_patch(file) {
         print!("{}", Patch::load(file)?.describe());
         return Ok(ExitCode::SUCCESS);

@@ -4,6 +4,7 @@ pub(crate) mod args;
 pub(crate) mod completions;
 pub(crate) mod edit;
 pub(crate) mod examples;
+pub(crate) mod export;
 pub(crate) mod inspect;
 pub(crate) mod new;
 pub(crate) mod play;
@@ -22,6 +23,15 @@ use animaudio::BehaviorError;
 /// A behaviour error's message: its diagnostics, one per line.
 pub(crate) fn behavior_error(e: BehaviorError) -> anyhow::Error {
     anyhow::anyhow!("{e}")
+}
+
+/// Whether a file is a bundle (it starts with the bundle magic).
+pub(crate) fn is_bundle(file: &Path) -> bool {
+    use std::io::Read as _;
+    let mut magic = [0u8; 4];
+    std::fs::File::open(file)
+        .and_then(|mut f| f.read_exact(&mut magic))
+        .is_ok_and(|()| magic == animaudio::bundle::MAGIC)
 }
 
 /// Whether a TOML file is a patch (it names a `model`) rather than a behaviour.

@@ -241,7 +241,8 @@ mod live {
 
     pub(crate) fn run(a: &PlayArgs) -> Result<ExitCode> {
         let (device, rate) = default_output()?;
-        let watch = (!a.no_reload).then(|| {
+        // A bundle is not edited in place: nothing to watch.
+        let watch = (!a.no_reload && !crate::cli::is_bundle(&a.scenario.behaviour)).then(|| {
             let options = animaudio::CompileOptions {
                 sample_rate: f64::from(rate),
                 quality: a.scenario.quality.into(),
