@@ -248,10 +248,10 @@ pub(crate) struct Header {
     pub(crate) input_hash: u64,
 }
 
-/// Read only the header (for "is this bundle up to date?"): `None` if it is not a
-/// valid header of this version.
-pub(crate) fn read_input_hash(bytes: &[u8]) -> Option<u64> {
-    header(bytes, bytes.len() as u64)
+/// Read only the header (for "is this bundle up to date?") of a file of `file_len`
+/// bytes: `None` if it is not a valid header of this version.
+pub(crate) fn read_input_hash(bytes: &[u8], file_len: u64) -> Option<u64> {
+    header(bytes, file_len)
         .ok()
         .map(|(h, ..)| h.input_hash)
 }

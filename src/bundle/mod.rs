@@ -228,10 +228,11 @@ impl Bundle {
     pub(crate) fn is_up_to_date(path: &Path, hash: u64) -> bool {
         use std::io::Read as _;
         let mut head = [0u8; 64];
-        std::fs::File::open(path)
-            .and_then(|mut f| f.read_exact(&mut head))
-            .is_ok()
-            && read_input_hash(&head) == Some(hash)
+        let Ok(mut f) = std::fs::File::open(path) else {
+            return false;
+        };
+        let len = f.metadata().map_or(0, |m| m.len());
+        f.read_exact(&mut head).is_ok() && read_input_hash(&head, len) == Some(hash)
     }
 
     /// The file it was read from.

@@ -17,6 +17,7 @@ mod fixtures;
 #[path = "../it/util.rs"]
 mod util;
 
+mod bundle;
 mod capi;
 mod engine;
 mod instance;

@@ -20,6 +20,7 @@ mod banks;
 mod capi;
 mod cli;
 mod engine;
+mod export;
 mod fuzz;
 mod hostile;
 mod layers;

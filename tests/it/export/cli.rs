@@ -1,0 +1,78 @@
+//! The command line: `--platform all` writes every platform; `inspect BUNDLE` lists
+//! its behaviours, clips and budget; `render BUNDLE --pick NAME` renders from it.
+
+use animaudio::bundle::Bundle;
+use animaudio::platform::BUILTIN;
+
+use super::super::util::{animaudio, TempDir};
+use super::fixture_behaviours;
+
+fn text(o: &std::process::Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn platform_all_writes_every_platform_and_inspect_lists_the_budget() {
+    let dir = TempDir::new("export-cli");
+    let behaviours = fixture_behaviours(&dir);
+    let out = dir.path("build");
+    let mut args = vec!["export".to_owned()];
+    args.extend(behaviours.iter().map(|p| p.display().to_string()));
+    args.extend(["--platform", "all", "-o"].map(str::to_owned));
+    args.push(out.display().to_string());
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = animaudio(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    for name in BUILTIN {
+        let b = Bundle::open(out.join(name).join("animaudio.bundle")).unwrap();
+        assert_eq!(b.platform().name, *name);
+        assert_eq!(b.behaviours().len(), 4);
+    }
+    assert!(text(&o).contains("ps2: "), "{}", text(&o));
+    let again = animaudio(&args);
+    assert!(text(&again).contains("(up to date)"), "{}", text(&again));
+
+    let ps2 = out.join("ps2/animaudio.bundle");
+    let o = animaudio(&["inspect", ps2.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("platform ps2"), "{t}");
+    assert!(t.contains("of 1572864 bytes"), "the usable budget: {t}");
+    for name in ["crossfader", "burst", "flow", "cycle"] {
+        assert!(
+            t.lines()
+                .any(|l| l.contains(&format!("behaviour {name}")) && l.contains("% of the budget")),
+            "{name}: {t}"
+        );
+    }
+    assert!(t.contains("ps-adpcm"), "{t}");
+
+    let wav = dir.path("r.wav");
+    let o = animaudio(&["render", ps2.to_str().unwrap(), "-o", wav.to_str().unwrap(), "--seconds", "0.5"]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("choose one with --pick NAME"), "{}", text(&o));
+    let o = animaudio(&[
+        "render",
+        ps2.to_str().unwrap(),
+        "--pick",
+        "crossfader",
+        "-o",
+        wav.to_str().unwrap(),
+        "--seconds",
+        "0.5",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(wav.exists());
+}
+
+#[test]
+fn an_unknown_platform_lists_the_known_ones() {
+    let o = animaudio(&["export", "behaviors/rain.toml", "--platform", "dreamcast", "-o", "/nonexistent"]);
+    assert!(!o.status.success());
+    let t = text(&o);
+    assert!(t.contains("unknown platform \"dreamcast\"") && t.contains("pc, ps2, xbox, gamecube, mobile"), "{t}");
+}
