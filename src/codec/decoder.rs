@@ -24,7 +24,6 @@ pub(crate) struct At<'a> {
     pub channels: usize,
     pub channel: usize,
     pub frames: usize,
-    pub looped: bool,
     pub rounding: Rounding,
 }
 
@@ -184,7 +183,6 @@ impl Decoder {
                     channels: self.channels,
                     channel: c,
                     frames: self.frames,
-                    looped: self.loop_points.is_some(),
                     rounding: self.rounding,
                 };
                 let st = &mut self.state[c];

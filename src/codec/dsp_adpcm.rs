@@ -1,10 +1,33 @@
-//! GameCube DSP-ADPCM (`.dsp`). Skeleton: encoder and decoder follow.
+//! GameCube/Wii DSP-ADPCM (`.dsp`): 8-byte frames of 14 samples, eight predictor
+//! coefficient pairs per channel.
+//!
+//! A frame's first byte is `pair << 4 | scale`; then 14 nibbles, high nibble
+//! first. A sample is `((n << scale << 11) + 1024 + c1·h1 + c2·h2) >> 11`, clamped,
+//! with coefficients in 4.11 fixed point (hcs64 `dspheaders.txt`; vgmstream
+//! `ngc_dsp_decoder.c`). Channels are stored one after another, each as the ARAM
+//! voice plays it.
+//!
+//! Coefficients are designed per clip: each frame's order-2 prediction problem is
+//! summed into its covariance (`R`, `p`), and the frames are clustered into 8
+//! predictors by the Linde–Buzo–Gray algorithm (split, then Lloyd iterations)
+//! under the frame's own prediction error `r0 − 2·c·p + cᵀ·R·c` — so loud frames
+//! weigh as much as they cost. Each frame then tries every pair × scale against the
+//! decoder's exact rounding, from the decoder's history, keeping a beam of
+//! `1 + lookahead` histories as PS-ADPCM does.
+
 use super::decoder::{At, ChannelState};
-use super::{CodecError, DspChannel, EncodeOptions, Encoded};
+use super::{Codec, CodecError, CodecExtra, DspChannel, EncodeOptions, Encoded, Rounding};
 use crate::clip::LoopPoints;
 
+/// Samples per frame.
+pub(crate) const FRAME_SAMPLES: usize = 14;
+/// Bytes per frame.
+pub(crate) const FRAME_BYTES: usize = 8;
+/// Scales the encoder tries (a nibble reaches ±8 << 12 = full scale at 12).
+const SCALES: i32 = 13;
+
 pub(crate) fn bytes_per_channel(frames: usize) -> usize {
-    frames.div_ceil(14) * 8
+    frames.div_ceil(FRAME_SAMPLES) * FRAME_BYTES
 }
 
 pub(crate) fn check_pred_scale(ps: u16, field: &str) -> Result<(), CodecError> {
@@ -16,20 +39,327 @@ pub(crate) fn check_pred_scale(ps: u16, field: &str) -> Result<(), CodecError> {
     Ok(())
 }
 
-pub(crate) fn encode(
-    _pcm: &[&[i16]],
-    _rate: u32,
-    _loop_points: Option<LoopPoints>,
-    _opts: &EncodeOptions,
-) -> Encoded {
-    todo!("DSP encoder")
+/// The prediction part of a sample, already shifted down.
+#[inline]
+pub(crate) fn predict(h1: i32, h2: i32, c: [i16; 2], rounding: Rounding) -> i32 {
+    let p = i64::from(c[0]) * i64::from(h1) + i64::from(c[1]) * i64::from(h2);
+    let p = match rounding {
+        Rounding::Hardware => (p + 1024) >> 11,
+        Rounding::Ffmpeg => p >> 11,
+    };
+    p as i32
+}
+
+/// A decoded sample. `(n << scale << 11)` is a multiple of 2048, so adding it
+/// before or after the `>> 11` gives the same value: both conventions are this.
+#[inline]
+fn reconstruct(n: i32, scale: i32, pred: i32) -> i32 {
+    ((n << scale) + pred).clamp(-32768, 32767)
 }
 
 pub(crate) fn decode_sample(
-    _at: &At<'_>,
-    _dsp: &DspChannel,
-    _st: &mut ChannelState,
-    _k: usize,
+    at: &At<'_>,
+    dsp: &DspChannel,
+    st: &mut ChannelState,
+    k: usize,
 ) -> Option<i16> {
-    None
+    let (f, j) = (k / FRAME_SAMPLES, k % FRAME_SAMPLES);
+    let off = at.channel * bytes_per_channel(at.frames) + f * FRAME_BYTES;
+    let frame = at.data.get(off..off + FRAME_BYTES)?;
+    let (pair, scale) = (usize::from((frame[0] >> 4) & 7), i32::from(frame[0] & 15));
+    let byte = frame[1 + j / 2];
+    let n = i32::from(if j % 2 == 0 { byte >> 4 } else { byte & 15 });
+    let n = (n << 28) >> 28;
+    let pred = predict(st.s1, st.s2, dsp.coefs[pair], at.rounding);
+    let s = reconstruct(n, scale, pred);
+    (st.s1, st.s2) = (s, st.s1);
+    Some(s as i16)
+}
+
+pub(crate) fn encode(
+    pcm: &[&[i16]],
+    rate: u32,
+    loop_points: Option<LoopPoints>,
+    opts: &EncodeOptions,
+) -> Encoded {
+    let frames = loop_points.map_or(pcm[0].len(), |lp| lp.end);
+    let per = bytes_per_channel(frames);
+    let mut data = vec![0u8; per * pcm.len()];
+    let mut extra = CodecExtra::default();
+    for (c, x) in pcm.iter().enumerate() {
+        let x = &x[..frames];
+        let coefs = design(x);
+        let (bytes, decoded) = search(x, &coefs, opts);
+        data[c * per..(c + 1) * per].copy_from_slice(&bytes);
+        let hist_at = |i: usize| if i == 0 { 0 } else { decoded[i - 1] };
+        let (loop_pred_scale, loop_hist) = match loop_points {
+            Some(lp) => (
+                u16::from(bytes[lp.start / FRAME_SAMPLES * FRAME_BYTES]),
+                [hist_at(lp.start), hist_at(lp.start.saturating_sub(1))],
+            ),
+            None => (0, [0, 0]),
+        };
+        extra.dsp.push(DspChannel {
+            coefs,
+            gain: 0,
+            pred_scale: u16::from(bytes[0]),
+            hist: [0, 0],
+            loop_pred_scale,
+            loop_hist,
+        });
+    }
+    Encoded {
+        codec: Codec::DspAdpcm,
+        channels: pcm.len() as u16,
+        rate,
+        frames,
+        loop_points,
+        data,
+        extra,
+    }
+}
+
+/// A frame's order-2 prediction problem: `r0`, `p = [Σ x·x₋₁, Σ x·x₋₂]`,
+/// `R = [[Σ x₋₁², Σ x₋₁·x₋₂], [·, Σ x₋₂²]]`.
+#[derive(Clone, Copy, Default)]
+struct Stats {
+    r0: f64,
+    p: [f64; 2],
+    r: [f64; 3], // r11, r12, r22
+}
+
+impl Stats {
+    fn add(&mut self, o: &Stats) {
+        self.r0 += o.r0;
+        self.p[0] += o.p[0];
+        self.p[1] += o.p[1];
+        for i in 0..3 {
+            self.r[i] += o.r[i];
+        }
+    }
+
+    /// The frame's squared prediction error with predictor `c`.
+    fn error(&self, c: [f64; 2]) -> f64 {
+        self.r0 - 2.0 * (c[0] * self.p[0] + c[1] * self.p[1])
+            + c[0] * c[0] * self.r[0]
+            + 2.0 * c[0] * c[1] * self.r[1]
+            + c[1] * c[1] * self.r[2]
+    }
+
+    /// The predictor of least error (ridge-regularised so silence and pure tones
+    /// stay solvable), within 4.11's range and inside the stability triangle.
+    fn solve(&self) -> [f64; 2] {
+        let reg = 1e-6 * (self.r[0] + self.r[2]) + 1e-9;
+        let (a, b, d) = (self.r[0] + reg, self.r[1], self.r[2] + reg);
+        let det = a * d - b * b;
+        if det.abs() < 1e-30 {
+            return [0.0, 0.0];
+        }
+        let c1 = (d * self.p[0] - b * self.p[1]) / det;
+        let c2 = (a * self.p[1] - b * self.p[0]) / det;
+        // A second-order predictor x̂ = c1·x₋₁ + c2·x₋₂ is stable for |c2| < 1 and
+        // |c1| < 1 − c2; kept just inside so quantisation noise cannot ring up.
+        let c2 = c2.clamp(-0.998, 0.998);
+        let lim = (1.0 - c2) * 0.999;
+        [c1.clamp(-lim, lim), c2]
+    }
+}
+
+fn frame_stats(x: &[i16]) -> Vec<Stats> {
+    let at = |i: isize| if i < 0 { 0.0 } else { f64::from(x[i as usize]) };
+    (0..x.len().div_ceil(FRAME_SAMPLES))
+        .map(|f| {
+            let mut s = Stats::default();
+            for i in f * FRAME_SAMPLES..((f + 1) * FRAME_SAMPLES).min(x.len()) {
+                let i = i as isize;
+                let (x0, x1, x2) = (at(i), at(i - 1), at(i - 2));
+                s.r0 += x0 * x0;
+                s.p[0] += x0 * x1;
+                s.p[1] += x0 * x2;
+                s.r[0] += x1 * x1;
+                s.r[1] += x1 * x2;
+                s.r[2] += x2 * x2;
+            }
+            s
+        })
+        .collect()
+}
+
+/// Eight coefficient pairs for one channel: LBG over the frames' problems.
+fn design(x: &[i16]) -> [[i16; 2]; 8] {
+    let stats = frame_stats(x);
+    let mut total = Stats::default();
+    for s in &stats {
+        total.add(s);
+    }
+    let mut centres = vec![total.solve()];
+    let mut assign = vec![0usize; stats.len()];
+    while centres.len() < 8 {
+        // Split every centre in two, nudged apart along both coefficients.
+        centres = centres
+            .iter()
+            .flat_map(|c| [[c[0] * 1.01 + 0.01, c[1] * 0.99], [c[0] * 0.99 - 0.01, c[1] * 1.01]])
+            .collect();
+        for _ in 0..8 {
+            for (a, s) in assign.iter_mut().zip(&stats) {
+                *a = nearest(&centres, s);
+            }
+            let mut sums = vec![Stats::default(); centres.len()];
+            for (&a, s) in assign.iter().zip(&stats) {
+                sums[a].add(s);
+            }
+            for (c, sum) in centres.iter_mut().zip(&sums) {
+                if sum.r[0] + sum.r[2] > 0.0 {
+                    *c = sum.solve();
+                }
+            }
+        }
+    }
+    let mut out = [[0i16; 2]; 8];
+    for (o, c) in out.iter_mut().zip(&centres) {
+        *o = [to_fixed(c[0]), to_fixed(c[1])];
+    }
+    out
+}
+
+fn nearest(centres: &[[f64; 2]], s: &Stats) -> usize {
+    let mut best = (f64::INFINITY, 0);
+    for (i, &c) in centres.iter().enumerate() {
+        let e = s.error(c);
+        if e < best.0 {
+            best = (e, i);
+        }
+    }
+    best.1
+}
+
+fn to_fixed(c: f64) -> i16 {
+    (c * 2048.0).round().clamp(-32768.0, 32767.0) as i16
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Path {
+    hist: (i32, i32),
+    err: u64,
+    parent: u8,
+    header: u8,
+}
+
+const MAX_BEAM: usize = 16;
+
+/// One frame coded with `pair` and `scale` from `hist`: its squared error (or
+/// `None` once past `limit`), the history after it, and its decoded samples.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn try_frame(
+    x: &[i32; FRAME_SAMPLES],
+    hist: (i32, i32),
+    c: [i16; 2],
+    scale: i32,
+    rounding: Rounding,
+    limit: u64,
+    out: Option<(&mut [u8; FRAME_SAMPLES], &mut [i16; FRAME_SAMPLES])>,
+) -> Option<(u64, (i32, i32))> {
+    let (mut h1, mut h2) = hist;
+    let half = if scale > 0 { 1 << (scale - 1) } else { 0 };
+    let mut err = 0u64;
+    let mut nib = [0u8; FRAME_SAMPLES];
+    let mut dec = [0i16; FRAME_SAMPLES];
+    for (j, &t) in x.iter().enumerate() {
+        let pred = predict(h1, h2, c, rounding);
+        let n = ((t - pred + half) >> scale).clamp(-8, 7);
+        let s = reconstruct(n, scale, pred);
+        let e = i64::from(t - s);
+        err += (e * e) as u64;
+        if err >= limit {
+            return None;
+        }
+        nib[j] = (n & 15) as u8;
+        dec[j] = s as i16;
+        (h1, h2) = (s, h1);
+    }
+    if let Some((n_out, d_out)) = out {
+        *n_out = nib;
+        *d_out = dec;
+    }
+    Some((err, (h1, h2)))
+}
+
+/// The payload of one channel and its decoded samples.
+fn search(x: &[i16], coefs: &[[i16; 2]; 8], opts: &EncodeOptions) -> (Vec<u8>, Vec<i16>) {
+    let width = (opts.lookahead + 1).min(MAX_BEAM);
+    let n_frames = x.len().div_ceil(FRAME_SAMPLES);
+    let target = |f: usize| {
+        let mut t = [0i32; FRAME_SAMPLES];
+        for (j, v) in t.iter_mut().enumerate() {
+            *v = x.get(f * FRAME_SAMPLES + j).map_or(0, |&s| i32::from(s));
+        }
+        t
+    };
+    let mut trace = vec![(0u8, 0u8); n_frames * width];
+    let mut beam = vec![Path { hist: (0, 0), err: 0, parent: 0, header: 0 }];
+    let mut next: Vec<Path> = Vec::with_capacity(width + 1);
+    for f in 0..n_frames {
+        let t = target(f);
+        next.clear();
+        for (p, path) in beam.iter().enumerate() {
+            for (pair, &c) in coefs.iter().enumerate() {
+                for scale in 0..SCALES {
+                    let limit = if next.len() == width { next[width - 1].err } else { u64::MAX };
+                    let Some((e, hist)) = try_frame(&t, path.hist, c, scale, opts.rounding, limit.saturating_sub(path.err), None) else {
+                        continue;
+                    };
+                    insert(
+                        &mut next,
+                        width,
+                        Path { hist, err: path.err + e, parent: p as u8, header: (pair as u8) << 4 | scale as u8 },
+                    );
+                }
+            }
+        }
+        for (s, path) in next.iter().enumerate() {
+            trace[f * width + s] = (path.parent, path.header);
+        }
+        std::mem::swap(&mut beam, &mut next);
+    }
+    let mut headers = vec![0u8; n_frames];
+    let mut slot = 0usize;
+    for f in (0..n_frames).rev() {
+        let (parent, header) = trace[f * width + slot];
+        headers[f] = header;
+        slot = usize::from(parent);
+    }
+    let mut bytes = vec![0u8; n_frames * FRAME_BYTES];
+    let mut decoded = Vec::with_capacity(n_frames * FRAME_SAMPLES);
+    let mut hist = (0, 0);
+    for (f, &h) in headers.iter().enumerate() {
+        let (mut nib, mut dec) = ([0u8; FRAME_SAMPLES], [0i16; FRAME_SAMPLES]);
+        let c = coefs[usize::from(h >> 4)];
+        if let Some((_, after)) = try_frame(&target(f), hist, c, i32::from(h & 15), opts.rounding, u64::MAX, Some((&mut nib, &mut dec))) {
+            hist = after;
+        }
+        let fr = &mut bytes[f * FRAME_BYTES..(f + 1) * FRAME_BYTES];
+        fr[0] = h;
+        for j in 0..FRAME_SAMPLES / 2 {
+            fr[1 + j] = nib[2 * j] << 4 | nib[2 * j + 1];
+        }
+        decoded.extend_from_slice(&dec);
+    }
+    decoded.truncate(x.len());
+    (bytes, decoded)
+}
+
+fn insert(list: &mut Vec<Path>, width: usize, p: Path) {
+    if let Some(i) = list.iter().position(|q| q.hist == p.hist) {
+        if list[i].err <= p.err {
+            return;
+        }
+        list.remove(i);
+    }
+    let at = list.partition_point(|q| q.err <= p.err);
+    if at >= width {
+        return;
+    }
+    list.insert(at, p);
+    list.truncate(width);
 }

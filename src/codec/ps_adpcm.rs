@@ -1,24 +1,285 @@
-//! PS-ADPCM (PlayStation SPU, `.vag`). Skeleton: encoder and decoder follow.
+//! PS-ADPCM, the PlayStation SPU's format (`.vag`): 16-byte frames of 28 samples.
+//!
+//! Byte 0 is `filter << 4 | shift`, byte 1 the flags, bytes 2..16 the 28 nibbles,
+//! low nibble first. A sample is `(nibble << 12 >> shift) + prediction`, the
+//! prediction `(s1·K0 + s2·K1) / 64` with the filter's pair K (psx-spx "SPU ADPCM";
+//! FFmpeg `libavcodec/adpcm.c`; vgmstream `psx_decoder.c`). Flags: bit 0 loop end
+//! (jump to the repeat address), bit 1 repeat (clear: the voice mutes), bit 2
+//! loop start. Stereo payloads interleave the channels frame by frame.
+//!
+//! The encoder is closed-loop: for each frame every filter × shift (5 × 13) is
+//! decoded exactly as the decoder will, from the decoder's own history, nibbles
+//! rounded to the nearest level, and the least squared error wins. With
+//! `lookahead` n the search keeps the `n + 1` best distinct histories (a beam), so
+//! a frame may be chosen worse now for a better next one. A candidate stops as soon
+//! as its error passes the worst one still kept.
+
 use super::decoder::{At, ChannelState};
-use super::{EncodeOptions, Encoded};
+use super::{quantise, resample_loop, Codec, EncodeOptions, Encoded, Rounding};
 use crate::clip::LoopPoints;
 
+/// Samples per frame.
 pub(crate) const FRAME_SAMPLES: usize = 28;
+/// Bytes per frame.
+pub(crate) const FRAME_BYTES: usize = 16;
+/// Prediction filter pairs K0, K1 in 1/64 (psx-spx; FFmpeg's `xa_adpcm_table`).
+#[rustfmt::skip]
+pub(crate) const FILTERS: [[i32; 2]; 5] = [[0, 0], [60, 0], [115, -52], [98, -55], [122, -60]];
+/// Valid shifts: 0..=12 (13..15 are not used by encoders).
+pub(crate) const SHIFTS: i32 = 13;
 
+/// Frame flags.
+pub(crate) const FLAG_LOOP_END: u8 = 0x01;
+pub(crate) const FLAG_REPEAT: u8 = 0x02;
+pub(crate) const FLAG_LOOP_START: u8 = 0x04;
+/// "End without decoding": FFmpeg plays the frame as silence.
+const FLAG_SILENT: u8 = 0x07;
+
+/// Frames of payload per channel for `frames` samples: a one-shot adds the closing
+/// silent end + mute frame.
 pub(crate) fn frames_in_payload(frames: usize, looped: bool) -> usize {
     frames.div_ceil(FRAME_SAMPLES) + usize::from(!looped)
 }
 
-pub(crate) fn encode(
-    _f32: &[&[f32]],
-    _pcm: &[&[i16]],
-    _rate: u32,
-    _loop_points: Option<LoopPoints>,
-    _opts: &EncodeOptions,
-) -> Encoded {
-    todo!("PS-ADPCM encoder")
+/// The prediction from the last two samples.
+#[inline]
+pub(crate) fn predict(s1: i32, s2: i32, k: [i32; 2], rounding: Rounding) -> i32 {
+    let p = s1 * k[0] + s2 * k[1];
+    match rounding {
+        Rounding::Hardware => (p + 32) >> 6,
+        // C's division truncates toward zero.
+        Rounding::Ffmpeg => p / 64,
+    }
 }
 
-pub(crate) fn decode_sample(_at: &At<'_>, _st: &mut ChannelState, _k: usize) -> Option<i16> {
-    None
+/// One decoded sample: what is output, and what the history keeps (FFmpeg keeps
+/// the unclamped value; the hardware the clamped one). The history is bounded so
+/// that hostile frames cannot overflow it.
+#[inline]
+pub(crate) fn reconstruct(nibble: i32, shift: i32, pred: i32, rounding: Rounding) -> (i16, i32) {
+    let v = ((nibble << 12) >> shift) + pred;
+    let out = v.clamp(-32768, 32767);
+    let hist = match rounding {
+        Rounding::Hardware => out,
+        Rounding::Ffmpeg => v.clamp(-(1 << 20), 1 << 20),
+    };
+    (out as i16, hist)
+}
+
+pub(crate) fn decode_sample(at: &At<'_>, st: &mut ChannelState, k: usize) -> Option<i16> {
+    let (f, j) = (k / FRAME_SAMPLES, k % FRAME_SAMPLES);
+    let off = (f * at.channels + at.channel) * FRAME_BYTES;
+    let frame = at.data.get(off..off + FRAME_BYTES)?;
+    let (filter, shift) = (usize::from(frame[0] >> 4), i32::from(frame[0] & 15));
+    if frame[1] & 7 == FLAG_SILENT {
+        (st.s1, st.s2) = (0, st.s1);
+        return Some(0);
+    }
+    // Filters past the table are corrupt: they predict nothing.
+    let kp = FILTERS.get(filter).copied().unwrap_or([0, 0]);
+    let byte = frame[2 + j / 2];
+    let nib = i32::from(if j % 2 == 0 { byte & 15 } else { byte >> 4 });
+    let nib = (nib << 28) >> 28;
+    let pred = predict(st.s1, st.s2, kp, at.rounding);
+    let (out, hist) = reconstruct(nib, shift, pred, at.rounding);
+    (st.s1, st.s2) = (hist, st.s1);
+    Some(out)
+}
+
+pub(crate) fn encode(
+    input: &[&[f32]],
+    pcm: &[&[i16]],
+    rate: u32,
+    loop_points: Option<LoopPoints>,
+    opts: &EncodeOptions,
+) -> Encoded {
+    // A loop moves onto the frame grid (two frames at least: a one-frame loop
+    // would need flags 0x07, which decoders read as "silent").
+    let moved;
+    let (pcm, loop_points): (Vec<&[i16]>, _) = match loop_points {
+        Some(lp) if lp.start % FRAME_SAMPLES != 0 || lp.len() % FRAME_SAMPLES != 0 || lp.len() < 2 * FRAME_SAMPLES => {
+            let (x, lp) = resample_loop::to_grid(input, lp, FRAME_SAMPLES, 2);
+            moved = x.iter().map(|c| quantise(c)).collect::<Vec<_>>();
+            (moved.iter().map(Vec::as_slice).collect(), Some(lp))
+        }
+        Some(lp) => (pcm.iter().map(|c| &c[..lp.end]).collect(), Some(lp)),
+        None => (pcm.to_vec(), None),
+    };
+    let frames = pcm[0].len();
+    let channels = pcm.len();
+    let n_frames = frames_in_payload(frames, loop_points.is_some());
+    let mut data = vec![0u8; n_frames * FRAME_BYTES * channels];
+    for (c, x) in pcm.iter().enumerate() {
+        let coded = search(x, opts);
+        for (f, fr) in coded.iter().enumerate() {
+            let off = (f * channels + c) * FRAME_BYTES;
+            data[off..off + FRAME_BYTES].copy_from_slice(fr);
+        }
+        for f in 0..n_frames {
+            let off = (f * channels + c) * FRAME_BYTES;
+            data[off + 1] = flags(f, n_frames, loop_points);
+        }
+    }
+    Encoded {
+        codec: Codec::PsAdpcm,
+        channels: channels as u16,
+        rate,
+        frames,
+        loop_points,
+        data,
+        extra: Default::default(),
+    }
+}
+
+/// The flags of frame `f`: loop start, body, end + repeat for a loop; for a
+/// one-shot nothing until the closing silent frame, end + mute.
+fn flags(f: usize, n_frames: usize, lp: Option<LoopPoints>) -> u8 {
+    match lp {
+        Some(lp) => {
+            let (s, e) = (lp.start / FRAME_SAMPLES, lp.end / FRAME_SAMPLES);
+            if f == s {
+                FLAG_LOOP_START | FLAG_REPEAT
+            } else if f + 1 == e {
+                FLAG_LOOP_END | FLAG_REPEAT
+            } else if f > s {
+                FLAG_REPEAT
+            } else {
+                0
+            }
+        }
+        None if f + 1 == n_frames => FLAG_LOOP_END,
+        None => 0,
+    }
+}
+
+/// One frame of `x` (zero-padded past its end) coded with `filter` and `shift`
+/// from history `(s1, s2)`: its squared error — or `None` once it passes `limit` —
+/// and the history after it.
+#[inline]
+fn try_frame(
+    x: &[i32; FRAME_SAMPLES],
+    hist: (i32, i32),
+    filter: usize,
+    shift: i32,
+    rounding: Rounding,
+    limit: u64,
+    nibbles: Option<&mut [u8; FRAME_SAMPLES]>,
+) -> Option<(u64, (i32, i32))> {
+    let (mut s1, mut s2) = hist;
+    let k = FILTERS[filter];
+    let q = 12 - shift; // a nibble step is 2^q
+    let half = if q > 0 { 1 << (q - 1) } else { 0 };
+    let mut err = 0u64;
+    let mut out_n = [0u8; FRAME_SAMPLES];
+    for (j, &t) in x.iter().enumerate() {
+        let pred = predict(s1, s2, k, rounding);
+        let n = ((t - pred + half) >> q).clamp(-8, 7);
+        let (out, h) = reconstruct(n, shift, pred, rounding);
+        let e = i64::from(t - i32::from(out));
+        err += (e * e) as u64;
+        if err >= limit {
+            return None;
+        }
+        out_n[j] = (n & 15) as u8;
+        (s1, s2) = (h, s1);
+    }
+    if let Some(dst) = nibbles {
+        *dst = out_n;
+    }
+    Some((err, (s1, s2)))
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Path {
+    hist: (i32, i32),
+    err: u64,
+    parent: u8,
+    header: u8,
+}
+
+const MAX_BEAM: usize = 16;
+
+/// The frames of one channel (header byte and nibbles; flags set by the caller),
+/// followed by a silent frame if the payload has room for one.
+fn search(x: &[i16], opts: &EncodeOptions) -> Vec<[u8; FRAME_BYTES]> {
+    let width = (opts.lookahead + 1).min(MAX_BEAM);
+    let n_frames = x.len().div_ceil(FRAME_SAMPLES);
+    let target = |f: usize| {
+        let mut t = [0i32; FRAME_SAMPLES];
+        for (j, v) in t.iter_mut().enumerate() {
+            *v = x.get(f * FRAME_SAMPLES + j).map_or(0, |&s| i32::from(s));
+        }
+        t
+    };
+    let mut trace = vec![(0u8, 0u8); n_frames * width];
+    let mut beam = vec![Path { hist: (0, 0), err: 0, parent: 0, header: 0 }];
+    let mut next: Vec<Path> = Vec::with_capacity(width + 1);
+    for f in 0..n_frames {
+        let t = target(f);
+        next.clear();
+        for (p, path) in beam.iter().enumerate() {
+            for filter in 0..FILTERS.len() {
+                for shift in 0..SHIFTS {
+                    let limit = if next.len() == width {
+                        next[width - 1].err
+                    } else {
+                        u64::MAX
+                    };
+                    let Some((e, hist)) = try_frame(&t, path.hist, filter, shift, opts.rounding, limit.saturating_sub(path.err), None) else {
+                        continue;
+                    };
+                    insert(
+                        &mut next,
+                        width,
+                        Path { hist, err: path.err + e, parent: p as u8, header: (filter as u8) << 4 | shift as u8 },
+                    );
+                }
+            }
+        }
+        for (s, path) in next.iter().enumerate() {
+            trace[f * width + s] = (path.parent, path.header);
+        }
+        std::mem::swap(&mut beam, &mut next);
+    }
+    // Trace the best path back, then code it forward again for its nibbles.
+    let mut headers = vec![0u8; n_frames];
+    let mut slot = 0usize;
+    for f in (0..n_frames).rev() {
+        let (parent, header) = trace[f * width + slot];
+        headers[f] = header;
+        slot = usize::from(parent);
+    }
+    let mut hist = (0, 0);
+    let mut frames = Vec::with_capacity(n_frames + 1);
+    for (f, &h) in headers.iter().enumerate() {
+        let mut nib = [0u8; FRAME_SAMPLES];
+        let (filter, shift) = (usize::from(h >> 4), i32::from(h & 15));
+        if let Some((_, after)) = try_frame(&target(f), hist, filter, shift, opts.rounding, u64::MAX, Some(&mut nib)) {
+            hist = after;
+        }
+        let mut fr = [0u8; FRAME_BYTES];
+        fr[0] = h;
+        for j in 0..FRAME_SAMPLES / 2 {
+            fr[2 + j] = nib[2 * j] | nib[2 * j + 1] << 4;
+        }
+        frames.push(fr);
+    }
+    frames
+}
+
+/// Insert into a list kept sorted by error, at most `width` long, one path per
+/// history (the one with less error).
+fn insert(list: &mut Vec<Path>, width: usize, p: Path) {
+    if let Some(i) = list.iter().position(|q| q.hist == p.hist) {
+        if list[i].err <= p.err {
+            return;
+        }
+        list.remove(i);
+    }
+    let at = list.partition_point(|q| q.err <= p.err);
+    if at >= width {
+        return;
+    }
+    list.insert(at, p);
+    list.truncate(width);
 }

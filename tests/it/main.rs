@@ -18,6 +18,7 @@ mod util;
 mod algorithms;
 mod banks;
 mod capi;
+mod codec;
 mod cli;
 mod engine;
 mod fuzz;

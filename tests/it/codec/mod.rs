@@ -1,0 +1,5 @@
+//! The export codecs: round trips, agreement with independent decoders (committed
+//! fixtures from `tools/scripts/codec_fixtures.sh`), quality margins, loops, hostile
+//! input.
+
+mod roundtrip;
