@@ -108,13 +108,17 @@ impl ClipLoader {
         if let Some(c) = self.loops.get(&key) {
             return Some(c.clone());
         }
-        let (clip, converted) = match self.source.load(name, ClipUse::Loop(loop_frames), self.sample_rate) {
-            Ok(c) => c,
-            Err(e) => {
-                report.error_help(&at.k(e.field), e.message, e.help);
-                return None;
-            }
-        };
+        let (clip, converted) =
+            match self
+                .source
+                .load(name, ClipUse::Loop(loop_frames), self.sample_rate)
+            {
+                Ok(c) => c,
+                Err(e) => {
+                    report.error_help(&at.k(e.field), e.message, e.help);
+                    return None;
+                }
+            };
         if let Err(msg) = self.reserve(name, &clip) {
             report.error(&at.k("clip"), msg);
             return None;
@@ -143,7 +147,8 @@ impl ClipLoader {
             if self.one_shot_index.contains_key(name) {
                 continue;
             }
-            let (clip, converted) = match self.source.load(name, ClipUse::OneShot, self.sample_rate) {
+            let (clip, converted) = match self.source.load(name, ClipUse::OneShot, self.sample_rate)
+            {
                 Ok(c) => c,
                 Err(e) => {
                     report.error_help(&at.k("clips").i(i), e.message, e.help);

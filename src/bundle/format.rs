@@ -251,9 +251,7 @@ pub(crate) struct Header {
 /// Read only the header (for "is this bundle up to date?") of a file of `file_len`
 /// bytes: `None` if it is not a valid header of this version.
 pub(crate) fn read_input_hash(bytes: &[u8], file_len: u64) -> Option<u64> {
-    header(bytes, file_len)
-        .ok()
-        .map(|(h, ..)| h.input_hash)
+    header(bytes, file_len).ok().map(|(h, ..)| h.input_hash)
 }
 
 type Spans = (Header, (usize, usize), (usize, usize), bool);
@@ -272,8 +270,15 @@ fn header(bytes: &[u8], file_len: u64) -> Result<Spans, BundleError> {
     let big = match bytes[4] {
         0 => false,
         1 => true,
-        b => return Err(bad(format!("byte order {b} is neither 0 (little) nor 1 (big)"))),
+        b => {
+            return Err(bad(format!(
+                "byte order {b} is neither 0 (little) nor 1 (big)"
+            )))
+        }
     };
+    if bytes[5..8] != [0, 0, 0] {
+        return Err(bad("bytes 5..8 of the header are not zero".into()));
+    }
     let mut r = Reader {
         bytes: &bytes[..HEADER],
         pos: 8,
@@ -370,7 +375,10 @@ pub(crate) fn read(bytes: &[u8]) -> Result<(Contents, std::ops::Range<usize>), B
         return Err(bad(format!("platform rate {rate} Hz is out of range")));
     }
     if !alignment.is_power_of_two() || alignment > crate::platform::MAX_ALIGNMENT {
-        return Err(bad(format!("alignment {alignment} is not a power of two up to {}", crate::platform::MAX_ALIGNMENT)));
+        return Err(bad(format!(
+            "alignment {alignment} is not a power of two up to {}",
+            crate::platform::MAX_ALIGNMENT
+        )));
     }
     let platform = BundlePlatform {
         name,
@@ -378,7 +386,11 @@ pub(crate) fn read(bytes: &[u8]) -> Result<(Contents, std::ops::Range<usize>), B
         budget_bytes,
         reserved_bytes,
         alignment,
-        byte_order: if big { ByteOrder::Big } else { ByteOrder::Little },
+        byte_order: if big {
+            ByteOrder::Big
+        } else {
+            ByteOrder::Little
+        },
     };
     let nb = r.count(MAX_BEHAVIOURS, "behaviours").map_err(bad)?;
     let mut behaviours = Vec::new();
@@ -415,13 +427,18 @@ pub(crate) fn read(bytes: &[u8]) -> Result<(Contents, std::ops::Range<usize>), B
         let le = r.u64().map_err(bad)?;
         let offset = r.u64().map_err(bad)?;
         let length = r.u64().map_err(bad)?;
-        let extra = r.bytes(MAX_EXTRA, "codec extra data").map_err(bad)?.to_vec();
+        let extra = r
+            .bytes(MAX_EXTRA, "codec extra data")
+            .map_err(bad)?
+            .to_vec();
         let crc = r.u32().map_err(bad)?;
         let source_rate = r.u32().map_err(bad)?;
         let exact_rate = f64::from_bits(r.u64().map_err(bad)?);
         let clip_bad = |what: String| BundleError::Corrupt(format!("clip {key:?}: {what}"));
         let Some(codec) = codec_of(codec_byte) else {
-            return Err(clip_bad(format!("codec {codec_byte} is not one this version knows (0..=4)")));
+            return Err(clip_bad(format!(
+                "codec {codec_byte} is not one this version knows (0..=4)"
+            )));
         };
         if !(1..=2).contains(&channels) {
             return Err(clip_bad(format!("{channels} channels; a clip has 1 or 2")));
@@ -429,7 +446,9 @@ pub(crate) fn read(bytes: &[u8]) -> Result<(Contents, std::ops::Range<usize>), B
         if !(crate::platform::MIN_RATE..=crate::platform::MAX_RATE).contains(&rate) {
             return Err(clip_bad(format!("rate {rate} Hz is out of range")));
         }
-        if !(exact_rate.is_finite() && (exact_rate - f64::from(rate)).abs() <= 0.01 * f64::from(rate)) {
+        if !(exact_rate.is_finite()
+            && (exact_rate - f64::from(rate)).abs() <= 0.01 * f64::from(rate))
+        {
             return Err(clip_bad(format!(
                 "exact rate {exact_rate} Hz is not within 1% of its rate {rate} Hz"
             )));
@@ -498,6 +517,29 @@ pub(crate) fn read(bytes: &[u8]) -> Result<(Contents, std::ops::Range<usize>), B
             source_rate,
             exact_rate,
         });
+    }
+    // Padding is zero: every byte of the file is accounted for, so no change to it
+    // goes unnoticed.
+    if bytes[io + il..dof].iter().any(|&b| b != 0) {
+        return Err(bad("the padding before the data is not zero".into()));
+    }
+    let mut spans: Vec<(u64, u64)> = clips
+        .iter()
+        .map(|c| (c.offset, c.offset + c.length))
+        .collect();
+    spans.sort_unstable();
+    let mut at = 0u64;
+    for (start, end) in spans.into_iter().chain([(dl as u64, dl as u64)]) {
+        if start > at
+            && bytes[dof + at as usize..dof + start as usize]
+                .iter()
+                .any(|&b| b != 0)
+        {
+            return Err(bad(format!(
+                "the padding at data bytes {at}..{start} is not zero"
+            )));
+        }
+        at = at.max(end);
     }
     if r.pos != index.len() {
         return Err(bad(format!(

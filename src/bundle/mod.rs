@@ -28,10 +28,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 pub(crate) use checksum::ContentHash;
+pub(crate) use format::{read_input_hash, write};
 pub use format::{
     FORMAT_VERSION, MAGIC, MAX_BEHAVIOURS, MAX_BUNDLE_BYTES, MAX_CLIPS, MAX_EXTRA, MAX_STRING,
 };
-pub(crate) use format::{read_input_hash, write};
 
 use crate::behavior::{Behavior, BehaviorError};
 use crate::clip::LoopPoints;
@@ -132,7 +132,9 @@ pub enum BundleError {
     #[error("not an animaudio bundle (it does not start with \"AMAB\")")]
     NotABundle,
     /// A format version this build does not read.
-    #[error("bundle format version {found}; this animaudio reads version {supported} — export it again")]
+    #[error(
+        "bundle format version {found}; this animaudio reads version {supported} — export it again"
+    )]
     Version {
         /// Version in the file.
         found: u32,
@@ -199,7 +201,9 @@ impl Bundle {
             path: path.to_owned(),
             error,
         };
-        let len = std::fs::metadata(path).map_err(|e| err(BundleError::Io(e)))?.len();
+        let len = std::fs::metadata(path)
+            .map_err(|e| err(BundleError::Io(e)))?
+            .len();
         if len > MAX_BUNDLE_BYTES {
             return Err(err(BundleError::TooLarge(len)));
         }

@@ -89,7 +89,10 @@ impl ScenarioArgs {
                 "{}: the bundle holds {} behaviours; choose one with --pick NAME ({})",
                 self.behaviour.display(),
                 all.len(),
-                all.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")
+                all.iter()
+                    .map(|b| b.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
         };
         Ok(bundle.program_at(&name, self.quality.into(), f64::from(rate))?)

@@ -50,9 +50,11 @@ pub(crate) fn run(a: &ExportArgs) -> Result<ExitCode> {
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = indicatif::ProgressBar::new(0);
         b.set_style(
-            indicatif::ProgressStyle::with_template("{prefix:>9} [{bar:40}] {pos}/{len} clips {eta}")
-                .expect("static template")
-                .progress_chars("=> "),
+            indicatif::ProgressStyle::with_template(
+                "{prefix:>9} [{bar:40}] {pos}/{len} clips {eta}",
+            )
+            .expect("static template")
+            .progress_chars("=> "),
         );
         b
     });
@@ -76,7 +78,11 @@ pub(crate) fn run(a: &ExportArgs) -> Result<ExitCode> {
         if let Some(b) = &bar {
             b.suspend(|| ());
         }
-        let state = if report.written { "written" } else { "up to date" };
+        let state = if report.written {
+            "written"
+        } else {
+            "up to date"
+        };
         let line = format!(
             "{}: {} ({state}), {} clips, {} of {} bytes ({:.1}%)",
             p.name,

@@ -198,7 +198,12 @@ fn design(x: &[i16]) -> [[i16; 2]; 8] {
         // Split every centre in two, nudged apart along both coefficients.
         centres = centres
             .iter()
-            .flat_map(|c| [[c[0] * 1.01 + 0.01, c[1] * 0.99], [c[0] * 0.99 - 0.01, c[1] * 1.01]])
+            .flat_map(|c| {
+                [
+                    [c[0] * 1.01 + 0.01, c[1] * 0.99],
+                    [c[0] * 0.99 - 0.01, c[1] * 1.01],
+                ]
+            })
             .collect();
         for _ in 0..8 {
             for (a, s) in assign.iter_mut().zip(&stats) {
@@ -297,7 +302,12 @@ fn search(x: &[i16], coefs: &[[i16; 2]; 8], opts: &EncodeOptions) -> (Vec<u8>, V
         t
     };
     let mut trace = vec![(0u8, 0u8); n_frames * width];
-    let mut beam = vec![Path { hist: (0, 0), err: 0, parent: 0, header: 0 }];
+    let mut beam = vec![Path {
+        hist: (0, 0),
+        err: 0,
+        parent: 0,
+        header: 0,
+    }];
     let mut next: Vec<Path> = Vec::with_capacity(width + 1);
     for f in 0..n_frames {
         let t = target(f);
@@ -305,14 +315,31 @@ fn search(x: &[i16], coefs: &[[i16; 2]; 8], opts: &EncodeOptions) -> (Vec<u8>, V
         for (p, path) in beam.iter().enumerate() {
             for (pair, &c) in coefs.iter().enumerate() {
                 for scale in 0..SCALES {
-                    let limit = if next.len() == width { next[width - 1].err } else { u64::MAX };
-                    let Some((e, hist)) = try_frame(&t, path.hist, c, scale, opts.rounding, limit.saturating_sub(path.err), None) else {
+                    let limit = if next.len() == width {
+                        next[width - 1].err
+                    } else {
+                        u64::MAX
+                    };
+                    let Some((e, hist)) = try_frame(
+                        &t,
+                        path.hist,
+                        c,
+                        scale,
+                        opts.rounding,
+                        limit.saturating_sub(path.err),
+                        None,
+                    ) else {
                         continue;
                     };
                     insert(
                         &mut next,
                         width,
-                        Path { hist, err: path.err + e, parent: p as u8, header: (pair as u8) << 4 | scale as u8 },
+                        Path {
+                            hist,
+                            err: path.err + e,
+                            parent: p as u8,
+                            header: (pair as u8) << 4 | scale as u8,
+                        },
                     );
                 }
             }
@@ -335,7 +362,15 @@ fn search(x: &[i16], coefs: &[[i16; 2]; 8], opts: &EncodeOptions) -> (Vec<u8>, V
     for (f, &h) in headers.iter().enumerate() {
         let (mut nib, mut dec) = ([0u8; FRAME_SAMPLES], [0i16; FRAME_SAMPLES]);
         let c = coefs[usize::from(h >> 4)];
-        if let Some((_, after)) = try_frame(&target(f), hist, c, i32::from(h & 15), opts.rounding, u64::MAX, Some((&mut nib, &mut dec))) {
+        if let Some((_, after)) = try_frame(
+            &target(f),
+            hist,
+            c,
+            i32::from(h & 15),
+            opts.rounding,
+            u64::MAX,
+            Some((&mut nib, &mut dec)),
+        ) {
             hist = after;
         }
         let fr = &mut bytes[f * FRAME_BYTES..(f + 1) * FRAME_BYTES];

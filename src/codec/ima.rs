@@ -92,7 +92,13 @@ pub(crate) fn expand(pred: i32, index: i32, nibble: u8, rounding: Rounding) -> (
 
 /// Byte offset and shift of frame `k`'s nibble for `channel` (k ≥ 1 within a block).
 #[inline]
-fn nibble_at(layout: Layout, channels: usize, channel: usize, block: usize, k: usize) -> (usize, u32) {
+fn nibble_at(
+    layout: Layout,
+    channels: usize,
+    channel: usize,
+    block: usize,
+    k: usize,
+) -> (usize, u32) {
     let j = k - 1;
     let off = block * layout.block_bytes * channels
         + 4 * channels
@@ -103,7 +109,12 @@ fn nibble_at(layout: Layout, channels: usize, channel: usize, block: usize, k: u
 
 /// Decode frame `k` of one channel: the block header at a block's first frame,
 /// a nibble after it. `None` where the payload ends.
-pub(crate) fn decode_in(layout: Layout, at: &At<'_>, st: &mut ChannelState, k: usize) -> Option<i16> {
+pub(crate) fn decode_in(
+    layout: Layout,
+    at: &At<'_>,
+    st: &mut ChannelState,
+    k: usize,
+) -> Option<i16> {
     let block = k / layout.samples_per_block;
     let i = k % layout.samples_per_block;
     if i == 0 {
@@ -205,11 +216,23 @@ fn search(layout: Layout, x: &[i16], opts: &EncodeOptions) -> (Vec<u8>, Vec<u8>)
             // path's own index.
             if k == 0 {
                 for index in (0..89).step_by(4) {
-                    next.push(Node { pred: t, index, err: 0, parent: 0, nibble: 0 });
+                    next.push(Node {
+                        pred: t,
+                        index,
+                        err: 0,
+                        parent: 0,
+                        nibble: 0,
+                    });
                 }
             } else {
                 for (p, node) in beam.iter().enumerate() {
-                    next.push(Node { pred: t, index: node.index, err: node.err, parent: p as u8, nibble: 0 });
+                    next.push(Node {
+                        pred: t,
+                        index: node.index,
+                        err: node.err,
+                        parent: p as u8,
+                        nibble: 0,
+                    });
                 }
             }
         } else {
@@ -275,7 +298,10 @@ fn select(nodes: &mut Vec<Node>, width: usize) {
             break;
         }
         let n = nodes[i];
-        if nodes[..kept].iter().any(|m| m.pred == n.pred && m.index == n.index) {
+        if nodes[..kept]
+            .iter()
+            .any(|m| m.pred == n.pred && m.index == n.index)
+        {
             continue;
         }
         nodes[kept] = n;

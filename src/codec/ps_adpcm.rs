@@ -97,7 +97,11 @@ pub(crate) fn encode(
     // would need flags 0x07, which decoders read as "silent").
     let moved;
     let (pcm, loop_points): (Vec<&[i16]>, _) = match loop_points {
-        Some(lp) if lp.start % FRAME_SAMPLES != 0 || lp.len() % FRAME_SAMPLES != 0 || lp.len() < 2 * FRAME_SAMPLES => {
+        Some(lp)
+            if lp.start % FRAME_SAMPLES != 0
+                || lp.len() % FRAME_SAMPLES != 0
+                || lp.len() < 2 * FRAME_SAMPLES =>
+        {
             let (x, lp) = resample_loop::to_grid(input, lp, FRAME_SAMPLES, 2);
             moved = x.iter().map(|c| quantise(c)).collect::<Vec<_>>();
             (moved.iter().map(Vec::as_slice).collect(), Some(lp))
@@ -212,7 +216,12 @@ fn search(x: &[i16], opts: &EncodeOptions) -> Vec<[u8; FRAME_BYTES]> {
         t
     };
     let mut trace = vec![(0u8, 0u8); n_frames * width];
-    let mut beam = vec![Path { hist: (0, 0), err: 0, parent: 0, header: 0 }];
+    let mut beam = vec![Path {
+        hist: (0, 0),
+        err: 0,
+        parent: 0,
+        header: 0,
+    }];
     let mut next: Vec<Path> = Vec::with_capacity(width + 1);
     for f in 0..n_frames {
         let t = target(f);
@@ -225,13 +234,26 @@ fn search(x: &[i16], opts: &EncodeOptions) -> Vec<[u8; FRAME_BYTES]> {
                     } else {
                         u64::MAX
                     };
-                    let Some((e, hist)) = try_frame(&t, path.hist, filter, shift, opts.rounding, limit.saturating_sub(path.err), None) else {
+                    let Some((e, hist)) = try_frame(
+                        &t,
+                        path.hist,
+                        filter,
+                        shift,
+                        opts.rounding,
+                        limit.saturating_sub(path.err),
+                        None,
+                    ) else {
                         continue;
                     };
                     insert(
                         &mut next,
                         width,
-                        Path { hist, err: path.err + e, parent: p as u8, header: (filter as u8) << 4 | shift as u8 },
+                        Path {
+                            hist,
+                            err: path.err + e,
+                            parent: p as u8,
+                            header: (filter as u8) << 4 | shift as u8,
+                        },
                     );
                 }
             }
@@ -254,7 +276,15 @@ fn search(x: &[i16], opts: &EncodeOptions) -> Vec<[u8; FRAME_BYTES]> {
     for (f, &h) in headers.iter().enumerate() {
         let mut nib = [0u8; FRAME_SAMPLES];
         let (filter, shift) = (usize::from(h >> 4), i32::from(h & 15));
-        if let Some((_, after)) = try_frame(&target(f), hist, filter, shift, opts.rounding, u64::MAX, Some(&mut nib)) {
+        if let Some((_, after)) = try_frame(
+            &target(f),
+            hist,
+            filter,
+            shift,
+            opts.rounding,
+            u64::MAX,
+            Some(&mut nib),
+        ) {
             hist = after;
         }
         let mut fr = [0u8; FRAME_BYTES];

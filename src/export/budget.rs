@@ -41,7 +41,11 @@ impl fmt::Display for BudgetError {
         }
         writeln!(f, "  largest clips:")?;
         for (key, bank, bytes, users) in &self.largest {
-            writeln!(f, "    {bytes:>10} bytes  {bank}/{key}  (used by {})", users.join(", "))?;
+            writeln!(
+                f,
+                "    {bytes:>10} bytes  {bank}/{key}  (used by {})",
+                users.join(", ")
+            )?;
         }
         writeln!(f, "  per behaviour:")?;
         for (name, bytes) in &self.per_behaviour {
@@ -111,9 +115,7 @@ pub(crate) fn fit(platform: &Platform, items: &mut [Item]) -> Result<Vec<String>
     let after = total(platform, items);
     if after <= usable {
         if !degraded.is_empty() {
-            degraded.push(format!(
-                "{before} → {after} bytes of {usable} usable"
-            ));
+            degraded.push(format!("{before} → {after} bytes of {usable} usable"));
         }
         return Ok(degraded);
     }
@@ -134,7 +136,12 @@ pub(crate) fn overflow(platform: &Platform, items: &[Item], sizes: &[u64]) -> Bu
         .take(8)
         .map(|&i| {
             let it = &items[i];
-            (it.key.clone(), it.bank.clone(), padded(sizes[i], a), it.users.clone())
+            (
+                it.key.clone(),
+                it.bank.clone(),
+                padded(sizes[i], a),
+                it.users.clone(),
+            )
         })
         .collect();
     // Bytes per behaviour: a clip shared by several counts for each of them.

@@ -98,7 +98,11 @@ fn write_one(it: &Item, enc: &Encoded, dir: &Path) -> Result<usize, Failure> {
 }
 
 /// Every clip of a fresh export.
-pub(super) fn write_all(items: &[Item], encoded: &[&Encoded], dir: &Path) -> Result<usize, Failure> {
+pub(super) fn write_all(
+    items: &[Item],
+    encoded: &[&Encoded],
+    dir: &Path,
+) -> Result<usize, Failure> {
     let mut n = 0;
     for (it, enc) in items.iter().zip(encoded) {
         n += write_one(it, enc, dir)?;

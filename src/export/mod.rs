@@ -198,9 +198,10 @@ pub fn export(
     let mut uses: Vec<Vec<u32>> = Vec::new();
     for (b, rec) in &loaded {
         let bank_dir = rec.dir();
-        let bank = bank_dir
-            .file_name()
-            .map_or_else(|| bank_dir.display().to_string(), |n| n.to_string_lossy().into_owned());
+        let bank = bank_dir.file_name().map_or_else(
+            || bank_dir.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
         let mut mine = Vec::new();
         for (key, asked) in rec.take() {
             let target = platform.target(&b.name, &bank, matches!(asked.how, ClipUse::Loop(_)));
@@ -274,7 +275,10 @@ pub fn export(
     .collect::<Result<Vec<_>, _>>()?;
     let memory: u64 = encoded
         .iter()
-        .map(|(e, _)| (e.data.len() as u64).div_ceil(u64::from(platform.alignment)) * u64::from(platform.alignment))
+        .map(|(e, _)| {
+            (e.data.len() as u64).div_ceil(u64::from(platform.alignment))
+                * u64::from(platform.alignment)
+        })
         .sum();
     if memory > usable_bytes {
         // The estimate said it fits and the encoders disagree (a codec rounding up
@@ -366,7 +370,11 @@ fn compile_one(
 
 /// Resample (unless the compile already did), mix down, encode. Returns the
 /// encoding and the exact rate of its content.
-fn encode_item(it: &Item, platform_rate: u32, opts: &EncodeOptions) -> Result<(Encoded, f64), CodecError> {
+fn encode_item(
+    it: &Item,
+    platform_rate: u32,
+    opts: &EncodeOptions,
+) -> Result<(Encoded, f64), CodecError> {
     let t = it.target;
     let clip = if t.rate == platform_rate {
         it.converted.as_ref().clone()
@@ -414,7 +422,8 @@ fn input_hash(
             .add(it.bank_dir.display().to_string().as_bytes())
             .add(format!("{:?} {:?} {}", it.target, it.users, it.source.sample_rate).as_bytes());
         if let Some(LoopPoints { start, end }) = it.source.loop_points {
-            h.add(&(start as u64).to_le_bytes()).add(&(end as u64).to_le_bytes());
+            h.add(&(start as u64).to_le_bytes())
+                .add(&(end as u64).to_le_bytes());
         }
         for ch in &it.source.channels {
             let bytes: Vec<u8> = ch.iter().flat_map(|s| s.to_bits().to_le_bytes()).collect();

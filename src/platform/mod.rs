@@ -346,7 +346,11 @@ impl Platform {
             if let Some(o) = self.overrides.get(key) {
                 t.rate = o.rate.unwrap_or(t.rate).min(self.rate);
                 t.channels = o.channels.unwrap_or(t.channels).min(self.channels);
-                let codec = if looped { o.loop_codec } else { o.one_shot_codec };
+                let codec = if looped {
+                    o.loop_codec
+                } else {
+                    o.one_shot_codec
+                };
                 t.codec = codec.unwrap_or(t.codec);
             }
         }

@@ -38,7 +38,10 @@ fn rendering_from_a_bundle_never_allocates() {
             let x = program.param_id("x").unwrap();
             let mut inst = program.instance(5);
             let triggers: Vec<_> = program.triggers().to_vec();
-            let ids: Vec<_> = triggers.iter().map(|t| program.trigger_id(t).unwrap()).collect();
+            let ids: Vec<_> = triggers
+                .iter()
+                .map(|t| program.trigger_id(t).unwrap())
+                .collect();
             let mut block = vec![0.0f32; 2 * 256];
             let n = allocations(|| {
                 for i in 0..300 {
@@ -52,7 +55,11 @@ fn rendering_from_a_bundle_never_allocates() {
                     inst.process(&mut block[..2 * frames]);
                 }
             });
-            assert_eq!(n, 0, "{platform}/{}: rendering from the bundle allocated {n} times", b.name);
+            assert_eq!(
+                n, 0,
+                "{platform}/{}: rendering from the bundle allocated {n} times",
+                b.name
+            );
         }
     }
 }

@@ -7,10 +7,14 @@ use animaudio::codec::{self, Codec, EncodeOptions};
 /// A test signal a listener would call music-like: two tones, a decaying burst of
 /// noise, a silence gap.
 pub fn signal(frames: usize, seed: u64) -> Vec<f32> {
-    let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut state = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     (0..frames)
         .map(|i| {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let noise = ((state >> 33) as f64 / (1u64 << 31) as f64) - 1.0;
             let t = i as f64 / 48_000.0;
             let tone = 0.3 * (std::f64::consts::TAU * 440.0 * t).sin()
@@ -40,7 +44,10 @@ fn every_codec_keeps_a_test_signal() {
     let x = signal(24_000, 1);
     for codec in Codec::ALL {
         for lookahead in [0, 2] {
-            let opts = EncodeOptions { lookahead, ..Default::default() };
+            let opts = EncodeOptions {
+                lookahead,
+                ..Default::default()
+            };
             let s = snr(codec, &x, &opts);
             eprintln!("{codec} lookahead {lookahead}: {s:.2} dB");
         }

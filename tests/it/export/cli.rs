@@ -52,9 +52,20 @@ fn platform_all_writes_every_platform_and_inspect_lists_the_budget() {
     assert!(t.contains("ps-adpcm"), "{t}");
 
     let wav = dir.path("r.wav");
-    let o = animaudio(&["render", ps2.to_str().unwrap(), "-o", wav.to_str().unwrap(), "--seconds", "0.5"]);
+    let o = animaudio(&[
+        "render",
+        ps2.to_str().unwrap(),
+        "-o",
+        wav.to_str().unwrap(),
+        "--seconds",
+        "0.5",
+    ]);
     assert!(!o.status.success());
-    assert!(text(&o).contains("choose one with --pick NAME"), "{}", text(&o));
+    assert!(
+        text(&o).contains("choose one with --pick NAME"),
+        "{}",
+        text(&o)
+    );
     let o = animaudio(&[
         "render",
         ps2.to_str().unwrap(),
@@ -71,8 +82,19 @@ fn platform_all_writes_every_platform_and_inspect_lists_the_budget() {
 
 #[test]
 fn an_unknown_platform_lists_the_known_ones() {
-    let o = animaudio(&["export", "behaviors/rain.toml", "--platform", "dreamcast", "-o", "/nonexistent"]);
+    let o = animaudio(&[
+        "export",
+        "behaviors/rain.toml",
+        "--platform",
+        "dreamcast",
+        "-o",
+        "/nonexistent",
+    ]);
     assert!(!o.status.success());
     let t = text(&o);
-    assert!(t.contains("unknown platform \"dreamcast\"") && t.contains("pc, ps2, xbox, gamecube, mobile"), "{t}");
+    assert!(
+        t.contains("unknown platform \"dreamcast\"")
+            && t.contains("pc, ps2, xbox, gamecube, mobile"),
+        "{t}"
+    );
 }

@@ -27,7 +27,11 @@ fn truncated_bundles_say_so() {
     assert!(Bundle::from_bytes(&bytes, std::path::Path::new("b")).is_ok());
     for cut in [0, 3, 30, 64, 200, bytes.len() / 2, bytes.len() - 1] {
         let e = refuse(&bytes[..cut]);
-        let expected = if cut < 4 { "not an animaudio bundle" } else { "truncated" };
+        let expected = if cut < 4 {
+            "not an animaudio bundle"
+        } else {
+            "truncated"
+        };
         assert!(e.contains(expected), "cut at {cut}: {e}");
     }
 }
@@ -39,7 +43,8 @@ fn a_flipped_bit_in_a_clip_names_the_clip() {
     let b = Bundle::from_bytes(&bytes, std::path::Path::new("b")).unwrap();
     // The last clip's payload ends at the end of the file (less padding).
     let last = b.clips().last().unwrap().clone();
-    let data_start = bytes.len() - b.clips().iter().map(|c| c.memory_bytes(4)).sum::<u64>() as usize;
+    let data_start =
+        bytes.len() - b.clips().iter().map(|c| c.memory_bytes(4)).sum::<u64>() as usize;
     bytes[data_start + last.offset as usize + 5] ^= 0x10;
     let e = refuse(&bytes);
     assert!(
@@ -66,7 +71,7 @@ fn a_flipped_bit_in_the_manifest_or_header_is_caught() {
 fn a_newer_version_asks_for_a_new_export() {
     let dir = TempDir::new("bundle-version");
     let mut bytes = bundle_bytes(&dir);
-    bytes[8..12].copy_from_slice(&7u32.to_le_bytes());
+    bytes[8..12].copy_from_slice(&7u32.to_le_bytes()); // pc bundles are little-endian
     let e = refuse(&bytes);
     assert!(
         e.contains("version 7; this animaudio reads version 1 — export it again"),

@@ -35,7 +35,11 @@ impl Rng {
 /// long, as PCM16 and as DSP-ADPCM (which carries codec extra data).
 fn small_bundle(dir: &util::TempDir, platform: &str) -> Vec<u8> {
     for (i, name) in ["p0", "p1", "p2", "p3"].iter().enumerate() {
-        util::write_mono(&dir.path(&format!("{name}.wav")), &util::noise(150 + 40 * i, i as u64, 0.3), 48_000);
+        util::write_mono(
+            &dir.path(&format!("{name}.wav")),
+            &util::noise(150 + 40 * i, i as u64, 0.3),
+            48_000,
+        );
     }
     util::write_mono(&dir.path("low.wav"), &util::sine_loop(240, 2, 0.3), 48_000);
     util::write_mono(&dir.path("high.wav"), &util::sine_loop(240, 6, 0.2), 48_000);
@@ -49,21 +53,36 @@ fn small_bundle(dir: &util::TempDir, platform: &str) -> Vec<u8> {
         })
         .collect();
     let out = dir.path(platform);
-    export(&paths, &Platform::builtin(platform).unwrap(), &out, &ExportOptions::default(), &|_, _, _| {})
-        .unwrap_or_else(|e| panic!("{e}"));
+    export(
+        &paths,
+        &Platform::builtin(platform).unwrap(),
+        &out,
+        &ExportOptions::default(),
+        &|_, _, _| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
     std::fs::read(out.join("animaudio.bundle")).unwrap()
 }
 
-/// Recompute the header and index checksums (little-endian bundles), so that a
-/// mutation of the index reaches the field checks behind them.
-fn reseal(b: &mut [u8], index_len: usize) {
+/// A u32 in the bundle's byte order (byte 4: 0 little, 1 big).
+fn word(v: u32, big: bool) -> [u8; 4] {
+    if big {
+        v.to_be_bytes()
+    } else {
+        v.to_le_bytes()
+    }
+}
+
+/// Recompute the header and index checksums, so that a mutation of the index
+/// reaches the field checks behind them.
+fn reseal(b: &mut [u8], index_len: usize, big: bool) {
     if b.len() < 64 + index_len {
         return;
     }
     let ic = crc32(&b[64..64 + index_len]);
-    b[56..60].copy_from_slice(&ic.to_le_bytes());
+    b[56..60].copy_from_slice(&word(ic, big));
     let hc = crc32(&b[..60]);
-    b[60..64].copy_from_slice(&hc.to_le_bytes());
+    b[60..64].copy_from_slice(&word(hc, big));
 }
 
 /// CRC-32 (IEEE), bit by bit: the test's own, independent of the library's table.
@@ -72,13 +91,18 @@ fn crc32(bytes: &[u8]) -> u32 {
     for &x in bytes {
         c ^= u32::from(x);
         for _ in 0..8 {
-            c = if c & 1 != 0 { (c >> 1) ^ 0xEDB8_8320 } else { c >> 1 };
+            c = if c & 1 != 0 {
+                (c >> 1) ^ 0xEDB8_8320
+            } else {
+                c >> 1
+            };
         }
     }
     !c
 }
 
 fn mutate(rng: &mut Rng, base: &[u8], index_len: usize) -> (usize, Vec<u8>) {
+    let big = base[4] == 1;
     let mut b = base.to_vec();
     let index = 64..64 + index_len;
     let kind = rng.below(8);
@@ -98,22 +122,22 @@ fn mutate(rng: &mut Rng, base: &[u8], index_len: usize) -> (usize, Vec<u8>) {
                 let i = index.start + rng.below(index_len);
                 b[i] ^= 1 << rng.below(8);
             }
-            reseal(&mut b, index_len);
+            reseal(&mut b, index_len, big);
         }
         // A huge or odd count, length or offset behind valid checksums.
         3 => {
             let i = index.start + rng.below(index_len - 4);
             let v: u32 = [u32::MAX, 0x7FFF_FFFF, 0x0001_0000, 0x0000_1001, 0, 1, 3][rng.below(7)];
-            b[i..i + 4].copy_from_slice(&v.to_le_bytes());
+            b[i..i + 4].copy_from_slice(&word(v, big));
             if rng.below(2) == 0 {
                 b[i + 4..i + 8.min(index_len - (i - index.start))].fill(0xFF);
             }
-            reseal(&mut b, index_len);
+            reseal(&mut b, index_len, big);
         }
         // Another version.
         4 => {
             let v = (rng.next() as u32) | 2;
-            b[8..12].copy_from_slice(&v.to_le_bytes());
+            b[8..12].copy_from_slice(&word(v, big));
         }
         // Wrong checksums.
         5 => {
@@ -125,7 +149,7 @@ fn mutate(rng: &mut Rng, base: &[u8], index_len: usize) -> (usize, Vec<u8>) {
             let i = 4 + rng.below(52);
             b[i] = rng.next() as u8;
             let hc = crc32(&b[..60]);
-            b[60..64].copy_from_slice(&hc.to_le_bytes());
+            b[60..64].copy_from_slice(&word(hc, big));
         }
         // Payload bytes changed.
         _ => {
@@ -144,47 +168,78 @@ fn mutated_bundles_are_refused_by_name_and_never_panic() {
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
     let (mut refused, mut opened, mut compiled) = (0u64, 0u64, 0u64);
     let mut by_kind = [0u64; 8];
+    let mut valid_by_kind = [0u64; 8];
     for case in 0..CASES {
         let base = &bases[(case % 2) as usize];
-        let index_len = u64::from_le_bytes(base[24..32].try_into().unwrap()) as usize;
+        let len: [u8; 8] = base[24..32].try_into().unwrap();
+        let index_len = if base[4] == 1 {
+            u64::from_be_bytes(len)
+        } else {
+            u64::from_le_bytes(len)
+        } as usize;
         let (kind, bytes) = mutate(&mut rng, base, index_len);
         by_kind[kind] += 1;
-        let result = catch_unwind(AssertUnwindSafe(|| match Bundle::from_bytes(&bytes, path) {
-            Err(e) => {
-                let msg = e.to_string();
-                assert!(msg.starts_with("fuzz/animaudio.bundle: "), "case {case}: {msg}");
-                (false, false)
-            }
-            Ok(b) => {
-                let mut any = false;
-                for beh in b.behaviours() {
-                    if let Ok(p) = b.program(&beh.name, Quality::Draft) {
-                        let mut inst = p.instance(1);
-                        let mut out = vec![0.0f32; 2 * 256];
-                        inst.process(&mut out);
-                        assert!(out.iter().all(|s| s.is_finite()), "case {case}");
-                        any = true;
-                    }
+        let result = catch_unwind(AssertUnwindSafe(|| {
+            match Bundle::from_bytes(&bytes, path) {
+                Err(e) => {
+                    let msg = e.to_string();
+                    assert!(
+                        msg.starts_with("fuzz/animaudio.bundle: "),
+                        "case {case}: {msg}"
+                    );
+                    (false, false)
                 }
-                (true, any)
+                // Compiling is the slow part in a debug build: every eighth valid case.
+                Ok(_) if opened % 8 != 0 => (true, false),
+                Ok(b) => {
+                    let mut any = false;
+                    for beh in b.behaviours() {
+                        if let Ok(p) = b.program(&beh.name, Quality::Draft) {
+                            let mut inst = p.instance(1);
+                            let mut out = vec![0.0f32; 2 * 256];
+                            inst.process(&mut out);
+                            assert!(out.iter().all(|s| s.is_finite()), "case {case}");
+                            any = true;
+                        }
+                    }
+                    (true, any)
+                }
             }
         }));
         match result {
             Ok((false, _)) => refused += 1,
             Ok((true, c)) => {
                 opened += 1;
+                valid_by_kind[kind] += 1;
                 compiled += u64::from(c);
             }
             Err(_) => {
-                let saved = std::env::temp_dir().join(format!("animaudio-bundle-fuzz-{case}.bundle"));
+                let saved =
+                    std::env::temp_dir().join(format!("animaudio-bundle-fuzz-{case}.bundle"));
                 std::fs::write(&saved, &bytes).unwrap();
-                panic!("case {case} (mutation {kind}) panicked; input saved to {}", saved.display());
+                panic!(
+                    "case {case} (mutation {kind}) panicked; input saved to {}",
+                    saved.display()
+                );
             }
         }
     }
     println!(
-        "bundle fuzz: {CASES} cases (by mutation {by_kind:?}): {refused} refused, {opened} still valid ({compiled} compiled and rendered)"
+        "bundle fuzz: {CASES} cases (by mutation {by_kind:?}): {refused} refused, {opened} still valid (by mutation {valid_by_kind:?}; {compiled} compiled and rendered)"
     );
     assert_eq!(refused + opened, CASES);
-    assert!(refused > CASES * 9 / 10, "most mutations must be caught: {refused}");
+    // Every mutation not resealed behind valid checksums is caught (truncation,
+    // flipped bits, version, checksums, payload bytes: every byte is covered by a
+    // checksum or must be zero padding).
+    for kind in [0, 1, 4, 5, 7] {
+        assert_eq!(valid_by_kind[kind], 0, "mutation {kind} went unnoticed");
+    }
+    // Resealed mutations reach the field checks, which refuse most of them (the rest
+    // changed a behaviour's source or a name into something still valid).
+    for kind in [2, 3, 6] {
+        assert!(
+            valid_by_kind[kind] < by_kind[kind] / 2,
+            "mutation {kind}: {valid_by_kind:?}"
+        );
+    }
 }

@@ -9,8 +9,8 @@ mod budget;
 mod cli;
 mod corrupt;
 mod fuzz;
-mod render;
 mod reexport;
+mod render;
 
 use std::path::PathBuf;
 

@@ -27,8 +27,15 @@ fn unchanged_inputs_leave_the_bundle_and_loose_files_untouched() {
     assert!(first.written);
     assert!(first.loose_written >= first.clips, "{first:?}");
     let bundle = out.join("animaudio.bundle");
-    let loose = out.join("loose").join(dir.0.file_name().unwrap()).join("p0.wav");
-    let (bytes, t, lt) = (std::fs::read(&bundle).unwrap(), mtime(&bundle), mtime(&loose));
+    let loose = out
+        .join("loose")
+        .join(dir.0.file_name().unwrap())
+        .join("p0.wav");
+    let (bytes, t, lt) = (
+        std::fs::read(&bundle).unwrap(),
+        mtime(&bundle),
+        mtime(&loose),
+    );
     std::thread::sleep(std::time::Duration::from_millis(20));
     let again = export(&behaviours, &platform, &out, &opts, &|_, _, _| {}).unwrap();
     assert!(!again.written, "{again:?}");

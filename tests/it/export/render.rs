@@ -73,7 +73,10 @@ fn check_platform(name: &str) {
         let a = render_offline(&source, &opts, &mut |_, _| {}).unwrap();
         let b = render_offline(&from_bundle, &opts, &mut |_, _| {}).unwrap();
         assert_eq!(a.len(), b.len());
-        assert!(util::rms(&a) > 1e-3, "{name}/{fixture}: the source render is silent");
+        assert!(
+            util::rms(&a) > 1e-3,
+            "{name}/{fixture}: the source render is silent"
+        );
         let s = snr(&b, &a);
         report.push(format!("{fixture} {s:.1} dB"));
         assert!(
@@ -81,7 +84,10 @@ fn check_platform(name: &str) {
             "{name}/{fixture}: render from the bundle has {s:.1} dB SNR against the source render; its clips' codec SNR is {codec_snr:.1} dB"
         );
     }
-    println!("{name}: codec SNR ≥ {codec_snr:.1} dB; renders: {}", report.join(", "));
+    println!(
+        "{name}: codec SNR ≥ {codec_snr:.1} dB; renders: {}",
+        report.join(", ")
+    );
 }
 
 #[test]
