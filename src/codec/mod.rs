@@ -140,7 +140,7 @@ pub enum Rounding {
     Hardware,
     /// What ffmpeg 5.1 computes: PS-ADPCM divides the prediction by 64 truncating
     /// toward zero and keeps the unclamped sample as history; DSP (`adpcm_thp`)
-    /// omits the 1024; IMA WAV multiplies `(2n + 1)·step >> 3`.
+    /// omits the 1024; IMA WAV and Xbox multiply `(2n + 1)·step >> 3`.
     Ffmpeg,
 }
 

@@ -2,4 +2,5 @@
 //! fixtures from `tools/scripts/codec_fixtures.sh`), quality margins, loops, hostile
 //! input.
 
+mod agreement;
 mod roundtrip;
