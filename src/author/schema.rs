@@ -28,6 +28,27 @@ pub fn behaviour() -> Value {
     s
 }
 
+/// The JSON Schema (draft 2020-12) of a platform profile (`platforms/*.toml`),
+/// derived from [`Platform`](crate::platform::Platform); codec fields are strings
+/// (`pcm16`, `ima`, `xbox-adpcm`, `ps-adpcm`, `dsp-adpcm`).
+pub fn platform() -> Value {
+    let mut s =
+        serde_json::to_value(schemars::schema_for!(crate::platform::Platform)).unwrap_or_default();
+    let codecs: Vec<&str> = crate::codec::Codec::ALL.iter().map(|c| c.name()).collect();
+    if let Some(o) = s.as_object_mut() {
+        o.insert("title".into(), json!("animaudio platform profile"));
+        if let Some(props) = o.get_mut("properties").and_then(Value::as_object_mut) {
+            for key in ["one_shot_codec", "loop_codec"] {
+                props.insert(
+                    key.into(),
+                    json!({"enum": codecs, "description": "Codec name."}),
+                );
+            }
+        }
+    }
+    s
+}
+
 /// The JSON Schema (draft 2020-12) of a synthesis patch.
 pub fn patch() -> Value {
     let mut props = Map::new();

@@ -75,9 +75,6 @@ pub(crate) fn run(a: &ExportArgs) -> Result<ExitCode> {
         };
         let report = export(&a.behaviours, p, &dir, &opts, &progress)
             .with_context(|| format!("export for {}", p.name))?;
-        if let Some(b) = &bar {
-            b.suspend(|| ());
-        }
         let state = if report.written {
             "written"
         } else {

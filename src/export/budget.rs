@@ -82,7 +82,10 @@ fn total(platform: &Platform, items: &[Item]) -> u64 {
 ///
 /// # Errors
 /// [`BudgetError`] when they still do not fit.
-pub(crate) fn fit(platform: &Platform, items: &mut [Item]) -> Result<Vec<String>, BudgetError> {
+pub(crate) fn fit(
+    platform: &Platform,
+    items: &mut [Item],
+) -> Result<Vec<String>, Box<BudgetError>> {
     let usable = platform.usable_bytes();
     let mut degraded = Vec::new();
     let before = total(platform, items);
@@ -122,7 +125,7 @@ pub(crate) fn fit(platform: &Platform, items: &mut [Item]) -> Result<Vec<String>
     let sizes: Vec<u64> = items.iter().map(|it| it.estimate(it.target)).collect();
     let mut e = overflow(platform, items, &sizes);
     e.degraded = degraded;
-    Err(e)
+    Err(Box::new(e))
 }
 
 /// The overflow error for `items` of `sizes` payload bytes each.

@@ -34,7 +34,7 @@ use crate::Quality;
 use record::Recording;
 
 /// How to export.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct ExportOptions {
     /// Also write every clip as a standalone file in its platform's format, under
     /// `loose/` beside the bundle.
@@ -43,16 +43,6 @@ pub struct ExportOptions {
     pub threads: usize,
     /// Encoder settings.
     pub encode: EncodeOptions,
-}
-
-impl Default for ExportOptions {
-    fn default() -> Self {
-        Self {
-            loose: false,
-            threads: 0,
-            encode: EncodeOptions::default(),
-        }
-    }
 }
 
 /// What one platform's export did.
@@ -95,7 +85,7 @@ pub enum ExportError {
     },
     /// The clips do not fit the platform's memory and it may not degrade further.
     #[error("{0}")]
-    OverBudget(#[source] BudgetError),
+    OverBudget(#[source] Box<BudgetError>),
     /// A clip could not be encoded.
     #[error("{platform}: clip {clip:?} ({bank}): {source}")]
     Codec {
@@ -284,9 +274,9 @@ pub fn export(
         // The estimate said it fits and the encoders disagree (a codec rounding up
         // to frames and blocks): report as an overflow, with the exact sizes.
         let exact: Vec<u64> = encoded.iter().map(|(e, _)| e.data.len() as u64).collect();
-        return Err(ExportError::OverBudget(budget::overflow(
+        return Err(ExportError::OverBudget(Box::new(budget::overflow(
             platform, &items, &exact,
-        )));
+        ))));
     }
     let mut contents = Contents {
         platform: BundlePlatform {
@@ -350,7 +340,7 @@ pub fn export(
 
 /// Load `path` and compile it for the platform's rate, recording its clips.
 fn compile_one(
-    path: &PathBuf,
+    path: &Path,
     platform: &Platform,
 ) -> Result<(Behavior, std::sync::Arc<Recording>), ExportError> {
     let b = Behavior::load(path).map_err(ExportError::Behaviour)?;

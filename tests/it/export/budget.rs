@@ -80,15 +80,11 @@ fn a_bank_override_lowers_one_banks_rate_only_in_that_platform() {
     let dir = TempDir::new("export-override");
     let behaviours = fixture_behaviours(&dir);
     let bank = dir.0.file_name().unwrap().to_string_lossy().into_owned();
-    let mut p = Platform::builtin("pc").unwrap();
     let text = format!(
         "rate = 48000\nchannels = 2\none_shot_codec = \"pcm16\"\nloop_codec = \"pcm16\"\n\
          budget_bytes = 1000000\n[overrides.\"{bank}\"]\nrate = 16000\n[overrides.burst]\nrate = 48000\n"
     );
-    p = Platform {
-        name: p.name,
-        ..Platform::parse(&text, Path::new("x.toml")).unwrap()
-    };
+    let p = Platform::parse(&text, Path::new("platforms/pc-low.toml")).unwrap();
     export_to(&dir, &behaviours, &p);
     let bundle = Bundle::open(dir.path("out/animaudio.bundle")).unwrap();
     for b in bundle.behaviours() {

@@ -98,3 +98,24 @@ fn an_unknown_platform_lists_the_known_ones() {
         "{t}"
     );
 }
+
+#[test]
+fn the_platform_schema_knows_every_field_the_profiles_use() {
+    let o = animaudio(&["schema", "platform"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let schema: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let props = schema["properties"].as_object().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("platforms");
+    for name in BUILTIN {
+        let text = std::fs::read_to_string(root.join(format!("{name}.toml"))).unwrap();
+        let table: toml::Table = text.parse().unwrap();
+        for key in table.keys() {
+            assert!(
+                props.contains_key(key),
+                "{name}.toml: {key} is not in the schema"
+            );
+        }
+    }
+    let codecs = props["loop_codec"]["enum"].as_array().unwrap();
+    assert!(codecs.iter().any(|c| c == "ps-adpcm"));
+}

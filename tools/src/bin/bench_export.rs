@@ -13,7 +13,9 @@ use std::time::Instant;
 use animaudio::bundle::{Bundle, BUNDLE_FILE};
 use animaudio::export::{export, ExportOptions};
 use animaudio::platform::Platform;
-use animaudio::{render_offline, Behavior, CompileOptions, Program, Quality, RenderOptions, Trigger};
+use animaudio::{
+    render_offline, Behavior, CompileOptions, Program, Quality, RenderOptions, Trigger,
+};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -39,7 +41,7 @@ fn main() {
     let platform = Platform::builtin(platform_name).expect("a built-in platform");
     let reps = if quick { 1 } else { 3 };
     let out = std::env::temp_dir().join(format!("animaudio-bench-export-{}", std::process::id()));
-    let mut time_export = |threads: usize| {
+    let time_export = |threads: usize| {
         let opts = ExportOptions {
             threads,
             ..ExportOptions::default()
@@ -59,7 +61,14 @@ fn main() {
     let two = time_export(2);
     let again = {
         let start = Instant::now();
-        let r = export(&behaviours, &platform, &out, &ExportOptions::default(), &|_, _, _| {}).unwrap();
+        let r = export(
+            &behaviours,
+            &platform,
+            &out,
+            &ExportOptions::default(),
+            &|_, _, _| {},
+        )
+        .unwrap();
         assert!(!r.written);
         start.elapsed().as_secs_f64()
     };
