@@ -1,0 +1,6 @@
+//! The export codecs: round trips, agreement with independent decoders (committed
+//! fixtures from `tools/scripts/codec_fixtures.sh`), quality margins, loops, hostile
+//! input.
+
+mod agreement;
+mod roundtrip;
