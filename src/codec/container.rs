@@ -36,7 +36,11 @@ fn need(enc: &Encoded, codec: Codec, format: &'static str) -> Result<(), CodecEr
     if enc.codec != codec {
         return Err(bad(format, format!("holds {codec}, not {}", enc.codec)));
     }
-    let needed = codec.payload_bytes(usize::from(enc.channels), enc.frames, enc.loop_points.is_some());
+    let needed = codec.payload_bytes(
+        usize::from(enc.channels),
+        enc.frames,
+        enc.loop_points.is_some(),
+    );
     if enc.data.len() < needed {
         return Err(CodecError::ShortPayload {
             codec,
@@ -64,7 +68,10 @@ const VAG_HEADER: usize = 0x30;
 pub fn write_vag(enc: &Encoded) -> Result<Vec<u8>, CodecError> {
     need(enc, Codec::PsAdpcm, "vag")?;
     if enc.channels != 1 {
-        return Err(bad("vag", "a .vag holds one channel; write stereo PS-ADPCM as GENH"));
+        return Err(bad(
+            "vag",
+            "a .vag holds one channel; write stereo PS-ADPCM as GENH",
+        ));
     }
     let size = (ps_adpcm::FRAME_BYTES + enc.data.len()) as u32;
     let mut out = Vec::with_capacity(VAG_HEADER + size as usize);
@@ -88,26 +95,37 @@ pub fn write_vag(enc: &Encoded) -> Result<Vec<u8>, CodecError> {
 /// size past the end of the file or not whole frames, a bad rate.
 pub fn read_vag(bytes: &[u8]) -> Result<Encoded, CodecError> {
     if bytes.len() < VAG_HEADER {
-        return Err(bad("vag", format!("{} bytes: shorter than the 48-byte header", bytes.len())));
+        return Err(bad(
+            "vag",
+            format!("{} bytes: shorter than the 48-byte header", bytes.len()),
+        ));
     }
     if &bytes[..4] != b"VAGp" {
         return Err(bad("vag", "no `VAGp` magic at offset 0"));
     }
     let size = be32(bytes, 12) as usize;
     let rate = be32(bytes, 16);
-    super::check_rate(rate).map_err(|_| bad("vag", format!("offset 0x10: sample rate {rate} Hz")))?;
+    super::check_rate(rate)
+        .map_err(|_| bad("vag", format!("offset 0x10: sample rate {rate} Hz")))?;
     let body = &bytes[VAG_HEADER..];
     if size > body.len() {
         return Err(bad(
             "vag",
-            format!("truncated: the header says {size} data bytes, the file holds {}", body.len()),
+            format!(
+                "truncated: the header says {size} data bytes, the file holds {}",
+                body.len()
+            ),
         ));
     }
     if size % ps_adpcm::FRAME_BYTES != 0 {
-        return Err(bad("vag", format!("data size {size} is not whole 16-byte frames")));
+        return Err(bad(
+            "vag",
+            format!("data size {size} is not whole 16-byte frames"),
+        ));
     }
     let mut data = &body[..size];
-    if data.len() >= ps_adpcm::FRAME_BYTES && data[..ps_adpcm::FRAME_BYTES].iter().all(|&b| b == 0) {
+    if data.len() >= ps_adpcm::FRAME_BYTES && data[..ps_adpcm::FRAME_BYTES].iter().all(|&b| b == 0)
+    {
         data = &data[ps_adpcm::FRAME_BYTES..];
     }
     let n = data.len() / ps_adpcm::FRAME_BYTES;
@@ -135,7 +153,10 @@ pub fn read_vag(bytes: &[u8]) -> Result<Encoded, CodecError> {
         return Err(CodecError::TooLong(frames));
     }
     let loop_points = match (looped, start) {
-        (true, Some(s)) => Some(LoopPoints { start: s, end: frames }),
+        (true, Some(s)) => Some(LoopPoints {
+            start: s,
+            end: frames,
+        }),
         _ => None,
     };
     let keep = ps_adpcm::frames_in_payload(frames, looped).min(n) * ps_adpcm::FRAME_BYTES;
@@ -176,7 +197,10 @@ fn sample_of(addr: u32) -> Option<usize> {
 pub fn write_dsp(enc: &Encoded) -> Result<Vec<u8>, CodecError> {
     need(enc, Codec::DspAdpcm, "dsp")?;
     if enc.channels != 1 || enc.extra.dsp.len() != 1 {
-        return Err(bad("dsp", "a .dsp holds one channel; write stereo DSP-ADPCM as GENH"));
+        return Err(bad(
+            "dsp",
+            "a .dsp holds one channel; write stereo DSP-ADPCM as GENH",
+        ));
     }
     let ch = &enc.extra.dsp[0];
     let s = enc.frames;
@@ -218,7 +242,10 @@ pub fn write_dsp(enc: &Encoded) -> Result<Vec<u8>, CodecError> {
 /// samples, predictor/scale bytes that do not exist, a bad rate.
 pub fn read_dsp(bytes: &[u8]) -> Result<Encoded, CodecError> {
     if bytes.len() < DSP_HEADER {
-        return Err(bad("dsp", format!("{} bytes: shorter than the 96-byte header", bytes.len())));
+        return Err(bad(
+            "dsp",
+            format!("{} bytes: shorter than the 96-byte header", bytes.len()),
+        ));
     }
     let frames = be32(bytes, 0) as usize;
     let rate = be32(bytes, 8);
@@ -228,16 +255,23 @@ pub fn read_dsp(bytes: &[u8]) -> Result<Encoded, CodecError> {
     if frames > MAX_FRAMES {
         return Err(CodecError::TooLong(frames));
     }
-    super::check_rate(rate).map_err(|_| bad("dsp", format!("offset 0x08: sample rate {rate} Hz")))?;
+    super::check_rate(rate)
+        .map_err(|_| bad("dsp", format!("offset 0x08: sample rate {rate} Hz")))?;
     if be16(bytes, 0x0e) != 0 {
-        return Err(bad("dsp", format!("offset 0x0e: format {} is not ADPCM (0)", be16(bytes, 0x0e))));
+        return Err(bad(
+            "dsp",
+            format!("offset 0x0e: format {} is not ADPCM (0)", be16(bytes, 0x0e)),
+        ));
     }
     let per = dsp_adpcm::bytes_per_channel(frames);
     let body = &bytes[DSP_HEADER..];
     if body.len() < per {
         return Err(bad(
             "dsp",
-            format!("truncated: {frames} samples need {per} data bytes, the file holds {}", body.len()),
+            format!(
+                "truncated: {frames} samples need {per} data bytes, the file holds {}",
+                body.len()
+            ),
         ));
     }
     let loop_points = match be16(bytes, 0x0c) {
@@ -245,7 +279,10 @@ pub fn read_dsp(bytes: &[u8]) -> Result<Encoded, CodecError> {
         1 => {
             let (ls, le) = (be32(bytes, 0x10), be32(bytes, 0x14));
             let (Some(start), Some(last)) = (sample_of(ls), sample_of(le)) else {
-                return Err(bad("dsp", format!("loop addresses {ls:#x}..{le:#x} point at frame headers")));
+                return Err(bad(
+                    "dsp",
+                    format!("loop addresses {ls:#x}..{le:#x} point at frame headers"),
+                ));
             };
             if start > last || last >= frames {
                 return Err(bad(
@@ -253,13 +290,19 @@ pub fn read_dsp(bytes: &[u8]) -> Result<Encoded, CodecError> {
                     format!("loop {start}..={last} lies outside the {frames} samples"),
                 ));
             }
-            Some(LoopPoints { start, end: last + 1 })
+            Some(LoopPoints {
+                start,
+                end: last + 1,
+            })
         }
         f => return Err(bad("dsp", format!("offset 0x0c: loop flag {f} (0 or 1)"))),
     };
     let mut ch = DspChannel::default();
     for (p, pair) in ch.coefs.iter_mut().enumerate() {
-        *pair = [be16(bytes, 0x1c + 4 * p) as i16, be16(bytes, 0x1e + 4 * p) as i16];
+        *pair = [
+            be16(bytes, 0x1c + 4 * p) as i16,
+            be16(bytes, 0x1e + 4 * p) as i16,
+        ];
     }
     ch.gain = be16(bytes, 0x3c);
     ch.pred_scale = be16(bytes, 0x3e);
@@ -267,7 +310,9 @@ pub fn read_dsp(bytes: &[u8]) -> Result<Encoded, CodecError> {
     ch.loop_pred_scale = be16(bytes, 0x44);
     ch.loop_hist = [be16(bytes, 0x46) as i16, be16(bytes, 0x48) as i16];
     dsp_adpcm::check_pred_scale(ch.pred_scale, "offset 0x3e: pred_scale")
-        .and_then(|()| dsp_adpcm::check_pred_scale(ch.loop_pred_scale, "offset 0x44: loop_pred_scale"))
+        .and_then(|()| {
+            dsp_adpcm::check_pred_scale(ch.loop_pred_scale, "offset 0x44: loop_pred_scale")
+        })
         .map_err(|e| bad("dsp", e.to_string()))?;
     Ok(Encoded {
         codec: Codec::DspAdpcm,
@@ -310,17 +355,37 @@ pub fn write_genh(enc: &Encoded) -> Result<Vec<u8>, CodecError> {
             }
             (12, dsp_adpcm::FRAME_BYTES, body)
         }
-        other => return Err(bad("genh", format!("GENH here holds ps-adpcm or dsp-adpcm, not {other}"))),
+        other => {
+            return Err(bad(
+                "genh",
+                format!("GENH here holds ps-adpcm or dsp-adpcm, not {other}"),
+            ))
+        }
     };
     const HEADER: usize = 0x3c;
     let coef_bytes = if codec_id == 12 { 32 * channels } else { 0 };
     let start = (HEADER + coef_bytes) as u32;
     let mut h = Vec::with_capacity(start as usize + body.len());
     h.extend_from_slice(b"GENH");
-    for v in [channels as u32, interleave as u32, enc.rate, 0, enc.frames as u32, codec_id, start, start] {
+    for v in [
+        channels as u32,
+        interleave as u32,
+        enc.rate,
+        0,
+        enc.frames as u32,
+        codec_id,
+        start,
+        start,
+    ] {
         h.extend_from_slice(&v.to_le_bytes());
     }
-    let coef_at = |c: usize| if codec_id == 12 { (HEADER + 32 * c) as u32 } else { 0 };
+    let coef_at = |c: usize| {
+        if codec_id == 12 {
+            (HEADER + 32 * c) as u32
+        } else {
+            0
+        }
+    };
     for v in [coef_at(0), coef_at(1.min(channels - 1)), 0, 0, 0, 0] {
         h.extend_from_slice(&v.to_le_bytes());
     }
@@ -346,25 +411,46 @@ pub fn read_genh(bytes: &[u8]) -> Result<Encoded, CodecError> {
         return Err(bad("genh", "no `GENH` header"));
     }
     let field = |i: usize| le32(bytes, 4 + 4 * i);
-    let (channels, interleave, rate, frames, codec_id, start) =
-        (field(0) as usize, field(1) as usize, field(2), field(4) as usize, field(5), field(6) as usize);
+    let (channels, interleave, rate, frames, codec_id, start) = (
+        field(0) as usize,
+        field(1) as usize,
+        field(2),
+        field(4) as usize,
+        field(5),
+        field(6) as usize,
+    );
     if channels == 0 || channels > MAX_CHANNELS {
-        return Err(bad("genh", format!("offset 0x04: {channels} channels (1 or 2)")));
+        return Err(bad(
+            "genh",
+            format!("offset 0x04: {channels} channels (1 or 2)"),
+        ));
     }
-    super::check_rate(rate).map_err(|_| bad("genh", format!("offset 0x0c: sample rate {rate} Hz")))?;
+    super::check_rate(rate)
+        .map_err(|_| bad("genh", format!("offset 0x0c: sample rate {rate} Hz")))?;
     if frames == 0 || frames > MAX_FRAMES {
         return Err(bad("genh", format!("offset 0x14: {frames} samples")));
     }
-    let body = bytes
-        .get(start..)
-        .ok_or_else(|| bad("genh", format!("offset 0x1c: data offset {start} is past the end")))?;
+    let body = bytes.get(start..).ok_or_else(|| {
+        bad(
+            "genh",
+            format!("offset 0x1c: data offset {start} is past the end"),
+        )
+    })?;
     let (codec, want) = match codec_id {
         0 => (Codec::PsAdpcm, ps_adpcm::FRAME_BYTES),
         12 => (Codec::DspAdpcm, dsp_adpcm::FRAME_BYTES),
-        c => return Err(bad("genh", format!("offset 0x18: codec {c} (this reader takes 0, PS-ADPCM, and 12, DSP)"))),
+        c => {
+            return Err(bad(
+                "genh",
+                format!("offset 0x18: codec {c} (this reader takes 0, PS-ADPCM, and 12, DSP)"),
+            ))
+        }
     };
     if interleave != want {
-        return Err(bad("genh", format!("offset 0x08: interleave {interleave} ({codec} takes {want})")));
+        return Err(bad(
+            "genh",
+            format!("offset 0x08: interleave {interleave} ({codec} takes {want})"),
+        ));
     }
     let needed = codec.payload_bytes(channels, frames, false);
     if body.len() < needed {
@@ -377,9 +463,12 @@ pub fn read_genh(bytes: &[u8]) -> Result<Encoded, CodecError> {
     let data = if codec == Codec::DspAdpcm {
         for c in 0..channels {
             let at = field(8 + c.min(1)) as usize;
-            let coefs = bytes
-                .get(at..at.saturating_add(32))
-                .ok_or_else(|| bad("genh", format!("coefficients of channel {c} at {at} run past the end")))?;
+            let coefs = bytes.get(at..at.saturating_add(32)).ok_or_else(|| {
+                bad(
+                    "genh",
+                    format!("coefficients of channel {c} at {at} run past the end"),
+                )
+            })?;
             let mut ch = DspChannel::default();
             for (p, pair) in ch.coefs.iter_mut().enumerate() {
                 *pair = [be16(coefs, 4 * p) as i16, be16(coefs, 4 * p + 2) as i16];
@@ -392,7 +481,8 @@ pub fn read_genh(bytes: &[u8]) -> Result<Encoded, CodecError> {
         for f in 0..per / want {
             for c in 0..channels {
                 let src = (f * channels + c) * want;
-                planar[c * per + f * want..c * per + (f + 1) * want].copy_from_slice(&body[src..src + want]);
+                planar[c * per + f * want..c * per + (f + 1) * want]
+                    .copy_from_slice(&body[src..src + want]);
             }
         }
         planar
@@ -422,12 +512,30 @@ pub fn write_wav(enc: &Encoded) -> Result<Vec<u8>, CodecError> {
     let ch = u32::from(enc.channels);
     let (tag, block_align, bits, spb): (u16, u32, u16, u32) = match enc.codec {
         Codec::Pcm16 => (1, 2 * ch, 16, 1),
-        Codec::Ima => (0x11, ima::BLOCK_BYTES as u32 * ch, 4, ima::SAMPLES_PER_BLOCK as u32),
-        Codec::XboxAdpcm => (0x69, xbox::BLOCK_BYTES as u32 * ch, 4, xbox::SAMPLES_PER_BLOCK as u32),
-        other => return Err(bad("wav", format!("{other} has no WAV form (use .vag, .dsp or GENH)"))),
+        Codec::Ima => (
+            0x11,
+            ima::BLOCK_BYTES as u32 * ch,
+            4,
+            ima::SAMPLES_PER_BLOCK as u32,
+        ),
+        Codec::XboxAdpcm => (
+            0x69,
+            xbox::BLOCK_BYTES as u32 * ch,
+            4,
+            xbox::SAMPLES_PER_BLOCK as u32,
+        ),
+        other => {
+            return Err(bad(
+                "wav",
+                format!("{other} has no WAV form (use .vag, .dsp or GENH)"),
+            ))
+        }
     };
     need(enc, enc.codec, "wav")?;
-    let data = &enc.data[..enc.codec.payload_bytes(ch as usize, enc.frames, enc.loop_points.is_some())];
+    let data =
+        &enc.data[..enc
+            .codec
+            .payload_bytes(ch as usize, enc.frames, enc.loop_points.is_some())];
     let mut fmt = Vec::with_capacity(20);
     fmt.extend_from_slice(&tag.to_le_bytes());
     fmt.extend_from_slice(&(ch as u16).to_le_bytes());
@@ -494,10 +602,19 @@ fn wav_chunks(bytes: &[u8]) -> Result<WavChunks<'_>, CodecError> {
             if id == b"data" {
                 return Err(bad(
                     "wav",
-                    format!("truncated: the data chunk at offset {at} says {len} bytes, {} remain", bytes.len() - body),
+                    format!(
+                        "truncated: the data chunk at offset {at} says {len} bytes, {} remain",
+                        bytes.len() - body
+                    ),
                 ));
             }
-            return Err(bad("wav", format!("truncated: chunk `{}` at offset {at} runs past the end", String::from_utf8_lossy(id))));
+            return Err(bad(
+                "wav",
+                format!(
+                    "truncated: chunk `{}` at offset {at} runs past the end",
+                    String::from_utf8_lossy(id)
+                ),
+            ));
         };
         let c = &bytes[body..end];
         match id {
@@ -528,7 +645,10 @@ struct WavFormat {
 
 fn wav_format(fmt: &[u8]) -> Result<WavFormat, CodecError> {
     if fmt.len() < 16 {
-        return Err(bad("wav", format!("fmt chunk is {} bytes, at least 16 needed", fmt.len())));
+        return Err(bad(
+            "wav",
+            format!("fmt chunk is {} bytes, at least 16 needed", fmt.len()),
+        ));
     }
     let f = WavFormat {
         tag: le16(fmt, 0),
@@ -569,13 +689,19 @@ pub fn read_wav_adpcm(bytes: &[u8]) -> Result<Encoded, CodecError> {
     if f.block_align != block {
         return Err(bad(
             "wav",
-            format!("fmt: block_align {} (this reader takes {block} for {codec} with {ch} channel(s))", f.block_align),
+            format!(
+                "fmt: block_align {} (this reader takes {block} for {codec} with {ch} channel(s))",
+                f.block_align
+            ),
         ));
     }
     if chunks.data.len() % block != 0 {
         return Err(bad(
             "wav",
-            format!("data is {} bytes, not whole {block}-byte blocks (truncated?)", chunks.data.len()),
+            format!(
+                "data is {} bytes, not whole {block}-byte blocks (truncated?)",
+                chunks.data.len()
+            ),
         ));
     }
     let capacity = chunks.data.len() / block * spb;
@@ -608,9 +734,15 @@ pub fn read_wav_adpcm(bytes: &[u8]) -> Result<Encoded, CodecError> {
             }
             let (start, last) = (le32(s, 44) as usize, le32(s, 48) as usize);
             if start > last || last >= frames {
-                return Err(bad("wav", format!("smpl loop {start}..={last} outside the {frames} frames")));
+                return Err(bad(
+                    "wav",
+                    format!("smpl loop {start}..={last} outside the {frames} frames"),
+                ));
             }
-            Some(LoopPoints { start, end: last + 1 })
+            Some(LoopPoints {
+                start,
+                end: last + 1,
+            })
         }
         _ => None,
     };
@@ -631,15 +763,30 @@ pub fn read_wav_adpcm(bytes: &[u8]) -> Result<Encoded, CodecError> {
 ///
 /// # Errors
 /// As [`read_wav_adpcm`], for any block size of at least 4 bytes per channel.
-pub fn decode_ima_wav(bytes: &[u8], rounding: super::Rounding) -> Result<(u32, Vec<Vec<i16>>), CodecError> {
+pub fn decode_ima_wav(
+    bytes: &[u8],
+    rounding: super::Rounding,
+) -> Result<(u32, Vec<Vec<i16>>), CodecError> {
     let chunks = wav_chunks(bytes)?;
     let f = wav_format(chunks.fmt)?;
     let ch = usize::from(f.channels);
     if f.tag != 0x11 || f.bits != 4 {
-        return Err(bad("wav", format!("fmt: format {:#06x} with {} bits is not IMA ADPCM", f.tag, f.bits)));
+        return Err(bad(
+            "wav",
+            format!(
+                "fmt: format {:#06x} with {} bits is not IMA ADPCM",
+                f.tag, f.bits
+            ),
+        ));
     }
     if f.block_align < 8 * ch || f.block_align % (4 * ch) != 0 {
-        return Err(bad("wav", format!("fmt: block_align {} does not fit {ch} channel(s)", f.block_align)));
+        return Err(bad(
+            "wav",
+            format!(
+                "fmt: block_align {} does not fit {ch} channel(s)",
+                f.block_align
+            ),
+        ));
     }
     let layout = ima::Layout {
         block_bytes: f.block_align / ch,

@@ -71,7 +71,8 @@ impl Decoder {
         if let Some(lp) = loop_points {
             check_loop(lp, frames)?;
             if codec == Codec::PsAdpcm
-                && (lp.start % ps_adpcm::FRAME_SAMPLES != 0 || lp.end % ps_adpcm::FRAME_SAMPLES != 0)
+                && (lp.start % ps_adpcm::FRAME_SAMPLES != 0
+                    || lp.end % ps_adpcm::FRAME_SAMPLES != 0)
             {
                 return Err(CodecError::BadLoop(format!(
                     "ps-adpcm loop {}..{} must start and end on 28-sample frame boundaries",
@@ -93,7 +94,9 @@ impl Decoder {
                 *d = *e;
             }
         } else if !extra.is_empty() {
-            return Err(CodecError::BadExtra(format!("{codec} carries no extra data")));
+            return Err(CodecError::BadExtra(format!(
+                "{codec} carries no extra data"
+            )));
         }
         let mut dec = Decoder {
             codec,

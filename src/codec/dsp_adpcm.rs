@@ -16,7 +16,9 @@
 //! `1 + lookahead` histories as PS-ADPCM does.
 
 use super::decoder::{At, ChannelState};
-use super::{Codec, CodecError, CodecExtra, DspChannel, EncodeOptions, Encoded, Rounding};
+use super::{
+    frame_search, Codec, CodecError, CodecExtra, DspChannel, EncodeOptions, Encoded, Rounding,
+};
 use crate::clip::LoopPoints;
 
 /// Samples per frame.
@@ -198,7 +200,12 @@ fn design(x: &[i16]) -> [[i16; 2]; 8] {
         // Split every centre in two, nudged apart along both coefficients.
         centres = centres
             .iter()
-            .flat_map(|c| [[c[0] * 1.01 + 0.01, c[1] * 0.99], [c[0] * 0.99 - 0.01, c[1] * 1.01]])
+            .flat_map(|c| {
+                [
+                    [c[0] * 1.01 + 0.01, c[1] * 0.99],
+                    [c[0] * 0.99 - 0.01, c[1] * 1.01],
+                ]
+            })
             .collect();
         for _ in 0..8 {
             for (a, s) in assign.iter_mut().zip(&stats) {
@@ -237,129 +244,60 @@ fn to_fixed(c: f64) -> i16 {
     (c * 2048.0).round().clamp(-32768.0, 32767.0) as i16
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Path {
-    hist: (i32, i32),
-    err: u64,
-    parent: u8,
-    header: u8,
+/// DSP-ADPCM for the shared frame search: every coefficient pair × scale.
+struct Model<'a> {
+    headers: Vec<u8>,
+    coefs: &'a [[i16; 2]; 8],
+    rounding: Rounding,
 }
 
-const MAX_BEAM: usize = 16;
-
-/// One frame coded with `pair` and `scale` from `hist`: its squared error (or
-/// `None` once past `limit`), the history after it, and its decoded samples.
-#[inline]
-#[allow(clippy::too_many_arguments)]
-fn try_frame(
-    x: &[i32; FRAME_SAMPLES],
-    hist: (i32, i32),
-    c: [i16; 2],
-    scale: i32,
-    rounding: Rounding,
-    limit: u64,
-    out: Option<(&mut [u8; FRAME_SAMPLES], &mut [i16; FRAME_SAMPLES])>,
-) -> Option<(u64, (i32, i32))> {
-    let (mut h1, mut h2) = hist;
-    let half = if scale > 0 { 1 << (scale - 1) } else { 0 };
-    let mut err = 0u64;
-    let mut nib = [0u8; FRAME_SAMPLES];
-    let mut dec = [0i16; FRAME_SAMPLES];
-    for (j, &t) in x.iter().enumerate() {
-        let pred = predict(h1, h2, c, rounding);
-        let n = ((t - pred + half) >> scale).clamp(-8, 7);
-        let s = reconstruct(n, scale, pred);
-        let e = i64::from(t - s);
-        err += (e * e) as u64;
-        if err >= limit {
-            return None;
-        }
-        nib[j] = (n & 15) as u8;
-        dec[j] = s as i16;
-        (h1, h2) = (s, h1);
+impl frame_search::FrameModel for Model<'_> {
+    const SAMPLES: usize = FRAME_SAMPLES;
+    fn headers(&self) -> &[u8] {
+        &self.headers
     }
-    if let Some((n_out, d_out)) = out {
-        *n_out = nib;
-        *d_out = dec;
+    #[inline]
+    fn predict(&self, h: u8, s1: i32, s2: i32) -> i32 {
+        predict(s1, s2, self.coefs[usize::from(h >> 4)], self.rounding)
     }
-    Some((err, (h1, h2)))
+    #[inline]
+    fn q(&self, h: u8) -> i32 {
+        i32::from(h & 15)
+    }
+    #[inline]
+    fn reconstruct(&self, n: i32, h: u8, pred: i32) -> (i16, i32) {
+        let s = reconstruct(n, i32::from(h & 15), pred);
+        (s as i16, s)
+    }
 }
 
 /// The payload of one channel and its decoded samples.
 fn search(x: &[i16], coefs: &[[i16; 2]; 8], opts: &EncodeOptions) -> (Vec<u8>, Vec<i16>) {
-    let width = (opts.lookahead + 1).min(MAX_BEAM);
-    let n_frames = x.len().div_ceil(FRAME_SAMPLES);
-    let target = |f: usize| {
-        let mut t = [0i32; FRAME_SAMPLES];
-        for (j, v) in t.iter_mut().enumerate() {
-            *v = x.get(f * FRAME_SAMPLES + j).map_or(0, |&s| i32::from(s));
-        }
-        t
+    use frame_search::FrameModel;
+    let model = Model {
+        headers: (0..8u8)
+            .flat_map(|p| (0..SCALES as u8).map(move |s| p << 4 | s))
+            .collect(),
+        coefs,
+        rounding: opts.rounding,
     };
-    let mut trace = vec![(0u8, 0u8); n_frames * width];
-    let mut beam = vec![Path { hist: (0, 0), err: 0, parent: 0, header: 0 }];
-    let mut next: Vec<Path> = Vec::with_capacity(width + 1);
-    for f in 0..n_frames {
-        let t = target(f);
-        next.clear();
-        for (p, path) in beam.iter().enumerate() {
-            for (pair, &c) in coefs.iter().enumerate() {
-                for scale in 0..SCALES {
-                    let limit = if next.len() == width { next[width - 1].err } else { u64::MAX };
-                    let Some((e, hist)) = try_frame(&t, path.hist, c, scale, opts.rounding, limit.saturating_sub(path.err), None) else {
-                        continue;
-                    };
-                    insert(
-                        &mut next,
-                        width,
-                        Path { hist, err: path.err + e, parent: p as u8, header: (pair as u8) << 4 | scale as u8 },
-                    );
-                }
-            }
-        }
-        for (s, path) in next.iter().enumerate() {
-            trace[f * width + s] = (path.parent, path.header);
-        }
-        std::mem::swap(&mut beam, &mut next);
-    }
-    let mut headers = vec![0u8; n_frames];
-    let mut slot = 0usize;
-    for f in (0..n_frames).rev() {
-        let (parent, header) = trace[f * width + slot];
-        headers[f] = header;
-        slot = usize::from(parent);
-    }
-    let mut bytes = vec![0u8; n_frames * FRAME_BYTES];
-    let mut decoded = Vec::with_capacity(n_frames * FRAME_SAMPLES);
-    let mut hist = (0, 0);
-    for (f, &h) in headers.iter().enumerate() {
-        let (mut nib, mut dec) = ([0u8; FRAME_SAMPLES], [0i16; FRAME_SAMPLES]);
-        let c = coefs[usize::from(h >> 4)];
-        if let Some((_, after)) = try_frame(&target(f), hist, c, i32::from(h & 15), opts.rounding, u64::MAX, Some((&mut nib, &mut dec))) {
-            hist = after;
-        }
+    let coded = frame_search::search(&model, x, opts.lookahead);
+    let mut bytes = vec![0u8; coded.len() * FRAME_BYTES];
+    let mut decoded = Vec::with_capacity(coded.len() * FRAME_SAMPLES);
+    let (mut h1, mut h2) = (0i32, 0i32);
+    for (f, (h, nib)) in coded.iter().enumerate() {
         let fr = &mut bytes[f * FRAME_BYTES..(f + 1) * FRAME_BYTES];
-        fr[0] = h;
+        fr[0] = *h;
         for j in 0..FRAME_SAMPLES / 2 {
             fr[1 + j] = nib[2 * j] << 4 | nib[2 * j + 1];
         }
-        decoded.extend_from_slice(&dec);
+        for &n in &nib[..FRAME_SAMPLES] {
+            let n = (i32::from(n) << 28) >> 28;
+            let (s, hv) = model.reconstruct(n, *h, model.predict(*h, h1, h2));
+            decoded.push(s);
+            (h1, h2) = (hv, h1);
+        }
     }
     decoded.truncate(x.len());
     (bytes, decoded)
-}
-
-fn insert(list: &mut Vec<Path>, width: usize, p: Path) {
-    if let Some(i) = list.iter().position(|q| q.hist == p.hist) {
-        if list[i].err <= p.err {
-            return;
-        }
-        list.remove(i);
-    }
-    let at = list.partition_point(|q| q.err <= p.err);
-    if at >= width {
-        return;
-    }
-    list.insert(at, p);
-    list.truncate(width);
 }

@@ -92,7 +92,13 @@ pub(crate) fn expand(pred: i32, index: i32, nibble: u8, rounding: Rounding) -> (
 
 /// Byte offset and shift of frame `k`'s nibble for `channel` (k ≥ 1 within a block).
 #[inline]
-fn nibble_at(layout: Layout, channels: usize, channel: usize, block: usize, k: usize) -> (usize, u32) {
+fn nibble_at(
+    layout: Layout,
+    channels: usize,
+    channel: usize,
+    block: usize,
+    k: usize,
+) -> (usize, u32) {
     let j = k - 1;
     let off = block * layout.block_bytes * channels
         + 4 * channels
@@ -103,7 +109,12 @@ fn nibble_at(layout: Layout, channels: usize, channel: usize, block: usize, k: u
 
 /// Decode frame `k` of one channel: the block header at a block's first frame,
 /// a nibble after it. `None` where the payload ends.
-pub(crate) fn decode_in(layout: Layout, at: &At<'_>, st: &mut ChannelState, k: usize) -> Option<i16> {
+pub(crate) fn decode_in(
+    layout: Layout,
+    at: &At<'_>,
+    st: &mut ChannelState,
+    k: usize,
+) -> Option<i16> {
     let block = k / layout.samples_per_block;
     let i = k % layout.samples_per_block;
     if i == 0 {
@@ -173,113 +184,138 @@ pub(crate) fn encode_in(
     }
 }
 
-/// A kept decoder state and the squared error of the path that reached it.
-#[derive(Clone, Copy, Debug)]
-struct Node {
-    pred: i32,
-    index: i32,
-    err: u64,
-    /// Where it came from in the previous sample's beam.
-    parent: u8,
-    nibble: u8,
+/// Nibbles worth trying from `(pred, index)` toward `t`, on the side of the
+/// difference: the magnitude nearest by the step and its neighbours, and the
+/// magnitudes that raise the step (the smallest step of the other side too when
+/// the difference is below a step). Trying all 16 finds nothing better on the
+/// demo clips; dropping the step-raising ones loses up to 15 dB on engine loops.
+#[inline]
+fn candidates(pred: i32, index: i32, t: i32) -> ([u8; 8], usize) {
+    let step = STEPS[index as usize];
+    let d = t - pred;
+    let sign = if d < 0 { 8u8 } else { 0 };
+    let m = ((d.abs() * 4) / step).min(7);
+    let mut out = [0u8; 8];
+    let mut n = 0;
+    let lo = (m - 1).max(0);
+    for mm in lo..=7 {
+        // The three nearest, and above them the magnitudes that raise the step
+        // (4..7 add 2..8 to the index): the paths that get ready for a louder part.
+        if mm <= m + 1 || mm >= 4 {
+            out[n] = sign | mm as u8;
+            n += 1;
+        }
+    }
+    if m == 0 {
+        out[n] = 8 - sign;
+        n += 1;
+    }
+    (out, n)
 }
 
-const MAX_BEAM: usize = 64;
-
-/// The beam search over one channel: a nibble per frame (0 at block headers) and
-/// each block's header step index.
+/// The search over one channel: a trellis over step-index states. Each sample,
+/// every kept state (one per step index, the best path reaching it) extends by its
+/// candidate nibbles; per new index the least-error path survives, and only the
+/// indices within `lookahead` of the best one are kept (greedy at 0). A block
+/// header resets the predictor exactly and may name any step index, so each block
+/// starts from every index around the last block's best and is decided at its end.
+/// Returns a nibble per frame (0 at block headers) and each block's header index.
 fn search(layout: Layout, x: &[i16], opts: &EncodeOptions) -> (Vec<u8>, Vec<u8>) {
-    let width = (1 + 4 * opts.lookahead).min(MAX_BEAM);
-    let n = x.len();
+    let w = opts.lookahead.min(44) as i32;
+    let slots = (2 * w + 1) as usize;
     let spb = layout.samples_per_block;
-    // Back-pointers: per frame, per beam slot, (parent, nibble, index after).
-    let mut trace: Vec<[u8; 3]> = vec![[0; 3]; n * width];
-    let mut beam: Vec<Node> = Vec::with_capacity(width);
-    let mut next: Vec<Node> = Vec::with_capacity(width * 16 + 89);
-    for (k, &target) in x.iter().enumerate() {
-        let t = i32::from(target);
-        next.clear();
-        if k % spb == 0 {
-            // A block header stores the sample exactly and any step index. The
-            // first block tries indices across the table; later ones continue each
-            // path's own index.
-            if k == 0 {
-                for index in (0..89).step_by(4) {
-                    next.push(Node { pred: t, index, err: 0, parent: 0, nibble: 0 });
-                }
-            } else {
-                for (p, node) in beam.iter().enumerate() {
-                    next.push(Node { pred: t, index: node.index, err: node.err, parent: p as u8, nibble: 0 });
-                }
-            }
-        } else {
-            for (p, node) in beam.iter().enumerate() {
-                let mut push = |nib: u8| {
-                    let (pred, index) = expand(node.pred, node.index, nib, opts.rounding);
-                    let e = i64::from(t - pred);
-                    next.push(Node {
-                        pred,
-                        index,
-                        err: node.err + (e * e) as u64,
-                        parent: p as u8,
-                        nibble: nib,
-                    });
-                };
-                if width == 1 {
-                    // Greedy: the best of all 16.
-                    for nib in 0..16 {
-                        push(nib);
-                    }
-                } else {
-                    // The nearest magnitude by the step, and its neighbours.
-                    let step = STEPS[node.index as usize];
-                    let d = t - node.pred;
-                    let sign = if d < 0 { 8u8 } else { 0 };
-                    let m = ((d.abs() * 4) / step).clamp(0, 7);
-                    for mm in (m - 1).max(0)..=(m + 1).min(7) {
-                        push(sign | mm as u8);
-                    }
-                    if m == 0 {
-                        push(8 - sign); // the other side's smallest step
-                    }
-                }
-            }
-        }
-        select(&mut next, width);
-        for (s, node) in next.iter().enumerate() {
-            trace[k * width + s] = [node.parent, node.nibble, node.index as u8];
-        }
-        std::mem::swap(&mut beam, &mut next);
-    }
-    // Trace the best path back.
+    let n = x.len();
     let mut nibbles = vec![0u8; n];
     let mut headers = vec![0u8; n.div_ceil(spb)];
-    let mut slot = 0usize; // `select` leaves the best first
-    for k in (0..n).rev() {
-        let [parent, nibble, index] = trace[k * width + slot];
-        nibbles[k] = nibble;
-        if k % spb == 0 {
-            headers[k / spb] = index;
+    // Per sample of a block: the window's first index, then per slot (parent
+    // index, nibble).
+    let mut base = vec![0u8; spb];
+    let mut back = vec![[0u8; 2]; spb * slots];
+    const NONE: u64 = u64::MAX;
+    let mut err = [NONE; 89];
+    let mut pred = [0i32; 89];
+    let mut next_err = [NONE; 89];
+    let mut next_pred = [0i32; 89];
+    let mut next_back = [[0u8; 2]; 89];
+    let mut best_index = 0i32;
+    for (b, block) in x.chunks(spb).enumerate() {
+        // The header: the sample exactly, any index (all of them for the first block).
+        let (lo, hi) = if b == 0 {
+            (0, 88)
+        } else {
+            ((best_index - w).max(0), (best_index + w).min(88))
+        };
+        err.fill(NONE);
+        for i in lo..=hi {
+            err[i as usize] = 0;
+            pred[i as usize] = i32::from(block[0]);
         }
-        slot = usize::from(parent);
+        let (mut lo, mut hi) = (lo, hi);
+        for (k, &target) in block.iter().enumerate().skip(1) {
+            let t = i32::from(target);
+            let (nlo, nhi) = ((lo - 1).max(0), (hi + 8).min(88));
+            next_err[nlo as usize..=nhi as usize].fill(NONE);
+            for i in lo..=hi {
+                let e0 = err[i as usize];
+                if e0 == NONE {
+                    continue;
+                }
+                let p0 = pred[i as usize];
+                let mut try_nibble = |nib: u8| {
+                    let (p, ni) = expand(p0, i, nib, opts.rounding);
+                    let d = i64::from(t - p);
+                    let e = e0 + (d * d) as u64;
+                    let ni = ni as usize;
+                    if e < next_err[ni] {
+                        next_err[ni] = e;
+                        next_pred[ni] = p;
+                        next_back[ni] = [i as u8, nib];
+                    }
+                };
+                if w == 0 {
+                    for nib in 0..16 {
+                        try_nibble(nib);
+                    }
+                } else {
+                    let (c, m) = candidates(p0, i, t);
+                    for &nib in &c[..m] {
+                        try_nibble(nib);
+                    }
+                }
+            }
+            // Keep the window around the best new index.
+            let mut best = nlo;
+            for i in nlo..=nhi {
+                if next_err[i as usize] < next_err[best as usize] {
+                    best = i;
+                }
+            }
+            let (wlo, whi) = ((best - w).max(nlo), (best + w).min(nhi));
+            base[k] = wlo as u8;
+            err[lo as usize..=hi as usize].fill(NONE);
+            for i in wlo..=whi {
+                let iu = i as usize;
+                err[iu] = next_err[iu];
+                pred[iu] = next_pred[iu];
+                back[k * slots + (i - wlo) as usize] = next_back[iu];
+            }
+            (lo, hi) = (wlo, whi);
+        }
+        // Decide the block: the best end state, traced back to its header.
+        let mut i = lo;
+        for j in lo..=hi {
+            if err[j as usize] < err[i as usize] {
+                i = j;
+            }
+        }
+        best_index = i;
+        let off = b * spb;
+        for k in (1..block.len()).rev() {
+            let [parent, nib] = back[k * slots + (i - i32::from(base[k])) as usize];
+            nibbles[off + k] = nib;
+            i = i32::from(parent);
+        }
+        headers[b] = i as u8;
     }
     (nibbles, headers)
-}
-
-/// Keep the `width` best distinct states, best first.
-fn select(nodes: &mut Vec<Node>, width: usize) {
-    nodes.sort_unstable_by_key(|n| (n.err, n.pred, n.index));
-    let mut kept = 0;
-    for i in 0..nodes.len() {
-        if kept == width {
-            break;
-        }
-        let n = nodes[i];
-        if nodes[..kept].iter().any(|m| m.pred == n.pred && m.index == n.index) {
-            continue;
-        }
-        nodes[kept] = n;
-        kept += 1;
-    }
-    nodes.truncate(kept);
 }

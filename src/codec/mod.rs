@@ -42,9 +42,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::clip::LoopPoints;
 
+internal! { mod baseline; }
 pub mod container;
 mod decoder;
 mod dsp_adpcm;
+mod frame_search;
 mod ima;
 mod pcm16;
 mod ps_adpcm;

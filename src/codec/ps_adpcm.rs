@@ -15,7 +15,7 @@
 //! as its error passes the worst one still kept.
 
 use super::decoder::{At, ChannelState};
-use super::{quantise, resample_loop, Codec, EncodeOptions, Encoded, Rounding};
+use super::{frame_search, quantise, resample_loop, Codec, EncodeOptions, Encoded, Rounding};
 use crate::clip::LoopPoints;
 
 /// Samples per frame.
@@ -97,7 +97,11 @@ pub(crate) fn encode(
     // would need flags 0x07, which decoders read as "silent").
     let moved;
     let (pcm, loop_points): (Vec<&[i16]>, _) = match loop_points {
-        Some(lp) if lp.start % FRAME_SAMPLES != 0 || lp.len() % FRAME_SAMPLES != 0 || lp.len() < 2 * FRAME_SAMPLES => {
+        Some(lp)
+            if lp.start % FRAME_SAMPLES != 0
+                || lp.len() % FRAME_SAMPLES != 0
+                || lp.len() < 2 * FRAME_SAMPLES =>
+        {
             let (x, lp) = resample_loop::to_grid(input, lp, FRAME_SAMPLES, 2);
             moved = x.iter().map(|c| quantise(c)).collect::<Vec<_>>();
             (moved.iter().map(Vec::as_slice).collect(), Some(lp))
@@ -156,7 +160,7 @@ fn flags(f: usize, n_frames: usize, lp: Option<LoopPoints>) -> u8 {
 /// from history `(s1, s2)`: its squared error — or `None` once it passes `limit` —
 /// and the history after it.
 #[inline]
-fn try_frame(
+pub(crate) fn try_frame(
     x: &[i32; FRAME_SAMPLES],
     hist: (i32, i32),
     filter: usize,
@@ -189,97 +193,48 @@ fn try_frame(
     Some((err, (s1, s2)))
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Path {
-    hist: (i32, i32),
-    err: u64,
-    parent: u8,
-    header: u8,
+/// PS-ADPCM for the shared frame search: every filter × shift.
+struct Model {
+    headers: Vec<u8>,
+    rounding: Rounding,
 }
 
-const MAX_BEAM: usize = 16;
+impl frame_search::FrameModel for Model {
+    const SAMPLES: usize = FRAME_SAMPLES;
+    fn headers(&self) -> &[u8] {
+        &self.headers
+    }
+    #[inline]
+    fn predict(&self, h: u8, s1: i32, s2: i32) -> i32 {
+        predict(s1, s2, FILTERS[usize::from(h >> 4)], self.rounding)
+    }
+    #[inline]
+    fn q(&self, h: u8) -> i32 {
+        12 - i32::from(h & 15)
+    }
+    #[inline]
+    fn reconstruct(&self, n: i32, h: u8, pred: i32) -> (i16, i32) {
+        reconstruct(n, i32::from(h & 15), pred, self.rounding)
+    }
+}
 
-/// The frames of one channel (header byte and nibbles; flags set by the caller),
-/// followed by a silent frame if the payload has room for one.
+/// The frames of one channel (header byte and nibbles; flags set by the caller).
 fn search(x: &[i16], opts: &EncodeOptions) -> Vec<[u8; FRAME_BYTES]> {
-    let width = (opts.lookahead + 1).min(MAX_BEAM);
-    let n_frames = x.len().div_ceil(FRAME_SAMPLES);
-    let target = |f: usize| {
-        let mut t = [0i32; FRAME_SAMPLES];
-        for (j, v) in t.iter_mut().enumerate() {
-            *v = x.get(f * FRAME_SAMPLES + j).map_or(0, |&s| i32::from(s));
-        }
-        t
+    let model = Model {
+        headers: (0..FILTERS.len() as u8)
+            .flat_map(|f| (0..SHIFTS as u8).map(move |s| f << 4 | s))
+            .collect(),
+        rounding: opts.rounding,
     };
-    let mut trace = vec![(0u8, 0u8); n_frames * width];
-    let mut beam = vec![Path { hist: (0, 0), err: 0, parent: 0, header: 0 }];
-    let mut next: Vec<Path> = Vec::with_capacity(width + 1);
-    for f in 0..n_frames {
-        let t = target(f);
-        next.clear();
-        for (p, path) in beam.iter().enumerate() {
-            for filter in 0..FILTERS.len() {
-                for shift in 0..SHIFTS {
-                    let limit = if next.len() == width {
-                        next[width - 1].err
-                    } else {
-                        u64::MAX
-                    };
-                    let Some((e, hist)) = try_frame(&t, path.hist, filter, shift, opts.rounding, limit.saturating_sub(path.err), None) else {
-                        continue;
-                    };
-                    insert(
-                        &mut next,
-                        width,
-                        Path { hist, err: path.err + e, parent: p as u8, header: (filter as u8) << 4 | shift as u8 },
-                    );
-                }
+    frame_search::search(&model, x, opts.lookahead)
+        .into_iter()
+        .map(|(h, nib)| {
+            let mut fr = [0u8; FRAME_BYTES];
+            fr[0] = h;
+            for j in 0..FRAME_SAMPLES / 2 {
+                fr[2 + j] = nib[2 * j] | nib[2 * j + 1] << 4;
             }
-        }
-        for (s, path) in next.iter().enumerate() {
-            trace[f * width + s] = (path.parent, path.header);
-        }
-        std::mem::swap(&mut beam, &mut next);
-    }
-    // Trace the best path back, then code it forward again for its nibbles.
-    let mut headers = vec![0u8; n_frames];
-    let mut slot = 0usize;
-    for f in (0..n_frames).rev() {
-        let (parent, header) = trace[f * width + slot];
-        headers[f] = header;
-        slot = usize::from(parent);
-    }
-    let mut hist = (0, 0);
-    let mut frames = Vec::with_capacity(n_frames + 1);
-    for (f, &h) in headers.iter().enumerate() {
-        let mut nib = [0u8; FRAME_SAMPLES];
-        let (filter, shift) = (usize::from(h >> 4), i32::from(h & 15));
-        if let Some((_, after)) = try_frame(&target(f), hist, filter, shift, opts.rounding, u64::MAX, Some(&mut nib)) {
-            hist = after;
-        }
-        let mut fr = [0u8; FRAME_BYTES];
-        fr[0] = h;
-        for j in 0..FRAME_SAMPLES / 2 {
-            fr[2 + j] = nib[2 * j] | nib[2 * j + 1] << 4;
-        }
-        frames.push(fr);
-    }
-    frames
-}
-
-/// Insert into a list kept sorted by error, at most `width` long, one path per
-/// history (the one with less error).
-fn insert(list: &mut Vec<Path>, width: usize, p: Path) {
-    if let Some(i) = list.iter().position(|q| q.hist == p.hist) {
-        if list[i].err <= p.err {
-            return;
-        }
-        list.remove(i);
-    }
-    let at = list.partition_point(|q| q.err <= p.err);
-    if at >= width {
-        return;
-    }
-    list.insert(at, p);
-    list.truncate(width);
+            fr
+        })
+        .collect()
 }

@@ -41,13 +41,7 @@ pub(crate) fn to_grid(
                 .collect()
         })
         .collect();
-    (
-        out,
-        LoopPoints {
-            start,
-            end: total,
-        },
-    )
+    (out, LoopPoints { start, end: total })
 }
 
 /// Catmull-Rom interpolation at `t` over samples `at(i)`: exact at whole `t`, and
@@ -64,7 +58,8 @@ fn cubic(t: f64, at: impl Fn(i64) -> f32) -> f32 {
     let v = p1
         + 0.5
             * f
-            * (p2 - p0 + f * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3 + f * (3.0 * (p1 - p2) + p3 - p0)));
+            * (p2 - p0
+                + f * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3 + f * (3.0 * (p1 - p2) + p3 - p0)));
     v as f32
 }
 
@@ -75,8 +70,22 @@ mod tests {
     #[test]
     fn an_aligned_loop_is_left_alone() {
         let x: Vec<f32> = (0..200).map(|i| (i as f32 * 0.1).sin()).collect();
-        let (out, lp) = to_grid(&[&x], LoopPoints { start: 56, end: 168 }, 28, 2);
-        assert_eq!(lp, LoopPoints { start: 56, end: 168 });
+        let (out, lp) = to_grid(
+            &[&x],
+            LoopPoints {
+                start: 56,
+                end: 168,
+            },
+            28,
+            2,
+        );
+        assert_eq!(
+            lp,
+            LoopPoints {
+                start: 56,
+                end: 168
+            }
+        );
         assert_eq!(&out[0][..], &x[..168]);
     }
 
@@ -86,7 +95,15 @@ mod tests {
         let x: Vec<f32> = (0..1300)
             .map(|i| (std::f64::consts::TAU * 5.0 * i as f64 / 1000.0).sin() as f32)
             .collect();
-        let (out, lp) = to_grid(&[&x], LoopPoints { start: 150, end: 1150 }, 28, 2);
+        let (out, lp) = to_grid(
+            &[&x],
+            LoopPoints {
+                start: 150,
+                end: 1150,
+            },
+            28,
+            2,
+        );
         assert_eq!(lp.start % 28, 0);
         assert_eq!(lp.len() % 28, 0);
         assert_eq!(lp.len(), 1008);

@@ -18,5 +18,6 @@ mod fixtures;
 mod util;
 
 mod capi;
+mod codec;
 mod engine;
 mod instance;

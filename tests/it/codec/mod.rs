@@ -3,4 +3,7 @@
 //! input.
 
 mod agreement;
+mod hostile;
+mod loops;
+mod quality;
 mod roundtrip;

@@ -1,0 +1,317 @@
+//! Quality and speed of the export codecs.
+//!
+//! 1. SNR (dB) per codec on every demo bank (all WAVs under `samples/*/`, each
+//!    bank's clips pooled: total signal energy over total error energy), with the
+//!    default encoder settings.
+//! 2. Side by side on the clips ffmpeg and sox encoded (`tests/fixtures/codec/
+//!    ima_compare/`, made by `tools/scripts/codec_fixtures.sh`): our IMA encoder,
+//!    greedy and with lookahead, against ffmpeg's `adpcm_ima_wav` and sox's
+//!    `ima-adpcm` (all decoded with the reference arithmetic sox uses).
+//! 3. PS-ADPCM: the per-frame heuristic (each filter's fitting shift ±1) against our
+//!    search, greedy and with lookahead, over every demo clip.
+//! 4. Encode and decode speed per codec in × real time on one core (median of
+//!    several runs over all demo clips).
+//!
+//! ```text
+//! cargo run --release -p animaudio-tools --bin bench_codecs [-- --quick]
+//! ```
+//! `--quick` takes every fourth clip and one timing run.
+
+use std::path::{Path, PathBuf};
+
+use animaudio::clip::load_wav;
+use animaudio::codec::{self, baseline, container, Codec, Decoder, EncodeOptions, Rounding};
+
+struct Clip {
+    bank: String,
+    x: Vec<i16>,
+    f: Vec<f32>,
+}
+
+fn quantise(x: &[f32]) -> Vec<i16> {
+    x.iter()
+        .map(|&s| (s * 32768.0).round().clamp(-32768.0, 32767.0) as i16)
+        .collect()
+}
+
+fn load_banks(root: &Path, quick: bool) -> Vec<Clip> {
+    let mut banks: Vec<PathBuf> = std::fs::read_dir(root.join("samples"))
+        .expect("samples/")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir() && p.file_name().is_some_and(|n| n != "synth"))
+        .collect();
+    banks.sort();
+    let mut clips = Vec::new();
+    for bank in banks {
+        let mut wavs: Vec<PathBuf> = std::fs::read_dir(&bank)
+            .unwrap()
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "wav"))
+            .collect();
+        wavs.sort();
+        for (i, w) in wavs.iter().enumerate() {
+            if quick && i % 4 != 0 {
+                continue;
+            }
+            let clip = load_wav(w).expect("a demo clip");
+            let f = clip.channels[0].clone();
+            clips.push(Clip {
+                bank: bank.file_name().unwrap().to_string_lossy().into_owned(),
+                x: quantise(&f),
+                f,
+            });
+        }
+    }
+    clips
+}
+
+/// Signal and error energy of one decode.
+fn energies(x: &[i16], y: &[i16]) -> (f64, f64) {
+    x.iter().zip(y).fold((0.0, 0.0), |(s, e), (&a, &b)| {
+        let d = f64::from(a) - f64::from(b);
+        (s + f64::from(a).powi(2), e + d * d)
+    })
+}
+
+fn db(sig: f64, err: f64) -> f64 {
+    if err == 0.0 {
+        f64::INFINITY
+    } else {
+        10.0 * (sig / err).log10()
+    }
+}
+
+fn encode(codec: Codec, f: &[f32], lookahead: usize) -> codec::Encoded {
+    let opts = EncodeOptions {
+        lookahead,
+        ..Default::default()
+    };
+    codec::encode(codec, &[f], 48_000, None, &opts).expect("encodes")
+}
+
+/// CPU time of this thread, in seconds: the speed of one core even while other
+/// processes share the machine.
+fn cpu_seconds() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant Linux knows.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let quick = std::env::args().any(|a| a == "--quick");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    let clips = load_banks(&root, quick);
+    let seconds: f64 = clips.iter().map(|c| c.x.len() as f64 / 48_000.0).sum();
+    let default = EncodeOptions::default().lookahead;
+    println!(
+        "# bench_codecs: {} clips, {seconds:.1} s of audio at 48 kHz{}",
+        clips.len(),
+        if quick { " (--quick)" } else { "" }
+    );
+    println!(
+        "# default lookahead {default}; the machine is shared, compare figures within one run\n"
+    );
+
+    // 1. SNR per codec per bank.
+    let codecs = [
+        Codec::Ima,
+        Codec::XboxAdpcm,
+        Codec::PsAdpcm,
+        Codec::DspAdpcm,
+    ];
+    println!("## SNR (dB) per bank, default settings\n");
+    print!("| bank | clips |");
+    for c in codecs {
+        print!(" {c} |");
+    }
+    println!("\n|---|---|{}", "---|".repeat(codecs.len()));
+    let mut banks: Vec<&str> = clips.iter().map(|c| c.bank.as_str()).collect();
+    banks.dedup();
+    let mut totals = vec![(0.0, 0.0); codecs.len()];
+    for bank in &banks {
+        let in_bank: Vec<&Clip> = clips.iter().filter(|c| c.bank == *bank).collect();
+        print!("| {bank} | {} |", in_bank.len());
+        for (ci, &codec) in codecs.iter().enumerate() {
+            let (mut s, mut e) = (0.0, 0.0);
+            for c in &in_bank {
+                let y = codec::decode_all_i16(&encode(codec, &c.f, default));
+                let (a, b) = energies(&c.x, &y[0]);
+                s += a;
+                e += b;
+            }
+            totals[ci].0 += s;
+            totals[ci].1 += e;
+            print!(" {:.2} |", db(s, e));
+        }
+        println!();
+    }
+    print!("| all | {} |", clips.len());
+    for t in &totals {
+        print!(" {:.2} |", db(t.0, t.1));
+    }
+    println!("\n");
+
+    // 2. IMA side by side.
+    println!("## IMA ADPCM side by side (first 0.2 s of each clip; SNR dB, decoded with the reference arithmetic)\n");
+    println!("| clip | ffmpeg adpcm_ima_wav | sox ima-adpcm | ours greedy | ours lookahead {default} | ours lookahead 8 | margin over best tool |");
+    println!("|---|---|---|---|---|---|---|");
+    let fixtures = root.join("tests/fixtures/codec/ima_compare");
+    let list = std::fs::read_to_string(fixtures.join("CLIPS.txt"))
+        .expect("run tools/scripts/codec_fixtures.sh");
+    for line in list.lines() {
+        let (path, frames) = line.split_once(' ').unwrap();
+        let frames: usize = frames.parse().unwrap();
+        let clip = load_wav(&root.join(path)).unwrap();
+        let f = &clip.channels[0][..frames];
+        let x = quantise(f);
+        let stem = Path::new(path)
+            .file_stem()
+            .unwrap()
+            .to_string_lossy()
+            .into_owned();
+        let tool = |t: &str| {
+            let bytes = std::fs::read(fixtures.join(format!("{stem}.{t}.wav"))).unwrap();
+            let (_, y) = container::decode_ima_wav(&bytes, Rounding::Hardware).unwrap();
+            codec::snr_db(&x, &y[0][..frames])
+        };
+        let ours =
+            |l: usize| codec::snr_db(&x, &codec::decode_all_i16(&encode(Codec::Ima, f, l))[0]);
+        let (ff, sx) = (tool("ffmpeg"), tool("sox"));
+        let (g, d, l8) = (ours(0), ours(default), ours(8));
+        println!(
+            "| {stem} | {ff:.2} | {sx:.2} | {g:.2} | {d:.2} | {l8:.2} | {:+.2} |",
+            d - ff.max(sx)
+        );
+    }
+    println!();
+
+    // 3. PS-ADPCM: heuristic vs search.
+    println!("## PS-ADPCM: per-frame heuristic vs closed-loop search (SNR dB per bank)\n");
+    println!("| bank | heuristic (fitting shift ±1) | search greedy | search lookahead {default} | search lookahead 4 | margin (default − heuristic) |");
+    println!("|---|---|---|---|---|---|");
+    let mut all = [(0.0, 0.0); 4];
+    for bank in &banks {
+        let mut acc = [(0.0, 0.0); 4];
+        for c in clips.iter().filter(|c| c.bank == *bank) {
+            let decs = [
+                codec::decode_all_i16(&baseline::ps_adpcm_heuristic(&c.x, 48_000)),
+                codec::decode_all_i16(&encode(Codec::PsAdpcm, &c.f, 0)),
+                codec::decode_all_i16(&encode(Codec::PsAdpcm, &c.f, default)),
+                codec::decode_all_i16(&encode(Codec::PsAdpcm, &c.f, 4)),
+            ];
+            for (i, y) in decs.iter().enumerate() {
+                let (a, b) = energies(&c.x, &y[0]);
+                acc[i].0 += a;
+                acc[i].1 += b;
+                all[i].0 += a;
+                all[i].1 += b;
+            }
+        }
+        let d: Vec<f64> = acc.iter().map(|&(s, e)| db(s, e)).collect();
+        println!(
+            "| {bank} | {:.2} | {:.2} | {:.2} | {:.2} | {:+.2} |",
+            d[0],
+            d[1],
+            d[2],
+            d[3],
+            d[2] - d[0]
+        );
+    }
+    let d: Vec<f64> = all.iter().map(|&(s, e)| db(s, e)).collect();
+    println!(
+        "| all | {:.2} | {:.2} | {:.2} | {:.2} | {:+.2} |\n",
+        d[0],
+        d[1],
+        d[2],
+        d[3],
+        d[2] - d[0]
+    );
+
+    // Lookahead sweep: quality on the compare clips against encode speed.
+    println!("## Lookahead: SNR (dB, the IMA compare clips pooled) against encode speed (× real time, one core)\n");
+    println!("| lookahead | ima SNR | ima speed | ps-adpcm SNR | ps-adpcm speed | dsp-adpcm SNR | dsp-adpcm speed |");
+    println!("|---|---|---|---|---|---|---|");
+    let segs: Vec<Vec<f32>> = list
+        .lines()
+        .map(|line| {
+            let (path, frames) = line.split_once(' ').unwrap();
+            load_wav(&root.join(path)).unwrap().channels[0][..frames.parse::<usize>().unwrap()]
+                .to_vec()
+        })
+        .collect();
+    let seg_seconds: f64 = segs.iter().map(|s| s.len() as f64 / 48_000.0).sum();
+    for l in [0, 1, 2, 4, 8, 16] {
+        print!("| {l} |");
+        for codec in [Codec::Ima, Codec::PsAdpcm, Codec::DspAdpcm] {
+            let (mut s, mut e) = (0.0, 0.0);
+            let t = cpu_seconds();
+            let encs: Vec<codec::Encoded> = segs.iter().map(|f| encode(codec, f, l)).collect();
+            let speed = seg_seconds / (cpu_seconds() - t);
+            for (f, enc) in segs.iter().zip(&encs) {
+                let (a, b) = energies(&quantise(f), &codec::decode_all_i16(enc)[0]);
+                s += a;
+                e += b;
+            }
+            print!(" {:.2} | {speed:.0}× |", db(s, e));
+        }
+        println!();
+    }
+    println!();
+
+    // 4. Speed.
+    let runs = if quick { 1 } else { 3 };
+    println!("## Speed, one core (thread CPU time), × real time (median of {runs} runs over {seconds:.1} s of audio)\n");
+    println!("| codec | encode greedy | encode lookahead {default} (default) | decode (Decoder, 256-frame calls) |");
+    println!("|---|---|---|---|");
+    for codec in Codec::ALL {
+        let time_enc = |l: usize| {
+            median(
+                (0..runs)
+                    .map(|_| {
+                        let t = cpu_seconds();
+                        for c in &clips {
+                            std::hint::black_box(encode(codec, &c.f, l));
+                        }
+                        seconds / (cpu_seconds() - t)
+                    })
+                    .collect(),
+            )
+        };
+        let encs: Vec<codec::Encoded> =
+            clips.iter().map(|c| encode(codec, &c.f, default)).collect();
+        let dec = median(
+            (0..runs)
+                .map(|_| {
+                    let mut out = vec![0.0f32; 256];
+                    let t = cpu_seconds();
+                    for e in &encs {
+                        let mut d =
+                            Decoder::new(e.codec, e.channels, e.frames, e.loop_points, &e.extra)
+                                .unwrap();
+                        while d.decode(&e.data, &mut out, 256) == 256 {}
+                        std::hint::black_box(&out);
+                    }
+                    seconds / (cpu_seconds() - t)
+                })
+                .collect(),
+        );
+        println!(
+            "| {codec} | {:.0}× | {:.0}× | {:.0}× |",
+            time_enc(0),
+            time_enc(default),
+            dec
+        );
+    }
+}
