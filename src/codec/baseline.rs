@@ -4,6 +4,8 @@
 use super::ps_adpcm::{self, FILTERS, FRAME_BYTES, FRAME_SAMPLES};
 use super::{Codec, CodecExtra, Encoded, Rounding};
 
+type Best = (u64, usize, i32, [u8; FRAME_SAMPLES], (i32, i32));
+
 /// Mono PS-ADPCM the way the common open-source PS1/PS2 encoder chooses a frame:
 /// for each filter, the smallest shift whose 4-bit range holds the frame's
 /// open-loop prediction residual (predicted from the source samples), then that
@@ -23,7 +25,8 @@ pub fn ps_adpcm_heuristic(x: &[i16], rate: u32) -> Encoded {
             let k = (f * FRAME_SAMPLES) as isize + i;
             if k < 0 { 0 } else { x.get(k as usize).map_or(0, |&s| i32::from(s)) }
         };
-        let mut best: Option<(u64, usize, i32, [u8; FRAME_SAMPLES], (i32, i32))> = None;
+        // (error, filter, shift, nibbles, history after) of the best so far.
+        let mut best: Option<Best> = None;
         for (filter, k) in FILTERS.iter().enumerate() {
             let peak = (0..FRAME_SAMPLES as isize)
                 .map(|j| (src(j) - (src(j - 1) * k[0] + src(j - 2) * k[1] + 32) / 64).abs())

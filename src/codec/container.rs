@@ -117,7 +117,7 @@ pub fn read_vag(bytes: &[u8]) -> Result<Encoded, CodecError> {
             ),
         ));
     }
-    if size % ps_adpcm::FRAME_BYTES != 0 {
+    if !size.is_multiple_of(ps_adpcm::FRAME_BYTES) {
         return Err(bad(
             "vag",
             format!("data size {size} is not whole 16-byte frames"),
@@ -204,7 +204,7 @@ pub fn write_dsp(enc: &Encoded) -> Result<Vec<u8>, CodecError> {
     }
     let ch = &enc.extra.dsp[0];
     let s = enc.frames;
-    let nibbles = (s / 14) * 16 + if s % 14 == 0 { 0 } else { s % 14 + 2 };
+    let nibbles = (s / 14) * 16 + if s.is_multiple_of(14) { 0 } else { s % 14 + 2 };
     let mut h = Vec::with_capacity(DSP_HEADER + enc.data.len());
     h.extend_from_slice(&(s as u32).to_be_bytes());
     h.extend_from_slice(&(nibbles as u32).to_be_bytes());

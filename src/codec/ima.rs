@@ -104,7 +104,7 @@ fn nibble_at(
         + 4 * channels
         + ((j / 8) * channels + channel) * 4
         + (j % 8) / 2;
-    (off, if j % 2 == 0 { 0 } else { 4 })
+    (off, if j.is_multiple_of(2) { 0 } else { 4 })
 }
 
 /// Decode frame `k` of one channel: the block header at a block's first frame,

@@ -26,7 +26,11 @@ fn signal(frames: usize, seed: u64, tone_hz: f64) -> Vec<f32> {
             let t = i as f64 / 48_000.0;
             let tone = 0.35 * (std::f64::consts::TAU * tone_hz * t).sin()
                 + 0.2 * (std::f64::consts::TAU * 3.1 * tone_hz * t).sin();
-            let burst = if (400..700).contains(&i) { 0.5 * noise } else { 0.05 * noise };
+            let burst = if (400..700).contains(&i) {
+                0.5 * noise
+            } else {
+                0.05 * noise
+            };
             let loud = if (900..1100).contains(&i) { 2.2 } else { 1.0 };
             ((tone + burst) * loud).clamp(-1.0, 1.0) as f32
         })
@@ -46,21 +50,59 @@ fn main() {
     let looped: Vec<f32> = (0..FRAMES)
         .map(|i| (0.6 * (std::f64::consts::TAU * 480.0 * i as f64 / 48_000.0).sin()) as f32)
         .collect();
-    let lp = Some(LoopPoints { start: 250, end: 1350 });
+    let lp = Some(LoopPoints {
+        start: 250,
+        end: 1350,
+    });
     let write = |name: &str, bytes: Vec<u8>| {
         std::fs::write(dir.join(name), bytes).expect("write a fixture");
     };
     let w = |r: Result<Vec<u8>, codec::CodecError>| r.expect("fixture container");
-    write("ps_mono.vag", w(container::write_vag(&enc(Codec::PsAdpcm, &[&l], None))));
-    write("ps_loop.vag", w(container::write_vag(&enc(Codec::PsAdpcm, &[&looped], lp))));
-    write("ps_stereo.genh", w(container::write_genh(&enc(Codec::PsAdpcm, &[&l, &r], None))));
-    write("ima_mono.wav", w(container::write_wav(&enc(Codec::Ima, &[&l], None))));
-    write("ima_stereo.wav", w(container::write_wav(&enc(Codec::Ima, &[&l, &r], None))));
-    write("xbox_mono.wav", w(container::write_wav(&enc(Codec::XboxAdpcm, &[&l], None))));
-    write("xbox_stereo.wav", w(container::write_wav(&enc(Codec::XboxAdpcm, &[&l, &r], None))));
+    write(
+        "ps_mono.vag",
+        w(container::write_vag(&enc(Codec::PsAdpcm, &[&l], None))),
+    );
+    write(
+        "ps_loop.vag",
+        w(container::write_vag(&enc(Codec::PsAdpcm, &[&looped], lp))),
+    );
+    write(
+        "ps_stereo.genh",
+        w(container::write_genh(&enc(Codec::PsAdpcm, &[&l, &r], None))),
+    );
+    write(
+        "ima_mono.wav",
+        w(container::write_wav(&enc(Codec::Ima, &[&l], None))),
+    );
+    write(
+        "ima_stereo.wav",
+        w(container::write_wav(&enc(Codec::Ima, &[&l, &r], None))),
+    );
+    write(
+        "xbox_mono.wav",
+        w(container::write_wav(&enc(Codec::XboxAdpcm, &[&l], None))),
+    );
+    write(
+        "xbox_stereo.wav",
+        w(container::write_wav(&enc(
+            Codec::XboxAdpcm,
+            &[&l, &r],
+            None,
+        ))),
+    );
     let dsp = enc(Codec::DspAdpcm, &[&l], None);
     write("dsp_mono.genh", w(container::write_genh(&dsp)));
     write("dsp_mono.dsp", w(container::write_dsp(&dsp)));
-    write("dsp_loop.dsp", w(container::write_dsp(&enc(Codec::DspAdpcm, &[&looped], lp))));
-    write("dsp_stereo.genh", w(container::write_genh(&enc(Codec::DspAdpcm, &[&l, &r], None))));
+    write(
+        "dsp_loop.dsp",
+        w(container::write_dsp(&enc(Codec::DspAdpcm, &[&looped], lp))),
+    );
+    write(
+        "dsp_stereo.genh",
+        w(container::write_genh(&enc(
+            Codec::DspAdpcm,
+            &[&l, &r],
+            None,
+        ))),
+    );
 }
