@@ -22,7 +22,7 @@
 //! search over the following frames or samples (a beam of candidate histories).
 //!
 //! ## Contract changes
-//! Only additions so far: [`EncodeOptions::rounding`], [`Decoder::with_rounding`],
+//! Only additions so far: [`EncodeOptions::rounding`], [`EncodeOptions::thorough`], [`Decoder::with_rounding`],
 //! [`DspChannel`], [`MAX_CHANNELS`], [`Encoded::bytes_per_channel`].
 //!
 //! ```
@@ -158,12 +158,26 @@ pub struct EncodeOptions {
 }
 
 impl Default for EncodeOptions {
-    /// The best quality that still encodes at ≥ 200× real time on one core
-    /// (`tools/src/bin/bench_codecs.rs` measures it).
+    /// The best quality that still encodes at ≥ 200× real time on one core: the
+    /// greedy closed-loop search (`bench_codecs` measures IMA, Xbox and PS-ADPCM at
+    /// 220–250× per core; DSP-ADPCM at about 120×, short of the target).
     fn default() -> Self {
         EncodeOptions {
-            lookahead: 2,
+            lookahead: 0,
             rounding: Rounding::Hardware,
+        }
+    }
+}
+
+impl EncodeOptions {
+    /// Lookahead 2: 0.5–1.8 dB less noise than [`Default`](EncodeOptions::default)
+    /// (IMA beats ffmpeg's and sox's encoders on every compared clip, PS-ADPCM the
+    /// per-frame heuristic by 0.2–0.8 dB per bank), encoding at 25–100× real time
+    /// per core. For offline exports where time matters less than noise.
+    pub fn thorough() -> Self {
+        EncodeOptions {
+            lookahead: 2,
+            ..EncodeOptions::default()
         }
     }
 }

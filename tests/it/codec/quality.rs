@@ -39,14 +39,14 @@ fn ours(codec: Codec, x: &[i16], lookahead: usize) -> f64 {
 }
 
 /// Less noise than either tool's IMA encoder on every clip, each file decoded as
-/// sox decodes it (the reference arithmetic). The target is 2 dB; the
-/// default settings reach +0.45..+1.7 dB (lookahead 8 reaches +1.3..+8 dB at a
-/// fifth of the speed; `bench_codecs` prints both), so this asserts the margin the
-/// default holds on every clip: 0.3 dB.
+/// sox decodes it (the reference arithmetic). The target is 2 dB;
+/// thorough settings (lookahead 2) reach +0.45..+1.7 dB (lookahead 8 reaches +1.3..+8 dB at a
+/// fifth of the speed; `bench_codecs` prints both), so this asserts the margin
+/// lookahead 2 holds on every clip: 0.3 dB.
 #[test]
 fn ima_beats_ffmpeg_and_sox() {
     for (stem, x) in compare_clips() {
-        let mine = ours(Codec::Ima, &x, EncodeOptions::default().lookahead);
+        let mine = ours(Codec::Ima, &x, EncodeOptions::thorough().lookahead);
         for tool in ["ffmpeg", "sox"] {
             let (_, theirs) = container::decode_ima_wav(
                 &fixture(&format!("ima_compare/{stem}.{tool}.wav")),
@@ -64,7 +64,7 @@ fn ima_beats_ffmpeg_and_sox() {
 }
 
 /// Better than the per-frame heuristic (each filter's fitting shift ±1) on every
-/// clip. The target is 1 dB; the default search gains 0.8..0.9 dB on these
+/// clip. The target is 1 dB; the search with lookahead 2 gains 0.8..0.9 dB on these
 /// clips (greedy search alone ties the heuristic: the gain is the trellis over
 /// nibbles and the beam over frames), so this asserts 0.5 dB.
 #[test]
@@ -73,7 +73,7 @@ fn ps_adpcm_search_beats_the_heuristic() {
         let heur = baseline::ps_adpcm_heuristic(&x, 48_000);
         let h = codec::snr_db(&x, &codec::decode_all_i16(&heur)[0]);
         let greedy = ours(Codec::PsAdpcm, &x, 0);
-        let mine = ours(Codec::PsAdpcm, &x, EncodeOptions::default().lookahead);
+        let mine = ours(Codec::PsAdpcm, &x, EncodeOptions::thorough().lookahead);
         eprintln!("{stem}: heuristic {h:.2} dB, greedy search {greedy:.2}, default {mine:.2}");
         assert!(
             mine >= h + 0.5,

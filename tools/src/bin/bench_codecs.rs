@@ -114,7 +114,8 @@ fn main() {
         .to_path_buf();
     let clips = load_banks(&root, quick);
     let seconds: f64 = clips.iter().map(|c| c.x.len() as f64 / 48_000.0).sum();
-    let default = EncodeOptions::default().lookahead;
+    // The comparisons use the thorough setting; the speed table shows both.
+    let default = EncodeOptions::thorough().lookahead;
     println!(
         "# bench_codecs: {} clips, {seconds:.1} s of audio at 48 kHz{}",
         clips.len(),
@@ -131,7 +132,7 @@ fn main() {
         Codec::PsAdpcm,
         Codec::DspAdpcm,
     ];
-    println!("## SNR (dB) per bank, default settings\n");
+    println!("## SNR (dB) per bank, lookahead {default}\n");
     print!("| bank | clips |");
     for c in codecs {
         print!(" {c} |");
@@ -199,7 +200,7 @@ fn main() {
 
     // 3. PS-ADPCM: heuristic vs search.
     println!("## PS-ADPCM: per-frame heuristic vs closed-loop search (SNR dB per bank)\n");
-    println!("| bank | heuristic (fitting shift ±1) | search greedy | search lookahead {default} | search lookahead 4 | margin (default − heuristic) |");
+    println!("| bank | heuristic (fitting shift ±1) | search greedy | search lookahead {default} | search lookahead 4 | margin (lookahead {default} − heuristic) |");
     println!("|---|---|---|---|---|---|");
     let mut all = [(0.0, 0.0); 4];
     for bank in &banks {
@@ -273,7 +274,7 @@ fn main() {
     // 4. Speed.
     let runs = if quick { 1 } else { 3 };
     println!("## Speed, one core (thread CPU time), × real time (median of {runs} runs over {seconds:.1} s of audio)\n");
-    println!("| codec | encode greedy | encode lookahead {default} (default) | decode (Decoder, 256-frame calls) |");
+    println!("| codec | encode greedy (Default) | encode lookahead {default} (thorough) | decode (Decoder, 256-frame calls) |");
     println!("|---|---|---|---|");
     for codec in Codec::ALL {
         let time_enc = |l: usize| {

@@ -38,7 +38,7 @@ fn signal(frames: usize, seed: u64, tone_hz: f64) -> Vec<f32> {
 }
 
 fn enc(codec: Codec, ch: &[&[f32]], lp: Option<LoopPoints>) -> Encoded {
-    codec::encode(codec, ch, 48_000, lp, &EncodeOptions::default()).expect("fixture encodes")
+    codec::encode(codec, ch, 48_000, lp, &EncodeOptions::thorough()).expect("fixture encodes")
 }
 
 fn main() {
