@@ -19,6 +19,7 @@ mod util;
 
 mod bundle;
 mod capi;
+mod codec;
 mod engine;
 mod instance;
 mod limiter;

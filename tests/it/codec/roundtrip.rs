@@ -39,6 +39,9 @@ pub fn animaudio_quantise(x: &[f32]) -> Vec<i16> {
         .collect()
 }
 
+/// 4-bit ADPCM spends about 6 dB per bit on the residual, plus what prediction
+/// gains on two tones: anything under 30 dB on this signal is a broken codec, and
+/// PCM16 is exact.
 #[test]
 fn every_codec_keeps_a_test_signal() {
     let x = signal(24_000, 1);
@@ -50,6 +53,46 @@ fn every_codec_keeps_a_test_signal() {
             };
             let s = snr(codec, &x, &opts);
             eprintln!("{codec} lookahead {lookahead}: {s:.2} dB");
+            if codec == Codec::Pcm16 {
+                assert!(s.is_infinite(), "PCM16 is exact");
+            } else {
+                assert!(s > 30.0, "{codec} lookahead {lookahead}: {s:.2} dB");
+            }
+        }
+    }
+}
+
+/// Same input, same bytes; and the streaming decoder in odd-sized calls plays
+/// exactly what `decode_all` gives, stereo too.
+#[test]
+fn encoding_is_deterministic_and_streaming_matches_decode_all() {
+    let (l, r) = (signal(5000, 3), signal(5000, 4));
+    for codec in Codec::ALL {
+        let a = codec::encode(codec, &[&l, &r], 48_000, None, &EncodeOptions::default()).unwrap();
+        let b = codec::encode(codec, &[&l, &r], 48_000, None, &EncodeOptions::default()).unwrap();
+        assert_eq!(a, b, "{codec}: deterministic");
+        let all = codec::decode_all(&a);
+        let mut dec = codec::Decoder::new(a.codec, a.channels, a.frames, None, &a.extra).unwrap();
+        let mut got = Vec::new();
+        let mut buf = vec![0.0f32; 2 * 97];
+        for step in [1usize, 7, 64, 97].iter().cycle() {
+            let n = dec.decode(&a.data, &mut buf, *step);
+            got.extend_from_slice(&buf[..2 * n]);
+            if n < *step {
+                break;
+            }
+        }
+        assert_eq!(
+            got.len(),
+            2 * a.frames,
+            "{codec}: a one-shot plays its frames, then stops"
+        );
+        for (f, pair) in got.chunks(2).enumerate() {
+            assert_eq!(
+                [pair[0], pair[1]],
+                [all[0][f], all[1][f]],
+                "{codec}: frame {f}"
+            );
         }
     }
 }
