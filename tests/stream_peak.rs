@@ -27,7 +27,12 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// behaviors/car_engine.toml --seconds 600 --seed 7 --param RPM --param LOAD`,
 /// which held the whole render in memory and encoded it at once), fingerprinted
 /// with [`fnv1a`].
-const BEFORE_STREAMING: u64 = 14_403_963_621_031_744_114;
+///
+/// Re-taken for issue 12: the crossfader's `auto` law became per band, which changes
+/// the car (was 14_403_963_621_031_744_114). The output limiter passes this render
+/// bit for bit (its true peak stays under −1 dBTP), so streaming is still what is
+/// fingerprinted: the streamed and in-memory paths share `render_with`.
+const BEFORE_STREAMING: u64 = 14_736_651_357_966_438_158;
 
 #[test]
 fn ten_minutes_stream_to_a_wav_in_little_memory_and_the_same_bytes() {

@@ -522,3 +522,65 @@ fn a_render_under_the_threshold_is_the_instance_output_bit_for_bit() {
     let (limited, _) = render_program(&program, 1.5, 3, &[0.1], &LimiterSettings::default());
     assert!(identical(&raw, &limited));
 }
+
+// --- The command line: `render --ceiling DBTP`, `--no-limiter`. ---
+
+#[test]
+fn render_keeps_the_ceiling_and_off_reports_clipped_samples() {
+    let dir = crate::util::TempDir::new("limiter-cli");
+    let out = dir.path("glass.wav");
+    let out_s = out.to_str().unwrap();
+    let base = [
+        "render",
+        "behaviors/glass_shatter.toml",
+        "--seconds",
+        "1.5",
+        "--seed",
+        "2",
+        "--trigger",
+        "0.1",
+        "--trigger",
+        "0.15",
+        "--trigger",
+        "0.2",
+        "--trigger",
+        "0.25",
+        "--format",
+        "float32",
+        "-o",
+        out_s,
+    ];
+    let read = || -> Vec<f32> {
+        hound::WavReader::open(&out)
+            .unwrap()
+            .samples::<f32>()
+            .map(Result::unwrap)
+            .collect()
+    };
+    // Off: the stack clips, and render says how much.
+    let r = crate::util::animaudio(&[&base[..], &["--no-limiter"]].concat());
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    let clipped: u64 = stdout
+        .split_whitespace()
+        .find_map(|w| w.parse().ok())
+        .unwrap_or_else(|| panic!("no count in {stdout:?}"));
+    let raw = read();
+    let over = raw.iter().filter(|x| x.abs() > 1.0).count() as u64;
+    assert!(stdout.contains("samples clipped"), "{stdout}");
+    assert_eq!(clipped, over, "the reported count is the file's");
+    assert!(clipped > 0);
+    // A ceiling of -3 dBTP.
+    let r = crate::util::animaudio(&[&base[..], &["--ceiling", "-3"]].concat());
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(r.stdout.is_empty(), "nothing to report with the limiter on");
+    let tp = dbtp(&read(), 2, 4);
+    assert!(tp <= -3.0 + 0.02, "{tp:+.3} dBTP over a -3 dBTP ceiling");
+    // Refused: out of range, and both flags at once.
+    let r = crate::util::animaudio(&[&base[..], &["--ceiling", "2"]].concat());
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("--ceiling 2") && err.contains("-60"), "{err}");
+    let r = crate::util::animaudio(&[&base[..], &["--ceiling", "-2", "--no-limiter"]].concat());
+    assert!(!r.status.success());
+}
