@@ -29,9 +29,9 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// with [`fnv1a`].
 ///
 /// Re-taken for issue 12: the crossfader's `auto` law became per band, which changes
-/// the car (was 14_403_963_621_031_744_114). The output limiter passes this render
-/// bit for bit (its true peak stays under −1 dBTP), so streaming is still what is
-/// fingerprinted: the streamed and in-memory paths share `render_with`.
+/// the car (was 14_403_963_621_031_744_114); the output limiter, now the last stage,
+/// is in the fingerprint too (the car's demo renders peak near −6.5 dBFS, so it
+/// should pass them unchanged). Streamed and in-memory renders share `render_with`.
 const BEFORE_STREAMING: u64 = 14_736_651_357_966_438_158;
 
 #[test]
