@@ -85,6 +85,7 @@ pub mod playback;
 mod program;
 mod quality;
 mod render;
+pub mod scene;
 pub mod sink;
 pub mod synth;
 

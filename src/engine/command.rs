@@ -2,6 +2,7 @@
 
 use crate::program::{ParamId, TriggerId};
 use crate::render::Instance;
+use crate::scene::{RunningScene, SceneCommand};
 
 use super::event::InstanceHandle;
 use super::voices::Playing;
@@ -57,6 +58,11 @@ pub(crate) enum CommandKind {
         gain: f32,
         ramp_frames: u64,
     },
+    // ── scenes ──
+    /// Play this scene (built on the control side), replacing the current one.
+    PlayScene(Box<RunningScene>),
+    /// A change to the playing scene.
+    Scene(SceneCommand),
 }
 
 impl CommandKind {
@@ -71,12 +77,16 @@ impl CommandKind {
 pub(crate) enum Garbage {
     /// A finished instance: its slot can be reused.
     Finished(Box<Playing>),
+    /// A scene replaced by another.
+    Scene(Box<RunningScene>),
 }
 
 impl Garbage {
-    pub(crate) fn handle(&self) -> InstanceHandle {
+    /// The instance whose slot is free again (none for a scene).
+    pub(crate) fn handle(&self) -> Option<InstanceHandle> {
         match self {
-            Garbage::Finished(p) => p.handle,
+            Garbage::Finished(p) => Some(p.handle),
+            Garbage::Scene(_) => None,
         }
     }
 }
@@ -88,4 +98,5 @@ fn assert_send() {
     send::<Instance>();
     send::<Command>();
     send::<Garbage>();
+    send::<RunningScene>();
 }

@@ -7,6 +7,8 @@ use rtrb::{Consumer, Producer, RingBuffer};
 
 use crate::param::ParamError;
 use crate::program::{ParamId, Program, TriggerId};
+use crate::scene::occlusion::Occlusion;
+use crate::scene::{CompiledScene, EmitterId, Listener, SceneCommand, Vec3};
 
 use super::command::{Command, CommandKind, Garbage, StopMode};
 use super::event::{EngineStats, Event, InstanceHandle, SharedStats};
@@ -444,6 +446,92 @@ impl Engine {
         )
     }
 
+    // ───────────── scenes (src/scene): a level's emitters and effects ─────────────
+
+    /// Play a scene, replacing the one playing (which is handed back and dropped
+    /// here, in [`update`](Self::update)). The scene is started here (allocation
+    /// on the game thread) and starts at the next control period.
+    ///
+    /// The scene's master bus mixes into the engine's, which ends in the output
+    /// limiter.
+    ///
+    /// # Errors
+    /// [`EngineError::SampleRate`] if it was compiled for another rate; a full queue.
+    pub fn play_scene(&mut self, scene: &CompiledScene) -> Result<(), EngineError> {
+        if scene.sample_rate() != self.settings.sample_rate {
+            return Err(EngineError::SampleRate {
+                name: scene.name().to_owned(),
+                program: scene.sample_rate(),
+                engine: self.settings.sample_rate,
+            });
+        }
+        self.update_garbage();
+        self.send(0, CommandKind::PlayScene(Box::new(scene.start())))
+    }
+
+    /// Steer the playing scene as soon as possible: move the listener or an
+    /// emitter, set occlusion, fire a trigger, set a parameter.
+    ///
+    /// # Errors
+    /// [`EngineError::Value`] for a non-finite number or an occlusion out of range;
+    /// a full queue.
+    pub fn scene(&mut self, command: SceneCommand) -> Result<(), EngineError> {
+        self.scene_at(command, 0)
+    }
+
+    /// As [`scene`](Self::scene), in the control period containing renderer frame
+    /// `frame` (a trigger on that very frame).
+    ///
+    /// # Errors
+    /// As [`scene`](Self::scene).
+    pub fn scene_at(&mut self, command: SceneCommand, frame: u64) -> Result<(), EngineError> {
+        if !command.is_valid() {
+            return Err(EngineError::Value {
+                what: "scene command value",
+                value: f64::NAN,
+            });
+        }
+        self.send(frame, CommandKind::Scene(command))
+    }
+
+    /// Move and turn the listener.
+    ///
+    /// # Errors
+    /// As [`scene`](Self::scene).
+    pub fn set_listener(&mut self, listener: Listener) -> Result<(), EngineError> {
+        self.scene(SceneCommand::Listener(listener))
+    }
+
+    /// Put an emitter at `position` moving at `velocity` (m/s, for Doppler and
+    /// for where it is next).
+    ///
+    /// # Errors
+    /// As [`scene`](Self::scene).
+    pub fn move_emitter(
+        &mut self,
+        emitter: EmitterId,
+        position: Vec3,
+        velocity: Vec3,
+    ) -> Result<(), EngineError> {
+        self.scene(SceneCommand::Move {
+            emitter,
+            position,
+            velocity,
+        })
+    }
+
+    /// Set an emitter's occlusion (gain and low-pass cutoff).
+    ///
+    /// # Errors
+    /// As [`scene`](Self::scene).
+    pub fn set_occlusion(
+        &mut self,
+        emitter: EmitterId,
+        occlusion: Occlusion,
+    ) -> Result<(), EngineError> {
+        self.scene(SceneCommand::Occlude { emitter, occlusion })
+    }
+
     /// Set an instance's linear gain, over `ramp_s` seconds.
     ///
     /// # Errors
@@ -493,7 +581,10 @@ impl Engine {
 
     fn update_garbage(&mut self) {
         while let Ok(g) = self.garbage.pop() {
-            let h = g.handle();
+            let Some(h) = g.handle() else {
+                drop(g); // a replaced scene, dropped here
+                continue;
+            };
             if let Some(m) = self.slots.get_mut(h.slot as usize) {
                 if m.generation == h.generation && m.live {
                     m.live = false;

@@ -7,6 +7,7 @@ use std::sync::Arc;
 use rtrb::{Consumer, Producer};
 
 use crate::clip::CONTROL_FRAMES;
+use crate::scene::RunningScene;
 
 use super::command::{Command, CommandKind, Garbage, StopMode};
 use super::event::{Event, InstanceHandle, SharedStats};
@@ -39,6 +40,10 @@ pub struct Renderer {
     virtual_pending: u64,
     /// The lowest priority among the real instances (`u8::MAX` with none).
     lowest_real: u8,
+    /// The playing scene, and one replaced but not yet handed back (the return
+    /// ring was full).
+    scene: Option<Box<RunningScene>>,
+    retired_scene: Option<Box<RunningScene>>,
 }
 
 /// Blocks between two choices of the real instances (about 43 ms at 256 frames and
@@ -81,6 +86,8 @@ impl Renderer {
             choose_in: 0,
             virtual_pending: 0,
             lowest_real: u8::MAX,
+            scene: None,
+            retired_scene: None,
         }
     }
 
@@ -142,6 +149,10 @@ impl Renderer {
             let lo = 2 * done as usize;
             let seg = &mut out[lo..lo + 2 * n as usize];
             self.render_segment(seg_start, n, seg, done == 0);
+            // The scene mixes in after the instances, before the master gain.
+            if let Some(scene) = &mut self.scene {
+                scene.mix_into(seg);
+            }
             // Master gain.
             let m0 = self.master.value;
             self.master.advance(n);
@@ -343,6 +354,24 @@ impl Renderer {
                 }
             }
             CommandKind::SetMaster { gain, ramp_frames } => self.master.set(gain, ramp_frames),
+            // ── scenes ──
+            CommandKind::PlayScene(scene) => {
+                if let Some(old) = self.scene.replace(scene) {
+                    self.retire_scene(old);
+                }
+            }
+            CommandKind::Scene(command) => {
+                // The scene renders whole periods: at a period's start a trigger
+                // lands on its frame; mid-period, at the next frame not rendered.
+                let offset = if now.is_multiple_of(CONTROL_FRAMES as u64) {
+                    at - now
+                } else {
+                    0
+                };
+                if let Some(scene) = &mut self.scene {
+                    scene.apply(command, offset);
+                }
+            }
         }
     }
 
@@ -430,6 +459,29 @@ impl Renderer {
         }
     }
 
+    /// Hand a replaced scene back to be dropped on the control side; if the ring
+    /// is full it waits (never dropped here), and a later block retries.
+    fn retire_scene(&mut self, old: Box<RunningScene>) {
+        let waiting = self.retired_scene.take();
+        for s in [waiting, Some(old)].into_iter().flatten() {
+            match self.garbage.push(Garbage::Scene(s)) {
+                Ok(()) => {}
+                Err(rtrb::PushError::Full(Garbage::Scene(s))) => {
+                    if self.retired_scene.is_none() {
+                        self.retired_scene = Some(s);
+                    } else {
+                        // Two scenes waiting on a full ring: the game replaced
+                        // scenes faster than it called update(); keep the memory
+                        // rather than free it on the audio thread.
+                        std::mem::forget(s);
+                    }
+                }
+                Err(rtrb::PushError::Full(g)) => std::mem::forget(g),
+            }
+        }
+        self.dead |= self.retired_scene.is_some();
+    }
+
     /// Hand finished instances back to the control side (those that fit).
     fn return_dead(&mut self) {
         let mut waiting = 0;
@@ -447,6 +499,16 @@ impl Renderer {
                     self.slots[i] = Some(p);
                     waiting += 1;
                 }
+                // Cannot happen: what was pushed is an instance.
+                Err(rtrb::PushError::Full(g)) => std::mem::forget(g),
+            }
+        }
+        if let Some(s) = self.retired_scene.take() {
+            if let Err(rtrb::PushError::Full(Garbage::Scene(s))) =
+                self.garbage.push(Garbage::Scene(s))
+            {
+                self.retired_scene = Some(s);
+                waiting += 1;
             }
         }
         self.dead = waiting > 0;

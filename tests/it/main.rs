@@ -24,5 +24,6 @@ mod fuzz;
 mod hostile;
 mod layers;
 mod resample;
+mod scene;
 mod synth;
 mod wav;

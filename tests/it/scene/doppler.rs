@@ -1,0 +1,66 @@
+//! Doppler: a 1 kHz emitter driving past the listener at 30 m/s sounds at the
+//! OpenAL 1.1 formula's frequency before and after the pass, and bends between
+//! the two without a click.
+
+use super::{compile, mono, render_s, write_tone};
+use crate::util::{self, TempDir};
+
+const SS: f64 = 343.3;
+const RATE: f64 = 48_000.0;
+
+/// The formula, written out here: listener at rest at the origin, source at
+/// `(x, 0, z)` moving at `v` along x.
+fn expected(x: f64, z: f64, v: f64) -> f64 {
+    // SL: source to listener; vss: source velocity projected on it.
+    let (slx, slz) = (-x, -z);
+    let mag = (slx * slx + slz * slz).sqrt();
+    let vss = (slx * v / mag).min(SS);
+    1000.0 * SS / (SS - vss)
+}
+
+#[test]
+fn a_pass_at_30_m_s_measures_the_formula_frequency_before_and_after() {
+    let dir = TempDir::new("scene-doppler");
+    write_tone(&dir);
+    let (v, z, seconds) = (30.0, -3.0, 10.0);
+    let x0 = -v * seconds / 2.0;
+    let scene = compile(
+        &dir,
+        "pass",
+        &format!(
+            "[effects.doppler]\n[effects.pan]\n\
+             [[emitter]]\nname = \"car\"\nbehaviour = \"tone.toml\"\neffects = [\"doppler\", \"pan\"]\n\
+             path = [[0.0, {x0}, 0.0, {z}], [{seconds}, {}, 0.0, {z}]]\n",
+            -x0
+        ),
+    );
+    let out = mono(&render_s(&scene, seconds));
+    for (from, to) in [(1.0, 3.0), (7.0, 9.0)] {
+        let window = &out[(from * RATE) as usize..(to * RATE) as usize];
+        let got = util::frequency(window, RATE);
+        // The formula's frequency averaged over the window (it changes a little
+        // as the angle to the listener does).
+        let steps = 1000;
+        let want: f64 = (0..steps)
+            .map(|k| {
+                let t = from + (to - from) * (k as f64 + 0.5) / steps as f64;
+                expected(x0 + v * t, z, v)
+            })
+            .sum::<f64>()
+            / steps as f64;
+        let err = (got / want - 1.0).abs();
+        println!(
+            "{from}..{to} s: measured {got:.3} Hz, formula {want:.3} Hz, error {:.4} %",
+            100.0 * err
+        );
+        assert!(err < 0.001, "{got} Hz vs {want} Hz");
+    }
+    // Up before, down after: about +9.6 % and −8.0 %.
+    assert!(util::frequency(&out[48_000..96_000], RATE) > 1090.0);
+    assert!(util::frequency(&out[8 * 48_000..9 * 48_000], RATE) < 925.0);
+    // No click through the pass: the largest step between samples stays that of
+    // a 1.1 kHz sine at the tone's level (0.5 · 2π · 1096 / 48000 ≈ 0.072; pan
+    // and distance add none here).
+    let jump = util::max_jump(&out[64..]);
+    assert!(jump < 0.08, "largest jump {jump}");
+}

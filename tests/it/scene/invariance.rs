@@ -1,0 +1,139 @@
+//! A scene using every effect and every algorithm renders the same whatever the
+//! block size, the same twice, and the same through the engine as offline.
+
+use animaudio::engine::{Engine, EngineSettings};
+use animaudio::scene::{occlusion::Occlusion, SceneCommand, Vec3};
+
+use super::{compile, render_s, write_fixtures};
+use crate::util::{self, TempDir};
+
+/// Every effect; one emitter per algorithm; moving, bound, triggered.
+pub const EVERYTHING: &str = r#"
+[listener]
+position = [0.0, 0.0, 0.0]
+velocity = [1.0, 0.0, 0.0]
+[effects.distance]
+model = "inverse-clamped"
+reference_m = 1.0
+max_m = 60.0
+[effects.air]
+[effects.occlusion]
+[effects.doppler]
+[effects.pan]
+[effects.reverb]
+rt60_s = 0.8
+predelay_ms = 5.0
+[[emitter]]
+name = "drone"
+behaviour = "crossfader.toml"
+effects = ["doppler", "distance", "air", "pan", "reverb"]
+path = [[0.0, -40.0, 0.0, -4.0], [2.0, 40.0, 0.0, -4.0]]
+[[emitter.bind]]
+from = "speed"
+param = "rpm"
+range = [0.0, 40.0]
+to = [1000.0, 3000.0]
+[[emitter]]
+name = "burst"
+behaviour = "burst.toml"
+effects = ["distance", "occlusion", "pan", "reverb"]
+position = [3.0, 0.0, 2.0]
+occlusion = { gain_db = -6.0, cutoff_hz = 2000.0 }
+[[emitter.trigger]]
+at_s = 0.3
+[[emitter.trigger]]
+at_s = 1.1
+intensity = 0.5
+[[emitter]]
+name = "rain"
+behaviour = "flow.toml"
+effects = ["reverb"]
+reverb_send_db = -12.0
+[[emitter]]
+name = "steps"
+behaviour = "cycle.toml"
+effects = ["distance", "air", "pan"]
+position = [-2.0, 0.0, 0.0]
+velocity = [0.5, 0.0, 0.0]
+[[emitter.trigger]]
+at_s = 0.2
+name = "fire"
+[[emitter.trigger]]
+at_s = 1.5
+name = "fire"
+intensity = 0.0
+"#;
+
+#[test]
+fn block_sizes_do_not_change_a_scene_and_seeds_repeat() {
+    let dir = TempDir::new("scene-blocks");
+    write_fixtures(&dir);
+    let scene = compile(&dir, "all", EVERYTHING);
+    let want = render_s(&scene, 2.0);
+    assert!(util::rms(&want) > 1e-3, "silent");
+    assert!(
+        util::identical(&want, &render_s(&scene, 2.0)),
+        "two renders differ"
+    );
+    for block in [1, 7, 64, 512] {
+        let mut running = scene.start();
+        let mut got = vec![0.0f32; want.len()];
+        for chunk in got.chunks_mut(2 * block) {
+            running.process(chunk);
+        }
+        assert!(util::identical(&want, &got), "blocks of {block} differ");
+    }
+}
+
+#[test]
+fn the_engine_plays_a_scene_as_offline_and_takes_commands() {
+    let dir = TempDir::new("scene-engine");
+    write_fixtures(&dir);
+    let scene = compile(&dir, "all", EVERYTHING);
+    let want = render_s(&scene, 1.0);
+    let (mut engine, mut renderer) = Engine::new(EngineSettings::default());
+    engine.play_scene(&scene).unwrap();
+    let mut got = vec![0.0f32; want.len()];
+    for chunk in got.chunks_mut(2 * 300) {
+        renderer.process(chunk);
+    }
+    assert!(
+        util::identical(&want, &got),
+        "the engine's scene differs from offline"
+    );
+
+    // Commands: an occluded, moved emitter sounds different from then on; a bad
+    // value is refused on the game side.
+    let burst = scene.emitter_id("burst").unwrap();
+    engine
+        .set_occlusion(
+            burst,
+            Occlusion {
+                gain_db: -40.0,
+                cutoff_hz: 300.0,
+            },
+        )
+        .unwrap();
+    engine
+        .move_emitter(burst, Vec3::new(0.5, 0.0, 0.0), Vec3::ZERO)
+        .unwrap();
+    assert!(engine
+        .scene(SceneCommand::Move {
+            emitter: burst,
+            position: Vec3::new(f64::NAN, 0.0, 0.0),
+            velocity: Vec3::ZERO
+        })
+        .is_err());
+    let bad = Occlusion {
+        gain_db: 3.0,
+        cutoff_hz: 1000.0,
+    };
+    assert!(engine.set_occlusion(burst, bad).is_err());
+    let mut after = vec![0.0f32; 2 * 4800];
+    renderer.process(&mut after);
+    assert!(after.iter().any(|&s| s != 0.0));
+    // Replacing the scene hands the old one back to be dropped on this thread.
+    engine.play_scene(&scene).unwrap();
+    renderer.process(&mut after);
+    let _ = engine.update();
+}
