@@ -52,6 +52,14 @@ pub(crate) fn run(file: &Path) -> Result<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     }
+    if animaudio::scene::Scene::is_scene_file(file) {
+        // SCENE: what will be built, and what it costs.
+        let scene = animaudio::scene::Scene::load(file)
+            .and_then(|s| s.compile(&CompileOptions::default()))
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        print!("{}", scene.describe());
+        return Ok(ExitCode::SUCCESS);
+    }
     if is_patch(file) {
         print!("{}", Patch::load(file)?.describe());
         return Ok(ExitCode::SUCCESS);

@@ -240,6 +240,9 @@ mod live {
     }
 
     pub(crate) fn run(a: &PlayArgs) -> Result<ExitCode> {
+        if animaudio::scene::Scene::is_scene_file(&a.scenario.behaviour) {
+            return play_scene(a);
+        }
         let (device, rate) = default_output()?;
         let watch = (!a.no_reload).then(|| {
             let options = animaudio::CompileOptions {
@@ -413,6 +416,65 @@ mod live {
                 std::thread::sleep(Duration::from_millis(10));
             }
         }
+        drop(output);
+        Ok(status)
+    }
+
+    // ───────────── SCENE: `play scenes/street.toml` ─────────────
+
+    /// Play a scene as its file says, until `--seconds`, `quit` or the end of input.
+    fn play_scene(a: &PlayArgs) -> Result<ExitCode> {
+        let (device, rate) = default_output()?;
+        let options = animaudio::CompileOptions {
+            sample_rate: f64::from(rate),
+            quality: a.scenario.quality.into(),
+        };
+        let scene = animaudio::scene::Scene::load(&a.scenario.behaviour)
+            .and_then(|s| s.compile(&options))
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let (mut engine, renderer) = Engine::new(EngineSettings {
+            sample_rate: f64::from(rate),
+            ..EngineSettings::default()
+        });
+        engine.play_scene(&scene)?;
+        let output = Output::start(
+            renderer,
+            OutputSettings {
+                buffer_frames: a.buffer,
+                max_frames: None,
+            },
+        )?;
+        eprintln!("playing scene {} on {device} ({}); `quit` or Ctrl-D stops", scene.name(), output.describe());
+        let (tx, rx) = mpsc::channel::<Option<String>>();
+        std::thread::spawn(move || {
+            for line in std::io::stdin().lock().lines().map_while(Result::ok) {
+                if tx.send(Some(line)).is_err() {
+                    return;
+                }
+            }
+            let _ = tx.send(None);
+        });
+        let mut status = ExitCode::SUCCESS;
+        loop {
+            let t = output.frames_played() as f64 / f64::from(rate);
+            if let Some(e) = output.error() {
+                eprintln!("error: the audio device failed ({e}); stopping");
+                status = ExitCode::FAILURE;
+                break;
+            }
+            if a.seconds.is_some_and(|s| t >= s) {
+                break;
+            }
+            match rx.try_recv() {
+                Ok(Some(l)) if l.trim() == "quit" => break,
+                Ok(None) if a.seconds.is_none() => break,
+                _ => {}
+            }
+            engine.update().for_each(drop);
+            std::thread::sleep(Duration::from_millis(16));
+        }
+        let _ = engine.set_master_gain(0.0, 0.05);
+        std::thread::sleep(Duration::from_millis(100));
         drop(output);
         Ok(status)
     }

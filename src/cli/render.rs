@@ -4,7 +4,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::ValueEnum;
 
 use animaudio::sink::{SampleFormat, WavFile};
@@ -40,9 +40,19 @@ pub(crate) struct RenderArgs {
     /// bottom to top) and a red mark at each --trigger, as a PNG.
     #[arg(long, value_name = "PNG")]
     png: Option<PathBuf>,
+    /// A scene's emitter path: NAME.position=T:X,Y,Z;T:X,Y,Z;... (seconds,
+    /// metres), replacing the file's motion for that emitter. Repeatable.
+    #[arg(long = "emitter", value_name = "NAME.position=T:X,Y,Z;...")]
+    emitters: Vec<String>,
 }
 
 pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
+    if animaudio::scene::Scene::is_scene_file(&a.scenario.behaviour) {
+        return render_scene(a);
+    }
+    if !a.emitters.is_empty() {
+        anyhow::bail!("--emitter: only a scene has emitters");
+    }
     let triggers = a.scenario.parse_triggers()?;
     let program = a.scenario.compile(a.rate)?;
     let opts = a.scenario.options(&program, a.seconds, triggers)?;
@@ -90,5 +100,51 @@ pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
     if let (Some(path), Some(p)) = (&a.png, picture) {
         super::png::write(path, &p.image())?;
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+// ───────────── SCENE: `render scenes/street.toml -o out.wav` ─────────────
+
+fn render_scene(a: &RenderArgs) -> Result<ExitCode> {
+    use animaudio::scene::{EmitterPath, Scene, SceneRenderOptions};
+    if !a.scenario.triggers.is_empty() {
+        anyhow::bail!("--trigger: a scene's triggers are in its file ([[emitter.trigger]])");
+    }
+    if a.png.is_some() {
+        anyhow::bail!("--png: pictures are drawn for behaviours, not scenes");
+    }
+    let paths = a
+        .emitters
+        .iter()
+        .map(|e| EmitterPath::parse(e).map_err(anyhow::Error::msg))
+        .collect::<Result<Vec<_>>>()
+        .context("--emitter")?;
+    let options = animaudio::CompileOptions {
+        sample_rate: f64::from(a.rate),
+        quality: a.scenario.quality.into(),
+    };
+    let scene = Scene::load(&a.scenario.behaviour)
+        .and_then(|s| s.compile(&options))
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let automation = a
+        .scenario
+        .params
+        .iter()
+        .map(|p| scene.parse_param(p))
+        .collect::<Result<Vec<_>, _>>()
+        .context("--param")?;
+    let opts = SceneRenderOptions {
+        seconds: a.seconds,
+        paths,
+        automation,
+    };
+    // Refuse bad options before a file is created for them.
+    animaudio::scene::render(&scene, &SceneRenderOptions { seconds: 1.0 / f64::from(a.rate), ..opts.clone() }, &mut Vec::new(), &mut |_, _| {})?;
+    let format = match a.format {
+        FormatArg::Pcm16 => SampleFormat::Pcm16,
+        FormatArg::Float32 => SampleFormat::Float32,
+    };
+    let mut sink = WavFile::create(&a.output, 2, a.rate, format)?;
+    animaudio::scene::render(&scene, &opts, &mut sink, &mut |_, _| {})?;
     Ok(ExitCode::SUCCESS)
 }
