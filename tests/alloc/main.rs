@@ -20,3 +20,4 @@ mod util;
 mod capi;
 mod engine;
 mod instance;
+mod scene;
