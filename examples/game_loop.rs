@@ -1,13 +1,20 @@
-//! A game embedding animaudio: a 60 Hz game loop drives a car accelerating
-//! through its gears (rpm rising, dropping at each shift, load off during the
-//! shift and when the driver lifts), a character's footsteps, and the ambience —
-//! only through the public API: `Engine` on the game thread, `Renderer` on the
-//! audio side.
+//! A game embedding animaudio's scenes: a 60 Hz game loop plays the street of
+//! `scenes/street.toml` and moves its world through the public API — `Engine` on
+//! the game thread, `Renderer` on the audio side.
+//!
+//! - The car is driven by the game: it comes down the street at 30 m/s and passes
+//!   the listener (you hear the Doppler drop), its speed driving the engine's rpm
+//!   through the scene's binding.
+//! - Someone walks past; their speed drives the footsteps.
+//! - Rain falls all around (a bed, not positioned).
+//! - The game fires a gunshot in the reverberant yard across the street, and
+//!   later an explosion behind the buildings, which the game un-occludes as the
+//!   listener steps out from behind a wall.
 //!
 //! Without a sound device (the default) it renders the audio to a WAV file:
 //!
 //! ```text
-//! cargo run --release --example game_loop -- [--seconds 20] [-o game_loop.wav]
+//! cargo run --release --example game_loop -- [--seconds 14] [-o game_loop.wav]
 //! ```
 //!
 //! With the `playback` feature it plays live through the default output device:
@@ -15,161 +22,78 @@
 //! ```text
 //! cargo run --release --features playback --example game_loop -- --live
 //! ```
-//!
-//! A behaviour whose bank is not there (the demo banks are generated separately)
-//! is skipped with a message; the rest plays.
 
 use std::path::{Path, PathBuf};
 
-use animaudio::engine::{
-    Engine, EngineSettings, InstanceHandle, ProgramId, Renderer, StartOptions, StopMode,
-};
-use animaudio::{Behavior, CompileOptions, ParamId, Program, Quality};
+use animaudio::engine::{Engine, EngineSettings, Renderer};
+use animaudio::scene::{occlusion::Occlusion, CompiledScene, EmitterId, Listener, Scene, SceneCommand, Vec3};
+use animaudio::{CompileOptions, Quality};
 
 const RATE: f64 = 48_000.0;
 const GAME_HZ: f64 = 60.0;
 
-/// Load and compile a behaviour, or say why it is skipped.
-fn load(engine: &mut Engine, root: &Path, name: &str, priority: u8) -> Option<ProgramId> {
-    let path = root.join("behaviors").join(format!("{name}.toml"));
-    let config = CompileOptions {
-        sample_rate: RATE,
-        quality: Quality::Game,
-    };
-    let program = Behavior::load(&path).and_then(|b| Program::compile(&b, &config));
-    match program {
-        Ok(p) => Some(
-            engine
-                .load(p, priority)
-                .expect("compiled at the engine's rate"),
-        ),
-        Err(e) => {
-            let first = e.to_string().lines().next().unwrap_or_default().to_owned();
-            eprintln!("skipping {name}: {first}");
-            None
-        }
+/// What the game moves.
+struct World {
+    car: EmitterId,
+    walker: EmitterId,
+    shot: EmitterId,
+    blast: EmitterId,
+    fire: animaudio::TriggerId,
+    hit: animaudio::TriggerId,
+}
+
+fn world(scene: &CompiledScene) -> World {
+    let id = |n: &str| scene.emitter_id(n).expect("the street has it");
+    let (shot, blast) = (id("shot"), id("blast"));
+    World {
+        car: id("car"),
+        walker: id("steps"),
+        shot,
+        blast,
+        fire: scene.program(shot).trigger_id("fire").expect("machine gun"),
+        hit: scene.program(blast).trigger_id("hit").expect("explosion"),
     }
 }
 
-/// The car: a throttle, a gearbox and an engine speed.
-struct Car {
-    speed: f64, // m/s
-    gear: usize,
-    shift_timer: f64,
-    throttle: bool,
-}
-
-const RATIOS: [f64; 5] = [440.0, 260.0, 180.0, 135.0, 110.0]; // rpm per m/s
-
-impl Car {
-    fn rpm(&self) -> f64 {
-        (self.speed * RATIOS[self.gear]).clamp(850.0, 7000.0)
-    }
-
-    /// One game frame of `dt` seconds; the driver lifts after `lift_at` seconds.
-    fn step(&mut self, t: f64, dt: f64, lift_at: f64) {
-        self.throttle = t < lift_at && self.shift_timer <= 0.0;
-        if self.shift_timer > 0.0 {
-            self.shift_timer -= dt;
-        }
-        let accel = if self.throttle {
-            4.5 / (1.0 + 0.6 * self.gear as f64)
-        } else {
-            -1.5
-        };
-        self.speed = (self.speed + accel * dt).max(0.0);
-        if self.throttle && self.rpm() > 6200.0 && self.gear + 1 < RATIOS.len() {
-            self.gear += 1; // the rpm drops with the new ratio
-            self.shift_timer = 0.25; // clutch in: load off
-        }
-        if !self.throttle && t >= lift_at && self.rpm() < 2000.0 && self.gear > 0 {
-            self.gear -= 1;
-        }
-    }
-}
-
-struct Sounds {
-    car: Option<(InstanceHandle, ParamId, ParamId)>,
-    steps: Option<(InstanceHandle, ParamId, Option<ParamId>)>,
-    ambience: Vec<(InstanceHandle, ParamId)>,
-}
-
-fn start(engine: &mut Engine, root: &Path) -> Sounds {
-    let mut sounds = Sounds {
-        car: None,
-        steps: None,
-        ambience: Vec::new(),
-    };
-    if let Some(id) = load(engine, root, "car_engine", 10) {
-        let p = engine.program(id);
-        let (rpm, load) = (p.param_id("rpm").unwrap(), p.param_id("load").unwrap());
-        let h = engine.start(id, StartOptions::default()).unwrap();
-        sounds.car = Some((h, rpm, load));
-    }
-    if let Some(id) = load(engine, root, "footsteps", 8) {
-        let p = engine.program(id);
-        let speed = p.param_id("speed").unwrap();
-        let surface = p.param_id("surface").ok();
-        let opts = StartOptions {
-            gain: 0.8,
-            ..StartOptions::default()
-        };
-        sounds.steps = Some((engine.start(id, opts).unwrap(), speed, surface));
-    }
-    for (name, param) in [("forest", "activity"), ("rain", "intensity")] {
-        if let Some(id) = load(engine, root, name, 1) {
-            let p = engine.program(id).param_id(param).unwrap();
-            let opts = StartOptions {
-                gain: 0.5,
-                fade_in_s: 2.0,
-                ..StartOptions::default()
-            };
-            sounds.ambience.push((engine.start(id, opts).unwrap(), p));
-        }
-    }
-    sounds
-}
-
-/// One game frame: move the world, then tell the engine (ramping over the frame).
-fn game_frame(engine: &mut Engine, s: &Sounds, car: &mut Car, t: f64, seconds: f64) {
+/// One game frame at time `t`: move the car, the walker and the listener, fire
+/// what is due (sample-accurately, stamped with the renderer frame it belongs to).
+fn game_frame(engine: &mut Engine, w: &World, t: f64) {
     let dt = 1.0 / GAME_HZ;
-    car.step(t, dt, seconds * 0.7);
-    if let Some((h, rpm, load)) = s.car {
-        let _ = engine.set_param(h, rpm, car.rpm(), dt);
-        let _ = engine.set_param(h, load, if car.throttle { 1.0 } else { 0.0 }, 0.05);
+    // The car: 30 m/s along the street, 6 m in front of the listener, passing at 5 s.
+    let v = 30.0;
+    let car = Vec3::new(-150.0 + v * t, 0.5, -6.0);
+    let _ = engine.move_emitter(w.car, car, Vec3::new(v, 0.0, 0.0));
+    // The walker: 1.4 m/s along the pavement, stopping at 9 s.
+    let walk = if t < 9.0 { 1.4 } else { 0.0 };
+    let at = Vec3::new(-6.0 + 1.4 * t.min(9.0), 0.0, -2.0);
+    let _ = engine.move_emitter(w.walker, at, Vec3::new(walk, 0.0, 0.0));
+    // The listener turns a little towards the car as it passes.
+    let look = (car.x / 40.0).clamp(-0.5, 0.5);
+    let _ = engine.set_listener(Listener {
+        position: Vec3::new(0.0, 1.7, 0.0),
+        forward: Vec3::new(look, 0.0, -1.0),
+        ..Listener::default()
+    });
+    let frame = |s: f64| (s * RATE) as u64;
+    let due = |s: f64| t <= s && s < t + dt;
+    if due(8.0) {
+        // One shot: press and release the trigger.
+        let _ = engine.scene_at(SceneCommand::Trigger { emitter: w.shot, trigger: w.fire, intensity: 1.0 }, frame(8.0));
+        let _ = engine.scene_at(SceneCommand::Trigger { emitter: w.shot, trigger: w.fire, intensity: 0.0 }, frame(8.02));
+        println!("{t:6.2} s  gunshot in the yard");
     }
-    if let Some((h, speed, surface)) = s.steps {
-        // The character walks, jogs for a while, then stops; gravel, then wood.
-        let v = match t {
-            t if t < 1.0 => 0.0,
-            t if t < seconds * 0.4 => 1.4,
-            t if t < seconds * 0.6 => 3.0,
-            t if t < seconds * 0.8 => 1.2,
-            _ => 0.0,
-        };
-        let _ = engine.set_param(h, speed, v, 0.0);
-        if let Some(surface) = surface {
-            let _ = engine.set_param(h, surface, if t < seconds / 2.0 { 0.0 } else { 2.0 }, 0.0);
-        }
+    if due(10.0) {
+        let _ = engine.scene_at(SceneCommand::Trigger { emitter: w.blast, trigger: w.hit, intensity: 1.0 }, frame(10.0));
+        println!("{t:6.2} s  explosion behind the buildings");
     }
-    for &(h, p) in &s.ambience {
-        // Rain and birds swell and settle over the scene.
-        let v = 0.3 + 0.5 * (std::f64::consts::PI * t / seconds).sin();
-        let _ = engine.set_param(h, p, v, dt);
+    if due(11.5) {
+        // The listener steps out from behind the wall: the blast's rumble opens up.
+        let _ = engine.set_occlusion(w.blast, Occlusion { gain_db: -2.0, cutoff_hz: 6000.0 });
+        println!("{t:6.2} s  out from behind the wall");
     }
     for event in engine.update() {
         println!("{t:6.2} s  {event:?}");
     }
-}
-
-fn report(t: f64, car: &Car) {
-    println!(
-        "{t:6.2} s  gear {}  {:5.0} rpm  {:5.1} km/h  {}",
-        car.gear + 1,
-        car.rpm(),
-        car.speed * 3.6,
-        if car.throttle { "on throttle" } else { "off" }
-    );
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -180,27 +104,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .and_then(|i| args.get(i + 1))
             .cloned()
     };
-    let seconds: f64 = value("--seconds").map_or(Ok(20.0), |s| s.parse())?;
+    let seconds: f64 = value("--seconds").map_or(Ok(14.0), |s| s.parse())?;
     let output = PathBuf::from(value("-o").unwrap_or_else(|| "game_loop.wav".to_owned()));
     let live = args.iter().any(|a| a == "--live");
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
 
-    let (mut engine, renderer) = Engine::new(EngineSettings {
-        sample_rate: RATE,
-        max_instances: 64,
-        max_voices: 32,
-        ..EngineSettings::default()
-    });
-    let sounds = start(&mut engine, root);
-    let mut car = Car {
-        speed: 0.0,
-        gear: 0,
-        shift_timer: 0.0,
-        throttle: true,
-    };
+    let options = CompileOptions { sample_rate: RATE, quality: Quality::Game };
+    let scene = Scene::load(root.join("scenes/street.toml"))?.compile(&options)?;
+    print!("{}", scene.describe());
+    let w = world(&scene);
+    let (mut engine, renderer) = Engine::new(EngineSettings { sample_rate: RATE, ..EngineSettings::default() });
+    engine.play_scene(&scene)?;
     let frames = (seconds * GAME_HZ) as usize;
     if live {
-        return play_live(engine, renderer, sounds, car, frames, seconds);
+        return play_live(engine, renderer, &w, frames);
     }
     // No device: the "audio thread" is this loop, pulling 256-frame blocks to keep
     // up with game time, exactly as a device callback would.
@@ -209,29 +126,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut block = vec![0.0f32; 2 * 256];
     for f in 0..frames {
         let t = f as f64 / GAME_HZ;
-        game_frame(&mut engine, &sounds, &mut car, t, seconds);
-        if f % 60 == 0 {
-            report(t, &car);
-        }
+        game_frame(&mut engine, &w, t);
         let due = ((f + 1) as f64 / GAME_HZ * RATE) as usize;
         while audio.len() / 2 < due {
             renderer.process(&mut block);
             audio.extend_from_slice(&block);
         }
     }
-    stop_all(&mut engine, &sounds);
-    for _ in 0..(RATE as usize / 256) {
-        renderer.process(&mut block);
-        audio.extend_from_slice(&block);
-    }
-    engine.update().for_each(drop);
-    animaudio::sink::write_wav(
-        &output,
-        &audio,
-        2,
-        RATE as u32,
-        animaudio::sink::SampleFormat::Pcm16,
-    )?;
+    animaudio::sink::write_wav(&output, &audio, 2, RATE as u32, animaudio::sink::SampleFormat::Pcm16)?;
     let s = engine.stats();
     println!(
         "wrote {} ({:.1} s); {} commands applied, {} refused",
@@ -243,27 +145,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-fn stop_all(engine: &mut Engine, s: &Sounds) {
-    let handles = s
-        .car
-        .map(|c| c.0)
-        .into_iter()
-        .chain(s.steps.map(|c| c.0))
-        .chain(s.ambience.iter().map(|a| a.0));
-    for h in handles {
-        let _ = engine.stop(h, StopMode::Fade(0.5));
-    }
-}
-
 #[cfg(feature = "playback")]
-fn play_live(
-    mut engine: Engine,
-    renderer: Renderer,
-    sounds: Sounds,
-    mut car: Car,
-    frames: usize,
-    seconds: f64,
-) -> Result<(), Box<dyn std::error::Error>> {
+fn play_live(mut engine: Engine, renderer: Renderer, w: &World, frames: usize) -> Result<(), Box<dyn std::error::Error>> {
     use animaudio::playback::{Output, OutputSettings};
     use std::time::{Duration, Instant};
 
@@ -271,34 +154,22 @@ fn play_live(
     println!("playing on {} ({})", output.device(), output.describe());
     let start = Instant::now();
     for f in 0..frames {
-        let t = f as f64 / GAME_HZ;
-        game_frame(&mut engine, &sounds, &mut car, t, seconds);
-        if f % 60 == 0 {
-            report(t, &car);
-        }
+        game_frame(&mut engine, w, f as f64 / GAME_HZ);
         if let Some(e) = output.error() {
             return Err(format!("the audio device failed: {e}").into());
         }
-        // Sleep until the next game frame.
         let next = start + Duration::from_secs_f64((f + 1) as f64 / GAME_HZ);
         if let Some(wait) = next.checked_duration_since(Instant::now()) {
             std::thread::sleep(wait);
         }
     }
-    stop_all(&mut engine, &sounds);
+    let _ = engine.set_master_gain(0.0, 0.5);
     std::thread::sleep(Duration::from_millis(600));
     Ok(())
 }
 
 #[cfg(not(feature = "playback"))]
-fn play_live(
-    _: Engine,
-    _: Renderer,
-    _: Sounds,
-    _: Car,
-    _: usize,
-    _: f64,
-) -> Result<(), Box<dyn std::error::Error>> {
+fn play_live(_: Engine, _: Renderer, _: &World, _: usize) -> Result<(), Box<dyn std::error::Error>> {
     Err("--live needs the `playback` feature: \
          cargo run --release --features playback --example game_loop -- --live"
         .into())
