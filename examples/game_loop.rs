@@ -26,7 +26,9 @@
 use std::path::{Path, PathBuf};
 
 use animaudio::engine::{Engine, EngineSettings, Renderer};
-use animaudio::scene::{occlusion::Occlusion, CompiledScene, EmitterId, Listener, Scene, SceneCommand, Vec3};
+use animaudio::scene::{
+    occlusion::Occlusion, CompiledScene, EmitterId, Listener, Scene, SceneCommand, Vec3,
+};
 use animaudio::{CompileOptions, Quality};
 
 const RATE: f64 = 48_000.0;
@@ -78,17 +80,44 @@ fn game_frame(engine: &mut Engine, w: &World, t: f64) {
     let due = |s: f64| t <= s && s < t + dt;
     if due(8.0) {
         // One shot: press and release the trigger.
-        let _ = engine.scene_at(SceneCommand::Trigger { emitter: w.shot, trigger: w.fire, intensity: 1.0 }, frame(8.0));
-        let _ = engine.scene_at(SceneCommand::Trigger { emitter: w.shot, trigger: w.fire, intensity: 0.0 }, frame(8.02));
+        let _ = engine.scene_at(
+            SceneCommand::Trigger {
+                emitter: w.shot,
+                trigger: w.fire,
+                intensity: 1.0,
+            },
+            frame(8.0),
+        );
+        let _ = engine.scene_at(
+            SceneCommand::Trigger {
+                emitter: w.shot,
+                trigger: w.fire,
+                intensity: 0.0,
+            },
+            frame(8.02),
+        );
         println!("{t:6.2} s  gunshot in the yard");
     }
     if due(10.0) {
-        let _ = engine.scene_at(SceneCommand::Trigger { emitter: w.blast, trigger: w.hit, intensity: 1.0 }, frame(10.0));
+        let _ = engine.scene_at(
+            SceneCommand::Trigger {
+                emitter: w.blast,
+                trigger: w.hit,
+                intensity: 1.0,
+            },
+            frame(10.0),
+        );
         println!("{t:6.2} s  explosion behind the buildings");
     }
     if due(11.5) {
         // The listener steps out from behind the wall: the blast's rumble opens up.
-        let _ = engine.set_occlusion(w.blast, Occlusion { gain_db: -2.0, cutoff_hz: 6000.0 });
+        let _ = engine.set_occlusion(
+            w.blast,
+            Occlusion {
+                gain_db: -2.0,
+                cutoff_hz: 6000.0,
+            },
+        );
         println!("{t:6.2} s  out from behind the wall");
     }
     for event in engine.update() {
@@ -109,11 +138,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let live = args.iter().any(|a| a == "--live");
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
 
-    let options = CompileOptions { sample_rate: RATE, quality: Quality::Game };
+    let options = CompileOptions {
+        sample_rate: RATE,
+        quality: Quality::Game,
+    };
     let scene = Scene::load(root.join("scenes/street.toml"))?.compile(&options)?;
     print!("{}", scene.describe());
     let w = world(&scene);
-    let (mut engine, renderer) = Engine::new(EngineSettings { sample_rate: RATE, ..EngineSettings::default() });
+    let (mut engine, renderer) = Engine::new(EngineSettings {
+        sample_rate: RATE,
+        ..EngineSettings::default()
+    });
     engine.play_scene(&scene)?;
     let frames = (seconds * GAME_HZ) as usize;
     if live {
@@ -133,7 +168,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             audio.extend_from_slice(&block);
         }
     }
-    animaudio::sink::write_wav(&output, &audio, 2, RATE as u32, animaudio::sink::SampleFormat::Pcm16)?;
+    animaudio::sink::write_wav(
+        &output,
+        &audio,
+        2,
+        RATE as u32,
+        animaudio::sink::SampleFormat::Pcm16,
+    )?;
     let s = engine.stats();
     println!(
         "wrote {} ({:.1} s); {} commands applied, {} refused",
@@ -146,7 +187,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 }
 
 #[cfg(feature = "playback")]
-fn play_live(mut engine: Engine, renderer: Renderer, w: &World, frames: usize) -> Result<(), Box<dyn std::error::Error>> {
+fn play_live(
+    mut engine: Engine,
+    renderer: Renderer,
+    w: &World,
+    frames: usize,
+) -> Result<(), Box<dyn std::error::Error>> {
     use animaudio::playback::{Output, OutputSettings};
     use std::time::{Duration, Instant};
 
@@ -169,7 +215,12 @@ fn play_live(mut engine: Engine, renderer: Renderer, w: &World, frames: usize) -
 }
 
 #[cfg(not(feature = "playback"))]
-fn play_live(_: Engine, _: Renderer, _: &World, _: usize) -> Result<(), Box<dyn std::error::Error>> {
+fn play_live(
+    _: Engine,
+    _: Renderer,
+    _: &World,
+    _: usize,
+) -> Result<(), Box<dyn std::error::Error>> {
     Err("--live needs the `playback` feature: \
          cargo run --release --features playback --example game_loop -- --live"
         .into())

@@ -243,6 +243,7 @@ mod live {
         if animaudio::scene::Scene::is_scene_file(&a.scenario.behaviour) {
             return play_scene(a);
         }
+        let limiter = a.scenario.limiter()?;
         let (device, rate) = default_output()?;
         let watch = (!a.no_reload).then(|| {
             let options = animaudio::CompileOptions {
@@ -267,6 +268,7 @@ mod live {
             sample_rate: f64::from(rate),
             max_instances: 4,
             max_voices: 4,
+            limiter,
             ..EngineSettings::default()
         });
         let id = engine.load(program.clone(), 0)?;
@@ -424,6 +426,7 @@ mod live {
 
     /// Play a scene as its file says, until `--seconds`, `quit` or the end of input.
     fn play_scene(a: &PlayArgs) -> Result<ExitCode> {
+        let limiter = a.scenario.limiter()?;
         let (device, rate) = default_output()?;
         let options = animaudio::CompileOptions {
             sample_rate: f64::from(rate),
@@ -434,6 +437,7 @@ mod live {
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         let (mut engine, renderer) = Engine::new(EngineSettings {
             sample_rate: f64::from(rate),
+            limiter,
             ..EngineSettings::default()
         });
         engine.play_scene(&scene)?;
@@ -444,7 +448,11 @@ mod live {
                 max_frames: None,
             },
         )?;
-        eprintln!("playing scene {} on {device} ({}); `quit` or Ctrl-D stops", scene.name(), output.describe());
+        eprintln!(
+            "playing scene {} on {device} ({}); `quit` or Ctrl-D stops",
+            scene.name(),
+            output.describe()
+        );
         let (tx, rx) = mpsc::channel::<Option<String>>();
         std::thread::spawn(move || {
             for line in std::io::stdin().lock().lines().map_while(Result::ok) {

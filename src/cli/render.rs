@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use clap::ValueEnum;
 
 use animaudio::sink::{SampleFormat, WavFile};
-use animaudio::{render, Scenario};
+use animaudio::{render_with, Scenario};
 
 use super::args::ScenarioArgs;
 
@@ -54,6 +54,7 @@ pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
         anyhow::bail!("--emitter: only a scene has emitters");
     }
     let triggers = a.scenario.parse_triggers()?;
+    let limiter = a.scenario.limiter()?;
     let program = a.scenario.compile(a.rate)?;
     let opts = a.scenario.options(&program, a.seconds, triggers)?;
     // Refuse bad options before a file is created for them.
@@ -82,13 +83,13 @@ pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
     };
     let mut picture = None;
     let result = match &a.png {
-        None => render(&program, &opts, &mut sink, &mut progress),
+        None => render_with(&program, &opts, &limiter, &mut sink, &mut progress),
         Some(_) => {
             let mut p = animaudio::picture::Picturing {
                 inner: &mut sink,
                 picture: animaudio::picture::RenderPicture::new(&program, &opts, a.rate, 1200),
             };
-            let r = render(&program, &opts, &mut p, &mut progress);
+            let r = render_with(&program, &opts, &limiter, &mut p, &mut progress);
             picture = Some(p.picture);
             r
         }
@@ -96,7 +97,14 @@ pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    result?;
+    let summary = result?;
+    if !limiter.enabled {
+        // Off, nothing keeps the mix under full scale: say what a 16-bit file clipped.
+        println!(
+            "limiter off: {} samples clipped (over full scale)",
+            summary.clipped_samples
+        );
+    }
     if let (Some(path), Some(p)) = (&a.png, picture) {
         super::png::write(path, &p.image())?;
     }
@@ -133,18 +141,36 @@ fn render_scene(a: &RenderArgs) -> Result<ExitCode> {
         .map(|p| scene.parse_param(p))
         .collect::<Result<Vec<_>, _>>()
         .context("--param")?;
+    // --ceiling / --no-limiter override the scene's [master.limiter] when given.
+    let flags = a.scenario.limiter()?;
+    let limiter = (flags != animaudio::LimiterSettings::default()).then_some(flags);
     let opts = SceneRenderOptions {
         seconds: a.seconds,
         paths,
         automation,
+        limiter,
     };
     // Refuse bad options before a file is created for them.
-    animaudio::scene::render(&scene, &SceneRenderOptions { seconds: 1.0 / f64::from(a.rate), ..opts.clone() }, &mut Vec::new(), &mut |_, _| {})?;
+    animaudio::scene::render(
+        &scene,
+        &SceneRenderOptions {
+            seconds: 1.0 / f64::from(a.rate),
+            ..opts.clone()
+        },
+        &mut Vec::new(),
+        &mut |_, _| {},
+    )?;
     let format = match a.format {
         FormatArg::Pcm16 => SampleFormat::Pcm16,
         FormatArg::Float32 => SampleFormat::Float32,
     };
     let mut sink = WavFile::create(&a.output, 2, a.rate, format)?;
-    animaudio::scene::render(&scene, &opts, &mut sink, &mut |_, _| {})?;
+    let summary = animaudio::scene::render(&scene, &opts, &mut sink, &mut |_, _| {})?;
+    if summary.clipped_samples > 0 {
+        eprintln!(
+            "limiter off: {} samples clipped (over full scale)",
+            summary.clipped_samples
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }

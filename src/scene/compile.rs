@@ -77,6 +77,7 @@ pub struct CompiledScene {
     pub(crate) effects: EffectsFile,
     pub(crate) master_gain: f64,
     pub(crate) max_voices: usize,
+    pub(crate) limiter: crate::dsp::limiter::LimiterSettings,
     pub(crate) emitters: Vec<CompiledEmitter>,
 }
 
@@ -235,6 +236,7 @@ impl Scene {
             effects: self.file.effects,
             master_gain: db(self.file.master.gain_db),
             max_voices: self.file.master.max_voices,
+            limiter: self.file.master.limiter,
             emitters,
         })
     }
@@ -401,6 +403,19 @@ impl CompiledScene {
                 }
             );
         }
+        let l = &self.limiter;
+        let _ = writeln!(
+            s,
+            "  master                   → output limiter {}",
+            if l.enabled {
+                format!(
+                    "at {} dBTP, lookahead {} ms, release {} ms",
+                    l.ceiling_dbtp, l.lookahead_ms, l.release_ms
+                )
+            } else {
+                "off (clipped samples counted)".to_owned()
+            }
+        );
         let _ = writeln!(
             s,
             "  estimated effect cost    {:.0} µs per second of audio with every emitter audible \

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use crate::diagnostic::{FieldPath, Report};
+use crate::dsp::limiter::LimiterSettings;
 
 use super::air::AirSettings;
 use super::distance::{DistanceSettings, MAX_DISTANCE_M};
@@ -166,6 +167,9 @@ pub struct MasterFile {
     /// Voices rendered at once at most (1..=1024); beyond it the lowest priority,
     /// then the quietest, emitters go virtual.
     pub max_voices: usize,
+    /// The output limiter the master bus ends in (offline renders; live, the
+    /// engine's own output limiter, `EngineSettings::limiter`, does the same).
+    pub limiter: LimiterSettings,
 }
 
 impl Default for MasterFile {
@@ -173,6 +177,7 @@ impl Default for MasterFile {
         Self {
             gain_db: 0.0,
             max_voices: 64,
+            limiter: LimiterSettings::default(),
         }
     }
 }
@@ -374,6 +379,9 @@ impl SceneFile {
                 &m.k("max_voices"),
                 format!("{} must be in 1..={MAX_VOICES}", self.master.max_voices),
             );
+        }
+        if let Err(e) = self.master.limiter.validate() {
+            r.error(&m.k("limiter").k(e.field), e.message);
         }
         if self.emitters.len() > MAX_EMITTERS {
             r.error(

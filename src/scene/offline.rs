@@ -2,9 +2,10 @@
 //! duration, with path overrides and parameter automation, block by block into a
 //! [`Sink`].
 
+use crate::dsp::limiter::{Limiter, LimiterSettings};
 use crate::param::Automation;
 use crate::program::ParamId;
-use crate::{Sink, CONTROL_FRAMES};
+use crate::{RenderSummary, Sink, CONTROL_FRAMES};
 
 use super::compile::{CompiledScene, EmitterId};
 use super::running::SceneCommand;
@@ -69,6 +70,8 @@ pub struct SceneRenderOptions {
     pub paths: Vec<EmitterPath>,
     /// Parameter automation, `EMITTER.PARAM=SPEC` as [`CompiledScene::parse_param`] reads it.
     pub automation: Vec<(EmitterId, ParamId, Automation)>,
+    /// The output limiter's settings (`None`: the scene's `[master.limiter]`).
+    pub limiter: Option<LimiterSettings>,
 }
 
 impl SceneRenderOptions {
@@ -78,6 +81,7 @@ impl SceneRenderOptions {
             seconds,
             paths: Vec::new(),
             automation: Vec::new(),
+            limiter: None,
         }
     }
 }
@@ -119,16 +123,22 @@ const BLOCK_PERIODS: usize = 64;
 
 /// Render the scene for `opts.seconds` into `sink`, block by block; `progress`
 /// gets `(frames done, frames total)`. Options are checked before the first write.
+/// The master bus ends in the output limiter; its lookahead is compensated
+/// (rendered past the end and dropped at the start), so the output is not shifted.
 ///
 /// # Errors
-/// [`SceneError::Option`] for a bad duration, path or emitter name;
-/// [`SceneError::Sink`] when the sink refuses (it is then not finished).
+/// [`SceneError::Option`] for a bad duration, path, emitter name or limiter
+/// setting; [`SceneError::Sink`] when the sink refuses (it is then not finished).
 pub fn render(
     scene: &CompiledScene,
     opts: &SceneRenderOptions,
     sink: &mut dyn Sink,
     progress: &mut dyn FnMut(u64, u64),
-) -> Result<(), SceneError> {
+) -> Result<RenderSummary, SceneError> {
+    let limiter = opts.limiter.unwrap_or(scene.limiter);
+    limiter
+        .validate()
+        .map_err(|e| SceneError::Option(format!("limiter: {e}")))?;
     if !(opts.seconds.is_finite() && opts.seconds > 0.0 && opts.seconds <= super::MAX_TIME_S) {
         return Err(SceneError::Option(format!(
             "length {} s must be > 0 and at most {} s",
@@ -146,10 +156,13 @@ pub fn render(
     let mut running = scene.start();
     let rate = scene.rate;
     let total = ((opts.seconds * rate).round() as u64).max(1);
+    let mut lim = Limiter::new(rate, 2, &limiter);
+    let latency = lim.latency_frames() as u64;
+    let mut skip = latency;
     let mut block = vec![0.0f32; 2 * CONTROL_FRAMES * BLOCK_PERIODS];
     let mut done = 0u64;
-    while done < total {
-        let frames = (total - done).min((CONTROL_FRAMES * BLOCK_PERIODS) as u64) as usize;
+    while done < total + latency {
+        let frames = (total + latency - done).min((CONTROL_FRAMES * BLOCK_PERIODS) as u64) as usize;
         let out = &mut block[..2 * frames];
         for chunk in out.chunks_mut(2 * CONTROL_FRAMES) {
             let t = done as f64 / rate;
@@ -165,12 +178,20 @@ pub fn render(
             }
             running.process(chunk);
             done += (chunk.len() / 2) as u64;
-            if done.is_multiple_of(CONTROL_FRAMES as u64 * 256) || done == total {
+            if done.is_multiple_of(CONTROL_FRAMES as u64 * 256) && done < total {
                 progress(done, total);
             }
         }
-        sink.write(out)?;
+        lim.process(out);
+        let dropped = skip.min(frames as u64) as usize;
+        skip -= dropped as u64;
+        if dropped < frames {
+            sink.write(&out[2 * dropped..])?;
+        }
     }
+    progress(total, total);
     sink.finish()?;
-    Ok(())
+    Ok(RenderSummary {
+        clipped_samples: lim.clipped_samples(),
+    })
 }

@@ -383,10 +383,9 @@ impl RunningScene {
                 self.order.push(i as u32);
             }
             if e.is_virtual {
-                // Catch up: its clock and parameters move on while nobody hears it.
+                // Its parameters follow the world while nobody hears it; its clock
+                // catches up in one cheap skip when it resumes.
                 e.bind(vel.length(), d);
-                let s = e.instance.skip(e.skip_debt);
-                e.skip_debt -= s;
             }
         }
         if self.order.len() > self.max_voices {
@@ -573,8 +572,8 @@ impl RunningScene {
                 *s *= self.master;
             }
         }
-        // LIMITER: the master bus ends in the output limiter (crate::dsp::limiter,
-        // from the `limiter` branch) — its call goes here.
+        // The master bus ends in the output limiter: offline in `scene::render`,
+        // live at the end of the engine's `Renderer::process`.
         self.stats = SceneStats {
             real,
             virtual_: self.emitters.len() - real,

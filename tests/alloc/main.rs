@@ -20,4 +20,5 @@ mod util;
 mod capi;
 mod engine;
 mod instance;
+mod limiter;
 mod scene;

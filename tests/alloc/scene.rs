@@ -70,7 +70,10 @@ fn a_playing_scene_never_allocates() {
         ..EngineSettings::default()
     });
     engine.play_scene(&scene).unwrap();
-    let ids: Vec<_> = scene.emitter_names().map(|n| scene.emitter_id(n).unwrap()).collect();
+    let ids: Vec<_> = scene
+        .emitter_names()
+        .map(|n| scene.emitter_id(n).unwrap())
+        .collect();
     let mut block = vec![0.0f32; 2 * 512];
     let mut total = 0;
     let mut heard = false;
@@ -88,17 +91,28 @@ fn a_playing_scene_never_allocates() {
         let _ = engine.move_emitter(e, Vec3::new(far, 0.0, -1.0), Vec3::new(-10.0, 0.0, 0.0));
         let _ = engine.set_occlusion(
             e,
-            Occlusion { gain_db: -((round % 13) as f64), cutoff_hz: 300.0 + 100.0 * (round % 50) as f64 },
+            Occlusion {
+                gain_db: -((round % 13) as f64),
+                cutoff_hz: 300.0 + 100.0 * (round % 50) as f64,
+            },
         );
         let p = scene.program(e);
         if let Some(name) = p.triggers().first() {
             let _ = engine.scene_at(
-                SceneCommand::Trigger { emitter: e, trigger: p.trigger_id(name).unwrap(), intensity: 1.0 },
+                SceneCommand::Trigger {
+                    emitter: e,
+                    trigger: p.trigger_id(name).unwrap(),
+                    intensity: 1.0,
+                },
                 engine.frames_rendered() + 100,
             );
         }
         if let Some((name, _)) = p.params().first() {
-            let _ = engine.scene(SceneCommand::SetParam { emitter: e, param: p.param_id(name).unwrap(), value: 0.3 });
+            let _ = engine.scene(SceneCommand::SetParam {
+                emitter: e,
+                param: p.param_id(name).unwrap(),
+                value: 0.3,
+            });
         }
         if round == 200 {
             engine.play_scene(&scene).unwrap();
@@ -109,6 +123,9 @@ fn a_playing_scene_never_allocates() {
         heard |= block[..2 * frames].iter().any(|&s| s != 0.0);
         let _ = engine.update();
     }
-    assert_eq!(total, 0, "the renderer allocated {total} times with a scene");
+    assert_eq!(
+        total, 0,
+        "the renderer allocated {total} times with a scene"
+    );
     assert!(heard, "the scene was silent");
 }

@@ -69,12 +69,14 @@ fn block_sizes_do_not_change_a_scene_and_seeds_repeat() {
     let dir = TempDir::new("scene-blocks");
     write_fixtures(&dir);
     let scene = compile(&dir, "all", EVERYTHING);
-    let want = render_s(&scene, 2.0);
-    assert!(util::rms(&want) > 1e-3, "silent");
     assert!(
-        util::identical(&want, &render_s(&scene, 2.0)),
+        util::identical(&render_s(&scene, 2.0), &render_s(&scene, 2.0)),
         "two renders differ"
     );
+    // The running scene itself (before the output limiter), at every block size.
+    let mut want = vec![0.0f32; 2 * 96_000];
+    scene.start().process(&mut want);
+    assert!(util::rms(&want) > 1e-3, "silent");
     for block in [1, 7, 64, 512] {
         let mut running = scene.start();
         let mut got = vec![0.0f32; want.len()];
@@ -93,13 +95,17 @@ fn the_engine_plays_a_scene_as_offline_and_takes_commands() {
     let want = render_s(&scene, 1.0);
     let (mut engine, mut renderer) = Engine::new(EngineSettings::default());
     engine.play_scene(&scene).unwrap();
-    let mut got = vec![0.0f32; want.len()];
+    // The engine's output limiter delays by its lookahead; offline compensates it.
+    let lag = 2 * renderer.latency_frames();
+    let mut got = vec![0.0f32; want.len() + lag];
     for chunk in got.chunks_mut(2 * 300) {
         renderer.process(chunk);
     }
+    let first = want.iter().zip(&got[lag..]).position(|(a, b)| a != b);
     assert!(
-        util::identical(&want, &got),
-        "the engine's scene differs from offline"
+        first.is_none(),
+        "the engine's scene differs from offline from sample {first:?} (lag {lag}, peak {})",
+        util::peak(&want)
     );
 
     // Commands: an occluded, moved emitter sounds different from then on; a bad

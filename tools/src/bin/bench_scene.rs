@@ -16,6 +16,17 @@ use animaudio::CompileOptions;
 
 const RATE: f64 = 48_000.0;
 
+/// This thread's CPU time, seconds.
+fn cpu_s() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid timespec for the call to write.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -37,30 +48,44 @@ impl Bench {
             .unwrap_or_else(|e| panic!("{e}"))
     }
 
-    /// Median seconds to render the scene for `self.seconds`, in 512-frame blocks.
-    fn time(&self, scene: &CompiledScene) -> f64 {
+    /// CPU seconds (this thread's) to render the scene for `self.seconds`, in
+    /// 512-frame blocks: thread CPU time, not wall time, so that other processes on
+    /// the shared machine do not count.
+    fn once(&self, scene: &CompiledScene) -> f64 {
         let frames = (self.seconds * RATE) as usize;
         let mut block = vec![0.0f32; 2 * 512];
-        median(
-            (0..self.reps)
-                .map(|_| {
-                    let mut running = scene.start();
-                    let start = Instant::now();
-                    for _ in 0..frames / 512 {
-                        running.process(&mut block);
-                        black_box(&block);
-                    }
-                    start.elapsed().as_secs_f64()
-                })
-                .collect(),
-        )
+        let mut running = scene.start();
+        let start = cpu_s();
+        for _ in 0..frames / 512 {
+            running.process(&mut block);
+            black_box(&block);
+        }
+        cpu_s() - start
+    }
+
+    /// Median CPU seconds of `b` and of `b / a`, runs of `a` and `b` interleaved so
+    /// that both see the same machine.
+    fn pair(&self, a: &CompiledScene, b: &CompiledScene) -> (f64, f64, f64) {
+        let (mut ta, mut tb, mut r) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..self.reps {
+            let x = self.once(a);
+            let y = self.once(b);
+            ta.push(x);
+            tb.push(y);
+            r.push(y / x);
+        }
+        (median(ta), median(tb), median(r))
     }
 
     /// `n` emitters with `chain`, the first `audible` of them within earshot.
     fn scene_text(&self, declare: &str, n: usize, audible: usize, chain: &str) -> String {
         let mut s = format!("{declare}[master]\nmax_voices = 1024\n");
         for i in 0..n {
-            let x = if i < audible { 3.0 + (i % 5) as f64 } else { 1000.0 + i as f64 };
+            let x = if i < audible {
+                3.0 + (i % 5) as f64
+            } else {
+                1000.0 + i as f64
+            };
             s += &format!(
                 "[[emitter]]\nname = \"e{i}\"\nbehaviour = {:?}\neffects = [{chain}]\n\
                  path = [[0.0, {x}, 0.0, -2.0], [30.0, {}, 0.0, -2.0]]\nparams = {{ rpm = {} }}\n",
@@ -83,57 +108,95 @@ fn main() {
     std::fs::create_dir_all(&dir).expect("temp dir");
     let b = Bench {
         dir: dir.clone(),
-        behaviour: root.join("behaviors/car_engine.toml").canonicalize().expect("demo behaviour"),
+        behaviour: root
+            .join("behaviors/car_engine.toml")
+            .canonicalize()
+            .expect("demo behaviour"),
         reps: if quick { 3 } else { 7 },
         seconds: if quick { 1.0 } else { 3.0 },
     };
     println!(
-        "animaudio scene cost — 48 kHz stereo, 512-frame blocks, car-engine emitters; median of {} runs of {} s, one core (shared machine)\n",
+        "animaudio scene cost — 48 kHz stereo, 512-frame blocks, car-engine emitters; median of {} interleaved runs of {} s, thread CPU time (shared machine)\n",
         b.reps, b.seconds
     );
 
     // 1. Each effect per emitter: 16 audible emitters, the effect alone against none.
     let n = 16;
-    let base = b.time(&b.compile("none", &b.scene_text(ALL, n, n, "")));
-    let per = |t: f64| (t - base) / (n as f64 * b.seconds * RATE) * 1e9;
-    println!("{:<34} {:>14} {:>12}", "chain (16 audible emitters)", "ns/frame/emit", "× none");
-    println!("{:<34} {:>14.1} {:>12.3}", "none (behaviour and mix only)", base / (n as f64 * b.seconds * RATE) * 1e9, 1.0);
-    for effect in ["doppler", "distance", "air", "occlusion", "pan", "reverb"] {
+    let frames = n as f64 * b.seconds * RATE;
+    let none = b.compile("none", &b.scene_text(ALL, n, n, ""));
+    println!(
+        "{:<34} {:>14} {:>12}",
+        "chain (16 audible emitters)", "ns/frame/emit", "× none"
+    );
+    let chains = [
+        ("doppler", "\"doppler\""),
+        ("distance", "\"distance\""),
+        ("air", "\"air\""),
+        ("occlusion", "\"occlusion\""),
+        ("pan", "\"pan\""),
+        ("reverb", "\"reverb\""),
+        (
+            "all six",
+            "\"doppler\", \"distance\", \"air\", \"occlusion\", \"pan\", \"reverb\"",
+        ),
+    ];
+    let mut base_ns = Vec::new();
+    for (name, chain) in chains {
         // Occlusion with a closed filter, or it is bypassed.
-        let text = b
-            .scene_text(ALL, n, n, &format!("\"{effect}\""))
-            .replace("params = {", "occlusion = { cutoff_hz = 2000.0 }\nparams = {");
-        let t = b.time(&b.compile(effect, &text));
-        println!("{:<34} {:>14.1} {:>12.3}", format!("+ {effect}"), per(t), t / base);
+        let text = b.scene_text(ALL, n, n, chain).replace(
+            "params = {",
+            "occlusion = { cutoff_hz = 2000.0 }\nparams = {",
+        );
+        let (t0, t, ratio) = b.pair(&none, &b.compile(name, &text));
+        base_ns.push(t0 / frames * 1e9);
+        println!(
+            "{:<34} {:>14.1} {:>12.3}",
+            format!("+ {name}"),
+            (t - t0) / frames * 1e9,
+            ratio
+        );
     }
-    let t = b.time(&b.compile(
-        "every",
-        &b.scene_text(ALL, n, n, "\"doppler\", \"distance\", \"air\", \"occlusion\", \"pan\", \"reverb\""),
-    ));
-    println!("{:<34} {:>14.1} {:>12.3}", "+ all six", per(t), t / base);
+    println!(
+        "{:<34} {:>14.1} {:>12}",
+        "none (behaviour and mix only)",
+        median(base_ns),
+        "1.000"
+    );
 
     // 2. Virtual emitters cost next to nothing.
     let chain = "\"distance\", \"pan\"";
-    let small = b.time(&b.compile("small", &b.scene_text(ALL, 20, 20, chain)));
-    let crowd = b.time(&b.compile("crowd", &b.scene_text(ALL, 1000, 20, chain)));
-    println!("\n{:<34} {:>14} {:>12}", "scene", "ms per second", "ratio");
-    println!("{:<34} {:>14.2} {:>12}", "20 emitters, 20 audible", small / b.seconds * 1e3, "1.000");
+    let small = b.compile("small", &b.scene_text(ALL, 20, 20, chain));
+    let crowd = b.compile("crowd", &b.scene_text(ALL, 1000, 20, chain));
+    let (ts, tc, ratio) = b.pair(&small, &crowd);
+    println!("\n{:<38} {:>14} {:>10}", "scene", "CPU ms per s", "ratio");
     println!(
-        "{:<34} {:>14.2} {:>12.3}   (target ≤ 1.3)",
+        "{:<38} {:>14.2} {:>10}",
+        "20 emitters, 20 audible",
+        ts / b.seconds * 1e3,
+        "1.000"
+    );
+    println!(
+        "{:<38} {:>14.2} {:>10.3}   (target ≤ 1.3)",
         "1000 emitters, 20 audible",
-        crowd / b.seconds * 1e3,
-        crowd / small
+        tc / b.seconds * 1e3,
+        ratio
     );
 
     // 3. Effects declared but unused are not built.
-    let bare = b.time(&b.compile("bare", &b.scene_text("", n, n, "")));
-    let declared = b.time(&b.compile("declared", &b.scene_text(ALL, n, n, "")));
-    println!("{:<34} {:>14.2} {:>12}", "16 emitters, no effects declared", bare / b.seconds * 1e3, "1.000");
+    let bare = b.compile("bare", &b.scene_text("", n, n, ""));
+    let declared = b.compile("declared", &b.scene_text(ALL, n, n, ""));
+    let (tb, td, ratio) = b.pair(&bare, &declared);
     println!(
-        "{:<34} {:>14.2} {:>12.3}   (target ≤ 1.02)",
+        "{:<38} {:>14.2} {:>10}",
+        "16 emitters, no effects declared",
+        tb / b.seconds * 1e3,
+        "1.000"
+    );
+    println!(
+        "{:<38} {:>14.2} {:>10.3}   (target ≤ 1.02)",
         "16 emitters, all six declared, unused",
-        declared / b.seconds * 1e3,
-        declared / bare
+        td / b.seconds * 1e3,
+        ratio
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
