@@ -28,6 +28,21 @@ pub fn behaviour() -> Value {
     s
 }
 
+/// The JSON Schema (draft 2020-12) of a scene file, derived from the types the
+/// scene parser reads into.
+pub fn scene() -> Value {
+    let mut s =
+        serde_json::to_value(schemars::schema_for!(crate::scene::SceneFile)).unwrap_or_default();
+    if let Some(o) = s.as_object_mut() {
+        o.insert("title".into(), json!("animaudio scene"));
+        o.insert(
+            "description".into(),
+            json!("A scene: a listener, emitters (behaviours placed in the world) and the effects they use (scenes/*.toml)."),
+        );
+    }
+    s
+}
+
 /// The JSON Schema (draft 2020-12) of a synthesis patch.
 pub fn patch() -> Value {
     let mut props = Map::new();
@@ -107,6 +122,22 @@ fn typed(v: &toml::Value) -> Value {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn scene_schema_names_the_effects_and_emitter_fields() {
+        let s = scene().to_string();
+        for word in [
+            "emitter",
+            "listener",
+            "rt60_s",
+            "max_m",
+            "reverb_send_db",
+            "inverse-clamped",
+            "ceiling_dbtp",
+        ] {
+            assert!(s.contains(word), "{word} missing");
+        }
+    }
 
     #[test]
     fn behaviour_schema_names_every_table_and_field() {

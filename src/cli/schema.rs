@@ -12,14 +12,17 @@ pub(crate) enum SchemaKind {
     Behaviour,
     /// Synthesis patches (samples/synth/*.toml).
     Patch,
+    /// Scenes (scenes/*.toml).
+    Scene,
 }
 
 pub(crate) const AFTER_HELP: &str = "\
-Scenes and platform profiles do not exist yet, so neither do their schemas.
+Platform profiles do not exist yet, so neither does their schema.
 
 Examples:
   animaudio schema behaviour > behaviors/behaviour.schema.json
   animaudio schema patch > samples/synth/patch.schema.json
+  animaudio schema scene > scenes/scene.schema.json
 then start a file with   #:schema ./behaviour.schema.json   and taplo (Even Better
 TOML) completes and checks its fields.";
 
@@ -27,6 +30,7 @@ pub(crate) fn run(kind: SchemaKind) -> Result<ExitCode> {
     let schema = match kind {
         SchemaKind::Behaviour => animaudio::author::schema::behaviour(),
         SchemaKind::Patch => animaudio::author::schema::patch(),
+        SchemaKind::Scene => animaudio::author::schema::scene(),
     };
     println!("{}", serde_json::to_string_pretty(&schema)?);
     Ok(ExitCode::SUCCESS)
