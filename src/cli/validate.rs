@@ -14,7 +14,12 @@ use super::is_patch;
 pub(crate) fn run(files: &[PathBuf]) -> Result<ExitCode> {
     let mut bad = 0;
     for f in files {
-        let result = if is_patch(f) {
+        let result = if animaudio::scene::Scene::is_scene_file(f) {
+            // SCENE: the file and every behaviour it names.
+            animaudio::scene::Scene::load(f)
+                .and_then(|s| s.compile(&CompileOptions::default()).map(|_| ()))
+                .map_err(|e| e.diagnostics())
+        } else if is_patch(f) {
             Patch::load(f).map(|_| ()).map_err(|e| e.diagnostics())
         } else {
             Behavior::load(f)

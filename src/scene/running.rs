@@ -133,7 +133,10 @@ struct RunningEmitter {
     is_virtual: bool,
     /// Chosen virtual: this period fades it out, then it stops rendering.
     leaving: bool,
+    /// Frames owed to the instance from before it last went virtual.
     skip_debt: u64,
+    /// Scene frame at which it went virtual (its frames since are owed too).
+    virtual_since: u64,
 }
 
 /// A scene running: real-time safe from here on.
@@ -159,6 +162,8 @@ pub struct RunningScene {
     choose_in: u32,
     first: bool,
     order: Vec<u32>,
+    /// The emitters visited each period (real, or fading out), from the last choice.
+    active: Vec<u32>,
     stats: SceneStats,
 }
 
@@ -212,6 +217,7 @@ impl CompiledScene {
                     is_virtual: false,
                     leaving: false,
                     skip_debt: 0,
+                    virtual_since: 0,
                 }
             })
             .collect();
@@ -236,6 +242,7 @@ impl CompiledScene {
             choose_in: 0,
             first: true,
             order: Vec::with_capacity(count),
+            active: Vec::with_capacity(count),
             stats: SceneStats::default(),
         }
     }
@@ -259,9 +266,28 @@ impl RunningEmitter {
         }
     }
 
-    /// The instance's next frame, counting frames owed while virtual.
-    fn next_frame(&self) -> u64 {
-        self.instance.frames_rendered() + self.skip_debt
+    /// The instance's frame at scene frame `clock`, counting frames owed while
+    /// virtual.
+    fn next_frame(&self, clock: u64) -> u64 {
+        let away = if self.is_virtual {
+            clock - self.virtual_since
+        } else {
+            0
+        };
+        self.instance.frames_rendered() + self.skip_debt + away
+    }
+
+    /// Deliver the file's triggers due before scene frame `until`, each on its frame.
+    fn deliver(&mut self, clock: u64, until: u64, rate: f64) {
+        while let Some(&(at_s, id, intensity)) = self.triggers.get(self.next_trigger) {
+            let at = (at_s * rate).round() as u64;
+            if at >= until {
+                break;
+            }
+            let frame = self.next_frame(clock) + at.saturating_sub(clock);
+            let _ = self.instance.trigger_at(id, frame, intensity);
+            self.next_trigger += 1;
+        }
     }
 }
 
@@ -312,7 +338,7 @@ impl RunningScene {
                     if trigger.0 >= e.trigger_count {
                         return;
                     }
-                    let at = e.next_frame() + offset;
+                    let at = e.next_frame(self.clock) + offset;
                     let _ = e.instance.trigger_at(trigger, at, intensity);
                 }
             }
@@ -372,6 +398,7 @@ impl RunningScene {
     /// and within the voice cap (highest priority, then loudest, first).
     fn choose(&mut self, t: f64) {
         let lp = self.listener.position;
+        let horizon = self.clock + (CHOOSE_EVERY as usize * CONTROL_FRAMES) as u64;
         self.order.clear();
         for i in 0..self.emitters.len() {
             let (pos, vel) = self.emitters[i].pose(t);
@@ -383,9 +410,11 @@ impl RunningScene {
                 self.order.push(i as u32);
             }
             if e.is_virtual {
-                // Its parameters follow the world while nobody hears it; its clock
-                // catches up in one cheap skip when it resumes.
+                // Its parameters follow the world while nobody hears it, its
+                // triggers until the next choice are queued on their frames, and
+                // its clock catches up in one cheap skip when it resumes.
                 e.bind(vel.length(), d);
+                e.deliver(self.clock, horizon, self.rate);
             }
         }
         if self.order.len() > self.max_voices {
@@ -407,7 +436,7 @@ impl RunningScene {
             let e = &mut self.emitters[i as usize];
             e.leaving = false;
             if e.is_virtual {
-                Self::resume(e, self.rate, &self.effects, &self.listener, t);
+                Self::resume(e, self.clock, &self.effects, &self.listener, t);
             }
         }
         if self.first {
@@ -417,15 +446,25 @@ impl RunningScene {
                 if e.leaving {
                     e.leaving = false;
                     e.is_virtual = true;
+                    e.virtual_since = self.clock;
                 }
             }
             self.first = false;
+        }
+        // Until the next choice only these are visited: the real ones and those
+        // fading out. Virtual emitters cost nothing per period.
+        self.active.clear();
+        for (i, e) in self.emitters.iter().enumerate() {
+            if !e.is_virtual {
+                self.active.push(i as u32);
+            }
         }
     }
 
     /// A virtual emitter becomes real: it fades in from silence, its filters
     /// forget, and the Doppler reader starts at the current ratio.
-    fn resume(e: &mut RunningEmitter, _rate: f64, fx: &EffectsFile, l: &Listener, t: f64) {
+    fn resume(e: &mut RunningEmitter, clock: u64, fx: &EffectsFile, l: &Listener, t: f64) {
+        e.skip_debt += clock - e.virtual_since;
         let s = e.instance.skip(e.skip_debt);
         e.skip_debt -= s;
         e.is_virtual = false;
@@ -459,21 +498,13 @@ impl RunningScene {
         let listener = self.listener;
         let fx = self.effects;
         let mut real = 0;
-        for e in &mut self.emitters {
-            // Triggers of the file due in this period, on their frame.
-            while let Some(&(at_s, id, intensity)) = e.triggers.get(e.next_trigger) {
-                let at = (at_s * self.rate).round() as u64;
-                if at >= end {
-                    break;
-                }
-                let frame = e.next_frame() + at.saturating_sub(self.clock);
-                let _ = e.instance.trigger_at(id, frame, intensity);
-                e.next_trigger += 1;
-            }
+        for &i in &self.active {
+            let e = &mut self.emitters[i as usize];
             if e.is_virtual {
-                e.skip_debt += n as u64;
                 continue;
             }
+            // Triggers of the file due in this period, on their frame.
+            e.deliver(self.clock, end, self.rate);
             real += 1;
             let (pos, vel) = e.pose(t1);
             let d = (pos - listener.position).length();
@@ -562,6 +593,7 @@ impl RunningScene {
             if e.leaving {
                 e.leaving = false;
                 e.is_virtual = true;
+                e.virtual_since = end;
             }
         }
         if let Some(r) = &mut self.reverb {
