@@ -6,12 +6,16 @@ Examples:
       --param rpm=800..7000 --param load=0:1,4:0
   animaudio render behaviors/explosion.toml -o boom.wav --seconds 3 --trigger 0.2:1 --seed 7
   animaudio render behaviors/footsteps.toml -o steps.wav --param speed=1.4 --param surface=gravel
-  animaudio render behaviors/car_engine.toml -o sweep.wav --param rpm=800..7000 --png sweep.png";
+  animaudio render behaviors/car_engine.toml -o sweep.wav --param rpm=800..7000 --png sweep.png
+  animaudio render scenes/street.toml -o street.wav --seconds 12
+  animaudio render scenes/street.toml -o pass.wav --seconds 4 \\
+      --emitter 'car.position=0:-60,0.5,-4;4:60,0.5,-4' --param rain.intensity=0.9";
 
 pub(crate) const PLAY: &str = "\
 Examples:
   animaudio play behaviors/car_engine.toml
-  animaudio play behaviors/rain.toml --seconds 30 --param intensity=0..1";
+  animaudio play behaviors/rain.toml --seconds 30 --param intensity=0..1
+  animaudio play scenes/street.toml --seconds 12";
 
 pub(crate) const VALIDATE: &str = "\
 Examples:
@@ -28,4 +32,5 @@ Examples:
   animaudio inspect samples/car_engine/engine_on_3000.wav
   animaudio inspect behaviors/car_engine.toml
   animaudio inspect samples/synth/bridge_creak.toml
-  animaudio inspect behaviors/car_engine.toml --png gains.png";
+  animaudio inspect behaviors/car_engine.toml --png gains.png
+  animaudio inspect scenes/street.toml";

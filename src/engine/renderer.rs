@@ -64,6 +64,8 @@ impl std::fmt::Debug for Renderer {
 }
 
 impl Renderer {
+    // Called once, by `Engine::new`, with everything it built for the audio side.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn new(
         commands: Consumer<Command>,
         events: Producer<Event>,

@@ -2,7 +2,7 @@
 //! with `c` per metre per band — Steam Audio's model and default coefficients
 //! (`AirAbsorptionModel::kDefaultCoefficients` in Steam Audio's core,
 //! `{0.0002, 0.0017, 0.0182}` for its bands below 800 Hz, 800 Hz–8 kHz, above
-//! 8 kHz). Applied as the cheap three-band split of [`bands`](super::bands): two
+//! 8 kHz). Applied as the cheap three-band split of `bands.rs`: two
 //! one-pole filters and three multiplies per sample.
 
 use serde::{Deserialize, Serialize};

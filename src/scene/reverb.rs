@@ -5,7 +5,7 @@
 //! - Eight delay lines of mutually prime lengths between about 31 and 74 ms.
 //! - Mixing by the Householder reflection `A = I − (2/N)·11ᵀ`: lossless, and O(N)
 //!   per sample (one sum) instead of a matrix product.
-//! - Per-line absorption: the three-band split of [`bands`](super::bands), with
+//! - Per-line absorption: the three-band split of `bands.rs`, with
 //!   band gains chosen so that a pass through line `i` (length `mᵢ` samples) loses
 //!   `10^(−3·mᵢ/(fs·T60_b))` in band `b`, which makes every mode in band `b` decay
 //!   by 60 dB in `T60_b` seconds whatever the line. The band gains are solved so

@@ -20,9 +20,10 @@ use super::space::{Listener, Motion, Vec3};
 /// virtual, as the engine's instances do.
 pub const AUDIBLE_GAIN: f64 = 1e-4;
 
-/// Periods between two choices of the real emitters (8 periods: 10.7 ms at
-/// 48 kHz). Between choices a virtual emitter costs nothing but its clock.
-const CHOOSE_EVERY: u32 = 8;
+/// Periods between two choices of the real emitters (32 periods: 43 ms at
+/// 48 kHz, the engine's own interval). Between choices a virtual emitter costs
+/// nothing; an occlusion change brings the next choice forward.
+const CHOOSE_EVERY: u32 = 32;
 
 /// A change to a running scene, from the game (through `Engine::scene`) or an
 /// offline render's automation. Applied at the next control period; a trigger

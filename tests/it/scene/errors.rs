@@ -11,10 +11,7 @@ fn first(dir: &TempDir, text: &str) -> String {
     std::fs::write(&path, text).unwrap();
     let err = match Scene::load(&path) {
         Err(e) => e,
-        Ok(s) => s
-            .compile(&CompileOptions::default())
-            .err()
-            .expect("accepted"),
+        Ok(s) => s.compile(&CompileOptions::default()).expect_err("accepted"),
     };
     let d = &err.diagnostics()[0];
     format!(

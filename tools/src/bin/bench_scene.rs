@@ -9,7 +9,6 @@
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use animaudio::scene::{CompiledScene, Scene};
 use animaudio::CompileOptions;
