@@ -7,7 +7,7 @@
 //! The way through follows the rest of the crate:
 //!
 //! 1. [`Scene::load`] parses and validates `scenes/*.toml`; every problem is a
-//!    [`Diagnostic`](crate::Diagnostic) `file:line: field: message`.
+//!    [`Diagnostic`] `file:line: field: message`.
 //! 2. [`Scene::compile`] compiles each behaviour once, resolves parameters and
 //!    triggers, and decides which stages each emitter's chain holds: a
 //!    [`CompiledScene`] (immutable; `describe` says what will be built and what it
