@@ -455,7 +455,11 @@ mod live {
         );
         let (tx, rx) = mpsc::channel::<Option<String>>();
         std::thread::spawn(move || {
-            for line in std::io::stdin().lock().lines().map_while(Result::ok) {
+            for line in std::io::stdin()
+                .lock()
+                .lines()
+                .map_while(std::result::Result::ok)
+            {
                 if tx.send(Some(line)).is_err() {
                     return;
                 }

@@ -243,9 +243,10 @@ impl Scene {
 }
 
 /// Estimated cost of each stage per emitter, nanoseconds per frame, in
-/// [`EffectKind::ALL`] order, then the behaviour's mix-down (measured by
-/// `bench_scene` on the 2-core development machine, release build; see README).
-pub const COST_NS_PER_FRAME: [f64; 6] = [9.0, 0.6, 3.0, 4.0, 1.2, 0.8];
+/// [`EffectKind::ALL`] order (from `bench_scene` on the loaded 2-core
+/// development machine, release build, thread CPU time; see README). Pan is
+/// about free because a panned emitter is mono from the Doppler stage on.
+pub const COST_NS_PER_FRAME: [f64; 6] = [13.8, 1.7, 9.9, 9.1, 0.6, 1.0];
 
 impl CompiledScene {
     /// The scene's name.
@@ -426,5 +427,7 @@ impl CompiledScene {
     }
 }
 
-/// Estimated cost of the reverb, nanoseconds per frame.
-pub const REVERB_NS_PER_FRAME: f64 = 40.0;
+/// Estimated cost of the reverb itself (the 8-line FDN, once per scene),
+/// nanoseconds per frame (`bench_scene`: 16 sends cost 1.9 ns per frame each,
+/// the FDN's share included).
+pub const REVERB_NS_PER_FRAME: f64 = 15.0;
