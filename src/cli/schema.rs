@@ -14,15 +14,16 @@ pub(crate) enum SchemaKind {
     Patch,
     /// Platform profiles (platforms/*.toml).
     Platform,
+    /// Scenes (scenes/*.toml).
+    Scene,
 }
 
 pub(crate) const AFTER_HELP: &str = "\
-Scenes do not exist yet, so neither does their schema.
-
 Examples:
   animaudio schema behaviour > behaviors/behaviour.schema.json
   animaudio schema patch > samples/synth/patch.schema.json
   animaudio schema platform > platforms/platform.schema.json
+  animaudio schema scene > scenes/scene.schema.json
 then start a file with   #:schema ./behaviour.schema.json   and taplo (Even Better
 TOML) completes and checks its fields.";
 
@@ -31,6 +32,7 @@ pub(crate) fn run(kind: SchemaKind) -> Result<ExitCode> {
         SchemaKind::Behaviour => animaudio::author::schema::behaviour(),
         SchemaKind::Patch => animaudio::author::schema::patch(),
         SchemaKind::Platform => animaudio::author::schema::platform(),
+        SchemaKind::Scene => animaudio::author::schema::scene(),
     };
     println!("{}", serde_json::to_string_pretty(&schema)?);
     Ok(ExitCode::SUCCESS)

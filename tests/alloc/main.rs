@@ -23,3 +23,4 @@ mod codec;
 mod engine;
 mod instance;
 mod limiter;
+mod scene;

@@ -28,5 +28,6 @@ mod layers;
 mod limiter;
 mod params;
 mod resample;
+mod scene;
 mod synth;
 mod wav;
