@@ -92,6 +92,7 @@ pub use behavior::{Behavior, BehaviorError};
 pub use clip::{Bank, Clip, CONTROL_FRAMES};
 pub use diagnostic::Diagnostic;
 pub use dsp::filter::FilterKind;
+pub use dsp::loudness::LoudnessMeter;
 pub use engine::{
     Engine, EngineError, EngineSettings, Event, InstanceHandle, Renderer, StartOptions, StopMode,
 };

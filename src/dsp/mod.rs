@@ -1,6 +1,7 @@
 //! Small DSP building blocks shared by the clip loader, the interpolators and the algorithms.
 
 pub(crate) mod filter;
+pub(crate) mod loudness;
 pub(crate) mod random;
 pub(crate) mod simd;
 pub(crate) mod window;

@@ -10,9 +10,13 @@
 //! pulse itself. The *mechanism* (hammer, bolt) is a few metal modes in a
 //! `ResonatorBank` at the ratios of a free–free bar (1 : 2.756 : 5.404 : 8.933,
 //! Euler–Bernoulli beam theory). The *tail* is what the surroundings send back:
-//! discrete slap-back echoes of the low-passed blast (a wall or tree line tens of
-//! metres away) and a diffuse decaying noise (the ground, the terrain), low-passed
-//! because air absorbs highs over distance.
+//! slap-back echoes of the low-passed blast (a wall or tree line tens of metres
+//! away) and a diffuse decaying noise (the ground, the terrain), low-passed
+//! because air absorbs highs over distance. A rough surface scatters what it
+//! reflects over tens of milliseconds, so the echoes pass through a chain of
+//! Schroeder all-pass diffusers (M. R. Schroeder, "Natural sounding artificial
+//! reverberation", JAES 10(3), 1962): each echo arrives as a dense decaying
+//! cluster, not a sub-millisecond tick standing 30–50 dB out of the tail.
 //!
 //! An explosion is the same model with a far longer, lower pulse, no barrel and a
 //! long rumbling tail; a tail alone is the model with the dry sound off.
@@ -122,6 +126,9 @@ pub struct Tail {
     pub slap_gain: f64,
     /// Number of echoes, 0..=16.
     pub echoes: u32,
+    /// How much each echo is scattered: the gain of the all-pass diffusers,
+    /// 0 (discrete echoes, each a copy of the blast) ..= 0.85.
+    pub diffusion: f64,
 }
 
 impl Default for Settings {
@@ -182,6 +189,7 @@ impl Default for Tail {
             slap_ms: 120.0,
             slap_gain: 0.2,
             echoes: 3,
+            diffusion: 0.6,
         }
     }
 }
@@ -197,6 +205,10 @@ const CLICK_MODES: [(f64, f64, f64); 4] = [
 const MAX_ECHOES: usize = 16;
 /// Below this every part of the sound is silent.
 const SILENT: f64 = 1e-7;
+/// Delays of the echo diffusers, milliseconds (mutually prime in samples at
+/// common rates, so their echoes do not pile up); each is scaled by a random
+/// 0.85..1.15 per variation.
+const DIFFUSER_MS: [f64; 6] = [1.3, 2.9, 4.7, 7.1, 11.3, 17.9];
 /// Length of the fade applied when `seconds` ends a sound that still rings.
 const END_FADE_S: f64 = 0.02;
 /// Frames per processing block.
@@ -358,6 +370,13 @@ impl Model for Settings {
                 (0.0, MAX_ECHOES as f64),
                 "number of echoes",
             ),
+            Field::new(
+                "tail.diffusion",
+                t.diffusion,
+                "0..1",
+                (0.0, 0.85),
+                "scattering of each echo (all-pass gain)",
+            ),
         ]
     }
 
@@ -452,6 +471,10 @@ struct State {
     history: Vec<f64>,
     echo_lp: OnePole,
     echoes: Vec<(usize, f64)>,
+    /// The echoes' diffusers, in series.
+    diffusers: Vec<AllPass>,
+    /// Whether the diffusers may still hold sound.
+    diffusers_live: bool,
     /// Last frame that wrote anything into `history`.
     last_dry: usize,
     tail_lp: Svf,
@@ -516,6 +539,16 @@ impl State {
             gain *= 0.55;
         }
         let longest = echoes.iter().map(|e| e.0).max().unwrap_or(0);
+        // Always one draw per diffuser, used or not.
+        let diffusers = DIFFUSER_MS
+            .iter()
+            .map(|ms| {
+                let u = rng.random::<f64>();
+                let d = (ms * (0.85 + 0.3 * u) * 1e-3 * fs).round().max(1.0) as usize;
+                AllPass::new(d, t.diffusion)
+            })
+            .filter(|_| t.diffusion > 0.0)
+            .collect();
         Self {
             frame: 0,
             dry: s.dry,
@@ -526,6 +559,8 @@ impl State {
             history: vec![0.0; longest + 1],
             echo_lp: OnePole::new(t.cutoff_hz, fs),
             echoes,
+            diffusers,
+            diffusers_live: false,
             last_dry: 0,
             tail_lp: Svf::new(t.cutoff_hz, std::f64::consts::FRAC_1_SQRT_2, fs),
             tail_level: t.level,
@@ -553,7 +588,11 @@ impl State {
 
     /// Nothing is left to hear.
     fn is_done(&self) -> bool {
-        !self.dry_live() && !self.echoes_live() && !self.tail_live() && self.dc.is_silent()
+        !self.dry_live()
+            && !self.echoes_live()
+            && !self.diffusers_live
+            && !self.tail_live()
+            && self.dc.is_silent()
     }
 
     /// Render the next `out.len()` frames into `out`.
@@ -584,11 +623,19 @@ impl State {
             }
             self.history[n % n_hist] = lp;
             let mut y = self.dry * dry;
+            let mut echo = 0.0;
             for &(d, g) in &self.echoes {
                 if n >= d {
-                    y += g * self.history[(n - d) % n_hist];
+                    echo += g * self.history[(n - d) % n_hist];
                 }
             }
+            if echo != 0.0 || self.diffusers_live {
+                self.diffusers_live = true;
+                for a in &mut self.diffusers {
+                    echo = a.step(echo);
+                }
+            }
+            y += echo;
             // The diffuse tail: noise with a swell and an exponential decay.
             if self.tail_level > 0.0 {
                 let noise = 2.0 * rng.random::<f64>() - 1.0;
@@ -615,9 +662,49 @@ impl State {
         if !self.echoes_live() {
             self.history.fill(0.0);
             self.echo_lp.y = 0.0;
+            if self.diffusers_live && self.diffusers.iter().all(|a| a.peak() < SILENT) {
+                self.diffusers.iter_mut().for_each(AllPass::clear);
+                self.diffusers_live = false;
+            }
         }
         if !self.tail_live() {
             self.tail_level = 0.0;
         }
+    }
+}
+
+/// A Schroeder all-pass: `y = −g·x + x[−d] + g·y[−d]`, flat in magnitude, so it
+/// spreads an impulse over time without colouring it. Allocates only in `new`.
+struct AllPass {
+    /// The delay line holds `x + g·y`, which is `x[−d] + g·y[−d]` `d` frames later.
+    line: Vec<f64>,
+    at: usize,
+    g: f64,
+}
+
+impl AllPass {
+    fn new(delay: usize, g: f64) -> Self {
+        Self {
+            line: vec![0.0; delay],
+            at: 0,
+            g,
+        }
+    }
+
+    fn step(&mut self, x: f64) -> f64 {
+        let w = self.line[self.at];
+        let v = x + self.g * w;
+        let y = w - self.g * v;
+        self.line[self.at] = v;
+        self.at = (self.at + 1) % self.line.len();
+        y
+    }
+
+    fn peak(&self) -> f64 {
+        self.line.iter().fold(0.0, |m, v| m.max(v.abs()))
+    }
+
+    fn clear(&mut self) {
+        self.line.fill(0.0);
     }
 }

@@ -9,6 +9,8 @@
 //! seconds = 0.5
 //! quality = "reference"      # draft | game | reference
 //! peak_db = -1.0             # normalise each variation's peak (all its takes together)
+//! loudness_lufs = -20.0      # or its integrated loudness (BS.1770); peak_db is then a ceiling
+//! low_cut_hz = 20.0          # high-pass below this (the default); 0 = off, say why
 //!
 //! [modal]
 //! material = "wood"
@@ -31,6 +33,7 @@ use super::{
 use crate::clip::Clip;
 use crate::clip::{encode_wav, SampleFormat};
 use crate::diagnostic::{Diagnostic, FieldPath, Report};
+use crate::dsp::loudness::LoudnessMeter;
 use crate::Quality;
 
 /// A patch file as written.
@@ -65,6 +68,17 @@ pub struct PatchFile {
     /// at this level in dBFS (−60..=0). None keeps the model's own level.
     #[serde(default)]
     pub peak_db: Option<f64>,
+    /// Normalise each variation so that its integrated loudness (ITU-R BS.1770-4,
+    /// over all its takes) is this many LUFS (−60..=0). With `peak_db` too, the
+    /// peak is a ceiling: the gain is the smaller of the two. None: `peak_db` alone.
+    #[serde(default)]
+    pub loudness_lufs: Option<f64>,
+    /// Corner of the second-order high-pass every take goes through, Hz (0..=200;
+    /// 20 by default, 0 turns it off): no listener hears below 20 Hz and no game
+    /// speaker plays it, while it eats headroom and reads as DC. What is left of
+    /// the mean afterwards is removed too. A patch that turns it off says why.
+    #[serde(default = "twenty_hz")]
+    pub low_cut_hz: f64,
     /// Make each take a seamless loop: render this many seconds more and crossfade
     /// them (equal power) into the start (0 < s ≤ seconds / 2). For beds under a
     /// crossfader or flow (wind, rain). None leaves one-shots as they are.
@@ -107,6 +121,9 @@ fn one() -> u32 {
 }
 fn one_second() -> f64 {
     1.0
+}
+fn twenty_hz() -> f64 {
+    20.0
 }
 fn rate_48k() -> u32 {
     48_000
@@ -360,6 +377,23 @@ impl Patch {
                 );
             }
         }
+        if let Some(l) = f.loudness_lufs {
+            if !(l.is_finite() && (-60.0..=0.0).contains(&l)) {
+                r.error(
+                    &FieldPath::key("loudness_lufs"),
+                    format!("{l} must be in -60..=0 LUFS"),
+                );
+            }
+        }
+        let nyquist = f64::from(f.sample_rate) / 2.0;
+        if !(f.low_cut_hz.is_finite() && (0.0..=200.0).contains(&f.low_cut_hz))
+            || f.low_cut_hz >= nyquist
+        {
+            r.error(
+                &FieldPath::key("low_cut_hz"),
+                format!("{} must be in 0..=200 Hz (0 turns it off)", f.low_cut_hz),
+            );
+        }
         if let Some(x) = f.loop_crossfade {
             if !(x.is_finite() && x > 0.0 && x <= f.seconds / 2.0) {
                 r.error(
@@ -531,15 +565,16 @@ impl Patch {
                     make_loop(&mut t.clip, x);
                 }
             }
-            if let Some(db) = self.file.peak_db.filter(|_| !opts.model_level) {
-                let peak = takes.iter().map(|t| t.clip.peak()).fold(0.0f32, f32::max);
-                if peak > 0.0 {
-                    let g = (10f64.powf(db / 20.0) / f64::from(peak)) as f32;
+            for t in &mut takes {
+                low_cut(&mut t.clip, self.file.low_cut_hz);
+            }
+            if !opts.model_level {
+                if let Some(g) = self.normalising_gain(&takes) {
                     for s in takes
                         .iter_mut()
                         .flat_map(|t| t.clip.channels.iter_mut().flatten())
                     {
-                        *s *= g;
+                        *s = (f64::from(*s) * g) as f32;
                     }
                 }
             }
@@ -548,6 +583,26 @@ impl Patch {
             // (a whole quiet wind, or a tail still at −52 dBFS once normalised).
             for t in &mut takes {
                 trim_silence(&mut t.clip);
+                // The release and the trim may leave a trace of a mean behind.
+                if self.file.low_cut_hz > 0.0 && t.clip.loop_points.is_none() {
+                    let rate = t.clip.sample_rate;
+                    t.clip
+                        .channels
+                        .iter_mut()
+                        .for_each(|c| remove_mean(c, false, rate));
+                }
+            }
+            // Gated loudness depends on where the blocks fall, so a one-shot is
+            // measured again as it is written (trimmed) and brought to the target.
+            if !opts.model_level && self.file.loudness_lufs.is_some() {
+                if let Some(g) = self.normalising_gain(&takes) {
+                    for s in takes
+                        .iter_mut()
+                        .flat_map(|t| t.clip.channels.iter_mut().flatten())
+                    {
+                        *s = (f64::from(*s) * g) as f32;
+                    }
+                }
             }
             for t in takes {
                 let mut stem = self.name.clone();
@@ -561,6 +616,34 @@ impl Patch {
             }
         }
         Ok(())
+    }
+
+    /// The gain that brings a variation's takes to the patch's loudness target
+    /// (`loudness_lufs`) or peak (`peak_db`), the peak being a ceiling when both
+    /// are given; `None` when neither is (or the takes are silent).
+    fn normalising_gain(&self, takes: &[super::Take]) -> Option<f64> {
+        let peak = takes.iter().map(|t| t.clip.peak()).fold(0.0f32, f32::max);
+        if peak <= 0.0 {
+            return None;
+        }
+        let by_peak = self
+            .file
+            .peak_db
+            .map(|db| 10f64.powf(db / 20.0) / f64::from(peak));
+        let by_loudness = self.file.loudness_lufs.and_then(|target| {
+            let mut meter = LoudnessMeter::new(f64::from(self.file.sample_rate));
+            for t in takes {
+                let ch: Vec<&[f32]> = t.clip.channels.iter().map(Vec::as_slice).collect();
+                meter.add(&ch);
+            }
+            meter
+                .loudness()
+                .map(|lufs| 10f64.powf((target - lufs) / 20.0))
+        });
+        match (by_loudness, by_peak) {
+            (Some(l), Some(p)) => Some(l.min(p)),
+            (l, p) => l.or(p),
+        }
     }
 
     /// The bank files this patch makes: each clip's path in [`Patch::output_dir`]
@@ -610,7 +693,16 @@ impl Patch {
             f.variations, f.seconds, f.sample_rate, f.seed, f.quality
         );
         if let Some(p) = f.peak_db {
-            let _ = writeln!(s, "  peak         {p} dBFS");
+            let ceiling = if f.loudness_lufs.is_some() { " (ceiling)" } else { "" };
+            let _ = writeln!(s, "  peak         {p} dBFS{ceiling}");
+        }
+        if let Some(l) = f.loudness_lufs {
+            let _ = writeln!(s, "  loudness     {l} LUFS (integrated, ITU-R BS.1770-4)");
+        }
+        if f.low_cut_hz > 0.0 {
+            let _ = writeln!(s, "  low cut      {} Hz", f.low_cut_hz);
+        } else {
+            let _ = writeln!(s, "  low cut      off");
         }
         let _ = writeln!(s, "  settings [{}]:", f.model.table());
         for field in self.fields() {
@@ -660,11 +752,22 @@ fn set_number(v: &mut toml::Value, path: &str, x: f64) -> Result<(), String> {
 
 /// Longest fade-out given to a trimmed one-shot, seconds.
 const TRIM_FADE_S: f64 = 0.005;
+/// A one-shot must end quieter than this (−60 dBFS) over its last [`END_S`]: a
+/// clip stopping on a step clicks wherever it is played.
+const END_LEVEL: f32 = 1e-3;
+/// The stretch at the end of a one-shot that must be below [`END_LEVEL`], seconds.
+const END_S: f64 = 0.005;
+/// The release given to a one-shot still sounding at its end, seconds: −60 dB
+/// over the first 25 ms (as a damped ring dies), then to zero over the last 5.
+const RELEASE_S: f64 = 0.03;
 
 /// Drop a one-shot's trailing samples that are below half a 16-bit step at the level
 /// written (they would be written as zeros anyway), and fade the last few
 /// milliseconds kept (at most a quarter of what is left) so that the cut lands on
-/// zero whatever the model was doing there. Loops keep their length.
+/// zero whatever the model was doing there. A one-shot whose model was still
+/// sounding when its `seconds` ran out (a body ringing after the motion stopped)
+/// gets a short release instead, so that its last 5 ms are below −60 dBFS. Loops
+/// keep their length.
 fn trim_silence(clip: &mut Clip) {
     if clip.loop_points.is_some() {
         return;
@@ -674,17 +777,118 @@ fn trim_silence(clip: &mut Clip) {
         .rev()
         .find(|&i| clip.channels.iter().any(|c| c[i].abs() >= quiet))
         .map_or(1, |i| i + 1);
-    if last == clip.frames() {
+    let end = ((END_S * clip.sample_rate) as usize).min(last);
+    let loud_end = clip
+        .channels
+        .iter()
+        .any(|c| c[last - end..last].iter().any(|s| s.abs() >= END_LEVEL));
+    if last == clip.frames() && !loud_end {
         // Nothing to cut: the model's own end is kept as it is.
+        return;
+    }
+    for c in &mut clip.channels {
+        c.truncate(last);
+    }
+    if loud_end {
+        release(clip);
         return;
     }
     let fade = ((TRIM_FADE_S * clip.sample_rate) as usize).min(last / 4);
     for c in &mut clip.channels {
-        c.truncate(last);
         for (i, s) in c[last - fade..].iter_mut().enumerate() {
             let g = 0.5 + 0.5 * (std::f64::consts::PI * (i + 1) as f64 / (fade + 1) as f64).cos();
             *s = (f64::from(*s) * g) as f32;
         }
+    }
+}
+
+/// Fade a one-shot's last [`RELEASE_S`] (at most a quarter of it): an exponential
+/// fall of 60 dB over the first 5/6 of it, then a straight line to zero.
+fn release(clip: &mut Clip) {
+    let frames = clip.frames();
+    let len = ((RELEASE_S * clip.sample_rate) as usize).min(frames / 4).max(1);
+    let knee = len as f64 * (1.0 - END_S / RELEASE_S);
+    for c in &mut clip.channels {
+        for (i, s) in c[frames - len..].iter_mut().enumerate() {
+            let t = (i + 1) as f64;
+            let g = if t < knee {
+                10f64.powf(-3.0 * t / knee)
+            } else {
+                1e-3 * (len as f64 - t) / (len as f64 - knee)
+            };
+            *s = (f64::from(*s) * g) as f32;
+        }
+    }
+}
+
+/// A second-order Butterworth high-pass at `hz` (bilinear, pre-warped), then the
+/// mean that is left removed. A loop is filtered as the periodic signal it is
+/// (one turn to settle the filter, a second one kept) and its mean subtracted, so
+/// the seam stays seamless. A one-shot is filtered from silence; its remaining
+/// mean is taken out in proportion to its own smoothed level, so that nothing is
+/// added where it is silent and its start and end stay at zero.
+fn low_cut(clip: &mut Clip, hz: f64) {
+    if hz <= 0.0 || clip.frames() == 0 {
+        return;
+    }
+    let k = (std::f64::consts::PI * hz / clip.sample_rate).tan();
+    let q = std::f64::consts::FRAC_1_SQRT_2;
+    let a0 = 1.0 + k / q + k * k;
+    let b = [1.0 / a0, -2.0 / a0, 1.0 / a0];
+    let a = [2.0 * (k * k - 1.0) / a0, (1.0 - k / q + k * k) / a0];
+    let looped = clip.loop_points.is_some();
+    for c in &mut clip.channels {
+        let (mut x1, mut x2, mut y1, mut y2) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        // A loop's first turn only settles the filter; the second is kept.
+        let passes = if looped { 2 } else { 1 };
+        for pass in 0..passes {
+            for s in c.iter_mut() {
+                let x = f64::from(*s);
+                let y = b[0] * x + b[1] * x1 + b[2] * x2 - a[0] * y1 - a[1] * y2;
+                (x2, x1, y2, y1) = (x1, x, y1, y);
+                if pass + 1 == passes {
+                    *s = y as f32;
+                }
+            }
+        }
+        remove_mean(c, looped, clip.sample_rate);
+    }
+}
+
+/// Subtract a channel's mean: as a constant from a loop, in proportion to the
+/// smoothed magnitude (10 ms, forward and back) from a one-shot.
+fn remove_mean(c: &mut [f32], looped: bool, rate: f64) {
+    if c.is_empty() {
+        return;
+    }
+    let n = c.len() as f64;
+    let mean = c.iter().map(|&s| f64::from(s)).sum::<f64>() / n;
+    if mean == 0.0 {
+        return;
+    }
+    if looped {
+        c.iter_mut().for_each(|s| *s = (f64::from(*s) - mean) as f32);
+        return;
+    }
+    let r = (-1.0 / (0.01 * rate)).exp();
+    let mut env: Vec<f64> = Vec::with_capacity(c.len());
+    let mut y = 0.0;
+    for &s in c.iter() {
+        y = r * y + (1.0 - r) * f64::from(s).abs();
+        env.push(y);
+    }
+    y = 0.0;
+    for e in env.iter_mut().rev() {
+        y = r * y + (1.0 - r) * *e;
+        *e = y;
+    }
+    let total: f64 = env.iter().sum();
+    if total <= 0.0 {
+        return;
+    }
+    let scale = mean * n / total;
+    for (s, e) in c.iter_mut().zip(&env) {
+        *s = (f64::from(*s) - scale * e) as f32;
     }
 }
 

@@ -515,10 +515,10 @@ pub struct Particles {
     sample_rate: f64,
     rng: SynthRng,
     collisions: u64,
-    /// Collisions of the block being rendered (at most one per frame).
-    /// Bubbles all start in the same phase, so each leaves a little DC; thousands
-    /// a second sum to an offset larger than the sound. Removed at the output.
+    /// What DC is left (a bubble's damped sine has a mean; a few collisions of one
+    /// sign in a row) is removed at the output.
     dc: DcBlocker,
+    /// Collisions of the block being rendered (at most one per frame).
     hits: Vec<Hit>,
     /// One grain's input for the block being rendered.
     input: Vec<f32>,
@@ -711,7 +711,11 @@ impl Particles {
         let index = self.next_voice;
         self.next_voice = (index + 1) % self.grains.len();
         let v = &mut self.grains[index];
-        let impulse = amp * (1.0 - self.spread * v.rng.random::<f64>());
+        // Either sign, as in Cook's PhISEM (its input is noise scaled by the
+        // energy): one-sided impulses into heavily damped grains add up to a
+        // low-frequency swell following the energy, which is DC to a listener.
+        let sign = if v.rng.random::<bool>() { 1.0 } else { -1.0 };
+        let impulse = sign * amp * (1.0 - self.spread * v.rng.random::<f64>());
         let mut hit = Hit {
             frame,
             grain: index,
@@ -753,14 +757,16 @@ impl Particles {
             return;
         }
         // Larger bubbles ring louder: amplitude ∝ √(r / 1 mm).
+        // The bubble's sign follows its collision's, so bubbles leave no DC either.
         let amp = self.bubble_gain * impulse.abs() * (radius_m * 1e3).sqrt();
+        let phase = if impulse < 0.0 { -1.0 } else { 1.0 };
         if amp < BUBBLE_FLOOR {
             return;
         }
         self.bubbles[self.next_bubble] = Bubble {
             amp,
             decay: (-d / fs).exp(),
-            z: (1.0, 0.0),
+            z: (phase, 0.0),
             w: (step.cos(), step.sin()),
             rise: ((step * sigma / fs).cos(), (step * sigma / fs).sin()),
             step,

@@ -19,9 +19,10 @@
 //!
 //! Quality tiers:
 //! - draft: f32 state, linear-interpolation fractional delay (its magnitude droop is
-//!   compensated at f0, but high partials die faster and vary with the note); where
-//!   the droop is more than the loop can make up (long decays of high notes) the
-//!   first-order Thiran allpass instead;
+//!   compensated at f0, but high partials die faster and vary with the note); for
+//!   notes whose second partial the droop would kill (above about 1.2 kHz at 48 kHz:
+//!   more than 0.1 dB a turn), and where the droop is more than the loop can make
+//!   up (long decays of high notes), the first-order Thiran allpass instead;
 //! - game: f32 state, first-order Thiran allpass;
 //! - reference: f64 state, third-order Thiran allpass (lower orders where a short
 //!   period leaves no room for it).
@@ -248,6 +249,10 @@ impl Settings {
     }
 }
 
+/// The draft tier's linear interpolator gives way to the first-order allpass when
+/// its worst droop at the fundamental's double, cos(ω0), is below this (−0.1 dB).
+const DRAFT_DROOP: f64 = 0.988_553_094_656_938;
+
 /// The fractional-delay filter of a tier.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FractionalDelay {
@@ -365,6 +370,14 @@ impl LoopDesign {
     /// period for any fractional filter; it names the largest stiffness that fits.
     pub fn new(s: &Settings, rate: f64, q: Quality) -> Result<Self, Problem> {
         let candidates: &[FractionalDelay] = match q {
+            // Linear interpolation droops by up to cos(ω) a turn at ω (d = ½). Above
+            // about 1.2 kHz at 48 kHz that is more than 0.1 dB a turn at the second
+            // partial, which then dies within tens of milliseconds (at 3.52 kHz it was
+            // gone too soon to be heard in tune; measured, it read 214 cents off):
+            // high notes take the first-order allpass, as the game tier does.
+            Quality::Draft if (2.0 * std::f64::consts::PI * s.pitch_hz() / rate).cos() < DRAFT_DROOP => {
+                &[FractionalDelay::Thiran(1), FractionalDelay::Linear]
+            }
             Quality::Draft => &[FractionalDelay::Linear, FractionalDelay::Thiran(1)],
             Quality::Game => &[FractionalDelay::Thiran(1), FractionalDelay::Linear],
             Quality::Reference => &[

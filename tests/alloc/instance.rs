@@ -140,3 +140,32 @@ fn rendering_particle_algorithms_never_allocates() {
         }
     }
 }
+
+/// A flow's bed hands over between two plays of its loops every 1.2–2.8 s (the
+/// incoming one restarted at a random point): 12 s of rain, several handovers and
+/// an intensity sweep across both bed layers, allocate nothing.
+#[test]
+fn flow_bed_handovers_never_allocate() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let behavior = Behavior::load(root.join("behaviors/rain.toml")).unwrap();
+    let program = Program::compile(
+        &behavior,
+        &CompileOptions {
+            sample_rate: 16_000.0,
+            quality: Quality::Game,
+        },
+    )
+    .unwrap();
+    let intensity = program.param_id("intensity").unwrap();
+    let mut inst = program.instance(3);
+    let mut block = vec![0.0f32; 2 * 512];
+    let n = allocations(|| {
+        for i in 0..400u64 {
+            inst.set_param(intensity, (i % 100) as f64 / 99.0).unwrap();
+            inst.process(&mut block);
+        }
+        inst.reset();
+        inst.process(&mut block);
+    });
+    assert_eq!(n, 0, "the bed's handovers allocated {n} times");
+}

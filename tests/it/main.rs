@@ -24,5 +24,6 @@ mod fuzz;
 mod hostile;
 mod layers;
 mod resample;
+mod sound;
 mod synth;
 mod wav;

@@ -17,7 +17,9 @@ use crate::param::{Curve, ParamSpec};
 #[serde(rename_all = "kebab-case")]
 pub enum Envelope {
     /// Linear rise over `attack_ms`, then density decaying exponentially (time
-    /// constant a third of the duration, truncated at the duration).
+    /// constant a third of the duration; 95 % land within the duration, the rest
+    /// up to twice it), each particle quieter the later it lands (energy
+    /// e^(−t/τ)): the burst's energy is 26 dB down at the duration and dies away.
     #[default]
     Exponential,
     /// Evenly likely anywhere in the duration (after the attack's rise).

@@ -63,14 +63,27 @@ impl BurstState {
         for _ in 0..count {
             let rise = p.attack * unit(rng);
             let u = unit(rng);
-            let t = match p.envelope {
-                // Inverse CDF of an exponential truncated at the duration.
-                Envelope::Exponential => -tau * (1.0 - u * (1.0 - (-dur / tau).exp())).ln(),
-                Envelope::Uniform => u * dur,
+            let (t, taper_db) = match p.envelope {
+                // Inverse CDF of an exponential truncated at twice the duration,
+                // and later particles quieter (energy e^(−t/τ)): the energy
+                // envelope, density times energy, falls 26 dB by the duration and
+                // 52 dB by the truncation, so it dies away instead of stopping
+                // on a cliff (cut at the duration, it ended 13 dB down).
+                Envelope::Exponential => {
+                    let t = -tau * (1.0 - u * (1.0 - (-2.0 * dur / tau).exp())).ln();
+                    (t, -10.0 * std::f64::consts::LOG10_E * t / tau)
+                }
+                Envelope::Uniform => (u * dur, 0.0),
             };
             let offset = (rise + t).round() as u64;
-            self.scheduler
-                .schedule(&p.pool, &mut self.pool, at + offset, db, params, rng);
+            self.scheduler.schedule(
+                &p.pool,
+                &mut self.pool,
+                at + offset,
+                db + taper_db,
+                params,
+                rng,
+            );
         }
         if let (Some(pool), Some(st)) = (&p.tail, &mut self.tail) {
             self.scheduler.schedule(pool, st, at, db, params, rng);

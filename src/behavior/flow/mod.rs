@@ -6,9 +6,12 @@
 //! `[[flow.pool.scale]]` entries let parameters move the particles' gain, pitch,
 //! stereo spread and cutoff. An optional `[flow.bed]` runs beneath: it is a whole
 //! crossfader (the same settings, compiled and rendered by the same code), e.g. a
-//! light and a heavy rain loop crossfaded by intensity. The particle cap bounds the
-//! cost whatever the rate.
+//! light and a heavy rain loop crossfaded by intensity. The bed never repeats: it is
+//! played in random stretches from random points of its loops, handed over
+//! through equal-power crossfades (`bed.rs`). The particle cap bounds the cost
+//! whatever the rate.
 
+mod bed;
 mod program;
 mod settings;
 mod state;

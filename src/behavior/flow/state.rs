@@ -2,9 +2,9 @@
 
 use std::sync::Arc;
 
+use super::bed::Bed;
 use super::program::FlowProgram;
 use crate::behavior::algorithm::{Rng, RunningAlgorithm};
-use crate::behavior::crossfader::CrossfaderState;
 use crate::behavior::particles::{PoolState, Scheduler};
 use crate::dsp::random::unit;
 use crate::interp::Interpolator;
@@ -18,7 +18,7 @@ pub(crate) struct FlowState {
     /// Expected-arrival units left before the next arrival (an Exp(1) draw used up
     /// by `rate · dt`, so a changing rate is followed exactly).
     need: f64,
-    pub(crate) bed: Option<CrossfaderState>,
+    pub(crate) bed: Option<Bed>,
 }
 
 /// Arrivals one control period can hold at most (a bound that valid rates never reach).
@@ -33,7 +33,7 @@ impl FlowState {
         let bed = prog
             .bed
             .as_ref()
-            .map(|b| CrossfaderState::new(Arc::clone(b), rng));
+            .map(|b| Bed::new(Arc::clone(b), prog.particles.sample_rate, rng));
         Self {
             scheduler: Scheduler::new(Arc::clone(&prog.particles)),
             pool: PoolState::new(&prog.pool),
@@ -104,7 +104,7 @@ impl RunningAlgorithm for FlowState {
             }
         }
         if let Some(b) = &mut self.bed {
-            b.render(params, interp, out_l, out_r);
+            b.render(params, interp, rng, out_l, out_r);
         }
         self.scheduler.render_period(now, interp, out_l, out_r);
     }

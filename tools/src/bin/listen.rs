@@ -6,8 +6,10 @@
 //! ```
 //!
 //! Columns:
-//! - `LUFS`: integrated loudness (ITU-R BS.1770-4 / EBU R128, gated), `dBTP`: true peak
-//!   (4× oversampled), both from the `ebur128` crate;
+//! - `LUFS`: integrated loudness (ITU-R BS.1770-4 / EBU R128, gated) from the
+//!   library's `LoudnessMeter` (the one `inspect` and patch normalisation use; a clip
+//!   shorter than 400 ms reads as one block padded with silence), `dBTP`: true peak
+//!   (4× oversampled) from the `ebur128` crate;
 //! - `clip`: samples at or beyond full scale;
 //! - `DC dB`: the mean of each channel relative to the file's RMS (−∞ is none);
 //! - `<20Hz`: the share of the energy below 20 Hz, from the power spectrum;
@@ -15,7 +17,17 @@
 //!   `--lag` seconds (0.5 by default; near 1 means the file repeats itself), `at`: its lag;
 //! - `clicks`: second differences more than 12× the local level of second differences
 //!   (a step or a discontinuity stands out of the signal around it), above −50 dBFS;
-//! - `end dBFS`: the level of the last 5 ms (a one-shot that ends on a step clicks).
+//! - `end dBFS`: the level of the last 5 ms (a one-shot that ends on a step clicks);
+//! - `gaps`: stretches of 10 ms or more with every sample below −90 dBFS (a bed that
+//!   drops out);
+//! - `tick dB`: the loudest 1 ms of the file relative to the median level of the
+//!   100 ms around it, over the part after the loudest 50 ms (an echo that is one
+//!   isolated impulse stands 30–50 dB out of its tail);
+//! - `cent Hz`: the spectral centroid.
+//!
+//! `--envelope` averages the energy envelopes (10 ms windows) of all the files
+//! given, as renders of one burst under many seeds, and prints the averaged
+//! envelope every 100 ms and its steepest fall over any 50 ms after the peak.
 //!
 //! `--png DIR` also writes a spectrogram per file (time left to right, 0 Hz at the
 //! bottom on a log-frequency axis from 20 Hz, −100…0 dBFS from black to white).
@@ -58,7 +70,9 @@ fn db(x: f64) -> f64 {
 
 fn loudness(a: &Audio) -> (f64, f64) {
     let ch = a.channels.len() as u32;
-    let mode = ebur128::Mode::I | ebur128::Mode::TRUE_PEAK;
+    let planar: Vec<&[f32]> = a.channels.iter().map(Vec::as_slice).collect();
+    let lufs = animaudio::LoudnessMeter::integrated(&planar, a.rate).unwrap_or(f64::NAN);
+    let mode = ebur128::Mode::TRUE_PEAK;
     let Ok(mut meter) = ebur128::EbuR128::new(ch, a.rate as u32, mode) else {
         return (f64::NAN, f64::NAN);
     };
@@ -66,7 +80,6 @@ fn loudness(a: &Audio) -> (f64, f64) {
     if meter.add_frames_planar_f32(&planar).is_err() {
         return (f64::NAN, f64::NAN);
     }
-    let lufs = meter.loudness_global().unwrap_or(f64::NAN);
     let tp = (0..ch)
         .filter_map(|c| meter.true_peak(c).ok())
         .fold(0.0f64, f64::max);
@@ -75,6 +88,111 @@ fn loudness(a: &Audio) -> (f64, f64) {
 
 fn next_pow2(n: usize) -> usize {
     n.max(2).next_power_of_two()
+}
+
+/// Runs of at least 10 ms with every sample below −90 dBFS.
+fn gaps(x: &[f64], rate: f64) -> usize {
+    let quiet = 10f64.powf(-90.0 / 20.0);
+    let min = (0.01 * rate) as usize;
+    let mut run = 0;
+    let mut count = 0;
+    for v in x {
+        if v.abs() < quiet {
+            run += 1;
+            if run == min {
+                count += 1;
+            }
+        } else {
+            run = 0;
+        }
+    }
+    count
+}
+
+/// The loudest 1 ms window after the loudest 50 ms, relative to the median level
+/// of the 1 ms windows within ±50 ms of it, in dB (`-` when nothing is audible).
+fn tick(x: &[f64], rate: f64) -> f64 {
+    let w = ((0.001 * rate) as usize).max(1);
+    let ms: Vec<f64> = x
+        .chunks(w)
+        .map(|c| c.iter().map(|v| v * v).sum::<f64>() / c.len() as f64)
+        .collect();
+    let Some(peak) = (0..ms.len()).max_by(|&a, &b| ms[a].total_cmp(&ms[b])) else {
+        return f64::NAN;
+    };
+    let floor = 10f64.powf(-60.0 / 10.0);
+    let mut best = f64::NAN;
+    for i in (peak + 50).min(ms.len())..ms.len() {
+        if ms[i] < floor {
+            continue;
+        }
+        let mut around: Vec<f64> = ms[i.saturating_sub(50)..(i + 51).min(ms.len())].to_vec();
+        around.sort_by(f64::total_cmp);
+        let median = around[around.len() / 2];
+        if median > 0.0 {
+            let r = 10.0 * (ms[i] / median).log10();
+            if best.is_nan() || r > best {
+                best = r;
+            }
+        }
+    }
+    best
+}
+
+/// Averaged energy envelope of several files (10 ms windows), in dB re its peak.
+fn envelope(files: &[PathBuf]) -> Result<(), String> {
+    let mut sum: Vec<f64> = Vec::new();
+    let mut rate = 0.0;
+    for f in files {
+        let a = read(f)?;
+        rate = a.rate;
+        let x = mono(&a);
+        let w = (0.01 * a.rate) as usize;
+        let e: Vec<f64> = x.chunks(w).map(|c| c.iter().map(|v| v * v).sum()).collect();
+        if sum.len() < e.len() {
+            sum.resize(e.len(), 0.0);
+        }
+        sum.iter_mut().zip(&e).for_each(|(s, v)| *s += v);
+    }
+    let peak = sum.iter().copied().fold(0.0, f64::max);
+    let peak_at = sum.iter().position(|&v| v == peak).unwrap_or(0);
+    let db: Vec<f64> = sum.iter().map(|&v| 10.0 * (v / peak).log10()).collect();
+    println!("averaged over {} files at {rate} Hz: dB re peak every 100 ms", files.len());
+    for (i, chunk) in db.chunks(10).enumerate() {
+        println!("  {:>5.1} s  {:>7.1} dB", i as f64 * 0.1, chunk[0]);
+    }
+    // Steepest fall over 50 ms after the peak, while still within 60 dB of it.
+    let (mut worst, mut at) = (0.0, 0.0);
+    for i in peak_at..db.len().saturating_sub(5) {
+        if db[i] < -60.0 {
+            break;
+        }
+        let fall = (db[i] - db[i + 5]) / 0.05;
+        if fall > worst {
+            (worst, at) = (fall, i as f64 * 0.01);
+        }
+    }
+    println!("steepest fall over 50 ms: {worst:.0} dB/s at {at:.2} s");
+    Ok(())
+}
+
+/// Spectral centroid in Hz.
+fn centroid(x: &[f64], rate: f64) -> f64 {
+    let n = next_pow2(x.len());
+    let mut buf: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
+    buf.resize(n, Complex::new(0.0, 0.0));
+    FftPlanner::new().plan_fft_forward(n).process(&mut buf);
+    let (mut num, mut den) = (0.0, 0.0);
+    for (k, c) in buf.iter().enumerate().take(n / 2 + 1) {
+        let p = c.norm_sqr();
+        num += p * k as f64 * rate / n as f64;
+        den += p;
+    }
+    if den > 0.0 {
+        num / den
+    } else {
+        f64::NAN
+    }
 }
 
 /// Share of the energy below `hz`, and the autocorrelation peak at lags ≥ `min_lag`.
@@ -208,15 +326,17 @@ fn spectrogram(a: &Audio, path: &Path) -> Result<(), String> {
 
 fn main() -> ExitCode {
     let mut png_dir: Option<PathBuf> = None;
+    let mut average = false;
     let mut min_lag = 0.5;
     let mut files = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--png" => png_dir = args.next().map(PathBuf::from),
+            "--envelope" => average = true,
             "--lag" => min_lag = args.next().and_then(|v| v.parse().ok()).unwrap_or(0.5),
             "-h" | "--help" => {
-                eprintln!("usage: listen [--png DIR] [--lag SECONDS] FILE.wav...");
+                eprintln!("usage: listen [--png DIR] [--lag SECONDS] [--envelope] FILE.wav...");
                 return ExitCode::SUCCESS;
             }
             _ => files.push(PathBuf::from(a)),
@@ -226,6 +346,15 @@ fn main() -> ExitCode {
         eprintln!("usage: listen [--png DIR] [--lag SECONDS] FILE.wav...");
         return ExitCode::from(2);
     }
+    if average {
+        return match envelope(&files) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("{e}");
+                ExitCode::FAILURE
+            }
+        };
+    }
     if let Some(d) = &png_dir {
         if let Err(e) = std::fs::create_dir_all(d) {
             eprintln!("{}: {e}", d.display());
@@ -233,8 +362,21 @@ fn main() -> ExitCode {
         }
     }
     println!(
-        "{:<40} {:>6} {:>7} {:>6} {:>5} {:>7} {:>6} {:>5} {:>6} {:>6} {:>8}",
-        "file", "sec", "LUFS", "dBTP", "clip", "DC dB", "<20Hz", "rep", "at", "clicks", "end dBFS"
+        "{:<40} {:>6} {:>7} {:>6} {:>5} {:>7} {:>6} {:>5} {:>6} {:>6} {:>8} {:>5} {:>7} {:>7}",
+        "file",
+        "sec",
+        "LUFS",
+        "dBTP",
+        "clip",
+        "DC dB",
+        "<20Hz",
+        "rep",
+        "at",
+        "clicks",
+        "end dBFS",
+        "gaps",
+        "tick dB",
+        "cent Hz"
     );
     let mut failed = false;
     for f in &files {
@@ -267,8 +409,6 @@ fn main() -> ExitCode {
             .filter(|v| v.abs() >= 0.99997)
             .count();
         let (lufs, tp) = loudness(&a);
-        // Gated loudness needs 400 ms blocks: shorter clips have none.
-        let lufs = if n / a.rate < 0.4 { f64::NAN } else { lufs };
         let (low, rep, at) = spectrum_stats(&x, a.rate, 20.0, min_lag);
         let tail = ((0.005 * a.rate) as usize).min(x.len()).max(1);
         let end = x[x.len() - tail..]
@@ -286,12 +426,15 @@ fn main() -> ExitCode {
             format!("{:>5} {:>6}", "-", "-")
         };
         println!(
-            "{short:<40} {:>6.2} {lufs:>7.1} {tp:>6.1} {clipped:>5} {:>7.1} {:>5.1}% {rep_s} {:>6} {:>8.1}",
+            "{short:<40} {:>6.2} {lufs:>7.1} {tp:>6.1} {clipped:>5} {:>7.1} {:>5.1}% {rep_s} {:>6} {:>8.1} {:>5} {:>7.1} {:>7.0}",
             n / a.rate,
             db(dc) - db(rms),
             100.0 * low,
             clicks(&x, a.rate),
-            db(end)
+            db(end),
+            gaps(&x, a.rate),
+            tick(&x, a.rate),
+            centroid(&x, a.rate)
         );
         if let Some(d) = &png_dir {
             let stem = f.file_stem().map_or("clip".into(), |s| s.to_string_lossy());
