@@ -71,7 +71,11 @@ impl Biquad {
 /// the table's coefficients to 1e-8 (a test says so).
 fn k_weighting(rate: f64) -> [Biquad; 2] {
     // Stage 1: high shelf.
-    let (f0, gain_db, q) = (1681.974_450_955_533, 3.999_843_853_973_347, 0.707_175_236_955_419_6);
+    let (f0, gain_db, q) = (
+        1_681.974_450_955_533,
+        3.999_843_853_973_347,
+        0.707_175_236_955_419_6,
+    );
     let k = (PI * f0 / rate).tan();
     let vh = 10f64.powf(gain_db / 20.0);
     let vb = vh.powf(0.499_666_774_154_541_6);

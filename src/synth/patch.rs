@@ -693,7 +693,11 @@ impl Patch {
             f.variations, f.seconds, f.sample_rate, f.seed, f.quality
         );
         if let Some(p) = f.peak_db {
-            let ceiling = if f.loudness_lufs.is_some() { " (ceiling)" } else { "" };
+            let ceiling = if f.loudness_lufs.is_some() {
+                " (ceiling)"
+            } else {
+                ""
+            };
             let _ = writeln!(s, "  peak         {p} dBFS{ceiling}");
         }
         if let Some(l) = f.loudness_lufs {
@@ -806,7 +810,9 @@ fn trim_silence(clip: &mut Clip) {
 /// fall of 60 dB over the first 5/6 of it, then a straight line to zero.
 fn release(clip: &mut Clip) {
     let frames = clip.frames();
-    let len = ((RELEASE_S * clip.sample_rate) as usize).min(frames / 4).max(1);
+    let len = ((RELEASE_S * clip.sample_rate) as usize)
+        .min(frames / 4)
+        .max(1);
     let knee = len as f64 * (1.0 - END_S / RELEASE_S);
     for c in &mut clip.channels {
         for (i, s) in c[frames - len..].iter_mut().enumerate() {
@@ -867,7 +873,8 @@ fn remove_mean(c: &mut [f32], looped: bool, rate: f64) {
         return;
     }
     if looped {
-        c.iter_mut().for_each(|s| *s = (f64::from(*s) - mean) as f32);
+        c.iter_mut()
+            .for_each(|s| *s = (f64::from(*s) - mean) as f32);
         return;
     }
     let r = (-1.0 / (0.01 * rate)).exp();

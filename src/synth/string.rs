@@ -375,7 +375,9 @@ impl LoopDesign {
             // partial, which then dies within tens of milliseconds (at 3.52 kHz it was
             // gone too soon to be heard in tune; measured, it read 214 cents off):
             // high notes take the first-order allpass, as the game tier does.
-            Quality::Draft if (2.0 * std::f64::consts::PI * s.pitch_hz() / rate).cos() < DRAFT_DROOP => {
+            Quality::Draft
+                if (2.0 * std::f64::consts::PI * s.pitch_hz() / rate).cos() < DRAFT_DROOP =>
+            {
                 &[FractionalDelay::Thiran(1), FractionalDelay::Linear]
             }
             Quality::Draft => &[FractionalDelay::Linear, FractionalDelay::Thiran(1)],

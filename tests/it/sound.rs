@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use animaudio::clip::{load_wav, Clip};
 use animaudio::param::Automation;
 use animaudio::synth::string::{measure_pitch_hz, Settings as StringSettings};
-use animaudio::synth::{Model, Patch, SynthContext, SynthOptions, SynthRng};
+use animaudio::synth::{Model, ModelKind, Patch, SynthContext, SynthOptions, SynthRng};
 use animaudio::{
     render_offline, Behavior, CompileOptions, LoudnessMeter, Program, Quality, RenderOptions,
     Trigger,
@@ -161,13 +161,19 @@ fn committed_clips() -> Vec<(PathBuf, Clip, Patch)> {
             .filter_map(Result::ok)
             .map(|e| e.path())
             .filter(|p| {
-                let stem = p.file_stem().map_or(String::new(), |s| s.to_string_lossy().into());
+                let stem = p
+                    .file_stem()
+                    .map_or(String::new(), |s| s.to_string_lossy().into());
                 p.extension().is_some_and(|x| x == "wav")
                     && (stem == patch.name || stem.starts_with(&format!("{}_", patch.name)))
             })
             .collect();
         files.sort();
-        assert!(!files.is_empty(), "{}: no committed clips", patch.path.display());
+        assert!(
+            !files.is_empty(),
+            "{}: no committed clips",
+            patch.path.display()
+        );
         for f in files {
             let clip = load_wav(&f).unwrap_or_else(|e| panic!("{e}"));
             out.push((f, clip, patch.clone()));
@@ -190,7 +196,11 @@ fn committed_clips_have_no_dc_or_infrasound() {
             let said = source
                 .lines()
                 .any(|l| l.trim_start().starts_with("low_cut_hz") && l.contains('#'));
-            assert!(said, "{}: low_cut_hz = 0 without a comment saying why", patch.path.display());
+            assert!(
+                said,
+                "{}: low_cut_hz = 0 without a comment saying why",
+                patch.path.display()
+            );
             continue;
         }
         let rms = (clip
@@ -212,7 +222,11 @@ fn committed_clips_have_no_dc_or_infrasound() {
         let low = share_below(&mono_clip(&clip), clip.sample_rate, 20.0);
         worst.1 = worst.1.max(low);
         if low >= 0.05 {
-            problems.push(format!("{}: {:.1} % below 20 Hz", path.display(), 100.0 * low));
+            problems.push(format!(
+                "{}: {:.1} % below 20 Hz",
+                path.display(),
+                100.0 * low
+            ));
         }
     }
     println!(
@@ -230,8 +244,10 @@ fn committed_one_shots_end_below_minus_60_dbfs() {
     let mut problems = Vec::new();
     let mut worst = f64::NEG_INFINITY;
     let mut one_shots = 0;
-    for (path, clip, _) in committed_clips() {
-        if clip.loop_points.is_some() {
+    for (path, clip, patch) in committed_clips() {
+        // Loops (WAVs keep no loop points): beds made seamless by their patch, and
+        // the engine's RPM-keyed loop set.
+        if patch.file.loop_crossfade.is_some() || patch.file.model == ModelKind::Combustion {
             continue;
         }
         one_shots += 1;
@@ -264,11 +280,20 @@ fn compile_demo(name: &str, rate: f64) -> Program {
     .unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn render(program: &Program, seconds: f64, seed: u64, params: &[&str], triggers: &[f64]) -> Vec<f32> {
+fn render(
+    program: &Program,
+    seconds: f64,
+    seed: u64,
+    params: &[&str],
+    triggers: &[f64],
+) -> Vec<f32> {
     let opts = RenderOptions {
         seconds,
         seed,
-        automation: params.iter().map(|p| Automation::parse(p).unwrap()).collect(),
+        automation: params
+            .iter()
+            .map(|p| Automation::parse(p).unwrap())
+            .collect(),
         triggers: triggers
             .iter()
             .map(|&t| Trigger {
@@ -304,17 +329,27 @@ fn flow_beds_never_repeat_or_drop_out() {
                     let p = compile_demo(file, rate);
                     let x = mono_stereo(&render(&p, 60.0, 1, params, &[]));
                     let (rep, at) = repetition(&x, rate, 0.5);
-                    (format!("{file} {}", params.join(" ")), rep, at, silent_gaps(&x, rate))
+                    (
+                        format!("{file} {}", params.join(" ")),
+                        rep,
+                        at,
+                        silent_gaps(&x, rate),
+                    )
                 })
             })
             .collect();
-        jobs.into_iter().map(|j| j.join().expect("no panic")).collect()
+        jobs.into_iter()
+            .map(|j| j.join().expect("no panic"))
+            .collect()
     });
     for (name, rep, at, gaps) in &results {
         println!("{name:<36} repetition {rep:.3} at {at:.2} s, {gaps} silent gaps");
     }
     for (name, rep, at, gaps) in results {
-        assert!(rep <= 0.5, "{name}: correlates {rep:.3} with itself {at:.2} s later");
+        assert!(
+            rep <= 0.5,
+            "{name}: correlates {rep:.3} with itself {at:.2} s later"
+        );
         assert_eq!(gaps, 0, "{name}: {gaps} stretches of digital silence");
     }
 }
@@ -329,74 +364,118 @@ fn add_envelope(acc: &mut Vec<f64>, x: &[f64], rate: f64) {
     acc.iter_mut().zip(&e).for_each(|(a, v)| *a += v);
 }
 
-/// The steepest fall over 100 ms (dB/s) of an energy envelope in 10 ms windows,
-/// from 100 ms after its peak until it is 45 dB down, and its mean fall rate
-/// over the same stretch.
-fn falls(env: &[f64]) -> (f64, f64, f64) {
+/// How far an energy envelope (10 ms windows, smoothed; dB re its peak) bulges above the
+/// straight line from its peak to where it first falls 40 dB below it, in dB. An
+/// exponential decay is that straight line; sums of decays sag below it; a burst
+/// that holds its level and then stops bulges above it by as much as it held.
+fn bulge_db(env: &[f64]) -> (f64, f64, f64) {
+    // Smoothed over ±50 ms, so that a moment between two late particles is not
+    // taken for the end.
+    let env: Vec<f64> = (0..env.len())
+        .map(|i| {
+            let w = &env[i.saturating_sub(5)..(i + 6).min(env.len())];
+            w.iter().sum::<f64>() / w.len() as f64
+        })
+        .collect();
     let peak = env.iter().copied().fold(0.0, f64::max);
     let at = env.iter().position(|&v| v == peak).unwrap();
     let d: Vec<f64> = env.iter().map(|&v| db(v / peak)).collect();
-    let start = at + 10;
-    let end = (start..d.len()).find(|&i| d[i] < -45.0).unwrap_or(d.len() - 1);
-    let mut steepest: (f64, f64) = (0.0, 0.0);
-    for i in start..end.saturating_sub(10) {
-        let f = (d[i] - d[i + 10]) / 0.1;
-        if f > steepest.0 {
-            steepest = (f, i as f64 * 0.01);
+    let end = (at..d.len()).find(|&i| d[i] < -40.0).unwrap_or(d.len() - 1);
+    let slope = d[end] / (end - at) as f64;
+    let (mut worst, mut when) = (0.0f64, 0.0);
+    for (i, v) in d.iter().enumerate().take(end).skip(at) {
+        let above = v - slope * (i - at) as f64;
+        if above > worst {
+            (worst, when) = (above, i as f64 * 0.01);
         }
     }
-    let mean = (d[start] - d[end]) / ((end - start) as f64 * 0.01);
-    (steepest.0, steepest.1, mean)
+    (worst, when, (end - at) as f64 * 0.01)
 }
 
-/// Items 2 and 4 on the two burst demos, 20 seeds each (one trigger at intensity
-/// 1): the energy envelope averaged over the seeds never falls faster over 100 ms
-/// than twice its mean rate (the debris stopped on a cliff: 7 dB over 1.6 s, then
-/// 30 dB in 0.3 s; glass 13 dB, then 45 dB in 0.2 s), and the explosion is heard
-/// — under 5 % of its energy below 20 Hz (67 % was) and its median loudness
-/// within 3 LU of the glass's (it was 7 LU quieter).
+/// A demo burst with its body and tail taken out: its pool's particles alone.
+fn pool_only(dir: &TempDir, file: &str, rate: f64) -> Program {
+    let text = std::fs::read_to_string(root().join("behaviors").join(file)).unwrap();
+    let cut = text.find("\n[burst.body]").expect("the demo has a body");
+    let samples = root().join("samples");
+    let text = text[..cut].replace(
+        "bank = \"../samples",
+        &format!("bank = \"{}", samples.display()),
+    );
+    let path = dir.path(file);
+    std::fs::write(&path, text).unwrap();
+    let b = Behavior::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    Program::compile(
+        &b,
+        &CompileOptions {
+            sample_rate: rate,
+            quality: Quality::Game,
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Item 4: the energy of a burst's particles, averaged over 20 seeds (one trigger
+/// at intensity 1), dies away as a decay does: it never bulges more than 12 dB
+/// above the straight line from its peak to −40 dB. The density envelope was cut
+/// at the duration while still 13 dB up: the debris held (−17 dB at 1.8 s), then
+/// fell to −80 dB by 2.0 s, about a 20 dB bulge; glass (−8 dB at 1.0 s, −75 dB at
+/// 1.6 s) about 18 dB. The voice cap flattens the first, densest part a little
+/// (glass bulges some 10 dB still). Item 2 on the whole
+/// demos: the explosion is heard — under 5 % of its energy below 20 Hz (67 % was)
+/// and its median loudness within 3 LU of the glass's (it was 7 LU quieter).
 #[test]
 fn bursts_die_away_and_the_explosion_is_heard() {
     let rate = 24_000.0;
     let seeds = 20u64;
-    let measure = |file: &str, seconds: f64| {
-        let p = compile_demo(file, rate);
+    let dir = TempDir::new("bursts");
+    let bulge = |file: &str| {
+        let p = pool_only(&dir, file, rate);
         let mut env = Vec::new();
+        for seed in 0..seeds {
+            add_envelope(
+                &mut env,
+                &mono_stereo(&render(&p, 4.0, seed, &[], &[0.1])),
+                rate,
+            );
+        }
+        bulge_db(&env)
+    };
+    let whole = |file: &str| {
+        let p = compile_demo(file, rate);
         let mut lufs = Vec::new();
         let mut low = 0.0;
         for seed in 0..seeds {
-            let out = render(&p, seconds, seed, &[], &[0.1]);
-            let x = mono_stereo(&out);
-            add_envelope(&mut env, &x, rate);
+            let out = render(&p, 4.0, seed, &[], &[0.1]);
             let l: Vec<f32> = out.iter().step_by(2).copied().collect();
             let r: Vec<f32> = out.iter().skip(1).step_by(2).copied().collect();
             lufs.push(LoudnessMeter::integrated(&[&l, &r], rate).unwrap());
-            low += share_below(&x, rate, 20.0) / seeds as f64;
+            low += share_below(&mono_stereo(&out), rate, 20.0) / seeds as f64;
         }
         lufs.sort_by(f64::total_cmp);
-        (falls(&env), lufs[lufs.len() / 2], low)
+        (lufs[lufs.len() / 2], low)
     };
-    let ((boom_steep, boom_at, boom_mean), boom_lufs, boom_low) = measure("explosion.toml", 4.5);
-    let ((glass_steep, glass_at, glass_mean), glass_lufs, _) = measure("glass_shatter.toml", 3.5);
-    println!(
-        "explosion: steepest fall {boom_steep:.0} dB/s at {boom_at:.2} s, mean {boom_mean:.0} dB/s, \
-         median {boom_lufs:.1} LUFS, {:.1} % below 20 Hz",
-        100.0 * boom_low
-    );
-    println!(
-        "glass:     steepest fall {glass_steep:.0} dB/s at {glass_at:.2} s, mean {glass_mean:.0} dB/s, \
-         median {glass_lufs:.1} LUFS"
-    );
-    for (name, steep, mean) in [("explosion", boom_steep, boom_mean), ("glass", glass_steep, glass_mean)] {
+    for file in ["explosion.toml", "glass_shatter.toml"] {
+        let (b, at, span) = bulge(file);
+        println!("{file}: particles' energy bulges {b:.1} dB above a straight decay (at {at:.2} s; −40 dB after {span:.2} s)");
         assert!(
-            steep <= 2.0 * mean,
-            "{name}: falls {steep:.0} dB/s over 100 ms against a mean of {mean:.0} dB/s (a cliff)"
+            b <= 12.0,
+            "{file}: the particles' energy holds and then stops: a {b:.1} dB bulge at {at:.2} s"
         );
     }
-    assert!(boom_low < 0.05, "explosion: {:.1} % below 20 Hz", 100.0 * boom_low);
+    let (boom, boom_low) = whole("explosion.toml");
+    let (glass, _) = whole("glass_shatter.toml");
+    println!(
+        "explosion: median {boom:.1} LUFS, {:.1} % below 20 Hz; glass: median {glass:.1} LUFS",
+        100.0 * boom_low
+    );
     assert!(
-        (boom_lufs - glass_lufs).abs() <= 3.0,
-        "explosion {boom_lufs:.1} LUFS vs glass {glass_lufs:.1} LUFS"
+        boom_low < 0.05,
+        "explosion: {:.1} % below 20 Hz",
+        100.0 * boom_low
+    );
+    assert!(
+        (boom - glass).abs() <= 3.0,
+        "explosion {boom:.1} LUFS vs glass {glass:.1} LUFS"
     );
 }
 
@@ -404,8 +483,13 @@ fn bursts_die_away_and_the_explosion_is_heard() {
 /// of the 1 ms windows within ±50 ms of it, in dB.
 fn tick_db(x: &[f64], rate: f64) -> f64 {
     let w = (0.001 * rate) as usize;
-    let ms: Vec<f64> = x.chunks(w).map(|c| c.iter().map(|v| v * v).sum::<f64>() / c.len() as f64).collect();
-    let peak = (0..ms.len()).max_by(|&a, &b| ms[a].total_cmp(&ms[b])).unwrap();
+    let ms: Vec<f64> = x
+        .chunks(w)
+        .map(|c| c.iter().map(|v| v * v).sum::<f64>() / c.len() as f64)
+        .collect();
+    let peak = (0..ms.len())
+        .max_by(|&a, &b| ms[a].total_cmp(&ms[b]))
+        .unwrap();
     let mut best = f64::NEG_INFINITY;
     for i in (peak + 50).min(ms.len())..ms.len() {
         if ms[i] < 1e-6 {
@@ -433,8 +517,15 @@ fn blast_echoes_are_diffuse() {
         }
         seen += 1;
         let t = tick_db(&mono_clip(&clip), clip.sample_rate);
-        println!("{}: loudest 1 ms {t:.1} dB over its surroundings", path.display());
-        assert!(t <= 20.0, "{}: an echo stands {t:.1} dB out of its tail", path.display());
+        println!(
+            "{}: loudest 1 ms {t:.1} dB over its surroundings",
+            path.display()
+        );
+        assert!(
+            t <= 20.0,
+            "{}: an echo stands {t:.1} dB out of its tail",
+            path.display()
+        );
     }
     assert_eq!(seen, 6, "three gun tails and three booms");
 }
@@ -445,7 +536,11 @@ fn blast_echoes_are_diffuse() {
 fn footstep_surfaces_sit_within_2_lu() {
     let mut all = Vec::new();
     for (path, clip, _) in committed_clips() {
-        if path.parent().and_then(Path::file_name).is_some_and(|d| d == "footsteps") {
+        if path
+            .parent()
+            .and_then(Path::file_name)
+            .is_some_and(|d| d == "footsteps")
+        {
             let planar: Vec<&[f32]> = clip.channels.iter().map(Vec::as_slice).collect();
             let l = LoudnessMeter::integrated(&planar, clip.sample_rate).unwrap();
             all.push((path, l));
@@ -453,12 +548,18 @@ fn footstep_surfaces_sit_within_2_lu() {
     }
     assert_eq!(all.len(), 32, "four surfaces of eight steps");
     let mean = all.iter().map(|a| a.1).sum::<f64>() / all.len() as f64;
-    let (lo, hi) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), a| {
-        (lo.min(a.1), hi.max(a.1))
-    });
+    let (lo, hi) = all
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), a| {
+            (lo.min(a.1), hi.max(a.1))
+        });
     println!("footsteps: mean {mean:.1} LUFS, {lo:.1} .. {hi:.1}");
     for (path, l) in &all {
-        assert!((l - mean).abs() <= 2.0, "{}: {l:.1} LUFS, mean {mean:.1}", path.display());
+        assert!(
+            (l - mean).abs() <= 2.0,
+            "{}: {l:.1} LUFS, mean {mean:.1}",
+            path.display()
+        );
     }
 }
 
@@ -494,12 +595,21 @@ fn patches_normalise_to_a_loudness_target() {
     }
     // A −40 dBFS ceiling binds before −30 LUFS is reached.
     for (l, peak) in measure(&write("loudness_lufs = -30.0\npeak_db = -40.0")) {
-        assert!(peak <= -39.99 && l < -30.5, "{l:.2} LUFS at a {peak:.2} dBFS peak");
+        assert!(
+            peak <= -39.99 && l < -30.5,
+            "{l:.2} LUFS at a {peak:.2} dBFS peak"
+        );
     }
-    let err = Patch::parse("model = \"stochastic\"\nloudness_lufs = 3.0\n[stochastic]\n", Path::new("x.toml"))
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("x.toml:2") && err.contains("loudness_lufs"), "{err}");
+    let err = Patch::parse(
+        "model = \"stochastic\"\nloudness_lufs = 3.0\n[stochastic]\n",
+        Path::new("x.toml"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("x.toml:2") && err.contains("loudness_lufs"),
+        "{err}"
+    );
 }
 
 /// Item 9: `inspect` prints integrated loudness for a WAV, a patch's renders and a
@@ -513,10 +623,17 @@ fn inspect_prints_loudness() {
     ] {
         let out = animaudio(&["inspect", file]);
         let text = String::from_utf8_lossy(&out.stdout);
-        assert!(out.status.success(), "{file}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{file}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        // A patch prints its target too; the measured line names its clips.
+        let measured =
+            |l: &str| !file.ends_with(".toml") || !file.contains("synth") || l.contains("clip(s)");
         let line = text
             .lines()
-            .find(|l| l.contains("loudness") && l.contains("LUFS"))
+            .find(|l| l.contains("loudness") && l.contains("LUFS") && measured(l))
             .unwrap_or_else(|| panic!("{file}: no loudness in\n{text}"));
         let value: f64 = line
             .split_whitespace()
@@ -545,7 +662,13 @@ fn draft_strings_keep_high_partials_in_tune() {
             seconds: 1.6,
         };
         let mut rng = SynthRng::seed_from_u64(7);
-        let x = s.render(&ctx, &mut rng).unwrap().remove(0).clip.channels.remove(0);
+        let x = s
+            .render(&ctx, &mut rng)
+            .unwrap()
+            .remove(0)
+            .clip
+            .channels
+            .remove(0);
         measure_pitch_hz(&x, rate, k * f0)
     };
     for f0 in [1760.0, 2637.0, 3520.0] {
@@ -553,6 +676,9 @@ fn draft_strings_keep_high_partials_in_tune() {
         let draft = partial(f0, Quality::Draft, 2.0);
         let cents = 1200.0 * (draft / reference).log2();
         println!("{f0} Hz: draft second partial {cents:+.1} cents from the reference's");
-        assert!(cents.abs() <= 20.0, "{f0} Hz: draft partial 2 is {cents:+.1} cents off");
+        assert!(
+            cents.abs() <= 20.0,
+            "{f0} Hz: draft partial 2 is {cents:+.1} cents off"
+        );
     }
 }

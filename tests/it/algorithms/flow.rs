@@ -92,8 +92,11 @@ clip = "heavy"
 key = 1.0
 "#,
     );
-    let quiet = rms(&channel(&run(&p, 2.0, "intensity=0"), 0));
-    let loud = rms(&channel(&run(&p, 2.0, "intensity=1"), 0));
+    // One second: the bed hands over to a second play of its loops after 1.2 s at
+    // the earliest, at a random point, and the draft tier's linear interpolation
+    // reads white noise up to 3 dB lower at a half-sample phase than on a sample.
+    let quiet = rms(&channel(&run(&p, 1.0, "intensity=0"), 0));
+    let loud = rms(&channel(&run(&p, 1.0, "intensity=1"), 0));
     println!("bed rms: light {quiet:.4}, heavy {loud:.4}");
     // Noise at ±0.05 vs ±0.2 (rms amp/√3), centre-panned (×0.707), plus drops.
     assert!(

@@ -157,7 +157,10 @@ fn envelope(files: &[PathBuf]) -> Result<(), String> {
     let peak = sum.iter().copied().fold(0.0, f64::max);
     let peak_at = sum.iter().position(|&v| v == peak).unwrap_or(0);
     let db: Vec<f64> = sum.iter().map(|&v| 10.0 * (v / peak).log10()).collect();
-    println!("averaged over {} files at {rate} Hz: dB re peak every 100 ms", files.len());
+    println!(
+        "averaged over {} files at {rate} Hz: dB re peak every 100 ms",
+        files.len()
+    );
     for (i, chunk) in db.chunks(10).enumerate() {
         println!("  {:>5.1} s  {:>7.1} dB", i as f64 * 0.1, chunk[0]);
     }
