@@ -47,6 +47,8 @@ pub fn patch() -> Value {
     );
     props.insert("quality".into(), json!({"enum": ["draft", "game", "reference"], "default": "game", "description": "Tier used when the command line does not choose one."}));
     props.insert("peak_db".into(), json!({"type": "number", "minimum": -60, "maximum": 0, "description": "Normalise each variation's loudest sample to this level in dBFS."}));
+    props.insert("loudness_lufs".into(), json!({"type": "number", "minimum": -60, "maximum": 0, "description": "Normalise each variation's integrated loudness (ITU-R BS.1770-4) to this many LUFS; peak_db is then a ceiling."}));
+    props.insert("low_cut_hz".into(), json!({"type": "number", "minimum": 0, "maximum": 200, "default": 20, "description": "Second-order high-pass every take goes through, Hz (0 turns it off; say why)."}));
     props.insert("loop_crossfade".into(), json!({"type": "number", "exclusiveMinimum": 0, "description": "Make each take a seamless loop with a crossfade of this many seconds."}));
     props.insert("vary".into(), json!({"type": "object", "description": "Settings that vary per variation: setting path → [low, high].", "additionalProperties": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}}));
     for (name, kind) in MODELS {

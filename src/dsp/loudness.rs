@@ -245,7 +245,8 @@ mod tests {
     }
 
     /// Low frequencies count for less: 20 Hz reads about 13 dB under 1 kHz
-    /// (the RLB high-pass), 10 kHz about 4 dB over (the shelf).
+    /// (the RLB high-pass), 10 kHz about 3.3 dB over (the shelf's 4 dB, of which
+    /// 1 kHz already has some 0.7).
     #[test]
     fn weighting_follows_the_k_curve() {
         let rate = 48_000.0;
@@ -257,7 +258,7 @@ mod tests {
         let low = at(20.0) - k1;
         let high = at(10_000.0) - k1;
         assert!((-15.0..-11.0).contains(&low), "20 Hz: {low:+.2} LU");
-        assert!((3.5..4.6).contains(&high), "10 kHz: {high:+.2} LU");
+        assert!((3.0..3.8).contains(&high), "10 kHz: {high:+.2} LU");
     }
 
     /// Silence has no loudness; a clip shorter than a block reads as that block
