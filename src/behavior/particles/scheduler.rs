@@ -530,6 +530,14 @@ impl Scheduler {
                 k += 1;
             }
         }
+        // A very quiet particle (a late one in a burst's tapered tail) fading or
+        // ringing out in its filter can leave subnormal samples: flush them, as
+        // the filters flush their state.
+        for x in out_l.iter_mut().chain(out_r.iter_mut()) {
+            if x.abs() < 1e-30 {
+                *x = 0.0;
+            }
+        }
     }
 
     /// Render a fading or filtered particle: up to two segments (steady until the

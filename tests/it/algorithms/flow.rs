@@ -98,13 +98,16 @@ key = 1.0
     let quiet = rms(&channel(&run(&p, 1.0, "intensity=0"), 0));
     let loud = rms(&channel(&run(&p, 1.0, "intensity=1"), 0));
     println!("bed rms: light {quiet:.4}, heavy {loud:.4}");
-    // Noise at ±0.05 vs ±0.2 (rms amp/√3), centre-panned (×0.707), plus drops.
+    // Noise at ±0.05 vs ±0.2 (rms amp/√3), centre-panned (×0.707), plus drops;
+    // read at a random phase through linear interpolation, which passes white
+    // noise at √((1−d)² + d²) of its level: 0.71 to 1.
+    let within = |x: f64, nominal: f64| (0.65..1.3).contains(&(x / nominal));
     assert!(
-        (quiet / (0.05 / 3f64.sqrt() * std::f64::consts::FRAC_1_SQRT_2) - 1.0).abs() < 0.25,
+        within(quiet, 0.05 / 3f64.sqrt() * std::f64::consts::FRAC_1_SQRT_2),
         "light {quiet}"
     );
     assert!(
-        (loud / (0.2 / 3f64.sqrt() * std::f64::consts::FRAC_1_SQRT_2) - 1.0).abs() < 0.25,
+        within(loud, 0.2 / 3f64.sqrt() * std::f64::consts::FRAC_1_SQRT_2),
         "heavy {loud}"
     );
     let id = p.param_id("intensity").unwrap();
