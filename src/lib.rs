@@ -98,6 +98,7 @@ pub use clip::{Bank, Clip, CONTROL_FRAMES};
 pub use diagnostic::Diagnostic;
 pub use dsp::filter::FilterKind;
 pub use dsp::limiter::{Limiter, LimiterSettings, LimiterSettingsError};
+pub use dsp::loudness::LoudnessMeter;
 pub use engine::{
     Engine, EngineError, EngineSettings, Event, InstanceHandle, Renderer, StartOptions, StopMode,
 };

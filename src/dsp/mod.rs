@@ -2,6 +2,7 @@
 
 pub(crate) mod filter;
 pub(crate) mod limiter;
+pub(crate) mod loudness;
 pub(crate) mod random;
 pub(crate) mod simd;
 pub(crate) mod window;

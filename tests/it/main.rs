@@ -29,5 +29,6 @@ mod limiter;
 mod params;
 mod resample;
 mod scene;
+mod sound;
 mod synth;
 mod wav;
