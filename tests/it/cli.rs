@@ -226,4 +226,5 @@ fn inspect_describes_wavs_and_behaviours() {
 }
 
 mod author;
+mod atomic;
 mod play;

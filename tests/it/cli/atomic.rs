@@ -1,0 +1,140 @@
+//! The CLI's promise about files (ARCHITECTURE.md, "Writes are atomic"): a render
+//! that fails while writing leaves an existing target byte-identical and no
+//! temporary file beside it, and a failed render never deletes what it did not
+//! create.
+//!
+//! The write failure is real, not simulated: the render runs under a file-size
+//! limit (`ulimit -f`, RLIMIT_FSIZE) with SIGXFSZ ignored, so the kernel refuses
+//! the write that crosses the limit with EFBIG, as a full disk would refuse one
+//! with ENOSPC. A sink that wrote in place instead of through a temporary file
+//! would have truncated the target by then, and its cleanup would delete it.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use crate::util::TempDir;
+
+const ENGINE: &str = "behaviors/car_engine.toml";
+
+/// What the user had at the target before the render: not a WAV, so that no
+/// render could ever produce it by accident.
+const PRECIOUS: &[u8] = b"the user's own file, not to be touched by a failed render\n";
+
+/// `animaudio render` with every file write limited to `limit_kib` KiB. `sh`'s
+/// `trap '' XFSZ` makes the signal ignored, which `exec` keeps, so the over-limit
+/// write returns EFBIG instead of killing the process.
+fn render_limited(out: &Path, seconds: &str, limit_kib: u32) -> Output {
+    // dash counts `ulimit -f` in 512-byte blocks, bash in 1024-byte ones: the
+    // limit is `limit_kib` KiB under dash and twice that under bash, both far
+    // below the renders that must fail and above those that must fit.
+    let script = format!(
+        "trap '' XFSZ; ulimit -f {} && exec \"$0\" \"$@\"",
+        limit_kib * 2
+    );
+    Command::new("sh")
+        .arg("-c")
+        .arg(script)
+        .arg(env!("CARGO_BIN_EXE_animaudio"))
+        .args([
+            "render",
+            ENGINE,
+            "-o",
+            out.to_str().unwrap(),
+            "--seconds",
+            seconds,
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run sh")
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(Result::ok)
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_write_failure_leaves_the_existing_target_byte_identical_and_no_temporary() {
+    let dir = TempDir::new("cli-atomic");
+    let out = dir.path("keep.wav");
+    std::fs::write(&out, PRECIOUS).unwrap();
+    // 2 s of 48 kHz stereo 16-bit is 384 000 bytes; the limit stops it at 64 KiB
+    // at the latest, long after the temporary file was created.
+    let r = render_limited(&out, "2", 64);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success(), "a failed write must fail the render");
+    assert_eq!(
+        r.status.code(),
+        Some(1),
+        "an error exit, not a signal: {err}"
+    );
+    assert!(err.contains("keep.wav"), "the message names the target: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!err.contains(".tmp"), "errors name the target, not the temporary: {err}");
+    assert_eq!(
+        std::fs::read(&out).expect("the target still exists"),
+        PRECIOUS,
+        "the existing target is byte-identical"
+    );
+    assert_eq!(
+        names(&dir.0),
+        ["keep.wav"],
+        "no temporary file left beside it"
+    );
+}
+
+#[test]
+fn the_same_limited_render_succeeds_when_it_fits() {
+    // The negative control of the test above: the limit itself does not break a
+    // render that stays under it (0.05 s is 9.6 kB), so the failure above is the
+    // write crossing it, and the target is then replaced.
+    let dir = TempDir::new("cli-atomic-fits");
+    let out = dir.path("keep.wav");
+    std::fs::write(&out, PRECIOUS).unwrap();
+    let r = render_limited(&out, "0.05", 64);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let wav = hound::WavReader::open(&out).expect("the target is now the render");
+    assert_eq!(wav.duration(), 2400);
+    assert_eq!(names(&dir.0), ["keep.wav"]);
+}
+
+#[test]
+fn a_failed_render_deletes_nothing_it_did_not_create() {
+    let dir = TempDir::new("cli-atomic-neighbours");
+    let out = dir.path("keep.wav");
+    std::fs::write(&out, PRECIOUS).unwrap();
+    // Files that look like this render's own temporaries but belong to a process
+    // that is still running (this test's): a failed render must not remove them,
+    // nor the other files of the directory.
+    let alive = format!(".keep.wav.tmp{}", std::process::id());
+    let neighbours = [alive.as_str(), "other.wav", ".other.wav.tmp1"];
+    for n in neighbours {
+        std::fs::write(dir.path(n), n.as_bytes()).unwrap();
+    }
+    let mut before = names(&dir.0);
+    before.sort();
+
+    // Fails before writing (a behaviour that does not exist) and while writing.
+    let bad = crate::util::animaudio(&[
+        "render",
+        "behaviors/no_such_behaviour.toml",
+        "-o",
+        out.to_str().unwrap(),
+        "--seconds",
+        "0.1",
+    ]);
+    assert!(!bad.status.success());
+    let limited = render_limited(&out, "2", 64);
+    assert!(!limited.status.success());
+
+    assert_eq!(names(&dir.0), before, "every file is still there, no new one");
+    assert_eq!(std::fs::read(&out).unwrap(), PRECIOUS);
+    for n in neighbours {
+        assert_eq!(std::fs::read(dir.path(n)).unwrap(), n.as_bytes(), "{n}");
+    }
+}
