@@ -3,6 +3,7 @@
 mod bird;
 mod blast;
 mod combustion;
+mod contact;
 mod friction;
 mod mass_spring;
 mod modal;

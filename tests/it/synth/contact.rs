@@ -1,0 +1,175 @@
+//! The Hunt–Crossley contact measured two-sided: not only "never gains energy" but
+//! the rebound the restitution asks for, and the energy a yielding body takes.
+//!
+//! On a rigid body the rebound is known exactly, whatever the stiffness k and the
+//! exponent α: with `F = k·x^α·(1 + μ·ẋ)` the hammer obeys `m·v·dv/dx = −k·x^α·(1 + μ·v)`,
+//! so `m·v·dv/(1 + μ·v) = −k·x^α·dx`, and over the whole contact (x from 0 back to 0)
+//! the right side integrates to zero. With `a = μ·v₀` and `b = μ·v_out` that leaves
+//! `a − ln(1 + a) = −b − ln(1 − b)` (Hunt & Crossley 1975; Marhefka & Orin 1999,
+//! eq. 11), and for μ = 3(1 − e)/(2·v₀) the rebound is e·v₀ to first order in 1 − e.
+
+use animaudio::synth::modal::{BodyMode, HuntCrossley, Tier};
+use animaudio::Quality;
+
+use super::RATE;
+
+const TIERS: [Quality; 3] = [Quality::Draft, Quality::Game, Quality::Reference];
+const HAMMER_KG: f64 = 0.05;
+
+/// The exact rebound speed on a rigid body for restitution `e` at impact `v0`,
+/// solving `−b − ln(1 − b) = a − ln(1 + a)` for b ∈ (0, 1) by bisection (the left
+/// side rises monotonically from 0 to ∞ there).
+fn exact_rebound(e: f64, v0: f64) -> f64 {
+    let mu = 1.5 * (1.0 - e) / v0;
+    if mu == 0.0 {
+        return v0;
+    }
+    let a = mu * v0;
+    let target = a - (1.0 + a).ln();
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    for _ in 0..200 {
+        let b = 0.5 * (lo + hi);
+        if -b - (1.0 - b).ln() < target {
+            lo = b;
+        } else {
+            hi = b;
+        }
+    }
+    0.5 * (lo + hi) / mu
+}
+
+#[test]
+fn the_rebound_on_a_rigid_body_is_what_the_restitution_asks_for() {
+    // The first-order relation itself: the exact rebound is within (1 − e)² of e·v₀
+    // (its second-order term, ½·a²·… ≤ (1 − e)² for a = 1.5·(1 − e) ≤ 1.5·0.3).
+    for e in [0.95, 0.9, 0.8, 0.7] {
+        let r = exact_rebound(e, 1.0);
+        assert!(
+            (r - e).abs() <= (1.0 - e) * (1.0 - e),
+            "e {e}: exact {r}"
+        );
+    }
+    let mut worst = [0.0f64; 3];
+    for k in [1e7, 1e9, 1e11, 1e13] {
+        for alpha in [1.0, 1.5, 2.5] {
+            for e in [1.0, 0.9, 0.7, 0.4] {
+                for v0 in [0.05, 1.0, 20.0] {
+                    for (t, q) in TIERS.into_iter().enumerate() {
+                        let hc = HuntCrossley {
+                            stiffness: k,
+                            exponent: alpha,
+                            restitution: e,
+                            hammer_kg: HAMMER_KG,
+                        };
+                        let c = hc.collide(v0, RATE, Tier::of(q).contact_steps);
+                        let want = exact_rebound(e, v0);
+                        let err = (c.rebound_speed - want).abs() / v0;
+                        worst[t] = worst[t].max(err);
+                        // A thousandth of the impact speed: far below the 30 % that a
+                        // damping off by a factor of ten moves the rebound at e 0.7
+                        // (μ 1.5 → 0.15 rebounds at 0.97·v₀), and above what the
+                        // sub-stepping costs even at draft (printed below).
+                        assert!(
+                            err < 1e-3,
+                            "k {k:e} α {alpha} e {e} v {v0} {q:?}: rebound {} m/s, exact {want}",
+                            c.rebound_speed
+                        );
+                    }
+                }
+            }
+        }
+    }
+    println!(
+        "rigid-body rebound, worst |v_out − exact| / v₀: draft {:.1e}, game {:.1e}, reference {:.1e}",
+        worst[0], worst[1], worst[2]
+    );
+}
+
+#[test]
+fn a_yielding_body_takes_the_energy_the_hammer_loses() {
+    // A 10 g plate's modes up to 20 kHz under a 50 g hammer, elastic contact: what
+    // the hammer loses, the modes carry, less only what their own decay σ dissipates
+    // while the collision lasts (a fraction of at most 1 − e^(−2·σ_max·T)).
+    let body: Vec<BodyMode> = (1..=7)
+        .map(|n| BodyMode {
+            omega: std::f64::consts::TAU * 400.0 * (n * n) as f64,
+            sigma: 5.0 + n as f64,
+            receptance: 1.0 / (0.25 * 0.01),
+        })
+        .collect();
+    let sigma_max = body.iter().fold(0.0f64, |s, b| s.max(b.sigma));
+    let e_in = 0.5 * HAMMER_KG;
+    for k in [1e7, 1e9, 1e11, 1e13] {
+        for q in TIERS {
+            let h = HuntCrossley {
+                stiffness: k,
+                exponent: 1.5,
+                restitution: 1.0,
+                hammer_kg: HAMMER_KG,
+            };
+            let c = h.collide_with(&body, 1.0, RATE, Tier::of(q).contact_steps);
+            let hammer = 0.5 * HAMMER_KG * c.end_velocity.powi(2);
+            let lasted = c.impulses.len() as f64 / RATE;
+            let decayed = 1.0 - (-2.0 * sigma_max * lasted).exp();
+            let e_out = hammer + c.body_energy;
+            // The body takes a real share, so a body energy of zero cannot pass.
+            assert!(
+                c.body_energy > 0.01 * e_in,
+                "k {k:e} {q:?}: the body takes {:.2e} J of {e_in} J",
+                c.body_energy
+            );
+            assert!(
+                hammer < e_in * (1.0 - 0.01),
+                "k {k:e} {q:?}: the hammer keeps {hammer} J of {e_in}"
+            );
+            // Two-sided: what the hammer lost is in the body, to the integrator's
+            // 0.2 % (the upper bound the passivity test uses) plus the decay.
+            assert!(
+                e_out <= e_in * 1.002 && e_out >= e_in * (1.0 - decayed - 0.002),
+                "k {k:e} {q:?}: energy {e_in} J -> hammer {hammer} J + body {} J over {lasted} s (decay allows {decayed:.1e})",
+                c.body_energy
+            );
+        }
+    }
+}
+
+#[test]
+fn the_tiers_agree_on_a_dissipative_hit_on_a_light_body() {
+    // A hammer on one body mode as light as itself, ten and a hundred times lighter,
+    // restitution 0.5: the heavier hammers take the implicit scheme at draft and game
+    // and Verlet at reference, so each integrator's contact damping is checked
+    // against the other's. The energy left after the hit (hammer plus body, as a
+    // fraction of the impact's) is the physics; the tiers differ only in sub-steps.
+    // Draft's 64 sub-steps per contact leave up to 2.2e-3 of the impact energy
+    // (k 1e7, equal masses), game's 4.1e-4: the bounds are twice those and five times
+    // below what a contact damping off by ten moves it (1e-2 and more).
+    for ratio in [1.0, 10.0, 100.0] {
+        for k in [1e7, 1e9, 1e11] {
+            let body = [BodyMode {
+                omega: std::f64::consts::TAU * 300.0,
+                sigma: 3.0,
+                receptance: ratio / HAMMER_KG,
+            }];
+            let left = |q: Quality| {
+                let h = HuntCrossley {
+                    stiffness: k,
+                    exponent: 1.5,
+                    restitution: 0.5,
+                    hammer_kg: HAMMER_KG,
+                };
+                let c = h.collide_with(&body, 1.0, RATE, Tier::of(q).contact_steps);
+                (0.5 * HAMMER_KG * c.end_velocity.powi(2) + c.body_energy) / (0.5 * HAMMER_KG)
+            };
+            let [draft, game, reference] = TIERS.map(left);
+            // Dissipative: a real share is lost, none gained.
+            assert!(
+                reference < 0.99 && reference > 0.0,
+                "ratio {ratio} k {k:e}: {reference}"
+            );
+            assert!(
+                (game - reference).abs() < 8.2e-4 && (draft - reference).abs() < 4.4e-3,
+                "ratio {ratio} k {k:e}: energy left draft {draft:.5}, game {game:.5}, reference {reference:.5}"
+            );
+        }
+    }
+}
