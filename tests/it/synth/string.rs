@@ -1,5 +1,5 @@
-//! The string model: tuning within a cent at every tier that promises it, decay that
-//! follows the setting, and finite, deterministic output.
+//! The string model: tuning measured from the output to 0.05 cents at every tier,
+//! stiff or struck, decay that follows the setting, and finite, deterministic output.
 
 use animaudio::synth::string::{measure_pitch_hz, LoopDesign, Settings};
 use animaudio::synth::{Model, SynthRng};
@@ -9,6 +9,14 @@ use rand::SeedableRng;
 use super::{ctx, RATE};
 
 const NOTES: [f64; 7] = [40.0, 110.0, 220.0, 440.0, 880.0, 1760.0, 3520.0];
+
+/// The tuning bound, in cents. The loop's phase delay at f0 is solved to equal the
+/// period exactly at every tier (the draft's linear interpolator included), so what
+/// is left is the state's rounding and the meter (which reads to 0.01 cents,
+/// `pitch_meter_sees_a_few_cents`). Five hundredths is far below what people hear
+/// (a few cents) and below the 0.86 cents that designing the fractional filter by
+/// its nominal instead of its phase delay costs at game (issue 17).
+const TUNING_CENTS: f64 = 0.05;
 
 fn render(s: &Settings, q: Quality, seconds: f64) -> Vec<f32> {
     let ctx = ctx(q, seconds);
@@ -50,7 +58,7 @@ fn loop_phase_delay_is_one_period() {
 }
 
 #[test]
-fn tuning_within_one_cent() {
+fn tuning_within_five_hundredths_of_a_cent_at_every_tier() {
     for q in [Quality::Draft, Quality::Game, Quality::Reference] {
         let mut worst: f64 = 0.0;
         let mut row = String::new();
@@ -61,24 +69,27 @@ fn tuning_within_one_cent() {
             row += &format!(" {f}:{c:+.3}");
             worst = worst.max(c.abs());
         }
-        println!("{q:?} cents:{row}  (worst {worst:.3})");
-        if q != Quality::Draft {
-            assert!(worst <= 1.0, "{q:?}: worst tuning error {worst:.3} cents");
-        }
+        println!("{q:?} cents:{row}  (worst {worst:.4})");
+        assert!(
+            worst <= TUNING_CENTS,
+            "{q:?}: worst tuning error {worst:.3} cents"
+        );
     }
 }
 
 #[test]
 fn stiff_string_fundamental_still_in_tune() {
-    for f in [110.0, 440.0, 1760.0] {
-        let s = Settings {
-            stiffness: 0.5,
-            ..sustained(f)
-        };
-        let x = render(&s, Quality::Game, 1.6);
-        let c = cents(measure_pitch_hz(&x, RATE, f), f);
-        println!("stiff {f} Hz: {c:+.3} cents");
-        assert!(c.abs() <= 1.0, "stiff {f} Hz: {c:+.3} cents");
+    for q in [Quality::Draft, Quality::Game, Quality::Reference] {
+        for f in [110.0, 440.0, 1760.0] {
+            let s = Settings {
+                stiffness: 0.5,
+                ..sustained(f)
+            };
+            let x = render(&s, q, 1.6);
+            let c = cents(measure_pitch_hz(&x, RATE, f), f);
+            println!("stiff {q:?} {f} Hz: {c:+.4} cents");
+            assert!(c.abs() <= TUNING_CENTS, "stiff {q:?} {f} Hz: {c:+.3} cents");
+        }
     }
 }
 
@@ -178,6 +189,6 @@ fn struck_string_is_in_tune_too() {
         let x = render(&s, Quality::Game, 1.6);
         assert!(x.iter().all(|v| v.is_finite()));
         let c = cents(measure_pitch_hz(&x, RATE, f), f);
-        assert!(c.abs() <= 1.0, "struck {f} Hz: {c:+.3} cents");
+        assert!(c.abs() <= TUNING_CENTS, "struck {f} Hz: {c:+.3} cents");
     }
 }
