@@ -225,6 +225,6 @@ fn inspect_describes_wavs_and_behaviours() {
     assert!(text(&o.stderr).contains("nothing.wav"));
 }
 
-mod author;
 mod atomic;
+mod author;
 mod play;

@@ -8,7 +8,7 @@ use crate::util::identical;
 use animaudio::engine::{Engine, EngineError, EngineSettings, Event, StartOptions, StopMode};
 use animaudio::{render_offline, Program, Quality, RenderOptions};
 
-fn settings() -> EngineSettings {
+pub(super) fn settings() -> EngineSettings {
     EngineSettings {
         max_instances: 16,
         max_voices: 16,
@@ -92,7 +92,7 @@ fn the_engine_is_bit_identical_to_the_offline_render() {
     }
 }
 
-fn crossfader(dir: &util::TempDir) -> Program {
+pub(super) fn crossfader(dir: &util::TempDir) -> Program {
     fixtures::programs(dir, Quality::Draft)
         .into_iter()
         .find(|(n, _)| *n == "crossfader")
@@ -411,3 +411,5 @@ fn particles_move_on_while_their_instance_is_virtual() {
     assert!(e_place < -60.0, "moved on in place: {e_place:.1} dB");
     assert!(e_held > -10.0, "not held: {e_held:.1} dB");
 }
+
+mod ramp;

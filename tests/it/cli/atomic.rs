@@ -73,9 +73,15 @@ fn a_write_failure_leaves_the_existing_target_byte_identical_and_no_temporary() 
         Some(1),
         "an error exit, not a signal: {err}"
     );
-    assert!(err.contains("keep.wav"), "the message names the target: {err}");
+    assert!(
+        err.contains("keep.wav"),
+        "the message names the target: {err}"
+    );
     assert!(!err.contains("panicked"), "{err}");
-    assert!(!err.contains(".tmp"), "errors name the target, not the temporary: {err}");
+    assert!(
+        !err.contains(".tmp"),
+        "errors name the target, not the temporary: {err}"
+    );
     assert_eq!(
         std::fs::read(&out).expect("the target still exists"),
         PRECIOUS,
@@ -132,7 +138,11 @@ fn a_failed_render_deletes_nothing_it_did_not_create() {
     let limited = render_limited(&out, "2", 64);
     assert!(!limited.status.success());
 
-    assert_eq!(names(&dir.0), before, "every file is still there, no new one");
+    assert_eq!(
+        names(&dir.0),
+        before,
+        "every file is still there, no new one"
+    );
     assert_eq!(std::fs::read(&out).unwrap(), PRECIOUS);
     for n in neighbours {
         assert_eq!(std::fs::read(dir.path(n)).unwrap(), n.as_bytes(), "{n}");

@@ -44,10 +44,7 @@ fn the_rebound_on_a_rigid_body_is_what_the_restitution_asks_for() {
     // (its second-order term, ½·a²·… ≤ (1 − e)² for a = 1.5·(1 − e) ≤ 1.5·0.3).
     for e in [0.95, 0.9, 0.8, 0.7] {
         let r = exact_rebound(e, 1.0);
-        assert!(
-            (r - e).abs() <= (1.0 - e) * (1.0 - e),
-            "e {e}: exact {r}"
-        );
+        assert!((r - e).abs() <= (1.0 - e) * (1.0 - e), "e {e}: exact {r}");
     }
     let mut worst = [0.0f64; 3];
     for k in [1e7, 1e9, 1e11, 1e13] {
