@@ -4,4 +4,5 @@ mod burst;
 mod crossfader;
 mod cycle;
 mod flow;
+mod moving;
 mod particles;

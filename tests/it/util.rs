@@ -226,3 +226,67 @@ pub fn check_block_invariance(
         "reset() does not reproduce the first render"
     );
 }
+
+/// A parameter change a caller makes during a render: at frame `at`, `param` to
+/// `value` (through its smoothing).
+#[derive(Clone, Copy, Debug)]
+pub struct Move {
+    pub at: usize,
+    pub param: animaudio::ParamId,
+    pub value: f64,
+}
+
+/// Render `frames` frames in blocks of `block`, making each of `moves` (in frame
+/// order) when the render reaches its frame: the block in progress is cut there,
+/// so every block size makes the change at the same frame.
+pub fn render_moving(
+    inst: &mut animaudio::Instance,
+    frames: usize,
+    block: usize,
+    moves: &[Move],
+) -> Vec<f32> {
+    let mut out = vec![0.0f32; 2 * frames];
+    let (mut done, mut next) = (0, 0);
+    while done < frames {
+        while next < moves.len() && moves[next].at <= done {
+            inst.set_param(moves[next].param, moves[next].value)
+                .unwrap();
+            next += 1;
+        }
+        let until = moves.get(next).map_or(frames, |m| m.at.min(frames));
+        let n = block.min(until - done);
+        inst.process(&mut out[2 * done..2 * (done + n)]);
+        done += n;
+    }
+    out
+}
+
+/// As [`check_block_invariance`], with parameters moving during the render: the
+/// smoothing then runs while blocks of 1, 7, 64 and 512 frames are asked for, so
+/// smoothing that ticked per call instead of per control period would differ.
+/// Also asserts that the moves are heard (the output differs without them).
+pub fn check_block_invariance_moving(
+    program: &Program,
+    seed: u64,
+    frames: usize,
+    setup: &dyn Fn(&mut animaudio::Instance),
+    moves: &[Move],
+) {
+    let mut reference = program.instance(seed);
+    setup(&mut reference);
+    let want = render_moving(&mut reference, frames, 64, moves);
+    assert!(want.iter().any(|&s| s != 0.0), "the render is silent");
+    let mut still = program.instance(seed);
+    setup(&mut still);
+    let unmoved = render_moving(&mut still, frames, 64, &[]);
+    assert!(!identical(&want, &unmoved), "the moves change nothing");
+    for block in [1, 7, 64, 512] {
+        let mut inst = program.instance(seed);
+        setup(&mut inst);
+        let got = render_moving(&mut inst, frames, block, moves);
+        assert!(
+            identical(&got, &want),
+            "blocks of {block} frames with parameters moving differ from blocks of 64"
+        );
+    }
+}
