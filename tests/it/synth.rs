@@ -1,5 +1,6 @@
 //! The synthesis models, one module each, and the patch files that drive them.
 
+mod alloc;
 mod bird;
 mod blast;
 mod combustion;
