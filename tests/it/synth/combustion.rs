@@ -216,7 +216,7 @@ fn an_uneven_firing_order_puts_the_cycle_frequency_first() {
 }
 
 #[test]
-fn on_throttle_is_louder_and_brighter() {
+fn on_throttle_is_louder_in_the_highs_too() {
     let s = settings(4, &[1000.0, 4000.0, 7000.0]);
     let takes = render(&s, 0.24, Quality::Game);
     let find = |name: &str| {
@@ -243,6 +243,19 @@ fn on_throttle_is_louder_and_brighter() {
         assert!(
             db(rms(on)) > db(rms(off)) + 3.0,
             "{rpm}: on-throttle has more energy"
+        );
+        // Not only in the firing fundamentals: the high-weighted level (the first
+        // difference, +6 dB per octave) rises too. It is not brighter in tilt (at
+        // 1000 rpm the off-throttle crackle tilts higher): the name says what holds.
+        let highs = |x: &[f32]| {
+            let d: Vec<f32> = x.windows(2).map(|w| w[1] - w[0]).collect();
+            db(rms(&d))
+        };
+        assert!(
+            highs(on) > highs(off),
+            "{rpm}: on-throttle highs {:.1} dB, off {:.1} dB",
+            highs(on),
+            highs(off)
         );
     }
 }
@@ -373,7 +386,15 @@ fn tiers_draw_the_same_noise_and_agree() {
             .collect();
         let rel = db(rms(&err)) - db(rms(samples(r)));
         println!("{:?}: draft vs reference {rel:.1} dB", d.suffix);
-        assert!(rel < -10.0, "the tiers render the same engine");
+        // The accuracy report (docs/accuracy/report.md) measures the car engine's
+        // draft at -46.8 dB of sample error: every tier fires at the same instants,
+        // so the error is the exhaust's interpolation. 6 dB above it (twice the
+        // error amplitude) still fails a tier that loses that accuracy.
+        assert!(
+            rel < -40.0,
+            "{:?}: draft {rel:.1} dB from the reference",
+            d.suffix
+        );
     }
 }
 

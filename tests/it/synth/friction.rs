@@ -2,7 +2,7 @@
 //! stiffness and normal force, it never emits NaN, it sounds while it rubs and falls
 //! silent after, and bad settings are refused.
 
-use crate::util::{error_db, rms};
+use crate::util::{db, error_db, rms};
 
 use crate::alloc_guard::allocations;
 
@@ -205,10 +205,30 @@ fn tiers_measured_against_the_reference() {
         let (eg, ed) = (error_db(&game, &reference), error_db(&draft, &reference));
         println!("{motion:?} tiers: draft {ed:.1} dB {ns_draft:.0} ns/sample, game {eg:.1} dB {ns_game:.0} ns/sample, reference {ns_ref:.0} ns/sample");
         assert!(eg.is_finite() && ed.is_finite());
-        assert!(
-            eg < 0.0,
-            "game is nearer the reference than silence: {eg} dB"
-        );
+        // Stick-slip is chaotic: the tiers slip at different instants, so their
+        // samples part (the sample errors above) while what a listener hears, the
+        // level and the spectral tilt (first difference over signal), follows the
+        // physics every tier shares (normal force and speed set the power the
+        // contact dissipates). A scrape's tiers agree to 0.5 dB on both (measured
+        // 0.12 dB at most); rolling is rougher (docs/accuracy/report.md: 9.5 dB of
+        // log-spectral distance at draft; measured here 4.1 dB of level and 0.7 dB of
+        // tilt at draft), so 6 dB (half or double the amplitude) and 1.5 dB there.
+        let tilt = |x: &[f32]| {
+            let d: Vec<f32> = x.windows(2).map(|w| w[1] - w[0]).collect();
+            db(rms(&d)) - db(rms(x))
+        };
+        let (level_db, tilt_db) = match motion {
+            Motion::Scrape => (0.5, 0.5),
+            _ => (6.0, 1.5),
+        };
+        for (q, x) in [("draft", &draft), ("game", &game)] {
+            let (level, t) = (db(rms(x)) - db(rms(&reference)), tilt(x) - tilt(&reference));
+            println!("{motion:?} {q}: level {level:+.2} dB, tilt {t:+.2} dB against the reference");
+            assert!(
+                level.abs() < level_db && t.abs() < tilt_db,
+                "{motion:?} {q}: level {level:+.2} dB, tilt {t:+.2} dB from the reference"
+            );
+        }
     }
 }
 

@@ -382,14 +382,17 @@ fn plank_renders_finite_and_tiers_agree() {
         assert!(rms > 1e-6, "{q:?}: silent");
         takes.push(x);
     }
-    // Same physics: draft and game stay within −10 dB of the reference.
+    // Same physics: draft and game stay within -30 dB (3 % of the amplitude) of the
+    // reference. Measured -48.6 dB at both; -30 leaves room for the integrator
+    // changes under way (perf-synth) while a tier that detunes the plank's modes or
+    // loses its damping (tens of percent) fails.
     let r = &takes[2];
     let pr: f64 = r.iter().map(|v| f64::from(*v).powi(2)).sum();
     for (q, x) in ["draft", "game"].iter().zip(&takes) {
         let pe: f64 = x.iter().zip(r).map(|(a, b)| f64::from(a - b).powi(2)).sum();
         let db = 10.0 * (pe / pr).log10();
         println!("{q} vs reference: {db:.1} dB");
-        assert!(db < -10.0, "{q}: {db:.1} dB from the reference");
+        assert!(db < -30.0, "{q}: {db:.1} dB from the reference");
     }
 }
 
