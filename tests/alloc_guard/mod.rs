@@ -1,6 +1,7 @@
 //! An allocation guard for tests: a counting global allocator and
 //! [`allocations`], which runs a closure and returns how many allocator calls it
-//! made on the calling thread, and [`peak_bytes`], which returns the most memory
+//! made on the calling thread, [`allocations_elsewhere`], which counts those of
+//! every other thread meanwhile, and [`peak_bytes`], which returns the most memory
 //! that was allocated at once while it ran. Include it with `mod alloc_guard;` in a
 //! test binary that must prove a path never allocates or stays within a budget.
 // Each test binary that includes this uses one of the two measurements.
@@ -8,14 +9,20 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 struct Counting;
 
 thread_local! {
     static WATCHING: Cell<bool> = const { Cell::new(false) };
     static COUNT: Cell<usize> = const { Cell::new(0) };
+    /// The thread that watches the others (see [`allocations_elsewhere`]).
+    static WATCHER: Cell<bool> = const { Cell::new(false) };
 }
+
+/// Whether every thread but the watcher is being counted, and their count.
+static ELSEWHERE: AtomicBool = AtomicBool::new(false);
+static ELSEWHERE_COUNT: AtomicUsize = AtomicUsize::new(0);
 
 fn note() {
     // `try_with` so that allocations during thread teardown are ignored.
@@ -24,6 +31,9 @@ fn note() {
             let _ = COUNT.try_with(|c| c.set(c.get() + 1));
         }
     });
+    if ELSEWHERE.load(Ordering::Relaxed) && !WATCHER.try_with(Cell::get).unwrap_or(false) {
+        ELSEWHERE_COUNT.fetch_add(1, Ordering::Relaxed);
+    }
 }
 
 /// Bytes allocated and not yet freed, by every thread of the process.
@@ -78,6 +88,20 @@ pub fn allocations(f: impl FnOnce()) -> usize {
     f();
     WATCHING.with(|w| w.set(false));
     COUNT.with(Cell::get)
+}
+
+/// Run `f` and return how many allocator calls every *other* thread of the
+/// process made meanwhile: for threads a test does not run code on, such as an
+/// audio device's callback thread. Process-wide: run it where no other test can
+/// run at the same time (a child process of its own).
+pub fn allocations_elsewhere(f: impl FnOnce()) -> usize {
+    WATCHER.with(|w| w.set(true));
+    ELSEWHERE_COUNT.store(0, Ordering::Relaxed);
+    ELSEWHERE.store(true, Ordering::SeqCst);
+    f();
+    ELSEWHERE.store(false, Ordering::SeqCst);
+    WATCHER.with(|w| w.set(false));
+    ELSEWHERE_COUNT.load(Ordering::Relaxed)
 }
 
 /// Run `f` and return its result with the most heap it held at once, in bytes

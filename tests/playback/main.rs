@@ -1,12 +1,18 @@
 //! The real output path: play through cpal into ALSA's `file` plugin (no sound
 //! card needed: docs/headless-audio.md says how) and compare the capture with the
-//! offline render of the same commands. Needs `--features playback` (and
+//! offline render of the same commands; mono, four-channel and integer devices, a
+//! failing device, and no allocation on the callback thread (`devices.rs`). Needs `--features playback` (and
 //! libasound2-dev): `cargo test --features playback --test playback`.
 //!
 //! A binary of its own, not a module of `tests/it`: it sets process-wide environment
 //! variables (`XDG_CONFIG_HOME`, `CPAL_CAPTURE`) for ALSA, which would race with the
 //! other tests reading the environment (temporary directories, spawned commands).
 
+#[cfg(feature = "playback")]
+#[path = "../alloc_guard/mod.rs"]
+mod alloc_guard;
+#[cfg(feature = "playback")]
+mod devices;
 #[cfg(feature = "playback")]
 #[path = "../it/fixtures.rs"]
 mod fixtures;
