@@ -117,11 +117,21 @@ fn a_failed_render_deletes_nothing_it_did_not_create() {
     // Files that look like this render's own temporaries but belong to a process
     // that is still running (this test's): a failed render must not remove them,
     // nor the other files of the directory.
+    // Pid 1 (init) always runs, so `.keep.wav.tmp1` is some live process's.
     let alive = format!(".keep.wav.tmp{}", std::process::id());
-    let neighbours = [alive.as_str(), "other.wav", ".other.wav.tmp1"];
+    let neighbours = [
+        alive.as_str(),
+        ".keep.wav.tmp1",
+        "other.wav",
+        ".other.wav.tmp1",
+    ];
     for n in neighbours {
         std::fs::write(dir.path(n), n.as_bytes()).unwrap();
     }
+    // Named like the temporary of a process that is gone, but not a regular file:
+    // a link to the user's file and a directory are not ours to remove.
+    std::os::unix::fs::symlink(&out, dir.path(".keep.wav.tmp4999999")).unwrap();
+    std::fs::create_dir(dir.path(".keep.wav.tmp4999998")).unwrap();
     let mut before = names(&dir.0);
     before.sort();
 
@@ -147,4 +157,29 @@ fn a_failed_render_deletes_nothing_it_did_not_create() {
     for n in neighbours {
         assert_eq!(std::fs::read(dir.path(n)).unwrap(), n.as_bytes(), "{n}");
     }
+}
+
+#[test]
+fn a_relative_target_clears_the_temporaries_a_killed_render_left() {
+    // `-o keep.wav` in the working directory: the directory to clean is `.`, not
+    // an empty path. A temporary of a process that no longer runs (pid 4999999 is
+    // above Linux's pid_max, so it cannot) is removed; the render lands.
+    let dir = TempDir::new("cli-atomic-relative");
+    let stale = dir.path(".keep.wav.tmp4999999");
+    std::fs::write(&stale, vec![0u8; 1000]).unwrap();
+    let behaviour = Path::new(env!("CARGO_MANIFEST_DIR")).join(ENGINE);
+    let r = Command::new(env!("CARGO_BIN_EXE_animaudio"))
+        .args([
+            "render",
+            behaviour.to_str().unwrap(),
+            "-o",
+            "keep.wav",
+            "--seconds",
+            "0.05",
+        ])
+        .current_dir(&dir.0)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(names(&dir.0), ["keep.wav"], "the stale temporary is gone");
 }
