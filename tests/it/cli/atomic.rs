@@ -183,3 +183,47 @@ fn a_relative_target_clears_the_temporaries_a_killed_render_left() {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(names(&dir.0), ["keep.wav"], "the stale temporary is gone");
 }
+
+#[test]
+fn a_target_that_is_not_a_file_is_refused_saying_what_it_is() {
+    let dir = TempDir::new("cli-atomic-refused");
+    std::fs::write(dir.path("real.wav"), PRECIOUS).unwrap();
+    std::os::unix::fs::symlink(dir.path("real.wav"), dir.path("link.wav")).unwrap();
+    let render = |out: &Path| {
+        let r = crate::util::animaudio(&[
+            "render",
+            ENGINE,
+            "-o",
+            out.to_str().unwrap(),
+            "--seconds",
+            "0.05",
+        ]);
+        assert!(!r.status.success(), "{} must be refused", out.display());
+        String::from_utf8_lossy(&r.stderr).into_owned()
+    };
+    // A folder that does not exist yet, named with a trailing slash: refused before
+    // anything is created (not a temporary beside it, not a folder).
+    let folder = format!("{}/", dir.path("new").display());
+    let err = render(Path::new(&folder));
+    assert!(err.contains("names a directory, not a file"), "{err}");
+    // An empty name too (the CLI refuses it as a missing value; the library must
+    // not make a temporary for it in the working directory).
+    let err = animaudio::sink::WavFile::create(
+        Path::new(""),
+        2,
+        48_000,
+        animaudio::sink::SampleFormat::Pcm16,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("names a directory, not a file"), "{err}");
+    // A symbolic link is refused as one, and neither it nor its target changes.
+    let err = render(&dir.path("link.wav"));
+    assert!(err.contains("symbolic link"), "{err}");
+    assert!(std::fs::symlink_metadata(dir.path("link.wav"))
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert_eq!(std::fs::read(dir.path("real.wav")).unwrap(), PRECIOUS);
+    assert_eq!(names(&dir.0), ["link.wav", "real.wav"], "nothing created");
+}
