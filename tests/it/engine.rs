@@ -414,3 +414,4 @@ fn particles_move_on_while_their_instance_is_virtual() {
 
 mod ramp;
 mod resume;
+mod timing;
