@@ -227,3 +227,24 @@ fn a_target_that_is_not_a_file_is_refused_saying_what_it_is() {
     assert_eq!(std::fs::read(dir.path("real.wav")).unwrap(), PRECIOUS);
     assert_eq!(names(&dir.0), ["link.wav", "real.wav"], "nothing created");
 }
+
+#[test]
+fn write_wav_replaces_the_target_with_exactly_the_samples_given() {
+    let dir = TempDir::new("sink-write-wav");
+    let out = dir.path("keep.wav");
+    std::fs::write(&out, PRECIOUS).unwrap();
+    let samples: Vec<f32> = (0..960).map(|i| (i as f32 * 0.01).sin() * 0.5).collect();
+    animaudio::sink::write_wav(
+        &out,
+        &samples,
+        2,
+        48_000,
+        animaudio::sink::SampleFormat::Float32,
+    )
+    .unwrap();
+    let mut r = hound::WavReader::open(&out).expect("a WAV now");
+    assert_eq!((r.spec().channels, r.spec().sample_rate), (2, 48_000));
+    let back: Vec<f32> = r.samples::<f32>().map(Result::unwrap).collect();
+    assert_eq!(back, samples, "float samples come back bit for bit");
+    assert_eq!(names(&dir.0), ["keep.wav"]);
+}
