@@ -5,4 +5,5 @@ mod crossfader;
 mod crossfader_bands;
 mod cycle;
 mod flow;
+mod moving;
 mod particles;

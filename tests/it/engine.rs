@@ -11,7 +11,7 @@ use animaudio::{render_offline, LimiterSettings, Program, Quality, RenderOptions
 /// The tests' engine. The output limiter is off: these tests compare the mix with
 /// instances rendered alone, sample for sample at the same frames, which the
 /// limiter's lookahead delay would shift. The identity test below turns it on.
-fn settings() -> EngineSettings {
+pub(super) fn settings() -> EngineSettings {
     EngineSettings {
         max_instances: 16,
         max_voices: 16,
@@ -107,7 +107,7 @@ fn the_engine_is_bit_identical_to_the_offline_render() {
     }
 }
 
-fn crossfader(dir: &util::TempDir) -> Program {
+pub(super) fn crossfader(dir: &util::TempDir) -> Program {
     fixtures::programs(dir, Quality::Draft)
         .into_iter()
         .find(|(n, _)| *n == "crossfader")
@@ -426,3 +426,7 @@ fn particles_move_on_while_their_instance_is_virtual() {
     assert!(e_place < -60.0, "moved on in place: {e_place:.1} dB");
     assert!(e_held > -10.0, "not held: {e_held:.1} dB");
 }
+
+mod ramp;
+mod resume;
+mod timing;

@@ -1,8 +1,10 @@
 //! The synthesis models, one module each, and the patch files that drive them.
 
+mod alloc;
 mod bird;
 mod blast;
 mod combustion;
+mod contact;
 mod friction;
 mod mass_spring;
 mod modal;
