@@ -419,6 +419,12 @@ mod live {
                 std::thread::sleep(Duration::from_millis(10));
             }
         }
+        if output.glitches() > 0 {
+            eprintln!(
+                "note: the audio device reported {} underruns or overruns (audible glitches; the machine may be loaded)",
+                output.glitches()
+            );
+        }
         drop(output);
         Ok(status)
     }
@@ -488,6 +494,12 @@ mod live {
         }
         let _ = engine.set_master_gain(0.0, 0.05);
         std::thread::sleep(Duration::from_millis(100));
+        if output.glitches() > 0 {
+            eprintln!(
+                "note: the audio device reported {} underruns or overruns (audible glitches; the machine may be loaded)",
+                output.glitches()
+            );
+        }
         drop(output);
         Ok(status)
     }

@@ -88,6 +88,8 @@ struct Shared {
     done: AtomicBool,
     failed: AtomicBool,
     message: Mutex<Option<String>>,
+    /// Glitches the stream survived (underruns, overruns): counted, not fatal.
+    glitches: AtomicU64,
 }
 
 /// A playing output stream; dropping it stops playback.
@@ -189,6 +191,12 @@ impl Output {
         self.shared.done.load(Ordering::Acquire)
     }
 
+    /// How many underruns or overruns the stream has reported and played on through
+    /// (a loaded machine, a late callback). They are audible glitches, not failures.
+    pub fn glitches(&self) -> u64 {
+        self.shared.glitches.load(Ordering::Acquire)
+    }
+
     /// The stream's error, if it has failed (the device disappeared, …).
     pub fn error(&self) -> Option<String> {
         if !self.shared.failed.load(Ordering::Acquire) {
@@ -249,7 +257,19 @@ where
             }
         },
         move |e: cpal::Error| {
-            // Off the data path: record the message for the control side.
+            // Off the data path. An underrun or overrun is a glitch the stream recovers
+            // from (cpal's ALSA host re-prepares the device): count it and play on.
+            // Anything else (the device went away, the stream was invalidated) ends
+            // playback: record the message for the control side.
+            if matches!(
+                e.kind(),
+                cpal::ErrorKind::Xrun
+                    | cpal::ErrorKind::RealtimeDenied
+                    | cpal::ErrorKind::DeviceChanged
+            ) {
+                errors.glitches.fetch_add(1, Ordering::AcqRel);
+                return;
+            }
             if let Ok(mut m) = errors.message.lock() {
                 *m = Some(e.to_string());
             }
