@@ -117,16 +117,28 @@ pub(crate) fn band_gains(rho: f64, bands: &[f64; BANDS], t: f64) -> [f32; BANDS]
     g
 }
 
+/// Lanes of the running equaliser: the eight stages of the left channel, then the
+/// eight of the right (`lane = channel · STAGES + stage`).
+const LANES: usize = 2 * STAGES;
+
 /// The running equaliser of one set's pair mix: eight crossover low-passes per
-/// channel, side by side.
+/// channel, all sixteen side by side.
+///
+/// Why sixteen lanes: each stage is a two-state recursion whose next state waits on
+/// the last (about five dependent operations per sample), so one channel's eight
+/// stages leave the CPU waiting. Both channels' stages in one flat `[f32; 16]` per
+/// quantity give the compiler four independent 4-lane vectors per operation, and a
+/// stereo frame costs about what one channel did. Each lane computes exactly what
+/// the per-channel loop computed, in the same order, and the per-channel sums keep
+/// their order, so the output is bit-identical to it (`lanes_match_the_reference`).
 #[derive(Debug, Clone)]
 pub(crate) struct BandEq {
-    a1: [f32; STAGES],
-    a2: [f32; STAGES],
-    a3: [f32; STAGES],
-    /// Filter states `[channel][stage]`.
-    ic1: [[f32; STAGES]; 2],
-    ic2: [[f32; STAGES]; 2],
+    a1: [f32; LANES],
+    a2: [f32; LANES],
+    a3: [f32; LANES],
+    /// Filter states per lane.
+    ic1: [f32; LANES],
+    ic2: [f32; LANES],
     /// Whether the states follow the signal (false: silence them before use).
     running: bool,
 }
@@ -137,18 +149,20 @@ const FLUSH: f32 = 1e-20;
 impl BandEq {
     pub(crate) fn new(sample_rate: f64) -> Self {
         let mut eq = Self {
-            a1: [0.0; STAGES],
-            a2: [0.0; STAGES],
-            a3: [0.0; STAGES],
-            ic1: [[0.0; STAGES]; 2],
-            ic2: [[0.0; STAGES]; 2],
+            a1: [0.0; LANES],
+            a2: [0.0; LANES],
+            a3: [0.0; LANES],
+            ic1: [0.0; LANES],
+            ic2: [0.0; LANES],
             running: false,
         };
         for (k, &f) in CROSSOVERS_HZ.iter().enumerate() {
             let [a1, a2, a3] = coefficients(f, sample_rate);
-            eq.a1[k] = a1 as f32;
-            eq.a2[k] = a2 as f32;
-            eq.a3[k] = a3 as f32;
+            for c in 0..2 {
+                eq.a1[c * STAGES + k] = a1 as f32;
+                eq.a2[c * STAGES + k] = a2 as f32;
+                eq.a3[c * STAGES + k] = a3 as f32;
+            }
         }
         eq
     }
@@ -158,50 +172,50 @@ impl BandEq {
         self.running = false;
     }
 
-    /// Equalise `left` and `right` (one period at most) in place with band gains
-    /// `g`. Real-time safe.
+    /// Equalise `left` and `right` (one period at most, equal lengths) in place
+    /// with band gains `g`. Real-time safe.
     pub(crate) fn process(&mut self, g: &[f32; BANDS], left: &mut [f32], right: &mut [f32]) {
         debug_assert!(left.len() <= CONTROL_FRAMES);
+        debug_assert_eq!(left.len(), right.len());
         if !self.running {
-            self.ic1 = [[0.0; STAGES]; 2];
-            self.ic2 = [[0.0; STAGES]; 2];
+            self.ic1 = [0.0; LANES];
+            self.ic2 = [0.0; LANES];
             self.running = true;
         }
         // y = g_top·x + Σ (g_k − g_{k+1})·LP_k(x)
         let top = g[STAGES];
-        let mut w = [0.0f32; STAGES];
-        for k in 0..STAGES {
-            w[k] = g[k] - g[k + 1];
+        let mut w = [0.0f32; LANES];
+        for (j, wj) in w.iter_mut().enumerate() {
+            let k = j % STAGES;
+            *wj = g[k] - g[k + 1];
         }
         let (a1, a2, a3) = (self.a1, self.a2, self.a3);
-        for (c, buf) in [left, right].into_iter().enumerate() {
-            let (mut ic1, mut ic2) = (self.ic1[c], self.ic2[c]);
-            for x in buf.iter_mut() {
-                let v = *x;
-                let mut acc = [0.0f32; STAGES];
-                for k in 0..STAGES {
-                    let v3 = v - ic2[k];
-                    let v1 = a1[k] * ic1[k] + a2[k] * v3;
-                    let v2 = ic2[k] + a2[k] * ic1[k] + a3[k] * v3;
-                    ic1[k] = 2.0 * v1 - ic1[k];
-                    ic2[k] = 2.0 * v2 - ic2[k];
-                    acc[k] = w[k] * v2;
-                }
-                let sum = ((acc[0] + acc[4]) + (acc[1] + acc[5]))
-                    + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
-                *x = top * v + sum;
+        let (mut ic1, mut ic2) = (self.ic1, self.ic2);
+        for (l, r) in left.iter_mut().zip(right.iter_mut()) {
+            let (vl, vr) = (*l, *r);
+            let mut v = [vl; LANES];
+            v[STAGES..].fill(vr);
+            let mut acc = [0.0f32; LANES];
+            for j in 0..LANES {
+                let v3 = v[j] - ic2[j];
+                let v1 = a1[j] * ic1[j] + a2[j] * v3;
+                let v2 = ic2[j] + a2[j] * ic1[j] + a3[j] * v3;
+                ic1[j] = 2.0 * v1 - ic1[j];
+                ic2[j] = 2.0 * v2 - ic2[j];
+                acc[j] = w[j] * v2;
             }
-            for k in 0..STAGES {
-                if ic1[k].abs() < FLUSH {
-                    ic1[k] = 0.0;
-                }
-                if ic2[k].abs() < FLUSH {
-                    ic2[k] = 0.0;
-                }
-            }
-            self.ic1[c] = ic1;
-            self.ic2[c] = ic2;
+            // The per-channel loop's order: stage k with stage k + 4, then pairs.
+            let sum = |a: &[f32]| ((a[0] + a[4]) + (a[1] + a[5])) + ((a[2] + a[6]) + (a[3] + a[7]));
+            *l = top * vl + sum(&acc[..STAGES]);
+            *r = top * vr + sum(&acc[STAGES..]);
         }
+        for s in ic1.iter_mut().chain(ic2.iter_mut()) {
+            if s.abs() < FLUSH {
+                *s = 0.0;
+            }
+        }
+        self.ic1 = ic1;
+        self.ic2 = ic2;
     }
 }
 
@@ -221,6 +235,78 @@ mod tests {
         eq.process(&[0.8; BANDS], &mut l, &mut r);
         for (y, x) in l.iter().zip(&x) {
             assert!((y - 0.8 * x).abs() < 1e-5, "{y} vs {}", 0.8 * x);
+        }
+    }
+
+    /// The per-channel loop the lanes replaced, kept as the reference they must
+    /// match bit for bit: states `[channel][stage]`, one channel at a time.
+    fn reference(
+        states: &mut [[[f32; STAGES]; 2]; 2],
+        sample_rate: f64,
+        g: &[f32; BANDS],
+        left: &mut [f32],
+        right: &mut [f32],
+    ) {
+        let c: Vec<[f32; 3]> = CROSSOVERS_HZ
+            .iter()
+            .map(|&f| coefficients(f, sample_rate).map(|a| a as f32))
+            .collect();
+        let top = g[STAGES];
+        for (ch, buf) in [left, right].into_iter().enumerate() {
+            let (mut ic1, mut ic2) = (states[0][ch], states[1][ch]);
+            for x in buf.iter_mut() {
+                let v = *x;
+                let mut acc = [0.0f32; STAGES];
+                for k in 0..STAGES {
+                    let [a1, a2, a3] = c[k];
+                    let v3 = v - ic2[k];
+                    let v1 = a1 * ic1[k] + a2 * v3;
+                    let v2 = ic2[k] + a2 * ic1[k] + a3 * v3;
+                    ic1[k] = 2.0 * v1 - ic1[k];
+                    ic2[k] = 2.0 * v2 - ic2[k];
+                    acc[k] = (g[k] - g[k + 1]) * v2;
+                }
+                let sum = ((acc[0] + acc[4]) + (acc[1] + acc[5]))
+                    + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+                *x = top * v + sum;
+            }
+            for s in ic1.iter_mut().chain(ic2.iter_mut()) {
+                if s.abs() < FLUSH {
+                    *s = 0.0;
+                }
+            }
+            states[0][ch] = ic1;
+            states[1][ch] = ic2;
+        }
+    }
+
+    #[test]
+    fn lanes_match_the_reference() {
+        // Different signals per channel, gains changing every period, short and
+        // full periods: every output sample bit-identical to the per-channel loop.
+        let rate = 48_000.0;
+        let mut eq = BandEq::new(rate);
+        let mut states = [[[0.0f32; STAGES]; 2]; 2];
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        let mut noise = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+        };
+        for period in 0..40 {
+            let frames = if period % 3 == 2 { 37 } else { CONTROL_FRAMES };
+            let mut g = [0.0f32; BANDS];
+            g.iter_mut().for_each(|gk| *gk = 0.7 + 0.6 * noise().abs());
+            let l: Vec<f32> = (0..frames).map(|_| noise()).collect();
+            let r: Vec<f32> = (0..frames).map(|_| 0.3 * noise()).collect();
+            let (mut fl, mut fr) = (l.clone(), r.clone());
+            let (mut rl, mut rr) = (l, r);
+            eq.process(&g, &mut fl, &mut fr);
+            reference(&mut states, rate, &g, &mut rl, &mut rr);
+            for (a, b) in fl.iter().chain(&fr).zip(rl.iter().chain(&rr)) {
+                assert_eq!(a.to_bits(), b.to_bits(), "period {period}: {a} vs {b}");
+            }
         }
     }
 

@@ -6,14 +6,13 @@
 //!
 //! `cargo run --release -p animaudio-tools --bin bench_master [-- --quick]`
 //!
-//! Medians of several repetitions; the machine is shared, so compare figures within
+//! Medians of several repetitions in thread CPU time; the machine is shared, so compare figures within
 //! one run.
 
+use animaudio::{Behavior, CompileOptions, Limiter, LimiterSettings, Program, Quality};
+use animaudio_tools::measure::thread_cpu;
 use std::hint::black_box;
 use std::path::Path;
-use std::time::Instant;
-
-use animaudio::{Behavior, CompileOptions, Limiter, LimiterSettings, Program, Quality};
 
 const RATE: f64 = 48_000.0;
 
@@ -22,14 +21,15 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// × real time of `f` rendering `frames` frames, median of `reps`.
+/// × real time of `f` rendering `frames` frames, median of `reps`, in this
+/// thread's CPU time (the machine is shared: wall time counts other jobs).
 fn real_time(reps: usize, frames: usize, mut f: impl FnMut()) -> f64 {
     let secs = median(
         (0..reps)
             .map(|_| {
-                let t = Instant::now();
+                let t = thread_cpu();
                 f();
-                t.elapsed().as_secs_f64()
+                thread_cpu() - t
             })
             .collect(),
     );
