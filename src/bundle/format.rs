@@ -446,11 +446,15 @@ pub(crate) fn read(bytes: &[u8]) -> Result<(Contents, std::ops::Range<usize>), B
         if !(crate::platform::MIN_RATE..=crate::platform::MAX_RATE).contains(&rate) {
             return Err(clip_bad(format!("rate {rate} Hz is out of range")));
         }
-        if !(exact_rate.is_finite()
-            && (exact_rate - f64::from(rate)).abs() <= 0.01 * f64::from(rate))
-        {
+        // The exporter stretches a loop onto the codec's frame grid (up to 28 frames
+        // for PS-ADPCM), which moves the rate by up to grid/loop length: 1.2% for a
+        // 1024-frame loop, so a 1% bound refused bundles the exporter had just
+        // written (fuzz reproducer tests/fuzz/platform-1-113.toml). An octave either
+        // way still keeps garbage (0, NaN, 1e300) out of the resampler.
+        let r = f64::from(rate);
+        if !(exact_rate.is_finite() && (0.5 * r..=2.0 * r).contains(&exact_rate)) {
             return Err(clip_bad(format!(
-                "exact rate {exact_rate} Hz is not within 1% of its rate {rate} Hz"
+                "exact rate {exact_rate} Hz is not within an octave of its rate {rate} Hz"
             )));
         }
         if frames == 0 || frames > crate::codec::MAX_FRAMES as u64 {

@@ -154,3 +154,123 @@ key = 4000.0
     }
     any
 }
+
+/// Frames of a scene rendered per case: a few control periods, stereo.
+pub const SCENE_FRAMES: usize = 2048;
+
+/// Parse, validate, compile and render a scene given as text, as if read from
+/// `path` (which anchors its emitters' behaviours). A refusal must name a file in
+/// every diagnostic.
+pub fn scene(source: &str, path: &Path, seed: u64) -> Outcome {
+    use animaudio::scene::Scene;
+    let refused = |e: &animaudio::scene::SceneError| {
+        for d in e.diagnostics() {
+            assert!(
+                !d.file.as_os_str().is_empty(),
+                "a scene diagnostic names no file: {d}"
+            );
+        }
+        Outcome::Refused
+    };
+    let scene = match Scene::parse(source, path) {
+        Ok(s) => s,
+        Err(e) => return refused(&e),
+    };
+    let compiled = match scene.compile(&CompileOptions::default()) {
+        Ok(c) => c,
+        Err(e) => return refused(&e),
+    };
+    let mut running = compiled.start();
+    let mut out = vec![0.0f32; 2 * 512];
+    for _ in 0..SCENE_FRAMES / 512 {
+        running.process(&mut out);
+        assert!(
+            out.iter().all(|s| s.is_finite()),
+            "a scene rendered a non-finite sample (seed {seed})"
+        );
+    }
+    Outcome::Rendered
+}
+
+/// A valid fuzzed profile is exported with one case in this many.
+pub const EXPORT_EVERY: u64 = 64;
+
+/// Parse and validate a platform profile given as text, as if read from `path`;
+/// when it is valid, ask it for clip targets and (one case in [`EXPORT_EVERY`])
+/// export `behaviours` with it into `out`, then open the bundle it wrote and
+/// render what it holds. A refusal
+/// must name the profile.
+pub fn platform(
+    source: &str,
+    path: &Path,
+    behaviours: &[std::path::PathBuf],
+    out: &Path,
+    seed: u64,
+) -> Outcome {
+    use animaudio::platform::{Platform, PlatformError};
+    let p = match Platform::parse(source, path) {
+        Ok(p) => p,
+        Err(PlatformError::Invalid(d)) => {
+            for d in d {
+                assert_eq!(d.file, path, "a profile diagnostic names another file: {d}");
+            }
+            return Outcome::Refused;
+        }
+        Err(e) => panic!("parse gave a non-validation error: {e}"),
+    };
+    let _ = p.usable_bytes();
+    for (behaviour, bank, looped) in [
+        ("rain", "rain", true),
+        ("machine_gun", "gun", false),
+        ("", "", true),
+    ] {
+        let _ = p.target(behaviour, bank, looped);
+    }
+    // Exporting is the slow part (compile, resample, encode): one case in
+    // `EXPORT_EVERY`; a replayed reproducer (seed 0) always exports.
+    if seed % EXPORT_EVERY != 0 {
+        return Outcome::Rendered;
+    }
+    let opts = animaudio::export::ExportOptions {
+        threads: 1,
+        ..animaudio::export::ExportOptions::default()
+    };
+    if animaudio::export::export(behaviours, &p, out, &opts, &|_, _, _| {}).is_err() {
+        return Outcome::Refused;
+    }
+    let file = out.join("animaudio.bundle");
+    let Ok(bytes) = std::fs::read(&file) else {
+        panic!("export succeeded and wrote no bundle");
+    };
+    if let Err(e) = animaudio::bundle::Bundle::from_bytes(&bytes, &file) {
+        panic!("a bundle just exported does not open: {e}");
+    }
+    bundle(&bytes, &file, seed)
+}
+
+/// Open bundle bytes as if read from `path`; when they open, compile every
+/// behaviour they hold and render a short block of each. A refusal must start
+/// with the bundle's path.
+pub fn bundle(bytes: &[u8], path: &Path, seed: u64) -> Outcome {
+    use animaudio::bundle::Bundle;
+    let b = match Bundle::from_bytes(bytes, path) {
+        Ok(b) => b,
+        Err(e) => {
+            let msg = e.to_string();
+            let name = format!("{}: ", path.display());
+            assert!(
+                msg.starts_with(&name),
+                "a bundle error names no bundle: {msg}"
+            );
+            return Outcome::Refused;
+        }
+    };
+    let _ = b.describe();
+    let _ = b.memory_bytes();
+    for beh in b.behaviours() {
+        if let Ok(p) = b.program(&beh.name, animaudio::Quality::Draft) {
+            render(&p, seed);
+        }
+    }
+    Outcome::Rendered
+}

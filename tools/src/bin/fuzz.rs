@@ -1,10 +1,12 @@
-//! `fuzz`: seeded, in-process fuzzing of everything a user can hand animaudio —
-//! behaviours, patches and WAV files — mutated from the committed ones.
+//! `fuzz`: seeded, in-process fuzzing of everything a user or a game can hand
+//! animaudio — behaviours, patches, WAV files, scenes, platform profiles and
+//! bundles — mutated from the committed ones.
 //!
 //! ```text
 //! cargo run --release -p animaudio-tools --bin fuzz -- --cases 10000 --seed 1          (CI)
 //! cargo run --release -p animaudio-tools --bin fuzz -- --cases 1000000 --seed 2        (long)
 //! cargo run --release -p animaudio-tools --bin fuzz -- --only wav --cases 100000
+//! cargo run --release -p animaudio-tools --bin fuzz -- --only scene --cases 100000
 //! ```
 //!
 //! Each case mutates one committed input (TOML values: NaN, ±inf, 0, −1,
@@ -12,7 +14,15 @@
 //! elements; text: truncation and flipped bytes; WAV bytes: truncation, flipped
 //! bytes, oversized chunk lengths, odd rates and formats) and runs it through
 //! `fuzz_case` (parse → validate → compile → render of 4096 frames) inside
-//! `catch_unwind`. Failures:
+//! `catch_unwind`. Scenes (`scenes/street.toml` and the small ones below) go
+//! through parse → compile → 2048 frames of the running scene; platform profiles
+//! (`platforms/*.toml`) through parse → clip targets → an export of two demo
+//! behaviours → open → render; bundles (exported in-process from those two over
+//! the short mirror bank, for `pc` and the big-endian `gamecube`) are mutated as
+//! bytes — truncated, bit-flipped, huge counts and lengths, and both of those again
+//! behind recomputed checksums, so they reach the field checks — then opened,
+//! compiled and rendered. A refusal must name the file (every diagnostic for scenes
+//! and profiles, the message's start for bundles). Failures:
 //!
 //! * a **panic** — caught; the input is saved and the run goes on;
 //! * a **hang** — a watchdog gives each case 10 s;
@@ -89,6 +99,9 @@ enum Kind {
     Behaviour,
     Patch,
     Wav,
+    Scene,
+    Platform,
+    Bundle,
 }
 
 impl Kind {
@@ -97,11 +110,15 @@ impl Kind {
             Kind::Behaviour => "behaviour",
             Kind::Patch => "patch",
             Kind::Wav => "wav",
+            Kind::Scene => "scene",
+            Kind::Platform => "platform",
+            Kind::Bundle => "bundle",
         }
     }
     fn ext(self) -> &'static str {
         match self {
             Kind::Wav => "wav",
+            Kind::Bundle => "bundle",
             _ => "toml",
         }
     }
@@ -360,6 +377,193 @@ fn mutate_wav(rng: &mut Rng, seed: &[u8]) -> Vec<u8> {
     b
 }
 
+// ───────────────────────────── bundle mutation ─────────────────────────────
+
+/// CRC-32 (IEEE 802.3, reflected polynomial 0xEDB88320), bit by bit: the bundle
+/// format's checksum (`src/bundle/format.rs`), recomputed here so a mutation can
+/// hide behind valid checksums.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = !0u32;
+    for &x in bytes {
+        c ^= u32::from(x);
+        for _ in 0..8 {
+            c = (c >> 1) ^ (0xEDB8_8320 & (c & 1).wrapping_neg());
+        }
+    }
+    !c
+}
+
+/// Mutate a bundle's bytes. Header layout (`src/bundle/format.rs`): byte 4 the
+/// byte order, 24..32 the index length, 56..60 the index CRC, 60..64 the header
+/// CRC; the index starts at 64.
+fn mutate_bundle(rng: &mut Rng, seed: &[u8]) -> Vec<u8> {
+    let mut b = seed.to_vec();
+    let big = b[4] == 1;
+    let word = |v: u32| {
+        if big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        }
+    };
+    let len: [u8; 8] = b[24..32].try_into().expect("a header");
+    let index_len = if big {
+        u64::from_be_bytes(len)
+    } else {
+        u64::from_le_bytes(len)
+    } as usize;
+    let index = 64..64 + index_len;
+    let mut reseal = false;
+    for _ in 0..1 + rng.below(3) {
+        match rng.below(8) {
+            0 => b.truncate(rng.below(b.len() + 1)),
+            1 => {
+                for _ in 0..1 + rng.below(8) {
+                    let i = rng.below(b.len());
+                    if let Some(x) = b.get_mut(i) {
+                        *x ^= 1 << rng.below(8);
+                    }
+                }
+            }
+            // Index bytes changed, then hidden behind valid checksums.
+            2 => {
+                for _ in 0..1 + rng.below(4) {
+                    let i = index.start + rng.below(index_len);
+                    if let Some(x) = b.get_mut(i) {
+                        *x ^= 1 << rng.below(8);
+                    }
+                }
+                reseal = true;
+            }
+            // A hostile count, length, rate or offset in the index (at any byte, so
+            // it lands on some field), resealed.
+            3 | 4 => {
+                let i = index.start + rng.below(index_len.saturating_sub(4));
+                let v = [
+                    u32::MAX,
+                    0x7FFF_FFFF,
+                    0x8000_0000,
+                    1 << 20,
+                    65_537,
+                    4097,
+                    0,
+                    1,
+                    2,
+                ][rng.below(9)];
+                if i + 4 <= b.len() {
+                    b[i..i + 4].copy_from_slice(&word(v));
+                }
+                reseal = true;
+            }
+            // A header field (sizes, offsets, order, version), resealed.
+            5 => {
+                let i = 4 + rng.below(52);
+                if i < b.len() {
+                    b[i] = [0, 1, 0xFF, 0x80, rng.next() as u8][rng.below(5)];
+                }
+                reseal = true;
+            }
+            // Bytes appended or the data section cut.
+            6 => b.extend(std::iter::repeat_n(0u8, 1 + rng.below(64))),
+            _ => {
+                let at = index.end + rng.below(b.len().saturating_sub(index.end).max(1));
+                b.truncate(at);
+                reseal = true;
+            }
+        }
+    }
+    if reseal && b.len() >= 64 + index_len {
+        let ic = crc32(&b[index.clone()]);
+        b[56..60].copy_from_slice(&word(ic));
+        let hc = crc32(&b[..60]);
+        b[60..64].copy_from_slice(&word(hc));
+    }
+    b
+}
+
+/// The demo behaviours the bundles are exported from (few, short clips).
+const BUNDLE_BEHAVIOURS: [&str; 2] = ["machine_gun", "rain"];
+
+/// A bundle exported in-process for the built-in platform `name`, from
+/// [`BUNDLE_BEHAVIOURS`] over the short mirror bank.
+fn seed_bundle(root: &Path, work: &Path, name: &str, behaviours: &[PathBuf]) -> Vec<u8> {
+    let _ = root;
+    let platform = animaudio::platform::Platform::builtin(name).expect("a built-in platform");
+    let out = work.join(format!("seed-{name}"));
+    animaudio::export::export(
+        behaviours,
+        &platform,
+        &out,
+        &animaudio::export::ExportOptions::default(),
+        &|_, _, _| {},
+    )
+    .unwrap_or_else(|e| panic!("exporting the seed bundle for {name}: {e}"));
+    std::fs::read(out.join("animaudio.bundle")).expect("the exported bundle")
+}
+
+// ───────────────────────────── scene seeds ─────────────────────────────
+
+/// Small scenes beside `scenes/street.toml`: each feature on its own, short
+/// enough that its triggers and paths act within the frames a case renders.
+const SMALL_SCENES: [&str; 3] = [
+    r#"
+[listener]
+position = [0.0, 0.0, 0.0]
+[effects.distance]
+[effects.pan]
+[[emitter]]
+name = "shot"
+behaviour = "../behaviors/machine_gun.toml"
+effects = ["distance", "pan"]
+position = [2.0, 0.0, -3.0]
+[[emitter.trigger]]
+at_s = 0.0
+name = "fire"
+intensity = 1.0
+[[emitter.trigger]]
+at_s = 0.02
+name = "fire"
+intensity = 0.0
+"#,
+    r#"
+[effects.doppler]
+[effects.air]
+[effects.occlusion]
+[master]
+max_voices = 2
+[[emitter]]
+name = "car"
+behaviour = "../behaviors/car_engine.toml"
+effects = ["doppler", "air", "occlusion"]
+path = [[0.0, -10.0, 0.0, -1.0], [0.02, 10.0, 0.0, -1.0]]
+occlusion = { gain_db = -6.0, cutoff_hz = 1000.0 }
+[[emitter.bind]]
+from = "speed"
+param = "rpm"
+range = [0.0, 30.0]
+to = [800.0, 4200.0]
+[[emitter]]
+name = "rain"
+behaviour = "../behaviors/rain.toml"
+params = { intensity = 0.5 }
+"#,
+    r#"
+[effects.reverb]
+rt60_s = 0.5
+[[emitter]]
+name = "blast"
+behaviour = "../behaviors/explosion.toml"
+effects = ["reverb"]
+reverb_send_db = 0.0
+velocity = [1.0, 0.0, 0.0]
+position = [0.0, 0.0, -5.0]
+[[emitter.trigger]]
+at_s = 0.0
+name = "hit"
+intensity = 1.0
+"#,
+];
+
 // ───────────────────────────── corpus ─────────────────────────────
 
 fn toml_files(dir: &Path) -> Vec<(PathBuf, String)> {
@@ -474,12 +678,19 @@ fn args() -> Result<Args, String> {
                     "behaviour" | "behavior" => Kind::Behaviour,
                     "patch" => Kind::Patch,
                     "wav" => Kind::Wav,
-                    other => return Err(format!("--only {other}: behaviour, patch or wav")),
+                    "scene" => Kind::Scene,
+                    "platform" => Kind::Platform,
+                    "bundle" => Kind::Bundle,
+                    other => {
+                        return Err(format!(
+                            "--only {other}: behaviour, patch, wav, scene, platform or bundle"
+                        ))
+                    }
                 })
             }
             "-h" | "--help" => {
                 return Err(
-                    "usage: fuzz [--cases N] [--seed S] [--only behaviour|patch|wav]".into(),
+                    "usage: fuzz [--cases N] [--seed S] [--only behaviour|patch|wav|scene|platform|bundle]".into(),
                 )
             }
             other => return Err(format!("unknown argument {other}")),
@@ -500,17 +711,59 @@ fn main() {
     let work = root.join("target/fuzz");
     let _ = std::fs::remove_dir_all(&work);
     std::fs::create_dir_all(work.join("behaviors")).expect("target/fuzz is writable");
+    // The scene path anchors `../behaviors/…`, which must resolve.
+    std::fs::create_dir_all(work.join("scenes")).expect("target/fuzz is writable");
     let wav_seeds = mirror(&root, &work);
     let behaviours = toml_files(&root.join("behaviors"));
     let patches = toml_files(&root.join("samples/synth"));
+    // The scenes' and bundles' behaviours: the committed ones, beside the mirror.
+    for (p, text) in &behaviours {
+        let _ = std::fs::write(
+            work.join("behaviors").join(p.file_name().expect("a file")),
+            text,
+        );
+    }
+    let mut scenes = toml_files(&root.join("scenes"));
+    for (i, text) in SMALL_SCENES.iter().enumerate() {
+        scenes.push((
+            PathBuf::from(format!("small scene {i}")),
+            (*text).to_owned(),
+        ));
+    }
+    // An unmutated seed that does not compile would leave only the parser fuzzed.
+    for (p, text) in &scenes {
+        let at = work.join("scenes/seed.toml");
+        if let Err(e) = animaudio::scene::Scene::parse(text, &at)
+            .and_then(|s| s.compile(&animaudio::CompileOptions::default()))
+        {
+            eprintln!("scene seed {} does not compile:\n{e}", p.display());
+            std::process::exit(2);
+        }
+    }
+    let platforms = toml_files(&root.join("platforms"));
+    let bundle_behaviours: Vec<PathBuf> = BUNDLE_BEHAVIOURS
+        .iter()
+        .map(|n| work.join("behaviors").join(format!("{n}.toml")))
+        .collect();
+    let bundles = ["pc", "gamecube"]
+        .iter()
+        .map(|name| seed_bundle(&root, &work, name, &bundle_behaviours))
+        .collect();
     let saved = root.join("tests/fuzz");
 
     // The watchdog: one case may take 10 s at most. Each kind runs on a thread of
     // its own (the machine's cores are the limit), each with its own clock.
-    let kinds: Vec<Kind> = [Kind::Behaviour, Kind::Patch, Kind::Wav]
-        .into_iter()
-        .filter(|k| a.only.is_none_or(|o| o == *k))
-        .collect();
+    let kinds: Vec<Kind> = [
+        Kind::Behaviour,
+        Kind::Patch,
+        Kind::Wav,
+        Kind::Scene,
+        Kind::Platform,
+        Kind::Bundle,
+    ]
+    .into_iter()
+    .filter(|k| a.only.is_none_or(|o| o == *k))
+    .collect();
     let t0 = Instant::now();
     let clocks: Arc<Vec<AtomicU64>> = Arc::new(kinds.iter().map(|_| AtomicU64::new(0)).collect());
     {
@@ -533,6 +786,10 @@ fn main() {
         behaviours,
         patches,
         wav_seeds,
+        scenes,
+        platforms,
+        bundles,
+        bundle_behaviours,
         work,
         saved,
     });
@@ -561,6 +818,10 @@ struct Corpus {
     behaviours: Vec<(PathBuf, String)>,
     patches: Vec<(PathBuf, String)>,
     wav_seeds: Vec<Vec<u8>>,
+    scenes: Vec<(PathBuf, String)>,
+    platforms: Vec<(PathBuf, String)>,
+    bundles: Vec<Vec<u8>>,
+    bundle_behaviours: Vec<PathBuf>,
     work: PathBuf,
     saved: PathBuf,
 }
@@ -594,11 +855,32 @@ fn fuzz_kind(kind: Kind, cases: u64, seed: u64, c: &Corpus, clock: &AtomicU64, t
                     "a committed WAV".into(),
                 )
             }
+            Kind::Scene => {
+                let (p, s) = &c.scenes[rng.below(c.scenes.len())];
+                (
+                    mutate_toml(&mut rng, s).into_bytes(),
+                    p.display().to_string(),
+                )
+            }
+            Kind::Platform => {
+                let (p, s) = &c.platforms[rng.below(c.platforms.len())];
+                (
+                    mutate_toml(&mut rng, s).into_bytes(),
+                    p.display().to_string(),
+                )
+            }
+            Kind::Bundle => {
+                let pick = rng.below(c.bundles.len());
+                (
+                    mutate_bundle(&mut rng, &c.bundles[pick]),
+                    format!("bundle {pick} (pc, gamecube)"),
+                )
+            }
         };
         let current = c.work.join(format!("current.{}", kind.name()));
         let _ = std::fs::write(&current, &input);
         clock.store(t0.elapsed().as_millis() as u64 + 1, Ordering::Relaxed);
-        let result = catch_unwind(AssertUnwindSafe(|| run(kind, &input, &c.work, case)));
+        let result = catch_unwind(AssertUnwindSafe(|| run(kind, &input, c, case)));
         clock.store(0, Ordering::Relaxed);
         match result {
             Ok(Outcome::Refused) => refused += 1,
@@ -630,7 +912,8 @@ fn fuzz_kind(kind: Kind, cases: u64, seed: u64, c: &Corpus, clock: &AtomicU64, t
     panicked
 }
 
-fn run(kind: Kind, input: &[u8], work: &Path, case: u64) -> Outcome {
+fn run(kind: Kind, input: &[u8], c: &Corpus, case: u64) -> Outcome {
+    let work = &c.work;
     match kind {
         Kind::Behaviour => fuzz_case::behaviour(
             &String::from_utf8_lossy(input),
@@ -642,5 +925,18 @@ fn run(kind: Kind, input: &[u8], work: &Path, case: u64) -> Outcome {
             &work.join("synth/fuzz.toml"),
         ),
         Kind::Wav => fuzz_case::wav(input, &work.join("samples"), case),
+        Kind::Scene => fuzz_case::scene(
+            &String::from_utf8_lossy(input),
+            &work.join("scenes/fuzz.toml"),
+            case,
+        ),
+        Kind::Platform => fuzz_case::platform(
+            &String::from_utf8_lossy(input),
+            &work.join("platforms/fuzz.toml"),
+            &c.bundle_behaviours,
+            &work.join("export"),
+            case,
+        ),
+        Kind::Bundle => fuzz_case::bundle(input, &work.join("fuzz.bundle"), case),
     }
 }
