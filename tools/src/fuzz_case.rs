@@ -228,7 +228,7 @@ pub fn platform(
     }
     // Exporting is the slow part (compile, resample, encode): one case in
     // `EXPORT_EVERY`; a replayed reproducer (seed 0) always exports.
-    if seed % EXPORT_EVERY != 0 {
+    if !seed.is_multiple_of(EXPORT_EVERY) {
         return Outcome::Rendered;
     }
     let opts = animaudio::export::ExportOptions {
