@@ -1,11 +1,13 @@
 //! What accuracy costs in time, in one report and one picture.
 //!
 //! Measures every quality tier of every component — the interpolation tiers, each
-//! synthesis model's patches, the mass–spring integrators — as an error in dB against
-//! its reference and a cost in ns per output sample, and writes `report.md` (the table,
-//! the method, the machine, the date) and `accuracy.svg` (error against log cost, one
-//! series per component, the Pareto front joined by a line) into the output directory.
-//! Fails when a series is missing or a figure is not finite.
+//! synthesis model's patches, the mass–spring integrators, each export codec's
+//! encoder settings — as an error in dB against its reference and a cost in ns per
+//! output sample, and writes `report.md` (the table, the method, the machine, the
+//! date, codec decode cost and the scene effects' cost per emitter-frame, which have
+//! no tiers) and `accuracy.svg` (error against log cost, one series per component,
+//! the Pareto front joined by a line) into the output directory. Fails when a series
+//! is missing or a figure is not finite.
 //!
 //! ```text
 //! cargo run --release -p animaudio-tools --bin report -- -o docs/accuracy
@@ -17,12 +19,13 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+use animaudio::codec::Codec;
 use animaudio::synth::Patch;
 use animaudio_tools::measure::synth::{
     log_spectral_distance_db, metric_for, patch_paths, sample_error_db, samples, Metric,
     LSD_FLOOR_DB, LSD_FRAME,
 };
-use animaudio_tools::measure::{interp, mass_spring, synth};
+use animaudio_tools::measure::{codec, interp, mass_spring, scene, synth};
 
 /// The synthesis models the report expects a series for.
 const MODELS: [&str; 9] = [
@@ -113,6 +116,14 @@ fn main() -> ExitCode {
     let synth_runs = measure_synth(args.quick, &mut rows);
     eprintln!("report: mass–spring integrators");
     let chain_seconds = measure_integrators(args.quick, &mut rows);
+    eprintln!("report: codecs");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tools/ sits in the workspace")
+        .to_path_buf();
+    let codecs = measure_codecs(&root, args.quick, &mut rows);
+    eprintln!("report: scene effects");
+    let scene = scene::measure(&root, args.quick);
     mark_front(&mut rows);
 
     for r in &rows {
@@ -127,12 +138,15 @@ fn main() -> ExitCode {
             if r.front { "  front" } else { "" }
         );
     }
-    let problems = check(&rows);
+    let mut problems = check(&rows);
+    check_extras(&codecs, &scene, &mut problems);
     let method = Method {
         quick: args.quick,
         load,
         synth_runs,
         chain_seconds,
+        codecs,
+        scene,
         wall_s: t0.elapsed().as_secs_f64(),
     };
     if let Err(e) = std::fs::create_dir_all(&args.out) {
@@ -263,6 +277,68 @@ fn measure_integrators(quick: bool, rows: &mut Vec<Row>) -> f64 {
     seconds
 }
 
+/// The codec series' names, in `Codec::ALL` order.
+fn codec_series(c: Codec) -> String {
+    c.name().to_owned()
+}
+
+/// A codec point's tier name.
+fn codec_tier(c: Codec, lookahead: usize) -> String {
+    match (c, lookahead) {
+        (Codec::Pcm16, _) => "no search".to_owned(),
+        (_, 0) => "greedy".to_owned(),
+        (_, l) => format!("lookahead {l}"),
+    }
+}
+
+/// What the codec measurement found besides its rows.
+struct CodecRun {
+    clips: Vec<(String, usize)>,
+    runs: usize,
+    /// Decode ns per sample per codec, or why it failed.
+    decode: Result<Vec<(Codec, f64)>, String>,
+}
+
+fn measure_codecs(root: &std::path::Path, quick: bool, rows: &mut Vec<Row>) -> CodecRun {
+    let runs = if quick { 1 } else { 5 };
+    let clips = match codec::clips(root, quick) {
+        Ok(c) => c,
+        Err(e) => {
+            return CodecRun {
+                clips: Vec::new(),
+                runs,
+                decode: Err(e),
+            }
+        }
+    };
+    let item = format!("{} demo clips", clips.len());
+    match codec::points(&clips, runs) {
+        Ok(points) => {
+            for p in points {
+                rows.push(Row {
+                    series: codec_series(p.codec),
+                    item: item.clone(),
+                    tier: codec_tier(p.codec, p.lookahead),
+                    metric: "−SNR",
+                    error_db: p.error_db,
+                    other_db: None,
+                    ns: p.encode_ns,
+                    front: false,
+                    // PCM16 is the 16-bit source itself, the codecs' reference: at
+                    // a few ns and exact it would dominate every other point.
+                    is_reference: p.codec == Codec::Pcm16,
+                });
+            }
+        }
+        Err(e) => eprintln!("codecs: {e}"),
+    }
+    CodecRun {
+        clips: clips.iter().map(|c| (c.bank.clone(), c.f.len())).collect(),
+        runs,
+        decode: codec::decode_ns(&clips, runs.max(3)),
+    }
+}
+
 /// Marks the points no other point beats on both axes (cost and error, lower is
 /// better on each; a tie on one axis and a win on the other beats).
 fn mark_front(rows: &mut [Row]) {
@@ -302,6 +378,18 @@ fn check(rows: &[Row]) -> Vec<String> {
     }
     let plans: Vec<&str> = mass_spring::PLANS.iter().map(|p| p.0).collect();
     expect(INTEGRATORS, &plans, &mut problems);
+    for c in Codec::ALL {
+        let tiers: Vec<String> = if c == Codec::Pcm16 {
+            vec![codec_tier(c, 0)]
+        } else {
+            codec::LOOKAHEADS
+                .iter()
+                .map(|&l| codec_tier(c, l))
+                .collect()
+        };
+        let tiers: Vec<&str> = tiers.iter().map(String::as_str).collect();
+        expect(&codec_series(c), &tiers, &mut problems);
+    }
     for r in rows {
         let what = format!("{} {} {}", r.series, r.item, r.tier);
         if !(r.ns.is_finite() && r.ns > 0.0) {
@@ -315,6 +403,45 @@ fn check(rows: &[Row]) -> Vec<String> {
         }
     }
     problems
+}
+
+/// The tables that are not chart series: every codec has a finite decode cost and
+/// every scene effect a finite added cost.
+fn check_extras(codecs: &CodecRun, scene: &Result<scene::Run, String>, problems: &mut Vec<String>) {
+    match &codecs.decode {
+        Err(e) => problems.push(format!("codec decode: {e}")),
+        Ok(d) => {
+            for c in Codec::ALL {
+                match d.iter().find(|x| x.0 == c) {
+                    None => problems.push(format!("codec {c}: no decode cost")),
+                    Some((_, ns)) if !(ns.is_finite() && *ns > 0.0) => {
+                        problems.push(format!("codec {c}: decode cost {ns} ns is not finite"))
+                    }
+                    Some(_) => {}
+                }
+            }
+        }
+    }
+    match scene {
+        Err(e) => problems.push(format!("scene effects: {e}")),
+        Ok(run) => {
+            if !(run.base_ns.is_finite() && run.base_ns > 0.0) {
+                problems.push(format!("scene: base cost {} ns is not finite", run.base_ns));
+            }
+            for k in animaudio::scene::EffectKind::ALL {
+                match run.costs.iter().find(|c| c.effect == k.name()) {
+                    None => problems.push(format!("scene effect {}: not measured", k.name())),
+                    Some(c) if !(c.added_ns.is_finite() && c.ratio.is_finite()) => {
+                        problems.push(format!(
+                            "scene effect {}: cost {} ns is not finite",
+                            c.effect, c.added_ns
+                        ))
+                    }
+                    Some(_) => {}
+                }
+            }
+        }
+    }
 }
 
 fn fmt_db(db: f64) -> String {
@@ -331,6 +458,8 @@ struct Method {
     load: String,
     synth_runs: usize,
     chain_seconds: f64,
+    codecs: CodecRun,
+    scene: Result<scene::Run, String>,
     wall_s: f64,
 }
 
@@ -470,9 +599,32 @@ fn markdown(rows: &[Row], m: &Method, problems: &[String]) -> String {
          chain of {CHAIN_N} masses between fixed ends, lowest mode {} Hz, started in that \
          mode shape and run {} s at 48 kHz. Error: energy of the difference from the \
          analytic `φ_i·cos(ω1·t)` over the signal's, dB. Cost: the fastest of several \
-         960-sample segments.\n",
+         960-sample segments.",
         mass_spring::F1,
         m.chain_seconds
+    );
+    let clip_list: Vec<String> = m
+        .codecs
+        .clips
+        .iter()
+        .map(|(bank, n)| format!("{bank} ({n})"))
+        .collect();
+    let _ = writeln!(
+        s,
+        "- **codecs** (`measure::codec`, as `bench_codecs`): pcm16, ima, xbox-adpcm, \
+         ps-adpcm and dsp-adpcm, each point one encoder setting (`EncodeOptions::lookahead` \
+         {:?}: 0 is the greedy closed-loop search, `Default`; 2 is `thorough()`; PCM16 has \
+         no search and is one point). Clips: the first WAV by name of every demo bank, \
+         channel 0, first frames (count in brackets): {}. Error: noise-to-signal (−SNR), \
+         the decoded clips' total error energy over their total signal energy against \
+         the 16-bit source, dB. PCM16 is lossless on 16-bit sources: it is the codecs' \
+         reference, drawn as exact to show its cost but, like the synthesis reference \
+         tiers, not a candidate for the front. Cost: **encode** thread-CPU ns per sample, median of {} runs over all \
+         the clips. Decode cost does not depend on the encoder setting and is given \
+         separately below.\n",
+        codec::LOOKAHEADS,
+        clip_list.join(", "),
+        m.codecs.runs
     );
     let _ = writeln!(
         s,
@@ -498,6 +650,8 @@ fn markdown(rows: &[Row], m: &Method, problems: &[String]) -> String {
         }
         let _ = writeln!(s);
     }
+    codec_decode_table(&mut s, &m.codecs);
+    scene_table(&mut s, &m.scene);
     let _ = writeln!(s, "## Figures\n");
     let _ = writeln!(
         s,
@@ -521,10 +675,76 @@ fn markdown(rows: &[Row], m: &Method, problems: &[String]) -> String {
     s
 }
 
+fn codec_decode_table(s: &mut String, c: &CodecRun) {
+    let _ = writeln!(s, "## Codec decode cost\n");
+    let _ = writeln!(
+        s,
+        "The chart's codec points are encode cost. Decoding is the same work whatever \
+         setting encoded the clip: `Decoder::decode` in {}-frame calls over the greedy \
+         encodes of the same clips, thread-CPU ns per sample, median of {} runs.\n",
+        codec::DECODE_BLOCK,
+        c.runs.max(3)
+    );
+    match &c.decode {
+        Err(e) => {
+            let _ = writeln!(s, "Not measured: {e}\n");
+        }
+        Ok(d) => {
+            let _ = writeln!(
+                s,
+                "| codec | decode ns/sample | × real time (48 kHz, one core) |"
+            );
+            let _ = writeln!(s, "|---|---:|---:|");
+            for (codec, ns) in d {
+                let _ = writeln!(s, "| {codec} | {ns:.2} | {:.0}× |", 1e9 / (ns * 48_000.0));
+            }
+            let _ = writeln!(s);
+        }
+    }
+}
+
+fn scene_table(s: &mut String, scene: &Result<scene::Run, String>) {
+    let _ = writeln!(s, "## Scene effects: cost per emitter-frame\n");
+    match scene {
+        Err(e) => {
+            let _ = writeln!(s, "Not measured: {e}\n");
+        }
+        Ok(run) => {
+            let _ = writeln!(
+                s,
+                "The scene effects have no quality tiers to trade (Doppler reads through \
+                 one cubic Catmull-Rom reader; the reverb always runs eight lines), so they \
+                 are not chart series. Metric: **thread-CPU ns per emitter-frame added** by \
+                 the effect alone to a scene of {} audible car-engine emitters (48 kHz \
+                 stereo, {}-frame blocks, {} s renders), median of {} runs interleaved with \
+                 the same scene without effects, as `bench_scene` part 1; *× none* is the \
+                 median ratio of the two. The reverb is one shared send, so its per-emitter \
+                 figure falls as emitters are added. Figures near 0 are within the noise of \
+                 the shared machine and may come out negative.\n",
+                scene::EMITTERS,
+                scene::BLOCK,
+                run.seconds,
+                run.reps
+            );
+            let _ = writeln!(s, "| effect | added ns per emitter-frame | × none |");
+            let _ = writeln!(s, "|---|---:|---:|");
+            for c in &run.costs {
+                let _ = writeln!(s, "| {} | {:.1} | {:.3} |", c.effect, c.added_ns, c.ratio);
+            }
+            let _ = writeln!(
+                s,
+                "| none (behaviour and mix) | {:.1} per emitter-frame | 1.000 |\n",
+                run.base_ns
+            );
+        }
+    }
+}
+
 /// One colour per series, in the order of `series_names`.
-const PALETTE: [&str; 12] = [
+const PALETTE: [&str; 18] = [
     "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-    "#bcbd22", "#17becf", "#393b79", "#637939",
+    "#bcbd22", "#17becf", "#393b79", "#637939", "#000080", "#b8860b", "#008b8b", "#ff1493",
+    "#556b2f", "#a0522d",
 ];
 
 fn series_names(rows: &[Row]) -> Vec<String> {

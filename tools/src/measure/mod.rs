@@ -2,8 +2,10 @@
 //! (`report`): what each component's tiers cost and how far they are from their
 //! reference.
 
+pub mod codec;
 pub mod interp;
 pub mod mass_spring;
+pub mod scene;
 pub mod synth;
 
 /// This thread's CPU time in seconds: time the scheduler gave to other processes on a
