@@ -173,14 +173,18 @@ impl Renderer {
             if let Some(scene) = &mut self.scene {
                 scene.mix_into(seg);
             }
-            // Master gain.
-            let m0 = self.master.value;
-            self.master.advance(n);
-            let m1 = self.master.value;
-            if m0 != 1.0 || m1 != 1.0 {
-                let dm = (m1 - m0) / n as f32;
-                for (i, f) in seg.chunks_exact_mut(2).enumerate() {
-                    let g = m0 + dm * (i + 1) as f32;
+            // Master gain: while it ramps, each frame's gain from the ramp's own
+            // frame count, as for an instance's (block-size independent).
+            if self.master.is_moving() {
+                for (k, f) in (1..).zip(seg.chunks_exact_mut(2)) {
+                    let g = self.master.ahead(k);
+                    f[0] *= g;
+                    f[1] *= g;
+                }
+                self.master.advance(n);
+            } else if self.master.value != 1.0 {
+                let g = self.master.value;
+                for f in seg.chunks_exact_mut(2) {
                     f[0] *= g;
                     f[1] *= g;
                 }
@@ -417,13 +421,35 @@ impl Renderer {
             if aligned {
                 p.apply_ramps(now);
             }
-            let g0 = p.gain.value * p.env.value;
-            p.gain.advance(n);
-            p.env.advance(n);
-            let g1 = p.gain.value * p.env.value;
             // The first voice is written, not added to zero: a lone voice at unit
             // gain comes out bit for bit (−0.0 included).
-            let peak = p.instance.mix_into(out, g0, g1, !written, measure);
+            let peak = if p.gain.is_moving() || p.env.is_moving() {
+                // A gain ramp: each frame's gain from the ramps' own frame counts
+                // (`Ramp::ahead`), never interpolated across this segment, whose
+                // length depends on the caller's blocks. The voice renders unscaled
+                // into `dry` (a segment is at most one control period), then scales
+                // frame by frame as `mix_into` would.
+                let mut dry = [0.0f32; 2 * CONTROL_FRAMES];
+                let dry = &mut dry[..out.len()];
+                let peak = p.instance.mix_into(dry, 1.0, 1.0, true, measure);
+                let frames = out.chunks_exact_mut(2).zip(dry.chunks_exact(2));
+                for (k, (o, d)) in (1..).zip(frames) {
+                    let g = p.gain.ahead(k) * p.env.ahead(k);
+                    if written {
+                        o[0] += d[0] * g;
+                        o[1] += d[1] * g;
+                    } else {
+                        o[0] = d[0] * g;
+                        o[1] = d[1] * g;
+                    }
+                }
+                p.gain.advance(n);
+                p.env.advance(n);
+                peak
+            } else {
+                let g = p.gain.value * p.env.value;
+                p.instance.mix_into(out, g, g, !written, measure)
+            };
             written = true;
             if measure {
                 // Held peak, decaying by about 60 dB a second.

@@ -16,14 +16,23 @@ use super::event::InstanceHandle;
 /// the master gain) an instance is inaudible and becomes virtual whatever the cap.
 pub const AUDIBLE_GAIN: f32 = 1e-4;
 
-/// A linear ramp per frame, f32. A settled ramp stays exactly at its value (so a
-/// gain of 1 multiplies by exactly 1).
+/// A linear ramp per frame. Its value after `d` frames of a `frames`-frame ramp is
+/// computed afresh from the integer `d` (`from + step·d` in f64, rounded once to
+/// f32), never accumulated: so the gain at every frame depends only on how many
+/// frames have passed since the ramp was set, not on how the caller's blocks split
+/// them (ARCHITECTURE.md, "Block-size independence"). A settled ramp stays exactly
+/// at its value (so a gain of 1 multiplies by exactly 1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Ramp {
+    /// The value now (after `done` frames).
     pub(crate) value: f32,
     pub(crate) target: f32,
-    step: f32,
-    left: u64,
+    /// Where the ramp started, and its change per frame, in f64.
+    from: f64,
+    step: f64,
+    /// Frames of the ramp, and frames of it passed (`done < frames` while moving).
+    frames: u64,
+    done: u64,
 }
 
 impl Ramp {
@@ -31,40 +40,54 @@ impl Ramp {
         Self {
             value,
             target: value,
+            from: f64::from(value),
             step: 0.0,
-            left: 0,
+            frames: 0,
+            done: 0,
         }
     }
 
-    /// Move to `target` over `frames` frames (0: at once).
+    /// Move to `target` over `frames` frames (0: at once), from where it is now.
     pub(crate) fn set(&mut self, target: f32, frames: u64) {
         self.target = target;
+        self.done = 0;
         if frames == 0 {
             self.value = target;
-            self.left = 0;
+            self.frames = 0;
         } else {
-            self.step = (target - self.value) / frames as f32;
-            self.left = frames;
+            self.from = f64::from(self.value);
+            self.step = (f64::from(target) - self.from) / frames as f64;
+            self.frames = frames;
+        }
+    }
+
+    /// The value `k` frames from now (not moving it): `target` once the ramp ends.
+    #[inline]
+    pub(crate) fn ahead(&self, k: u64) -> f32 {
+        let d = self.done + k;
+        if d >= self.frames {
+            self.target
+        } else {
+            (self.from + self.step * d as f64) as f32
         }
     }
 
     /// Advance `n` frames.
     pub(crate) fn advance(&mut self, n: u64) {
-        if self.left == 0 {
+        if !self.is_moving() {
             return;
         }
-        if n >= self.left {
-            self.value = self.target;
-            self.left = 0;
-        } else {
-            self.value += self.step * n as f32;
-            self.left -= n;
+        self.value = self.ahead(n);
+        self.done = (self.done + n).min(self.frames);
+        if self.done == self.frames {
+            self.frames = 0;
+            self.done = 0;
         }
     }
 
     /// Whether it is moving.
     pub(crate) fn is_moving(&self) -> bool {
-        self.left > 0
+        self.frames > 0
     }
 
     /// The larger of where it is and where it goes.

@@ -36,6 +36,8 @@ struct Ramps {
     x: Option<(f64, f64)>,
     /// The instance gain to this value over this many seconds.
     gain: Option<(f32, f64)>,
+    /// The master gain to this value over this many seconds.
+    master: Option<(f32, f64)>,
 }
 
 /// The crossfader through the engine: started with `x` at 0, [`LEAD`] frames, then
@@ -62,6 +64,9 @@ fn through_engine(program: &Program, ramps: Ramps, block: usize) -> Vec<f32> {
     if let Some((gain, s)) = ramps.gain {
         engine.set_gain(h, gain, s).unwrap();
     }
+    if let Some((gain, s)) = ramps.master {
+        engine.set_master_gain(gain, s).unwrap();
+    }
     out.extend(render(&mut renderer, TOTAL - LEAD, block));
     out
 }
@@ -77,6 +82,7 @@ fn a_parameter_ramp_moves_as_the_same_linear_automation_does() {
         Ramps {
             x: Some((1.0, ramp_s)),
             gain: None,
+            master: None,
         },
         64,
     );
@@ -124,6 +130,7 @@ fn a_gain_ramp_is_a_straight_line_frame_by_frame() {
         Ramps {
             x: None,
             gain: None,
+            master: None,
         },
         64,
     );
@@ -132,6 +139,7 @@ fn a_gain_ramp_is_a_straight_line_frame_by_frame() {
         Ramps {
             x: None,
             gain: Some((0.25, ramp_s)),
+            master: None,
         },
         64,
     );
@@ -176,6 +184,7 @@ fn parameter_ramps_are_bit_identical_across_block_sizes() {
     let ramps = Ramps {
         x: Some((1.0, 0.2)),
         gain: None,
+        master: None,
     };
     let want = through_engine(&program, ramps, 64);
     let plain = through_engine(
@@ -183,6 +192,7 @@ fn parameter_ramps_are_bit_identical_across_block_sizes() {
         Ramps {
             x: None,
             gain: None,
+            master: None,
         },
         64,
     );
@@ -196,24 +206,70 @@ fn parameter_ramps_are_bit_identical_across_block_sizes() {
     }
 }
 
+/// Blocks of every size against blocks of 64 with `ramps`, which must change the
+/// output.
+fn assert_identical_across_blocks(program: &Program, ramps: Ramps, what: &str) {
+    let want = through_engine(program, ramps, 64);
+    let plain = through_engine(
+        program,
+        Ramps {
+            x: ramps.x,
+            gain: None,
+            master: None,
+        },
+        64,
+    );
+    assert!(
+        !identical(&want, &plain),
+        "the {what} ramp changes the output"
+    );
+    for block in BLOCKS {
+        let got = through_engine(program, ramps, block);
+        let err = util::error_db(&got, &want);
+        println!("{what} ramp, blocks of {block} against blocks of 64: error {err:.1} dB");
+        assert!(
+            identical(&got, &want),
+            "blocks of {block} with a {what} ramp differ from blocks of 64 by {err:.1} dB"
+        );
+    }
+}
+
+// Found by this test (issue 17): a gain ramp was advanced and interpolated per
+// rendered segment in f32, so blocks that split a 64-frame period (32, 160, 480)
+// differed from blocks of 64 by -88 dB.
 #[test]
-#[ignore = "found by this test (issue 17): an instance gain ramp is advanced and \
-            interpolated per rendered segment in f32 (renderer.rs, voices.rs Ramp), so blocks \
-            that split a 64-frame period (32, 160, 480) differ from blocks of 64 by -88 dB"]
 fn gain_ramps_are_bit_identical_across_block_sizes() {
     let dir = util::TempDir::new("engine-ramp-gain-blocks");
     let program = crossfader(&dir);
     let ramps = Ramps {
         x: Some((1.0, 0.2)),
         gain: Some((0.3, 0.15)),
+        master: None,
     };
-    let want = through_engine(&program, ramps, 64);
-    for block in BLOCKS {
-        let got = through_engine(&program, ramps, block);
-        assert!(
-            identical(&got, &want),
-            "blocks of {block} with a gain ramp differ from blocks of 64 by {:.1} dB",
-            util::error_db(&got, &want)
-        );
-    }
+    assert_identical_across_blocks(&program, ramps, "gain");
+}
+
+#[test]
+fn master_gain_ramps_are_bit_identical_across_block_sizes() {
+    let dir = util::TempDir::new("engine-ramp-master-blocks");
+    let program = crossfader(&dir);
+    let ramps = Ramps {
+        x: Some((1.0, 0.2)),
+        gain: None,
+        master: Some((0.4, 0.15)),
+    };
+    assert_identical_across_blocks(&program, ramps, "master gain");
+}
+
+#[test]
+fn gain_and_master_ramps_together_are_bit_identical_across_block_sizes() {
+    let dir = util::TempDir::new("engine-ramp-both-blocks");
+    let program = crossfader(&dir);
+    // Ramps of lengths that end mid-period (0.1234 s is 5923.2 frames at 48 kHz).
+    let ramps = Ramps {
+        x: None,
+        gain: Some((0.5, 0.1234)),
+        master: Some((0.2, 0.0777)),
+    };
+    assert_identical_across_blocks(&program, ramps, "gain and master");
 }
