@@ -20,7 +20,7 @@ use super::{alloc_guard, fixtures, util};
 
 use animaudio::engine::{Engine, EngineSettings, StartOptions};
 use animaudio::playback::{Output, OutputSettings};
-use animaudio::{render_offline, Program, Quality, RenderOptions};
+use animaudio::{render_offline, LimiterSettings, Program, Quality, RenderOptions};
 
 /// The capture: ALSA's `file` plugin over `null`, raw samples to `$CPAL_CAPTURE`.
 const CAPTURE: &str = r#"pcm.capture {
@@ -186,9 +186,15 @@ mod child {
 
     fn start(program: &Program, frames: u64) -> Played {
         let rate = program.options().sample_rate;
+        // The output limiter off: its lookahead delay would shift the capture against
+        // the offline render these tests compare with sample for sample.
         let (mut engine, renderer) = Engine::new(EngineSettings {
             max_instances: 4,
             max_voices: 4,
+            limiter: LimiterSettings {
+                enabled: false,
+                ..LimiterSettings::default()
+            },
             ..EngineSettings::default()
         });
         let id = engine.load(program.clone(), 0).unwrap();
@@ -249,8 +255,8 @@ mod child {
 
     /// Frames compared on the `multi` devices. The plugin over the unpaced null
     /// device underruns after about 16 000 frames here and drops what it held (cpal
-    /// reports the xrun; see `finish`): the frames before it show the channel
-    /// mapping, bit for bit.
+    /// reports the xrun, which `Output` counts as a glitch and plays on): the frames
+    /// before it show the channel mapping, bit for bit.
     const CHECKED: usize = 8192;
 
     fn f32s(bytes: &[u8]) -> Vec<f32> {

@@ -24,10 +24,16 @@ const ASOUNDRC: &str = r#"pcm.!default {
 fn play(program: &Program, seconds: f64, seed: u64, capture: &std::path::Path) -> Vec<f32> {
     let rate = program.options().sample_rate;
     let total = (seconds * rate).round() as u64;
+    // The output limiter off: its lookahead delay would shift the capture against
+    // the offline render this test compares with sample for sample.
     let (mut engine, renderer) = Engine::new(EngineSettings {
         max_instances: 4,
         max_voices: 4,
         command_capacity: 1 << 15,
+        limiter: animaudio::LimiterSettings {
+            enabled: false,
+            ..animaudio::LimiterSettings::default()
+        },
         ..EngineSettings::default()
     });
     // Every command up front, in time order: they carry their frames.
