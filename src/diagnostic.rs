@@ -159,6 +159,14 @@ fn backticked(message: &str) -> Vec<&str> {
     message.split('`').skip(1).step_by(2).collect()
 }
 
+/// The name a file gives itself, else its file stem, else `fallback`.
+pub(crate) fn name_or_stem(name: Option<&String>, path: &Path, fallback: &str) -> String {
+    name.cloned().unwrap_or_else(|| {
+        path.file_stem()
+            .map_or_else(|| fallback.to_owned(), |s| s.to_string_lossy().into_owned())
+    })
+}
+
 /// Collects diagnostics for one file, resolving field paths to line numbers.
 pub(crate) struct Report<'a> {
     file: &'a Path,
@@ -174,6 +182,28 @@ impl<'a> Report<'a> {
             source,
             doc: toml_edit::Document::parse(source).ok(),
             diagnostics: Vec::new(),
+        }
+    }
+
+    /// The source deserialized as `T`. A parse error is recorded, located and with
+    /// a did-you-mean, and gives `None`: every TOML file the crate reads (behaviours,
+    /// patches, scenes, platform profiles) goes through here.
+    pub(crate) fn parse<T: serde::de::DeserializeOwned>(&mut self) -> Option<T> {
+        match toml::from_str(self.source) {
+            Ok(v) => Some(v),
+            Err(e) => {
+                self.parse_error(&e);
+                None
+            }
+        }
+    }
+
+    /// `value` when nothing was reported, else every problem found.
+    pub(crate) fn finish<T>(self, value: T) -> Result<T, Vec<Diagnostic>> {
+        if self.diagnostics.is_empty() {
+            Ok(value)
+        } else {
+            Err(self.diagnostics)
         }
     }
 

@@ -24,6 +24,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::diagnostic::name_or_stem;
 pub(crate) use crate::diagnostic::Report;
 pub use crate::diagnostic::{Diagnostic, FieldPath, Seg};
 pub(crate) use algorithm::{
@@ -129,23 +130,12 @@ impl Behavior {
     /// [`BehaviorError::Invalid`] with every problem found.
     pub fn parse(source: &str, path: &Path) -> Result<Self, BehaviorError> {
         let mut report = Report::new(path, source);
-        let file: BehaviorFile = match toml::from_str(source) {
-            Ok(f) => f,
-            Err(e) => {
-                report.parse_error(&e);
-                return Err(BehaviorError::Invalid(report.diagnostics));
-            }
+        let Some(file) = report.parse::<BehaviorFile>() else {
+            return Err(BehaviorError::Invalid(report.diagnostics));
         };
         file.validate(&mut report);
-        if !report.diagnostics.is_empty() {
-            return Err(BehaviorError::Invalid(report.diagnostics));
-        }
-        let name = file.name.clone().unwrap_or_else(|| {
-            path.file_stem().map_or_else(
-                || "behaviour".to_owned(),
-                |s| s.to_string_lossy().into_owned(),
-            )
-        });
+        let file = report.finish(file).map_err(BehaviorError::Invalid)?;
+        let name = name_or_stem(file.name.as_ref(), path, "behaviour");
         Ok(Self {
             path: path.to_owned(),
             name,

@@ -236,12 +236,8 @@ impl Platform {
     /// [`PlatformError::Invalid`] with every problem found.
     pub fn parse(text: &str, path: &Path) -> Result<Self, PlatformError> {
         let mut report = Report::new(path, text);
-        let mut p: Platform = match toml::from_str(text) {
-            Ok(p) => p,
-            Err(e) => {
-                report.parse_error(&e);
-                return Err(PlatformError::Invalid(report.diagnostics));
-            }
+        let Some(mut p) = report.parse::<Platform>() else {
+            return Err(PlatformError::Invalid(report.diagnostics));
         };
         if p.name.is_empty() {
             p.name = path
@@ -253,11 +249,7 @@ impl Platform {
             }
         }
         p.validate(&mut report);
-        if report.diagnostics.is_empty() {
-            Ok(p)
-        } else {
-            Err(PlatformError::Invalid(report.diagnostics))
-        }
+        report.finish(p).map_err(PlatformError::Invalid)
     }
 
     fn validate(&self, r: &mut Report<'_>) {

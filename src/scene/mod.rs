@@ -50,7 +50,7 @@ mod space;
 
 use std::path::{Path, PathBuf};
 
-use crate::diagnostic::{Diagnostic, Report};
+use crate::diagnostic::{name_or_stem, Diagnostic, Report};
 
 pub use compile::{CompiledScene, EmitterId};
 pub use file::{
@@ -142,21 +142,12 @@ impl Scene {
     /// [`SceneError::Invalid`] with every problem found.
     pub fn parse(source: &str, path: &Path) -> Result<Self, SceneError> {
         let mut report = Report::new(path, source);
-        let file: SceneFile = match toml::from_str(source) {
-            Ok(f) => f,
-            Err(e) => {
-                report.parse_error(&e);
-                return Err(SceneError::Invalid(report.diagnostics));
-            }
+        let Some(file) = report.parse::<SceneFile>() else {
+            return Err(SceneError::Invalid(report.diagnostics));
         };
         file.validate(&mut report);
-        if !report.diagnostics.is_empty() {
-            return Err(SceneError::Invalid(report.diagnostics));
-        }
-        let name = file.name.clone().unwrap_or_else(|| {
-            path.file_stem()
-                .map_or_else(|| "scene".to_owned(), |s| s.to_string_lossy().into_owned())
-        });
+        let file = report.finish(file).map_err(SceneError::Invalid)?;
+        let name = name_or_stem(file.name.as_ref(), path, "scene");
         Ok(Self {
             path: path.to_owned(),
             name,

@@ -32,7 +32,7 @@ use super::{
 };
 use crate::clip::Clip;
 use crate::clip::{encode_wav, SampleFormat};
-use crate::diagnostic::{Diagnostic, FieldPath, Report};
+use crate::diagnostic::{name_or_stem, Diagnostic, FieldPath, Report};
 use crate::dsp::loudness::LoudnessMeter;
 use crate::Quality;
 
@@ -297,17 +297,10 @@ impl Patch {
     /// [`PatchError::Invalid`] with every problem found.
     pub fn parse(source: &str, path: &Path) -> Result<Self, PatchError> {
         let mut report = Report::new(path, source);
-        let file: PatchFile = match toml::from_str(source) {
-            Ok(f) => f,
-            Err(e) => {
-                report.parse_error(&e);
-                return Err(PatchError::Invalid(report.diagnostics));
-            }
+        let Some(file) = report.parse::<PatchFile>() else {
+            return Err(PatchError::Invalid(report.diagnostics));
         };
-        let name = file.name.clone().unwrap_or_else(|| {
-            path.file_stem()
-                .map_or_else(|| "patch".to_owned(), |s| s.to_string_lossy().into_owned())
-        });
+        let name = name_or_stem(file.name.as_ref(), path, "patch");
         let patch = Self {
             path: path.to_owned(),
             name,
@@ -315,10 +308,7 @@ impl Patch {
             source: source.to_owned(),
         };
         patch.validate(&mut report);
-        if !report.diagnostics.is_empty() {
-            return Err(PatchError::Invalid(report.diagnostics));
-        }
-        Ok(patch)
+        report.finish(patch).map_err(PatchError::Invalid)
     }
 
     /// The bank directory the clips belong in, resolved against the patch's directory.
