@@ -8,6 +8,7 @@ mod scenario;
 mod sink;
 
 pub use instance::{Instance, TriggerError, PARAM_QUEUE, TRIGGER_QUEUE};
+pub(crate) use offline::limited;
 pub use offline::{
     render, render_offline, render_with, RenderError, RenderOptions, RenderSummary, Trigger,
 };

@@ -164,7 +164,35 @@ pub fn render_with(
     for (id, v) in scenario.initial_values() {
         inst.jump_param(id, v)?;
     }
-    let mut lim = Limiter::new(program.options().sample_rate, 2, limiter);
+    limited(
+        program.options().sample_rate,
+        limiter,
+        total,
+        sink,
+        progress,
+        |end, chunk| {
+            scenario.apply(&mut inst, end)?;
+            inst.process(chunk);
+            Ok(())
+        },
+    )
+}
+
+/// The tail every offline render ends in (programs and scenes): `period(end,
+/// chunk)` renders the next control period (at most [`CONTROL_FRAMES`] frames,
+/// ending at frame `end`) into `chunk`, block after block, for `total` frames plus
+/// the output limiter's lookahead; the limiter runs over each block, its delay is
+/// removed by dropping the first [`Limiter::latency_frames`] frames, and the rest go
+/// to `sink`, which is then finished. Memory use does not grow with the length.
+pub(crate) fn limited<E: From<SinkError>>(
+    rate: f64,
+    limiter: &LimiterSettings,
+    total: u64,
+    sink: &mut dyn Sink,
+    progress: &mut dyn FnMut(u64, u64),
+    mut period: impl FnMut(u64, &mut [f32]) -> Result<(), E>,
+) -> Result<RenderSummary, E> {
+    let mut lim = Limiter::new(rate, 2, limiter);
     let latency = lim.latency_frames() as u64;
     let mut skip = latency;
     let mut block = vec![0.0f32; 2 * CONTROL_FRAMES * BLOCK_PERIODS];
@@ -174,8 +202,7 @@ pub fn render_with(
         let out = &mut block[..2 * frames];
         for chunk in out.chunks_mut(2 * CONTROL_FRAMES) {
             let end = done + (chunk.len() / 2) as u64;
-            scenario.apply(&mut inst, end)?;
-            inst.process(chunk);
+            period(end, chunk)?;
             done = end;
             if done.is_multiple_of(CONTROL_FRAMES as u64 * 256) && done < total {
                 progress(done, total);

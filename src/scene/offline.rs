@@ -2,10 +2,10 @@
 //! duration, with path overrides and parameter automation, block by block into a
 //! [`Sink`].
 
-use crate::dsp::limiter::{Limiter, LimiterSettings};
+use crate::dsp::limiter::LimiterSettings;
 use crate::param::Automation;
 use crate::program::ParamId;
-use crate::{RenderSummary, Sink, CONTROL_FRAMES};
+use crate::{RenderSummary, Sink};
 
 use super::compile::{CompiledScene, EmitterId};
 use super::running::SceneCommand;
@@ -118,9 +118,6 @@ impl CompiledScene {
     }
 }
 
-/// Periods per write to the sink (4096 frames).
-const BLOCK_PERIODS: usize = 64;
-
 /// Render the scene for `opts.seconds` into `sink`, block by block; `progress`
 /// gets `(frames done, frames total)`. Options are checked before the first write.
 /// The master bus ends in the output limiter; its lookahead is compensated
@@ -156,42 +153,19 @@ pub fn render(
     let mut running = scene.start();
     let rate = scene.rate;
     let total = ((opts.seconds * rate).round() as u64).max(1);
-    let mut lim = Limiter::new(rate, 2, &limiter);
-    let latency = lim.latency_frames() as u64;
-    let mut skip = latency;
-    let mut block = vec![0.0f32; 2 * CONTROL_FRAMES * BLOCK_PERIODS];
-    let mut done = 0u64;
-    while done < total + latency {
-        let frames = (total + latency - done).min((CONTROL_FRAMES * BLOCK_PERIODS) as u64) as usize;
-        let out = &mut block[..2 * frames];
-        for chunk in out.chunks_mut(2 * CONTROL_FRAMES) {
-            let t = done as f64 / rate;
-            for (e, p, a) in &opts.automation {
-                running.apply(
-                    SceneCommand::SetParam {
-                        emitter: *e,
-                        param: *p,
-                        value: a.value_at(t, opts.seconds),
-                    },
-                    0,
-                );
-            }
-            running.process(chunk);
-            done += (chunk.len() / 2) as u64;
-            if done.is_multiple_of(CONTROL_FRAMES as u64 * 256) && done < total {
-                progress(done, total);
-            }
+    crate::render::limited(rate, &limiter, total, sink, progress, |end, chunk| {
+        let t = (end - (chunk.len() / 2) as u64) as f64 / rate;
+        for (e, p, a) in &opts.automation {
+            running.apply(
+                SceneCommand::SetParam {
+                    emitter: *e,
+                    param: *p,
+                    value: a.value_at(t, opts.seconds),
+                },
+                0,
+            );
         }
-        lim.process(out);
-        let dropped = skip.min(frames as u64) as usize;
-        skip -= dropped as u64;
-        if dropped < frames {
-            sink.write(&out[2 * dropped..])?;
-        }
-    }
-    progress(total, total);
-    sink.finish()?;
-    Ok(RenderSummary {
-        clipped_samples: lim.clipped_samples(),
+        running.process(chunk);
+        Ok::<(), SceneError>(())
     })
 }
