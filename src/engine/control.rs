@@ -486,7 +486,9 @@ impl Engine {
     }
 
     /// As [`scene`](Self::scene), in the control period containing renderer frame
-    /// `frame` (a trigger on that very frame).
+    /// `frame`: a trigger or a parameter change on that very frame (when it is queued
+    /// before that period begins); moves, the listener and occlusion at the period's
+    /// start, smoothed by the effects over the period.
     ///
     /// # Errors
     /// As [`scene`](Self::scene).

@@ -308,7 +308,8 @@ impl RunningScene {
         self.stats
     }
 
-    /// Apply a command at the next period; `offset` frames into it for a trigger.
+    /// Apply a command at the next period; a trigger or a parameter change `offset`
+    /// frames into it.
     /// Commands naming an emitter the scene does not have are ignored.
     /// Real-time safe.
     pub fn apply(&mut self, command: SceneCommand, offset: u64) {
@@ -350,7 +351,14 @@ impl RunningScene {
             } => {
                 if let Some(e) = self.emitters.get_mut(emitter.0) {
                     if param.0 < e.param_count {
-                        let _ = e.instance.set_param(param, value);
+                        // On its frame, as a trigger; a virtual emitter is not
+                        // rendered until it resumes, so it takes the value now.
+                        let _ = if e.is_virtual {
+                            e.instance.set_param(param, value)
+                        } else {
+                            let at = e.next_frame(self.clock) + offset;
+                            e.instance.set_param_at(param, at, value)
+                        };
                     }
                 }
             }

@@ -3,6 +3,7 @@
 
 use animaudio::engine::{Engine, EngineSettings};
 use animaudio::scene::{occlusion::Occlusion, SceneCommand, Vec3};
+use animaudio::LimiterSettings;
 
 use super::{compile, render_s, write_fixtures};
 use crate::util::{self, TempDir};
@@ -142,4 +143,67 @@ fn the_engine_plays_a_scene_as_offline_and_takes_commands() {
     engine.play_scene(&scene).unwrap();
     renderer.process(&mut after);
     let _ = engine.update();
+}
+
+/// A parameter change sent to a scene's emitter lands on its frame, as on an
+/// instance: the scene's output (one emitter, no effects) equals the emitter's own
+/// instance given `set_param_at` on the same frame, bit for bit once the emitter's
+/// first-period fade-in is over, at offsets across a period. (Applied at the period's start instead, it is up to 63 frames early.)
+#[test]
+fn a_scene_parameter_change_lands_on_its_frame() {
+    let dir = TempDir::new("scene-param-frame");
+    super::write_tone(&dir);
+    let scene = compile(
+        &dir,
+        "one",
+        "[[emitter]]\nname = \"tone\"\nbehaviour = \"tone.toml\"\nseed = 7\n",
+    );
+    let tone = scene.emitter_id("tone").unwrap();
+    let program = scene.program(tone).clone();
+    let rpm = program.param_id("rpm").unwrap();
+    let settings = EngineSettings {
+        limiter: LimiterSettings {
+            enabled: false,
+            ..LimiterSettings::default()
+        },
+        ..EngineSettings::default()
+    };
+    const FRAMES: usize = 2400;
+    for frame in [640u64, 641, 657, 703] {
+        let (mut engine, mut renderer) = Engine::new(settings.clone());
+        engine.play_scene(&scene).unwrap();
+        let command = SceneCommand::SetParam {
+            emitter: tone,
+            param: rpm,
+            value: 3000.0,
+        };
+        engine.scene_at(command, frame).unwrap();
+        let mut got = vec![0.0f32; 2 * FRAMES];
+        for chunk in got.chunks_mut(2 * 100) {
+            renderer.process(chunk);
+        }
+        let mut inst = program.instance(7);
+        inst.set_param_at(rpm, frame, 3000.0).unwrap();
+        let mut want = vec![0.0f32; 2 * FRAMES];
+        inst.process(&mut want);
+        let mut early = program.instance(7);
+        early.set_param_at(rpm, frame / 64 * 64, 3000.0).unwrap();
+        let mut wrong = vec![0.0f32; 2 * FRAMES];
+        early.process(&mut wrong);
+        assert!(
+            frame.is_multiple_of(64) || !util::identical(&want, &wrong),
+            "the test cannot tell frame {frame} from its period's start"
+        );
+        // The scene fades an emitter in over its first period.
+        let skip = 2 * 64;
+        let first = want[skip..]
+            .iter()
+            .zip(&got[skip..])
+            .position(|(a, b)| a != b)
+            .map(|i| i + skip);
+        assert!(
+            first.is_none(),
+            "change at frame {frame}: the scene differs from the instance from sample {first:?}"
+        );
+    }
 }
