@@ -170,7 +170,7 @@ fn a_scene_parameter_change_lands_on_its_frame() {
     };
     const FRAMES: usize = 2400;
     for frame in [640u64, 641, 657, 703] {
-        let (mut engine, mut renderer) = Engine::new(settings.clone());
+        let (mut engine, mut renderer) = Engine::new(settings);
         engine.play_scene(&scene).unwrap();
         let command = SceneCommand::SetParam {
             emitter: tone,
