@@ -52,6 +52,7 @@ pub struct Program {
     pub(crate) interp: Interpolator,
     /// Which file each clip came from (for `inspect`).
     sources: BTreeMap<String, String>,
+    clip_memory_bytes: u64,
     /// Trigger names, in [`TriggerId`] order.
     triggers: Vec<String>,
 }
@@ -111,6 +112,7 @@ impl Program {
             algorithm,
             options: *options,
             interp: Interpolator::new(options.quality.interpolation()),
+            clip_memory_bytes: loader.clip_bytes,
             sources: loader.sources,
             triggers,
             params,
@@ -120,6 +122,13 @@ impl Program {
     /// The behaviour's name.
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// Bytes its clips hold in memory: f32 frames (with the interpolators' guards)
+    /// for clips from a bank, the encoded payload and its seek table for clips
+    /// streamed from a bundle.
+    pub fn clip_memory_bytes(&self) -> u64 {
+        self.clip_memory_bytes
     }
 
     /// The settings it was compiled for.

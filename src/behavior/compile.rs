@@ -58,6 +58,8 @@ pub(crate) struct ClipLoader {
     one_shot_index: BTreeMap<String, u32>,
     /// Samples (frames × channels) of every clip converted so far.
     converted: u64,
+    /// Bytes the laid-out clips hold (`PlaybackClip::memory_bytes`).
+    pub(crate) clip_bytes: u64,
     /// The interpolation the program plays its clips with (the crossfader's `auto`
     /// law measures its layers as they will be heard). Sinc unless set.
     pub(crate) interpolation: crate::interp::Interpolation,
@@ -79,6 +81,7 @@ impl ClipLoader {
             one_shots: Vec::new(),
             one_shot_index: BTreeMap::new(),
             converted: 0,
+            clip_bytes: 0,
             interpolation: crate::interp::Interpolation::Sinc,
         }
     }
@@ -112,6 +115,21 @@ impl ClipLoader {
         if let Some(c) = self.loops.get(&key) {
             return Some(c.clone());
         }
+        let how = ClipUse::Loop(loop_frames);
+        if let Some(laid) = self.source.load_playback(name, how, self.sample_rate, xf_frames) {
+            return match laid {
+                Ok((pc, describe)) => {
+                    self.sources.insert(name.to_owned(), describe);
+                    self.clip_bytes += pc.memory_bytes() as u64;
+                    self.loops.insert(key, pc.clone());
+                    Some(pc)
+                }
+                Err(e) => {
+                    report.error_help(&at.k(e.field), e.message, e.help);
+                    None
+                }
+            };
+        }
         let (clip, converted) =
             match self
                 .source
@@ -135,6 +153,7 @@ impl ClipLoader {
             resample(&clip, self.sample_rate)
         };
         let pc = PlaybackClip::new(&converted, xf_frames);
+        self.clip_bytes += pc.memory_bytes() as u64;
         self.loops.insert(key, pc.clone());
         Some(pc)
     }
@@ -149,6 +168,19 @@ impl ClipLoader {
         for (i, entry) in pool.clips.iter().enumerate() {
             let name = entry.name();
             if self.one_shot_index.contains_key(name) {
+                continue;
+            }
+            if let Some(laid) = self
+                .source
+                .load_playback(name, ClipUse::OneShot, self.sample_rate, 0)
+            {
+                match laid {
+                    Ok((pc, describe)) => {
+                        self.sources.insert(name.to_owned(), describe);
+                        self.add_one_shot(name, pc);
+                    }
+                    Err(e) => report.error_help(&at.k("clips").i(i), e.message, e.help),
+                }
                 continue;
             }
             let (clip, converted) = match self.source.load(name, ClipUse::OneShot, self.sample_rate)
@@ -175,13 +207,18 @@ impl ClipLoader {
                 resample(&clip, self.sample_rate)
             };
             let pc = PlaybackClip::new(&converted, 0);
-            self.one_shot_index
-                .insert(name.to_owned(), self.one_shots.len() as u32);
-            self.one_shots.push(ParticleClip {
-                rate_scale: pc.sample_rate / self.sample_rate,
-                clip: pc,
-            });
+            self.add_one_shot(name, pc);
         }
+    }
+
+    fn add_one_shot(&mut self, name: &str, pc: Arc<PlaybackClip>) {
+        self.clip_bytes += pc.memory_bytes() as u64;
+        self.one_shot_index
+            .insert(name.to_owned(), self.one_shots.len() as u32);
+        self.one_shots.push(ParticleClip {
+            rate_scale: pc.sample_rate / self.sample_rate,
+            clip: pc,
+        });
     }
 
     /// Compile a pool whose clips [`load_pool`](Self::load_pool) has loaded.
@@ -266,6 +303,19 @@ pub(crate) trait ClipStore: Send + Sync {
     fn load(&self, name: &str, how: ClipUse, rate: f64) -> Result<(Clip, bool), ClipLoadError>;
     /// Where a loaded clip came from, for `inspect`.
     fn describe(&self, name: &str, clip: &Clip) -> String;
+    /// The clip laid out for playback by the store itself — a bundle keeps it
+    /// encoded, to be decoded as it plays — with where it came from; `None` to load
+    /// it through [`load`](Self::load) (decoded, resampled, laid out as f32).
+    /// `xf_frames` is the seam crossfade a loop asks for.
+    fn load_playback(
+        &self,
+        _name: &str,
+        _how: ClipUse,
+        _rate: f64,
+        _xf_frames: usize,
+    ) -> Option<Result<(Arc<PlaybackClip>, String), ClipLoadError>> {
+        None
+    }
 }
 
 impl ClipStore for Bank {

@@ -6,7 +6,9 @@
 //! version, byte order, every length, count, offset and checksum; a clip's codec,
 //! frames, loop and extra data) and never panics; [`Bundle::program`] compiles one
 //! of its behaviours into the same [`Program`] a bank gives, so rendering and the
-//! [`Engine`](crate::Engine) work unchanged. The format is described in
+//! [`Engine`](crate::Engine) work unchanged; its clips stay encoded (the payload
+//! shared with the bundle) and are decoded in the audio path as they play, without
+//! allocating ([`ClipDecoding`]). The format is described in
 //! `format.rs`; bundles are written by `export` (atomically).
 //!
 //! ```no_run
@@ -39,6 +41,25 @@ use crate::codec::Codec;
 use crate::platform::ByteOrder;
 use crate::program::{CompileOptions, Program};
 use crate::Quality;
+
+/// How a program compiled from a bundle holds its clips.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum ClipDecoding {
+    /// Encoded, as in the bundle (the payload is shared, not copied), decoded in
+    /// the audio path as they play, at the ratio of their rate to the output rate.
+    /// Memory: about the payload bytes.
+    #[default]
+    Streaming,
+    /// Decoded to f32 at compile time and played at the same rate ratio: the same
+    /// output as [`Streaming`](Self::Streaming) bit for bit, without the decoding
+    /// cost on the audio thread, at four bytes per sample.
+    UpFront,
+    /// Decoded, then resampled to the output rate at compile time, like a bank's
+    /// clips (what compiling from a bundle did before streaming; slow to compile
+    /// when the bundle's clips were exported at a lower rate).
+    UpFrontResampled,
+}
 
 /// File name of the bundle `export` writes into a platform's folder.
 pub const BUNDLE_FILE: &str = "animaudio.bundle";
@@ -270,8 +291,8 @@ impl Bundle {
         self.contents.clips.iter().map(|c| c.memory_bytes(a)).sum()
     }
 
-    /// Compile behaviour `name` for the bundle's rate at `quality`, its clips
-    /// decoded from the bundle.
+    /// Compile behaviour `name` for the bundle's rate at `quality`, its clips kept
+    /// encoded and decoded as they play ([`ClipDecoding::Streaming`]).
     ///
     /// # Errors
     /// [`BundleError::UnknownBehaviour`], or [`BundleError::Behaviour`] when its
@@ -280,8 +301,8 @@ impl Bundle {
         self.program_at(name, quality, f64::from(self.contents.platform.rate))
     }
 
-    /// [`program`](Self::program) at another output rate (the clips are resampled
-    /// from the platform's rate).
+    /// [`program`](Self::program) at another output rate (the clips play at the
+    /// ratio of their rate to it).
     ///
     /// # Errors
     /// As [`program`](Self::program).
@@ -290,6 +311,20 @@ impl Bundle {
         name: &str,
         quality: Quality,
         sample_rate: f64,
+    ) -> Result<Program, BundleFileError> {
+        self.program_with(name, quality, sample_rate, ClipDecoding::Streaming)
+    }
+
+    /// [`program_at`](Self::program_at) with the clips held as `decoding` says.
+    ///
+    /// # Errors
+    /// As [`program`](Self::program).
+    pub fn program_with(
+        &self,
+        name: &str,
+        quality: Quality,
+        sample_rate: f64,
+        decoding: ClipDecoding,
     ) -> Result<Program, BundleFileError> {
         let err = |error| BundleFileError {
             path: self.path.clone(),
@@ -325,13 +360,15 @@ impl Bundle {
             clips: self.contents.clips.clone().into(),
             data: self.data.clone(),
             index,
+            decoding,
         });
         Program::compile_from(&behavior, &options, source)
             .map_err(|e| err(BundleError::Behaviour(e)))
     }
 
-    /// A listing for people: the platform, its budget, and per behaviour its clips
-    /// and the memory they use.
+    /// A listing for people: the platform, its budget, and per behaviour its clips,
+    /// the platform memory they use and what a program compiled from them holds on
+    /// the host (compiles every behaviour, streamed, at game quality).
     pub fn describe(&self) -> String {
         use std::fmt::Write as _;
         let p = &self.contents.platform;
@@ -356,7 +393,8 @@ impl Bundle {
         );
         let _ = writeln!(
             s,
-            "  {} behaviours, {} clips",
+            "  {} behaviours, {} clips; host memory: what a program compiled from the bundle \
+             holds (payload decoded as it plays + seek tables)",
             self.contents.behaviours.len(),
             self.contents.clips.len()
         );
@@ -366,9 +404,15 @@ impl Bundle {
                 .iter()
                 .map(|&c| self.contents.clips[c as usize].memory_bytes(p.alignment))
                 .sum();
+            // Measured, not estimated: a compile is what a game would hold (a loop
+            // with a seam crossfade is laid out as f32, say).
+            let host = match self.program(&b.name, Quality::Game) {
+                Ok(prog) => format!("host {} bytes", prog.clip_memory_bytes()),
+                Err(e) => format!("does not compile: {e}"),
+            };
             let _ = writeln!(
                 s,
-                "  behaviour {:<20} {:>9} bytes ({:.1}% of the budget), {} clips  ← {}",
+                "  behaviour {:<20} {:>9} bytes ({:.1}% of the budget), {host}, {} clips  ← {}",
                 b.name,
                 mine,
                 100.0 * mine as f64 / usable.max(1) as f64,

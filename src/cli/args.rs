@@ -99,8 +99,8 @@ impl ScenarioArgs {
         Program::compile(&behavior, &options).map_err(behavior_error)
     }
 
-    /// The `--pick`ed behaviour of a bundle, compiled for `rate` Hz (its clips
-    /// decoded from the bundle and, off the platform's rate, resampled).
+    /// The `--pick`ed behaviour of a bundle, compiled for `rate` Hz (its clips kept
+    /// encoded and decoded as they play, at the ratio of their rate to `rate`).
     fn compile_bundle(&self, rate: u32) -> Result<Program> {
         let bundle = animaudio::bundle::Bundle::open(&self.behaviour)?;
         let name = match (&self.pick, bundle.behaviours()) {

@@ -6,6 +6,8 @@
 //! interpolators (`playback`).
 
 mod bank;
+#[cfg_attr(not(feature = "internals"), allow(dead_code))]
+mod encoded;
 pub(crate) mod playback;
 #[cfg_attr(not(feature = "internals"), allow(dead_code))]
 mod reader;
@@ -14,8 +16,11 @@ mod wav;
 mod wav_encode;
 
 pub use bank::Bank;
+// Defined below `clip`, in `codec`, which plays loops too; a clip's loop is this type.
+pub use crate::codec::LoopPoints;
 internal! { use playback::{Padded, PlaybackClip, Region}; }
 internal! { use reader::{step_for, ClipReader}; }
+internal! { use encoded::{EncodedClip, SEEK_EVERY}; }
 internal! { use resample::resample; }
 pub use wav::{
     load_wav, read_wav, WavError, MAX_FLOAT_SAMPLE, MAX_WAV_BYTES, MAX_WAV_RATE, MIN_WAV_RATE,
@@ -27,27 +32,6 @@ pub use wav_encode::{encode_wav, SampleFormat, WavEncoder};
 /// output independent of the block sizes a caller asks for. Clip readers render
 /// at most one period at a time.
 pub const CONTROL_FRAMES: usize = 64;
-
-/// Loop region of a clip, in frames: `start` inclusive, `end` exclusive.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct LoopPoints {
-    /// First frame of the loop.
-    pub start: usize,
-    /// One past the last frame of the loop; `start < end <= frames`.
-    pub end: usize,
-}
-
-impl LoopPoints {
-    /// Length of the loop in frames.
-    pub fn len(&self) -> usize {
-        self.end - self.start
-    }
-
-    /// A loop is never empty once validated; this exists for clippy's sake.
-    pub fn is_empty(&self) -> bool {
-        self.end <= self.start
-    }
-}
 
 /// One piece of audio: planar f32 channels at a sample rate, with optional loop points.
 #[derive(Debug, Clone, PartialEq)]

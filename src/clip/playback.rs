@@ -3,6 +3,7 @@
 
 use std::sync::Arc;
 
+use super::encoded::EncodedClip;
 use super::Clip;
 use crate::interp::PAD;
 
@@ -39,14 +40,29 @@ impl Padded {
 /// A region of a clip (its intro, its loop, or the whole of a one-shot), per channel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Region {
-    /// One padded buffer per channel.
+    /// One padded buffer per channel; none when the clip is encoded (its samples
+    /// are decoded as it plays).
     pub channels: Vec<Padded>,
+    frames: usize,
 }
 
 impl Region {
+    fn pcm(channels: Vec<Padded>) -> Self {
+        let frames = channels.first().map_or(0, Padded::frames);
+        Self { channels, frames }
+    }
+
+    /// The region of an encoded clip: its length only.
+    pub(super) fn encoded(frames: usize) -> Self {
+        Self {
+            channels: Vec::new(),
+            frames,
+        }
+    }
+
     /// Frames in the region.
     pub fn frames(&self) -> usize {
-        self.channels[0].frames()
+        self.frames
     }
 }
 
@@ -64,6 +80,9 @@ pub struct PlaybackClip {
     /// The loop, guarded by its own tail before and its own head after, so reads
     /// across the seam see the periodic continuation.
     pub looped: Option<Region>,
+    /// The payload the regions are decoded from as they play, for a clip kept
+    /// encoded (then the regions hold no samples).
+    pub encoded: Option<Arc<EncodedClip>>,
 }
 
 impl PlaybackClip {
@@ -95,14 +114,33 @@ impl PlaybackClip {
         Arc::new(Self {
             name: clip.name.clone(),
             sample_rate: clip.sample_rate,
-            intro: Region { channels: intro },
-            looped: loop_points.map(|_| Region { channels: looped }),
+            intro: Region::pcm(intro),
+            looped: loop_points.map(|_| Region::pcm(looped)),
+            encoded: None,
         })
     }
 
     /// Number of channels (1 or 2).
     pub fn channel_count(&self) -> usize {
-        self.intro.channels.len()
+        match &self.encoded {
+            Some(e) => e.channels(),
+            None => self.intro.channels.len(),
+        }
+    }
+
+    /// Bytes its samples take: the padded f32 buffers, or the encoded payload and
+    /// its seek table (the payload is shared with the bundle it came from).
+    pub fn memory_bytes(&self) -> usize {
+        match &self.encoded {
+            Some(e) => e.memory_bytes(),
+            None => self
+                .intro
+                .channels
+                .iter()
+                .chain(self.looped.iter().flat_map(|r| &r.channels))
+                .map(|p| std::mem::size_of_val(p.samples()))
+                .sum(),
+        }
     }
 
     /// Loop length in frames, if looped.

@@ -5,6 +5,7 @@ use std::sync::Arc;
 
 use crate::clip::playback::{PlaybackClip, Region};
 use crate::clip::CONTROL_FRAMES;
+use crate::codec::DecoderState;
 use crate::interp::{
     Interpolator, PanVoice, Slope, Span, FRAC_BITS, FRAC_ONE, MANY_FRAMES, MAX_RATE, MAX_SPAN, PAD,
 };
@@ -23,12 +24,14 @@ pub fn step_for(rate: f64) -> u32 {
 /// `render` is real-time safe: it never allocates, locks or blocks.
 #[derive(Debug, Clone)]
 pub struct ClipReader {
-    clip: Arc<PlaybackClip>,
-    in_loop: bool,
+    pub(super) clip: Arc<PlaybackClip>,
+    pub(super) in_loop: bool,
     /// Position within the current region, in 2^-FRAC_BITS frames.
-    pos: u64,
-    gain: [f32; 2],
-    finished: bool,
+    pub(super) pos: u64,
+    pub(super) gain: [f32; 2],
+    pub(super) finished: bool,
+    /// For an encoded clip, where its decoder was left (`encoded.rs`).
+    pub(super) cursor: DecoderState,
 }
 
 impl ClipReader {
@@ -41,6 +44,7 @@ impl ClipReader {
             pos: 0,
             gain: [0.0; 2],
             finished: false,
+            cursor: DecoderState::default(),
         }
     }
 
@@ -79,7 +83,7 @@ impl ClipReader {
         }
     }
 
-    fn region(&self) -> &Region {
+    pub(super) fn region(&self) -> &Region {
         match (&self.clip.looped, self.in_loop) {
             (Some(l), true) => l,
             _ => &self.clip.intro,
@@ -87,7 +91,7 @@ impl ClipReader {
     }
 
     /// Move past the end of the current region: into (or around) the loop, or finish.
-    fn wrap(&mut self) {
+    pub(super) fn wrap(&mut self) {
         loop {
             let end = (self.region().frames() as u64) << FRAC_BITS;
             if self.pos < end {
@@ -279,6 +283,10 @@ impl ClipReader {
         if self.finished || (self.gain == [0.0; 2] && gain == [0.0; 2]) {
             self.skip(step, frames);
             self.gain = gain;
+            return;
+        }
+        if self.clip.encoded.is_some() {
+            self.render_encoded(interp, step, gain, out_l, out_r);
             return;
         }
         let inv = 1.0 / frames as f32;

@@ -10,7 +10,7 @@ use super::{
     dsp_adpcm, ima, ps_adpcm, xbox, Codec, CodecError, CodecExtra, DspChannel, Encoded,
     MAX_CHANNELS, MAX_FRAMES,
 };
-use crate::clip::LoopPoints;
+use super::LoopPoints;
 
 fn bad(format: &'static str, message: impl Into<String>) -> CodecError {
     CodecError::BadFile {

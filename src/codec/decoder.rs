@@ -7,7 +7,7 @@ use super::{
     check_loop, dsp_adpcm, ima, pcm16, ps_adpcm, xbox, Codec, CodecError, CodecExtra, DspChannel,
     Rounding, MAX_CHANNELS, MAX_FRAMES,
 };
-use crate::clip::LoopPoints;
+use super::LoopPoints;
 
 /// A channel's running decoder state: the last two samples (PS, DSP) or the
 /// predictor and step index (IMA, Xbox: `s1` and `index`).
@@ -16,6 +16,38 @@ pub(crate) struct ChannelState {
     pub s1: i32,
     pub s2: i32,
     pub index: i32,
+}
+
+/// Where a [`Decoder`] is and what it carries there: the next frame and each
+/// channel's history. A few integers, `Copy`: a seek table is a list of these, and
+/// a clip reader keeps one to resume decoding where it left off.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct DecoderState {
+    pos: usize,
+    state: [ChannelState; MAX_CHANNELS],
+}
+
+impl DecoderState {
+    /// The next frame to be decoded.
+    pub fn position(&self) -> usize {
+        self.pos
+    }
+
+    /// The first `channels` channels' histories: all a seek table needs to keep
+    /// where it knows the position (12 bytes a channel instead of 32 a state).
+    pub(crate) fn channel_states(&self, channels: usize) -> &[ChannelState] {
+        &self.state[..channels.min(MAX_CHANNELS)]
+    }
+
+    /// The state before frame `pos` with these channel histories (the
+    /// [`channel_states`](Self::channel_states) of a state there).
+    pub(crate) fn at(pos: usize, channels: &[ChannelState]) -> DecoderState {
+        let mut state = [ChannelState::default(); MAX_CHANNELS];
+        for (s, c) in state.iter_mut().zip(channels) {
+            *s = *c;
+        }
+        DecoderState { pos, state }
+    }
 }
 
 /// Where one sample of one channel sits, and how to read it.
@@ -136,6 +168,22 @@ impl Decoder {
             },
             _ => ChannelState::default(),
         }
+    }
+
+    /// Where it is, to [`restore`](Self::restore) later (the loop-start history of
+    /// a looped decoder is not part of it).
+    pub fn snapshot(&self) -> DecoderState {
+        DecoderState {
+            pos: self.pos,
+            state: self.state,
+        }
+    }
+
+    /// Continue from `at`, a [`snapshot`](Self::snapshot) of a decoder of the same
+    /// payload. Real-time safe; a state from elsewhere decodes garbage, never panics.
+    pub fn restore(&mut self, at: &DecoderState) {
+        self.pos = at.pos;
+        self.state = at.state;
     }
 
     /// The next frame to be decoded (within the loop once it has wrapped).

@@ -19,7 +19,7 @@ use super::decoder::{At, ChannelState};
 use super::{
     frame_search, Codec, CodecError, CodecExtra, DspChannel, EncodeOptions, Encoded, Rounding,
 };
-use crate::clip::LoopPoints;
+use super::LoopPoints;
 
 /// Samples per frame.
 pub(crate) const FRAME_SAMPLES: usize = 14;

@@ -13,7 +13,7 @@
 
 use super::decoder::{At, ChannelState};
 use super::{Codec, EncodeOptions, Encoded, Rounding};
-use crate::clip::LoopPoints;
+use super::LoopPoints;
 
 /// Bytes per block per channel.
 pub(crate) const BLOCK_BYTES: usize = 512;

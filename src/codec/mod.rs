@@ -40,20 +40,21 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use crate::clip::LoopPoints;
-
 internal! { mod baseline; }
 pub mod container;
 mod decoder;
 mod dsp_adpcm;
 mod frame_search;
 mod ima;
+mod loop_points;
 mod pcm16;
 mod ps_adpcm;
 mod resample_loop;
 mod xbox;
 
-pub use decoder::Decoder;
+pub(crate) use decoder::ChannelState;
+pub use decoder::{Decoder, DecoderState};
+pub use loop_points::LoopPoints;
 
 /// Most channels a codec payload carries (the decoder's state is fixed-size).
 pub const MAX_CHANNELS: usize = 2;

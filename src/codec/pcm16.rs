@@ -3,7 +3,7 @@
 
 use super::decoder::At;
 use super::Encoded;
-use crate::clip::LoopPoints;
+use super::LoopPoints;
 
 pub(crate) fn encode(pcm: &[&[i16]], rate: u32, loop_points: Option<LoopPoints>) -> Encoded {
     let frames = pcm[0].len();

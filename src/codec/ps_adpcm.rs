@@ -16,7 +16,7 @@
 
 use super::decoder::{At, ChannelState};
 use super::{frame_search, quantise, resample_loop, Codec, EncodeOptions, Encoded, Rounding};
-use crate::clip::LoopPoints;
+use super::LoopPoints;
 
 /// Samples per frame.
 pub(crate) const FRAME_SAMPLES: usize = 28;

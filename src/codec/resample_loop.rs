@@ -7,7 +7,7 @@
 //! boundary, reading the loop as the periodic signal it plays as — so the loop body
 //! is exactly one period and the seam is as smooth as the source's own loop.
 
-use crate::clip::LoopPoints;
+use super::LoopPoints;
 
 /// `channels` resampled and cut so that the loop is `grid`-aligned; the clip ends
 /// at the loop end. The loop is at least `min_frames` grid cells long.

@@ -6,7 +6,7 @@
 use super::decoder::{At, ChannelState};
 use super::ima::{self, Layout};
 use super::{Codec, EncodeOptions, Encoded};
-use crate::clip::LoopPoints;
+use super::LoopPoints;
 
 /// Bytes per block per channel.
 pub(crate) const BLOCK_BYTES: usize = 36;

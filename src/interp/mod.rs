@@ -182,8 +182,9 @@ impl Interpolator {
         }
     }
 
-    /// Source samples the tier reads before and after a position's integer part.
-    fn reach(&self, step: u32) -> (usize, usize) {
+    /// Source samples the tier reads before and after a position's integer part
+    /// (an encoded clip decodes exactly this window around a span).
+    pub(crate) fn reach(&self, step: u32) -> (usize, usize) {
         match self.kind {
             Interpolation::Nearest => (0, 0),
             Interpolation::Linear => (0, 1),

@@ -24,3 +24,4 @@ mod engine;
 mod instance;
 mod limiter;
 mod scene;
+mod stream;

@@ -36,10 +36,12 @@ const MAX_LAG: usize = 12_000;
 
 /// Mono mix of a layer's loop, read periodically with linear interpolation.
 fn reader(l: &LayerProgram) -> impl Fn(f64) -> f64 + '_ {
-    let region = l.clip.looped.as_ref().unwrap_or(&l.clip.intro);
-    let len = region.frames();
-    let chans = &region.channels;
+    // An encoded clip is decoded for the analysis (compile time only).
+    let clip = l.clip.pcm();
     move |pos: f64| {
+        let region = clip.looped.as_ref().unwrap_or(&clip.intro);
+        let len = region.frames();
+        let chans = &region.channels;
         let p = pos.rem_euclid(len as f64);
         let i = p.floor() as usize % len;
         let f = p - p.floor();

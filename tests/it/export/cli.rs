@@ -43,10 +43,23 @@ fn platform_all_writes_every_platform_and_inspect_lists_the_budget() {
     assert!(t.contains("platform ps2"), "{t}");
     assert!(t.contains("of 1572864 bytes"), "the usable budget: {t}");
     for name in ["crossfader", "burst", "flow", "cycle"] {
+        let line = t
+            .lines()
+            .find(|l| l.contains(&format!("behaviour {name} ")) && l.contains("% of the budget"))
+            .unwrap_or_else(|| panic!("{name}: {t}"));
+        // Host memory (payload + seek tables, decoded as it plays) is the budget's
+        // bytes give or take alignment padding and the seek tables — not f32 PCM,
+        // which would be about eight times the PS-ADPCM bytes.
+        let number_before = |marker: &str| -> f64 {
+            let head = &line[..line.find(marker).unwrap_or_else(|| panic!("{marker}: {line}"))];
+            head.split_whitespace().last().unwrap().parse().unwrap()
+        };
+        let budget = number_before(" bytes (");
+        let host = number_before(" bytes, ");
+        assert!(line.contains(&format!("host {host} bytes")), "{line}");
         assert!(
-            t.lines()
-                .any(|l| l.contains(&format!("behaviour {name}")) && l.contains("% of the budget")),
-            "{name}: {t}"
+            host > 0.8 * budget && host < 1.1 * budget,
+            "{name}: host {host} bytes against {budget} in the budget: {line}"
         );
     }
     assert!(t.contains("ps-adpcm"), "{t}");

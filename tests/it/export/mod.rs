@@ -11,6 +11,7 @@ mod corrupt;
 mod fuzz;
 mod reexport;
 mod render;
+mod stream;
 
 use std::path::PathBuf;
 
