@@ -116,7 +116,10 @@ impl ClipLoader {
             return Some(c.clone());
         }
         let how = ClipUse::Loop(loop_frames);
-        if let Some(laid) = self.source.load_playback(name, how, self.sample_rate, xf_frames) {
+        if let Some(laid) = self
+            .source
+            .load_playback(name, how, self.sample_rate, xf_frames)
+        {
             return match laid {
                 Ok((pc, describe)) => {
                     self.sources.insert(name.to_owned(), describe);
@@ -170,9 +173,9 @@ impl ClipLoader {
             if self.one_shot_index.contains_key(name) {
                 continue;
             }
-            if let Some(laid) = self
-                .source
-                .load_playback(name, ClipUse::OneShot, self.sample_rate, 0)
+            if let Some(laid) =
+                self.source
+                    .load_playback(name, ClipUse::OneShot, self.sample_rate, 0)
             {
                 match laid {
                     Ok((pc, describe)) => {

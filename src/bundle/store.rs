@@ -37,7 +37,11 @@ fn problem(message: String) -> ClipLoadError {
 
 impl BundleClips {
     /// The clip `name` used as `how`, as an encoded clip (its seek table built).
-    fn encoded(&self, name: &str, how: ClipUse) -> Result<(&BundledClip, EncodedClip), ClipLoadError> {
+    fn encoded(
+        &self,
+        name: &str,
+        how: ClipUse,
+    ) -> Result<(&BundledClip, EncodedClip), ClipLoadError> {
         let key = how.key(name);
         let Some(&i) = self.index.get(&key) else {
             return Err(problem(format!(

@@ -22,9 +22,7 @@ use super::{Clip, LoopPoints};
 use crate::codec::{
     ChannelState, Codec, CodecError, CodecExtra, Decoder, DecoderState, MAX_CHANNELS,
 };
-use crate::interp::{
-    Interpolator, Slope, Span, FRAC_BITS, FRAC_ONE, MAX_RATE, MAX_SPAN, PAD,
-};
+use crate::interp::{Interpolator, Slope, Span, FRAC_BITS, FRAC_ONE, MAX_RATE, MAX_SPAN, PAD};
 
 /// Frames between two entries of the seek table: a seek costs one lookup and at
 /// most this many frames of decoding (a few µs), and the table costs 12 bytes per
@@ -213,10 +211,7 @@ impl EncodedClip {
     /// the loop, as [`PlaybackClip::new`] lays them out.
     pub(super) fn regions(&self) -> (Region, Option<Region>) {
         match self.loop_points {
-            Some(lp) => (
-                Region::encoded(lp.start),
-                Some(Region::encoded(lp.len())),
-            ),
+            Some(lp) => (Region::encoded(lp.start), Some(Region::encoded(lp.len()))),
             None => (Region::encoded(self.frames), None),
         }
     }
@@ -438,7 +433,14 @@ impl ClipReader {
             let a = first as isize - before as isize;
             let len = before + last + after + 1;
             let next = ((self.pos + u64::from(step) * n as u64) >> FRAC_BITS) as isize - keep_back;
-            enc.fill(&mut self.cursor, self.in_loop, a, len, next.max(a), &mut win);
+            enc.fill(
+                &mut self.cursor,
+                self.in_loop,
+                a,
+                len,
+                next.max(a),
+                &mut win,
+            );
             let span = Span {
                 start: before,
                 frac,
@@ -490,8 +492,20 @@ mod tests {
         for codec in Codec::ALL {
             for (chans, lp) in [
                 (1, None),
-                (2, Some(LoopPoints { start: 1400, end: 4200 })),
-                (1, Some(LoopPoints { start: 0, end: 2800 })),
+                (
+                    2,
+                    Some(LoopPoints {
+                        start: 1400,
+                        end: 4200,
+                    }),
+                ),
+                (
+                    1,
+                    Some(LoopPoints {
+                        start: 0,
+                        end: 2800,
+                    }),
+                ),
             ] {
                 let planar: Vec<&[f32]> = [&x[..], &y[..]][..chans].to_vec();
                 let e = encode(codec, &planar, 48_000, lp, &EncodeOptions::default()).unwrap();
@@ -530,8 +544,16 @@ mod tests {
                         a.render(&interp, step, g, &mut l1, &mut r1);
                         b.render(&interp, step, g, &mut l2, &mut r2);
                         let bits = |v: &[f32]| v.iter().map(|s| s.to_bits()).collect::<Vec<_>>();
-                        assert_eq!(bits(&l1), bits(&l2), "{codec} {chans} {lp:?} {kind:?} period {p}");
-                        assert_eq!(bits(&r1), bits(&r2), "{codec} {chans} {lp:?} {kind:?} period {p}");
+                        assert_eq!(
+                            bits(&l1),
+                            bits(&l2),
+                            "{codec} {chans} {lp:?} {kind:?} period {p}"
+                        );
+                        assert_eq!(
+                            bits(&r1),
+                            bits(&r2),
+                            "{codec} {chans} {lp:?} {kind:?} period {p}"
+                        );
                         assert_eq!(a.is_finished(), b.is_finished());
                     }
                 }

@@ -6,11 +6,11 @@
 //! Readers check every size against the bytes there are before using it and name
 //! what is wrong; no input makes them panic or allocate more than the file's size.
 
+use super::LoopPoints;
 use super::{
     dsp_adpcm, ima, ps_adpcm, xbox, Codec, CodecError, CodecExtra, DspChannel, Encoded,
     MAX_CHANNELS, MAX_FRAMES,
 };
-use super::LoopPoints;
 
 fn bad(format: &'static str, message: impl Into<String>) -> CodecError {
     CodecError::BadFile {

@@ -3,11 +3,11 @@
 //! payload in place, and every read is bounds-checked, so no byte sequence makes it
 //! allocate or panic.
 
+use super::LoopPoints;
 use super::{
     check_loop, dsp_adpcm, ima, pcm16, ps_adpcm, xbox, Codec, CodecError, CodecExtra, DspChannel,
     Rounding, MAX_CHANNELS, MAX_FRAMES,
 };
-use super::LoopPoints;
 
 /// A channel's running decoder state: the last two samples (PS, DSP) or the
 /// predictor and step index (IMA, Xbox: `s1` and `index`).

@@ -16,10 +16,10 @@
 //! `1 + lookahead` histories as PS-ADPCM does.
 
 use super::decoder::{At, ChannelState};
+use super::LoopPoints;
 use super::{
     frame_search, Codec, CodecError, CodecExtra, DspChannel, EncodeOptions, Encoded, Rounding,
 };
-use super::LoopPoints;
 
 /// Samples per frame.
 pub(crate) const FRAME_SAMPLES: usize = 14;

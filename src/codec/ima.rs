@@ -12,8 +12,8 @@
 //! `lookahead = 0` it is greedy (the best of all 16 nibbles per sample).
 
 use super::decoder::{At, ChannelState};
-use super::{Codec, EncodeOptions, Encoded, Rounding};
 use super::LoopPoints;
+use super::{Codec, EncodeOptions, Encoded, Rounding};
 
 /// Bytes per block per channel.
 pub(crate) const BLOCK_BYTES: usize = 512;

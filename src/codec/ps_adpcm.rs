@@ -15,8 +15,8 @@
 //! as its error passes the worst one still kept.
 
 use super::decoder::{At, ChannelState};
-use super::{frame_search, quantise, resample_loop, Codec, EncodeOptions, Encoded, Rounding};
 use super::LoopPoints;
+use super::{frame_search, quantise, resample_loop, Codec, EncodeOptions, Encoded, Rounding};
 
 /// Samples per frame.
 pub(crate) const FRAME_SAMPLES: usize = 28;

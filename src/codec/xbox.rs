@@ -5,8 +5,8 @@
 
 use super::decoder::{At, ChannelState};
 use super::ima::{self, Layout};
-use super::{Codec, EncodeOptions, Encoded};
 use super::LoopPoints;
+use super::{Codec, EncodeOptions, Encoded};
 
 /// Bytes per block per channel.
 pub(crate) const BLOCK_BYTES: usize = 36;

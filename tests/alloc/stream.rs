@@ -57,7 +57,8 @@ fn streaming_from_bundles_never_allocates() {
                         inst.set_param(x, f64::from(i % 100) / 99.0).unwrap();
                         if let Some(rpm) = rpm {
                             // Jumps across the keys restart layers at new phases.
-                            let _ = inst.set_param(rpm, [900.0, 6000.0, 2500.0][i as usize / 50 % 3]);
+                            let _ =
+                                inst.set_param(rpm, [900.0, 6000.0, 2500.0][i as usize / 50 % 3]);
                         }
                         if i % 30 == 0 {
                             for &t in &ids {

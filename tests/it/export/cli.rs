@@ -51,7 +51,9 @@ fn platform_all_writes_every_platform_and_inspect_lists_the_budget() {
         // bytes give or take alignment padding and the seek tables — not f32 PCM,
         // which would be about eight times the PS-ADPCM bytes.
         let number_before = |marker: &str| -> f64 {
-            let head = &line[..line.find(marker).unwrap_or_else(|| panic!("{marker}: {line}"))];
+            let head = &line[..line
+                .find(marker)
+                .unwrap_or_else(|| panic!("{marker}: {line}"))];
             head.split_whitespace().last().unwrap().parse().unwrap()
         };
         let budget = number_before(" bytes (");

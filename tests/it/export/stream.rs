@@ -47,7 +47,9 @@ fn render(program: &Program, fixture: &str, seconds: f64, seed: u64) -> Vec<f32>
 /// The first sample where two renders differ, if any.
 fn first_difference(a: &[f32], b: &[f32]) -> Option<usize> {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).position(|(x, y)| x.to_bits() != y.to_bits())
+    a.iter()
+        .zip(b)
+        .position(|(x, y)| x.to_bits() != y.to_bits())
 }
 
 fn check_platform(name: &str) {
@@ -181,7 +183,11 @@ fn crc32(bytes: &[u8]) -> u32 {
     for &x in bytes {
         c ^= u32::from(x);
         for _ in 0..8 {
-            c = if c & 1 != 0 { (c >> 1) ^ 0xEDB8_8320 } else { c >> 1 };
+            c = if c & 1 != 0 {
+                (c >> 1) ^ 0xEDB8_8320
+            } else {
+                c >> 1
+            };
         }
     }
     !c
@@ -189,7 +195,13 @@ fn crc32(bytes: &[u8]) -> u32 {
 
 /// The index's and the header's checksums recomputed (layout in `bundle/format.rs`).
 fn reseal(b: &mut [u8], index_len: usize, big: bool) {
-    let word = |v: u32| if big { v.to_be_bytes() } else { v.to_le_bytes() };
+    let word = |v: u32| {
+        if big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        }
+    };
     let ic = crc32(&b[64..64 + index_len]);
     b[56..60].copy_from_slice(&word(ic));
     let hc = crc32(&b[..60]);
@@ -224,7 +236,7 @@ fn u64_at(b: &[u8], at: usize, big: bool) -> u64 {
 /// decoder without a panic.
 #[test]
 fn corrupt_payloads_behind_valid_checksums_stream_without_panic() {
-    let mut rng = Rng(0x5EED_0F_DEC0DE);
+    let mut rng = Rng(0x5EED_0FDE_C0DE);
     let mut rendered = 0;
     for name in PLATFORMS {
         let (dir, bundle) = exported(name);

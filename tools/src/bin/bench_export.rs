@@ -24,7 +24,8 @@ use animaudio::{
 };
 use animaudio_tools::measure::thread_cpu;
 
-const HELP: &str = "bench_export: export, bundle compile and render costs, streamed against decoded up front
+const HELP: &str =
+    "bench_export: export, bundle compile and render costs, streamed against decoded up front
 
 usage: cargo run --release -p animaudio-tools --bin bench_export -- [--quick] [--platform NAME]
 
@@ -120,7 +121,13 @@ fn main() {
         open * 1e3
     );
     let seconds = if quick { 5.0 } else { 20.0 };
-    streaming(&bundle, &behaviours, f64::from(platform.rate), reps, seconds);
+    streaming(
+        &bundle,
+        &behaviours,
+        f64::from(platform.rate),
+        reps,
+        seconds,
+    );
     decode_cost(Quality::Game, if quick { 20 } else { 200 }, reps);
     let _ = std::fs::remove_dir_all(&out);
 }
@@ -131,7 +138,11 @@ fn main() {
 /// what decoding costs there. Thread CPU time (the machine is shared), medians.
 fn streaming(bundle: &Bundle, behaviours: &[PathBuf], rate: f64, reps: usize, seconds: f64) {
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-    let load = load.split_whitespace().take(3).collect::<Vec<_>>().join(" ");
+    let load = load
+        .split_whitespace()
+        .take(3)
+        .collect::<Vec<_>>()
+        .join(" ");
     let compile = |decoding: ClipDecoding| {
         let mut t = Vec::new();
         let mut progs = Vec::new();
@@ -140,7 +151,11 @@ fn streaming(bundle: &Bundle, behaviours: &[PathBuf], rate: f64, reps: usize, se
             progs = bundle
                 .behaviours()
                 .iter()
-                .map(|b| bundle.program_with(&b.name, Quality::Game, rate, decoding).unwrap())
+                .map(|b| {
+                    bundle
+                        .program_with(&b.name, Quality::Game, rate, decoding)
+                        .unwrap()
+                })
                 .collect::<Vec<_>>();
             t.push(thread_cpu() - s);
         }
@@ -157,9 +172,18 @@ fn streaming(bundle: &Bundle, behaviours: &[PathBuf], rate: f64, reps: usize, se
     );
     println!("| clips held | compile s | clip memory, bytes |");
     println!("|---|---|---|");
-    println!("| decoded + resampled to {rate} Hz at compile (before streaming) | {t_old:.3} | {} |", bytes(&old));
-    println!("| decoded at compile, played at the rate ratio (`UpFront`) | {t_up:.3} | {} |", bytes(&up));
-    println!("| streamed, decoded as they play (`Streaming`, the default) | {t_st:.3} | {} |", bytes(&st));
+    println!(
+        "| decoded + resampled to {rate} Hz at compile (before streaming) | {t_old:.3} | {} |",
+        bytes(&old)
+    );
+    println!(
+        "| decoded at compile, played at the rate ratio (`UpFront`) | {t_up:.3} | {} |",
+        bytes(&up)
+    );
+    println!(
+        "| streamed, decoded as they play (`Streaming`, the default) | {t_st:.3} | {} |",
+        bytes(&st)
+    );
     println!("bundle payload {payload} bytes (every clip once)");
     println!(
         "\nrender of {seconds} s at {rate} Hz, game quality, × real time (thread CPU, median of {reps}); \
@@ -265,7 +289,8 @@ fn decode_cost(quality: Quality, seconds_each: usize, reps: usize) {
                             .map(|_| {
                                 let mut r = ClipReader::new(clip.clone());
                                 r.set_gain([0.5, 0.5]);
-                                let (mut l, mut o) = ([0.0f32; CONTROL_FRAMES], [0.0f32; CONTROL_FRAMES]);
+                                let (mut l, mut o) =
+                                    ([0.0f32; CONTROL_FRAMES], [0.0f32; CONTROL_FRAMES]);
                                 let s = thread_cpu();
                                 for _ in 0..periods {
                                     r.render(&interp, step, [0.5, 0.5], &mut l, &mut o);
