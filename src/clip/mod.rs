@@ -16,6 +16,7 @@ mod wav_encode;
 pub use bank::Bank;
 internal! { use playback::{Padded, PlaybackClip, Region}; }
 internal! { use reader::{step_for, ClipReader}; }
+pub(crate) use reader::VoiceBatch;
 internal! { use resample::resample; }
 pub use wav::{
     load_wav, read_wav, WavError, MAX_FLOAT_SAMPLE, MAX_WAV_BYTES, MAX_WAV_RATE, MIN_WAV_RATE,

@@ -18,6 +18,70 @@ pub fn step_for(rate: f64) -> u32 {
     (rate.clamp(0.0, MAX_RATE) * f64::from(FRAC_ONE)).round() as u32
 }
 
+/// Whole-period mono voices waiting for one batched kernel call, for a caller that
+/// mixes its readers in its own order ([`ClipReader::period_voice`]): pushing voices
+/// and flushing before anything else touches the outputs adds them exactly as
+/// `render` on each reader in push order would.
+pub(crate) struct VoiceBatch<'c> {
+    voices: [PanVoice<'c>; BATCH],
+    n: usize,
+}
+
+impl<'c> VoiceBatch<'c> {
+    pub(crate) fn new() -> Self {
+        let none = PanVoice {
+            src: &[],
+            span: Span {
+                start: 0,
+                frac: 0,
+                step: 0,
+            },
+            gains: [Slope {
+                start: 0.0,
+                step: 0.0,
+            }; 2],
+        };
+        Self {
+            voices: [none; BATCH],
+            n: 0,
+        }
+    }
+
+    /// Queue `v`; a full batch is mixed into the outputs (one control period each).
+    pub(crate) fn push(
+        &mut self,
+        v: PanVoice<'c>,
+        interp: &Interpolator,
+        out_l: &mut [f32],
+        out_r: &mut [f32],
+    ) {
+        self.voices[self.n] = v;
+        self.n += 1;
+        if self.n == BATCH {
+            self.flush(interp, out_l, out_r);
+        }
+    }
+
+    /// Mix the queued voices into the outputs and empty the batch.
+    pub(crate) fn flush(&mut self, interp: &Interpolator, out_l: &mut [f32], out_r: &mut [f32]) {
+        let n = std::mem::take(&mut self.n);
+        let voices = &self.voices[..n];
+        if let (true, Ok(l), Ok(r)) = (
+            n > 1,
+            <&mut [f32; CONTROL_FRAMES]>::try_from(&mut *out_l),
+            <&mut [f32; CONTROL_FRAMES]>::try_from(&mut *out_r),
+        ) {
+            interp.mix_pan_many(voices, l, r);
+            return;
+        }
+        // One voice (a batch would only add a pass over the outputs), or not a period.
+        for v in voices {
+            let [gl, gr] = v.gains;
+            interp.mix_pan(v.src, v.span, gl, gr, out_l, out_r);
+        }
+    }
+}
+
 /// One playback of a clip: intro, then loop (forever) or end.
 ///
 /// `render` is real-time safe: it never allocates, locks or blocks.
@@ -80,9 +144,14 @@ impl ClipReader {
     }
 
     fn region(&self) -> &Region {
-        match (&self.clip.looped, self.in_loop) {
+        self.region_in(&self.clip)
+    }
+
+    /// The region of `clip` (this reader's clip) the reader is in.
+    fn region_in<'c>(&self, clip: &'c PlaybackClip) -> &'c Region {
+        match (&clip.looped, self.in_loop) {
             (Some(l), true) => l,
-            _ => &self.clip.intro,
+            _ => &clip.intro,
         }
     }
 
@@ -208,9 +277,7 @@ impl ClipReader {
             }
             for (k, r) in readers.iter_mut().enumerate().take(j).skip(i) {
                 let (step, gain) = voice(k);
-                r.pos += u64::from(step) * CONTROL_FRAMES as u64;
-                r.wrap();
-                r.gain = gain;
+                r.advance_period(step, gain);
             }
             if j == i {
                 let (step, gain) = voice(i);
@@ -226,10 +293,27 @@ impl ClipReader {
     /// playing and audible, whose period stays inside the current region and inside
     /// `MAX_SPAN`. Its span and slopes are computed as `render_into` computes them.
     fn whole_period(&self, step: u32, gain: [f32; 2]) -> Option<PanVoice<'_>> {
+        self.period_voice(&self.clip, step, gain)
+    }
+
+    /// [`whole_period`](Self::whole_period) reading the samples from `clip`, which
+    /// must be this reader's clip: the voice then borrows the caller's clip rather
+    /// than the reader, so the reader can be advanced ([`advance_period`](Self::advance_period))
+    /// while its voice waits in a [`VoiceBatch`].
+    pub(crate) fn period_voice<'c>(
+        &self,
+        clip: &'c PlaybackClip,
+        step: u32,
+        gain: [f32; 2],
+    ) -> Option<PanVoice<'c>> {
+        debug_assert!(
+            std::ptr::eq(clip, &*self.clip),
+            "period_voice: another clip"
+        );
         if self.finished || (self.gain == [0.0; 2] && gain == [0.0; 2]) {
             return None;
         }
-        let region = self.region();
+        let region = self.region_in(clip);
         let [mono] = region.channels.as_slice() else {
             return None;
         };
@@ -262,6 +346,15 @@ impl ClipReader {
                 },
             ],
         })
+    }
+
+    /// What [`render`](Self::render) does to the reader's state over a control period
+    /// whose voice [`period_voice`](Self::period_voice) gave: the position moves on
+    /// (through a wrap at the region's end) and the gains reach `gain`.
+    pub(crate) fn advance_period(&mut self, step: u32, gain: [f32; 2]) {
+        self.pos += u64::from(step) * CONTROL_FRAMES as u64;
+        self.wrap();
+        self.gain = gain;
     }
 
     fn render_into(

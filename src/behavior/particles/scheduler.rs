@@ -5,6 +5,7 @@
 use std::sync::Arc;
 
 use super::{Choice, Particles, PoolProgram, ScaleTarget, Steal};
+use crate::clip::VoiceBatch;
 use crate::clip::CONTROL_FRAMES;
 use crate::clip::{step_for, ClipReader};
 use crate::dsp::filter::{FilterKind, LowPass};
@@ -124,6 +125,9 @@ pub(crate) struct Pending {
 #[derive(Debug, Clone)]
 struct Slot {
     reader: ClipReader,
+    /// The reader's clip, as an index into the program's clips (batched voices
+    /// borrow their samples from the program, not from the reader they advance).
+    clip: u32,
     active: bool,
     /// Target gains (left, right).
     gains: [f32; 2],
@@ -227,6 +231,7 @@ impl Scheduler {
         let slots: Vec<Slot> = (0..2 * prog.cap)
             .map(|_| Slot {
                 reader: ClipReader::new(Arc::clone(&silent)),
+                clip: 0,
                 active: false,
                 gains: [0.0; 2],
                 level: 0.0,
@@ -414,6 +419,7 @@ impl Scheduler {
         };
         let s = &mut self.slots[free];
         s.reader = ClipReader::new(Arc::clone(&pc.clip));
+        s.clip = p.clip;
         s.reader.set_gain(gains);
         s.active = true;
         s.gains = gains;
@@ -503,33 +509,67 @@ impl Scheduler {
             let offset = p.at.saturating_sub(now) as usize;
             self.start(p, offset);
         }
+        let Self {
+            prog,
+            slots,
+            order,
+            free,
+            live,
+            scratch,
+            ..
+        } = self;
+        // Steady particles playing the whole period wait in `batch` for one kernel
+        // call; it is flushed before anything else adds into the outputs, so every
+        // particle is still added in `order`, as one `render` after another would.
+        let mut batch = VoiceBatch::new();
+        let whole = frames == CONTROL_FRAMES;
         let mut k = 0;
-        while k < self.order.len() {
-            let i = self.order[k] as usize;
-            let s = &mut self.slots[i];
+        while k < order.len() {
+            let i = order[k] as usize;
+            let s = &mut slots[i];
             let start = s.start.min(frames);
             s.start = 0;
             let fading = s.fade_step != [0.0; 2];
             if !fading && s.filter.is_none() {
                 // The common case: a steady, unfiltered particle.
                 let g = s.gains;
-                s.reader
-                    .render(interp, s.step, g, &mut out_l[start..], &mut out_r[start..]);
+                let clip = &prog.clips[s.clip as usize].clip;
+                match (whole && start == 0)
+                    .then(|| s.reader.period_voice(clip, s.step, g))
+                    .flatten()
+                {
+                    Some(v) => {
+                        batch.push(v, interp, out_l, out_r);
+                        s.reader.advance_period(s.step, g);
+                    }
+                    None => {
+                        batch.flush(interp, out_l, out_r);
+                        s.reader.render(
+                            interp,
+                            s.step,
+                            g,
+                            &mut out_l[start..],
+                            &mut out_r[start..],
+                        );
+                    }
+                }
             } else {
-                Self::render_slow(s, &mut self.scratch, start, interp, out_l, out_r);
+                batch.flush(interp, out_l, out_r);
+                Self::render_slow(s, scratch, start, interp, out_l, out_r);
             }
             let done = s.reader.is_finished() || (fading && s.reader.gain() == [0.0; 2]);
             if done {
                 if !fading {
-                    self.live -= 1;
+                    *live -= 1;
                 }
                 s.active = false;
-                self.order.swap_remove(k);
-                self.free.push(i as u16);
+                order.swap_remove(k);
+                free.push(i as u16);
             } else {
                 k += 1;
             }
         }
+        batch.flush(interp, out_l, out_r);
         // A very quiet particle (a late one in a burst's tapered tail) fading or
         // ringing out in its filter can leave subnormal samples: flush them, as
         // the filters flush their state.
