@@ -21,6 +21,7 @@ pub use crate::codec::LoopPoints;
 internal! { use playback::{Padded, PlaybackClip, Region}; }
 internal! { use reader::{step_for, ClipReader}; }
 internal! { use encoded::{EncodedClip, SEEK_EVERY}; }
+pub(crate) use reader::VoiceBatch;
 internal! { use resample::resample; }
 pub use wav::{
     load_wav, read_wav, WavError, MAX_FLOAT_SAMPLE, MAX_WAV_BYTES, MAX_WAV_RATE, MIN_WAV_RATE,
