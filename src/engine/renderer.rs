@@ -167,28 +167,20 @@ impl Renderer {
             }
             first = false;
             let lo = 2 * done as usize;
+            if self.quiet_until(seg_start + (frames - done)) {
+                // No command falls in the rest of the block, so nothing but
+                // rendering changes an instance before it ends: each instance
+                // renders all of it in one visit, while its state is in cache,
+                // rather than once per period among a thousand others.
+                let rest = &mut out[lo..];
+                self.render_rest(seg_start, rest, done == 0);
+                self.finish_segment(rest);
+                self.clock += frames - done;
+                break;
+            }
             let seg = &mut out[lo..lo + 2 * n as usize];
             self.render_segment(seg_start, n, seg, done == 0);
-            // The scene mixes in after the instances, before the master gain.
-            if let Some(scene) = &mut self.scene {
-                scene.mix_into(seg);
-            }
-            // Master gain: while it ramps, each frame's gain from the ramp's own
-            // frame count, as for an instance's (block-size independent).
-            if self.master.is_moving() {
-                for (k, f) in (1..).zip(seg.chunks_exact_mut(2)) {
-                    let g = self.master.ahead(k);
-                    f[0] *= g;
-                    f[1] *= g;
-                }
-                self.master.advance(n);
-            } else if self.master.value != 1.0 {
-                let g = self.master.value;
-                for f in seg.chunks_exact_mut(2) {
-                    f[0] *= g;
-                    f[1] *= g;
-                }
-            }
+            self.finish_segment(seg);
             self.clock += n;
             done += n;
         }
@@ -208,6 +200,42 @@ impl Renderer {
             .store(self.virt.len() as u64, Ordering::Relaxed);
         self.stats.blocks.fetch_add(1, Ordering::Relaxed);
         self.stats.frames.store(self.clock, Ordering::Relaxed);
+    }
+
+    /// After the instances: the scene mixes in, then the master gain applies.
+    fn finish_segment(&mut self, seg: &mut [f32]) {
+        if let Some(scene) = &mut self.scene {
+            scene.mix_into(seg);
+        }
+        // Master gain: while it ramps, each frame's gain from the ramp's own frame
+        // count, as for an instance's (block-size independent).
+        if self.master.is_moving() {
+            for (k, f) in (1..).zip(seg.chunks_exact_mut(2)) {
+                let g = self.master.ahead(k);
+                f[0] *= g;
+                f[1] *= g;
+            }
+            self.master.advance((seg.len() / 2) as u64);
+        } else if self.master.value != 1.0 {
+            let g = self.master.value;
+            for f in seg.chunks_exact_mut(2) {
+                f[0] *= g;
+                f[1] *= g;
+            }
+        }
+    }
+
+    /// Whether no queued command is due before renderer frame `end`: `drain` would
+    /// apply nothing at any period start before it. The ring is drained in order,
+    /// so the first command decides.
+    fn quiet_until(&self, end: u64) -> bool {
+        let period = CONTROL_FRAMES as u64;
+        let last = end - 1;
+        let horizon = (last / period + 1) * period;
+        match self.commands.peek() {
+            Ok(c) => c.at >= horizon,
+            Err(_) => true,
+        }
     }
 
     fn event(&mut self, e: Event) {
@@ -405,11 +433,11 @@ impl Renderer {
         }
     }
 
-    /// Render and mix the real instances over `n` frames from renderer frame `now`.
-    /// `measure`: update their loudness estimates (once per block).
+    /// Render and mix the real instances over `n` frames from renderer frame `now`
+    /// (at most one control period). `measure`: update their loudness estimates
+    /// (once per block).
     fn render_segment(&mut self, now: u64, n: u64, out: &mut [f32], measure: bool) {
         let declick = self.frames(DECLICK_S).max(1);
-        let aligned = now.is_multiple_of(CONTROL_FRAMES as u64);
         let mut written = false;
         for j in 0..self.real.len() {
             let Some(p) = self.slots[self.real[j] as usize].as_deref_mut() else {
@@ -418,51 +446,94 @@ impl Renderer {
             if p.dead || p.is_virtual {
                 continue;
             }
-            if aligned {
-                p.apply_ramps(now);
-            }
-            // The first voice is written, not added to zero: a lone voice at unit
-            // gain comes out bit for bit (−0.0 included).
-            let peak = if p.gain.is_moving() || p.env.is_moving() {
-                // A gain ramp: each frame's gain from the ramps' own frame counts
-                // (`Ramp::ahead`), never interpolated across this segment, whose
-                // length depends on the caller's blocks. The voice renders unscaled
-                // into `dry` (a segment is at most one control period), then scales
-                // frame by frame as `mix_into` would.
-                let mut dry = [0.0f32; 2 * CONTROL_FRAMES];
-                let dry = &mut dry[..out.len()];
-                let peak = p.instance.mix_into(dry, 1.0, 1.0, true, measure);
-                let frames = out.chunks_exact_mut(2).zip(dry.chunks_exact(2));
-                for (k, (o, d)) in (1..).zip(frames) {
-                    let g = p.gain.ahead(k) * p.env.ahead(k);
-                    if written {
-                        o[0] += d[0] * g;
-                        o[1] += d[1] * g;
-                    } else {
-                        o[0] = d[0] * g;
-                        o[1] = d[1] * g;
-                    }
-                }
-                p.gain.advance(n);
-                p.env.advance(n);
-                peak
-            } else {
-                let g = p.gain.value * p.env.value;
-                p.instance.mix_into(out, g, g, !written, measure)
-            };
+            Self::mix_voice(p, now, out, !written, measure);
             written = true;
-            if measure {
-                // Held peak, decaying by about 60 dB a second.
-                let decay = (1.0 - 0.0014 * n as f32).max(0.0);
-                p.level = peak.max(p.level * decay);
-                p.woke = false;
-            }
             if Self::ends(p, now + n, declick) {
                 p.dead = true;
                 self.dead = true;
                 // A voice is free: a virtual instance may take it at once.
                 self.choose_in = 0;
             }
+        }
+    }
+
+    /// The rest of a block in which no command applies, from renderer frame `now`:
+    /// instance by instance, each over every segment of `out` in turn. Bit for bit
+    /// what `render_segment` gives segment by segment: each frame sums the same
+    /// voices in the same order, and the first voice to reach a segment writes it.
+    fn render_rest(&mut self, now: u64, out: &mut [f32], measure: bool) {
+        let declick = self.frames(DECLICK_S).max(1);
+        let period = CONTROL_FRAMES as u64;
+        let frames = (out.len() / 2) as u64;
+        // Frames some earlier voice has written: a voice that ends is not rendered
+        // after its segment, so what each voice writes is a prefix of `out`.
+        let mut covered = 0u64;
+        for j in 0..self.real.len() {
+            let Some(p) = self.slots[self.real[j] as usize].as_deref_mut() else {
+                continue;
+            };
+            if p.dead || p.is_virtual {
+                continue;
+            }
+            let mut done = 0u64;
+            while done < frames {
+                let at = now + done;
+                let n = (period - at % period).min(frames - done);
+                let seg = &mut out[2 * done as usize..2 * (done + n) as usize];
+                Self::mix_voice(p, at, seg, done >= covered, measure && done == 0);
+                done += n;
+                if Self::ends(p, at + n, declick) {
+                    p.dead = true;
+                    self.dead = true;
+                    self.choose_in = 0;
+                    break;
+                }
+            }
+            covered = covered.max(done);
+        }
+    }
+
+    /// One voice over one segment (at most a control period) from renderer frame
+    /// `now`, written into `out` if `assign`, else added.
+    fn mix_voice(p: &mut Playing, now: u64, out: &mut [f32], assign: bool, measure: bool) {
+        let n = (out.len() / 2) as u64;
+        if now.is_multiple_of(CONTROL_FRAMES as u64) {
+            p.apply_ramps(now);
+        }
+        // The first voice is written, not added to zero: a lone voice at unit
+        // gain comes out bit for bit (−0.0 included).
+        let peak = if p.gain.is_moving() || p.env.is_moving() {
+            // A gain ramp: each frame's gain from the ramps' own frame counts
+            // (`Ramp::ahead`), never interpolated across this segment, whose
+            // length depends on the caller's blocks. The voice renders unscaled
+            // into `dry` (a segment is at most one control period), then scales
+            // frame by frame as `mix_into` would.
+            let mut dry = [0.0f32; 2 * CONTROL_FRAMES];
+            let dry = &mut dry[..out.len()];
+            let peak = p.instance.mix_into(dry, 1.0, 1.0, true, measure);
+            let frames = out.chunks_exact_mut(2).zip(dry.chunks_exact(2));
+            for (k, (o, d)) in (1..).zip(frames) {
+                let g = p.gain.ahead(k) * p.env.ahead(k);
+                if assign {
+                    o[0] = d[0] * g;
+                    o[1] = d[1] * g;
+                } else {
+                    o[0] += d[0] * g;
+                    o[1] += d[1] * g;
+                }
+            }
+            p.gain.advance(n);
+            p.env.advance(n);
+            peak
+        } else {
+            let g = p.gain.value * p.env.value;
+            p.instance.mix_into(out, g, g, assign, measure)
+        };
+        if measure {
+            // Held peak, decaying by about 60 dB a second.
+            let decay = (1.0 - 0.0014 * n as f32).max(0.0);
+            p.level = peak.max(p.level * decay);
+            p.woke = false;
         }
     }
 
@@ -498,7 +569,10 @@ impl Renderer {
             None => false,
             Some(Stopping::Fading) => !p.env.is_moving() && p.env.value == 0.0,
             Some(Stopping::Tail { deadline }) => {
-                if p.is_virtual || p.instance.is_finished() {
+                // Finished, and its last period heard to the end: ended at a
+                // segment's end mid-period, the rest of that period would be cut
+                // off, by an amount that depends on the caller's blocks.
+                if p.is_virtual || (p.instance.is_finished() && p.instance.between_periods()) {
                     true
                 } else {
                     if end >= deadline {

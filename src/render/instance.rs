@@ -415,7 +415,33 @@ impl Instance {
 
 // ───────────── engine support (src/engine): mixing without a copy ─────────────
 
+/// The largest magnitude in `x` (0 for none). Eight independent lanes with a
+/// compare-and-select the compiler vectorises: `f32::max`'s NaN rule keeps the loop
+/// scalar, and a peak only ranks voices, so NaN needs no care here.
+fn peak_of(x: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    let chunks = x.chunks_exact(8);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for (a, &v) in acc.iter_mut().zip(c) {
+            let v = v.abs();
+            *a = if v > *a { v } else { *a };
+        }
+    }
+    for (a, &v) in acc.iter_mut().zip(tail) {
+        let v = v.abs();
+        *a = if v > *a { v } else { *a };
+    }
+    acc.iter().fold(0.0, |m, &v| if v > m { v } else { m })
+}
+
 impl Instance {
+    /// Whether the last period rendered has been handed out to its end: an instance
+    /// that finishes mid-period may still have sound in the rest of it.
+    pub(crate) fn between_periods(&self) -> bool {
+        self.served == CONTROL_FRAMES
+    }
+
     /// Render `out.len() / 2` frames and mix them into interleaved stereo `out`,
     /// scaled by a gain moving linearly from `g0` (before the first frame) to `g1`
     /// (at the last); `assign` overwrites instead of adding. Returns the peak of the
@@ -449,11 +475,7 @@ impl Instance {
             );
             let o = &mut out[2 * done..2 * (done + n)];
             if want_peak {
-                let mut acc = [0.0f32; 8];
-                for (c, x) in l.iter().chain(r).enumerate() {
-                    acc[c % 8] = acc[c % 8].max(x.abs());
-                }
-                peak = acc.iter().fold(peak, |a, &b| a.max(b));
+                peak = peak.max(peak_of(l)).max(peak_of(r));
             }
             if dg == 0.0 {
                 if assign {

@@ -427,6 +427,7 @@ fn particles_move_on_while_their_instance_is_virtual() {
     assert!(e_held > -10.0, "not held: {e_held:.1} dB");
 }
 
+mod mix;
 mod ramp;
 mod resume;
 mod timing;
