@@ -41,6 +41,7 @@
 
 use std::collections::BTreeMap;
 use std::f64::consts::TAU;
+use std::sync::Arc;
 
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
@@ -48,7 +49,7 @@ use serde::{Deserialize, Serialize};
 use super::filters::{Decimator, OnePole, Svf};
 use super::resonator::Precision;
 use super::waveguide::{Tube, Waveguide};
-use super::{Field, Model, Problem, SynthContext, SynthRng, Take};
+use super::{Field, Model, Problem, SynthContext, SynthRng, Take, TakeJob};
 use crate::clip::{Clip, LoopPoints};
 use crate::Quality;
 
@@ -518,6 +519,23 @@ impl Model for Settings {
     }
 
     fn render(&self, ctx: &SynthContext, rng: &mut SynthRng) -> Result<Vec<Take>, Problem> {
+        let jobs = self.plan(ctx, rng)?.unwrap_or_default();
+        let mut takes = Vec::with_capacity(jobs.len());
+        for job in jobs {
+            takes.extend(job.run()?);
+        }
+        Ok(takes)
+    }
+
+    /// All the loop set's random numbers are drawn first, take by take, in the order
+    /// one simulation after another would draw them; then each take's simulation is
+    /// a job of its own (the set is one variation, so without this a bank generator
+    /// could not spread it over cores).
+    fn plan(
+        &self,
+        ctx: &SynthContext,
+        rng: &mut SynthRng,
+    ) -> Result<Option<Vec<TakeJob>>, Problem> {
         let tier = Tier::of(ctx.quality);
         let fs = ctx.sample_rate;
         let n_cyl = self.cylinders.clamp(1, 16) as usize;
@@ -536,54 +554,75 @@ impl Model for Settings {
                 }
             })
             .collect();
-        let crackle_noise: Vec<f64> = (0..CRACKLE_TABLE).map(|_| uniform(rng)).collect();
-        let decimator = Decimator::new(tier.oversample);
+        let crackle_noise: Arc<[f64]> = (0..CRACKLE_TABLE).map(|_| uniform(rng)).collect();
+        let cylinders: Arc<[Cylinder]> = cylinders.into();
+        let settings = Arc::new(self.clone());
         let settle = self.settle_frames(fs);
-        let mut takes = Vec::new();
+        let mut jobs = Vec::new();
         for (load_name, &load) in &self.loads {
             for &rpm in &self.rpms {
                 let loop_ = LoopShape::new(rpm, ctx.seconds, fs);
-                let mut excitation = vec![0.0; loop_.frames];
-                self.add_firings(
-                    &mut excitation,
-                    &loop_,
-                    load,
-                    &cylinders,
-                    &decimator,
-                    &crackle_noise,
-                    rng,
-                    tier,
-                );
-                let intake = self.intake_noise(&loop_, load, &cylinders, fs, rng);
-                let mut state = State::new(self, fs, tier);
-                let mut out = vec![0.0f32; loop_.frames];
-                // Run the exhaust past its transient on the periodic excitation, then
-                // capture one period.
+                let firings = self.draw_firings(&loop_, n_cyl, rng);
+                let white: Vec<f64> = (0..loop_.frames).map(|_| uniform(rng)).collect();
                 let warm_periods = (settle / loop_.frames as f64).ceil().max(1.0) as usize;
-                for _ in 0..=warm_periods {
-                    for (x, o) in excitation.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
-                        state.process(x, o);
+                let cost = ((warm_periods + 1) * loop_.frames) as f64;
+                let name = format!("{load_name}_{}", rpm_label(rpm));
+                let (s, cylinders, crackle_noise) =
+                    (settings.clone(), cylinders.clone(), crackle_noise.clone());
+                jobs.push(TakeJob::new(cost, move || {
+                    let decimator = Decimator::new(tier.oversample);
+                    let mut excitation = vec![0.0; loop_.frames];
+                    s.add_firings(
+                        &mut excitation,
+                        &loop_,
+                        load,
+                        &cylinders,
+                        &decimator,
+                        &crackle_noise,
+                        &firings,
+                        tier,
+                    );
+                    let intake = s.intake_noise(&loop_, load, &cylinders, fs, &white);
+                    let mut state = State::new(&s, fs, tier);
+                    let mut out = vec![0.0f32; loop_.frames];
+                    // Run the exhaust past its transient on the periodic excitation,
+                    // then capture one period.
+                    for _ in 0..=warm_periods {
+                        for (x, o) in excitation.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
+                            state.process(x, o);
+                        }
                     }
-                }
-                for (o, n) in out.iter_mut().zip(&intake) {
-                    *o += *n as f32;
-                }
-                takes.push(Take {
-                    suffix: Some(format!("{load_name}_{}", rpm_label(rpm))),
-                    clip: Clip {
-                        name: format!("{load_name}_{}", rpm_label(rpm)),
-                        sample_rate: fs,
-                        channels: vec![out],
-                        loop_points: Some(LoopPoints {
-                            start: 0,
-                            end: loop_.frames,
-                        }),
-                    },
-                });
+                    for (o, n) in out.iter_mut().zip(&intake) {
+                        *o += *n as f32;
+                    }
+                    Ok(Take {
+                        suffix: Some(name.clone()),
+                        clip: Clip {
+                            name,
+                            sample_rate: fs,
+                            channels: vec![out],
+                            loop_points: Some(LoopPoints {
+                                start: 0,
+                                end: loop_.frames,
+                            }),
+                        },
+                    })
+                }));
             }
         }
-        Ok(takes)
+        Ok(Some(jobs))
     }
+}
+
+/// The random numbers of one firing: cycle-to-cycle jitter, then whether it
+/// crackles, the crackle's delay, level and noise-table offset.
+#[derive(Debug, Clone, Copy)]
+struct FiringDraws {
+    jitter: f64,
+    u: f64,
+    delay: f64,
+    level: f64,
+    offset: f64,
 }
 
 /// Shortest one-way pipe delay in samples (the order-5 interpolator needs three).
@@ -611,6 +650,25 @@ impl Settings {
         self.tube(fs).settle_frames(SETTLED) + filters + 64.0
     }
 
+    /// The draws of every firing of the loop, cycle by cycle, cylinder by cylinder:
+    /// the same five per firing at every load and tier.
+    fn draw_firings(
+        &self,
+        loop_: &LoopShape,
+        n_cyl: usize,
+        rng: &mut SynthRng,
+    ) -> Vec<FiringDraws> {
+        (0..loop_.cycles * n_cyl)
+            .map(|_| FiringDraws {
+                jitter: 1.0 + self.variation.cycle * gauss(rng),
+                u: rng.random::<f64>(),
+                delay: rng.random::<f64>(),
+                level: rng.random::<f64>(),
+                offset: rng.random::<f64>(),
+            })
+            .collect()
+    }
+
     /// Add every firing of the loop (and its crackle, if any) to `out`, circularly.
     #[allow(clippy::too_many_arguments)]
     fn add_firings(
@@ -621,7 +679,7 @@ impl Settings {
         cylinders: &[Cylinder],
         decimator: &Decimator,
         crackle_noise: &[f64],
-        rng: &mut SynthRng,
+        firings: &[FiringDraws],
         tier: Tier,
     ) {
         let p = &self.pulse;
@@ -637,16 +695,16 @@ impl Settings {
         let crackle_p = self.crackle.probability * (1.0 - load);
         let crackle_tau = self.crackle.length_ms * 1e-3 * loop_.sample_rate;
         let interval = loop_.cycle_frames / cylinders.len() as f64;
+        let mut draws = firings.iter();
         for cycle in 0..loop_.cycles {
             for c in cylinders {
-                // The same five draws per firing at every load and tier.
-                let jitter = 1.0 + self.variation.cycle * gauss(rng);
-                let (u, delay, level, offset) = (
-                    rng.random::<f64>(),
-                    rng.random::<f64>(),
-                    rng.random::<f64>(),
-                    rng.random::<f64>(),
-                );
+                let &FiringDraws {
+                    jitter,
+                    u,
+                    delay,
+                    level,
+                    offset,
+                } = draws.next().expect("one draw per firing");
                 let t0 = (cycle as f64 * 720.0 + c.angle_deg) * loop_.frames_per_deg;
                 shape.add(&mut hi, t0, os, gain * c.gain * jitter.max(0.0));
                 if u < crackle_p {
@@ -667,10 +725,9 @@ impl Settings {
         load: f64,
         cylinders: &[Cylinder],
         fs: f64,
-        rng: &mut SynthRng,
+        white: &[f64],
     ) -> Vec<f64> {
         let n = loop_.frames;
-        let white: Vec<f64> = (0..n).map(|_| uniform(rng)).collect();
         let level = self.intake.level * (2.0 - load);
         if level == 0.0 {
             return vec![0.0; n];
@@ -681,7 +738,7 @@ impl Settings {
         let passes = 1 + (band.settle_frames(SETTLED) / n as f64).ceil() as usize;
         let mut out = vec![0.0; n];
         for _ in 0..passes {
-            for (o, w) in out.iter_mut().zip(&white) {
+            for (o, w) in out.iter_mut().zip(white) {
                 *o = band.step(*w).1;
             }
         }

@@ -32,7 +32,7 @@ pub mod string;
 pub mod wind;
 
 pub use field::{check_fields, Field, Problem};
-pub use patch::{BankFile, Patch, PatchError, PatchFile, Rendered, SynthOptions};
+pub use patch::{BankFile, FinishVariation, Patch, PatchError, PatchFile, Rendered, SynthOptions};
 
 use serde::{Deserialize, Serialize};
 
@@ -79,7 +79,7 @@ pub struct Take {
 }
 
 /// A physical model, as a patch sees it.
-pub trait Model {
+pub trait Model: Send + Sync {
     /// Every numeric setting with its unit and valid range, in the form the patch
     /// file writes it (`strike.position`, `modes[2].ratio`). Patches check these
     /// (finite, within range) before [`Model::check`] and [`Model::render`] run,
@@ -98,6 +98,64 @@ pub trait Model {
     /// # Errors
     /// A [`Problem`] naming the field, for what only rendering can discover.
     fn render(&self, ctx: &SynthContext, rng: &mut SynthRng) -> Result<Vec<Take>, Problem>;
+
+    /// The takes as independent jobs, every random number already drawn from `rng`
+    /// in the order [`Model::render`] draws them, so that the jobs give the same
+    /// samples run in any order on any thread, and the same as `render`. `None`
+    /// (the default) keeps the model's takes one job: a patch then runs
+    /// [`Model::render`] as that job. Worth it only for a model whose one variation
+    /// is several costly takes (the engine's loop set).
+    ///
+    /// # Errors
+    /// As [`Model::render`].
+    fn plan(
+        &self,
+        _ctx: &SynthContext,
+        _rng: &mut SynthRng,
+    ) -> Result<Option<Vec<TakeJob>>, Problem> {
+        Ok(None)
+    }
+}
+
+/// A piece of a variation's rendering with everything it needs, random numbers
+/// included: one take of a [`Model::plan`], or a whole [`Model::render`].
+pub struct TakeJob {
+    /// What it costs: the frames it simulates, so that a runner can start the
+    /// heaviest first.
+    pub cost: f64,
+    work: Box<dyn FnOnce() -> Result<Vec<Take>, Problem> + Send>,
+}
+
+impl TakeJob {
+    /// A job that makes one take.
+    pub fn new(cost: f64, work: impl FnOnce() -> Result<Take, Problem> + Send + 'static) -> Self {
+        Self::many(cost, move || work().map(|t| vec![t]))
+    }
+
+    /// A job that makes several takes, in order.
+    pub(crate) fn many(
+        cost: f64,
+        work: impl FnOnce() -> Result<Vec<Take>, Problem> + Send + 'static,
+    ) -> Self {
+        Self {
+            cost,
+            work: Box::new(work),
+        }
+    }
+
+    /// Render the take(s).
+    ///
+    /// # Errors
+    /// As [`Model::render`].
+    pub fn run(self) -> Result<Vec<Take>, Problem> {
+        (self.work)()
+    }
+}
+
+impl std::fmt::Debug for TakeJob {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TakeJob").field("cost", &self.cost).finish()
+    }
 }
 
 /// Which model a patch uses; its settings are in the table of the same name.

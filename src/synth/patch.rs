@@ -28,7 +28,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{
     bird, blast, check_fields, combustion, friction, mass_spring, modal, stochastic, string, wind,
-    Field, Model, ModelKind, Problem, SynthContext, SynthRng,
+    Field, Model, ModelKind, Problem, SynthContext, SynthRng, Take, TakeJob,
 };
 use crate::clip::Clip;
 use crate::clip::{encode_wav, SampleFormat};
@@ -534,6 +534,18 @@ impl Patch {
         only: Option<u32>,
         emit: &mut dyn FnMut(Rendered) -> Result<(), E>,
     ) -> Result<(), E> {
+        let variations = self.setup(opts)?.variations;
+        for index in (0..variations).filter(|i| only.is_none_or(|o| o == *i)) {
+            let (jobs, finish) = self.plan_variation(opts, index)?;
+            for r in finish.rendered(jobs.into_iter().map(TakeJob::run))? {
+                emit(r)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// What every variation of a render shares: the options checked and resolved.
+    fn setup(&self, opts: &SynthOptions) -> Result<Setup, PatchError> {
         if let Some(v) = opts.variations {
             if !(1..=MAX_VARIATIONS).contains(&v) {
                 let mut r = Report::new(&self.path, &self.source);
@@ -541,11 +553,9 @@ impl Patch {
                     &FieldPath::key("variations"),
                     format!("--variations {v} must be in 1..={MAX_VARIATIONS}"),
                 );
-                return Err(PatchError::Invalid(r.diagnostics).into());
+                return Err(PatchError::Invalid(r.diagnostics));
             }
         }
-        let variations = opts.variations.unwrap_or(self.file.variations).max(1);
-        let seed = opts.seed.unwrap_or(self.file.seed);
         let mut ctx = self.context(opts.quality.unwrap_or(self.file.quality.into()));
         let crossfade = self
             .file
@@ -554,86 +564,85 @@ impl Patch {
         if let Some(x) = crossfade {
             ctx.seconds += x as f64 / ctx.sample_rate;
         }
-        for index in (0..variations).filter(|i| only.is_none_or(|o| o == *i)) {
-            let (model, mut rng) = self.variation(seed, index)?;
-            let problems = model.check(&ctx);
-            if let Some(p) = problems.into_iter().next() {
-                return Err(self.invalid(&p.field, p.message).into());
-            }
-            let mut takes = model
-                .render(&ctx, &mut rng)
-                .map_err(|p: Problem| self.invalid(&p.field, p.message))?;
-            for t in &mut takes {
-                if t.clip.channels.iter().flatten().any(|s| !s.is_finite()) {
-                    return Err(self
-                        .invalid(
-                            "",
-                            "the model produced a non-finite sample (a bug in the model: please report it)"
-                                .to_owned(),
-                        )
-                        .into());
-                }
-                if let Some(x) = crossfade {
-                    make_loop(&mut t.clip, x);
-                }
-            }
-            for t in &mut takes {
-                low_cut(&mut t.clip, self.file.low_cut_hz);
-            }
-            if !opts.model_level {
-                if let Some(g) = self.normalising_gain(&takes) {
-                    for s in takes
-                        .iter_mut()
-                        .flat_map(|t| t.clip.channels.iter_mut().flatten())
-                    {
-                        *s = (f64::from(*s) * g) as f32;
-                    }
-                }
-            }
-            // Silence is judged on the level that is written: trimmed before the
-            // peak is set, a quiet model lost everything below its own half step
-            // (a whole quiet wind, or a tail still at −52 dBFS once normalised).
-            for t in &mut takes {
-                trim_silence(&mut t.clip);
-                // The release and the trim may leave a trace of a mean behind.
-                if self.file.low_cut_hz > 0.0 && t.clip.loop_points.is_none() {
-                    let rate = t.clip.sample_rate;
-                    t.clip
-                        .channels
-                        .iter_mut()
-                        .for_each(|c| remove_mean(c, false, rate));
-                }
-            }
-            // Gated loudness depends on where the blocks fall, so a one-shot is
-            // measured again as it is written (trimmed) and brought to the target.
-            if !opts.model_level && self.file.loudness_lufs.is_some() {
-                if let Some(g) = self.normalising_gain(&takes) {
-                    for s in takes
-                        .iter_mut()
-                        .flat_map(|t| t.clip.channels.iter_mut().flatten())
-                    {
-                        *s = (f64::from(*s) * g) as f32;
-                    }
-                }
-            }
-            for t in takes {
-                let mut stem = self.name.clone();
-                if variations > 1 {
-                    let _ = write!(stem, "_{:02}", index + 1);
-                }
-                if let Some(s) = &t.suffix {
-                    let _ = write!(stem, "_{s}");
-                }
-                emit(Rendered { stem, clip: t.clip })?;
-            }
+        Ok(Setup {
+            variations: opts.variations.unwrap_or(self.file.variations).max(1),
+            seed: opts.seed.unwrap_or(self.file.seed),
+            ctx,
+            crossfade,
+            model_level: opts.model_level,
+        })
+    }
+
+    /// Variation `index` (0-based) as jobs that render its takes, in take order,
+    /// and what is left once they have run ([`FinishVariation`]: the loop
+    /// crossfade, low cut, normalisation and trimming, over all the variation's
+    /// takes together). The jobs hold their random numbers (see [`Model::plan`]),
+    /// so run on any threads in any order they give the samples
+    /// [`Patch::render`] gives.
+    ///
+    /// # Errors
+    /// As [`Patch::render`]; `index` beyond the variations rendered is refused.
+    pub fn plan_variation(
+        &self,
+        opts: &SynthOptions,
+        index: u32,
+    ) -> Result<(Vec<TakeJob>, FinishVariation<'_>), PatchError> {
+        let setup = self.setup(opts)?;
+        if index >= setup.variations {
+            return Err(self.invalid(
+                "",
+                format!(
+                    "there is no variation {} of {}",
+                    index + 1,
+                    setup.variations
+                ),
+            ));
         }
-        Ok(())
+        let (model, mut rng) = self.variation(setup.seed, index)?;
+        let ctx = setup.ctx;
+        if let Some(p) = model.check(&ctx).into_iter().next() {
+            return Err(self.invalid(&p.field, p.message));
+        }
+        let jobs = match model
+            .plan(&ctx, &mut rng)
+            .map_err(|p| self.invalid(&p.field, p.message))?
+        {
+            Some(jobs) => jobs,
+            // The model renders all its takes at once: that is the one job.
+            None => vec![TakeJob::many(ctx.frames() as f64, move || {
+                model.render(&ctx, &mut rng)
+            })],
+        };
+        Ok((
+            jobs,
+            FinishVariation {
+                patch: self,
+                index,
+                setup,
+            },
+        ))
+    }
+
+    /// [`Patch::plan_variation`] for the bank generator: the default options, and
+    /// `None` if the patch names no output directory.
+    ///
+    /// # Errors
+    /// As [`Patch::plan_variation`].
+    pub fn plan_bank_variation(
+        &self,
+        index: u32,
+    ) -> Result<Option<(Vec<TakeJob>, FinishVariation<'_>)>, PatchError> {
+        if self.output_dir().is_none() {
+            return Ok(None);
+        }
+        self.plan_variation(&SynthOptions::default(), index)
+            .map(Some)
     }
 
     /// The gain that brings a variation's takes to the patch's loudness target
     /// (`loudness_lufs`) or peak (`peak_db`), the peak being a ceiling when both
     /// are given; `None` when neither is (or the takes are silent).
-    fn normalising_gain(&self, takes: &[super::Take]) -> Option<f64> {
+    fn normalising_gain(&self, takes: &[Take]) -> Option<f64> {
         let peak = takes.iter().map(|t| t.clip.peak()).fold(0.0f32, f32::max);
         if peak <= 0.0 {
             return None;
@@ -679,9 +688,9 @@ impl Patch {
     }
 
     fn bank_files_of(&self, only: Option<u32>) -> Result<Option<Vec<BankFile>>, PatchError> {
-        let Some(dir) = self.output_dir() else {
+        if self.output_dir().is_none() {
             return Ok(None);
-        };
+        }
         let mut rendered = Vec::new();
         self.render_variations(&SynthOptions::default(), only, &mut |r| -> Result<
             (),
@@ -690,18 +699,24 @@ impl Patch {
             rendered.push(r);
             Ok(())
         })?;
-        let mut files = Vec::new();
-        for r in rendered {
-            let bytes = encode_wav(
-                &r.clip.interleaved(),
-                r.clip.channels.len() as u16,
-                r.clip.sample_rate.round() as u32,
-                SampleFormat::Pcm16,
-            )
-            .map_err(|e| self.invalid("", format!("cannot encode {}: {e}", r.stem)))?;
-            files.push((dir.join(format!("{}.wav", r.stem)), bytes));
-        }
-        Ok(Some(files))
+        rendered
+            .into_iter()
+            .map(|r| self.bank_file(r))
+            .collect::<Result<_, _>>()
+            .map(Some)
+    }
+
+    /// A rendered clip's path in [`Patch::output_dir`] and its 16-bit WAV bytes.
+    fn bank_file(&self, r: Rendered) -> Result<BankFile, PatchError> {
+        let dir = self.output_dir().unwrap_or_default();
+        let bytes = encode_wav(
+            &r.clip.interleaved(),
+            r.clip.channels.len() as u16,
+            r.clip.sample_rate.round() as u32,
+            SampleFormat::Pcm16,
+        )
+        .map_err(|e| self.invalid("", format!("cannot encode {}: {e}", r.stem)))?;
+        Ok((dir.join(format!("{}.wav", r.stem)), bytes))
     }
 
     /// The model's settings as written (before any `vary`), with units and ranges.
@@ -750,6 +765,124 @@ impl Patch {
             let _ = writeln!(s, "  vary         {k} in [{lo}, {hi}]");
         }
         s
+    }
+}
+
+/// What every variation of one render shares.
+#[derive(Debug, Clone, Copy)]
+struct Setup {
+    variations: u32,
+    seed: u64,
+    ctx: SynthContext,
+    crossfade: Option<usize>,
+    model_level: bool,
+}
+
+/// What is left of a variation once its [`TakeJob`]s have run (see
+/// [`Patch::plan_variation`]): everything the patch does over all its takes.
+#[derive(Debug)]
+pub struct FinishVariation<'a> {
+    patch: &'a Patch,
+    index: u32,
+    setup: Setup,
+}
+
+impl FinishVariation<'_> {
+    /// The variation's clips from what its jobs returned, in the jobs' order.
+    ///
+    /// # Errors
+    /// The first job's problem (named by field), or a non-finite sample.
+    pub fn rendered(
+        self,
+        jobs: impl IntoIterator<Item = Result<Vec<Take>, Problem>>,
+    ) -> Result<Vec<Rendered>, PatchError> {
+        let patch = self.patch;
+        let file = &patch.file;
+        let mut takes = Vec::new();
+        for job in jobs {
+            takes.extend(job.map_err(|p| patch.invalid(&p.field, p.message))?);
+        }
+        for t in &mut takes {
+            if t.clip.channels.iter().flatten().any(|s| !s.is_finite()) {
+                return Err(patch.invalid(
+                    "",
+                    "the model produced a non-finite sample (a bug in the model: please report it)"
+                        .to_owned(),
+                ));
+            }
+            if let Some(x) = self.setup.crossfade {
+                make_loop(&mut t.clip, x);
+            }
+        }
+        for t in &mut takes {
+            low_cut(&mut t.clip, file.low_cut_hz);
+        }
+        if !self.setup.model_level {
+            if let Some(g) = patch.normalising_gain(&takes) {
+                apply_gain(&mut takes, g);
+            }
+        }
+        // Silence is judged on the level that is written: trimmed before the
+        // peak is set, a quiet model lost everything below its own half step
+        // (a whole quiet wind, or a tail still at −52 dBFS once normalised).
+        for t in &mut takes {
+            trim_silence(&mut t.clip);
+            // The release and the trim may leave a trace of a mean behind.
+            if file.low_cut_hz > 0.0 && t.clip.loop_points.is_none() {
+                let rate = t.clip.sample_rate;
+                t.clip
+                    .channels
+                    .iter_mut()
+                    .for_each(|c| remove_mean(c, false, rate));
+            }
+        }
+        // Gated loudness depends on where the blocks fall, so a one-shot is
+        // measured again as it is written (trimmed) and brought to the target.
+        if !self.setup.model_level && file.loudness_lufs.is_some() {
+            if let Some(g) = patch.normalising_gain(&takes) {
+                apply_gain(&mut takes, g);
+            }
+        }
+        Ok(takes
+            .into_iter()
+            .map(|t| {
+                let mut stem = patch.name.clone();
+                if self.setup.variations > 1 {
+                    let _ = write!(stem, "_{:02}", self.index + 1);
+                }
+                if let Some(s) = &t.suffix {
+                    let _ = write!(stem, "_{s}");
+                }
+                Rendered { stem, clip: t.clip }
+            })
+            .collect())
+    }
+
+    /// [`FinishVariation::rendered`] as bank files: each clip's path in
+    /// [`Patch::output_dir`] and the bytes of its 16-bit WAV, exactly as
+    /// [`Patch::bank_files`] makes them.
+    ///
+    /// # Errors
+    /// As [`FinishVariation::rendered`], or a clip that cannot be encoded.
+    pub fn bank_files(
+        self,
+        jobs: impl IntoIterator<Item = Result<Vec<Take>, Problem>>,
+    ) -> Result<Vec<BankFile>, PatchError> {
+        let patch = self.patch;
+        self.rendered(jobs)?
+            .into_iter()
+            .map(|r| patch.bank_file(r))
+            .collect()
+    }
+}
+
+/// Every sample of the takes times `g` (in f64, rounded once to f32).
+fn apply_gain(takes: &mut [Take], g: f64) {
+    for s in takes
+        .iter_mut()
+        .flat_map(|t| t.clip.channels.iter_mut().flatten())
+    {
+        *s = (f64::from(*s) * g) as f32;
     }
 }
 

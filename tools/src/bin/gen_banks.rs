@@ -9,33 +9,53 @@
 //! `banks` test makes. Either way it lists WAVs in a bank directory that no patch
 //! makes (stale files to delete by hand) and the size of `samples/`.
 //!
-//! Clips render in parallel, one job per variation (variations draw from seeds of
-//! their own, so the bytes do not depend on the order or the thread count), on
-//! `--threads` threads (default: every core). `--speedup` writes nothing: it renders
-//! every bank on one thread and then on every core in the same run, checks that both
-//! made the same bytes, and prints the wall and CPU times and their ratios (on a
-//! shared machine the CPU time shows how much of the second core the run was given).
+//! Clips render in parallel on `--threads` threads (default: every core). Every
+//! variation of every patch is planned first (`Patch::plan_bank_variation`: a
+//! variation is one job, or one job per take for a model that draws all its random
+//! numbers up front, as the engine's loop set does), and then all the jobs of all
+//! patches run heaviest first, each thread taking the next job as it frees up; the
+//! thread that ends a variation's last job normalises and encodes that variation.
+//! Variations draw from seeds of their own and jobs hold their random numbers, so
+//! the bytes do not depend on the order or the thread count. `--speedup` writes
+//! nothing: it renders every bank on one thread and then on every core in the same
+//! run, checks that both made the same bytes, and prints the wall and CPU times and
+//! their ratios (on a shared machine the CPU time shows how much of the second core
+//! the run was given).
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use animaudio::synth::{BankFile, Patch, PatchError};
-use rayon::prelude::*;
+use animaudio::synth::{BankFile, FinishVariation, Patch, PatchError, Problem, Take, TakeJob};
 
 /// Largest size of `samples/` in bytes.
 const BUDGET: u64 = 16 * 1024 * 1024;
 
-/// One clip job: a patch's variation.
+/// One variation of a patch.
 #[derive(Clone, Copy)]
 struct Job {
     patch: usize,
     variation: u32,
 }
 
-/// What a job made, the CPU time it took and the pool thread it ran on.
-type Made = (Result<Option<Vec<BankFile>>, PatchError>, Duration, usize);
+/// What a variation made and the CPU time it took (planning, its jobs, finishing).
+type Made = (Result<Option<Vec<BankFile>>, PatchError>, Duration);
+
+/// How a run went besides what it made.
+struct Timing {
+    wall: Duration,
+    /// CPU time of the whole process.
+    cpu: Duration,
+    /// CPU time of each pool thread.
+    per_thread: Vec<Duration>,
+    /// CPU time of the longest job.
+    longest: Duration,
+    /// Jobs run.
+    jobs: usize,
+}
 
 fn main() -> ExitCode {
     let mut check = false;
@@ -109,7 +129,7 @@ fn main() -> ExitCode {
         let mut clips = 0;
         let mut busy = Duration::ZERO;
         let mut patch_failed = false;
-        for ((result, t, _), _) in made.iter().zip(&jobs).filter(|(_, j)| j.patch == index) {
+        for ((result, t), _) in made.iter().zip(&jobs).filter(|(_, j)| j.patch == index) {
             busy += *t;
             let files = match result {
                 Ok(Some(f)) => f,
@@ -183,79 +203,171 @@ fn main() -> ExitCode {
     }
 }
 
-/// Render every job on `threads` threads; the results in job order, and the wall and
-/// process CPU time the whole took.
-fn run(patches: &[(String, Patch)], jobs: &[Job], threads: usize) -> (Vec<Made>, [Duration; 2]) {
+/// A variation whose jobs are running: their results so far, in job order.
+struct Pending<'a> {
+    results: Vec<Option<Result<Vec<Take>, Problem>>>,
+    left: usize,
+    finish: Option<FinishVariation<'a>>,
+    busy: Duration,
+}
+
+/// Render every variation on `threads` threads; what each made, in `variations`'
+/// order, and how the run went.
+fn run(patches: &[(String, Patch)], variations: &[Job], threads: usize) -> (Vec<Made>, Timing) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .expect("a thread pool");
     let (wall0, cpu0) = (Instant::now(), cpu_time());
-    // One job per task (`with_max_len(1)`): clips differ in cost by 100×, so a thread
-    // that is done steals single clips rather than halves of what is left.
-    let made = pool.install(|| {
-        jobs.par_iter()
-            .with_max_len(1)
-            .map(|j| {
-                let t0 = thread_cpu_time();
-                let r = patches[j.patch].1.variation_bank_files(j.variation);
-                let thread = rayon::current_thread_index().unwrap_or(0);
-                (r, thread_cpu_time().saturating_sub(t0), thread)
-            })
-            .collect()
+    let made: Vec<Mutex<Option<Made>>> = variations.iter().map(|_| Mutex::new(None)).collect();
+    let mut pending = Vec::new();
+    // Every job of every variation: (cost, variation, index among its jobs, job).
+    let mut queue: Vec<(f64, usize, usize, TakeJob)> = Vec::new();
+    for (v, j) in variations.iter().enumerate() {
+        let t0 = thread_cpu_time();
+        let planned = patches[j.patch].1.plan_bank_variation(j.variation);
+        let busy = thread_cpu_time().saturating_sub(t0);
+        let (jobs, finish) = match planned {
+            Ok(Some(p)) => p,
+            Ok(None) => {
+                *made[v].lock().unwrap() = Some((Ok(None), busy));
+                pending.push(None);
+                continue;
+            }
+            Err(e) => {
+                *made[v].lock().unwrap() = Some((Err(e), busy));
+                pending.push(None);
+                continue;
+            }
+        };
+        if jobs.is_empty() {
+            let r = finish.bank_files(Vec::new()).map(Some);
+            *made[v].lock().unwrap() = Some((r, busy));
+            pending.push(None);
+            continue;
+        }
+        pending.push(Some(Mutex::new(Pending {
+            results: jobs.iter().map(|_| None).collect(),
+            left: jobs.len(),
+            finish: Some(finish),
+            busy,
+        })));
+        queue.extend(
+            jobs.into_iter()
+                .enumerate()
+                .map(|(k, job)| (job.cost, v, k, job)),
+        );
+    }
+    // Heaviest first (longest processing time first): a long job started last would
+    // leave the other threads idle while it ends the run.
+    queue.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let n_jobs = queue.len();
+    let queue: Vec<Mutex<Option<(usize, usize, TakeJob)>>> = queue
+        .into_iter()
+        .map(|(_, v, k, job)| Mutex::new(Some((v, k, job))))
+        .collect();
+    let next = AtomicUsize::new(0);
+    let per_thread = Mutex::new(vec![Duration::ZERO; threads]);
+    let longest = Mutex::new(Duration::ZERO);
+    // One worker per thread, each taking the next job in the queue as it frees up.
+    pool.scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|_| {
+                let start = thread_cpu_time();
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(slot) = queue.get(i) else { break };
+                    let (v, k, job) = slot.lock().unwrap().take().expect("each job taken once");
+                    let t0 = thread_cpu_time();
+                    let result = job.run();
+                    let t = thread_cpu_time().saturating_sub(t0);
+                    {
+                        let mut l = longest.lock().unwrap();
+                        *l = (*l).max(t);
+                    }
+                    let done = {
+                        let mut p = pending[v]
+                            .as_ref()
+                            .expect("a planned variation")
+                            .lock()
+                            .unwrap();
+                        p.results[k] = Some(result);
+                        p.left -= 1;
+                        p.busy += t;
+                        (p.left == 0).then(|| {
+                            let results: Vec<_> = p.results.drain(..).map(Option::unwrap).collect();
+                            (p.finish.take().expect("finished once"), results, p.busy)
+                        })
+                    };
+                    // The variation's last job: normalise and encode it here.
+                    if let Some((finish, results, busy)) = done {
+                        let t0 = thread_cpu_time();
+                        let r = finish.bank_files(results).map(Some);
+                        let busy = busy + thread_cpu_time().saturating_sub(t0);
+                        *made[v].lock().unwrap() = Some((r, busy));
+                    }
+                }
+                let thread = rayon::current_thread_index().unwrap_or(0).min(threads - 1);
+                per_thread.lock().unwrap()[thread] += thread_cpu_time().saturating_sub(start);
+            });
+        }
     });
-    (made, [wall0.elapsed(), cpu_time().saturating_sub(cpu0)])
+    let made = made
+        .into_iter()
+        .map(|m| m.into_inner().unwrap().expect("every variation made"))
+        .collect();
+    let timing = Timing {
+        wall: wall0.elapsed(),
+        cpu: cpu_time().saturating_sub(cpu0),
+        per_thread: per_thread.into_inner().unwrap(),
+        longest: longest.into_inner().unwrap(),
+        jobs: n_jobs,
+    };
+    (made, timing)
 }
 
 /// Every bank on one thread, then on `threads`, in one run: the times and ratios.
-fn speedup_table(patches: &[(String, Patch)], jobs: &[Job], threads: usize) -> ExitCode {
+fn speedup_table(patches: &[(String, Patch)], variations: &[Job], threads: usize) -> ExitCode {
+    let (one, t1) = run(patches, variations, 1);
+    let (many, tn) = run(patches, variations, threads);
     println!(
-        "gen_banks --speedup: {} clips of {} patches; 1 thread, then {threads} (this machine: {} cores, shared)",
-        jobs.len(),
+        "gen_banks --speedup: {} variations of {} patches in {} jobs; 1 thread, then {threads} (this machine: {} cores, shared)",
+        variations.len(),
         patches.len(),
+        t1.jobs,
         std::thread::available_parallelism().map_or(1, |n| n.get())
     );
-    let (one, [w1, c1]) = run(patches, jobs, 1);
-    let (many, [wn, cn]) = run(patches, jobs, threads);
-    let same = one
-        .iter()
-        .zip(&many)
-        .all(|((a, ..), (b, ..))| match (a, b) {
-            (Ok(a), Ok(b)) => a == b,
-            _ => false,
-        });
-    let longest = one.iter().map(|(_, t, _)| *t).max().unwrap_or_default();
+    let same = one.iter().zip(&many).all(|((a, _), (b, _))| match (a, b) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    });
     // How evenly the jobs shared out: the speed-up the run would have had with a
     // core of its own per thread (total CPU time over the busiest thread's).
-    let mut per_thread = vec![Duration::ZERO; threads];
-    for (_, t, thread) in &many {
-        per_thread[(*thread).min(threads - 1)] += *t;
-    }
-    let busiest = per_thread.iter().max().copied().unwrap_or_default();
-    let total: Duration = per_thread.iter().sum();
+    let busiest = tn.per_thread.iter().max().copied().unwrap_or_default();
+    let total: Duration = tn.per_thread.iter().sum();
     println!(
         "   {:<10} {:>10} {:>10} {:>12}",
         "threads", "wall s", "CPU s", "CPU / wall"
     );
-    for (n, w, c) in [(1, w1, c1), (threads, wn, cn)] {
+    for (n, t) in [(1, &t1), (threads, &tn)] {
         // CPU / wall is the cores the run was given on average (at most `n`).
         println!(
             "   {n:<10} {:>10.2} {:>10.2} {:>12.2}",
-            w.as_secs_f64(),
-            c.as_secs_f64(),
-            c.as_secs_f64() / w.as_secs_f64()
+            t.wall.as_secs_f64(),
+            t.cpu.as_secs_f64(),
+            t.cpu.as_secs_f64() / t.wall.as_secs_f64()
         );
     }
     println!(
         "   speed-up (wall, 1 thread / {threads}): {:.2}× (target ≥ 1.8×)",
-        w1.as_secs_f64() / wn.as_secs_f64()
+        t1.wall.as_secs_f64() / tn.wall.as_secs_f64()
     );
     println!(
         "   CPU time ({threads} threads / 1): {:.2}× (1.00 = no parallel overhead); \
-         longest clip {:.2} s of {:.2} s",
-        cn.as_secs_f64() / c1.as_secs_f64(),
-        longest.as_secs_f64(),
-        w1.as_secs_f64()
+         longest job {:.2} s of {:.2} s",
+        tn.cpu.as_secs_f64() / t1.cpu.as_secs_f64(),
+        t1.longest.as_secs_f64(),
+        t1.wall.as_secs_f64()
     );
     println!(
         "   shared out: the busiest of {threads} threads did {:.2} s of {:.2} s CPU: {:.2}× with a free core per thread",

@@ -30,7 +30,9 @@
 //! envelope every 100 ms and its steepest fall over any 50 ms after the peak.
 //!
 //! `--png DIR` also writes a spectrogram per file (time left to right, 0 Hz at the
-//! bottom on a log-frequency axis from 20 Hz, −100…0 dBFS from black to white).
+//! bottom on a log-frequency axis from 20 Hz, −100…0 dBFS from black to white; a
+//! file under 2 s gets a 512-sample window and a 1 ms hop, so one-shots are wide
+//! enough to see).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -264,8 +266,13 @@ fn clicks(x: &[f64], rate: f64) -> usize {
 
 fn spectrogram(a: &Audio, path: &Path) -> Result<(), String> {
     let x = mono(a);
-    let win = 2048usize;
-    let hop = 512usize;
+    // A one-shot of a fraction of a second would be a handful of columns at the
+    // long file's hop; a short window and a 1 ms hop show its echoes one by one.
+    let (win, hop) = if x.len() < (2.0 * a.rate) as usize {
+        (512usize, ((0.001 * a.rate) as usize).max(1))
+    } else {
+        (2048usize, 512usize)
+    };
     let frames = if x.len() > win {
         (x.len() - win) / hop + 1
     } else {
