@@ -78,3 +78,39 @@ fn samples_fit_the_budget() {
     let bytes = size(&Path::new(env!("CARGO_MANIFEST_DIR")).join("samples"));
     assert!(bytes < 16 * 1024 * 1024, "samples/ holds {bytes} bytes");
 }
+
+/// The bank generator runs a variation's jobs on any thread in any order: the
+/// engine's loop set (one job per take) gives the same takes run backwards on
+/// threads of their own as rendered in order.
+#[test]
+fn planned_jobs_give_the_same_takes_in_any_order() {
+    use animaudio::synth::{SynthOptions, TakeJob};
+    use animaudio::Quality;
+
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let patch = Patch::load(root.join("samples/synth/car_engine.toml")).unwrap();
+    let opts = SynthOptions {
+        quality: Some(Quality::Draft),
+        ..SynthOptions::default()
+    };
+    let (jobs, finish) = patch.plan_variation(&opts, 0).unwrap();
+    assert!(jobs.len() > 1, "the loop set is one job per take");
+    let n = jobs.len();
+    let mut results: Vec<_> = std::thread::scope(|s| {
+        let handles: Vec<_> = jobs
+            .into_iter()
+            .rev()
+            .map(|job| s.spawn(move || TakeJob::run(job)))
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    results.reverse();
+    let parallel = finish.rendered(results).unwrap();
+    let serial = patch.render(&opts).unwrap();
+    assert_eq!(parallel.len(), n);
+    assert_eq!(serial.len(), n, "car_engine is one variation");
+    for (a, b) in parallel.iter().zip(&serial) {
+        assert_eq!(a.stem, b.stem);
+        assert!(a.clip == b.clip, "{}: the samples differ", a.stem);
+    }
+}

@@ -506,13 +506,14 @@ fn tick_db(x: &[f64], rate: f64) -> f64 {
 }
 
 /// Item 5: the blast model's echoes are diffuse reflections, not isolated ticks:
-/// in every committed gun tail and boom no 1 ms stands more than 20 dB above the
-/// 100 ms around it (single-tick echoes stood 33–50 dB out, gun `tail_02` at 1.2 s).
+/// in every committed gun shot, gun tail and boom no 1 ms stands more than 20 dB
+/// above the 100 ms around it (single-tick echoes stood 33–50 dB out: gun
+/// `tail_02` at 1.2 s, the shots' slap-backs 34–51 dB).
 #[test]
 fn blast_echoes_are_diffuse() {
     let mut seen = 0;
     for (path, clip, patch) in committed_clips() {
-        if !["tail", "boom"].contains(&patch.name.as_str()) {
+        if !["shot", "tail", "boom"].contains(&patch.name.as_str()) {
             continue;
         }
         seen += 1;
@@ -527,7 +528,7 @@ fn blast_echoes_are_diffuse() {
             path.display()
         );
     }
-    assert_eq!(seen, 6, "three gun tails and three booms");
+    assert_eq!(seen, 14, "eight gun shots, three gun tails and three booms");
 }
 
 /// Item 9: the demo banks of one kind — the four footstep surfaces — sit within
