@@ -150,6 +150,11 @@ struct Lines {
     c: Vec<f64>,
     /// Rest offset from sliding (m).
     offset: Vec<f64>,
+    /// The alarm's thresholds per entry ([`Alarm`]'s, infinite for a spring that
+    /// neither breaks nor slips), so that the acceleration pass, which computes
+    /// every elongation anyway, can tell whether any joint slips or breaks.
+    break_at: Vec<f64>,
+    static_n: Vec<f64>,
     /// The spring each entry is.
     id: Vec<usize>,
     /// Each spring's entry, or [`BROKEN`].
@@ -174,6 +179,8 @@ impl Lines {
             self.k[w] = self.k[r];
             self.c[w] = self.c[r];
             self.offset[w] = self.offset[r];
+            self.break_at[w] = self.break_at[r];
+            self.static_n[w] = self.static_n[r];
             self.id[w] = id;
             self.slot[id] = w;
             w += 1;
@@ -181,7 +188,13 @@ impl Lines {
         for v in [&mut self.a, &mut self.b, &mut self.id] {
             v.truncate(w);
         }
-        for v in [&mut self.k, &mut self.c, &mut self.offset] {
+        for v in [
+            &mut self.k,
+            &mut self.c,
+            &mut self.offset,
+            &mut self.break_at,
+            &mut self.static_n,
+        ] {
             v.truncate(w);
         }
     }
@@ -250,6 +263,10 @@ pub struct Network {
     /// Verlet: `acc` is stale (state set or a spring broke); force changes and
     /// slips update it in place.
     acc_stale: bool,
+    /// Whether the last acceleration pass found a joint that slips or breaks at
+    /// the displacements it read ([`Network::alarmed`]'s answer, for Verlet, whose
+    /// sub-step ends with that pass).
+    alarm_seen: bool,
     /// Trapezoidal: banded Cholesky factor of M + h/2·C + h²/4·K and work space.
     bw: usize,
     chol: Vec<f64>,
@@ -379,6 +396,14 @@ impl Network {
             k: spec.springs.iter().map(|s| s.k).collect(),
             c: spec.springs.iter().map(|s| s.c).collect(),
             offset: vec![0.0; spec.springs.len()],
+            break_at: springs.iter().map(|s| s.break_at).collect(),
+            static_n: springs
+                .iter()
+                .map(|s| match s.spec.friction {
+                    Some(f) if s.spec.k > 0.0 => f.static_n,
+                    _ => f64::INFINITY,
+                })
+                .collect(),
             id: (0..spec.springs.len()).collect(),
             slot: (0..spec.springs.len()).collect(),
         };
@@ -426,6 +451,7 @@ impl Network {
             force: vec![0.0; n],
             acc: vec![0.0; n + 1],
             acc_stale: true,
+            alarm_seen: false,
             bw,
             chol: if integrator == Integrator::Trapezoidal {
                 vec![0.0; n * (bw + 1)]
@@ -618,7 +644,15 @@ impl Network {
         }
         let (u, v, acc) = (&self.u[..=n], &self.v[..=n], &mut self.acc[..=n]);
         let l = &self.lines;
-        for ((((&a, &b), k), c), offset) in l.a.iter().zip(&l.b).zip(&l.k).zip(&l.c).zip(&l.offset)
+        let limits = l.break_at.iter().zip(&l.static_n);
+        let mut any = false;
+        for (((((&a, &b), k), c), offset), (break_at, static_n)) in
+            l.a.iter()
+                .zip(&l.b)
+                .zip(&l.k)
+                .zip(&l.c)
+                .zip(&l.offset)
+                .zip(limits)
         {
             assert!(a < n && b <= n);
             // SAFETY: just checked: `u`, `v` and `acc` hold n + 1 entries. (The check
@@ -633,7 +667,10 @@ impl Network {
                     *v.get_unchecked(b),
                 )
             };
-            let f = k * (ua - ub - offset) + c * (va - vb);
+            let e = ua - ub - offset;
+            // The alarm's test, on the elongation it would compute itself.
+            any |= (e.abs() > *break_at) | ((k * e).abs() > *static_n);
+            let f = k * e + c * (va - vb);
             // SAFETY: as above. The ground's entry (b = n) is scratch.
             unsafe {
                 *acc.get_unchecked_mut(a) -= f;
@@ -643,6 +680,7 @@ impl Network {
         for (a, im) in self.acc[..n].iter_mut().zip(&self.inv_mass) {
             *a *= im;
         }
+        self.alarm_seen = any;
     }
 
     fn explicit_euler(&mut self) {
@@ -786,7 +824,15 @@ impl Network {
 
     /// Stick–slip and breaking, after each sub-step.
     fn joints(&mut self) {
-        if !self.alarmed() {
+        // Verlet's sub-step ends with an acceleration pass at the displacements the
+        // alarm would read, which has answered it already: one pass over the
+        // springs per sub-step instead of two.
+        let alarmed = if self.integrator == Integrator::Verlet {
+            self.alarm_seen
+        } else {
+            self.alarmed()
+        };
+        if !alarmed {
             return;
         }
         let mut refactor = false;
