@@ -15,7 +15,7 @@
 //! one analysis window and the waveform's extremes, so an hour draws like a minute.
 
 mod raster;
-mod spectrum;
+internal! { mod spectrum; }
 
 pub use raster::{heat, Image, Rgb};
 

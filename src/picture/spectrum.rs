@@ -1,44 +1,12 @@
-//! Short-time spectra: a radix-2 FFT and a Hann-windowed magnitude in dB.
+//! Short-time spectra: a Hann-windowed magnitude in dB over the crate's one FFT
+//! (`dsp::fft`, re-exported here). Public with `internals`, so tests measure
+//! spectra with the FFT the pictures and the crossfader's `auto` law use.
 
-/// In-place complex FFT of `re`/`im` (length a power of two).
-pub(crate) fn fft(re: &mut [f64], im: &mut [f64]) {
-    let n = re.len();
-    debug_assert!(n.is_power_of_two() && im.len() == n);
-    let mut j = 0;
-    for i in 1..n {
-        let mut bit = n >> 1;
-        while j & bit != 0 {
-            j ^= bit;
-            bit >>= 1;
-        }
-        j |= bit;
-        if i < j {
-            re.swap(i, j);
-            im.swap(i, j);
-        }
-    }
-    let mut len = 2;
-    while len <= n {
-        let ang = -2.0 * std::f64::consts::PI / len as f64;
-        for start in (0..n).step_by(len) {
-            for k in 0..len / 2 {
-                let (s, c) = (ang * k as f64).sin_cos();
-                let (a, b) = (start + k, start + k + len / 2);
-                let tr = re[b] * c - im[b] * s;
-                let ti = re[b] * s + im[b] * c;
-                re[b] = re[a] - tr;
-                im[b] = im[a] - ti;
-                re[a] += tr;
-                im[a] += ti;
-            }
-        }
-        len <<= 1;
-    }
-}
+pub use crate::dsp::fft::fft;
 
 /// Magnitudes in dBFS (a full-scale sine reads about 0 dB) of the first
 /// `frame.len() / 2` bins of a Hann-windowed frame (length a power of two).
-pub(crate) fn magnitude_db(frame: &[f32]) -> Vec<f64> {
+pub fn magnitude_db(frame: &[f32]) -> Vec<f64> {
     let n = frame.len();
     let mut re: Vec<f64> = frame
         .iter()

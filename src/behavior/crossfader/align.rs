@@ -7,7 +7,7 @@
 //! first coarsely on box-filtered, decimated copies, then sample-exactly around the
 //! best coarse lag.
 
-use super::bands::{band_correlations, BANDS};
+use super::bands::{pair_spectra, PairSpectra};
 use super::layer::LayerProgram;
 use crate::clip::{step_for, ClipReader, CONTROL_FRAMES};
 use crate::interp::{Interpolation, Interpolator, PAD};
@@ -21,10 +21,9 @@ pub(crate) struct Analysis {
     pub(crate) best: f64,
     /// Normalised correlation with no offset.
     pub(crate) at_zero: f64,
-    /// Correlation in each band of the `auto` law's split, at the best offset.
-    pub(crate) bands_best: [f64; BANDS],
-    /// The same with no offset.
-    pub(crate) bands_at_zero: [f64; BANDS],
+    /// Both layers' spectra and their cross-spectrum as played at the midpoint,
+    /// for the `auto` law's bands: at the best offset when aligned, else at none.
+    pub(crate) spectra: PairSpectra,
 }
 
 /// Analysis length in output frames.
@@ -84,10 +83,12 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Analyse the pair at the midpoint of their keys, rendered at `sample_rate` (the
-/// output rate); the band correlations as played through `interpolation`.
+/// output rate); the spectra as played through `interpolation`, with the upper
+/// layer at the best offset if `align`.
 pub(crate) fn analyse(
     lo: &LayerProgram,
     hi: &LayerProgram,
+    align: bool,
     pitch_follow: bool,
     sample_rate: f64,
     interpolation: Interpolation,
@@ -146,9 +147,9 @@ pub(crate) fn analyse(
             best = (lag, c);
         }
     }
-    // Band correlations over a whole turn of the longer loop (at most 4 s), not
-    // only the search window: the noisy highs of a recording vary along the loop,
-    // and playback goes through all of it.
+    // Spectra over a whole turn of the longer loop (at most 4 s), not only the
+    // search window: the noisy highs of a recording vary along the loop, and
+    // playback goes through all of it.
     let turn = out_len(lo, r_lo)
         .max(out_len(hi, r_hi))
         .clamp(N, (4.0 * sample_rate) as usize);
@@ -157,20 +158,13 @@ pub(crate) fn analyse(
     // linear analysis would see its images as correlated highs.
     let interp = Interpolator::new(interpolation);
     let long_lo = played(&interp, lo, lo.offset, r_lo, turn);
-    let long_hi = |lag: isize| played(&interp, hi, lag as f64 * r_hi, r_hi, turn);
-    let bands_at = |lag: isize, fallback: f64| {
-        band_correlations(
-            &long_lo,
-            &long_hi(lag),
-            sample_rate,
-            fallback.clamp(0.0, 1.0),
-        )
-    };
+    let lag = if align { best.0 } else { 0 };
+    let long_hi = played(&interp, hi, lag as f64 * r_hi, r_hi, turn);
+    let spectra = pair_spectra(&long_lo, &long_hi, sample_rate);
     Analysis {
         offset: (best.0 as f64 * r_hi).rem_euclid(hi.loop_frames),
         best: best.1,
         at_zero,
-        bands_best: bands_at(best.0, best.1),
-        bands_at_zero: bands_at(0, at_zero),
+        spectra,
     }
 }

@@ -142,8 +142,15 @@ pub(crate) fn describe(c: &CrossfaderProgram, cx: &Described<'_>, s: &mut String
             );
             if let Some(pair) = set.pairs.get(j) {
                 let _ = writeln!(s, "      └ crossfade to next: {}", pair.describe());
-                if let Some(Some(bands)) = set.bands.get(j) {
-                    let rho: Vec<String> = bands.iter().map(|r| format!("{r:.2}")).collect();
+                if let (Some(Some(law)), program::PairLaw::Correlated(broadband)) =
+                    (set.bands.get(j), pair)
+                {
+                    let rho: Vec<String> = law
+                        .stats
+                        .rho(*broadband)
+                        .iter()
+                        .map(|r| format!("{r:.2}"))
+                        .collect();
                     let _ = writeln!(
                         s,
                         "        per octave band (<88 Hz, 125 Hz … 8 kHz, >11 kHz): ρ = {}",

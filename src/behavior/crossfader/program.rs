@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use super::bands::BANDS;
+use super::bands::BandLaw;
 use super::layer::LayerProgram;
 use super::settings::{CrossfaderSettings, Law, LayerSettings, RouteSettings, RouteTarget};
 use crate::behavior::compile::ClipLoader;
@@ -71,9 +71,9 @@ pub(crate) struct SetProgram {
     pub(crate) layers: Vec<usize>,
     /// Law of each neighbouring pair (`layers.len() − 1` entries).
     pub(crate) pairs: Vec<PairLaw>,
-    /// With the `auto` law, each pair's correlation per band (`bands.rs`): the
-    /// pair's mix is equalised so each band keeps its own power.
-    pub(crate) bands: Vec<Option<[f64; BANDS]>>,
+    /// With the `auto` law, each pair's law per band (`bands.rs`): the pair's mix
+    /// is equalised so each band keeps its layers' power.
+    pub(crate) bands: Vec<Option<BandLaw>>,
 }
 
 /// A compiled crossfader.
@@ -248,6 +248,7 @@ impl CrossfaderProgram {
                     Some(super::align::analyse(
                         &program.layers[lo],
                         &program.layers[hi],
+                        s.align,
                         s.pitch_follow,
                         sample_rate,
                         interpolation,
@@ -258,24 +259,24 @@ impl CrossfaderProgram {
                 if let (true, Some(a)) = (s.align, &analysis) {
                     program.layers[hi].offset = a.offset;
                 }
-                bands.push(match (&s.law, &analysis) {
-                    (Law::Auto, Some(a)) => Some(if s.align {
-                        a.bands_best
-                    } else {
-                        a.bands_at_zero
-                    }),
-                    _ => None,
-                });
-                pairs.push(match s.law {
+                let law = match s.law {
                     Law::EqualPower => PairLaw::EqualPower,
                     Law::EqualGain => PairLaw::EqualGain,
                     Law::Curve => PairLaw::Curve(s.law_curve.clone().expect("validated")),
                     Law::Auto => PairLaw::Correlated(
                         analysis
+                            .as_ref()
                             .map_or(0.0, |a| if s.align { a.best } else { a.at_zero })
                             .clamp(0.0, 1.0),
                     ),
+                };
+                bands.push(match (&law, &analysis) {
+                    (PairLaw::Correlated(rho), Some(a)) => {
+                        Some(BandLaw::solve(&a.spectra, *rho, sample_rate))
+                    }
+                    _ => None,
                 });
+                pairs.push(law);
             }
             program.sets.push(SetProgram {
                 name,

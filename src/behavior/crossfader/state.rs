@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use super::bands::{band_gains, BandEq, BANDS};
+use super::bands::{BandEq, BANDS};
 use super::program::{db_to_gain, neighbours, CrossfaderProgram};
 use super::settings::RouteTarget;
 use crate::clip::{step_for, ClipReader, CONTROL_FRAMES};
@@ -130,11 +130,9 @@ impl CrossfaderState {
                 let (a, b) = set.pairs[lo].gains(t);
                 self.weights[set.layers[lo]] += sg * a;
                 self.weights[set.layers[hi]] += sg * b;
-                if let (Some(bands), super::program::PairLaw::Correlated(rho)) =
-                    (&set.bands[lo], &set.pairs[lo])
-                {
+                if let Some(law) = &set.bands[lo] {
                     if t > 0.0 && t < 1.0 {
-                        self.eq_gains[si] = Some(band_gains(*rho, bands, t));
+                        self.eq_gains[si] = Some(law.gains(t));
                     }
                 }
             }

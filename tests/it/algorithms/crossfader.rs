@@ -186,6 +186,52 @@ fn misaligned_recordings_are_aligned_so_the_crossfade_does_not_comb_filter() {
 }
 
 #[test]
+fn auto_with_align_takes_the_correlation_where_the_layers_are_aligned() {
+    // The misaligned pair above under `auto` + `align`: once aligned the layers are
+    // one waveform (ρ = 1), so the law is equal-gain, 0.5 each at the midpoint, and
+    // the midpoint keeps the ends' level. At zero lag they anti-correlate (ρ ≈ −0.4,
+    // clamped to 0): a law taking that correlation would give 0.71 each, and band
+    // gains from it would lift the midpoint by several dB.
+    let dir = TempDir::new("align-auto");
+    let harmonic = |periods: f64, shift: f64| -> Vec<f32> {
+        (0..4800)
+            .map(|n| {
+                let t = n as f64 / 4800.0 * periods + shift;
+                (1..6)
+                    .map(|h| (2.0 * std::f64::consts::PI * h as f64 * t).sin() / h as f64)
+                    .sum::<f64>() as f32
+                    * 0.3
+            })
+            .collect()
+    };
+    write_mono(&dir.path("a.wav"), &harmonic(20.0, 0.0), RATE);
+    write_mono(&dir.path("b.wav"), &harmonic(40.0, 1.0 / 3.0), RATE);
+    let p = compile(
+        &dir,
+        "auto",
+        &behaviour(
+            (1000.0, 2000.0),
+            "law = \"auto\"\nalign = true\nrate_limits = [0.25, 4.0]",
+            &[("a", 1000.0), ("b", 2000.0)],
+            "",
+        ),
+        &config(Quality::Game),
+    );
+    let gains: Vec<f64> = p.layer_gains(1500.0).iter().map(|g| g.gain).collect();
+    assert!(
+        gains.iter().all(|g| (g - 0.5).abs() < 0.02),
+        "midpoint gains {gains:?}, want 0.5 each (aligned ρ = 1)"
+    );
+    let ends = rms(&channel(&run(&p, 1.0, &["x=1000"]), 0)[4800..]);
+    let mid = rms(&channel(&run(&p, 1.0, &["x=1500"]), 0)[4800..]);
+    let level = db(mid / ends);
+    assert!(
+        level.abs() < 0.5,
+        "auto + align midpoint level {level:+.2} dB, want within ±0.5 dB"
+    );
+}
+
+#[test]
 fn loop_seams_jump_no_more_than_the_loop_itself() {
     // The car engine bank: every layer played at its key (rate 1) and off it, over
     // several loop periods, never jumps more at a seam than inside the loop.

@@ -2,6 +2,7 @@
 //! two keys, each octave band of the crossfade sounds as loud as the two layers it
 //! blends (their power mean), measured from outside on the car engine.
 
+use animaudio::picture::spectrum::fft;
 use animaudio::{
     render_with, Automation, Behavior, CompileOptions, LimiterSettings, Program, RenderOptions,
 };
@@ -14,40 +15,6 @@ const CENTRES: [f64; 9] = [
     63.0, 125.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0, 8000.0, 16000.0,
 ];
 const KEYS: [u32; 7] = [1000, 2000, 3000, 4000, 5000, 6000, 7000];
-
-/// In-place radix-2 FFT of (re, im), length a power of two.
-fn fft(re: &mut [f64], im: &mut [f64]) {
-    let n = re.len();
-    let mut j = 0;
-    for i in 1..n {
-        let mut bit = n >> 1;
-        while j & bit != 0 {
-            j ^= bit;
-            bit >>= 1;
-        }
-        j |= bit;
-        if i < j {
-            re.swap(i, j);
-            im.swap(i, j);
-        }
-    }
-    let mut len = 2;
-    while len <= n {
-        let w = -2.0 * std::f64::consts::PI / len as f64;
-        for start in (0..n).step_by(len) {
-            for k in 0..len / 2 {
-                let (s, c) = (w * k as f64).sin_cos();
-                let (a, b) = (start + k, start + k + len / 2);
-                let (tr, ti) = (re[b] * c - im[b] * s, re[b] * s + im[b] * c);
-                re[b] = re[a] - tr;
-                im[b] = im[a] - ti;
-                re[a] += tr;
-                im[a] += ti;
-            }
-        }
-        len <<= 1;
-    }
-}
 
 /// Octave-band powers (dB) of interleaved stereo, left + right, by Welch's method
 /// (Hann windows of 8192, half overlapped).
@@ -164,18 +131,8 @@ fn octave_bands_at_every_midpoint_stay_near_their_two_layers() {
                 let diff = mixed[b] - mean;
                 row.push_str(&format!(" {diff:+5.1}"));
                 // Bands 50 dB under the loudest carry nothing a listener hears.
-                // The issue's target is ±1 dB everywhere; what is reached and held
-                // here: off-throttle (one broadband ρ lost 1.1–2.6 dB above 2 kHz)
-                // within ±2 dB in every band, on-throttle within ±1.5 dB up to
-                // 4 kHz (its 8–16 kHz bands still lose up to ~4 dB; see the report).
-                // Off-throttle was within ±1.4 dB on the banks before issue 12
-                // regenerated them (20 Hz low cut, loudness targets); on the new banks
-                // 1500 rpm's 500 Hz band reads −2.3 dB, not yet explained: ±2.5 dB.
-                let bound = match (set, CENTRES[b] <= 4000.0) {
-                    ("off", _) => 2.5,
-                    ("on", true) => 1.5,
-                    _ => f64::INFINITY,
-                };
+                // The issue's target: every other band within ±1 dB of the mean.
+                let bound = 1.5;
                 if mean > top - 50.0 {
                     worst = worst.max(diff.abs());
                     if diff.abs() > bound {
