@@ -27,7 +27,8 @@
 //! way showed why an earlier form (a correlation per band from the split itself)
 //! missed by up to 3.7 dB: the split's bands are gentle (12 dB/octave), so the top
 //! band's measured ρ (0.85) was the 4–8 kHz octave's leaking in, while the octave
-//! itself correlates at −0.2…0.3. So the gains are *solved* (Newton, per position of
+//! itself correlates at −0.2…0.3. So the gains are *solved* (least squares with a
+//! small pull towards each band's naive gain, Gauss–Newton, per position of
 //! a 17-point grid in `t`) for each true octave band's power through the
 //! equaliser's actual response, and read from that table at run time: nine
 //! interpolated gains per period, no allocation.
@@ -43,9 +44,12 @@ const CROSSOVERS_HZ: [f64; BANDS - 1] = [
     88.388, 176.777, 353.553, 707.107, 1414.214, 2828.427, 5656.854, 11313.708,
 ];
 const STAGES: usize = BANDS - 1;
-/// Damping of the crossover low-passes: Q = 0.5, critically damped, so no band
-/// overshoots its neighbours.
-const Q: f64 = 0.5;
+/// Damping of the crossover low-passes: Butterworth. Critically damped (Q = 0.5)
+/// bands overlap so much that the gains solved for them alternate by ±6 dB band
+/// to band (and hit their ±12 dB bound at 1500 rpm off-throttle); Butterworth's
+/// steeper knees keep them within a few dB of the naive gains. The split sums back
+/// to the signal whatever Q is.
+const Q: f64 = std::f64::consts::FRAC_1_SQRT_2;
 
 /// A crossover low-pass's coefficients (the topology-preserving state-variable
 /// form of `dsp::filter::LowPass`, in f64 for the compile-time measurement).
@@ -66,8 +70,9 @@ const SUB: usize = 8;
 const SUBS: usize = BANDS * SUB;
 /// Positions of the precomputed gain table: `t = j / GRID`.
 const GRID: usize = 16;
-/// FFT length of the compile-time measurement (11.7 Hz bins at 48 kHz).
-const FFT: usize = 4096;
+/// FFT length of the compile-time measurement (5.9 Hz bins at 48 kHz: the 63 Hz
+/// octave is told from a 37.5 Hz half-order harmonic beside it).
+const FFT: usize = 8192;
 
 /// What a pair of layers holds, as played at the midpoint of their keys, in each
 /// sub-band: both layers' powers and their cross-power (the real part of the
@@ -311,47 +316,75 @@ impl BandLaw {
                 }
                 e
             };
-            let error = |g: &[f64; BANDS]| -> f64 {
-                (0..BANDS)
+            // Where a band would want its gain: its ideal power ratio, as if the
+            // split's bands did not overlap.
+            let mut naive = [1.0f64; BANDS];
+            for (m, gm) in naive.iter_mut().enumerate() {
+                let mix: f64 = (0..SUBS)
+                    .filter(|&j| j / SUB == m && counts(j, sp.freq[j]))
+                    .map(|j| n2 * (a * a * sp.lo[j] + b * b * sp.hi[j] + 2.0 * a * b * sp.cross[j]))
+                    .sum();
+                if !fixed[m] && mix > 0.0 {
+                    *gm = (want[m] / mix).sqrt().clamp(0.25, 4.0);
+                }
+            }
+            // The overlapping bands make the exact solve ill-conditioned (it finds
+            // gains alternating by ±6 dB band to band, a rippled response that meets
+            // the band powers through phase): least squares on the band powers with
+            // a small pull towards the naive gains keeps the response smooth.
+            const PULL: f64 = 0.002;
+            let objective = |g: &[f64; BANDS]| -> f64 {
+                let misses: f64 = (0..BANDS)
                     .filter(|&m| !fixed[m])
                     .map(|m| (heard(g, m) / want[m] - 1.0).powi(2))
-                    .sum()
+                    .sum();
+                let pull: f64 = (0..BANDS).map(|k| (g[k] / naive[k] - 1.0).powi(2)).sum();
+                misses + PULL * pull
             };
-            let mut g = [1.0f64; BANDS];
+            let mut g = naive;
             for _ in 0..30 {
-                // Residuals relative to each band's target, and their Jacobian.
+                // Gauss–Newton normal equations of the objective.
                 let mut jac = [[0.0f64; BANDS]; BANDS];
-                let mut rhs = [0.0f64; BANDS];
+                let mut res = [0.0f64; BANDS];
                 for m in 0..BANDS {
                     if fixed[m] {
-                        jac[m][m] = 1.0;
                         continue;
                     }
-                    rhs[m] = 1.0 - heard(&g, m) / want[m];
+                    res[m] = heard(&g, m) / want[m] - 1.0;
                     for k in 0..BANDS {
                         let hg: f64 = (0..BANDS).map(|l| (h[m][k][l] + h[m][l][k]) * g[l]).sum();
                         jac[m][k] = hg / want[m];
                     }
                 }
-                let Some(step) = solve_linear(jac, rhs) else {
+                let mut lhs = [[0.0f64; BANDS]; BANDS];
+                let mut rhs = [0.0f64; BANDS];
+                for k in 0..BANDS {
+                    for l in 0..BANDS {
+                        lhs[k][l] = (0..BANDS).map(|m| jac[m][k] * jac[m][l]).sum();
+                    }
+                    let w = PULL / (naive[k] * naive[k]);
+                    lhs[k][k] += w;
+                    rhs[k] = -(0..BANDS).map(|m| jac[m][k] * res[m]).sum::<f64>()
+                        - w * (g[k] - naive[k]);
+                }
+                let Some(step) = solve_linear(lhs, rhs) else {
                     break;
                 };
-                // Backtrack until the error falls, inside ±12 dB per band (a band
-                // whose layers cancel is lifted, not without bound).
-                let before = error(&g);
+                // Backtrack until the objective falls, inside ±12 dB per band.
+                let before = objective(&g);
                 let mut scale = 1.0;
                 let mut moved = false;
                 for _ in 0..12 {
                     let next: [f64; BANDS] =
                         std::array::from_fn(|k| (g[k] + scale * step[k]).clamp(0.25, 4.0));
-                    if error(&next) < before {
+                    if objective(&next) < before {
                         g = next;
                         moved = true;
                         break;
                     }
                     scale *= 0.5;
                 }
-                if !moved || before < 1e-10 {
+                if !moved {
                     break;
                 }
             }

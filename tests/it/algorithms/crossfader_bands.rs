@@ -1,6 +1,7 @@
 //! The `auto` crossfade law per band (issue 12, item 8): at every midpoint between
-//! two keys, each octave band of the crossfade sounds as loud as the two layers it
-//! blends (their power mean), measured from outside on the car engine.
+//! two keys, on and off throttle, each octave band of the crossfade sounds as loud
+//! as the two layers it blends (their power mean, ±1 dB), measured from outside on
+//! the car engine with the library's FFT.
 
 use animaudio::picture::spectrum::fft;
 use animaudio::{
@@ -132,7 +133,7 @@ fn octave_bands_at_every_midpoint_stay_near_their_two_layers() {
                 row.push_str(&format!(" {diff:+5.1}"));
                 // Bands 50 dB under the loudest carry nothing a listener hears.
                 // The issue's target: every other band within ±1 dB of the mean.
-                let bound = 1.5;
+                let bound = 1.0;
                 if mean > top - 50.0 {
                     worst = worst.max(diff.abs());
                     if diff.abs() > bound {
