@@ -32,8 +32,10 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// became per band, and every bank went through a 20 Hz low cut when it was
 /// regenerated (was 14_403_963_621_031_744_114). The output limiter, now the last
 /// stage, is in the fingerprint too. The new value is the streamed render's own, so
-/// it guards against drift, not against the streaming change itself.
-const BEFORE_STREAMING: u64 = 11_145_513_707_243_209_966;
+/// it guards against drift, not against the streaming change itself. Re-taken
+/// again when the per-band `auto` law became solved from FFT-measured spectra
+/// (issue 12 item 8, ±1 dB; was 11_145_513_707_243_209_966).
+const BEFORE_STREAMING: u64 = 14_090_241_548_240_378_010;
 
 #[test]
 fn ten_minutes_stream_to_a_wav_in_little_memory_and_the_same_bytes() {

@@ -214,10 +214,11 @@ fn solve_linear(mut a: [[f64; BANDS]; BANDS], mut b: [f64; BANDS]) -> Option<[f6
         }
         a.swap(c, p);
         b.swap(c, p);
+        let pivot = a[c];
         for r in c + 1..BANDS {
-            let f = a[r][c] / a[c][c];
-            for k in c..BANDS {
-                a[r][k] -= f * a[c][k];
+            let f = a[r][c] / pivot[c];
+            for (x, y) in a[r][c..].iter_mut().zip(&pivot[c..]) {
+                *x -= f * y;
             }
             b[r] -= f * b[c];
         }
@@ -289,10 +290,10 @@ impl BandLaw {
             let n2 = 1.0 / (a * a + b * b + 2.0 * a * b * rho);
             // Band `m` of the equalised mix holds `gᵀ·H_m·g` (the equaliser is
             // `Σ g_k·share_k`): H_m sums `mix · Re(share_k · conj share_l)` over the
-            // band's sub-bands. Solve `gᵀ·H_m·g = want_m` for every band by Newton.
+            // band's sub-bands. Wanted: `gᵀ·H_m·g = want_m` for every band.
             let mut h = [[[0.0f64; BANDS]; BANDS]; BANDS];
             let mut want = [0.0f64; BANDS];
-            for j in 0..SUBS {
+            for (j, sh) in share.iter().enumerate() {
                 if !counts(j, sp.freq[j]) {
                     continue;
                 }
@@ -301,7 +302,7 @@ impl BandLaw {
                 want[m] += a * sp.lo[j] + b * sp.hi[j];
                 for k in 0..BANDS {
                     for l in 0..BANDS {
-                        let (p, q) = (share[j][k], share[j][l]);
+                        let (p, q) = (sh[k], sh[l]);
                         h[m][k][l] += mix * (p.0 * q.0 + p.1 * q.1);
                     }
                 }
