@@ -244,17 +244,25 @@ fn to_fixed(c: f64) -> i16 {
     (c * 2048.0).round().clamp(-32768.0, 32767.0) as i16
 }
 
-/// DSP-ADPCM for the shared frame search: every coefficient pair × scale.
+/// Coefficient pairs coded per frame: the four (of eight) whose open-loop
+/// residual is least. The closed-loop winner is almost always among them, and
+/// coding all eight costs twice the time (`bench_codecs` measures both).
+const DSP_TRY_PAIRS: usize = 4;
+
+/// DSP-ADPCM for the shared frame search: the likeliest coefficient pairs × scales.
 struct Model<'a> {
-    headers: Vec<u8>,
     coefs: &'a [[i16; 2]; 8],
     rounding: Rounding,
 }
 
 impl frame_search::FrameModel for Model<'_> {
     const SAMPLES: usize = FRAME_SAMPLES;
-    fn headers(&self) -> &[u8] {
-        &self.headers
+    const TRY_FILTERS: usize = DSP_TRY_PAIRS;
+    fn filters(&self) -> u8 {
+        8
+    }
+    fn header(&self, pair: u8, q: i32) -> Option<u8> {
+        (0..SCALES).contains(&q).then(|| pair << 4 | q as u8)
     }
     #[inline]
     fn predict(&self, h: u8, s1: i32, s2: i32) -> i32 {
@@ -275,9 +283,6 @@ impl frame_search::FrameModel for Model<'_> {
 fn search(x: &[i16], coefs: &[[i16; 2]; 8], opts: &EncodeOptions) -> (Vec<u8>, Vec<i16>) {
     use frame_search::FrameModel;
     let model = Model {
-        headers: (0..8u8)
-            .flat_map(|p| (0..SCALES as u8).map(move |s| p << 4 | s))
-            .collect(),
         coefs,
         rounding: opts.rounding,
     };

@@ -2,14 +2,16 @@
 //! of samples, each with a header byte (filter or coefficient pair, and a shift or
 //! scale) and a nibble per sample, decoded from the last two samples.
 //!
-//! Per frame, from each kept history, every header is coded greedily (each nibble
-//! the nearest level), exactly as the decoder computes, stopping a candidate once
-//! it passes the worst error still kept. With lookahead the best two headers are
-//! then re-coded by a small trellis over nibbles (each sample tries the levels
-//! either side of the target and keeps the `2 + lookahead` best partial paths), so
-//! a nibble may miss now to predict better later; and `1 + lookahead` histories
-//! survive each frame (a beam), so a frame may be chosen worse now for a better
-//! next one. Greedy results stay candidates, so lookahead never loses to greedy.
+//! Per frame, from each kept history, the likeliest headers (each filter's
+//! fitting step and its neighbours, the filters with least open-loop residual
+//! first) are coded greedily (each nibble the nearest level), exactly as the
+//! decoder computes, stopping a candidate once it passes the worst error still
+//! kept. With lookahead the best two headers are then re-coded by a small trellis
+//! over nibbles (each sample tries the levels either side of the target and keeps
+//! the `2 + lookahead` best partial paths), so a nibble may miss now to predict
+//! better later; and `lookahead` histories survive each frame (a beam), so a
+//! frame may be chosen worse now for a better next one. Greedy results stay
+//! candidates, so lookahead never loses to greedy.
 
 /// Most samples per frame (PS-ADPCM's 28).
 pub(crate) const MAX_SAMPLES: usize = 28;
@@ -18,8 +20,12 @@ pub(crate) const MAX_SAMPLES: usize = 28;
 pub(crate) trait FrameModel {
     /// Samples per frame.
     const SAMPLES: usize;
-    /// The header bytes to try.
-    fn headers(&self) -> &[u8];
+    /// Prediction filters (or coefficient pairs): the header's high nibble.
+    fn filters(&self) -> u8;
+    /// How many filters to code, those whose open-loop residual is least.
+    const TRY_FILTERS: usize;
+    /// The header of `filter` whose nibble step is `1 << q`, if the format has it.
+    fn header(&self, filter: u8, q: i32) -> Option<u8>;
     /// The prediction from the history under `header`.
     fn predict(&self, header: u8, s1: i32, s2: i32) -> i32;
     /// A nibble's step under `header` is `1 << q`.
@@ -43,10 +49,10 @@ const MAX_BEAM: usize = 16;
 
 /// The frames of one channel.
 pub(crate) fn search<M: FrameModel>(m: &M, x: &[i16], lookahead: usize) -> Vec<Coded> {
-    let width = (lookahead + 1).min(MAX_BEAM);
+    let width = lookahead.clamp(1, MAX_BEAM);
     let n_frames = x.len().div_ceil(M::SAMPLES);
-    // Coded frames of surviving paths, by frame: (parent slot, coded).
-    let mut trace: Vec<Vec<(u8, Coded)>> = Vec::with_capacity(n_frames);
+    // Coded frames of surviving paths, `width` per frame: (parent slot, coded).
+    let mut trace: Vec<(u8, Coded)> = Vec::with_capacity(n_frames * width);
     let mut beam = vec![Path {
         hist: (0, 0),
         err: 0,
@@ -66,7 +72,8 @@ pub(crate) fn search<M: FrameModel>(m: &M, x: &[i16], lookahead: usize) -> Vec<C
         for (p, path) in beam.iter().enumerate() {
             // Greedy over every header, remembering the best two.
             let mut top: [(u64, u8); 2] = [(u64::MAX, 0); 2];
-            for &h in m.headers() {
+            let (hs, n_hs) = likely_headers(m, t, path.hist);
+            for &h in &hs[..n_hs] {
                 let limit = if next.len() == width {
                     next[width - 1].err
                 } else {
@@ -117,23 +124,87 @@ pub(crate) fn search<M: FrameModel>(m: &M, x: &[i16], lookahead: usize) -> Vec<C
                 }
             }
         }
-        // Keep only the survivors' coded frames.
-        let kept: Vec<(u8, Coded)> = next.iter().map(|q| pool[q.slot as usize]).collect();
+        // Keep only the survivors' coded frames (the row padded to `width`).
         for (i, q) in next.iter_mut().enumerate() {
+            let kept = pool[q.slot as usize];
+            trace.push(kept);
             q.slot = i as u32;
-            q.parent = kept[i].0;
+            q.parent = kept.0;
         }
-        trace.push(kept);
+        let last = trace[trace.len() - 1];
+        trace.resize(trace.len() + width - next.len(), last);
         std::mem::swap(&mut beam, &mut next);
     }
     let mut out = vec![(0u8, [0u8; MAX_SAMPLES]); n_frames];
     let mut slot = 0usize;
     for f in (0..n_frames).rev() {
-        let (parent, coded) = trace[f][slot];
+        let (parent, coded) = trace[f * width + slot];
         out[f] = coded;
         slot = usize::from(parent);
     }
     out
+}
+
+/// Most headers [`likely_headers`] returns.
+const MAX_HEADERS: usize = 3 * 8;
+
+/// The headers worth coding, most promising first: the [`FrameModel::TRY_FILTERS`]
+/// filters whose open-loop residual (predicted from the source, starting from the
+/// decoder's history) has the least energy, each with the step that just holds
+/// that residual's peak and the steps either side — in order of residual energy,
+/// so the early-out bound tightens at once. Coding every step of every filter
+/// finds the same frame except where a finer step clips (within 0.02 dB per bank
+/// on the demo clips, `bench_codecs`) at four times the cost.
+fn likely_headers<M: FrameModel>(m: &M, t: &[i32], hist: (i32, i32)) -> ([u8; MAX_HEADERS], usize) {
+    // (energy, peak, filter)
+    let mut open = [(0i64, 0i32, 0u8); 8];
+    let n_f = usize::from(m.filters()).min(8);
+    for (f, o) in open[..n_f].iter_mut().enumerate() {
+        // Any of the filter's headers predicts the same.
+        let Some(h) = (0..=30).find_map(|q| m.header(f as u8, q)) else {
+            *o = (i64::MAX, i32::MAX, f as u8);
+            continue;
+        };
+        let (mut s1, mut s2) = hist;
+        let (mut energy, mut peak) = (0i64, 0i32);
+        for &x in t {
+            let r = x - m.predict(h, s1, s2);
+            energy += i64::from(r) * i64::from(r);
+            peak = peak.max(r.abs());
+            (s1, s2) = (x, s1);
+        }
+        *o = (energy, peak, f as u8);
+    }
+    open[..n_f].sort_unstable();
+    let mut out = [0u8; MAX_HEADERS];
+    let mut n = 0;
+    for &(_, peak, f) in &open[..n_f.min(M::TRY_FILTERS)] {
+        if peak == i32::MAX {
+            continue;
+        }
+        // Nibbles reach ±7.5 steps after rounding: the finest step that holds it.
+        let mut fit = 0;
+        while fit < 30 && (15i64 << fit) < 2 * i64::from(peak) {
+            fit += 1;
+        }
+        for q in [fit, fit + 1, fit - 1] {
+            if let Some(h) = m.header(f, q) {
+                out[n] = h;
+                n += 1;
+            }
+        }
+        if m.header(f, fit).is_none() && m.header(f, fit - 1).is_none() {
+            // Past the coarsest step: the coarsest is all there is.
+            let coarsest = (0..=30).rev().find_map(|q| m.header(f, q));
+            if let Some(h) = coarsest {
+                if !out[..n].contains(&h) {
+                    out[n] = h;
+                    n += 1;
+                }
+            }
+        }
+    }
+    (out, n)
 }
 
 /// Offer a path to the kept list (sorted by error, at most `width`, one per
@@ -196,7 +267,12 @@ pub(crate) fn greedy<M: FrameModel>(
     Some((err, (s1, s2), nib))
 }
 
-/// Code a frame with a trellis of `width` partial paths over nibbles.
+/// Most partial paths [`trellis`] keeps.
+const MAX_TRELLIS: usize = 8;
+
+/// Code a frame with a trellis of `width` partial paths over nibbles: each
+/// sample, every path tries the two levels either side of its target (one past
+/// the range), and the `width` least-error extensions survive.
 fn trellis<M: FrameModel>(
     m: &M,
     t: &[i32],
@@ -204,83 +280,61 @@ fn trellis<M: FrameModel>(
     h: u8,
     width: usize,
 ) -> (u64, (i32, i32), [u8; MAX_SAMPLES]) {
-    #[derive(Clone, Copy)]
-    struct P {
-        s1: i32,
-        s2: i32,
-        err: u64,
-    }
-    const W: usize = 18;
-    let width = width.min(W / 2);
+    const W: usize = MAX_TRELLIS;
+    let width = width.clamp(1, W);
     let q = m.q(h);
-    let mut paths = [P {
-        s1: hist.0,
-        s2: hist.1,
-        err: 0,
-    }; W];
+    let (mut s1, mut s2, mut err) = ([0i32; W], [0i32; W], [0u64; W]);
+    (s1[0], s2[0]) = hist;
     let mut n_paths = 1;
-    let mut back = [[(0u8, 0u8); W]; MAX_SAMPLES];
+    // Per sample and kept path: parent path << 4 | nibble.
+    let mut back = [[0u8; W]; MAX_SAMPLES];
     for (j, &x) in t.iter().enumerate() {
-        let mut cand = [(
-            P {
-                s1: 0,
-                s2: 0,
-                err: u64::MAX,
-            },
-            0u8,
-            0u8,
-        ); W];
-        let mut n_cand = 0;
-        for (pi, p) in paths[..n_paths].iter().enumerate() {
-            let pred = m.predict(h, p.s1, p.s2);
-            let d = x - pred;
-            let lo = (d >> q).clamp(-8, 7);
-            // The levels either side of the target (one when it is past the range).
+        let (mut ce, mut cs, mut code) = ([0u64; 2 * W], [0i32; 2 * W], [0u8; 2 * W]);
+        let mut n = 0;
+        for p in 0..n_paths {
+            let pred = m.predict(h, s1[p], s2[p]);
+            let lo = ((x - pred) >> q).clamp(-8, 7);
             let hi = (lo + 1).min(7);
-            let levels = [lo, hi];
-            for &n in &levels[..if hi == lo { 1 } else { 2 }] {
-                let (out, hv) = m.reconstruct(n, h, pred);
+            for level in [lo, hi].into_iter().take(if hi == lo { 1 } else { 2 }) {
+                let (out, hv) = m.reconstruct(level, h, pred);
                 let e = i64::from(x - i32::from(out));
-                let np = P {
-                    s1: hv,
-                    s2: p.s1,
-                    err: p.err + (e * e) as u64,
-                };
-                // Insert by error into the candidate list (at most 2·width long).
-                let mut at = n_cand;
-                while at > 0 && cand[at - 1].0.err > np.err {
-                    at -= 1;
-                }
-                if at < 2 * width {
-                    let end = n_cand.min(2 * width - 1);
-                    cand.copy_within(at..end, at + 1);
-                    cand[at] = (np, pi as u8, (n & 15) as u8);
-                    n_cand = (n_cand + 1).min(2 * width);
-                }
+                ce[n] = err[p] + (e * e) as u64;
+                cs[n] = hv;
+                code[n] = (p as u8) << 4 | (level & 15) as u8;
+                n += 1;
             }
         }
-        // Keep the best `width` (staged in the upper half, then moved down).
-        n_paths = 0;
-        for c in &cand[..n_cand] {
-            if n_paths == width {
-                break;
+        // The `width` least-error candidates, in order (selection: n ≤ 16).
+        let k = width.min(n);
+        for a in 0..k {
+            let mut best = a;
+            for c in a + 1..n {
+                if ce[c] < ce[best] {
+                    best = c;
+                }
             }
-            back[j][n_paths] = (c.1, c.2);
-            paths[W / 2 + n_paths] = c.0; // staged
-            n_paths += 1;
+            ce.swap(a, best);
+            cs.swap(a, best);
+            code.swap(a, best);
         }
-        paths.copy_within(W / 2..W / 2 + n_paths, 0);
+        let old_s1 = s1;
+        for a in 0..k {
+            s2[a] = old_s1[usize::from(code[a] >> 4)];
+            s1[a] = cs[a];
+            err[a] = ce[a];
+            back[j][a] = code[a];
+        }
+        n_paths = k;
     }
     // Trace back the best (first) path.
     let mut nib = [0u8; MAX_SAMPLES];
     let mut slot = 0usize;
     for j in (0..t.len()).rev() {
-        let (parent, n) = back[j][slot];
-        nib[j] = n;
-        slot = usize::from(parent);
+        let c = back[j][slot];
+        nib[j] = c & 15;
+        slot = usize::from(c >> 4);
     }
-    let best = paths[0];
-    (best.err, (best.s1, best.s2), nib)
+    (err[0], (s1[0], s2[0]), nib)
 }
 
 #[cfg(test)]
@@ -291,8 +345,12 @@ mod tests {
     struct Toy;
     impl FrameModel for Toy {
         const SAMPLES: usize = 28;
-        fn headers(&self) -> &[u8] {
-            &[0]
+        const TRY_FILTERS: usize = 1;
+        fn filters(&self) -> u8 {
+            1
+        }
+        fn header(&self, _: u8, q: i32) -> Option<u8> {
+            (q == 4).then_some(0)
         }
         fn predict(&self, _: u8, s1: i32, s2: i32) -> i32 {
             (s1 * 3 - s2) / 2

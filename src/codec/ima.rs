@@ -5,11 +5,13 @@
 //! channel after channel, low nibble first (Microsoft RIFF multimedia docs;
 //! vgmstream `ima_decoder.c`). Blocks here are 512 bytes per channel, 1017 frames.
 //!
-//! The encoder is a beam search over decoder states `(predictor, step index)`:
-//! each sample extends every kept state by the nibbles nearest the target, states
-//! that coincide are merged, and the `1 + 4·lookahead` with the least squared error
-//! so far survive; the path of the best one is traced back at the end. With
-//! `lookahead = 0` it is greedy (the best of all 16 nibbles per sample).
+//! The encoder is a trellis (Viterbi) over decoder states: with `lookahead ≥ 1`
+//! every step index 0..=88 keeps the least-error path reaching it (`Dense`), each
+//! sample extends each by the five nibbles that lead to distinct indices, and a
+//! block is decided at its end (the best end state traced back, which also picks
+//! the header's step index). Paths reaching the same index merge, so this is exact
+//! up to the predictor each index keeps. With `lookahead = 0` it is greedy (the
+//! nearest of all sixteen nibbles per sample).
 
 use super::decoder::{At, ChannelState};
 use super::{Codec, EncodeOptions, Encoded, Rounding};
@@ -184,138 +186,516 @@ pub(crate) fn encode_in(
     }
 }
 
-/// Nibbles worth trying from `(pred, index)` toward `t`, on the side of the
-/// difference: the magnitude nearest by the step and its neighbours, and the
-/// magnitudes that raise the step (the smallest step of the other side too when
-/// the difference is below a step). Trying all 16 finds nothing better on the
-/// demo clips; dropping the step-raising ones loses up to 15 dB on engine loops.
-#[inline]
-fn candidates(pred: i32, index: i32, t: i32) -> ([u8; 8], usize) {
-    let step = STEPS[index as usize];
-    let d = t - pred;
-    let sign = if d < 0 { 8u8 } else { 0 };
-    let m = ((d.abs() * 4) / step).min(7);
-    let mut out = [0u8; 8];
-    let mut n = 0;
-    let lo = (m - 1).max(0);
-    for mm in lo..=7 {
-        // The three nearest, and above them the magnitudes that raise the step
-        // (4..7 add 2..8 to the index): the paths that get ready for a louder part.
-        if mm <= m + 1 || mm >= 4 {
-            out[n] = sign | mm as u8;
-            n += 1;
-        }
-    }
-    if m == 0 {
-        out[n] = 8 - sign;
-        n += 1;
-    }
-    (out, n)
+/// Most decoder states the search keeps per sample.
+const MAX_STATES: usize = 16;
+
+/// How many states a lookahead keeps: 1 (greedy) at 0, then `1 + lookahead`.
+fn states_for(lookahead: usize) -> usize {
+    (1 + lookahead).min(MAX_STATES)
 }
 
-/// The search over one channel: a trellis over step-index states. Each sample,
-/// every kept state (one per step index, the best path reaching it) extends by its
-/// candidate nibbles; per new index the least-error path survives, and only the
-/// indices within `lookahead` of the best one are kept (greedy at 0). A block
-/// header resets the predictor exactly and may name any step index, so each block
-/// starts from every index around the last block's best and is decided at its end.
-/// Returns a nibble per frame (0 at block headers) and each block's header index.
+/// A decoder state the search keeps: error so far, predictor, step index.
+#[derive(Clone, Copy)]
+struct State {
+    err: u64,
+    pred: i32,
+    index: u8,
+}
+
+/// The best path reaching one step index this sample: error, predictor, parent
+/// slot, nibble.
+#[derive(Clone, Copy)]
+struct Reach {
+    err: u64,
+    pred: i32,
+    parent: u8,
+    nibble: u8,
+}
+
+/// The search over one channel: a pruned trellis (Viterbi) over decoder states.
+///
+/// From step index `i` a nibble leads to only five indices: magnitudes 0..3 all
+/// to `i − 1`, and 4, 5, 6, 7 to `i + 2, + 4, + 6, + 8`. Of the paths reaching the
+/// same index only the least-error one survives (their futures differ only by the
+/// predictor), so each kept state extends by five nibbles: the nearest of
+/// magnitudes 0..3 and each of 4..7, all on the side of the difference (the other
+/// side is farther from the target and leads to the same index). Of the new
+/// states the `1 + lookahead` with least squared error so far are kept; at 0 this
+/// is greedy, the nearest of all sixteen nibbles. A block header sets the
+/// predictor exactly and may name any step index: each block starts from every
+/// index near the last block's end (every index for the first block), so the
+/// header's index is chosen by the same search, and the block is decided at its
+/// end. Returns a nibble per frame (0 at block headers) and each header's index.
 fn search(layout: Layout, x: &[i16], opts: &EncodeOptions) -> (Vec<u8>, Vec<u8>) {
-    let w = opts.lookahead.min(44) as i32;
-    let slots = (2 * w + 1) as usize;
+    if opts.lookahead > 0 {
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
+        return dense_search(layout, x, opts.rounding, avx2);
+    }
+    let keep = states_for(opts.lookahead);
+    // Each index's eight differences, so the inner loop is a table read.
+    let mut diffs = [[0i32; 8]; 89];
+    for (row, &step) in diffs.iter_mut().zip(&STEPS) {
+        for (m, d) in row.iter_mut().enumerate() {
+            *d = diff(step, m as i32, opts.rounding);
+        }
+    }
     let spb = layout.samples_per_block;
     let n = x.len();
     let mut nibbles = vec![0u8; n];
     let mut headers = vec![0u8; n.div_ceil(spb)];
-    // Per sample of a block: the window's first index, then per slot (parent
-    // index, nibble).
-    let mut base = vec![0u8; spb];
-    let mut back = vec![[0u8; 2]; spb * slots];
+    // Per sample of a block and kept slot: (parent slot, nibble).
+    let mut back = vec![[0u8; 2]; spb * MAX_STATES];
     const NONE: u64 = u64::MAX;
-    let mut err = [NONE; 89];
-    let mut pred = [0i32; 89];
-    let mut next_err = [NONE; 89];
-    let mut next_pred = [0i32; 89];
-    let mut next_back = [[0u8; 2]; 89];
-    let mut best_index = 0i32;
+    let mut reach = [Reach {
+        err: NONE,
+        pred: 0,
+        parent: 0,
+        nibble: 0,
+    }; 89];
+    // The indices `reach` holds this sample.
+    let mut touched = [0u8; 89];
+    let mut states = [State {
+        err: 0,
+        pred: 0,
+        index: 0,
+    }; 89];
+    let mut first = [0u8; 89];
+    let mut last_index = 0i32;
     for (b, block) in x.chunks(spb).enumerate() {
-        // The header: the sample exactly, any index (all of them for the first block).
+        // Header candidates: the exact sample, indices near the last block's end
+        // (a block that follows on needs about the step it left with).
         let (lo, hi) = if b == 0 {
             (0, 88)
         } else {
-            ((best_index - w).max(0), (best_index + w).min(88))
+            ((last_index - 8).max(0), (last_index + 8).min(88))
         };
-        err.fill(NONE);
+        let mut n_states = 0;
         for i in lo..=hi {
-            err[i as usize] = 0;
-            pred[i as usize] = i32::from(block[0]);
+            states[n_states] = State {
+                err: 0,
+                pred: i32::from(block[0]),
+                index: i as u8,
+            };
+            first[n_states] = i as u8;
+            n_states += 1;
         }
-        let (mut lo, mut hi) = (lo, hi);
         for (k, &target) in block.iter().enumerate().skip(1) {
             let t = i32::from(target);
-            let (nlo, nhi) = ((lo - 1).max(0), (hi + 8).min(88));
-            next_err[nlo as usize..=nhi as usize].fill(NONE);
-            for i in lo..=hi {
-                let e0 = err[i as usize];
-                if e0 == NONE {
+            let mut n_touched = 0;
+            for (slot, s) in states[..n_states].iter().enumerate() {
+                let d = t - s.pred;
+                let (sign, ad) = if d < 0 { (8u8, -d) } else { (0, d) };
+                let row = &diffs[usize::from(s.index)];
+                // The nearest of magnitudes 0..3 (they all lead to index − 1).
+                let mut m0 = 0usize;
+                for m in 1..4 {
+                    if (ad - row[m]).abs() < (ad - row[m0]).abs() {
+                        m0 = m;
+                    }
+                }
+                let i = i32::from(s.index);
+                for (m, ni) in [(m0, i - 1), (4, i + 2), (5, i + 4), (6, i + 6), (7, i + 8)] {
+                    let p = if sign != 0 {
+                        s.pred - row[m]
+                    } else {
+                        s.pred + row[m]
+                    }
+                    .clamp(-32768, 32767);
+                    let e = i64::from(t - p);
+                    let e = s.err + (e * e) as u64;
+                    let r = &mut reach[ni.clamp(0, 88) as usize];
+                    if r.err == NONE {
+                        touched[n_touched] = ni.clamp(0, 88) as u8;
+                        n_touched += 1;
+                    }
+                    if e < r.err {
+                        *r = Reach {
+                            err: e,
+                            pred: p,
+                            parent: slot as u8,
+                            nibble: sign | m as u8,
+                        };
+                    }
+                }
+            }
+            // Keep the `keep` least-error indices (insertion into a short list).
+            let mut kept = [0u8; MAX_STATES];
+            let mut n_kept = 0;
+            for &ni in &touched[..n_touched] {
+                let e = reach[usize::from(ni)].err;
+                if n_kept == keep && reach[usize::from(kept[keep - 1])].err <= e {
                     continue;
                 }
-                let p0 = pred[i as usize];
-                let mut try_nibble = |nib: u8| {
-                    let (p, ni) = expand(p0, i, nib, opts.rounding);
-                    let d = i64::from(t - p);
-                    let e = e0 + (d * d) as u64;
-                    let ni = ni as usize;
-                    if e < next_err[ni] {
-                        next_err[ni] = e;
-                        next_pred[ni] = p;
-                        next_back[ni] = [i as u8, nib];
-                    }
+                let mut at = n_kept;
+                while at > 0 && reach[usize::from(kept[at - 1])].err > e {
+                    at -= 1;
+                }
+                let end = n_kept.min(keep - 1);
+                kept.copy_within(at..end, at + 1);
+                kept[at] = ni;
+                n_kept = (n_kept + 1).min(keep);
+            }
+            for (slot, &ni) in kept[..n_kept].iter().enumerate() {
+                let r = reach[usize::from(ni)];
+                states[slot] = State {
+                    err: r.err,
+                    pred: r.pred,
+                    index: ni,
                 };
-                if w == 0 {
-                    for nib in 0..16 {
-                        try_nibble(nib);
-                    }
-                } else {
-                    let (c, m) = candidates(p0, i, t);
-                    for &nib in &c[..m] {
-                        try_nibble(nib);
-                    }
-                }
+                back[k * MAX_STATES + slot] = [r.parent, r.nibble];
             }
-            // Keep the window around the best new index.
-            let mut best = nlo;
-            for i in nlo..=nhi {
-                if next_err[i as usize] < next_err[best as usize] {
-                    best = i;
-                }
+            for &ni in &touched[..n_touched] {
+                reach[usize::from(ni)].err = NONE;
             }
-            let (wlo, whi) = ((best - w).max(nlo), (best + w).min(nhi));
-            base[k] = wlo as u8;
-            err[lo as usize..=hi as usize].fill(NONE);
-            for i in wlo..=whi {
-                let iu = i as usize;
-                err[iu] = next_err[iu];
-                pred[iu] = next_pred[iu];
-                back[k * slots + (i - wlo) as usize] = next_back[iu];
-            }
-            (lo, hi) = (wlo, whi);
+            n_states = n_kept;
         }
-        // Decide the block: the best end state, traced back to its header.
-        let mut i = lo;
-        for j in lo..=hi {
-            if err[j as usize] < err[i as usize] {
-                i = j;
-            }
+        // Decide the block: the best end state (the kept list is sorted, except
+        // for a block of one sample), traced back to its header.
+        let mut slot = 0usize;
+        if block.len() == 1 {
+            slot = states[..n_states]
+                .iter()
+                .position(|s| i32::from(s.index) == last_index)
+                .unwrap_or(0);
         }
-        best_index = i;
+        last_index = i32::from(states[slot].index);
         let off = b * spb;
         for k in (1..block.len()).rev() {
-            let [parent, nib] = back[k * slots + (i - i32::from(base[k])) as usize];
+            let [parent, nib] = back[k * MAX_STATES + slot];
             nibbles[off + k] = nib;
-            i = i32::from(parent);
+            slot = usize::from(parent);
         }
-        headers[b] = i as u8;
+        headers[b] = first[slot];
     }
     (nibbles, headers)
+}
+
+/// Step indices padded to a multiple of the vector width.
+const N: usize = 96;
+/// Padding before the candidate arrays, so that `j − 8` and `j + 1` stay in bounds.
+const PAD: usize = 8;
+/// Indices a nibble of magnitude 4, 5, 6, 7 adds (the INDEX_STEP table's raises).
+const RAISES: [usize; 4] = [2, 4, 6, 8];
+/// Traceback bytes per sample: a nibble per step index, then the sources of
+/// index 0 and index 88 (the two a nibble alone does not name, where the index
+/// clamps).
+const BACK: usize = 89 + 2;
+
+/// The exact trellis over step indices, one sample at a time: every step index
+/// 0..=88 holds the least-error path reaching it (error relative to the best,
+/// predictor), so no path that raised or lowered the step early is lost to a
+/// shorter-sighted one. Errors are f32 renormalised to the best each sample:
+/// only differences between competing paths matter, and those stay small enough
+/// for f32 to tell apart; the arithmetic is elementwise, so the AVX2 build and
+/// the portable one give the same bits.
+struct Dense {
+    /// `diffs[m][i]`: magnitude `m`'s difference at step index `i` (0 past 88).
+    diffs: [[i32; N]; 8],
+    err: [f32; N],
+    pred: [i32; N],
+    /// Candidates per move into the next sample, at `PAD + source index`: the
+    /// low move (nearest of magnitudes 0..3, to index − 1) and the four raises.
+    cand_err: [[f32; N + 2 * PAD]; 5],
+    cand_pred: [[i32; N + 2 * PAD]; 5],
+    /// The low move's nibble (with the sign), and the sign alone.
+    low_nib: [i32; N + 2 * PAD],
+    sign: [i32; N + 2 * PAD],
+    new_err: [f32; N],
+    new_nib: [i32; N],
+}
+
+impl Dense {
+    fn new(rounding: Rounding) -> Box<Dense> {
+        let mut d = Box::new(Dense {
+            diffs: [[0; N]; 8],
+            err: [f32::INFINITY; N],
+            pred: [0; N],
+            cand_err: [[f32::INFINITY; N + 2 * PAD]; 5],
+            cand_pred: [[0; N + 2 * PAD]; 5],
+            low_nib: [0; N + 2 * PAD],
+            sign: [0; N + 2 * PAD],
+            new_err: [f32::INFINITY; N],
+            new_nib: [0; N],
+        });
+        for (m, row) in d.diffs.iter_mut().enumerate() {
+            for (i, &step) in STEPS.iter().enumerate() {
+                row[i] = diff(step, m as i32, rounding);
+            }
+        }
+        d
+    }
+
+    /// A block header: the exact sample, and any step index at no cost.
+    fn start(&mut self, sample: i16) {
+        self.err = [f32::INFINITY; N];
+        self.err[..89].fill(0.0);
+        self.pred = [i32::from(sample); N];
+    }
+
+    /// One sample: every index's path extends by its five moves, each new index
+    /// keeps its best incoming one. Writes the traceback into `back` (`BACK` bytes).
+    #[inline(always)]
+    fn step_body(&mut self, t: i32, back: &mut [u8]) {
+        // Candidates from every source index.
+        for i in 0..N {
+            let pred = self.pred[i];
+            let err = self.err[i];
+            let d = t - pred;
+            let neg = d < 0;
+            let ad = d.abs();
+            let mut best_d = self.diffs[0][i];
+            let mut best_m = 0;
+            let mut best_gap = (ad - best_d).abs();
+            for m in 1..4 {
+                let dm = self.diffs[m][i];
+                let gap = (ad - dm).abs();
+                let better = gap < best_gap;
+                best_gap = if better { gap } else { best_gap };
+                best_d = if better { dm } else { best_d };
+                best_m = if better { m as i32 } else { best_m };
+            }
+            let sign = if neg { 8 } else { 0 };
+            let p = (if neg { pred - best_d } else { pred + best_d }).clamp(-32768, 32767);
+            let e = (t - p) as f32;
+            self.cand_err[0][PAD + i] = err + e * e;
+            self.cand_pred[0][PAD + i] = p;
+            self.low_nib[PAD + i] = best_m | sign;
+            self.sign[PAD + i] = sign;
+            for r in 0..4 {
+                let dm = self.diffs[4 + r][i];
+                let p = (if neg { pred - dm } else { pred + dm }).clamp(-32768, 32767);
+                let e = (t - p) as f32;
+                self.cand_err[1 + r][PAD + i] = err + e * e;
+                self.cand_pred[1 + r][PAD + i] = p;
+            }
+        }
+        // Into every new index: the low move from j + 1 and the raises from j − 2k
+        // (fixed offsets into the candidate arrays, so the loads are contiguous).
+        let (le, lp, ln) = (
+            &self.cand_err[0][PAD + 1..PAD + 1 + N],
+            &self.cand_pred[0][PAD + 1..PAD + 1 + N],
+            &self.low_nib[PAD + 1..PAD + 1 + N],
+        );
+        macro_rules! raise {
+            ($r:literal) => {{
+                let at = PAD - RAISES[$r];
+                (
+                    &self.cand_err[1 + $r][at..at + N],
+                    &self.cand_pred[1 + $r][at..at + N],
+                    &self.sign[at..at + N],
+                )
+            }};
+        }
+        let (e4, p4, g4) = raise!(0);
+        let (e5, p5, g5) = raise!(1);
+        let (e6, p6, g6) = raise!(2);
+        let (e7, p7, g7) = raise!(3);
+        let (ne, np, nn) = (&mut self.new_err, &mut self.pred, &mut self.new_nib);
+        for j in 0..N {
+            let (mut be, mut bp, mut bn) = (le[j], lp[j], ln[j]);
+            macro_rules! take {
+                ($e:ident, $p:ident, $g:ident, $m:literal) => {
+                    let better = $e[j] < be;
+                    be = if better { $e[j] } else { be };
+                    bp = if better { $p[j] } else { bp };
+                    bn = if better { $m | $g[j] } else { bn };
+                };
+            }
+            take!(e4, p4, g4, 4);
+            take!(e5, p5, g5, 5);
+            take!(e6, p6, g6, 6);
+            take!(e7, p7, g7, 7);
+            ne[j] = be;
+            np[j] = bp;
+            nn[j] = bn;
+        }
+        // The edges, where the index clamps: the low move from 0 stays at 0, and
+        // raises past 88 land on 88.
+        // 0 for 88: no raise from index 0 reaches it, so 0 says "not an edge move".
+        let (mut src0, mut src88) = (1u8, 0u8);
+        let c = self.cand_err[0][PAD];
+        if c < self.new_err[0] {
+            self.new_err[0] = c;
+            self.pred[0] = self.cand_pred[0][PAD];
+            self.new_nib[0] = self.low_nib[PAD];
+            src0 = 0;
+        }
+        for (r, &raise) in RAISES.iter().enumerate() {
+            for i in 89 - raise..89 {
+                let c = self.cand_err[1 + r][PAD + i];
+                if c < self.new_err[88] {
+                    self.new_err[88] = c;
+                    self.pred[88] = self.cand_pred[1 + r][PAD + i];
+                    self.new_nib[88] = (4 + r as i32) | self.sign[PAD + i];
+                    src88 = i as u8;
+                }
+            }
+        }
+        // Renormalise to the best, and close the padding.
+        // Errors are ≥ 0, whose bit patterns order as their values do: an integer
+        // minimum (which vectorises; a float one must honour NaN and does not).
+        let mut best_bits = i32::MAX;
+        for &e in &self.new_err[..89] {
+            best_bits = best_bits.min(e.to_bits() as i32);
+        }
+        let best = f32::from_bits(best_bits as u32);
+        for j in 0..N {
+            self.err[j] = self.new_err[j] - best;
+        }
+        self.err[89..].fill(f32::INFINITY);
+        for (b, &n) in back[..89].iter_mut().zip(&self.new_nib) {
+            *b = n as u8;
+        }
+        back[89] = src0;
+        back[90] = src88;
+    }
+
+    /// One sample, with AVX2 where the CPU has it (the same arithmetic).
+    #[inline]
+    fn step(&mut self, t: i32, back: &mut [u8], avx2: bool) {
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: the caller checked that the CPU supports AVX2.
+            unsafe { self.step_avx2(t, back) };
+            return;
+        }
+        let _ = avx2;
+        self.step_body(t, back);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn step_avx2(&mut self, t: i32, back: &mut [u8]) {
+        self.step_body(t, back);
+    }
+
+    /// The least-error index now (the first of equals).
+    fn best(&self) -> usize {
+        let mut j = 0;
+        for i in 1..89 {
+            if self.err[i] < self.err[j] {
+                j = i;
+            }
+        }
+        j
+    }
+}
+
+/// The index a path at `j` came from, by its nibble (and, where the index
+/// clamped, the sources the step stored).
+#[inline]
+fn source(j: usize, nib: u8, back: &[u8]) -> usize {
+    let m = usize::from(nib & 7);
+    if m < 4 {
+        if j == 0 {
+            usize::from(back[89])
+        } else {
+            j + 1
+        }
+    } else if j == 88 && back[90] != 0 {
+        usize::from(back[90])
+    } else {
+        j - RAISES[m - 4]
+    }
+}
+
+/// [`search`] at lookahead ≥ 1: the exact trellis over step indices (`Dense`),
+/// each block decided at its end (its best end index traced back to the header's).
+fn dense_search(layout: Layout, x: &[i16], rounding: Rounding, avx2: bool) -> (Vec<u8>, Vec<u8>) {
+    let spb = layout.samples_per_block;
+    let n = x.len();
+    let mut nibbles = vec![0u8; n];
+    let mut headers = vec![0u8; n.div_ceil(spb)];
+    let mut tr = Dense::new(rounding);
+    let mut back = vec![0u8; spb * BACK];
+    for (b, block) in x.chunks(spb).enumerate() {
+        tr.start(block[0]);
+        for (k, &t) in block.iter().enumerate().skip(1) {
+            tr.step(i32::from(t), &mut back[k * BACK..(k + 1) * BACK], avx2);
+        }
+        let mut j = tr.best();
+        let off = b * spb;
+        for k in (1..block.len()).rev() {
+            let row = &back[k * BACK..(k + 1) * BACK];
+            let nib = row[j];
+            nibbles[off + k] = nib;
+            j = source(j, nib, row);
+        }
+        headers[b] = j as u8;
+    }
+    (nibbles, headers)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A loud transient over a quiet tone: the step must rise fast and fall back.
+    fn signal() -> Vec<i16> {
+        let mut seed = 1u32;
+        (0..3 * SAMPLES_PER_BLOCK)
+            .map(|i| {
+                seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                let noise = (seed >> 16) as i32 - 32768;
+                let burst = if (1200..1400).contains(&i) {
+                    noise / 2
+                } else {
+                    noise / 200
+                };
+                let tone = ((i as f64 * 0.03).sin() * 3000.0) as i32;
+                (tone + burst).clamp(-32768, 32767) as i16
+            })
+            .collect()
+    }
+
+    fn replay(x: &[i16], nibbles: &[u8], headers: &[u8], rounding: Rounding) -> u64 {
+        let mut err = 0u64;
+        let (mut p, mut i) = (0i32, 0i32);
+        for (k, &t) in x.iter().enumerate() {
+            if k % SAMPLES_PER_BLOCK == 0 {
+                (p, i) = (i32::from(t), i32::from(headers[k / SAMPLES_PER_BLOCK]));
+            } else {
+                (p, i) = expand(p, i, nibbles[k], rounding);
+            }
+            err += (i64::from(t) - i64::from(p)).pow(2) as u64;
+        }
+        err
+    }
+
+    /// The AVX2 build of the trellis and the portable one make the same bits
+    /// (same input and options ⇒ the same payload on every machine).
+    #[test]
+    fn avx2_and_portable_trellis_agree() {
+        #[cfg(target_arch = "x86_64")]
+        if is_x86_feature_detected!("avx2") {
+            let x = signal();
+            for rounding in [Rounding::Hardware, Rounding::Ffmpeg] {
+                let a = dense_search(IMA, &x, rounding, true);
+                let b = dense_search(IMA, &x, rounding, false);
+                assert!(a == b, "{rounding:?}: AVX2 and portable trellis differ");
+            }
+        }
+    }
+
+    /// The trellis's nibbles decode to less error than greedy's, by a margin a
+    /// listener hears on a transient (greedy lags the step behind the burst):
+    /// 2.8 dB here.
+    #[test]
+    fn the_trellis_beats_greedy_on_a_transient() {
+        let x = signal();
+        let greedy_opts = EncodeOptions {
+            lookahead: 0,
+            ..EncodeOptions::default()
+        };
+        let greedy = search(IMA, &x, &greedy_opts);
+        let trellis = dense_search(IMA, &x, Rounding::Hardware, false);
+        let g = replay(&x, &greedy.0, &greedy.1, Rounding::Hardware);
+        let t = replay(&x, &trellis.0, &trellis.1, Rounding::Hardware);
+        eprintln!("greedy {g}, trellis {t}");
+        let gain_db = 10.0 * (g as f64 / t as f64).log10();
+        assert!(gain_db >= 2.0, "trellis {t} vs greedy {g}: {gain_db:.2} dB");
+    }
 }

@@ -24,6 +24,8 @@
 //! ## Contract changes
 //! Only additions so far: [`EncodeOptions::rounding`], [`EncodeOptions::thorough`], [`Decoder::with_rounding`],
 //! [`DspChannel`], [`MAX_CHANNELS`], [`Encoded::bytes_per_channel`].
+//! One change of output: [`EncodeOptions::default`] is lookahead 1 (it was the
+//! greedy 0), so exports encode with less noise and different bytes.
 //!
 //! ```
 //! use animaudio::codec::{self, Codec, EncodeOptions};
@@ -149,31 +151,33 @@ pub enum Rounding {
 /// How hard the encoder searches.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct EncodeOptions {
-    /// How far ahead the search looks: PS-ADPCM and DSP keep this many extra
-    /// candidate histories per frame (a beam of `1 + lookahead`); IMA and Xbox
-    /// search this many samples ahead over step-index states. 0 is greedy.
+    /// How hard the search looks ahead; 0 is greedy (each sample or frame the
+    /// least error now). IMA and Xbox: any value ≥ 1 runs the full trellis over
+    /// step indices (there is nothing between). PS-ADPCM and DSP: ≥ 1 re-codes
+    /// the two best headers of each frame by a trellis over nibbles of
+    /// `2 + lookahead` paths, and keeps `lookahead` candidate histories per frame
+    /// (a beam: a frame may be chosen worse now for a better next one).
     pub lookahead: usize,
     /// The decoder the encoder's closed loop decodes like.
     pub rounding: Rounding,
 }
 
 impl Default for EncodeOptions {
-    /// The best quality that still encodes at ≥ 200× real time on one core: the
-    /// greedy closed-loop search (`bench_codecs` measures IMA, Xbox and PS-ADPCM at
-    /// 220–250× per core; DSP-ADPCM at about 120×, short of the target).
+    /// Lookahead 1: the best quality that still encodes at about 200× real time
+    /// on one core or faster — see `bench_codecs` for the figures of each codec.
     fn default() -> Self {
         EncodeOptions {
-            lookahead: 0,
+            lookahead: 1,
             rounding: Rounding::Hardware,
         }
     }
 }
 
 impl EncodeOptions {
-    /// Lookahead 2: 0.5–1.8 dB less noise than [`Default`](EncodeOptions::default)
-    /// (IMA beats ffmpeg's and sox's encoders on every compared clip, PS-ADPCM the
-    /// per-frame heuristic by 0.2–0.8 dB per bank), encoding at 25–100× real time
-    /// per core. For offline exports where time matters less than noise.
+    /// Lookahead 2: for PS-ADPCM and DSP a wider nibble trellis and a beam of two
+    /// histories (a little less noise than [`Default`](EncodeOptions::default), at
+    /// a fraction of its speed); IMA and Xbox as the default. For offline exports
+    /// where time matters less than noise.
     pub fn thorough() -> Self {
         EncodeOptions {
             lookahead: 2,

@@ -195,14 +195,20 @@ pub(crate) fn try_frame(
 
 /// PS-ADPCM for the shared frame search: every filter × shift.
 struct Model {
-    headers: Vec<u8>,
     rounding: Rounding,
 }
 
 impl frame_search::FrameModel for Model {
     const SAMPLES: usize = FRAME_SAMPLES;
-    fn headers(&self) -> &[u8] {
-        &self.headers
+    // All five: PS frames are twice as long as DSP's, so coding them is cheap.
+    const TRY_FILTERS: usize = 5;
+    fn filters(&self) -> u8 {
+        FILTERS.len() as u8
+    }
+    fn header(&self, filter: u8, q: i32) -> Option<u8> {
+        (0..SHIFTS)
+            .contains(&q)
+            .then(|| filter << 4 | (12 - q) as u8)
     }
     #[inline]
     fn predict(&self, h: u8, s1: i32, s2: i32) -> i32 {
@@ -221,9 +227,6 @@ impl frame_search::FrameModel for Model {
 /// The frames of one channel (header byte and nibbles; flags set by the caller).
 fn search(x: &[i16], opts: &EncodeOptions) -> Vec<[u8; FRAME_BYTES]> {
     let model = Model {
-        headers: (0..FILTERS.len() as u8)
-            .flat_map(|f| (0..SHIFTS as u8).map(move |s| f << 4 | s))
-            .collect(),
         rounding: opts.rounding,
     };
     frame_search::search(&model, x, opts.lookahead)

@@ -52,13 +52,16 @@ PY
 done
 
 # ffmpeg's and sox's IMA encoders on the first 0.2 s of one clip per kind of bank.
+# `-D`: sox dithers by default (the encoder sees the input plus fresh random noise
+# each run), so without it the files differ from run to run and sox scores lower
+# than its encoder does; undithered, it is sox's encoder alone, the same each run.
 clips="car_engine/engine_on_3000 debris/debris_01 footsteps/gravel_01 glass/break_01"
 : >"$out/ima_compare/CLIPS.txt"
 for c in $clips; do
     n=$(basename "$c")
     sox "samples/$c.wav" "$tmp/seg.wav" trim 0s 9600s
     ffmpeg -v error -nostdin -y -i "$tmp/seg.wav" -c:a adpcm_ima_wav -block_size 512 "$out/ima_compare/$n.ffmpeg.wav"
-    sox "$tmp/seg.wav" -e ima-adpcm "$out/ima_compare/$n.sox.wav"
+    sox -D "$tmp/seg.wav" -e ima-adpcm "$out/ima_compare/$n.sox.wav"
     echo "samples/$c.wav 9600" >>"$out/ima_compare/CLIPS.txt"
 done
 du -sh "$out"

@@ -5,10 +5,10 @@
 //!    default encoder settings.
 //! 2. Side by side on the clips ffmpeg and sox encoded (`tests/fixtures/codec/
 //!    ima_compare/`, made by `tools/scripts/codec_fixtures.sh`): our IMA encoder,
-//!    greedy and with lookahead, against ffmpeg's `adpcm_ima_wav` and sox's
+//!    greedy, default and thorough, against ffmpeg's `adpcm_ima_wav` and sox's
 //!    `ima-adpcm` (all decoded with the reference arithmetic sox uses).
 //! 3. PS-ADPCM: the per-frame heuristic (each filter's fitting shift ±1) against our
-//!    search, greedy and with lookahead, over every demo clip.
+//!    search, greedy, default and thorough, over every demo clip.
 //! 4. Encode and decode speed per codec in × real time on one core (median of
 //!    several runs over all demo clips).
 //!
@@ -114,15 +114,16 @@ fn main() {
         .to_path_buf();
     let clips = load_banks(&root, quick);
     let seconds: f64 = clips.iter().map(|c| c.x.len() as f64 / 48_000.0).sum();
-    // The comparisons use the thorough setting; the speed table shows both.
-    let default = EncodeOptions::thorough().lookahead;
+    // The comparisons show the default setting and the thorough one.
+    let default = EncodeOptions::default().lookahead;
+    let thorough = EncodeOptions::thorough().lookahead;
     println!(
         "# bench_codecs: {} clips, {seconds:.1} s of audio at 48 kHz{}",
         clips.len(),
         if quick { " (--quick)" } else { "" }
     );
     println!(
-        "# default lookahead {default}; the machine is shared, compare figures within one run\n"
+        "# default lookahead {default}, thorough {thorough}; the machine is shared, compare figures within one run\n"
     );
 
     // 1. SNR per codec per bank.
@@ -132,7 +133,7 @@ fn main() {
         Codec::PsAdpcm,
         Codec::DspAdpcm,
     ];
-    println!("## SNR (dB) per bank, lookahead {default}\n");
+    println!("## SNR (dB) per bank, default settings (lookahead {default})\n");
     print!("| bank | clips |");
     for c in codecs {
         print!(" {c} |");
@@ -166,8 +167,8 @@ fn main() {
 
     // 2. IMA side by side.
     println!("## IMA ADPCM side by side (first 0.2 s of each clip; SNR dB, decoded with the reference arithmetic)\n");
-    println!("| clip | ffmpeg adpcm_ima_wav | sox ima-adpcm | ours greedy | ours lookahead {default} | ours lookahead 8 | margin over best tool |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| clip | ffmpeg adpcm_ima_wav | sox ima-adpcm | ours greedy | ours default (lookahead {default}) | ours thorough (lookahead {thorough}) | margin of default over best tool | margin of thorough |");
+    println!("|---|---|---|---|---|---|---|---|");
     let fixtures = root.join("tests/fixtures/codec/ima_compare");
     let list = std::fs::read_to_string(fixtures.join("CLIPS.txt"))
         .expect("run tools/scripts/codec_fixtures.sh");
@@ -190,18 +191,19 @@ fn main() {
         let ours =
             |l: usize| codec::snr_db(&x, &codec::decode_all_i16(&encode(Codec::Ima, f, l))[0]);
         let (ff, sx) = (tool("ffmpeg"), tool("sox"));
-        let (g, d, l8) = (ours(0), ours(default), ours(8));
+        let (g, d, th) = (ours(0), ours(default), ours(thorough));
         println!(
-            "| {stem} | {ff:.2} | {sx:.2} | {g:.2} | {d:.2} | {l8:.2} | {:+.2} |",
-            d - ff.max(sx)
+            "| {stem} | {ff:.2} | {sx:.2} | {g:.2} | {d:.2} | {th:.2} | {:+.2} | {:+.2} |",
+            d - ff.max(sx),
+            th - ff.max(sx)
         );
     }
     println!();
 
     // 3. PS-ADPCM: heuristic vs search.
     println!("## PS-ADPCM: per-frame heuristic vs closed-loop search (SNR dB per bank)\n");
-    println!("| bank | heuristic (fitting shift ±1) | search greedy | search lookahead {default} | search lookahead 4 | margin (lookahead {default} − heuristic) |");
-    println!("|---|---|---|---|---|---|");
+    println!("| bank | heuristic (fitting shift ±1) | search greedy | search default (lookahead {default}) | search thorough (lookahead {thorough}) | margin of default | margin of thorough |");
+    println!("|---|---|---|---|---|---|---|");
     let mut all = [(0.0, 0.0); 4];
     for bank in &banks {
         let mut acc = [(0.0, 0.0); 4];
@@ -210,7 +212,7 @@ fn main() {
                 codec::decode_all_i16(&baseline::ps_adpcm_heuristic(&c.x, 48_000)),
                 codec::decode_all_i16(&encode(Codec::PsAdpcm, &c.f, 0)),
                 codec::decode_all_i16(&encode(Codec::PsAdpcm, &c.f, default)),
-                codec::decode_all_i16(&encode(Codec::PsAdpcm, &c.f, 4)),
+                codec::decode_all_i16(&encode(Codec::PsAdpcm, &c.f, thorough)),
             ];
             for (i, y) in decs.iter().enumerate() {
                 let (a, b) = energies(&c.x, &y[0]);
@@ -222,22 +224,24 @@ fn main() {
         }
         let d: Vec<f64> = acc.iter().map(|&(s, e)| db(s, e)).collect();
         println!(
-            "| {bank} | {:.2} | {:.2} | {:.2} | {:.2} | {:+.2} |",
+            "| {bank} | {:.2} | {:.2} | {:.2} | {:.2} | {:+.2} | {:+.2} |",
             d[0],
             d[1],
             d[2],
             d[3],
-            d[2] - d[0]
+            d[2] - d[0],
+            d[3] - d[0]
         );
     }
     let d: Vec<f64> = all.iter().map(|&(s, e)| db(s, e)).collect();
     println!(
-        "| all | {:.2} | {:.2} | {:.2} | {:.2} | {:+.2} |\n",
+        "| all | {:.2} | {:.2} | {:.2} | {:.2} | {:+.2} | {:+.2} |\n",
         d[0],
         d[1],
         d[2],
         d[3],
-        d[2] - d[0]
+        d[2] - d[0],
+        d[3] - d[0]
     );
 
     // Lookahead sweep: quality on the compare clips against encode speed.
@@ -274,8 +278,8 @@ fn main() {
     // 4. Speed.
     let runs = if quick { 1 } else { 3 };
     println!("## Speed, one core (thread CPU time), × real time (median of {runs} runs over {seconds:.1} s of audio)\n");
-    println!("| codec | encode greedy (Default) | encode lookahead {default} (thorough) | decode (Decoder, 256-frame calls) |");
-    println!("|---|---|---|---|");
+    println!("| codec | encode greedy (lookahead 0) | encode default (lookahead {default}) | encode thorough (lookahead {thorough}) | decode (Decoder, 256-frame calls) |");
+    println!("|---|---|---|---|---|");
     for codec in Codec::ALL {
         let time_enc = |l: usize| {
             median(
@@ -309,9 +313,10 @@ fn main() {
                 .collect(),
         );
         println!(
-            "| {codec} | {:.0}× | {:.0}× | {:.0}× |",
+            "| {codec} | {:.0}× | {:.0}× | {:.0}× | {:.0}× |",
             time_enc(0),
             time_enc(default),
+            time_enc(thorough),
             dec
         );
     }
