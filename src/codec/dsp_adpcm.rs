@@ -262,7 +262,7 @@ impl frame_search::FrameModel for Model<'_> {
         8
     }
     fn header(&self, pair: u8, q: i32) -> Option<u8> {
-        (0..SCALES).contains(&q).then(|| pair << 4 | q as u8)
+        (0..SCALES).contains(&q).then_some(pair << 4 | q as u8)
     }
     #[inline]
     fn predict(&self, h: u8, s1: i32, s2: i32) -> i32 {

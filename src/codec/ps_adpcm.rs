@@ -208,7 +208,7 @@ impl frame_search::FrameModel for Model {
     fn header(&self, filter: u8, q: i32) -> Option<u8> {
         (0..SHIFTS)
             .contains(&q)
-            .then(|| filter << 4 | (12 - q) as u8)
+            .then_some(filter << 4 | (12 - q) as u8)
     }
     #[inline]
     fn predict(&self, h: u8, s1: i32, s2: i32) -> i32 {
