@@ -163,8 +163,11 @@ pub struct EncodeOptions {
 }
 
 impl Default for EncodeOptions {
-    /// Lookahead 1: the best quality that still encodes at about 200× real time
-    /// on one core or faster — see `bench_codecs` for the figures of each codec.
+    /// Lookahead 1: IMA's full trellis (2–19 dB less noise than ffmpeg's and
+    /// sox's IMA encoders on the compared clips) and PS/DSP's nibble trellis. It
+    /// is slower than the 200× real time per core: `bench_codecs --quick`
+    /// measures IMA and Xbox at about 25×, PS-ADPCM 145×, DSP 120× (greedy,
+    /// lookahead 0: 410×, 550×, 220×).
     fn default() -> Self {
         EncodeOptions {
             lookahead: 1,
@@ -175,9 +178,9 @@ impl Default for EncodeOptions {
 
 impl EncodeOptions {
     /// Lookahead 2: for PS-ADPCM and DSP a wider nibble trellis and a beam of two
-    /// histories (a little less noise than [`Default`](EncodeOptions::default), at
-    /// a fraction of its speed); IMA and Xbox as the default. For offline exports
-    /// where time matters less than noise.
+    /// histories (0.2–0.3 dB less noise than [`Default`](EncodeOptions::default) at
+    /// half its speed); IMA and Xbox as the default. For offline exports where
+    /// time matters less than noise.
     pub fn thorough() -> Self {
         EncodeOptions {
             lookahead: 2,
