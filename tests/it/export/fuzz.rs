@@ -75,7 +75,7 @@ fn word(v: u32, big: bool) -> [u8; 4] {
 
 /// Recompute the header and index checksums, so that a mutation of the index
 /// reaches the field checks behind them.
-fn reseal(b: &mut [u8], index_len: usize, big: bool) {
+pub(super) fn reseal(b: &mut [u8], index_len: usize, big: bool) {
     if b.len() < 64 + index_len {
         return;
     }
