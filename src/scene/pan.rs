@@ -32,4 +32,33 @@ mod tests {
             assert!((g[0] * g[0] + g[1] * g[1] - 1.0).abs() < 1e-5);
         }
     }
+
+    #[test]
+    fn the_direction_is_taken_from_where_the_listener_stands_and_faces() {
+        // A listener away from the origin, turned to face +x: its right is +z. What
+        // a player hears depends on the emitter's position relative to the listener,
+        // not on where either is in the world.
+        let l = Listener {
+            position: Vec3::new(10.0, 0.0, 5.0),
+            forward: Vec3::new(1.0, 0.0, 0.0),
+            up: Vec3::new(0.0, 1.0, 0.0),
+            velocity: Vec3::ZERO,
+        };
+        let at = |dx: f64, dz: f64| gains(&l, l.position + Vec3::new(dx, 0.0, dz));
+        let right = at(0.0, 3.0);
+        assert!(
+            right[0].abs() < 1e-6 && (right[1] - 1.0).abs() < 1e-6,
+            "{right:?}"
+        );
+        let left = at(0.0, -3.0);
+        assert!(
+            (left[0] - 1.0).abs() < 1e-6 && left[1].abs() < 1e-6,
+            "{left:?}"
+        );
+        let ahead = at(4.0, 0.0);
+        assert!((ahead[0] - ahead[1]).abs() < 1e-6, "{ahead:?}");
+        // On the listener itself: centred.
+        let here = gains(&l, l.position);
+        assert!((here[0] - here[1]).abs() < 1e-6, "{here:?}");
+    }
 }

@@ -584,3 +584,40 @@ fn render_keeps_the_ceiling_and_off_reports_clipped_samples() {
     let r = crate::util::animaudio(&[&base[..], &["--ceiling", "-2", "--no-limiter"]].concat());
     assert!(!r.status.success());
 }
+
+#[test]
+fn reset_gives_back_a_new_limiter() {
+    // A limiter reused for another stream (a new level, a restarted renderer) must
+    // not carry the last one's loud tail, held gain or clip count into it.
+    let frames = 9_600;
+    let loud = stereo(
+        &noise(frames, 3, 4.0),
+        &intersample_sine(frames, 9000.0, 2.0),
+    );
+    let next = stereo(
+        &intersample_sine(frames, 1000.0, 0.5),
+        &noise(frames, 4, 0.2),
+    );
+    let settings = LimiterSettings::default();
+    let mut used = Limiter::new(RATE, 2, &settings);
+    assert!(used.enabled());
+    let mut y = loud.clone();
+    used.process(&mut y);
+    used.reset();
+    let mut a = next.clone();
+    used.process(&mut a);
+    let mut b = next.clone();
+    Limiter::new(RATE, 2, &settings).process(&mut b);
+    assert!(
+        identical(&a, &b),
+        "after reset, not the output of a new limiter"
+    );
+    // Off, it only counts: reset sets the count back to zero.
+    let mut counting = Limiter::new(RATE, 2, &off());
+    assert!(!counting.enabled());
+    let mut y = loud.clone();
+    counting.process(&mut y);
+    assert!(counting.clipped_samples() > 0);
+    counting.reset();
+    assert_eq!(counting.clipped_samples(), 0);
+}

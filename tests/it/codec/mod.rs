@@ -3,6 +3,7 @@
 //! input.
 
 mod agreement;
+mod decoder;
 mod hostile;
 mod loops;
 mod quality;
