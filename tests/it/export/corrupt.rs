@@ -390,6 +390,13 @@ fn a_clip_field_out_of_range_is_refused_naming_the_clip_and_the_field() {
             "{what}: expected …{expected}…, got {e}"
         );
     }
+    // The longest clip allowed is not refused for its frame count: the message is
+    // about what is really wrong (the payload is too short for that many frames).
+    let e = refuse(&l.with64(&bytes, c.frames, max));
+    assert!(
+        e.contains("needs") && !e.contains("frames; a clip has"),
+        "{max} frames: {e}"
+    );
     // A wrong CRC-32 in the table (the payload intact) names the clip too.
     let crc = l.read32(&bytes, c.crc);
     let e = refuse(&l.with32(&bytes, c.crc, crc ^ 1));
