@@ -33,36 +33,14 @@ fn db(x: f64) -> f64 {
     10.0 * x.log10()
 }
 
-/// In-place radix-2 FFT of (re, im) pairs; `buf.len()` is a power of two.
+/// In place over (re, im) pairs (`buf.len()` a power of two), with the library's one
+/// FFT; the inverse (unscaled) by conjugating before and after.
 fn fft(buf: &mut [(f64, f64)], inverse: bool) {
-    let n = buf.len();
-    let mut j = 0;
-    for i in 1..n {
-        let mut bit = n >> 1;
-        while j & bit != 0 {
-            j ^= bit;
-            bit >>= 1;
-        }
-        j |= bit;
-        if i < j {
-            buf.swap(i, j);
-        }
-    }
-    let sign = if inverse { 1.0 } else { -1.0 };
-    let mut len = 2;
-    while len <= n {
-        let angle = sign * 2.0 * std::f64::consts::PI / len as f64;
-        for start in (0..n).step_by(len) {
-            for k in 0..len / 2 {
-                let (s, c) = (angle * k as f64).sin_cos();
-                let (ar, ai) = buf[start + k];
-                let (br, bi) = buf[start + k + len / 2];
-                let (tr, ti) = (br * c - bi * s, br * s + bi * c);
-                buf[start + k] = (ar + tr, ai + ti);
-                buf[start + k + len / 2] = (ar - tr, ai - ti);
-            }
-        }
-        len <<= 1;
+    let sign = if inverse { -1.0 } else { 1.0 };
+    let (mut re, mut im): (Vec<f64>, Vec<f64>) = buf.iter().map(|&(r, i)| (r, sign * i)).unzip();
+    animaudio::picture::spectrum::fft(&mut re, &mut im);
+    for (b, (r, i)) in buf.iter_mut().zip(re.into_iter().zip(im)) {
+        *b = (r, sign * i);
     }
 }
 
