@@ -20,9 +20,9 @@ use super::playback::{PlaybackClip, Region};
 use super::reader::ClipReader;
 use super::{Clip, LoopPoints};
 use crate::codec::{
-    ChannelState, Codec, CodecError, CodecExtra, Decoder, DecoderState, MAX_CHANNELS,
+    ChannelState, Codec, CodecError, CodecExtra, Decoder, DecoderState, Encoded, MAX_CHANNELS,
 };
-use crate::interp::{Interpolator, Slope, Span, FRAC_BITS, FRAC_ONE, MAX_RATE, MAX_SPAN, PAD};
+use crate::interp::{Interpolator, Span, FRAC_BITS, FRAC_ONE, MAX_RATE, MAX_SPAN, PAD};
 
 /// Frames between two entries of the seek table: a seek costs one lookup and at
 /// most this many frames of decoding (a few µs), and the table costs 12 bytes per
@@ -117,6 +117,22 @@ impl EncodedClip {
         };
         clip.build_table();
         Ok(clip)
+    }
+
+    /// The clip holding the whole of an encoder's output.
+    ///
+    /// # Errors
+    /// As [`new`](Self::new).
+    pub fn from_encoded(e: &Encoded) -> Result<Self, CodecError> {
+        Self::new(
+            e.data.clone().into(),
+            0..e.data.len(),
+            e.codec,
+            e.channels,
+            e.frames,
+            e.loop_points,
+            &e.extra,
+        )
     }
 
     /// One pass over the payload, keeping the state every [`SEEK_EVERY`] frames
@@ -446,15 +462,7 @@ impl ClipReader {
                 frac,
                 step,
             };
-            let k = done as f32;
-            let rl = Slope {
-                start: self.gain[0] + d[0] * k,
-                step: d[0],
-            };
-            let rr = Slope {
-                start: self.gain[1] + d[1] * k,
-                step: d[1],
-            };
+            let [rl, rr] = self.slopes(d, done);
             let ol = &mut out_l[done..done + n];
             let [w0, w1] = &win;
             match (enc.channels, out_r.as_deref_mut()) {
@@ -509,16 +517,7 @@ mod tests {
             ] {
                 let planar: Vec<&[f32]> = [&x[..], &y[..]][..chans].to_vec();
                 let e = encode(codec, &planar, 48_000, lp, &EncodeOptions::default()).unwrap();
-                let enc = EncodedClip::new(
-                    e.data.clone().into(),
-                    0..e.data.len(),
-                    codec,
-                    e.channels,
-                    e.frames,
-                    e.loop_points,
-                    &e.extra,
-                )
-                .unwrap();
+                let enc = EncodedClip::from_encoded(&e).unwrap();
                 let pcm = PlaybackClip::new(&enc.to_clip("t", 48_000.0), 0);
                 let streamed = PlaybackClip::encoded("t", 48_000.0, enc);
                 for kind in [

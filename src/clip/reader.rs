@@ -30,20 +30,8 @@ pub(crate) struct VoiceBatch<'c> {
 
 impl<'c> VoiceBatch<'c> {
     pub(crate) fn new() -> Self {
-        let none = PanVoice {
-            src: &[],
-            span: Span {
-                start: 0,
-                frac: 0,
-                step: 0,
-            },
-            gains: [Slope {
-                start: 0.0,
-                step: 0.0,
-            }; 2],
-        };
         Self {
-            voices: [none; BATCH],
+            voices: [PanVoice::SILENT; BATCH],
             n: 0,
         }
     }
@@ -151,6 +139,17 @@ impl ClipReader {
         self.region_in(&self.clip)
     }
 
+    /// Left and right gain ramps from the period's start gain, `done` frames into
+    /// it, moving by `d` per frame (the streamed and the PCM paths share them, so
+    /// both feed the kernels the same values).
+    pub(super) fn slopes(&self, d: [f32; 2], done: usize) -> [Slope; 2] {
+        let k = done as f32;
+        [0, 1].map(|c| Slope {
+            start: self.gain[c] + d[c] * k,
+            step: d[c],
+        })
+    }
+
     /// The region of `clip` (this reader's clip) the reader is in.
     fn region_in<'c>(&self, clip: &'c PlaybackClip) -> &'c Region {
         match (&clip.looped, self.in_loop) {
@@ -248,19 +247,7 @@ impl ClipReader {
             let mut j = i;
             {
                 let all: &[ClipReader] = readers;
-                let none = PanVoice {
-                    src: &[],
-                    span: Span {
-                        start: 0,
-                        frac: 0,
-                        step: 0,
-                    },
-                    gains: [Slope {
-                        start: 0.0,
-                        step: 0.0,
-                    }; 2],
-                };
-                let mut batch = [none; BATCH];
+                let mut batch = [PanVoice::SILENT; BATCH];
                 while j < all.len() && j - i < BATCH {
                     let (step, gain) = voice(j);
                     let Some(v) = all[j].whole_period(step, gain) else {
@@ -410,15 +397,7 @@ impl ClipReader {
                 frac: (self.pos & u64::from(FRAC_ONE - 1)) as u32,
                 step,
             };
-            let k = done as f32;
-            let rl = Slope {
-                start: self.gain[0] + d[0] * k,
-                step: d[0],
-            };
-            let rr = Slope {
-                start: self.gain[1] + d[1] * k,
-                step: d[1],
-            };
+            let [rl, rr] = self.slopes(d, done);
             let ol = &mut out_l[done..done + n];
             match (region.channels.as_slice(), out_r.as_deref_mut()) {
                 ([mono], Some(or)) => {

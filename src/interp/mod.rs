@@ -110,6 +110,22 @@ pub struct PanVoice<'a> {
     pub gains: [Slope; 2],
 }
 
+impl PanVoice<'_> {
+    /// A voice that reads nothing: fills a fixed-size batch's unused places.
+    pub const SILENT: PanVoice<'static> = PanVoice {
+        src: &[],
+        span: Span {
+            start: 0,
+            frac: 0,
+            step: 0,
+        },
+        gains: [Slope {
+            start: 0.0,
+            step: 0.0,
+        }; 2],
+    };
+}
+
 /// Fraction of a fixed-point position as f32 in `[0, 1)`; exact (22-bit integer times a
 /// power of two), so every kernel derives the same value.
 #[inline]

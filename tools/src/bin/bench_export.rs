@@ -268,16 +268,7 @@ fn decode_cost(quality: Quality, seconds_each: usize, reps: usize) {
                 end: 28 * (frames / 28),
             });
             let e = encode(codec, &planar, rate, lp, &EncodeOptions::default()).unwrap();
-            let enc = EncodedClip::new(
-                e.data.clone().into(),
-                0..e.data.len(),
-                codec,
-                e.channels,
-                e.frames,
-                e.loop_points,
-                &e.extra,
-            )
-            .unwrap();
+            let enc = EncodedClip::from_encoded(&e).unwrap();
             let pcm = PlaybackClip::new(&enc.to_clip("bench", f64::from(rate)), 0);
             let streamed = PlaybackClip::encoded("bench", f64::from(rate), enc);
             for speed in [0.5, 1.0, 1.7] {
