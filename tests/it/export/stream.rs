@@ -246,7 +246,8 @@ fn corrupt_payloads_behind_valid_checksums_stream_without_panic() {
         let data_at = u64_at(&base, 32, big) as usize;
         for case in 0..40 {
             let mut b = base.clone();
-            let clip = &bundle.clips()[rng.below(bundle.clips().len())];
+            let index = rng.below(bundle.clips().len());
+            let clip = &bundle.clips()[index];
             let Some(crc_pos) = crc_at(&b, 64..64 + index_len, clip.crc, big) else {
                 continue;
             };
@@ -272,7 +273,12 @@ fn corrupt_payloads_behind_valid_checksums_stream_without_panic() {
                 let opened = Bundle::from_bytes(&b, Path::new("fuzz.bundle"))
                     .unwrap_or_else(|e| panic!("{name} case {case}: refused: {e}"));
                 let mut n = 0;
-                for beh in opened.behaviours() {
+                // Only the behaviours that play the damaged clip can meet it.
+                let users = opened
+                    .behaviours()
+                    .iter()
+                    .filter(|b| b.clips.contains(&(index as u32)));
+                for beh in users {
                     for quality in [Quality::Game, Quality::Reference] {
                         let Ok(p) = opened.program(&beh.name, quality) else {
                             continue;
