@@ -16,7 +16,9 @@
 //! Looped clips stay seamless: see [`resample`].
 
 use super::{Clip, LoopPoints};
-use crate::dsp::window::{kaiser, kaiser_beta, sinc};
+use std::sync::{Arc, Mutex};
+
+use crate::dsp::window::{kaiser_beta, sinc, Kaiser};
 
 /// Stop-band attenuation the filter is designed for, in dB (the requirement is 100;
 /// the margin covers Kaiser's approximate formulas and the table interpolation).
@@ -58,7 +60,7 @@ impl Filter {
         let length = (STOP_BAND_DB - 7.95) / (2.285 * 2.0 * std::f64::consts::PI * transition);
         // Half-length in samples of the lower rate.
         let half = (length * 0.5).ceil();
-        let beta = kaiser_beta(STOP_BAND_DB);
+        let window = Kaiser::new(kaiser_beta(STOP_BAND_DB));
         // Cut-off (−6 dB) in cycles per sample of the lower rate, mid-transition.
         let cutoff = 0.5 * (PASS_EDGE + STOP_EDGE);
         // Source samples are `scale` samples of the lower rate long.
@@ -74,7 +76,7 @@ impl Filter {
             for t in 0..taps {
                 // Distance from the position to the tap, in samples of the lower rate.
                 let u = ((reach - 1 - t as i64) as f64 + frac) * scale;
-                rows.push(gain * sinc(2.0 * cutoff * u) * kaiser(u / half, beta));
+                rows.push(gain * sinc(2.0 * cutoff * u) * window.at(u / half));
             }
         }
         Filter {
@@ -82,6 +84,41 @@ impl Filter {
             phases,
             reach,
         }
+    }
+
+    /// The filter for `ratio`, from a small cache of recent designs: a bank converted
+    /// to a platform's rate uses one ratio for all its one-shots, and designing the
+    /// table (~10⁵ windowed-sinc points) cost more than converting a short clip with
+    /// it. Load-time only, so a lock is fine here.
+    fn shared(ratio: f64) -> Arc<Filter> {
+        /// Designs kept: a few ratios are in use at once (one per bank rate and
+        /// target, and each looped clip's exact ratio).
+        const KEPT: usize = 8;
+        static RECENT: Mutex<Vec<(u64, Arc<Filter>)>> = Mutex::new(Vec::new());
+        let key = ratio.to_bits();
+        // A poisoned lock only means another thread panicked mid-update of a list of
+        // finished designs: the list is still valid.
+        let lookup = |recent: &mut Vec<(u64, Arc<Filter>)>| {
+            let i = recent.iter().position(|(k, _)| *k == key)?;
+            let hit = recent.remove(i);
+            let filter = hit.1.clone();
+            recent.push(hit);
+            Some(filter)
+        };
+        if let Some(f) = lookup(&mut RECENT.lock().unwrap_or_else(|e| e.into_inner())) {
+            return f;
+        }
+        // Designed outside the lock, so threads converting at other ratios don't wait.
+        let filter = Arc::new(Filter::new(ratio));
+        let mut recent = RECENT.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(f) = lookup(&mut recent) {
+            return f;
+        }
+        if recent.len() == KEPT {
+            recent.remove(0);
+        }
+        recent.push((key, filter.clone()));
+        filter
     }
 
     /// Fill `weights` (length `2 · reach`) for a position `frac` (in `[0, 1)`) past a
@@ -244,7 +281,7 @@ pub fn resample(clip: &Clip, target_rate: f64) -> Clip {
         .filter(|lp| lp.start < lp.end && lp.end <= frames);
 
     let Some(lp) = loop_points else {
-        let filter = Filter::new(ratio);
+        let filter = Filter::shared(ratio);
         let out_frames = ((frames as f64 * ratio).round() as usize).max(1);
         let step = clip.sample_rate / target_rate;
         let positions: Vec<Position> = (0..out_frames)
@@ -279,7 +316,7 @@ pub fn resample(clip: &Clip, target_rate: f64) -> Clip {
     let new_len = ((len as f64 * ratio).round() as usize).max(1);
     let new_start = mul_div_round(start, new_len, len);
     let exact_ratio = new_len as f64 / len as f64;
-    let filter = Filter::new(exact_ratio);
+    let filter = Filter::shared(exact_ratio);
     // The first intro frame may sit up to half an output frame (1/(2ρ) source frames)
     // before source index 0.
     let pad = filter.reach + 2 + (1.0 / exact_ratio).ceil() as i64;

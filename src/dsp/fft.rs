@@ -18,12 +18,16 @@ pub fn fft(re: &mut [f64], im: &mut [f64]) {
             im.swap(i, j);
         }
     }
+    // A stage's twiddles are the same for each of its blocks: computed once per stage
+    // (the same `sin_cos` of the same angle, so the same bits), not once per butterfly.
+    let mut twiddles: Vec<(f64, f64)> = Vec::with_capacity(n / 2);
     let mut len = 2;
     while len <= n {
         let ang = -2.0 * std::f64::consts::PI / len as f64;
+        twiddles.clear();
+        twiddles.extend((0..len / 2).map(|k| (ang * k as f64).sin_cos()));
         for start in (0..n).step_by(len) {
-            for k in 0..len / 2 {
-                let (s, c) = (ang * k as f64).sin_cos();
+            for (k, &(s, c)) in twiddles.iter().enumerate() {
                 let (a, b) = (start + k, start + k + len / 2);
                 let tr = re[b] * c - im[b] * s;
                 let ti = re[b] * s + im[b] * c;

@@ -26,10 +26,34 @@ pub(crate) fn bessel_i0(x: f64) -> f64 {
 
 /// Kaiser window at `x` in `[-1, 1]` (0 outside), shape `beta`.
 pub(crate) fn kaiser(x: f64, beta: f64) -> f64 {
-    if !(-1.0..=1.0).contains(&x) {
-        return 0.0;
+    Kaiser::new(beta).at(x)
+}
+
+/// A Kaiser window of one shape, for tabulating many points: its normalisation
+/// `I₀(β)` is summed once instead of at every point (half the work of a table), and
+/// [`Kaiser::at`] gives exactly what [`kaiser`] gives.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Kaiser {
+    beta: f64,
+    norm: f64,
+}
+
+impl Kaiser {
+    /// The window of shape `beta`.
+    pub(crate) fn new(beta: f64) -> Self {
+        Kaiser {
+            beta,
+            norm: bessel_i0(beta),
+        }
     }
-    bessel_i0(beta * (1.0 - x * x).sqrt()) / bessel_i0(beta)
+
+    /// The window at `x` in `[-1, 1]` (0 outside).
+    pub(crate) fn at(&self, x: f64) -> f64 {
+        if !(-1.0..=1.0).contains(&x) {
+            return 0.0;
+        }
+        bessel_i0(self.beta * (1.0 - x * x).sqrt()) / self.norm
+    }
 }
 
 /// Normalised sinc: `sin(πx) / (πx)`, 1 at 0.
