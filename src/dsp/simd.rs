@@ -17,7 +17,8 @@ use std::sync::atomic::{AtomicU8, Ordering};
 pub(crate) enum Isa {
     /// The scalar reference kernels; runs everywhere.
     Scalar,
-    /// AVX2: 8 f32 lanes per vector.
+    /// AVX2 with FMA (every AVX2 CPU has it; the sinc band kernels use it): 8 f32 lanes
+    /// per vector.
     #[cfg(target_arch = "x86_64")]
     Avx2,
     /// AVX-512F (with AVX2): 16 f32 lanes per vector.
@@ -42,7 +43,7 @@ static DETECTED: AtomicU8 = AtomicU8::new(0);
 fn probe() -> Isa {
     #[cfg(target_arch = "x86_64")]
     {
-        if is_x86_feature_detected!("avx2") {
+        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
             if is_x86_feature_detected!("avx512f") {
                 return Isa::Avx512;
             }

@@ -12,7 +12,8 @@
 //! Kernels: a scalar reference for every tier, plus AVX2 (8 lanes) and AVX-512F
 //! (16 lanes) versions picked at construction by runtime feature detection. The SIMD
 //! versions are bit-identical to the reference (same f32 operations in the same order,
-//! no FMA), so a render never depends on the CPU. See `bench_interp` in `tools/` for
+//! fused multiply-adds exactly where the reference uses `mul_add`), so a render never
+//! depends on the CPU. See `bench_interp` in `tools/` for
 //! quality and speed figures.
 //!
 //! ```
@@ -68,7 +69,8 @@ pub enum Interpolation {
     Linear,
     /// Four-point cubic Hermite (Catmull–Rom).
     Cubic,
-    /// Kaiser-windowed sinc, 32 taps, band-limited (cutoff scaled) when the rate exceeds 1.
+    /// Kaiser-windowed sinc, 32 taps, band-limited (cutoff scaled, per eighth-octave rate
+    /// band) when the rate exceeds 1.
     Sinc,
 }
 

@@ -13,32 +13,49 @@
 //!   content below 0.45 fs (which lands above 0.55 fs) is stopped, at the price of a gentle
 //!   roll-off between 0.35 and 0.45 fs.
 //!
-//! At a rate `r > 1` the same table is read at `u = d / r` and the result scaled by
-//! `1 / r`: the cutoff moves to `0.45 fs / r` and the kernel widens to `16 r` samples
-//! either side, so pitching up does not alias. The tap count per side is rounded up to a
-//! multiple of 4 (`half = 4 · ceil(4 r)`, at most 128 for `r ≤ 8`) so that the taps split
-//! into whole 8-lane groups; taps past `16 r` have weight exactly 0.
+//! At rates ≤ 1 the table holds `k(u)` at `TABLE_RES` points per unit of `u`, stored as a
+//! polyphase table: phase `ph` (the top 10 bits of the position's fraction) holds the 32
+//! tap weights `k(j - ph / 1024)`, next to their differences to phase `ph + 1`, so a
+//! frame's weights are `P[ph][n] + D[ph][n] · t` with `t` the remaining 12 fraction bits
+//! — linear interpolation between table points, read with contiguous loads.
 //!
-//! The table holds `k(u)` at `TABLE_RES` points per unit of `u` and is read with linear
-//! interpolation; it ends with zeros so that out-of-window taps need no branch.
+//! # Rates above 1: one polyphase table per rate band
 //!
-//! At rates ≤ 1 (the 32-tap kernel) the same points are also stored as a polyphase
-//! table: phase `ph` (the top 10 bits of the position's fraction) holds the 32 tap
-//! weights `k(j - ph / 1024)`, next to their differences to phase `ph + 1`, so a frame's
-//! weights are `P[ph][n] + D[ph][n] · t` with `t` the remaining 12 fraction bits — the
-//! same linear interpolation between table points, read with contiguous loads instead of
-//! gathers. At rates > 1 the weights are computed per tap from `u = |d| / r`.
+//! Pitching up by `r > 1` needs the kernel widened to `k(d / r) / r` (cutoff
+//! `0.45 fs / r`, `16 r` taps either side) so that content above the new Nyquist does not
+//! alias. Computing those weights per tap and per frame (two table gathers per tap) ran at
+//! 16–32 M frames/s; instead the rates above 1 are split into [`BANDS`] bands, eight per
+//! octave (`r_b = 2^(b/8)`, `b = 1 ..= 24`, their fixed-point steps in [`BAND_STEPS`]),
+//! and each band has its own polyphase table, built once with the process-wide table:
+//! row `ph` holds `k(|j − ph / P| / r_b) / r_b` for the band's `2 · half` taps
+//! (`half = 8 · ceil(2 r_b)`, a multiple of 8 so that rows are whole 16-lane vectors;
+//! taps past `16 r_b` are exactly 0). A span at rate `r` uses the first band with
+//! `r_b ≥ r`: the positions stay exact, the cutoff is `0.45 fs / r_b`, at most 9 % (an
+//! eighth of an octave) lower than `0.45 fs / r` would be, never higher, so the band
+//! limit still holds. `P` is 1024, 512 or 256 phases for `r_b` up to 2, 4 and 8 — the
+//! kernel is `r_b` times smoother in the phase, so that keeps the spacing in `u` at
+//! ≤ 1/1024, as at rates ≤ 1. A frame's weights interpolate between rows `ph` and
+//! `ph + 1` (`w = a + (b − a) · t`, one fused multiply-add). All bands take ≈ 5.2 MB.
+//!
+//! The band kernels use fused multiply-adds (`f32::mul_add` here, FMA in the SIMD
+//! kernels: both round once, so they agree bit for bit); the rate ≤ 1 kernel keeps
+//! separate multiplies and adds, as it always had, so its renders did not change.
 //!
 //! # Summation order
 //!
-//! Tap `n` (counted from the leftmost, `n = 0 .. 2·half`) is accumulated into partial sum
-//! `n mod 8`, in increasing `n`; the eight partial sums are then combined as
+//! Rates ≤ 1: tap `n` (counted from the leftmost, `n = 0 .. 32`) is accumulated into
+//! partial sum `n mod 8`, in increasing `n`; the eight partial sums are then combined as
 //! `((a0+a4) + (a2+a6)) + ((a1+a5) + (a3+a7))`. The AVX2 kernel keeps the eight partial
 //! sums in one register and reduces it in the same tree, so results are bit-identical.
+//!
+//! Bands (rates > 1): tap `n` goes to partial sum `n mod 16` (`acc = w · x + acc`, fused),
+//! in increasing `n`; the sixteen are folded to eight as `a_l + a_(l+8)` and those
+//! combined as above. AVX-512 keeps the sixteen in one register, AVX2 in two (taps
+//! `16g .. 16g+8` and `16g+8 .. 16g+16`), and both reduce in this tree.
 
 use std::sync::OnceLock;
 
-use super::{frac_f32, Span, FRAC_BITS, FRAC_ONE, MAX_RATE};
+use super::{Span, FRAC_BITS, FRAC_ONE, MAX_RATE};
 use crate::dsp::window::{kaiser, kaiser_beta, sinc};
 
 /// Cutoff as a fraction of the source Nyquist frequency (at rates ≤ 1).
@@ -49,10 +66,8 @@ pub(super) const SINC_ATTEN_DB: f64 = 100.0;
 pub(super) const HALF_TAPS: u32 = 16;
 /// Table points per unit of `u` (per source sample at rates ≤ 1).
 pub(super) const TABLE_RES: usize = 1024;
-/// Index of the first of the two trailing zeros; table reads clamp to it.
-pub(super) const TABLE_LAST: usize = HALF_TAPS as usize * TABLE_RES + 1;
 /// Table length: `k(u)` for `u = 0 ..= 16` plus two trailing zeros.
-const TABLE_LEN: usize = TABLE_LAST + 2;
+const TABLE_LEN: usize = HALF_TAPS as usize * TABLE_RES + 3;
 /// Taps of the kernel at rates ≤ 1.
 pub(super) const TAPS: usize = 2 * HALF_TAPS as usize;
 /// Fraction bits below the polyphase phase: `2^(FRAC_BITS - PHASE_SHIFT) = TABLE_RES`.
@@ -61,7 +76,43 @@ const _: () = assert!(1 << (FRAC_BITS - PHASE_SHIFT) == TABLE_RES);
 /// `1 / 2^PHASE_SHIFT`, turning the bits below the phase into `t` in `[0, 1)` (exact).
 pub(super) const INV_PHASE: f32 = 1.0 / (1u32 << PHASE_SHIFT) as f32;
 
-/// The sampled kernel `k(u)` for `u ≥ 0` (it is even).
+/// Rate bands above 1: eight per octave up to [`MAX_RATE`].
+pub(super) const BANDS: usize = 24;
+/// Band `b`'s rate `2^((b + 1) / 8)` as a fixed-point step (rounded to the nearest
+/// integer, computed once offline so that no libm result decides which band a step
+/// falls in). A step uses the first band whose step is ≥ its own.
+pub(super) const BAND_STEPS: [u32; BANDS] = [
+    4573921, 4987896, 5439339, 5931642, 6468501, 7053950, 7692387, 8388608, 9147842, 9975792,
+    10878679, 11863283, 12937002, 14107901, 15384775, 16777216, 18295684, 19951585, 21757357,
+    23726566, 25874004, 28215802, 30769550, 33554432,
+];
+const _: () = assert!(BAND_STEPS[BANDS - 1] as f64 == MAX_RATE * FRAC_ONE as f64);
+
+/// Taps either side for a band of fixed-point step `s`: `8 · ceil(2 s / FRAC_ONE)`, which
+/// is ≥ `16 r` (the kernel's reach) and a multiple of 8.
+const fn band_half(s: u32) -> u32 {
+    8 * s.div_ceil(FRAC_ONE / 2)
+}
+
+/// Phase bits of a band's table: 10, 9 or 8 for rates up to 2, 4 and 8.
+const fn band_phase_bits(s: u32) -> u32 {
+    if s <= 2 * FRAC_ONE {
+        10
+    } else if s <= 4 * FRAC_ONE {
+        9
+    } else {
+        8
+    }
+}
+
+/// One rate band's polyphase table.
+pub(super) struct Band {
+    /// `2 · half` weights per row, `2^phase_bits + 1` rows: row `ph`, tap `n` is
+    /// `k(|n − (half − 1) − ph / P| / r_b) / r_b`.
+    pub(super) rows: Box<[f32]>,
+}
+
+/// The sampled kernel `k(u)` for `u ≥ 0` (it is even), and the polyphase tables.
 pub(crate) struct SincTable {
     /// `k(n / TABLE_RES)`, then zeros.
     pub(super) k: Box<[f32]>,
@@ -69,6 +120,8 @@ pub(crate) struct SincTable {
     pub(super) poly: Box<[f32]>,
     /// `dpoly[ph · TAPS + n]` = weight at phase `ph + 1` minus weight at `ph` (in f32).
     pub(super) dpoly: Box<[f32]>,
+    /// One table per rate band above 1.
+    pub(super) bands: Box<[Band]>,
 }
 
 impl std::fmt::Debug for SincTable {
@@ -76,26 +129,31 @@ impl std::fmt::Debug for SincTable {
         f.debug_struct("SincTable")
             .field("points", &self.k.len())
             .field("phases", &TABLE_RES)
+            .field("bands", &self.bands.len())
             .finish()
     }
+}
+
+/// The kernel `k(u)` in f64, 0 from `u = 16` on.
+fn kernel(u: f64, beta: f64) -> f64 {
+    let half = f64::from(HALF_TAPS);
+    if u >= half {
+        return 0.0;
+    }
+    SINC_CUTOFF * sinc(SINC_CUTOFF * u) * kaiser(u / half, beta)
 }
 
 impl SincTable {
     fn build() -> Self {
         let beta = kaiser_beta(SINC_ATTEN_DB);
-        let half = f64::from(HALF_TAPS);
         let mut k = vec![0.0f32; TABLE_LEN];
         for (n, v) in k
             .iter_mut()
             .enumerate()
-            .take(HALF_TAPS as usize * TABLE_RES + 1)
+            .take(HALF_TAPS as usize * TABLE_RES)
         {
-            let u = n as f64 / TABLE_RES as f64;
-            let w = kaiser(u / half, beta);
-            *v = (SINC_CUTOFF * sinc(SINC_CUTOFF * u) * w) as f32;
+            *v = kernel(n as f64 / TABLE_RES as f64, beta) as f32;
         }
-        // The window is 0 at u = 16 only in the limit; force the edge and the guard zeros.
-        k[HALF_TAPS as usize * TABLE_RES] = 0.0;
         // Phase ph, tap n (j = n - 15): distance |1024 j - ph| in table points.
         let at = |ph: usize, n: usize| {
             let x = (TABLE_RES * n) as i64 - (TABLE_RES * (HALF_TAPS as usize - 1) + ph) as i64;
@@ -109,10 +167,34 @@ impl SincTable {
                 dpoly[ph * TAPS + n] = at(ph + 1, n) - at(ph, n);
             }
         }
+        let bands = BAND_STEPS.iter().map(|&s| Self::band(s, beta)).collect();
         Self {
             k: k.into_boxed_slice(),
             poly: poly.into_boxed_slice(),
             dpoly: dpoly.into_boxed_slice(),
+            bands,
+        }
+    }
+
+    /// The table of the band of step `s`, from the f64 kernel.
+    fn band(s: u32, beta: f64) -> Band {
+        let r = f64::from(s) / f64::from(FRAC_ONE);
+        let half = band_half(s) as i64;
+        let taps = 2 * half as usize;
+        let phases = 1i64 << band_phase_bits(s);
+        // Distances are whole multiples of 1 / phases: tabulate |d| · phases once.
+        let dist: Vec<f32> = (0..=half * phases)
+            .map(|i| (kernel(i as f64 / (phases as f64 * r), beta) / r) as f32)
+            .collect();
+        let mut rows = vec![0.0f32; (phases as usize + 1) * taps];
+        for (ph, row) in rows.chunks_exact_mut(taps).enumerate() {
+            for (n, w) in row.iter_mut().enumerate() {
+                let d = (n as i64 - (half - 1)) * phases - ph as i64;
+                *w = dist[d.unsigned_abs() as usize];
+            }
+        }
+        Band {
+            rows: rows.into_boxed_slice(),
         }
     }
 
@@ -121,52 +203,57 @@ impl SincTable {
         static TABLE: OnceLock<SincTable> = OnceLock::new();
         TABLE.get_or_init(SincTable::build)
     }
-
-    /// Kernel weight at table coordinate `x = |d| · scale` (reference definition).
-    #[inline]
-    pub(super) fn weight(&self, x: f32) -> f32 {
-        let i = (x as i32).min(TABLE_LAST as i32);
-        let t = x - i as f32;
-        let a = self.k[i as usize];
-        let b = self.k[i as usize + 1];
-        a + (b - a) * t
-    }
 }
 
 /// Per-call kernel shape, derived from the span's step only.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct SincParams {
-    /// Taps either side: reads `i - (half - 1) ..= i + half`. A multiple of 4, ≥ 16.
+    /// Taps either side: reads `i - (half - 1) ..= i + half`. 16 at rates ≤ 1, else a
+    /// multiple of 8.
     pub half: u32,
-    /// Table points per source sample of distance: `TABLE_RES · min(1, 1/r)`.
-    pub scale: f32,
-    /// Output scale `min(1, 1/r)`, keeping unity DC gain when the kernel is widened.
-    pub norm: f32,
-    /// Rate ≤ 1: use the polyphase table (32 taps, no scaling).
+    /// Rate ≤ 1: use the 32-tap polyphase table; else `band` is the rate band.
     pub poly: bool,
+    /// Index in [`BAND_STEPS`] (0 when `poly`).
+    pub band: usize,
+    /// Fraction bits below the band's phase.
+    pub shift: u32,
 }
 
 impl SincParams {
     pub(super) fn new(step: u32) -> Self {
-        let max_step = (MAX_RATE * f64::from(FRAC_ONE)) as u32;
-        let step = step.min(max_step);
         if step <= FRAC_ONE {
             return Self {
                 half: HALF_TAPS,
-                scale: TABLE_RES as f32,
-                norm: 1.0,
                 poly: true,
+                band: 0,
+                shift: PHASE_SHIFT,
             };
         }
-        // 4 · ceil(16 r / 4), computed exactly in integers.
-        let quarters = (u64::from(step) * u64::from(HALF_TAPS) / 4).div_ceil(u64::from(FRAC_ONE));
-        let inv_rate = FRAC_ONE as f32 / step as f32;
+        // Steps above MAX_RATE (callers clamp) use the last band.
+        let band = BAND_STEPS.partition_point(|&s| s < step).min(BANDS - 1);
+        let s = BAND_STEPS[band];
         Self {
-            half: 4 * quarters as u32,
-            scale: TABLE_RES as f32 * inv_rate,
-            norm: inv_rate,
+            half: band_half(s),
             poly: false,
+            band,
+            shift: FRAC_BITS - band_phase_bits(s),
         }
+    }
+
+    /// Weights per row of the band table.
+    #[inline]
+    pub(super) fn taps(&self) -> usize {
+        2 * self.half as usize
+    }
+
+    /// A position's band phase (row) and the weight `t` in `[0, 1)` towards the next
+    /// row (exact: an integer below 2^14 times a power of two).
+    #[inline]
+    pub(super) fn band_phase(&self, p: u32) -> (usize, f32) {
+        let m = p & (FRAC_ONE - 1);
+        let low = m & ((1 << self.shift) - 1);
+        let t = low as f32 * f32::from_bits((127 - self.shift) << 23);
+        ((m >> self.shift) as usize, t)
     }
 }
 
@@ -186,7 +273,7 @@ pub(super) fn sample(table: &SincTable, sp: &SincParams, src: &[f32], span: Span
     if sp.poly {
         sample_poly(table, src, span, p)
     } else {
-        sample_wide(table, sp, src, span, p)
+        sample_band(table, sp, src, span, p)
     }
 }
 
@@ -213,18 +300,20 @@ fn sample_poly(table: &SincTable, src: &[f32], span: Span, p: u32) -> f32 {
     combine8(&acc)
 }
 
-/// Rates > 1: `2 · half` taps, weights from the table at `u = |d| / r`.
+/// Rates > 1: `2 · half` taps from the band's table, rows `ph` and `ph + 1`.
 #[inline]
-fn sample_wide(table: &SincTable, sp: &SincParams, src: &[f32], span: Span, p: u32) -> f32 {
+fn sample_band(table: &SincTable, sp: &SincParams, src: &[f32], span: Span, p: u32) -> f32 {
     let i = span.start + (p >> FRAC_BITS) as usize;
-    let f = frac_f32(p);
-    let first = i + 1 - sp.half as usize;
-    let j0 = 1 - sp.half as i32;
-    let mut acc = [0.0f32; 8];
-    for n in 0..2 * sp.half as usize {
-        let d = (j0 + n as i32) as f32 - f;
-        let w = table.weight(d.abs() * sp.scale);
-        acc[n % 8] += w * src[first + n];
+    let (ph, t) = sp.band_phase(p);
+    let taps = sp.taps();
+    let rows = &table.bands[sp.band].rows[ph * taps..][..2 * taps];
+    let (a, b) = rows.split_at(taps);
+    let x = &src[i + 1 - sp.half as usize..][..taps];
+    let mut acc = [0.0f32; 16];
+    for n in 0..taps {
+        let w = (b[n] - a[n]).mul_add(t, a[n]);
+        acc[n % 16] = w.mul_add(x[n], acc[n % 16]);
     }
-    combine8(&acc) * sp.norm
+    let folded: [f32; 8] = std::array::from_fn(|l| acc[l] + acc[l + 8]);
+    combine8(&folded)
 }

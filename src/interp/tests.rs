@@ -321,10 +321,81 @@ fn out_of_range_spans_assert_in_debug() {
 fn sinc_width_follows_rate() {
     assert_eq!(SincParams::new(FRAC_ONE / 2).half, 16);
     assert_eq!(SincParams::new(FRAC_ONE).half, 16);
-    assert_eq!(SincParams::new(FRAC_ONE + 1).half, 20);
+    // Just above 1: the first band (r = 2^(1/8)), 16 r ≈ 17.5 taps either side.
+    assert_eq!(SincParams::new(FRAC_ONE + 1).half, 24);
+    assert_eq!(SincParams::new(FRAC_ONE + 1).band, 0);
+    // A band's own step is in that band; one more is in the next.
     assert_eq!(SincParams::new(2 * FRAC_ONE).half, 32);
+    assert_eq!(SincParams::new(2 * FRAC_ONE).band, 7);
+    assert_eq!(SincParams::new(2 * FRAC_ONE + 1).band, 8);
+    assert_eq!(SincParams::new(2 * FRAC_ONE + 1).half, 40);
     assert_eq!(SincParams::new(8 * FRAC_ONE).half, 128);
+    assert_eq!(SincParams::new(u32::MAX).band, sinc::BANDS - 1);
     assert!(SincParams::new(8 * FRAC_ONE).half as usize <= PAD);
+    // Every band covers its kernel's reach, 16 r_b either side.
+    for (b, &s) in sinc::BAND_STEPS.iter().enumerate() {
+        let sp = SincParams::new(s);
+        assert_eq!(sp.band, b);
+        assert!(f64::from(sp.half) >= 16.0 * f64::from(s) / f64::from(FRAC_ONE));
+        assert_eq!(sp.taps() % 16, 0);
+    }
+}
+
+/// Each band table has unit DC gain at every phase tried, its last row is its first
+/// shifted by one tap (phase 1 = the next sample at phase 0), and taps past the
+/// kernel's reach are exactly 0.
+#[test]
+fn band_tables_have_unit_dc_gain_and_continue_across_samples() {
+    let t = sinc::SincTable::get();
+    assert_eq!(t.bands.len(), sinc::BANDS);
+    for (b, &s) in sinc::BAND_STEPS.iter().enumerate() {
+        let sp = SincParams::new(s);
+        let taps = sp.taps();
+        let rows = &t.bands[b].rows;
+        let phases = rows.len() / taps - 1;
+        assert_eq!(phases, 1 << (FRAC_BITS - sp.shift), "band {b}");
+        for ph in [0, 1, phases / 3, phases / 2, phases - 1, phases] {
+            let row = &rows[ph * taps..][..taps];
+            let dc: f64 = row.iter().map(|&w| f64::from(w)).sum();
+            assert!((dc - 1.0).abs() < 1e-4, "band {b} phase {ph}: DC gain {dc}");
+        }
+        let (first, last) = (&rows[..taps], &rows[phases * taps..]);
+        assert_eq!(&first[..taps - 1], &last[1..], "band {b}");
+        // Tap 0 is j = 1 - half; at phase 0 its distance is half - 1 ≥ 16 r_b only in
+        // the bands that round the width up, where the weight must be exactly 0.
+        let reach = 16.0 * f64::from(s) / f64::from(FRAC_ONE);
+        if f64::from(sp.half - 1) >= reach {
+            assert_eq!(first[0], 0.0, "band {b}");
+        }
+    }
+}
+
+/// Above rate 1, at a rate between two bands: a tone well inside the pass band comes
+/// through at unit gain, and one that would alias is removed.
+#[test]
+fn sinc_between_bands_passes_low_tones_and_stops_aliases() {
+    let rms = |v: &[f32]| {
+        (v.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+    };
+    let db = |v: &[f32]| 20.0 * (rms(v) / std::f64::consts::FRAC_1_SQRT_2).log10();
+    for rate in [1.03, 1.2, 1.3, 2.6, 5.0] {
+        // 0.2 / rate_b of the source rate is below the band's flat region (0.35 / r_b).
+        let pass = 0.2 / (rate * 1.1);
+        let (got, _) = play_sine(Interpolation::Sinc, pass, rate, 4096);
+        let level = db(&got[256..got.len() - 256]);
+        println!("sinc rate {rate}: tone {pass:.4} at {level:.4} dB");
+        assert!(level.abs() < 0.01, "rate {rate}: pass-band tone at {level:.4} dB");
+        // Lands at 1.1 × the output Nyquist: would alias to 0.45 fs. (Only a source
+        // tone, below 0.5, for rates above 1.1; the kernel stops it from 0.55 / r_b.)
+        if rate < 1.1 {
+            continue;
+        }
+        let stop = 0.55 / rate;
+        let (got, _) = play_sine(Interpolation::Sinc, stop, rate, 4096);
+        let level = db(&got[256..got.len() - 256]);
+        println!("sinc rate {rate}: alias of {stop:.4} at {level:.1} dB");
+        assert!(level < -60.0, "rate {rate}: alias only {level:.1} dB down");
+    }
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! AVX2 and AVX-512F kernels.
 //!
 //! Each kernel evaluates, per lane, exactly the f32 operations of its scalar reference in
-//! `scalar.rs` / `sinc.rs` (no FMA, same association), so results are bit-identical to
+//! `scalar.rs` / `sinc.rs` (same association; FMA exactly where the reference calls
+//! `mul_add` — only the sinc band kernels above rate 1), so results are bit-identical to
 //! the reference on every CPU. Kernels process whole vectors of frames and return how
 //! many frames they did; the caller finishes the tail with the scalar reference.
 //!
@@ -32,8 +33,8 @@
 //! width's own window fetch (the paths above). The generic code is `#[inline(always)]`
 //! and instantiated only inside the `#[target_feature]` entry points ([`drive_avx2`],
 //! [`drive_avx512`]), so each instance compiles to straight-line code for its
-//! instruction set, as if written out by hand. Sinc has an AVX2 kernel only; AVX-512
-//! CPUs run it too.
+//! instruction set, as if written out by hand. Sinc has an AVX2 (+ FMA) kernel only,
+//! vectorised across taps and reducing eight frames at a time; AVX-512 CPUs run it too.
 //!
 //! # Safety
 //!
@@ -47,8 +48,8 @@
 use std::arch::x86_64::*;
 
 use super::scalar::gain_at;
-use super::sinc::{phase, SincParams, SincTable, HALF_TAPS, TABLE_LAST, TAPS};
-use super::{frac_f32, Interpolation, PanVoice, Slope, Span, FRAC_BITS, FRAC_ONE, MANY_FRAMES};
+use super::sinc::{phase, SincParams, SincTable, HALF_TAPS, TAPS};
+use super::{Interpolation, PanVoice, Slope, Span, FRAC_BITS, FRAC_ONE, MANY_FRAMES};
 use crate::dsp::simd::Isa;
 
 const FRAC_MASK: i32 = (FRAC_ONE - 1) as i32;
@@ -676,8 +677,7 @@ pub(super) unsafe fn mix(
         Interpolation::Nearest => drive_on::<Nearest, 1>(isa, base, avail, span, &gains, o, frames),
         Interpolation::Linear => drive_on::<Linear, 1>(isa, base, avail, span, &gains, o, frames),
         Interpolation::Cubic => drive_on::<Cubic, 1>(isa, base, avail, span, &gains, o, frames),
-        Interpolation::Sinc if isa == Isa::Scalar => 0,
-        Interpolation::Sinc => sinc_mix_avx2(table, base, span, gain, out),
+        Interpolation::Sinc => sinc_on::<1>(isa, table, base, span, &gains, o, frames),
     }
 }
 
@@ -703,53 +703,19 @@ pub(super) unsafe fn mix_pan(
         Interpolation::Nearest => drive_on::<Nearest, 2>(isa, base, avail, span, gains, o, frames),
         Interpolation::Linear => drive_on::<Linear, 2>(isa, base, avail, span, gains, o, frames),
         Interpolation::Cubic => drive_on::<Cubic, 2>(isa, base, avail, span, gains, o, frames),
-        Interpolation::Sinc if isa == Isa::Scalar => 0,
-        Interpolation::Sinc => sinc_pan_avx2(table, base, span, gains, out_l, out_r),
+        Interpolation::Sinc => sinc_on::<2>(isa, table, base, span, gains, o, frames),
     }
 }
 
 // ---------------------------------------------------------------------------------------
-// Sinc, AVX2
+// Sinc
 // ---------------------------------------------------------------------------------------
 
-/// One sinc output sample at a rate > 1 (as `sinc::sample_wide`), vectorised across
-/// taps (8 strided partial sums).
+/// The eight partial sums of one sinc sample at a rate ≤ 1, from the polyphase table (as
+/// `sinc::sample_poly` before its reduction): contiguous loads, no gathers.
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn sinc1(table: *const f32, sp: &SincParams, base: *const f32, p: u32) -> f32 {
-    let half = sp.half as i32;
-    let i = (p >> FRAC_BITS) as isize;
-    let f = _mm256_set1_ps(frac_f32(p));
-    let scale = _mm256_set1_ps(sp.scale);
-    let sign = _mm256_set1_ps(-0.0);
-    let last = _mm256_set1_epi32(TABLE_LAST as i32);
-    let first = base.offset(i + 1 - half as isize);
-    let mut j = _mm256_add_epi32(
-        _mm256_set1_epi32(1 - half),
-        _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
-    );
-    let eight = _mm256_set1_epi32(8);
-    let mut acc = _mm256_setzero_ps();
-    for g in 0..(2 * half as usize) / 8 {
-        let d = _mm256_sub_ps(_mm256_cvtepi32_ps(j), f);
-        let x = _mm256_mul_ps(_mm256_andnot_ps(sign, d), scale);
-        let idx = _mm256_min_epi32(_mm256_cvttps_epi32(x), last);
-        let t = _mm256_sub_ps(x, _mm256_cvtepi32_ps(idx));
-        let a = _mm256_i32gather_ps::<4>(table, idx);
-        let b = _mm256_i32gather_ps::<4>(table.add(1), idx);
-        let w = _mm256_add_ps(a, _mm256_mul_ps(_mm256_sub_ps(b, a), t));
-        let s = _mm256_loadu_ps(first.add(8 * g));
-        acc = _mm256_add_ps(acc, _mm256_mul_ps(w, s));
-        j = _mm256_add_epi32(j, eight);
-    }
-    hsum8(acc) * sp.norm
-}
-
-/// One sinc output sample at a rate ≤ 1, from the polyphase table (as
-/// `sinc::sample_poly`): contiguous loads, no gathers.
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn sinc1_poly(table: &SincTable, base: *const f32, p: u32) -> f32 {
+unsafe fn poly_acc(table: &SincTable, base: *const f32, p: u32) -> __m256 {
     let i = (p >> FRAC_BITS) as usize;
     let (ph, t) = phase(p);
     let tv = _mm256_set1_ps(t);
@@ -764,7 +730,33 @@ unsafe fn sinc1_poly(table: &SincTable, base: *const f32, p: u32) -> f32 {
         );
         acc = _mm256_add_ps(acc, _mm256_mul_ps(w, _mm256_loadu_ps(x.add(8 * g))));
     }
-    hsum8(acc)
+    acc
+}
+
+/// One sinc sample at a rate > 1 from its band's table `rows` (as `sinc::sample_band`
+/// before its reduction), AVX2 + FMA: the partial sums `n mod 16` in two registers
+/// (taps `16g .. 16g+8` and `16g+8 .. 16g+16`), folded to eight (`a_l + a_(l+8)`).
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn band_acc(rows: *const f32, sp: &SincParams, base: *const f32, p: u32) -> __m256 {
+    let i = (p >> FRAC_BITS) as isize;
+    let (ph, t) = sp.band_phase(p);
+    let taps = sp.taps();
+    let a = rows.add(ph * taps);
+    let b = a.add(taps);
+    let x = base.offset(i + 1 - sp.half as isize);
+    let tv = _mm256_set1_ps(t);
+    let (mut lo, mut hi) = (_mm256_setzero_ps(), _mm256_setzero_ps());
+    for g in 0..taps / 16 {
+        let o = 16 * g;
+        let a0 = _mm256_loadu_ps(a.add(o));
+        let a1 = _mm256_loadu_ps(a.add(o + 8));
+        let w0 = _mm256_fmadd_ps(_mm256_sub_ps(_mm256_loadu_ps(b.add(o)), a0), tv, a0);
+        let w1 = _mm256_fmadd_ps(_mm256_sub_ps(_mm256_loadu_ps(b.add(o + 8)), a1), tv, a1);
+        lo = _mm256_fmadd_ps(w0, _mm256_loadu_ps(x.add(o)), lo);
+        hi = _mm256_fmadd_ps(w1, _mm256_loadu_ps(x.add(o + 8)), hi);
+    }
+    _mm256_add_ps(lo, hi)
 }
 
 /// `((a0+a4) + (a2+a6)) + ((a1+a5) + (a3+a7))`, as `sinc::combine8`.
@@ -777,51 +769,144 @@ fn hsum8(acc: __m256) -> f32 {
     _mm_cvtss_f32(s1)
 }
 
-/// One sinc sample at fixed-point offset `p`, by the path `sp` selects.
+/// Halves `[x.lo, y.lo] + [x.hi, y.hi]`: frames `x` and `y` folded 8 → 4
+/// (`a_l + a_(l+4)`), one per 128-bit half.
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn sinc_any(table: &SincTable, sp: &SincParams, base: *const f32, p: u32) -> f32 {
-    if sp.poly {
-        sinc1_poly(table, base, p)
+fn fold4(x: __m256, y: __m256) -> __m256 {
+    _mm256_add_ps(
+        _mm256_permute2f128_ps::<0x20>(x, y),
+        _mm256_permute2f128_ps::<0x31>(x, y),
+    )
+}
+
+/// Eight frames' partial sums reduced together, frame `f` in lane `f`: [`hsum8`]'s
+/// tree on each, with the frames transposed through shuffles, so each sum is
+/// bit-identical to the one-frame reduction (IEEE addition commutes) in about half its
+/// instructions, and the gains can then be applied eight frames at a time.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn reduce8(a: &[__m256; 8]) -> __m256 {
+    // Half h of bXY holds frame X (h = 0) or Y (h = 1): b0..b3.
+    let b01 = fold4(a[0], a[1]);
+    let b23 = fold4(a[2], a[3]);
+    let b45 = fold4(a[4], a[5]);
+    let b67 = fold4(a[6], a[7]);
+    // Per half [x.b0 + x.b2, x.b1 + x.b3, y.b0 + y.b2, y.b1 + y.b3]: r0 has frames 0, 2
+    // (low half) and 1, 3 (high); r1 frames 4, 6 and 5, 7.
+    let r0 = _mm256_add_ps(
+        _mm256_shuffle_ps::<0x44>(b01, b23),
+        _mm256_shuffle_ps::<0xEE>(b01, b23),
+    );
+    let r1 = _mm256_add_ps(
+        _mm256_shuffle_ps::<0x44>(b45, b67),
+        _mm256_shuffle_ps::<0xEE>(b45, b67),
+    );
+    // Per half: c0 + c1 of each frame: low [f0, f2, f4, f6], high [f1, f3, f5, f7].
+    let t = _mm256_add_ps(
+        _mm256_shuffle_ps::<0x88>(r0, r1),
+        _mm256_shuffle_ps::<0xDD>(r0, r1),
+    );
+    _mm256_permutevar8x32_ps(t, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7))
+}
+
+/// Which sinc kernel a loop runs (const-generic parameter of [`sinc_frames`]).
+const POLY: u8 = 0;
+const BAND: u8 = 1;
+
+/// The partial sums of one frame by kernel `K`.
+#[inline(always)]
+unsafe fn sinc_acc<const K: u8>(
+    table: &SincTable,
+    rows: *const f32,
+    sp: &SincParams,
+    base: *const f32,
+    p: u32,
+) -> __m256 {
+    if K == POLY {
+        poly_acc(table, base, p)
     } else {
-        sinc1(table.k.as_ptr(), sp, base, p)
+        band_acc(rows, sp, base, p)
     }
 }
 
-/// Sinc `mix`, every frame (no scalar tail needed).
-#[target_feature(enable = "avx2")]
-unsafe fn sinc_mix_avx2(
+/// Every frame of a sinc call into `C` outputs with their own gain ramps, as the scalar
+/// `mix_with` / `mix_pan_with` (output `c` gets `+= sample · gain_c(k)`): eight frames at
+/// a time, reduced together ([`reduce8`]) with the gains applied in vectors, then the last
+/// frames one by one. Inlined into the `#[target_feature]` entry point, so that the
+/// sample kernels inline into it.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)] // the kernel's inputs, outputs and frame count
+unsafe fn sinc_frames<const C: usize, const K: u8>(
     table: &SincTable,
+    sp: &SincParams,
     base: *const f32,
     span: Span,
-    gain: Slope,
-    out: &mut [f32],
-) -> usize {
-    let sp = SincParams::new(span.step);
-    for (k, o) in out.iter_mut().enumerate() {
-        let p = span.frac.wrapping_add((k as u32).wrapping_mul(span.step));
-        *o += sinc_any(table, &sp, base, p) * gain_at(gain, k);
+    gains: &[Slope; C],
+    out: [*mut f32; C],
+    frames: usize,
+) {
+    let rows = table.bands[sp.band].rows.as_ptr();
+    let pos = |k: usize| span.frac.wrapping_add((k as u32).wrapping_mul(span.step));
+    let g0 = gains.map(|g| _mm256_set1_ps(g.start));
+    let gd = gains.map(|g| _mm256_set1_ps(g.step));
+    let mut kf = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
+    let whole = frames / 8 * 8;
+    for k in (0..whole).step_by(8) {
+        let mut sums = [_mm256_setzero_ps(); 8];
+        for (f, s) in sums.iter_mut().enumerate() {
+            *s = sinc_acc::<K>(table, rows, sp, base, pos(k + f));
+        }
+        let v = reduce8(&sums);
+        for c in 0..C {
+            let g = _mm256_add_ps(g0[c], _mm256_mul_ps(kf, gd[c]));
+            let o = out[c].add(k);
+            _mm256_storeu_ps(o, _mm256_add_ps(_mm256_loadu_ps(o), _mm256_mul_ps(v, g)));
+        }
+        kf = _mm256_add_ps(kf, _mm256_set1_ps(8.0));
     }
-    out.len()
+    for k in whole..frames {
+        let v = hsum8(sinc_acc::<K>(table, rows, sp, base, pos(k)));
+        for (o, &g) in out.iter().zip(gains) {
+            *o.add(k) += v * gain_at(g, k);
+        }
+    }
 }
 
-/// Sinc `mix_pan`, every frame.
-#[target_feature(enable = "avx2")]
-unsafe fn sinc_pan_avx2(
+/// Sinc on AVX2 + FMA, every frame (no scalar tail needed). AVX-512 CPUs run it too:
+/// this machine has no AVX-512, so a 16-lane version could not be checked against the
+/// reference here and is not included.
+#[target_feature(enable = "avx2,fma")]
+unsafe fn sinc_avx2<const C: usize>(
     table: &SincTable,
     base: *const f32,
     span: Span,
-    gains: &[Slope; 2],
-    out_l: &mut [f32],
-    out_r: &mut [f32],
+    gains: &[Slope; C],
+    out: [*mut f32; C],
+    frames: usize,
 ) -> usize {
     let sp = SincParams::new(span.step);
-    let n = out_l.len().min(out_r.len());
-    for (k, (l, r)) in out_l.iter_mut().zip(out_r.iter_mut()).enumerate() {
-        let p = span.frac.wrapping_add((k as u32).wrapping_mul(span.step));
-        let v = sinc_any(table, &sp, base, p);
-        *l += v * gain_at(gains[0], k);
-        *r += v * gain_at(gains[1], k);
+    if sp.poly {
+        sinc_frames::<C, POLY>(table, &sp, base, span, gains, out, frames);
+    } else {
+        sinc_frames::<C, BAND>(table, &sp, base, span, gains, out, frames);
     }
-    n
+    frames
+}
+
+/// Sinc on the family `isa` (nothing for the scalar reference).
+#[inline(always)]
+unsafe fn sinc_on<const C: usize>(
+    isa: Isa,
+    table: &SincTable,
+    base: *const f32,
+    span: Span,
+    gains: &[Slope; C],
+    out: [*mut f32; C],
+    frames: usize,
+) -> usize {
+    match isa {
+        Isa::Scalar => 0,
+        Isa::Avx2 | Isa::Avx512 => sinc_avx2::<C>(table, base, span, gains, out, frames),
+    }
 }

@@ -1,9 +1,11 @@
 //! The interpolation tiers' measurements, shared by `bench_interp` and `report`: a
 //! pitch-shifted 1 kHz sine (48 kHz) rendered through an [`Interpolator`], its SNR
-//! against the exact shifted sine, and the median time per output frame of `mix_pan`.
+//! against the exact shifted sine, and the median thread CPU time per output frame of
+//! `mix_pan`.
 
 use std::hint::black_box;
-use std::time::Instant;
+
+use super::thread_cpu;
 
 use animaudio::interp::{Interpolation, Interpolator, Slope, Span, FRAC_BITS, FRAC_ONE, PAD};
 
@@ -165,7 +167,9 @@ pub fn time_pan(
     let block = block.min(((u32::MAX - FRAC_ONE) / step) as usize);
     let mut times = Vec::with_capacity(reps);
     for _ in 0..reps + 1 {
-        let t0 = Instant::now();
+        // This thread's CPU time: the machine is shared, and wall time would count the
+        // other tenants.
+        let t0 = thread_cpu();
         let mut pos = (PAD as u64) << FRAC_BITS;
         let mut left = frames;
         while left > 0 {
@@ -176,7 +180,7 @@ pub fn time_pan(
             left -= n;
         }
         black_box((&mut *l, &mut *r));
-        times.push(t0.elapsed().as_secs_f64() * 1e9 / frames as f64);
+        times.push((thread_cpu() - t0) * 1e9 / frames as f64);
     }
     times.remove(0); // warm-up
     times.sort_by(f64::total_cmp);
