@@ -28,14 +28,14 @@
 //! octave (`r_b = 2^(b/8)`, `b = 1 ..= 24`, their fixed-point steps in [`BAND_STEPS`]),
 //! and each band has its own polyphase table, built once with the process-wide table:
 //! row `ph` holds `k(|j − ph / P| / r_b) / r_b` for the band's `2 · half` taps
-//! (`half = 8 · ceil(2 r_b)`, a multiple of 8 so that rows are whole 16-lane vectors;
+//! (`half = 4 · ceil(4 r_b)`, a multiple of 4 so that rows are whole 8-lane vectors;
 //! taps past `16 r_b` are exactly 0). A span at rate `r` uses the first band with
 //! `r_b ≥ r`: the positions stay exact, the cutoff is `0.45 fs / r_b`, at most 9 % (an
 //! eighth of an octave) lower than `0.45 fs / r` would be, never higher, so the band
 //! limit still holds. `P` is 1024, 512 or 256 phases for `r_b` up to 2, 4 and 8 — the
 //! kernel is `r_b` times smoother in the phase, so that keeps the spacing in `u` at
 //! ≤ 1/1024, as at rates ≤ 1. A frame's weights interpolate between rows `ph` and
-//! `ph + 1` (`w = a + (b − a) · t`, one fused multiply-add). All bands take ≈ 5.2 MB.
+//! `ph + 1` (`w = a + (b − a) · t`, one fused multiply-add). All bands take ≈ 5.0 MB.
 //!
 //! The band kernels use fused multiply-adds (`f32::mul_add` here, FMA in the SIMD
 //! kernels: both round once, so they agree bit for bit); the rate ≤ 1 kernel keeps
@@ -50,8 +50,11 @@
 //!
 //! Bands (rates > 1): tap `n` goes to partial sum `n mod 16` (`acc = w · x + acc`, fused),
 //! in increasing `n`; the sixteen are folded to eight as `a_l + a_(l+8)` and those
-//! combined as above. AVX-512 keeps the sixteen in one register, AVX2 in two (taps
-//! `16g .. 16g+8` and `16g+8 .. 16g+16`), and both reduce in this tree.
+//! combined as above. The AVX2 kernel keeps the sixteen in two registers (taps
+//! `16g .. 16g+8` and `16g+8 .. 16g+16`; a row of `16g + 8` taps ends with one group in
+//! the first) and reduces in this tree. Sixteen rather than eight partial sums so that
+//! an AVX-512 kernel (one register, a masked last group) can give the same bits; none
+//! exists yet, as the machine this was written on has no AVX-512 to check one.
 
 use std::sync::OnceLock;
 
@@ -88,10 +91,10 @@ pub(super) const BAND_STEPS: [u32; BANDS] = [
 ];
 const _: () = assert!(BAND_STEPS[BANDS - 1] as f64 == MAX_RATE * FRAC_ONE as f64);
 
-/// Taps either side for a band of fixed-point step `s`: `8 · ceil(2 s / FRAC_ONE)`, which
-/// is ≥ `16 r` (the kernel's reach) and a multiple of 8.
+/// Taps either side for a band of fixed-point step `s`: `4 · ceil(4 s / FRAC_ONE)`, which
+/// is ≥ `16 r` (the kernel's reach) and a multiple of 4.
 const fn band_half(s: u32) -> u32 {
-    8 * s.div_ceil(FRAC_ONE / 2)
+    4 * s.div_ceil(FRAC_ONE / 4)
 }
 
 /// Phase bits of a band's table: 10, 9 or 8 for rates up to 2, 4 and 8.
@@ -209,7 +212,7 @@ impl SincTable {
 #[derive(Debug, Clone, Copy)]
 pub(super) struct SincParams {
     /// Taps either side: reads `i - (half - 1) ..= i + half`. 16 at rates ≤ 1, else a
-    /// multiple of 8.
+    /// multiple of 4.
     pub half: u32,
     /// Rate ≤ 1: use the 32-tap polyphase table; else `band` is the rate band.
     pub poly: bool,

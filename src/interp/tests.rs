@@ -322,13 +322,13 @@ fn sinc_width_follows_rate() {
     assert_eq!(SincParams::new(FRAC_ONE / 2).half, 16);
     assert_eq!(SincParams::new(FRAC_ONE).half, 16);
     // Just above 1: the first band (r = 2^(1/8)), 16 r ≈ 17.5 taps either side.
-    assert_eq!(SincParams::new(FRAC_ONE + 1).half, 24);
+    assert_eq!(SincParams::new(FRAC_ONE + 1).half, 20);
     assert_eq!(SincParams::new(FRAC_ONE + 1).band, 0);
     // A band's own step is in that band; one more is in the next.
     assert_eq!(SincParams::new(2 * FRAC_ONE).half, 32);
     assert_eq!(SincParams::new(2 * FRAC_ONE).band, 7);
     assert_eq!(SincParams::new(2 * FRAC_ONE + 1).band, 8);
-    assert_eq!(SincParams::new(2 * FRAC_ONE + 1).half, 40);
+    assert_eq!(SincParams::new(2 * FRAC_ONE + 1).half, 36);
     assert_eq!(SincParams::new(8 * FRAC_ONE).half, 128);
     assert_eq!(SincParams::new(u32::MAX).band, sinc::BANDS - 1);
     assert!(SincParams::new(8 * FRAC_ONE).half as usize <= PAD);
@@ -337,7 +337,7 @@ fn sinc_width_follows_rate() {
         let sp = SincParams::new(s);
         assert_eq!(sp.band, b);
         assert!(f64::from(sp.half) >= 16.0 * f64::from(s) / f64::from(FRAC_ONE));
-        assert_eq!(sp.taps() % 16, 0);
+        assert_eq!(sp.taps() % 8, 0);
     }
 }
 

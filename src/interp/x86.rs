@@ -756,6 +756,13 @@ unsafe fn band_acc(rows: *const f32, sp: &SincParams, base: *const f32, p: u32) 
         lo = _mm256_fmadd_ps(w0, _mm256_loadu_ps(x.add(o)), lo);
         hi = _mm256_fmadd_ps(w1, _mm256_loadu_ps(x.add(o + 8)), hi);
     }
+    if taps % 16 != 0 {
+        // The last 8 taps go to partial sums 0..8 only.
+        let o = taps - 8;
+        let a0 = _mm256_loadu_ps(a.add(o));
+        let w0 = _mm256_fmadd_ps(_mm256_sub_ps(_mm256_loadu_ps(b.add(o)), a0), tv, a0);
+        lo = _mm256_fmadd_ps(w0, _mm256_loadu_ps(x.add(o)), lo);
+    }
     _mm256_add_ps(lo, hi)
 }
 
