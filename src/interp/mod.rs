@@ -153,24 +153,27 @@ pub struct Interpolator {
 impl Interpolator {
     /// Kernels for `kind`, using SIMD where the CPU has it.
     ///
-    /// Detects CPU features and, on first use, builds the sinc table (allocates):
-    /// call it on the control side, not on the audio thread.
+    /// Detects CPU features and, on first use, builds the sinc table (allocates; the
+    /// sinc tier's first construction adds its rate bands, ≈ 5 MB): call it on the
+    /// control side, not on the audio thread.
     pub fn new(kind: Interpolation) -> Self {
-        Self {
-            kind,
-            isa: Isa::detect(),
-            table: SincTable::get(),
+        Self::with_isa(kind, Isa::detect())
+    }
+
+    /// Kernels for `kind` on the family `isa`; builds what the tier's kernels read.
+    fn with_isa(kind: Interpolation, isa: Isa) -> Self {
+        let table = SincTable::get();
+        if kind == Interpolation::Sinc {
+            // The rate bands, so that the audio thread only reads them.
+            table.bands();
         }
+        Self { kind, isa, table }
     }
 
     /// The scalar reference kernels for `kind`, whatever the CPU. Their results are
     /// bit-identical to [`new`](Self::new)'s; this exists for tests and benchmarks.
     pub fn reference(kind: Interpolation) -> Self {
-        Self {
-            kind,
-            isa: Isa::Scalar,
-            table: SincTable::get(),
-        }
+        Self::with_isa(kind, Isa::Scalar)
     }
 
     /// Kernels for `kind` from a named family — `"scalar"` (the reference), `"avx2"` or
@@ -178,11 +181,7 @@ impl Interpolator {
     /// this CPU or build lacks it. All families give bit-identical output; this exists
     /// so benchmarks and tests can compare them. Prefer [`new`](Self::new).
     pub fn with_backend(kind: Interpolation, backend: &str) -> Option<Self> {
-        Some(Self {
-            kind,
-            isa: Isa::from_name(backend)?,
-            table: SincTable::get(),
-        })
+        Some(Self::with_isa(kind, Isa::from_name(backend)?))
     }
 
     /// The tier.

@@ -123,8 +123,10 @@ pub(crate) struct SincTable {
     pub(super) poly: Box<[f32]>,
     /// `dpoly[ph · TAPS + n]` = weight at phase `ph + 1` minus weight at `ph` (in f32).
     pub(super) dpoly: Box<[f32]>,
-    /// One table per rate band above 1.
-    pub(super) bands: Box<[Band]>,
+    /// One table per rate band above 1, built by the first sinc [`Interpolator`]
+    /// (`super::Interpolator`) constructed, so that a process playing only the other
+    /// tiers never allocates their ≈ 5 MB.
+    bands: OnceLock<Box<[Band]>>,
 }
 
 impl std::fmt::Debug for SincTable {
@@ -132,7 +134,7 @@ impl std::fmt::Debug for SincTable {
         f.debug_struct("SincTable")
             .field("points", &self.k.len())
             .field("phases", &TABLE_RES)
-            .field("bands", &self.bands.len())
+            .field("bands", &self.bands.get().map_or(0, |b| b.len()))
             .finish()
     }
 }
@@ -170,12 +172,11 @@ impl SincTable {
                 dpoly[ph * TAPS + n] = at(ph + 1, n) - at(ph, n);
             }
         }
-        let bands = BAND_STEPS.iter().map(|&s| Self::band(s, beta)).collect();
         Self {
             k: k.into_boxed_slice(),
             poly: poly.into_boxed_slice(),
             dpoly: dpoly.into_boxed_slice(),
-            bands,
+            bands: OnceLock::new(),
         }
     }
 
@@ -199,6 +200,15 @@ impl SincTable {
         Band {
             rows: rows.into_boxed_slice(),
         }
+    }
+
+    /// The rate-band tables, built on the first call (control side: `Interpolator`
+    /// construction for the sinc tier makes it, so kernels only read them).
+    pub(super) fn bands(&self) -> &[Band] {
+        self.bands.get_or_init(|| {
+            let beta = kaiser_beta(SINC_ATTEN_DB);
+            BAND_STEPS.iter().map(|&s| Self::band(s, beta)).collect()
+        })
     }
 
     /// The process-wide table, built on first use (control side).
@@ -309,7 +319,7 @@ fn sample_band(table: &SincTable, sp: &SincParams, src: &[f32], span: Span, p: u
     let i = span.start + (p >> FRAC_BITS) as usize;
     let (ph, t) = sp.band_phase(p);
     let taps = sp.taps();
-    let rows = &table.bands[sp.band].rows[ph * taps..][..2 * taps];
+    let rows = &table.bands()[sp.band].rows[ph * taps..][..2 * taps];
     let (a, b) = rows.split_at(taps);
     let x = &src[i + 1 - sp.half as usize..][..taps];
     let mut acc = [0.0f32; 16];

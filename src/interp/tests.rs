@@ -337,7 +337,7 @@ fn sinc_width_follows_rate() {
         let sp = SincParams::new(s);
         assert_eq!(sp.band, b);
         assert!(f64::from(sp.half) >= 16.0 * f64::from(s) / f64::from(FRAC_ONE));
-        assert_eq!(sp.taps() % 8, 0);
+        assert!(sp.taps().is_multiple_of(8));
     }
 }
 
@@ -347,11 +347,11 @@ fn sinc_width_follows_rate() {
 #[test]
 fn band_tables_have_unit_dc_gain_and_continue_across_samples() {
     let t = sinc::SincTable::get();
-    assert_eq!(t.bands.len(), sinc::BANDS);
+    assert_eq!(t.bands().len(), sinc::BANDS);
     for (b, &s) in sinc::BAND_STEPS.iter().enumerate() {
         let sp = SincParams::new(s);
         let taps = sp.taps();
-        let rows = &t.bands[b].rows;
+        let rows = &t.bands()[b].rows;
         let phases = rows.len() / taps - 1;
         assert_eq!(phases, 1 << (FRAC_BITS - sp.shift), "band {b}");
         for ph in [0, 1, phases / 3, phases / 2, phases - 1, phases] {

@@ -756,7 +756,7 @@ unsafe fn band_acc(rows: *const f32, sp: &SincParams, base: *const f32, p: u32) 
         lo = _mm256_fmadd_ps(w0, _mm256_loadu_ps(x.add(o)), lo);
         hi = _mm256_fmadd_ps(w1, _mm256_loadu_ps(x.add(o + 8)), hi);
     }
-    if taps % 16 != 0 {
+    if !taps.is_multiple_of(16) {
         // The last 8 taps go to partial sums 0..8 only.
         let o = taps - 8;
         let a0 = _mm256_loadu_ps(a.add(o));
@@ -853,7 +853,11 @@ unsafe fn sinc_frames<const C: usize, const K: u8>(
     out: [*mut f32; C],
     frames: usize,
 ) {
-    let rows = table.bands[sp.band].rows.as_ptr();
+    let rows = if K == POLY {
+        std::ptr::null()
+    } else {
+        table.bands()[sp.band].rows.as_ptr()
+    };
     let pos = |k: usize| span.frac.wrapping_add((k as u32).wrapping_mul(span.step));
     let g0 = gains.map(|g| _mm256_set1_ps(g.start));
     let gd = gains.map(|g| _mm256_set1_ps(g.step));
