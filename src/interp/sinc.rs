@@ -59,7 +59,7 @@
 use std::sync::OnceLock;
 
 use super::{Span, FRAC_BITS, FRAC_ONE, MAX_RATE};
-use crate::dsp::window::{kaiser, kaiser_beta, sinc};
+use crate::dsp::window::{kaiser_beta, sinc, Kaiser};
 
 /// Cutoff as a fraction of the source Nyquist frequency (at rates ≤ 1).
 pub(super) const SINC_CUTOFF: f64 = 0.9;
@@ -140,24 +140,24 @@ impl std::fmt::Debug for SincTable {
 }
 
 /// The kernel `k(u)` in f64, 0 from `u = 16` on.
-fn kernel(u: f64, beta: f64) -> f64 {
+fn kernel(u: f64, window: &Kaiser) -> f64 {
     let half = f64::from(HALF_TAPS);
     if u >= half {
         return 0.0;
     }
-    SINC_CUTOFF * sinc(SINC_CUTOFF * u) * kaiser(u / half, beta)
+    SINC_CUTOFF * sinc(SINC_CUTOFF * u) * window.at(u / half)
 }
 
 impl SincTable {
     fn build() -> Self {
-        let beta = kaiser_beta(SINC_ATTEN_DB);
+        let window = Kaiser::new(kaiser_beta(SINC_ATTEN_DB));
         let mut k = vec![0.0f32; TABLE_LEN];
         for (n, v) in k
             .iter_mut()
             .enumerate()
             .take(HALF_TAPS as usize * TABLE_RES)
         {
-            *v = kernel(n as f64 / TABLE_RES as f64, beta) as f32;
+            *v = kernel(n as f64 / TABLE_RES as f64, &window) as f32;
         }
         // Phase ph, tap n (j = n - 15): distance |1024 j - ph| in table points.
         let at = |ph: usize, n: usize| {
@@ -181,14 +181,14 @@ impl SincTable {
     }
 
     /// The table of the band of step `s`, from the f64 kernel.
-    fn band(s: u32, beta: f64) -> Band {
+    fn band(s: u32, window: &Kaiser) -> Band {
         let r = f64::from(s) / f64::from(FRAC_ONE);
         let half = band_half(s) as i64;
         let taps = 2 * half as usize;
         let phases = 1i64 << band_phase_bits(s);
         // Distances are whole multiples of 1 / phases: tabulate |d| · phases once.
         let dist: Vec<f32> = (0..=half * phases)
-            .map(|i| (kernel(i as f64 / (phases as f64 * r), beta) / r) as f32)
+            .map(|i| (kernel(i as f64 / (phases as f64 * r), window) / r) as f32)
             .collect();
         let mut rows = vec![0.0f32; (phases as usize + 1) * taps];
         for (ph, row) in rows.chunks_exact_mut(taps).enumerate() {
@@ -206,8 +206,8 @@ impl SincTable {
     /// construction for the sinc tier makes it, so kernels only read them).
     pub(super) fn bands(&self) -> &[Band] {
         self.bands.get_or_init(|| {
-            let beta = kaiser_beta(SINC_ATTEN_DB);
-            BAND_STEPS.iter().map(|&s| Self::band(s, beta)).collect()
+            let window = Kaiser::new(kaiser_beta(SINC_ATTEN_DB));
+            BAND_STEPS.iter().map(|&s| Self::band(s, &window)).collect()
         })
     }
 
