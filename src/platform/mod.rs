@@ -398,4 +398,172 @@ mod tests {
         assert_eq!(t.channels, 1, "the bank's override applies");
         assert_eq!(t.codec, Codec::Pcm16, "the behaviour's override wins");
     }
+
+    /// A valid profile with `fields` replacing or adding to a minimal set (no
+    /// alignment, no reservation, no min_rate: their defaults apply).
+    fn text(fields: &[(&str, &str)]) -> String {
+        let mut all = vec![
+            ("rate", "48000"),
+            ("channels", "2"),
+            ("one_shot_codec", "\"pcm16\""),
+            ("loop_codec", "\"pcm16\""),
+            ("budget_bytes", "1000"),
+        ];
+        for &(k, v) in fields {
+            match all.iter_mut().find(|(key, _)| *key == k) {
+                Some(slot) => slot.1 = v,
+                None => all.push((k, v)),
+            }
+        }
+        all.iter().map(|(k, v)| format!("{k} = {v}\n")).collect()
+    }
+
+    /// The fields the profile's diagnostics name (empty: it loads).
+    fn refused(text: &str) -> Vec<String> {
+        match Platform::parse(text, Path::new("platforms/handheld.toml")) {
+            Ok(_) => Vec::new(),
+            Err(PlatformError::Invalid(d)) => d.into_iter().map(|d| d.field).collect(),
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    #[test]
+    fn omitted_fields_take_their_documented_defaults() {
+        let p = Platform::parse(&text(&[]), Path::new("platforms/handheld.toml")).unwrap();
+        assert_eq!(p.name, "handheld", "the name defaults to the file stem");
+        assert_eq!(p.alignment, 1);
+        assert_eq!(p.min_rate, 11_025);
+        assert_eq!(p.byte_order, ByteOrder::Little);
+        assert_eq!(p.reserved_bytes, 0);
+        assert_eq!(p.usable_bytes(), 1000);
+        let p = Platform::parse(
+            &text(&[("reserved_bytes", "300")]),
+            Path::new("platforms/handheld.toml"),
+        )
+        .unwrap();
+        assert_eq!(p.usable_bytes(), 700, "the budget less the reservation");
+    }
+
+    /// Every range's both ends, inside and one step outside, each refused naming
+    /// its own field.
+    #[test]
+    fn each_range_is_checked_at_both_ends_by_field() {
+        let max_budget = MAX_BUDGET.to_string();
+        let over_budget = (MAX_BUDGET + 1).to_string();
+        let accepted: &[&[(&str, &str)]] = &[
+            &[("rate", "8000")],
+            &[("rate", "192000")],
+            &[("min_rate", "8000")],
+            &[("channels", "1")],
+            &[("budget_bytes", &max_budget)],
+            &[("budget_bytes", "1"), ("reserved_bytes", "0")],
+            &[("reserved_bytes", "999")],
+            &[("alignment", "4096")],
+            &[("alignment", "1")],
+            &[("name", "\"handheld-2\"")],
+        ];
+        for fields in accepted {
+            assert_eq!(refused(&text(fields)), Vec::<String>::new(), "{fields:?}");
+        }
+        let refused_as: &[(&[(&str, &str)], &str)] = &[
+            (&[("rate", "7999")], "rate"),
+            (&[("rate", "192001")], "rate"),
+            (&[("min_rate", "7999")], "min_rate"),
+            (&[("channels", "0")], "channels"),
+            (&[("channels", "3")], "channels"),
+            (&[("budget_bytes", "0")], "budget_bytes"),
+            (&[("budget_bytes", &over_budget)], "budget_bytes"),
+            (&[("reserved_bytes", "1000")], "reserved_bytes"),
+            (&[("alignment", "3")], "alignment"),
+            (&[("alignment", "8192")], "alignment"),
+            (&[("alignment", "0")], "alignment"),
+            (&[("name", "\"a/b\"")], "name"),
+            (&[("name", "\"../up\"")], "name"),
+        ];
+        for (fields, field) in refused_as {
+            let got = refused(&text(fields));
+            assert!(got.iter().any(|f| f == field), "{fields:?}: {got:?}");
+        }
+    }
+
+    #[test]
+    fn overrides_are_counted_and_their_fields_checked() {
+        let table = |n: usize| -> String {
+            (0..n)
+                .map(|i| format!("[overrides.b{i}]\nrate = 8000\n"))
+                .collect()
+        };
+        let base = text(&[]);
+        assert!(refused(&format!("{base}{}", table(MAX_OVERRIDES))).is_empty());
+        assert_eq!(
+            refused(&format!("{base}{}", table(MAX_OVERRIDES + 1))),
+            ["overrides"]
+        );
+        assert_eq!(
+            refused(&format!(
+                "{base}[overrides.rain]\nrate = 7999\nchannels = 3\n"
+            )),
+            ["overrides.rain.rate", "overrides.rain.channels"]
+        );
+    }
+
+    /// A scratch profile folder, removed when dropped.
+    struct Dir(PathBuf);
+    impl Dir {
+        fn new(tag: &str) -> Self {
+            let d = std::env::temp_dir()
+                .join(format!("animaudio-platform-{tag}-{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&d);
+            std::fs::create_dir_all(d.join("profiles")).unwrap();
+            Self(d)
+        }
+    }
+    impl Drop for Dir {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    #[test]
+    fn find_prefers_a_file_falls_back_to_the_builtin_and_never_leaves_the_folder() {
+        let d = Dir::new("find");
+        let profiles = d.0.join("profiles");
+        // No file: the built-in one.
+        assert_eq!(
+            Platform::find("ps2", &profiles).unwrap(),
+            Platform::builtin("ps2").unwrap()
+        );
+        // A file of that name replaces it.
+        std::fs::write(profiles.join("ps2.toml"), text(&[("rate", "44100")])).unwrap();
+        let p = Platform::find("ps2", &profiles).unwrap();
+        assert_eq!((p.name.as_str(), p.rate), ("ps2", 44_100));
+        // Neither: unknown, naming the built-ins and the folder.
+        let e = Platform::find("handheld", &profiles).unwrap_err();
+        assert!(matches!(e, PlatformError::Unknown { .. }), "{e:?}");
+        assert!(
+            e.to_string().contains("pc, ps2, xbox, gamecube, mobile"),
+            "{e}"
+        );
+        // A name reaching out of the folder is unknown, even where the file exists.
+        std::fs::write(d.0.join("outside.toml"), text(&[])).unwrap();
+        let e = Platform::find("../outside", &profiles).unwrap_err();
+        assert!(matches!(e, PlatformError::Unknown { .. }), "{e:?}");
+    }
+
+    #[test]
+    fn all_lists_the_builtins_in_order_then_other_profile_files_by_name() {
+        let d = Dir::new("all");
+        let profiles = d.0.join("profiles");
+        std::fs::write(profiles.join("zed.toml"), text(&[])).unwrap();
+        std::fs::write(profiles.join("handheld.toml"), text(&[])).unwrap();
+        std::fs::write(profiles.join("pc.toml"), text(&[("rate", "44100")])).unwrap();
+        std::fs::write(profiles.join("notes.txt"), "not a profile").unwrap();
+        let all = Platform::all(&profiles).unwrap();
+        let names: Vec<&str> = all.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(
+            names,
+            ["pc", "ps2", "xbox", "gamecube", "mobile", "handheld", "zed"]
+        );
+        assert_eq!(all[0].rate, 44_100, "pc.toml replaces the built-in pc");
+    }
 }

@@ -58,3 +58,101 @@ fn each_mistake_names_its_line_and_field() {
         assert!(got.starts_with(want), "\n got: {got}\nwant: {want}");
     }
 }
+
+/// Every problem of a scene, as `line: field: message`.
+fn all(dir: &TempDir, text: &str) -> Vec<String> {
+    let path = dir.path("bad.toml");
+    std::fs::write(&path, text).unwrap();
+    let err = match Scene::load(&path) {
+        Err(e) => e,
+        Ok(s) => match s.compile(&CompileOptions::default()) {
+            Ok(_) => return Vec::new(),
+            Err(e) => e,
+        },
+    };
+    err.diagnostics()
+        .iter()
+        .map(|d| format!("{}: {}: {}", d.line.unwrap_or(0), d.field, d.message))
+        .collect()
+}
+
+/// `[effects.distance]` at each edge of its ranges: inside loads, one step outside
+/// is refused once, naming the field and its bound (TOML writes `inf` and `nan`).
+#[test]
+fn distance_settings_are_refused_at_their_bounds_once_by_field() {
+    let dir = TempDir::new("scene-errors-distance");
+    write_tone(&dir);
+    let e = "[[emitter]]\nname = \"a\"\nbehaviour = \"tone.toml\"\neffects = [\"distance\"]\n";
+    let scene = |reference: &str, max: &str, rolloff: &str| {
+        format!(
+            "[effects.distance]\nreference_m = {reference}\nmax_m = {max}\nrolloff = {rolloff}\n{e}"
+        )
+    };
+    for (r, m, k) in [("0.001", "1e6", "0.0"), ("1.0", "2.0", "100.0")] {
+        assert_eq!(
+            all(&dir, &scene(r, m, k)),
+            Vec::<String>::new(),
+            "{r} {m} {k}"
+        );
+    }
+    let field = |f: &str, m: &str| {
+        format!(
+            "{}: effects.distance.{f}: {m}",
+            2 + ["reference_m", "max_m", "rolloff"]
+                .iter()
+                .position(|x| *x == f)
+                .unwrap()
+        )
+    };
+    let cases = [
+        (
+            scene("0.0", "500.0", "1.0"),
+            field("reference_m", "0 must be a finite number > 0"),
+        ),
+        (
+            scene("-1.0", "500.0", "1.0"),
+            field("reference_m", "-1 must be a finite number > 0"),
+        ),
+        // Not finite: refused once, not again as max_m ≤ reference_m.
+        (
+            scene("inf", "500.0", "1.0"),
+            field("reference_m", "inf must be a finite number > 0"),
+        ),
+        (
+            scene("nan", "500.0", "1.0"),
+            field("reference_m", "NaN must be a finite number > 0"),
+        ),
+        (
+            scene("1.0", "1000001.0", "1.0"),
+            field("max_m", "1000001 must be finite and ≤ 1000000"),
+        ),
+        (
+            scene("1.0", "inf", "1.0"),
+            field("max_m", "inf must be finite and ≤ 1000000"),
+        ),
+        // -inf is below reference_m too, but what is wrong is that it is no distance.
+        (
+            scene("1.0", "-inf", "1.0"),
+            field("max_m", "-inf must be finite and ≤ 1000000"),
+        ),
+        (
+            scene("2.0", "2.0", "1.0"),
+            field("max_m", "2 must be greater than reference_m (2)"),
+        ),
+        (
+            scene("1.0", "500.0", "-0.5"),
+            field("rolloff", "-0.5 must be in 0..=100"),
+        ),
+        (
+            scene("1.0", "500.0", "100.5"),
+            field("rolloff", "100.5 must be in 0..=100"),
+        ),
+        (
+            scene("1.0", "500.0", "inf"),
+            field("rolloff", "inf must be in 0..=100"),
+        ),
+    ];
+    for (text, want) in cases {
+        assert_eq!(all(&dir, &text), [want.clone()], "{text}");
+    }
+}
