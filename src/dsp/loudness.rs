@@ -271,4 +271,42 @@ mod tests {
         let d = l(0.4) - l(0.1);
         assert!((d - 6.02).abs() < 0.1, "{d}");
     }
+
+    /// A 5.1 take: channel 3 is the LFE, which BS.1770-4 leaves out, and the
+    /// surrounds weigh 1.41 (+1.49 dB): channels 4 and 5 of six, 3 and 4 of five.
+    #[test]
+    fn the_lfe_is_not_measured_and_the_surrounds_weigh_more() {
+        let rate = 48_000.0;
+        let x = sine(1000.0, 0.25, 2.0, rate);
+        let z = vec![0.0f32; x.len()];
+        let at = |n: usize, ch: usize| {
+            let mut chans: Vec<&[f32]> = vec![&z; n];
+            chans[ch] = &x;
+            LoudnessMeter::integrated(&chans, rate)
+        };
+        let front = at(6, 0).unwrap();
+        assert_eq!(at(6, 3), None, "the LFE alone is silence to the meter");
+        let plus = 10.0 * 1.41f64.log10();
+        for (n, ch) in [(6, 4), (6, 5), (5, 3), (5, 4)] {
+            let d = at(n, ch).unwrap() - front;
+            assert!(
+                (d - plus).abs() < 0.01,
+                "{n} channels, channel {ch}: {d:+.3} LU"
+            );
+        }
+        for (n, ch) in [(6, 1), (6, 2), (5, 2), (2, 1)] {
+            let d = at(n, ch).unwrap() - front;
+            assert!(d.abs() < 0.01, "{n} channels, channel {ch}: {d:+.3} LU");
+        }
+    }
+
+    /// A take exactly one 400 ms block long reads what the steady tone reads: the
+    /// blocks are BS.1770-4's length, so it fills one without padding.
+    #[test]
+    fn a_take_of_one_block_reads_the_steady_level() {
+        let rate = 48_000.0;
+        let l = |s: f64| LoudnessMeter::integrated(&[&sine(1000.0, 0.5, s, rate)], rate).unwrap();
+        let d = l(0.4) - l(5.0);
+        assert!(d.abs() < 0.1, "{d:+.3} LU");
+    }
 }

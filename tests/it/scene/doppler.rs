@@ -64,3 +64,39 @@ fn a_pass_at_30_m_s_measures_the_formula_frequency_before_and_after() {
     let jump = util::max_jump(&out[64..]);
     assert!(jump < 0.08, "largest jump {jump}");
 }
+
+/// The listener's own motion, with the emitter at rest, and Doppler as the
+/// chain's last effect (no pan after it, so the stereo path): each channel at the
+/// formula's frequency, `f·(SS − vls)/SS` with `vls` the listener's velocity along
+/// source → listener, and the two channels identical (the tone is centred).
+#[test]
+fn a_moving_listener_hears_the_formula_frequency_in_both_channels() {
+    let dir = TempDir::new("scene-doppler-listener");
+    write_tone(&dir);
+    // The source at x = −50: source → listener is +x, so vls is the listener's x
+    // velocity; −20 m/s is towards the source (up ≈ 5.8 %), +20 away.
+    for v in [-20.0, 20.0] {
+        let scene = compile(
+            &dir,
+            "listener",
+            &format!(
+                "[listener]\nvelocity = [{v}, 0.0, 0.0]\n[effects.doppler]\n\
+                 [[emitter]]\nname = \"tone\"\nbehaviour = \"tone.toml\"\neffects = [\"doppler\"]\n\
+                 position = [-50.0, 0.0, 0.0]\n"
+            ),
+        );
+        let out = render_s(&scene, 1.0);
+        let want = 1000.0 * (SS - v) / SS;
+        let (left, right) = (util::channel(&out, 0), util::channel(&out, 1));
+        assert!(
+            util::identical(&left, &right),
+            "{v} m/s: the channels differ"
+        );
+        // After the ratio's 10 ms smoothing has settled.
+        let got = util::frequency(&left[4_800..], RATE);
+        assert!(
+            (got / want - 1.0).abs() < 1e-4,
+            "{v} m/s: {got:.3} Hz, formula {want:.3} Hz"
+        );
+    }
+}

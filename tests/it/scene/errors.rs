@@ -156,3 +156,42 @@ fn distance_settings_are_refused_at_their_bounds_once_by_field() {
         assert_eq!(all(&dir, &text), [want.clone()], "{text}");
     }
 }
+
+/// `[effects.doppler]` at the edges of its ranges.
+#[test]
+fn doppler_settings_are_refused_at_their_bounds_by_field() {
+    let dir = TempDir::new("scene-errors-doppler");
+    write_tone(&dir);
+    let e = "[[emitter]]\nname = \"a\"\nbehaviour = \"tone.toml\"\neffects = [\"doppler\"]\n";
+    let scene = |ss: &str, factor: &str| {
+        format!("[effects.doppler]\nspeed_of_sound = {ss}\nfactor = {factor}\n{e}")
+    };
+    for (ss, factor) in [("1.0", "0.0"), ("10000.0", "10.0")] {
+        assert_eq!(
+            all(&dir, &scene(ss, factor)),
+            Vec::<String>::new(),
+            "{ss} {factor}"
+        );
+    }
+    let cases = [
+        (
+            scene("0.5", "1.0"),
+            "2: effects.doppler.speed_of_sound: 0.5 must be in 1..=10000 m/s",
+        ),
+        (
+            scene("10001.0", "1.0"),
+            "2: effects.doppler.speed_of_sound: 10001 must be in 1..=10000 m/s",
+        ),
+        (
+            scene("343.3", "-0.5"),
+            "3: effects.doppler.factor: -0.5 must be in 0..=10",
+        ),
+        (
+            scene("343.3", "10.5"),
+            "3: effects.doppler.factor: 10.5 must be in 0..=10",
+        ),
+    ];
+    for (text, want) in cases {
+        assert_eq!(all(&dir, &text), [want], "{text}");
+    }
+}
