@@ -20,6 +20,7 @@ mod banks;
 mod capi;
 mod cli;
 mod codec;
+mod diagnostics;
 mod engine;
 mod export;
 mod fuzz;

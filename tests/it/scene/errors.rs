@@ -153,7 +153,7 @@ fn distance_settings_are_refused_at_their_bounds_once_by_field() {
         ),
     ];
     for (text, want) in cases {
-        assert_eq!(all(&dir, &text), [want.clone()], "{text}");
+        assert_eq!(all(&dir, &text), [want], "{text}");
     }
 }
 
