@@ -65,14 +65,44 @@ fn a_pass_at_30_m_s_measures_the_formula_frequency_before_and_after() {
     assert!(jump < 0.08, "largest jump {jump}");
 }
 
+/// A stereo loop, 1 kHz left and 1.5 kHz right (100 and 150 cycles in 4800
+/// frames), as `stereo.toml` in `dir`: a signal whose channels cannot be mixed up
+/// unheard.
+fn write_stereo(dir: &TempDir) {
+    let (l, r) = (
+        util::sine_loop(4800, 100, 0.4),
+        util::sine_loop(4800, 150, 0.4),
+    );
+    let spec = hound::WavSpec {
+        channels: 2,
+        sample_rate: 48_000,
+        bits_per_sample: 32,
+        sample_format: hound::SampleFormat::Float,
+    };
+    let mut w = hound::WavWriter::create(dir.path("stereo.wav"), spec).unwrap();
+    for (a, b) in l.iter().zip(&r) {
+        w.write_sample(*a).unwrap();
+        w.write_sample(*b).unwrap();
+    }
+    w.finalize().unwrap();
+    std::fs::write(
+        dir.path("stereo.toml"),
+        "algorithm = \"crossfader\"\nbank = \".\"\n\
+         [parameters.rpm]\nmin = 500.0\nmax = 8000.0\ndefault = 1000.0\n\
+         [crossfader]\ndrive = \"rpm\"\nalign = false\n\
+         [[crossfader.layer]]\nclip = \"stereo\"\nkey = 1000.0\n",
+    )
+    .unwrap();
+}
+
 /// The listener's own motion, with the emitter at rest, and Doppler as the
 /// chain's last effect (no pan after it, so the stereo path): each channel at the
 /// formula's frequency, `f·(SS − vls)/SS` with `vls` the listener's velocity along
-/// source → listener, and the two channels identical (the tone is centred).
+/// source → listener, and each channel still its own (1 kHz left, 1.5 kHz right).
 #[test]
 fn a_moving_listener_hears_the_formula_frequency_in_both_channels() {
     let dir = TempDir::new("scene-doppler-listener");
-    write_tone(&dir);
+    write_stereo(&dir);
     // The source at x = −50: source → listener is +x, so vls is the listener's x
     // velocity; −20 m/s is towards the source (up ≈ 5.8 %), +20 away.
     for v in [-20.0, 20.0] {
@@ -81,22 +111,38 @@ fn a_moving_listener_hears_the_formula_frequency_in_both_channels() {
             "listener",
             &format!(
                 "[listener]\nvelocity = [{v}, 0.0, 0.0]\n[effects.doppler]\n\
-                 [[emitter]]\nname = \"tone\"\nbehaviour = \"tone.toml\"\neffects = [\"doppler\"]\n\
+                 [[emitter]]\nname = \"tone\"\nbehaviour = \"stereo.toml\"\neffects = [\"doppler\"]\n\
                  position = [-50.0, 0.0, 0.0]\n"
             ),
         );
         let out = render_s(&scene, 1.0);
-        let want = 1000.0 * (SS - v) / SS;
-        let (left, right) = (util::channel(&out, 0), util::channel(&out, 1));
-        assert!(
-            util::identical(&left, &right),
-            "{v} m/s: the channels differ"
-        );
-        // After the ratio's 10 ms smoothing has settled.
-        let got = util::frequency(&left[4_800..], RATE);
-        assert!(
-            (got / want - 1.0).abs() < 1e-4,
-            "{v} m/s: {got:.3} Hz, formula {want:.3} Hz"
-        );
+        for (ch, hz) in [(0, 1000.0), (1, 1500.0)] {
+            let want = hz * (SS - v) / SS;
+            // After the ratio's 10 ms smoothing has settled.
+            let got = util::frequency(&util::channel(&out, ch)[4_800..], RATE);
+            assert!(
+                (got / want - 1.0).abs() < 1e-4,
+                "{v} m/s, channel {ch}: {got:.3} Hz, formula {want:.3} Hz"
+            );
+        }
     }
+}
+
+/// OpenAL clamps each projected velocity to `SS/DF`: with a Doppler factor of 2, a
+/// source approaching at 200 m/s counts as 171.65 m/s, the formula's denominator
+/// reaches 0 and the pitch is the highest ratio. Unclamped, the denominator would
+/// be negative and the pitch the lowest.
+#[test]
+fn velocities_are_clamped_to_the_speed_of_sound_over_the_factor() {
+    use animaudio::scene::doppler::{DopplerSettings, MAX_RATIO};
+    use animaudio::scene::Vec3;
+    let d = DopplerSettings {
+        speed_of_sound: SS,
+        factor: 2.0,
+    };
+    let src = Vec3::new(-100.0, 0.0, 0.0);
+    let toward = |v: f64| d.ratio(src, Vec3::new(v, 0.0, 0.0), Vec3::ZERO, Vec3::ZERO);
+    // Under the clamp, the formula: SS / (SS − 2·50).
+    assert!((toward(50.0) - SS / (SS - 100.0)).abs() < 1e-12);
+    assert_eq!(toward(200.0), MAX_RATIO);
 }
