@@ -146,3 +146,54 @@ fn velocities_are_clamped_to_the_speed_of_sound_over_the_factor() {
     assert!((toward(50.0) - SS / (SS - 100.0)).abs() < 1e-12);
     assert_eq!(toward(200.0), MAX_RATIO);
 }
+
+/// The pitch shifter adds no distortion a listener could hear: at a steady ratio
+/// (the listener receding at 20 m/s from a source at rest) the output is the
+/// shifted sine and nothing else. Catmull-Rom's error for a 1 kHz sine at 48 kHz
+/// is about −100 dB (at t = ½ its gain is (9·cos(ω/2) − cos(3ω/2))/8 ≈ 1 − 8·10⁻⁶),
+/// so a residual above −60 dB means the interpolator is wrong.
+#[test]
+fn at_a_steady_ratio_the_output_is_the_shifted_sine_alone() {
+    let dir = TempDir::new("scene-doppler-pure");
+    write_tone(&dir);
+    let v = 20.0;
+    let scene = compile(
+        &dir,
+        "pure",
+        &format!(
+            "[listener]\nvelocity = [{v}, 0.0, 0.0]\n[effects.doppler]\n\
+             [[emitter]]\nname = \"tone\"\nbehaviour = \"tone.toml\"\neffects = [\"doppler\"]\n\
+             position = [-50.0, 0.0, 0.0]\n"
+        ),
+    );
+    let out = util::channel(&render_s(&scene, 0.5), 0);
+    // Past the ratio's smoothing (10 ms time constant: 0.2 s is 20 of them).
+    let x = &out[9_600..];
+    let w = std::f64::consts::TAU * 1000.0 * (SS - v) / SS / RATE;
+    // Least squares for a·sin + b·cos at the formula's frequency.
+    let (mut ss, mut sc, mut cc, mut xs, mut xc) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (n, &y) in x.iter().enumerate() {
+        let (s, c) = (w * n as f64).sin_cos();
+        let y = f64::from(y);
+        ss += s * s;
+        sc += s * c;
+        cc += c * c;
+        xs += y * s;
+        xc += y * c;
+    }
+    let det = ss * cc - sc * sc;
+    let (a, b) = ((xs * cc - xc * sc) / det, (xc * ss - xs * sc) / det);
+    let residual: f64 = x
+        .iter()
+        .enumerate()
+        .map(|(n, &y)| {
+            let (s, c) = (w * n as f64).sin_cos();
+            (f64::from(y) - a * s - b * c).powi(2)
+        })
+        .sum::<f64>()
+        / x.len() as f64;
+    let signal = 0.5 * (a * a + b * b);
+    let db = 10.0 * (residual / signal).log10();
+    println!("residual {db:.1} dB under the shifted sine");
+    assert!(db < -60.0, "residual {db:.1} dB");
+}
