@@ -137,3 +137,16 @@ fn shape_mistakes_say_which_brackets_to_write() {
         );
     }
 }
+
+/// A mistake at the very start of the file (offset 0, where a span over the whole
+/// file would also start) still gets its column and caret.
+#[test]
+fn a_first_line_mistake_gets_its_caret() {
+    let text = format!("chanels = 2\n{GOOD}");
+    let d = match Platform::parse(&text, Path::new("platforms/x.toml")) {
+        Err(PlatformError::Invalid(d)) => d,
+        other => panic!("accepted: {other:?}"),
+    };
+    assert_eq!((d[0].line, d[0].column), (Some(1), Some(1)), "{d:?}");
+    assert_eq!(d[0].excerpt, "  |\n1 | chanels = 2\n  | ^^^^^^^");
+}
