@@ -4,13 +4,18 @@
 //!
 //! ```text
 //! cargo run --release --example car_gears -- [-o car_rust.wav] [--compare car_c.wav]
+//!     [--bundle animaudio.bundle]
 //! ```
+//!
+//! With `--bundle`, the car is the `car_engine` behaviour of that bundle (as
+//! `car --bundle` plays it) instead of `behaviors/car_engine.toml`.
 //!
 //! With `--compare`, it reads the C example's WAV and fails unless every sample is
 //! bit-identical to its own render (`.ci/run` does this).
 
 use std::path::Path;
 
+use animaudio::bundle::Bundle;
 use animaudio::engine::{Engine, EngineSettings, Event, StartOptions, StopMode};
 use animaudio::{Behavior, CompileOptions, Program, Quality};
 
@@ -58,7 +63,7 @@ impl Car {
     }
 }
 
-fn render(root: &Path) -> Result<Vec<f32>, Box<dyn std::error::Error>> {
+fn render(root: &Path, bundle: Option<&str>) -> Result<Vec<f32>, Box<dyn std::error::Error>> {
     let (mut engine, mut renderer) = Engine::new(EngineSettings {
         sample_rate: RATE,
         max_instances: 16,
@@ -69,8 +74,15 @@ fn render(root: &Path) -> Result<Vec<f32>, Box<dyn std::error::Error>> {
         sample_rate: RATE,
         quality: Quality::Game,
     };
-    let behavior = Behavior::load(root.join("behaviors/car_engine.toml"))?;
-    let id = engine.load(Program::compile(&behavior, &options)?, 10)?;
+    let program = match bundle {
+        // At the engine's rate, as the C interface compiles it.
+        Some(path) => Bundle::open(path)?.program_at("car_engine", options.quality, RATE)?,
+        None => {
+            let behavior = Behavior::load(root.join("behaviors/car_engine.toml"))?;
+            Program::compile(&behavior, &options)?
+        }
+    };
+    let id = engine.load(program, 10)?;
     let (rpm, load) = {
         let p = engine.program(id);
         (p.param_id("rpm")?, p.param_id("load")?)
@@ -124,7 +136,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .position(|a| a == flag)
             .and_then(|i| args.get(i + 1))
     };
-    let audio = render(Path::new(env!("CARGO_MANIFEST_DIR")))?;
+    let audio = render(
+        Path::new(env!("CARGO_MANIFEST_DIR")),
+        value("--bundle").map(String::as_str),
+    )?;
     if let Some(out) = value("-o") {
         animaudio::sink::write_wav(
             Path::new(out),

@@ -45,9 +45,16 @@
  *
  * LOADING. Behaviours load from a file or from memory (TOML text plus the
  * directory its relative `bank` is resolved against) and compile at the engine's
- * rate and quality. Scenes and bundles will load through functions of the same
- * shape (`animaudio_load_scene_file`, `animaudio_load_bundle_memory`, ...)
- * returning their own handles; nothing else changes.
+ * rate and quality. A bundle (what `animaudio export` writes for one platform)
+ * opens from a file or from memory (`animaudio_open_bundle_file`,
+ * `animaudio_open_bundle_memory`: checked byte for byte before anything is
+ * trusted, then held by the engine) as an `AnimaudioBundle` handle; its
+ * behaviours are listed by index (`animaudio_bundle_behavior_count`,
+ * `animaudio_bundle_behavior_name`) and each loads into an ordinary program
+ * (`animaudio_load_bundle_behavior`), its clips kept in their codec and decoded
+ * as they play; from there instances, parameters and triggers work as for a
+ * behaviour file. Scenes will load through functions of the same shape
+ * (`animaudio_load_scene_file`, ...) returning their own handles.
  *
  * Parameters and triggers are looked up by name once (`animaudio_param_id`,
  * `animaudio_trigger_id`) and then used by id. Frames count the renderer's output
@@ -62,8 +69,9 @@
 #include <stdint.h>
 
 // The version of the interface described by this header. Compare it with
-// `animaudio_abi_version()` when loading the shared library.
-#define ANIMAUDIO_ABI_VERSION 1
+// `animaudio_abi_version()` when loading the shared library. Version 2 added
+// bundles (`animaudio_open_bundle_file` and the functions after it).
+#define ANIMAUDIO_ABI_VERSION 2
 
 // The control side of an engine (opaque): owned by the control thread.
 typedef struct AnimaudioEngine AnimaudioEngine;
@@ -73,6 +81,26 @@ typedef struct AnimaudioRenderer AnimaudioRenderer;
 
 // The result of a call: `ANIMAUDIO_OK` or one of the `ANIMAUDIO_ERROR_…` codes.
 typedef int32_t AnimaudioStatus;
+
+// A bundle opened into an engine. Bundles stay open while the engine lives; the
+// generation ties the handle to its engine (a zeroed handle or another engine's
+// is refused).
+typedef struct AnimaudioBundle {
+  // Which bundle of the engine.
+  uint32_t index;
+  // Checked on every use; never 0 for a valid handle.
+  uint32_t generation;
+} AnimaudioBundle;
+
+// A behaviour loaded into an engine. Programs stay loaded while the engine lives;
+// the generation ties the handle to its engine (a zeroed handle or another
+// engine's is refused).
+typedef struct AnimaudioProgram {
+  // Which program of the engine.
+  uint32_t index;
+  // Checked on every use; never 0 for a valid handle.
+  uint32_t generation;
+} AnimaudioProgram;
 
 // An interpolation quality tier (one of the `ANIMAUDIO_QUALITY_…` values).
 typedef uint32_t AnimaudioQuality;
@@ -96,16 +124,6 @@ typedef struct AnimaudioSettings {
   // The interpolation quality behaviours compile at (an `ANIMAUDIO_QUALITY_…`).
   AnimaudioQuality quality;
 } AnimaudioSettings;
-
-// A behaviour loaded into an engine. Programs stay loaded while the engine lives;
-// the generation ties the handle to its engine (a zeroed handle or another
-// engine's is refused).
-typedef struct AnimaudioProgram {
-  // Which program of the engine.
-  uint32_t index;
-  // Checked on every use; never 0 for a valid handle.
-  uint32_t generation;
-} AnimaudioProgram;
 
 // A parameter of a program, looked up once by name with `animaudio_param_id`.
 typedef struct AnimaudioParam {
@@ -241,7 +259,7 @@ typedef struct AnimaudioStats {
 // clip included); the message names each problem's file, line and field.
 #define ANIMAUDIO_ERROR_INVALID_BEHAVIOR 12
 
-// Not supported by this build (reserved: scenes and bundles before they exist).
+// Not supported by this build (reserved: scenes before they exist).
 #define ANIMAUDIO_ERROR_UNSUPPORTED 13
 
 // A panic inside animaudio was caught (a bug): the object it happened in is
@@ -250,6 +268,15 @@ typedef struct AnimaudioStats {
 
 // The engine or renderer panicked earlier and refuses every call; destroy it.
 #define ANIMAUDIO_ERROR_POISONED 15
+
+// Not a bundle, or a damaged one: truncated, a checksum (CRC-32) that does not
+// match, a field out of range. The message names the bundle (its path, or the
+// name given for one in memory) and the part that is wrong.
+#define ANIMAUDIO_ERROR_INVALID_BUNDLE 16
+
+// A bundle of a format version this library does not read (the message gives
+// both versions): export it again with this version of animaudio.
+#define ANIMAUDIO_ERROR_BUNDLE_VERSION 17
 
 // Linear interpolation: previews and low-end platforms.
 #define ANIMAUDIO_QUALITY_DRAFT 0
@@ -288,6 +315,90 @@ typedef struct AnimaudioStats {
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
+
+// Open a bundle file (`path`, `path_len` bytes): read it, check every byte of it
+// (header, index and clip checksums, every field), and write its handle to
+// `*bundle`. The engine holds it (its clips stay encoded, shared by every program
+// loaded from it) until the engine is destroyed. Control thread; reads the file
+// and allocates.
+//
+// Returns `ANIMAUDIO_ERROR_IO` if the file cannot be read,
+// `ANIMAUDIO_ERROR_INVALID_BUNDLE` if it is not a bundle or is damaged
+// (truncated, a CRC-32 that does not match, a field out of range),
+// `ANIMAUDIO_ERROR_BUNDLE_VERSION` for another format version; the message names
+// the file and what is wrong.
+//
+// # Safety
+// `engine` as for every control call; `path` points to `path_len` readable bytes;
+// `bundle` to a writable `AnimaudioBundle`.
+AnimaudioStatus animaudio_open_bundle_file(struct AnimaudioEngine *engine,
+                                           const char *path,
+                                           size_t path_len,
+                                           struct AnimaudioBundle *bundle);
+
+// Open a bundle from memory: `bytes`, `len` bytes of a bundle file that the game
+// loaded itself (from its archive, a pack file, the network). They are checked
+// as a file is and copied: the buffer may be freed when the call returns. `name`
+// (`name_len` bytes; may be null when 0, then "<memory>") names the bundle in
+// messages, a file's path or an archive entry, say. Otherwise as
+// `animaudio_open_bundle_file` (`ANIMAUDIO_ERROR_INVALID_BUNDLE` also for more
+// than 1 GiB). Control thread.
+//
+// # Safety
+// `engine` as for every control call; `bytes` points to `len` readable bytes
+// that do not change during the call; `name` to `name_len` readable bytes (or is
+// null with 0); `bundle` to a writable `AnimaudioBundle`.
+AnimaudioStatus animaudio_open_bundle_memory(struct AnimaudioEngine *engine,
+                                             const uint8_t *bytes,
+                                             size_t len,
+                                             const char *name,
+                                             size_t name_len,
+                                             struct AnimaudioBundle *bundle);
+
+// Write how many behaviours a bundle holds to `*count`. Control thread.
+//
+// # Safety
+// `engine` as for every control call; `count` points to a writable `size_t`.
+AnimaudioStatus animaudio_bundle_behavior_count(struct AnimaudioEngine *engine,
+                                                struct AnimaudioBundle bundle,
+                                                size_t *count);
+
+// Write the name of behaviour `index` (0 to count − 1, in the bundle's order) to
+// `*name` (UTF-8, NUL-terminated, owned by the engine: valid until it is
+// destroyed) and its length in bytes, without the NUL, to `*name_len`. Pass it to
+// `animaudio_load_bundle_behavior`. Returns `ANIMAUDIO_ERROR_LENGTH` for an index
+// out of range. Control thread.
+//
+// # Safety
+// `engine` as for every control call; `name` points to a writable
+// `const char *`, `name_len` to a writable `size_t`.
+AnimaudioStatus animaudio_bundle_behavior_name(struct AnimaudioEngine *engine,
+                                               struct AnimaudioBundle bundle,
+                                               size_t index,
+                                               const char **name,
+                                               size_t *name_len);
+
+// Load behaviour `name` (`name_len` bytes) of a bundle as a program: compiled at
+// the engine's rate and quality (its clips play at the ratio of their rate to the
+// engine's), its clips kept in their codec and decoded as they play, without
+// allocating. Writes its handle to `*program`; from there it is a program like
+// one from a behaviour file (`animaudio_param_id`, `animaudio_start`, ...).
+// `priority` is the default for its instances. Control thread; allocates.
+//
+// Returns `ANIMAUDIO_ERROR_UNKNOWN_NAME` (the message lists the behaviours the
+// bundle holds), `ANIMAUDIO_ERROR_INVALID_BEHAVIOR` if it does not compile (its
+// problems named by the file it was exported from),
+// `ANIMAUDIO_ERROR_STALE_HANDLE` for a bundle handle that is not this engine's.
+//
+// # Safety
+// `engine` as for every control call; `name` points to `name_len` readable
+// bytes; `program` to a writable `AnimaudioProgram`.
+AnimaudioStatus animaudio_load_bundle_behavior(struct AnimaudioEngine *engine,
+                                               struct AnimaudioBundle bundle,
+                                               const char *name,
+                                               size_t name_len,
+                                               uint8_t priority,
+                                               struct AnimaudioProgram *program);
 
 // The version of the library, as a NUL-terminated string ("0.1.0"); static.
 // Any thread.

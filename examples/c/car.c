@@ -10,8 +10,15 @@
  *      target/release/libanimaudio.a -lm -lpthread -ldl -o car
  *   ./car behaviors/car_engine.toml car.wav
  *
- * examples/car_gears.rs sends the same commands through the Rust API and checks
- * this program's WAV against its own render, bit for bit (.ci/run does).
+ * or from a bundle (what `animaudio export` writes for a platform), read into
+ * memory by the game as it reads its own files, then opened from there:
+ *
+ *   animaudio export behaviors/car_engine.toml --platform ps2 -o build/ps2
+ *   ./car --bundle build/ps2/animaudio.bundle car.wav
+ *
+ * examples/car_gears.rs sends the same commands through the Rust API (with
+ * `--bundle`, to the same bundle's program) and checks this program's WAV against
+ * its own render, bit for bit (.ci/run does both).
  * (-ffp-contract=off keeps the car's arithmetic from being fused into FMAs, so
  * that it computes what the Rust version computes.)
  */
@@ -34,6 +41,66 @@ static void check(AnimaudioStatus status, const char *what) {
                 animaudio_last_error());
         exit(1);
     }
+}
+
+/* Read a whole file into memory (a game would read its pack file); NULL on failure. */
+static unsigned char *read_file(const char *path, size_t *len) {
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        return NULL;
+    }
+    unsigned char *bytes = NULL;
+    size_t used = 0, capacity = 0, n;
+    do {
+        if (used == capacity) {
+            capacity = capacity * 2 + 65536;
+            unsigned char *grown = realloc(bytes, capacity);
+            if (!grown) {
+                free(bytes);
+                fclose(f);
+                return NULL;
+            }
+            bytes = grown;
+        }
+        n = fread(bytes + used, 1, capacity - used, f);
+        used += n;
+    } while (n > 0);
+    int failed = ferror(f);
+    fclose(f);
+    if (failed) {
+        free(bytes);
+        return NULL;
+    }
+    *len = used;
+    return bytes;
+}
+
+/* Open a bundle from memory, list what it holds, and load its car_engine. */
+static AnimaudioProgram load_from_bundle(AnimaudioEngine *engine, const char *path) {
+    size_t len;
+    unsigned char *bytes = read_file(path, &len);
+    if (!bytes) {
+        fprintf(stderr, "car: cannot read %s\n", path);
+        exit(1);
+    }
+    AnimaudioBundle bundle;
+    check(animaudio_open_bundle_memory(engine, bytes, len, path, strlen(path), &bundle),
+          "open the bundle");
+    free(bytes); /* the engine keeps its own copy */
+    size_t count;
+    check(animaudio_bundle_behavior_count(engine, bundle, &count), "count behaviours");
+    printf("%s holds %zu behaviour(s):", path, count);
+    for (size_t i = 0; i < count; i++) {
+        const char *name;
+        size_t name_len;
+        check(animaudio_bundle_behavior_name(engine, bundle, i, &name, &name_len), "name");
+        printf(" %s", name);
+    }
+    printf("\n");
+    AnimaudioProgram program;
+    check(animaudio_load_bundle_behavior(engine, bundle, "car_engine", 10, 10, &program),
+          "load car_engine from the bundle");
+    return program;
 }
 
 /* The car: a throttle, a gearbox and an engine speed. */
@@ -128,10 +195,12 @@ static int write_wav(const char *path, const Audio *a) {
 }
 
 int main(int argc, char **argv) {
-    if (argc != 3) {
-        fprintf(stderr, "usage: car BEHAVIOUR.toml OUT.wav\n");
+    int from_bundle = argc == 4 && strcmp(argv[1], "--bundle") == 0;
+    if (argc != 3 && !from_bundle) {
+        fprintf(stderr, "usage: car BEHAVIOUR.toml OUT.wav\n       car --bundle BUNDLE OUT.wav\n");
         return 2;
     }
+    const char *source = argv[argc - 2], *out_path = argv[argc - 1];
     if (animaudio_abi_version() != ANIMAUDIO_ABI_VERSION) {
         fprintf(stderr, "car: the library does not match animaudio.h\n");
         return 1;
@@ -147,8 +216,12 @@ int main(int argc, char **argv) {
     check(animaudio_engine_create(&settings, &engine, &renderer), "create the engine");
 
     AnimaudioProgram car_engine;
-    check(animaudio_load_behavior_file(engine, argv[1], strlen(argv[1]), 10, &car_engine),
-          "load the car");
+    if (from_bundle) {
+        car_engine = load_from_bundle(engine, source);
+    } else {
+        check(animaudio_load_behavior_file(engine, source, strlen(source), 10, &car_engine),
+              "load the car");
+    }
     AnimaudioParam rpm, load;
     check(animaudio_param_id(engine, car_engine, "rpm", 3, &rpm), "rpm");
     check(animaudio_param_id(engine, car_engine, "load", 4, &load), "load");
@@ -211,11 +284,11 @@ int main(int argc, char **argv) {
 
     animaudio_engine_destroy(engine);
     animaudio_renderer_destroy(renderer);
-    if (!write_wav(argv[2], &audio)) {
-        fprintf(stderr, "car: cannot write %s\n", argv[2]);
+    if (!write_wav(out_path, &audio)) {
+        fprintf(stderr, "car: cannot write %s\n", out_path);
         return 1;
     }
-    printf("wrote %s (%.2f s); %llu commands applied, %llu refused\n", argv[2],
+    printf("wrote %s (%.2f s); %llu commands applied, %llu refused\n", out_path,
            (double)audio.frames / RATE, (unsigned long long)stats.commands_applied,
            (unsigned long long)stats.commands_refused);
     free(audio.samples);

@@ -156,6 +156,47 @@ class Engine {
         return p;
     }
 
+    // A bundle (what `animaudio export` writes): opened from a file, checked
+    // byte for byte, held by the engine.
+    AnimaudioBundle open_bundle_file(std::string_view path) {
+        AnimaudioBundle b;
+        detail::check(animaudio_open_bundle_file(raw_, path.data(), path.size(), &b));
+        return b;
+    }
+
+    // A bundle the game read itself; the bytes are copied. `name` names it in errors.
+    AnimaudioBundle open_bundle_memory(const void *bytes, std::size_t len,
+                                       std::string_view name = "<memory>") {
+        AnimaudioBundle b;
+        detail::check(animaudio_open_bundle_memory(raw_, static_cast<const std::uint8_t *>(bytes),
+                                                   len, name.data(), name.size(), &b));
+        return b;
+    }
+
+    // The names of a bundle's behaviours, in its order.
+    std::vector<std::string> bundle_behaviors(AnimaudioBundle bundle) {
+        std::size_t count = 0;
+        detail::check(animaudio_bundle_behavior_count(raw_, bundle, &count));
+        std::vector<std::string> names;
+        names.reserve(count);
+        for (std::size_t i = 0; i < count; i++) {
+            const char *name = nullptr;
+            std::size_t len = 0;
+            detail::check(animaudio_bundle_behavior_name(raw_, bundle, i, &name, &len));
+            names.emplace_back(name, len);
+        }
+        return names;
+    }
+
+    // One of a bundle's behaviours as a program (its clips decoded as they play).
+    AnimaudioProgram load_bundle_behavior(AnimaudioBundle bundle, std::string_view name,
+                                          std::uint8_t priority = 0) {
+        AnimaudioProgram p;
+        detail::check(animaudio_load_bundle_behavior(raw_, bundle, name.data(), name.size(),
+                                                     priority, &p));
+        return p;
+    }
+
     AnimaudioParam param(AnimaudioProgram program, std::string_view name) {
         AnimaudioParam id;
         detail::check(animaudio_param_id(raw_, program, name.data(), name.size(), &id));

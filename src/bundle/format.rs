@@ -21,24 +21,35 @@
 //!     u8 looped; u64 loop start; u64 loop end; u64 offset (in data); u64 length;
 //!     u32 extra length + bytes; u32 CRC-32 of the clip's data; u32 source rate;
 //!     u64 exact rate (f64 bits: a loop stretched to whole frames moves it a little)
+//!   u32 scenes (version 2 on), each: str name; str path; str source;
+//!     u32 n; n × u32 behaviour (one per emitter, in the scene file's order)
 //! data: each clip's payload at its offset, zero padding between
 //! ```
 //! `str` is a u32 byte length and UTF-8.
+//!
+//! Version 2 added the scene section (`export SCENE`); version 1 bundles, which
+//! end at the clip table, are still read (as holding no scene).
 
 use super::checksum::crc32;
-use super::{BundleError, BundlePlatform, BundledBehavior, BundledClip, Contents};
+use super::{BundleError, BundlePlatform, BundledBehavior, BundledClip, BundledScene, Contents};
 use crate::clip::LoopPoints;
 use crate::codec::Codec;
 use crate::platform::ByteOrder;
 
 /// Magic bytes at the start of every bundle.
 pub const MAGIC: [u8; 4] = *b"AMAB";
-/// The version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The version this build writes (and the newest it reads).
+pub const FORMAT_VERSION: u32 = 2;
+/// The oldest version this build reads (1: no scene section).
+pub const OLDEST_VERSION: u32 = 1;
 const HEADER: usize = 64;
 
 /// Most behaviours one bundle may hold.
 pub const MAX_BEHAVIOURS: usize = 4096;
+/// Most scenes one bundle may hold.
+pub const MAX_SCENES: usize = 4096;
+/// Most emitters of one bundled scene (a scene file allows fewer).
+pub const MAX_SCENE_EMITTERS: usize = 65_536;
 /// Most clips one bundle may hold.
 pub const MAX_CLIPS: usize = 65_536;
 /// Longest string (a behaviour's source) in bytes.
@@ -151,6 +162,16 @@ pub(crate) fn write(contents: &mut Contents, payloads: &[&[u8]]) -> Vec<u8> {
         w.u32(c.source_rate);
         w.u64(c.exact_rate.to_bits());
     }
+    w.u32(contents.scenes.len() as u32);
+    for sc in &contents.scenes {
+        w.bytes(sc.name.as_bytes());
+        w.bytes(sc.path.as_bytes());
+        w.bytes(sc.source.as_bytes());
+        w.u32(sc.behaviours.len() as u32);
+        for &b in &sc.behaviours {
+            w.u32(b);
+        }
+    }
     let index = w.out;
     let index_len = index.len() as u64;
     let data_offset = (HEADER as u64 + index_len).div_ceil(align) * align;
@@ -246,12 +267,16 @@ impl<'a> Reader<'a> {
 /// The header's fixed fields.
 pub(crate) struct Header {
     pub(crate) input_hash: u64,
+    pub(crate) version: u32,
 }
 
 /// Read only the header (for "is this bundle up to date?") of a file of `file_len`
-/// bytes: `None` if it is not a valid header of this version.
+/// bytes: `None` if it is not a valid header of the version this build writes.
 pub(crate) fn read_input_hash(bytes: &[u8], file_len: u64) -> Option<u64> {
-    header(bytes, file_len).ok().map(|(h, ..)| h.input_hash)
+    header(bytes, file_len)
+        .ok()
+        .filter(|(h, ..)| h.version == FORMAT_VERSION)
+        .map(|(h, ..)| h.input_hash)
 }
 
 type Spans = (Header, (usize, usize), (usize, usize), bool);
@@ -286,7 +311,7 @@ fn header(bytes: &[u8], file_len: u64) -> Result<Spans, BundleError> {
         what: "the header",
     };
     let version = r.u32().map_err(bad)?;
-    if version != FORMAT_VERSION {
+    if !(OLDEST_VERSION..=FORMAT_VERSION).contains(&version) {
         return Err(BundleError::Version {
             found: version,
             supported: FORMAT_VERSION,
@@ -330,7 +355,10 @@ fn header(bytes: &[u8], file_len: u64) -> Result<Spans, BundleError> {
         }
     }
     Ok((
-        Header { input_hash },
+        Header {
+            input_hash,
+            version,
+        },
         (index_offset as usize, index_len as usize),
         (data_offset as usize, data_len as usize),
         big,
@@ -545,11 +573,45 @@ pub(crate) fn read(bytes: &[u8]) -> Result<(Contents, std::ops::Range<usize>), B
         }
         at = at.max(end);
     }
+    let mut scenes = Vec::new();
+    if hdr.version >= 2 {
+        r.what = "the scene table";
+        let ns = r.count(MAX_SCENES, "scenes").map_err(bad)?;
+        for i in 0..ns {
+            let name = r.str("a scene name").map_err(bad)?;
+            let path = r.str("a scene path").map_err(bad)?;
+            let source = r.str("a scene's source").map_err(bad)?;
+            let n = r
+                .count(MAX_SCENE_EMITTERS, "emitters in a scene")
+                .map_err(bad)?;
+            let mut uses = Vec::new();
+            for _ in 0..n {
+                uses.push(r.u32().map_err(bad)?);
+            }
+            if name.is_empty() {
+                return Err(bad(format!("scene {i} has no name")));
+            }
+            if let Some(&b) = uses.iter().find(|&&b| b as usize >= behaviours.len()) {
+                return Err(bad(format!(
+                    "scene {name:?} uses behaviour {b}, but the bundle has {}",
+                    behaviours.len()
+                )));
+            }
+            scenes.push(BundledScene {
+                name,
+                path,
+                source,
+                behaviours: uses,
+            });
+        }
+    }
     if r.pos != index.len() {
-        return Err(bad(format!(
-            "{} bytes after the clip table",
-            index.len() - r.pos
-        )));
+        let last = if hdr.version >= 2 {
+            "the scene table"
+        } else {
+            "the clip table"
+        };
+        return Err(bad(format!("{} bytes after {last}", index.len() - r.pos)));
     }
     for b in &behaviours {
         if let Some(&c) = b.clips.iter().find(|&&c| c as usize >= clips.len()) {
@@ -565,6 +627,7 @@ pub(crate) fn read(bytes: &[u8]) -> Result<(Contents, std::ops::Range<usize>), B
             platform,
             behaviours,
             clips,
+            scenes,
             input_hash: hdr.input_hash,
         },
         dof..dof + dl,

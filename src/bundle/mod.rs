@@ -32,7 +32,8 @@ use std::sync::Arc;
 pub(crate) use checksum::ContentHash;
 pub(crate) use format::{read_input_hash, write};
 pub use format::{
-    FORMAT_VERSION, MAGIC, MAX_BEHAVIOURS, MAX_BUNDLE_BYTES, MAX_CLIPS, MAX_EXTRA, MAX_STRING,
+    FORMAT_VERSION, MAGIC, MAX_BEHAVIOURS, MAX_BUNDLE_BYTES, MAX_CLIPS, MAX_EXTRA, MAX_SCENES,
+    MAX_SCENE_EMITTERS, MAX_STRING, OLDEST_VERSION,
 };
 
 use crate::behavior::{Behavior, BehaviorError};
@@ -94,6 +95,22 @@ pub struct BundledBehavior {
     pub clips: Vec<u32>,
 }
 
+/// One scene in a bundle (`export SCENE`): its file, and which of the bundle's
+/// behaviours each emitter plays. `scene::CompiledScene::from_bundle` compiles it
+/// against the bundle's programs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BundledScene {
+    /// Its name.
+    pub name: String,
+    /// The file it was exported from (diagnostics name it).
+    pub path: String,
+    /// Its TOML source.
+    pub source: String,
+    /// Per emitter, in the file's order: the index of its behaviour in
+    /// [`Bundle::behaviours`].
+    pub behaviours: Vec<u32>,
+}
+
 /// One clip in a bundle's table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BundledClip {
@@ -137,6 +154,8 @@ pub(crate) struct Contents {
     pub(crate) platform: BundlePlatform,
     pub(crate) behaviours: Vec<BundledBehavior>,
     pub(crate) clips: Vec<BundledClip>,
+    /// Scenes (version 2 on; none in a version 1 bundle).
+    pub(crate) scenes: Vec<BundledScene>,
     /// Hash of the export inputs.
     pub(crate) input_hash: u64,
 }
@@ -154,12 +173,12 @@ pub enum BundleError {
     NotABundle,
     /// A format version this build does not read.
     #[error(
-        "bundle format version {found}; this animaudio reads version {supported} — export it again"
+        "bundle format version {found}; this animaudio reads versions {OLDEST_VERSION} to {supported} — export it again"
     )]
     Version {
         /// Version in the file.
         found: u32,
-        /// Version this build reads.
+        /// Newest version this build reads ([`OLDEST_VERSION`] is the oldest).
         supported: u32,
     },
     /// A stored checksum does not match the bytes.
@@ -178,6 +197,14 @@ pub enum BundleError {
     /// Larger than [`MAX_BUNDLE_BYTES`].
     #[error("{0} bytes; a bundle may have at most {MAX_BUNDLE_BYTES}")]
     TooLarge(u64),
+    /// No scene of that name.
+    #[error("no scene {name:?} in the bundle (it holds {known})")]
+    UnknownScene {
+        /// The name asked for.
+        name: String,
+        /// What it holds ("no scene" when none).
+        known: String,
+    },
     /// No behaviour of that name.
     #[error("no behaviour {name:?} in the bundle (it holds {known})")]
     UnknownBehaviour {
@@ -237,10 +264,16 @@ impl Bundle {
     /// # Errors
     /// [`BundleFileError`] naming `path` and what is wrong.
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, BundleFileError> {
-        let (contents, data) = format::read(bytes).map_err(|error| BundleFileError {
+        let err = |error| BundleFileError {
             path: path.to_owned(),
             error,
-        })?;
+        };
+        // Bytes from memory (a game's own loader, the C interface) are bounded as a
+        // file is.
+        if bytes.len() as u64 > MAX_BUNDLE_BYTES {
+            return Err(err(BundleError::TooLarge(bytes.len() as u64)));
+        }
+        let (contents, data) = format::read(bytes).map_err(err)?;
         Ok(Self {
             path: path.to_owned(),
             contents,
@@ -273,6 +306,38 @@ impl Bundle {
     /// Its behaviours.
     pub fn behaviours(&self) -> &[BundledBehavior] {
         &self.contents.behaviours
+    }
+
+    /// Its scenes (none unless a scene was exported).
+    pub fn scenes(&self) -> &[BundledScene] {
+        &self.contents.scenes
+    }
+
+    /// The scene `name`.
+    ///
+    /// # Errors
+    /// [`BundleError::UnknownScene`] listing the scenes it holds.
+    pub fn scene(&self, name: &str) -> Result<&BundledScene, BundleFileError> {
+        self.contents
+            .scenes
+            .iter()
+            .find(|s| s.name == name)
+            .ok_or_else(|| BundleFileError {
+                path: self.path.clone(),
+                error: BundleError::UnknownScene {
+                    name: name.to_owned(),
+                    known: if self.contents.scenes.is_empty() {
+                        "no scene".to_owned()
+                    } else {
+                        self.contents
+                            .scenes
+                            .iter()
+                            .map(|s| s.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    },
+                },
+            })
     }
 
     /// Its clip table.
@@ -398,6 +463,21 @@ impl Bundle {
             self.contents.behaviours.len(),
             self.contents.clips.len()
         );
+        for sc in &self.contents.scenes {
+            let uses: Vec<&str> = sc
+                .behaviours
+                .iter()
+                .map(|&b| self.contents.behaviours[b as usize].name.as_str())
+                .collect();
+            let _ = writeln!(
+                s,
+                "  scene     {:<20} {} emitters: {}  ← {}",
+                sc.name,
+                uses.len(),
+                uses.join(", "),
+                sc.path
+            );
+        }
         for b in &self.contents.behaviours {
             let mine: u64 = b
                 .clips

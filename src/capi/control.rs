@@ -13,6 +13,7 @@ use crate::engine::{
 use crate::program::{CompileOptions, ParamId, Program, TriggerId};
 use crate::quality::Quality;
 
+use super::bundle::OpenBundle;
 use super::guard::{self, guard, out, Failure};
 use super::renderer::AnimaudioRenderer;
 use super::*;
@@ -20,14 +21,17 @@ use super::*;
 /// The control side of an engine (opaque): owned by the control thread.
 pub struct AnimaudioEngine {
     engine: Engine,
-    /// Distinguishes this engine's program handles from another's (never 0).
-    tag: u32,
+    /// Distinguishes this engine's program and bundle handles from another's
+    /// (never 0).
+    pub(super) tag: u32,
     /// Mixed into instance generations, so that another engine's (or a zeroed)
     /// instance handle does not match (its top bit is set: a real generation,
     /// counting a slot's reuses, never reaches it).
     key: u32,
     quality: Quality,
     programs: Vec<ProgramId>,
+    /// Bundles opened, in handle order.
+    pub(super) bundles: Vec<OpenBundle>,
     /// Events received and not yet polled.
     events: VecDeque<Event>,
     /// A call panicked: every later call is refused.
@@ -43,7 +47,7 @@ static ENGINES: AtomicU32 = AtomicU32::new(0);
 /// # Safety
 /// `engine` is null or a pointer from `animaudio_engine_create` not yet destroyed,
 /// used by no other thread during the call.
-unsafe fn with_engine(
+pub(super) unsafe fn with_engine(
     engine: *mut AnimaudioEngine,
     body: impl FnOnce(&mut AnimaudioEngine) -> Result<(), Failure>,
 ) -> AnimaudioStatus {
@@ -134,7 +138,27 @@ impl AnimaudioEngine {
         priority: u8,
         program: *mut AnimaudioProgram,
     ) -> Result<(), Failure> {
-        // SAFETY: the caller of the entry point promises a writable program.
+        // SAFETY: forwarded from the entry point's caller, who promises a
+        // writable program.
+        unsafe {
+            self.add_program(priority, program, |options| {
+                Ok(Program::compile(&behavior?, options)?)
+            })
+        }
+    }
+
+    /// Compile a program at the engine's rate and quality, load it and write its
+    /// handle (behaviour files and bundles share this).
+    ///
+    /// # Safety
+    /// `program` is null or writable for one `AnimaudioProgram`.
+    pub(super) unsafe fn add_program(
+        &mut self,
+        priority: u8,
+        program: *mut AnimaudioProgram,
+        compile: impl FnOnce(&CompileOptions) -> Result<Program, Failure>,
+    ) -> Result<(), Failure> {
+        // SAFETY: the caller promises a writable program.
         let out = unsafe { out(program, "program") }?;
         if self.programs.len() >= u32::MAX as usize {
             return Err(Failure::new(
@@ -146,7 +170,7 @@ impl AnimaudioEngine {
             sample_rate: self.engine.settings().sample_rate,
             quality: self.quality,
         };
-        let compiled = Program::compile(&behavior?, &options)?;
+        let compiled = compile(&options)?;
         let id = self.engine.load(compiled, priority)?;
         out.write(AnimaudioProgram {
             index: self.programs.len() as u32,
@@ -193,6 +217,8 @@ pub extern "C" fn animaudio_status_name(status: AnimaudioStatus) -> *const c_cha
         ANIMAUDIO_ERROR_UNSUPPORTED => c"ANIMAUDIO_ERROR_UNSUPPORTED",
         ANIMAUDIO_ERROR_PANIC => c"ANIMAUDIO_ERROR_PANIC",
         ANIMAUDIO_ERROR_POISONED => c"ANIMAUDIO_ERROR_POISONED",
+        ANIMAUDIO_ERROR_INVALID_BUNDLE => c"ANIMAUDIO_ERROR_INVALID_BUNDLE",
+        ANIMAUDIO_ERROR_BUNDLE_VERSION => c"ANIMAUDIO_ERROR_BUNDLE_VERSION",
         _ => c"unknown status",
     };
     name.as_ptr()
@@ -301,6 +327,7 @@ pub unsafe extern "C" fn animaudio_engine_create(
             key: tag.wrapping_mul(0x9E37_79B9) | 0x8000_0000,
             quality,
             programs: Vec::new(),
+            bundles: Vec::new(),
             events: VecDeque::with_capacity(settings.event_capacity),
             poisoned: false,
         });

@@ -7,6 +7,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 
 use crate::behavior::BehaviorError;
+use crate::bundle::{BundleError, BundleFileError};
 use crate::engine::EngineError;
 use crate::param::ParamError;
 
@@ -91,6 +92,26 @@ impl From<BehaviorError> for Failure {
             BehaviorError::Read { .. } => ANIMAUDIO_ERROR_IO,
             BehaviorError::Invalid(_) => ANIMAUDIO_ERROR_INVALID_BEHAVIOR,
         };
+        Self::new(status, e.to_string())
+    }
+}
+
+impl From<BundleFileError> for Failure {
+    fn from(e: BundleFileError) -> Self {
+        let status = match &e.error {
+            BundleError::Io(_) => ANIMAUDIO_ERROR_IO,
+            BundleError::Version { .. } => ANIMAUDIO_ERROR_BUNDLE_VERSION,
+            BundleError::NotABundle
+            | BundleError::Checksum { .. }
+            | BundleError::Corrupt(_)
+            | BundleError::TooLarge(_) => ANIMAUDIO_ERROR_INVALID_BUNDLE,
+            BundleError::UnknownBehaviour { .. } | BundleError::UnknownScene { .. } => {
+                ANIMAUDIO_ERROR_UNKNOWN_NAME
+            }
+            BundleError::Behaviour(_) => ANIMAUDIO_ERROR_INVALID_BEHAVIOR,
+        };
+        // The message starts with the bundle's path (or the name given for bytes
+        // in memory), then says what is wrong.
         Self::new(status, e.to_string())
     }
 }

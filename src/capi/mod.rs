@@ -39,9 +39,16 @@
 //!
 //! LOADING. Behaviours load from a file or from memory (TOML text plus the
 //! directory its relative `bank` is resolved against) and compile at the engine's
-//! rate and quality. Scenes and bundles will load through functions of the same
-//! shape (`animaudio_load_scene_file`, `animaudio_load_bundle_memory`, ...)
-//! returning their own handles; nothing else changes.
+//! rate and quality. A bundle (what `animaudio export` writes for one platform)
+//! opens from a file or from memory (`animaudio_open_bundle_file`,
+//! `animaudio_open_bundle_memory`: checked byte for byte before anything is
+//! trusted, then held by the engine) as an `AnimaudioBundle` handle; its
+//! behaviours are listed by index (`animaudio_bundle_behavior_count`,
+//! `animaudio_bundle_behavior_name`) and each loads into an ordinary program
+//! (`animaudio_load_bundle_behavior`), its clips kept in their codec and decoded
+//! as they play; from there instances, parameters and triggers work as for a
+//! behaviour file. Scenes will load through functions of the same shape
+//! (`animaudio_load_scene_file`, ...) returning their own handles.
 //!
 //! Parameters and triggers are looked up by name once (`animaudio_param_id`,
 //! `animaudio_trigger_id`) and then used by id. Frames count the renderer's output
@@ -49,10 +56,12 @@
 //! at the same frames, the output is bit-identical to the Rust engine's.
 #![deny(unsafe_op_in_unsafe_fn)]
 
+mod bundle;
 mod control;
 mod guard;
 mod renderer;
 
+pub use bundle::*;
 pub use control::*;
 pub use renderer::*;
 
@@ -93,17 +102,25 @@ pub const ANIMAUDIO_ERROR_IO: AnimaudioStatus = 11;
 /// A behaviour that does not parse, validate or compile (a missing or corrupt
 /// clip included); the message names each problem's file, line and field.
 pub const ANIMAUDIO_ERROR_INVALID_BEHAVIOR: AnimaudioStatus = 12;
-/// Not supported by this build (reserved: scenes and bundles before they exist).
+/// Not supported by this build (reserved: scenes before they exist).
 pub const ANIMAUDIO_ERROR_UNSUPPORTED: AnimaudioStatus = 13;
 /// A panic inside animaudio was caught (a bug): the object it happened in is
 /// poisoned.
 pub const ANIMAUDIO_ERROR_PANIC: AnimaudioStatus = 14;
 /// The engine or renderer panicked earlier and refuses every call; destroy it.
 pub const ANIMAUDIO_ERROR_POISONED: AnimaudioStatus = 15;
+/// Not a bundle, or a damaged one: truncated, a checksum (CRC-32) that does not
+/// match, a field out of range. The message names the bundle (its path, or the
+/// name given for one in memory) and the part that is wrong.
+pub const ANIMAUDIO_ERROR_INVALID_BUNDLE: AnimaudioStatus = 16;
+/// A bundle of a format version this library does not read (the message gives
+/// both versions): export it again with this version of animaudio.
+pub const ANIMAUDIO_ERROR_BUNDLE_VERSION: AnimaudioStatus = 17;
 
 /// The version of the interface described by this header. Compare it with
-/// `animaudio_abi_version()` when loading the shared library.
-pub const ANIMAUDIO_ABI_VERSION: u32 = 1;
+/// `animaudio_abi_version()` when loading the shared library. Version 2 added
+/// bundles (`animaudio_open_bundle_file` and the functions after it).
+pub const ANIMAUDIO_ABI_VERSION: u32 = 2;
 
 /// An interpolation quality tier (one of the `ANIMAUDIO_QUALITY_…` values).
 pub type AnimaudioQuality = u32;
@@ -180,6 +197,18 @@ pub struct AnimaudioProgram {
 pub struct AnimaudioInstance {
     /// The engine's instance slot.
     pub slot: u32,
+    /// Checked on every use; never 0 for a valid handle.
+    pub generation: u32,
+}
+
+/// A bundle opened into an engine. Bundles stay open while the engine lives; the
+/// generation ties the handle to its engine (a zeroed handle or another engine's
+/// is refused).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct AnimaudioBundle {
+    /// Which bundle of the engine.
+    pub index: u32,
     /// Checked on every use; never 0 for a valid handle.
     pub generation: u32,
 }

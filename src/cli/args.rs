@@ -10,6 +10,9 @@ use animaudio::{
     Behavior, CompileOptions, LimiterSettings, Program, Quality, RenderOptions, Trigger,
 };
 
+use animaudio::bundle::Bundle;
+use animaudio::scene::{CompiledScene, Scene};
+
 use super::behavior_error;
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -36,7 +39,8 @@ impl From<QualityArg> for Quality {
 pub(crate) struct ScenarioArgs {
     /// The behaviour file, or a bundle (`animaudio export`).
     pub(crate) behaviour: PathBuf,
-    /// With a bundle: which of its behaviours (default: its only one).
+    /// With a bundle: which of its scenes or behaviours (default: its only scene,
+    /// else its only behaviour).
     #[arg(long, value_name = "NAME")]
     pub(crate) pick: Option<String>,
     /// Seed of the random stream.
@@ -107,16 +111,58 @@ impl ScenarioArgs {
             (Some(n), _) => n.clone(),
             (None, [only]) => only.name.clone(),
             (None, all) => anyhow::bail!(
-                "{}: the bundle holds {} behaviours; choose one with --pick NAME ({})",
+                "{}: the bundle holds {} behaviours{}; choose one with --pick NAME ({})",
                 self.behaviour.display(),
                 all.len(),
+                if bundle.scenes().is_empty() {
+                    ""
+                } else {
+                    " and several scenes"
+                },
                 all.iter()
                     .map(|b| b.name.as_str())
+                    .chain(bundle.scenes().iter().map(|s| s.name.as_str()))
                     .collect::<Vec<_>>()
                     .join(", ")
             ),
         };
         Ok(bundle.program_at(&name, self.quality.into(), f64::from(rate))?)
+    }
+
+    /// The scene of a bundle that `--pick` names, or its only scene without
+    /// `--pick`; `None` when a behaviour is meant.
+    fn bundle_scene(&self, bundle: &Bundle) -> Option<String> {
+        match (&self.pick, bundle.scenes()) {
+            (Some(n), all) => all.iter().find(|s| &s.name == n).map(|s| s.name.clone()),
+            (None, [only]) => Some(only.name.clone()),
+            (None, _) => None,
+        }
+    }
+
+    /// Whether this plays a scene: a scene file, or a bundle's scene.
+    pub(crate) fn is_scene(&self) -> bool {
+        if Scene::is_scene_file(&self.behaviour) {
+            return true;
+        }
+        // A bundle that does not open is reported by `compile`.
+        super::is_bundle(&self.behaviour)
+            && Bundle::open(&self.behaviour).is_ok_and(|b| self.bundle_scene(&b).is_some())
+    }
+
+    /// The scene, compiled for `options`: from its file (its behaviours from
+    /// theirs), or from a bundle (its behaviours from the bundle's).
+    pub(crate) fn compile_scene(&self, options: &CompileOptions) -> Result<CompiledScene> {
+        if super::is_bundle(&self.behaviour) {
+            let bundle = Bundle::open(&self.behaviour)?;
+            let Some(name) = self.bundle_scene(&bundle) else {
+                anyhow::bail!("{}: no scene picked", self.behaviour.display());
+            };
+            return CompiledScene::from_bundle(&bundle, &name, options)
+                .map_err(|e| anyhow::anyhow!("{e}"));
+        }
+        Scene::load(&self.behaviour)
+            .and_then(|s| s.compile(options))
+            .map_err(|e| anyhow::anyhow!("{e}"))
     }
 
     /// What to render or play: automation spans `seconds`.

@@ -1,4 +1,4 @@
-//! `animaudio export`: behaviours into one bundle per platform.
+//! `animaudio export`: behaviours (and scenes) into one bundle per platform.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -11,7 +11,8 @@ use animaudio::platform::Platform;
 
 #[derive(clap::Args)]
 pub(crate) struct ExportArgs {
-    /// Behaviour files (.toml).
+    /// Behaviour files (.toml), or scene files (their emitters' behaviours are
+    /// exported with them, each once, and the scene is packed too).
     #[arg(required = true)]
     behaviours: Vec<PathBuf>,
     /// Platform profile: pc, ps2, xbox, gamecube, mobile, the stem of a file in

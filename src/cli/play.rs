@@ -240,7 +240,7 @@ mod live {
     }
 
     pub(crate) fn run(a: &PlayArgs) -> Result<ExitCode> {
-        if animaudio::scene::Scene::is_scene_file(&a.scenario.behaviour) {
+        if a.scenario.is_scene() {
             return play_scene(a);
         }
         let limiter = a.scenario.limiter()?;
@@ -439,9 +439,7 @@ mod live {
             sample_rate: f64::from(rate),
             quality: a.scenario.quality.into(),
         };
-        let scene = animaudio::scene::Scene::load(&a.scenario.behaviour)
-            .and_then(|s| s.compile(&options))
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let scene = a.scenario.compile_scene(&options)?;
         let (mut engine, renderer) = Engine::new(EngineSettings {
             sample_rate: f64::from(rate),
             limiter,

@@ -47,7 +47,7 @@ pub(crate) struct RenderArgs {
 }
 
 pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
-    if animaudio::scene::Scene::is_scene_file(&a.scenario.behaviour) {
+    if a.scenario.is_scene() {
         return render_scene(a);
     }
     if !a.emitters.is_empty() {
@@ -114,7 +114,7 @@ pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
 // ───────────── SCENE: `render scenes/street.toml -o out.wav` ─────────────
 
 fn render_scene(a: &RenderArgs) -> Result<ExitCode> {
-    use animaudio::scene::{EmitterPath, Scene, SceneRenderOptions};
+    use animaudio::scene::{EmitterPath, SceneRenderOptions};
     if !a.scenario.triggers.is_empty() {
         anyhow::bail!("--trigger: a scene's triggers are in its file ([[emitter.trigger]])");
     }
@@ -131,9 +131,7 @@ fn render_scene(a: &RenderArgs) -> Result<ExitCode> {
         sample_rate: f64::from(a.rate),
         quality: a.scenario.quality.into(),
     };
-    let scene = Scene::load(&a.scenario.behaviour)
-        .and_then(|s| s.compile(&options))
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let scene = a.scenario.compile_scene(&options)?;
     let automation = a
         .scenario
         .params

@@ -11,6 +11,11 @@
 //! from the same inputs, nothing is encoded or written. With `loose`, every clip is
 //! also written in its platform's own file format (`codec::container`), each file
 //! only when its bytes change.
+//!
+//! A scene file among the inputs brings its emitters' behaviours (each file once,
+//! however many emitters or scenes play it, and once if it is also given itself)
+//! and is packed too, with the behaviour each emitter plays, so that
+//! `scene::CompiledScene::from_bundle` plays it from the bundle.
 
 mod budget;
 mod loose;
@@ -24,12 +29,14 @@ pub use budget::BudgetError;
 use crate::behavior::compile::ClipUse;
 use crate::behavior::{Behavior, BehaviorError};
 use crate::bundle::{
-    self, BundlePlatform, BundledBehavior, BundledClip, ContentHash, Contents, BUNDLE_FILE,
+    self, BundlePlatform, BundledBehavior, BundledClip, BundledScene, ContentHash, Contents,
+    BUNDLE_FILE,
 };
 use crate::clip::{resample, Bank, Clip, LoopPoints};
 use crate::codec::{self, Codec, CodecError, EncodeOptions, Encoded};
 use crate::platform::{ClipTarget, Platform};
 use crate::program::{CompileOptions, Program};
+use crate::scene::{Scene, SceneError};
 use crate::Quality;
 use record::Recording;
 
@@ -73,7 +80,11 @@ pub enum ExportError {
     /// A behaviour does not load or compile; diagnostics name file, line and field.
     #[error("{0}")]
     Behaviour(#[source] BehaviorError),
-    /// Two behaviours have the same name, which a bundle looks them up by.
+    /// A scene file does not load.
+    #[error("{0}")]
+    Scene(#[source] SceneError),
+    /// Two behaviours (or two scenes) have the same name, which a bundle looks
+    /// them up by.
     #[error("{first} and {second} are both named {name:?}; a bundle needs distinct names (set `name` in one)")]
     DuplicateName {
         /// The name.
@@ -108,7 +119,7 @@ pub enum ExportError {
         #[source]
         source: std::io::Error,
     },
-    /// No behaviours given.
+    /// No behaviours given (nor a scene with emitters).
     #[error("nothing to export: no behaviours")]
     Empty,
 }
@@ -153,24 +164,78 @@ impl Item {
     }
 }
 
-/// Export `behaviours` for `platform` into `dir` (`dir/animaudio.bundle`, and
-/// `dir/loose/…` with [`ExportOptions::loose`]).
+/// The behaviour files to export and the scenes among `inputs`: each scene's
+/// emitters' behaviours are added after the files given (once each, compared by
+/// canonical path), and each scene lists, per emitter, its behaviour's index.
+fn expand_scenes(
+    inputs: &[PathBuf],
+) -> Result<(Vec<PathBuf>, Vec<(Scene, Vec<u32>)>), ExportError> {
+    let canonical = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_owned());
+    let mut files = Vec::new();
+    let mut scene_files = Vec::new();
+    for p in inputs {
+        if Scene::is_scene_file(p) {
+            scene_files.push(p);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    let mut index: BTreeMap<PathBuf, u32> = files
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (canonical(p), i as u32))
+        .collect();
+    let mut scenes = Vec::new();
+    let mut names: BTreeMap<String, PathBuf> = BTreeMap::new();
+    for p in scene_files {
+        let scene = Scene::load(p).map_err(ExportError::Scene)?;
+        if let Some(first) = names.insert(scene.name.clone(), scene.path.clone()) {
+            return Err(ExportError::DuplicateName {
+                name: scene.name.clone(),
+                first,
+                second: scene.path.clone(),
+            });
+        }
+        // As `Scene::compile` resolves them: relative to the scene's folder.
+        let dir = scene.path.parent().map(PathBuf::from).unwrap_or_default();
+        let uses = scene
+            .file
+            .emitters
+            .iter()
+            .map(|e| {
+                let file = dir.join(&e.behaviour);
+                *index.entry(canonical(&file)).or_insert_with(|| {
+                    files.push(file);
+                    files.len() as u32 - 1
+                })
+            })
+            .collect();
+        scenes.push((scene, uses));
+    }
+    Ok((files, scenes))
+}
+
+/// Export behaviour and scene files (`inputs`) for `platform` into `dir`
+/// (`dir/animaudio.bundle`, and `dir/loose/…` with [`ExportOptions::loose`]). A
+/// scene brings the behaviours its emitters play.
 ///
 /// # Errors
-/// [`ExportError`]: a behaviour that does not compile, clips over the budget, a codec
-/// or write failure. A failed export leaves an existing bundle untouched.
+/// [`ExportError`]: a behaviour or scene that does not load or compile, clips over
+/// the budget, a codec or write failure. A failed export leaves an existing bundle
+/// untouched.
 pub fn export(
-    behaviours: &[PathBuf],
+    inputs: &[PathBuf],
     platform: &Platform,
     dir: &Path,
     opts: &ExportOptions,
     progress: Progress<'_>,
 ) -> Result<ExportReport, ExportError> {
+    let (behaviours, scenes) = expand_scenes(inputs)?;
     if behaviours.is_empty() {
         return Err(ExportError::Empty);
     }
     let pool = pool(opts.threads);
-    let loaded = par_map(&pool, behaviours, |p| compile_one(p, platform))
+    let loaded = par_map(&pool, &behaviours, |p| compile_one(p, platform))
         .into_iter()
         .collect::<Result<Vec<_>, _>>()?;
     let mut names: BTreeMap<&str, &Path> = BTreeMap::new();
@@ -183,6 +248,15 @@ pub fn export(
             });
         }
     }
+    let scenes: Vec<BundledScene> = scenes
+        .into_iter()
+        .map(|(sc, uses)| BundledScene {
+            name: sc.name.clone(),
+            path: sc.path.display().to_string(),
+            source: sc.source,
+            behaviours: uses,
+        })
+        .collect();
     // One item per (bank, key, target); behaviours list the items they use.
     let mut items: Vec<Item> = Vec::new();
     let mut uses: Vec<Vec<u32>> = Vec::new();
@@ -220,7 +294,7 @@ pub fn export(
         uses.push(mine);
     }
     let degraded = budget::fit(platform, &mut items).map_err(ExportError::OverBudget)?;
-    let hash = input_hash(platform, &loaded, &items, opts);
+    let hash = input_hash(platform, &loaded, &scenes, &items, opts);
     let path = dir.join(BUNDLE_FILE);
     let write_err = |path: &Path| {
         let path = path.to_owned();
@@ -315,6 +389,7 @@ pub fn export(
                 exact_rate: *exact_rate,
             })
             .collect(),
+        scenes,
         input_hash: hash,
     };
     let payloads: Vec<&[u8]> = encoded.iter().map(|(e, _)| e.data.as_slice()).collect();
@@ -394,6 +469,7 @@ fn encode_item(
 fn input_hash(
     platform: &Platform,
     loaded: &[(Behavior, std::sync::Arc<Recording>)],
+    scenes: &[BundledScene],
     items: &[Item],
     opts: &ExportOptions,
 ) -> u64 {
@@ -406,6 +482,12 @@ fn input_hash(
         h.add(b.name.as_bytes())
             .add(b.path.display().to_string().as_bytes())
             .add(b.source.as_bytes());
+    }
+    for sc in scenes {
+        h.add(sc.name.as_bytes())
+            .add(sc.path.as_bytes())
+            .add(sc.source.as_bytes())
+            .add(format!("{:?}", sc.behaviours).as_bytes());
     }
     for it in items {
         h.add(it.key.as_bytes())

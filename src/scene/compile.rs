@@ -4,10 +4,12 @@
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::behavior::{Behavior, FieldPath};
+use crate::bundle::{Bundle, BundleError, BundleFileError, ClipDecoding};
+use crate::diagnostic::Diagnostic;
 use crate::program::{CompileOptions, ParamId, Program, TriggerId};
 
 use super::file::{BindSource, EffectKind, EffectsFile};
@@ -94,6 +96,21 @@ impl Scene {
     /// diagnostics, and one naming the emitter), or a parameter or trigger the
     /// behaviour does not have.
     pub fn compile(&self, options: &CompileOptions) -> Result<CompiledScene, SceneError> {
+        self.compile_with(options, |_, file| {
+            Behavior::load(file)
+                .and_then(|b| Program::compile(&b, options))
+                .map_err(|e| e.diagnostics())
+        })
+    }
+
+    /// [`compile`](Self::compile) with each emitter's program made by `load`
+    /// (called with the emitter's index and its behaviour's path, once per
+    /// distinct path): from files, or from a bundle.
+    fn compile_with(
+        &self,
+        options: &CompileOptions,
+        mut load: impl FnMut(usize, &Path) -> Result<Program, Vec<Diagnostic>>,
+    ) -> Result<CompiledScene, SceneError> {
         let mut report = self.report();
         let mut programs: BTreeMap<PathBuf, Arc<Program>> = BTreeMap::new();
         let dir = self.path.parent().map(PathBuf::from).unwrap_or_default();
@@ -104,25 +121,21 @@ impl Scene {
             let file = dir.join(&e.behaviour);
             let program = match programs.get(&file) {
                 Some(p) => Arc::clone(p),
-                None => {
-                    let compiled =
-                        Behavior::load(&file).and_then(|b| Program::compile(&b, options));
-                    match compiled {
-                        Ok(p) => {
-                            let p = Arc::new(p);
-                            programs.insert(file.clone(), Arc::clone(&p));
-                            p
-                        }
-                        Err(err) => {
-                            report.error(
-                                &at.k("behaviour"),
-                                format!("behaviour {} does not load (below)", file.display()),
-                            );
-                            foreign.extend(err.diagnostics());
-                            continue;
-                        }
+                None => match load(i, &file) {
+                    Ok(p) => {
+                        let p = Arc::new(p);
+                        programs.insert(file.clone(), Arc::clone(&p));
+                        p
                     }
-                }
+                    Err(err) => {
+                        report.error(
+                            &at.k("behaviour"),
+                            format!("behaviour {} does not load (below)", file.display()),
+                        );
+                        foreign.extend(err);
+                        continue;
+                    }
+                },
             };
             let mut uses = Uses::default();
             for &k in &e.effects {
@@ -238,6 +251,55 @@ impl Scene {
             max_voices: self.file.master.max_voices,
             limiter: self.file.master.limiter,
             emitters,
+        })
+    }
+}
+
+impl CompiledScene {
+    /// Compile scene `name` of a bundle (`export SCENE`) against the bundle's own
+    /// programs, their clips kept encoded and decoded as they play: the scene as
+    /// its file says, each emitter playing the behaviour exported for it.
+    ///
+    /// # Errors
+    /// [`SceneError::Bundle`] when the bundle has no such scene (the message lists
+    /// those it has) or its scene table does not match the scene;
+    /// [`SceneError::Invalid`] as [`Scene::compile`] (diagnostics name the files it
+    /// was exported from).
+    pub fn from_bundle(
+        bundle: &Bundle,
+        name: &str,
+        options: &CompileOptions,
+    ) -> Result<CompiledScene, SceneError> {
+        let bundled = bundle.scene(name)?;
+        let scene = Scene::parse(&bundled.source, Path::new(&bundled.path))?;
+        if scene.file.emitters.len() != bundled.behaviours.len() {
+            return Err(SceneError::Bundle(BundleFileError {
+                path: bundle.path().to_owned(),
+                error: BundleError::Corrupt(format!(
+                    "scene {name:?} has {} emitters, its table in the bundle {}",
+                    scene.file.emitters.len(),
+                    bundled.behaviours.len()
+                )),
+            }));
+        }
+        scene.compile_with(options, |i, _| {
+            // Indices were checked against the behaviour table at open.
+            let b = &bundle.behaviours()[bundled.behaviours[i] as usize];
+            bundle
+                .program_with(
+                    &b.name,
+                    options.quality,
+                    options.sample_rate,
+                    ClipDecoding::Streaming,
+                )
+                .map_err(|e| match e.error {
+                    BundleError::Behaviour(b) => b.diagnostics(),
+                    other => vec![Diagnostic {
+                        file: e.path,
+                        message: other.to_string(),
+                        ..Diagnostic::default()
+                    }],
+                })
         })
     }
 }

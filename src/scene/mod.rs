@@ -71,7 +71,7 @@ pub struct Scene {
     pub name: String,
     /// What it says.
     pub file: SceneFile,
-    source: String,
+    pub(crate) source: String,
 }
 
 /// Why a scene could not be loaded, compiled or rendered.
@@ -96,6 +96,9 @@ pub enum SceneError {
     /// The sink refused.
     #[error(transparent)]
     Sink(#[from] crate::SinkError),
+    /// A scene asked of a bundle that it does not hold, or does not match.
+    #[error(transparent)]
+    Bundle(#[from] crate::bundle::BundleFileError),
 }
 
 fn list(d: &[Diagnostic]) -> String {

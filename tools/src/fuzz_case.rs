@@ -272,5 +272,34 @@ pub fn bundle(bytes: &[u8], path: &Path, seed: u64) -> Outcome {
             render(&p, seed);
         }
     }
+    // Scenes (format version 2): compiled against the bundle's programs, run a
+    // little; a refusal names a file in every diagnostic.
+    let options = CompileOptions {
+        sample_rate: f64::from(b.platform().rate),
+        quality: animaudio::Quality::Draft,
+    };
+    for sc in b.scenes() {
+        match animaudio::scene::CompiledScene::from_bundle(&b, &sc.name, &options) {
+            Ok(compiled) => {
+                let mut running = compiled.start();
+                let mut out = vec![0.0f32; 2 * 512];
+                for _ in 0..SCENE_FRAMES / 512 {
+                    running.process(&mut out);
+                    assert!(
+                        out.iter().all(|s| s.is_finite()),
+                        "a bundled scene rendered a non-finite sample (seed {seed})"
+                    );
+                }
+            }
+            Err(e) => {
+                for d in e.diagnostics() {
+                    assert!(
+                        !d.file.as_os_str().is_empty(),
+                        "a bundled scene's diagnostic names no file: {d}"
+                    );
+                }
+            }
+        }
+    }
     Outcome::Rendered
 }

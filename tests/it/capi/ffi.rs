@@ -42,6 +42,109 @@ impl Pair {
         }
     }
 
+    /// Open a bundle file.
+    pub fn open_bundle_file(&self, path: &str) -> Result<AnimaudioBundle, AnimaudioStatus> {
+        let mut b = AnimaudioBundle::default();
+        // SAFETY: a live engine; a (pointer, length) path; a writable handle.
+        let s = unsafe {
+            animaudio_open_bundle_file(self.engine, path.as_ptr().cast(), path.len(), &mut b)
+        };
+        if s == ANIMAUDIO_OK {
+            Ok(b)
+        } else {
+            assert_eq!(
+                b,
+                AnimaudioBundle::default(),
+                "nothing is written on failure"
+            );
+            Err(s)
+        }
+    }
+
+    /// Open bundle bytes, named `name` in messages.
+    pub fn open_bundle_memory(
+        &self,
+        bytes: &[u8],
+        name: &str,
+    ) -> Result<AnimaudioBundle, AnimaudioStatus> {
+        let mut b = AnimaudioBundle::default();
+        // SAFETY: a live engine; (pointer, length) bytes and name; a writable handle.
+        let s = unsafe {
+            animaudio_open_bundle_memory(
+                self.engine,
+                bytes.as_ptr(),
+                bytes.len(),
+                name.as_ptr().cast(),
+                name.len(),
+                &mut b,
+            )
+        };
+        if s == ANIMAUDIO_OK {
+            Ok(b)
+        } else {
+            assert_eq!(
+                b,
+                AnimaudioBundle::default(),
+                "nothing is written on failure"
+            );
+            Err(s)
+        }
+    }
+
+    /// The names of a bundle's behaviours, through count and name.
+    pub fn bundle_names(&self, b: AnimaudioBundle) -> Result<Vec<String>, AnimaudioStatus> {
+        let mut n = 0usize;
+        // SAFETY: a live engine, a writable count.
+        let s = unsafe { animaudio_bundle_behavior_count(self.engine, b, &mut n) };
+        if s != ANIMAUDIO_OK {
+            return Err(s);
+        }
+        let mut names = Vec::new();
+        for i in 0..n {
+            let (mut p, mut len) = (std::ptr::null(), 0usize);
+            // SAFETY: a live engine, writable out-parameters.
+            let s = unsafe { animaudio_bundle_behavior_name(self.engine, b, i, &mut p, &mut len) };
+            if s != ANIMAUDIO_OK {
+                return Err(s);
+            }
+            // SAFETY: a NUL-terminated string owned by the engine, alive while it is.
+            let c = unsafe { CStr::from_ptr(p) };
+            assert_eq!(c.to_bytes().len(), len, "the length excludes the NUL");
+            names.push(c.to_str().unwrap().to_owned());
+        }
+        Ok(names)
+    }
+
+    /// Load one of a bundle's behaviours as a program.
+    pub fn load_bundle_behavior(
+        &self,
+        b: AnimaudioBundle,
+        name: &str,
+    ) -> Result<AnimaudioProgram, AnimaudioStatus> {
+        let mut p = AnimaudioProgram::default();
+        // SAFETY: a live engine; a (pointer, length) name; a writable handle.
+        let s = unsafe {
+            animaudio_load_bundle_behavior(
+                self.engine,
+                b,
+                name.as_ptr().cast(),
+                name.len(),
+                0,
+                &mut p,
+            )
+        };
+        if s == ANIMAUDIO_OK {
+            Ok(p)
+        } else {
+            assert_eq!(
+                p,
+                AnimaudioProgram::default(),
+                "nothing is written on failure"
+            );
+            Err(s)
+        }
+    }
+
     pub fn param(
         &self,
         p: AnimaudioProgram,

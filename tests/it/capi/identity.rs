@@ -4,7 +4,7 @@
 
 use animaudio::capi::*;
 use animaudio::engine::{Engine, EngineSettings, StartOptions, StopMode};
-use animaudio::{CompileOptions, Quality};
+use animaudio::{CompileOptions, Program, Quality};
 
 use super::ffi::{last_error, Pair};
 use crate::fixtures;
@@ -52,7 +52,12 @@ fn through_rust(dir: &util::TempDir, name: &str, toml: &str, quality: Quality) -
         sample_rate: 48_000.0,
         quality,
     };
-    let program = util::compile(dir, name, toml, &config);
+    rust_render(util::compile(dir, name, toml, &config))
+}
+
+/// The script played on `program` through the Rust engine at 48 kHz (the
+/// behaviour has a parameter `x`; its triggers are fired in turn).
+pub(super) fn rust_render(program: Program) -> Vec<f32> {
     let (mut engine, mut renderer) = Engine::new(EngineSettings {
         max_instances: 16,
         max_voices: 16,
@@ -100,6 +105,12 @@ fn through_c(dir: &util::TempDir, toml: &str, quality: AnimaudioQuality) -> Vec<
     let program = pair
         .load_memory(toml, base)
         .unwrap_or_else(|_| panic!("{}", last_error()));
+    c_render(&pair, program)
+}
+
+/// The script of [`rust_render`] played on `program` through the C interface
+/// (`pair` made with `super::ffi::settings()`, at some quality).
+pub(super) fn c_render(pair: &Pair, program: AnimaudioProgram) -> Vec<f32> {
     let x = pair.param(program, "x").unwrap();
     let mut triggers = Vec::new();
     for name in ["hit", "fire", "step"] {

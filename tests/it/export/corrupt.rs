@@ -74,9 +74,37 @@ fn a_newer_version_asks_for_a_new_export() {
     bytes[8..12].copy_from_slice(&7u32.to_le_bytes()); // pc bundles are little-endian
     let e = refuse(&bytes);
     assert!(
-        e.contains("version 7; this animaudio reads version 1 — export it again"),
+        e.contains("version 7; this animaudio reads versions 1 to 2 — export it again"),
         "{e}"
     );
+}
+
+/// A version 1 bundle (the same index without the scene table, which version 2
+/// added) still opens, holding the same behaviours and clips and no scene.
+#[test]
+fn a_version_1_bundle_still_opens() {
+    let dir = TempDir::new("bundle-version-1");
+    let bytes = bundle_bytes(&dir);
+    let l = layout(&bytes);
+    let v2 = Bundle::from_bytes(&bytes, std::path::Path::new("b")).unwrap();
+    // The scene table of a bundle without scenes is its count alone: 4 zero bytes
+    // at the end of the index, which become padding.
+    assert_eq!(l.scenes_at, l.index_end - 4);
+    let mut v1 = l.with32(&bytes, 8, 1);
+    let index_len = l.index_len - 4;
+    v1 = Layout { index_len, ..l }.with64(&v1, 24, index_len as u64);
+    let old = Bundle::from_bytes(&v1, std::path::Path::new("b")).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(old.behaviours(), v2.behaviours());
+    assert_eq!(old.clips(), v2.clips());
+    assert!(old.scenes().is_empty());
+    // Read as version 2, the same bytes lack the scene table.
+    let short = Layout {
+        index_len,
+        ..layout(&bytes)
+    }
+    .with64(&bytes, 24, index_len as u64);
+    let e = refuse(&short);
+    assert!(e.contains("the scene table needs 4 more bytes"), "{e}");
 }
 
 #[test]
@@ -113,7 +141,9 @@ struct Layout {
     behaviours: Vec<(String, Vec<usize>)>,
     clip_count: usize,
     clips: Vec<ClipAt>,
-    /// End of the clip table (the index's last byte + 1).
+    /// Start of the scene table (version 2): its count.
+    scenes_at: usize,
+    /// End of the scene table (the index's last byte + 1).
     index_end: usize,
 }
 
@@ -193,6 +223,15 @@ fn layout(b: &[u8]) -> Layout {
             exact_rate,
         });
     }
+    let scenes_at = at;
+    let ns = u32_at(skip(4, &mut at));
+    for _ in 0..ns {
+        string(&mut at);
+        string(&mut at);
+        string(&mut at);
+        let n = u32_at(skip(4, &mut at));
+        skip(4 * n, &mut at);
+    }
     assert_eq!(at, 64 + index_len, "the test's walk of the index");
     Layout {
         big,
@@ -202,6 +241,7 @@ fn layout(b: &[u8]) -> Layout {
         behaviours,
         clip_count,
         clips,
+        scenes_at,
         index_end: at,
     }
 }

@@ -3,7 +3,8 @@
 //! platform; an over-budget export says what is largest and what would fit (or
 //! what it degraded); a damaged bundle is refused with a message naming it and
 //! what is wrong; re-exporting unchanged inputs touches nothing; the command line
-//! writes every platform and `inspect` lists a bundle's budget per behaviour.
+//! writes every platform and `inspect` lists a bundle's budget per behaviour; a
+//! scene exports with its behaviours and plays from the bundle.
 
 mod budget;
 mod cli;
@@ -11,6 +12,7 @@ mod corrupt;
 mod fuzz;
 mod reexport;
 mod render;
+mod scene;
 mod stream;
 
 use std::path::PathBuf;

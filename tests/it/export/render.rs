@@ -11,13 +11,13 @@ use super::super::{fixtures, util};
 use super::{export_to, fixture_behaviours};
 
 /// SNR in dB of `x` against `reference`.
-fn snr(x: &[f32], reference: &[f32]) -> f64 {
+pub(super) fn snr(x: &[f32], reference: &[f32]) -> f64 {
     -util::error_db(x, reference)
 }
 
 /// The worst SNR of any clip in the bundle: its decoded payload against its
 /// source resampled to the same rate (what the codec alone costs).
-fn worst_clip_snr(bundle: &Bundle, bank: &std::path::Path) -> f64 {
+pub(super) fn worst_clip_snr(bundle: &Bundle, bank: &std::path::Path) -> f64 {
     let mut worst = f64::INFINITY;
     for c in bundle.clips() {
         let name = c.key.split('@').next().unwrap();

@@ -485,7 +485,7 @@ fn mutate_bundle(rng: &mut Rng, seed: &[u8]) -> Vec<u8> {
 const BUNDLE_BEHAVIOURS: [&str; 2] = ["machine_gun", "rain"];
 
 /// A bundle exported in-process for the built-in platform `name`, from
-/// [`BUNDLE_BEHAVIOURS`] over the short mirror bank.
+/// [`BUNDLE_BEHAVIOURS`] over the short mirror bank (and a scene over them).
 fn seed_bundle(root: &Path, work: &Path, name: &str, behaviours: &[PathBuf]) -> Vec<u8> {
     let _ = root;
     let platform = animaudio::platform::Platform::builtin(name).expect("a built-in platform");
@@ -745,9 +745,18 @@ fn main() {
         .iter()
         .map(|n| work.join("behaviors").join(format!("{n}.toml")))
         .collect();
-    let bundles = ["pc", "gamecube"]
+    // The pc seed packs a scene too (the first small scene, over machine_gun), so
+    // that mutations reach the scene table; the gamecube seed has none.
+    let bundled_scene = work.join("scenes/bundled.toml");
+    std::fs::write(&bundled_scene, SMALL_SCENES[0]).expect("target/fuzz is writable");
+    let with_scene: Vec<PathBuf> = bundle_behaviours
         .iter()
-        .map(|name| seed_bundle(&root, &work, name, &bundle_behaviours))
+        .cloned()
+        .chain([bundled_scene])
+        .collect();
+    let bundles = [("pc", &with_scene), ("gamecube", &bundle_behaviours)]
+        .iter()
+        .map(|(name, inputs)| seed_bundle(&root, &work, name, inputs))
         .collect();
     let saved = root.join("tests/fuzz");
 
