@@ -164,12 +164,13 @@ impl Item {
     }
 }
 
+/// A scene to pack, with the index of each emitter's behaviour in the file list.
+type SceneUses = (Scene, Vec<u32>);
+
 /// The behaviour files to export and the scenes among `inputs`: each scene's
 /// emitters' behaviours are added after the files given (once each, compared by
 /// canonical path), and each scene lists, per emitter, its behaviour's index.
-fn expand_scenes(
-    inputs: &[PathBuf],
-) -> Result<(Vec<PathBuf>, Vec<(Scene, Vec<u32>)>), ExportError> {
+fn expand_scenes(inputs: &[PathBuf]) -> Result<(Vec<PathBuf>, Vec<SceneUses>), ExportError> {
     let canonical = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_owned());
     let mut files = Vec::new();
     let mut scene_files = Vec::new();
