@@ -222,7 +222,7 @@ typedef struct AnimaudioStats {
 #define ANIMAUDIO_ERROR_MISALIGNED 2
 
 // A length or count out of range (a frame count whose buffer size overflows, a
-// settings size, too many items).
+// settings size, too many items, a bundle's behaviour index).
 #define ANIMAUDIO_ERROR_LENGTH 3
 
 // An argument that is not valid: a string that is not UTF-8, an unknown mode or
@@ -241,8 +241,8 @@ typedef struct AnimaudioStats {
 // A parameter or trigger id used with an instance of another program.
 #define ANIMAUDIO_ERROR_WRONG_PROGRAM 7
 
-// No parameter or trigger of that name in the program (the message lists those
-// that exist).
+// No parameter or trigger of that name in the program, or no behaviour of that
+// name in the bundle (the message lists those that exist).
 #define ANIMAUDIO_ERROR_UNKNOWN_NAME 8
 
 // The command ring is full: the audio side is not keeping up (or not running).

@@ -75,7 +75,7 @@ pub const ANIMAUDIO_ERROR_NULL_POINTER: AnimaudioStatus = 1;
 /// A buffer not aligned for its element type (`float` for render).
 pub const ANIMAUDIO_ERROR_MISALIGNED: AnimaudioStatus = 2;
 /// A length or count out of range (a frame count whose buffer size overflows, a
-/// settings size, too many items).
+/// settings size, too many items, a bundle's behaviour index).
 pub const ANIMAUDIO_ERROR_LENGTH: AnimaudioStatus = 3;
 /// An argument that is not valid: a string that is not UTF-8, an unknown mode or
 /// quality, a setting or priority out of range.
@@ -89,8 +89,8 @@ pub const ANIMAUDIO_ERROR_INVALID_VALUE: AnimaudioStatus = 5;
 pub const ANIMAUDIO_ERROR_STALE_HANDLE: AnimaudioStatus = 6;
 /// A parameter or trigger id used with an instance of another program.
 pub const ANIMAUDIO_ERROR_WRONG_PROGRAM: AnimaudioStatus = 7;
-/// No parameter or trigger of that name in the program (the message lists those
-/// that exist).
+/// No parameter or trigger of that name in the program, or no behaviour of that
+/// name in the bundle (the message lists those that exist).
 pub const ANIMAUDIO_ERROR_UNKNOWN_NAME: AnimaudioStatus = 8;
 /// The command ring is full: the audio side is not keeping up (or not running).
 /// Nothing was sent; try again after the renderer has run.
