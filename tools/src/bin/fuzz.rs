@@ -777,13 +777,17 @@ fn main() {
     let clocks: Arc<Vec<AtomicU64>> = Arc::new(kinds.iter().map(|_| AtomicU64::new(0)).collect());
     {
         let clocks = Arc::clone(&clocks);
+        let kinds = kinds.clone();
         std::thread::spawn(move || loop {
             std::thread::sleep(Duration::from_millis(500));
-            for c in clocks.iter() {
+            for (c, kind) in clocks.iter().zip(&kinds) {
                 let s = c.load(Ordering::Relaxed);
                 if s != 0 && t0.elapsed().as_millis() as u64 > s + 10_000 {
+                    // Which kind, so that the right one of the current.* files is saved.
                     eprintln!(
-                        "HANG: a case ran over 10 s; its input is target/fuzz/current.* (save it under tests/fuzz/)"
+                        "HANG: a {} case ran over 10 s; its input is target/fuzz/current.{} (save it under tests/fuzz/)",
+                        kind.name(),
+                        kind.name()
                     );
                     std::process::exit(1);
                 }
