@@ -485,7 +485,7 @@ fn mutate_bundle(rng: &mut Rng, seed: &[u8]) -> Vec<u8> {
 const BUNDLE_BEHAVIOURS: [&str; 2] = ["machine_gun", "rain"];
 
 /// A bundle exported in-process for the built-in platform `name`, from
-/// [`BUNDLE_BEHAVIOURS`] over the short mirror bank.
+/// [`BUNDLE_BEHAVIOURS`] over the short mirror bank (and a scene over them).
 fn seed_bundle(root: &Path, work: &Path, name: &str, behaviours: &[PathBuf]) -> Vec<u8> {
     let _ = root;
     let platform = animaudio::platform::Platform::builtin(name).expect("a built-in platform");
@@ -745,9 +745,18 @@ fn main() {
         .iter()
         .map(|n| work.join("behaviors").join(format!("{n}.toml")))
         .collect();
-    let bundles = ["pc", "gamecube"]
+    // The pc seed packs a scene too (the first small scene, over machine_gun), so
+    // that mutations reach the scene table; the gamecube seed has none.
+    let bundled_scene = work.join("scenes/bundled.toml");
+    std::fs::write(&bundled_scene, SMALL_SCENES[0]).expect("target/fuzz is writable");
+    let with_scene: Vec<PathBuf> = bundle_behaviours
         .iter()
-        .map(|name| seed_bundle(&root, &work, name, &bundle_behaviours))
+        .cloned()
+        .chain([bundled_scene])
+        .collect();
+    let bundles = [("pc", &with_scene), ("gamecube", &bundle_behaviours)]
+        .iter()
+        .map(|(name, inputs)| seed_bundle(&root, &work, name, inputs))
         .collect();
     let saved = root.join("tests/fuzz");
 
@@ -768,13 +777,17 @@ fn main() {
     let clocks: Arc<Vec<AtomicU64>> = Arc::new(kinds.iter().map(|_| AtomicU64::new(0)).collect());
     {
         let clocks = Arc::clone(&clocks);
+        let kinds = kinds.clone();
         std::thread::spawn(move || loop {
             std::thread::sleep(Duration::from_millis(500));
-            for c in clocks.iter() {
+            for (c, kind) in clocks.iter().zip(&kinds) {
                 let s = c.load(Ordering::Relaxed);
                 if s != 0 && t0.elapsed().as_millis() as u64 > s + 10_000 {
+                    // Which kind, so that the right one of the current.* files is saved.
                     eprintln!(
-                        "HANG: a case ran over 10 s; its input is target/fuzz/current.* (save it under tests/fuzz/)"
+                        "HANG: a {} case ran over 10 s; its input is target/fuzz/current.{} (save it under tests/fuzz/)",
+                        kind.name(),
+                        kind.name()
                     );
                     std::process::exit(1);
                 }
