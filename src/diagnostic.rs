@@ -318,13 +318,28 @@ impl<'a> Report<'a> {
     /// array of tables where one table belongs, or the other way round) is told in
     /// the file's terms: which brackets to write.
     pub(crate) fn parse_error(&mut self, e: &toml::de::Error) {
-        let span = e.span();
+        let mut span = e.span();
+        let message = e.message().trim().to_owned();
+        // A missing field is reported at the table that lacks it (its header, its
+        // `{`, or the top of the file), not at a field: name the missing one.
+        if let Some(name) = backticked(&message)
+            .first()
+            .filter(|_| message.starts_with("missing field"))
+        {
+            let table = span.as_ref().and_then(|s| self.table_at(s.start));
+            if table.is_none() {
+                // The top level: no line of the file is the place.
+                span = None;
+            }
+            let field = table.unwrap_or_default().join(name).to_string();
+            self.push(span, field, plain(&message), None);
+            return;
+        }
         let path = span.as_ref().and_then(|s| {
             let doc = self.doc.as_ref()?;
             path_at(Node::Item(doc.as_item()), s.start, &FieldPath::default())
         });
         let field = path.as_ref().map(ToString::to_string).unwrap_or_default();
-        let message = e.message().trim().to_owned();
         let mut help = None;
         if message.starts_with("unknown field") || message.starts_with("unknown variant") {
             if let Some((word, expected)) = backticked(&message).split_first() {
@@ -342,6 +357,13 @@ impl<'a> Report<'a> {
             },
         };
         self.push(span, field, message, help);
+    }
+
+    /// The table whose header (`[a.b]`, `[[a.b]]`) or inline `{` starts at `offset`;
+    /// `None` for the top level.
+    fn table_at(&self, offset: usize) -> Option<FieldPath> {
+        let doc = self.doc.as_ref()?;
+        table_path(Node::Item(doc.as_item()), offset, &FieldPath::default())
     }
 
     /// A shape mistake reported at a table header (`[[crossfader]]` where a table
@@ -434,6 +456,46 @@ fn plain(message: &str) -> String {
     m.replace("expected a sequence", "expected an array")
         .replace("invalid type: sequence", "invalid type: array")
         .replace("invalid type: map", "invalid type: table")
+}
+
+/// The table (a `[header]` table, an entry of a `[[list]]`, or an inline table) whose
+/// span starts at `offset`.
+fn table_path(node: Node<'_>, offset: usize, at: &FieldPath) -> Option<FieldPath> {
+    let starts = |span: Span| span.is_some_and(|s| s.start == offset);
+    let t = node.table_like()?;
+    for (k, item) in t.iter() {
+        let here = at.k(k);
+        let found = match item {
+            toml_edit::Item::Table(table) if starts(table.span()) => Some(here),
+            toml_edit::Item::ArrayOfTables(a) => a.iter().enumerate().find_map(|(i, table)| {
+                if starts(table.span()) {
+                    Some(here.i(i))
+                } else {
+                    table_path(Node::Table(table), offset, &here.i(i))
+                }
+            }),
+            toml_edit::Item::Value(v) => value_table_path(v, offset, &here),
+            _ => table_path(Node::Item(item), offset, &here),
+        };
+        if found.is_some() {
+            return found;
+        }
+    }
+    None
+}
+
+/// [`table_path`] inside a value: an inline table, or an array holding them.
+fn value_table_path(v: &toml_edit::Value, offset: usize, at: &FieldPath) -> Option<FieldPath> {
+    if v.as_inline_table().is_some() && v.span().is_some_and(|s| s.start == offset) {
+        return Some(at.clone());
+    }
+    if let Some(arr) = v.as_array() {
+        return arr
+            .iter()
+            .enumerate()
+            .find_map(|(i, v)| value_table_path(v, offset, &at.i(i)));
+    }
+    table_path(Node::Value(v), offset, at)
 }
 
 /// The deepest field whose key or value span holds `offset`.

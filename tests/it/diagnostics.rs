@@ -150,3 +150,60 @@ fn a_first_line_mistake_gets_its_caret() {
     assert_eq!((d[0].line, d[0].column), (Some(1), Some(1)), "{d:?}");
     assert_eq!(d[0].excerpt, "  |\n1 | chanels = 2\n  | ^^^^^^^");
 }
+
+/// A field left out is named itself, at the table that lacks it — never the field
+/// that happens to be written first (a profile starting `channels = 2` without a
+/// `rate` once read "channels: missing field `rate`", caret under `channels`).
+#[test]
+fn a_missing_field_is_named_at_the_table_that_lacks_it() {
+    let src = GOOD.replace("rate = 48000\n", "");
+    assert!(src.starts_with("channels"), "{src}");
+    let d = match Platform::parse(&src, Path::new("platforms/x.toml")) {
+        Err(PlatformError::Invalid(d)) => d,
+        other => panic!("a profile without a rate accepted: {other:?}"),
+    };
+    assert_eq!(d.len(), 1, "{d:#?}");
+    assert_eq!(d[0].field, "rate");
+    assert_eq!(d[0].message, "missing field `rate`");
+    // The top level is no one line of the file.
+    assert_eq!((d[0].line, d[0].column), (None, None));
+    assert!(!d[0].to_string().contains("channels"), "{}", d[0]);
+
+    // In a nested table, at its header; in an entry of a list of tables (inside
+    // another list), at its own header; in an inline table, at its `{`.
+    let missing = |src: &str| {
+        let d = match animaudio::Behavior::parse(src, Path::new("behaviors/x.toml")) {
+            Err(animaudio::BehaviorError::Invalid(d)) => d,
+            other => panic!("{src:?} accepted: {other:?}"),
+        };
+        let all = format!("{d:#?}");
+        let m: Vec<_> = d
+            .into_iter()
+            .filter(|d| d.message.contains("missing"))
+            .collect();
+        assert_eq!(m.len(), 1, "{src}: {all}");
+        (m[0].field.clone(), m[0].line)
+    };
+    let head = "name = \"x\"\nalgorithm = \"cycle\"\nbank = \"b\"\n";
+    assert_eq!(
+        missing(&format!(
+            "{head}[parameters.speed]\nmax = 4.0\ndefault = 0.0\n"
+        )),
+        ("parameters.speed.min".to_owned(), Some(4))
+    );
+    assert_eq!(
+        missing(&format!(
+            "{head}parameters = {{ speed = {{ max = 4.0, default = 0.0 }} }}\n"
+        )),
+        ("parameters.speed.min".to_owned(), Some(4))
+    );
+    // Lists of tables: the second of two `[[crossfader.layer]]` lacks its key.
+    let src = "name = \"x\"\nalgorithm = \"crossfader\"\nbank = \"b\"\n\
+               [crossfader]\ndrive = \"rpm\"\n\
+               [[crossfader.layer]]\nclip = \"a\"\nkey = 1.0\n\
+               [[crossfader.layer]]\nclip = \"b\"\n";
+    assert_eq!(
+        missing(src),
+        ("crossfader.layer[1].key".to_owned(), Some(9))
+    );
+}
