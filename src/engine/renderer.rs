@@ -63,6 +63,25 @@ impl std::fmt::Debug for Renderer {
     }
 }
 
+/// Ask the CPU to bring `bytes` from `at` into cache (a hint: no effect on what
+/// the program computes, and never a fault, whatever the address).
+#[inline]
+fn prefetch(at: *const u8, bytes: usize) {
+    #[cfg(target_arch = "x86_64")]
+    for line in (0..bytes).step_by(64) {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        // SAFETY: a prefetch reads nothing the program sees and cannot fault, so
+        // any address is sound; `wrapping_add` forms it without claiming it is in
+        // bounds. SSE, which has it, is part of every x86_64 CPU.
+        #[allow(unused_unsafe)]
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>(at.wrapping_add(line).cast())
+        };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (at, bytes);
+}
+
 impl Renderer {
     // Called once, by `Engine::new`, with everything it built for the audio side.
     #[allow(clippy::too_many_arguments)]
@@ -469,6 +488,25 @@ impl Renderer {
         // after its segment, so what each voice writes is a prefix of `out`.
         let mut covered = 0u64;
         for j in 0..self.real.len() {
+            // Fetch ahead: the voice after next, and what the next one points to
+            // (its slot was fetched a voice ago). Each voice takes microseconds, so
+            // the memory is there when it is reached.
+            if let Some(Some(p)) = self
+                .real
+                .get(j + 2)
+                .map(|&k| self.slots[k as usize].as_deref())
+            {
+                prefetch(std::ptr::from_ref(p).cast(), std::mem::size_of::<Playing>());
+            }
+            if let Some(Some(p)) = self
+                .real
+                .get(j + 1)
+                .map(|&k| self.slots[k as usize].as_deref())
+            {
+                for (at, bytes) in p.instance.hot_data() {
+                    prefetch(at, bytes.min(1024));
+                }
+            }
             let Some(p) = self.slots[self.real[j] as usize].as_deref_mut() else {
                 continue;
             };

@@ -436,6 +436,25 @@ fn peak_of(x: &[f32]) -> f32 {
 }
 
 impl Instance {
+    /// Where this instance's per-period data lives on the heap, as (address, bytes):
+    /// its running algorithm's state, its period buffer and its parameters. The
+    /// engine asks the CPU to fetch them an instance ahead (`Renderer::render_rest`):
+    /// at a thousand instances, each one's state is out of cache by its next block.
+    pub(crate) fn hot_data(&self) -> [(*const u8, usize); 3] {
+        let state: *const dyn RunningAlgorithm = &*self.state;
+        [
+            (state.cast::<u8>(), 256),
+            (
+                self.period.as_ptr().cast(),
+                std::mem::size_of_val(&self.period[..]),
+            ),
+            (
+                self.params.as_ptr().cast(),
+                std::mem::size_of_val(&self.params[..]),
+            ),
+        ]
+    }
+
     /// Whether the last period rendered has been handed out to its end: an instance
     /// that finishes mid-period may still have sound in the rest of it.
     pub(crate) fn between_periods(&self) -> bool {

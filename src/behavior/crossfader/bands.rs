@@ -435,6 +435,9 @@ pub(crate) struct BandEq {
     ic2: [f32; LANES],
     /// Whether the states follow the signal (false: silence them before use).
     running: bool,
+    /// Run the AVX2 form of the loop (the CPU has it): the same operations on the
+    /// same lanes, so the same bits (`avx2_matches_the_portable_loop`).
+    avx2: bool,
 }
 
 /// States under this are flushed, so a silent tail never reaches denormals.
@@ -449,6 +452,7 @@ impl BandEq {
             ic1: [0.0; LANES],
             ic2: [0.0; LANES],
             running: false,
+            avx2: avx2_available(),
         };
         for (k, &f) in CROSSOVERS_HZ.iter().enumerate() {
             let [a1, a2, a3] = coefficients(f, sample_rate);
@@ -483,6 +487,21 @@ impl BandEq {
             let k = j % STAGES;
             *wj = g[k] - g[k + 1];
         }
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only where the CPU runs AVX2 (`avx2_available`).
+            unsafe { x86::run(self, &w, top, left, right) };
+            self.flush();
+            return;
+        }
+        self.run_portable(&w, top, left, right);
+        self.flush();
+    }
+
+    /// The loop the lanes were written for: each lane's recursion, then the
+    /// per-channel sums, sample by sample. The compiler vectorises it for the
+    /// baseline CPU (four lanes a vector).
+    fn run_portable(&mut self, w: &[f32; LANES], top: f32, left: &mut [f32], right: &mut [f32]) {
         let (a1, a2, a3) = (self.a1, self.a2, self.a3);
         let (mut ic1, mut ic2) = (self.ic1, self.ic2);
         for (l, r) in left.iter_mut().zip(right.iter_mut()) {
@@ -503,13 +522,104 @@ impl BandEq {
             *l = top * vl + sum(&acc[..STAGES]);
             *r = top * vr + sum(&acc[STAGES..]);
         }
-        for s in ic1.iter_mut().chain(ic2.iter_mut()) {
+        self.ic1 = ic1;
+        self.ic2 = ic2;
+    }
+
+    /// Flush states that decayed below [`FLUSH`] (after each period).
+    fn flush(&mut self) {
+        for s in self.ic1.iter_mut().chain(self.ic2.iter_mut()) {
             if s.abs() < FLUSH {
                 *s = 0.0;
             }
         }
-        self.ic1 = ic1;
-        self.ic2 = ic2;
+    }
+}
+
+/// Whether this CPU runs the AVX2 form of [`BandEq`]'s loop.
+fn avx2_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use crate::dsp::simd::Isa;
+        Isa::detect() >= Isa::Avx2
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// [`BandEq`]'s loop in AVX2: one 8-lane vector per channel (its eight stages)
+/// instead of four 4-lane ones. The equaliser is the car engine's largest cost
+/// while a pair crossfades, and its recursion is short (five dependent operations
+/// a sample), so halving the instructions per sample shows directly.
+///
+/// Bit for bit the portable loop: the same multiplications and additions in the
+/// same order on every lane (no fused multiply-add: only `avx2` is enabled), and
+/// each channel's sum `((a0 + a4) + (a1 + a5)) + ((a2 + a6) + (a3 + a7))` formed
+/// as the vector halves added (`a_k + a_{k+4}`), then two horizontal pair sums.
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use std::arch::x86_64::*;
+
+    use super::{BandEq, LANES, STAGES};
+
+    /// # Safety
+    /// The CPU must run AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn run(
+        eq: &mut BandEq,
+        w: &[f32; LANES],
+        top: f32,
+        left: &mut [f32],
+        right: &mut [f32],
+    ) {
+        // SAFETY: every load and store is of a `[f32; 16]` at offset 0 or
+        // `STAGES` = 8: 8 floats each, in bounds; unaligned forms throughout.
+        let ld = |a: &[f32; LANES], half: usize| unsafe { _mm256_loadu_ps(a[half..].as_ptr()) };
+        let (a1l, a1r) = (ld(&eq.a1, 0), ld(&eq.a1, STAGES));
+        let (a2l, a2r) = (ld(&eq.a2, 0), ld(&eq.a2, STAGES));
+        let (a3l, a3r) = (ld(&eq.a3, 0), ld(&eq.a3, STAGES));
+        let (wl, wr) = (ld(w, 0), ld(w, STAGES));
+        let (mut p1l, mut p1r) = (ld(&eq.ic1, 0), ld(&eq.ic1, STAGES));
+        let (mut p2l, mut p2r) = (ld(&eq.ic2, 0), ld(&eq.ic2, STAGES));
+        let two = _mm256_set1_ps(2.0);
+        // One channel's stages for input `v`: the portable loop's body per lane.
+        macro_rules! stage {
+            ($v:expr, $p1:ident, $p2:ident, $a1:ident, $a2:ident, $a3:ident, $w:ident) => {{
+                let v3 = _mm256_sub_ps($v, $p2);
+                let v1 = _mm256_add_ps(_mm256_mul_ps($a1, $p1), _mm256_mul_ps($a2, v3));
+                let v2 = _mm256_add_ps(
+                    _mm256_add_ps($p2, _mm256_mul_ps($a2, $p1)),
+                    _mm256_mul_ps($a3, v3),
+                );
+                $p1 = _mm256_sub_ps(_mm256_mul_ps(two, v1), $p1);
+                $p2 = _mm256_sub_ps(_mm256_mul_ps(two, v2), $p2);
+                _mm256_mul_ps($w, v2)
+            }};
+        }
+        for (l, r) in left.iter_mut().zip(right.iter_mut()) {
+            let (vl, vr) = (*l, *r);
+            let accl = stage!(_mm256_set1_ps(vl), p1l, p2l, a1l, a2l, a3l, wl);
+            let accr = stage!(_mm256_set1_ps(vr), p1r, p2r, a1r, a2r, a3r, wr);
+            // [l0+l4, l1+l5, l2+l6, l3+l7 | r0+r4, …], then (b0+b1) + (b2+b3) per half.
+            let b = _mm256_add_ps(
+                _mm256_permute2f128_ps::<0x20>(accl, accr),
+                _mm256_permute2f128_ps::<0x31>(accl, accr),
+            );
+            let c = _mm256_hadd_ps(b, b);
+            let d = _mm256_hadd_ps(c, c);
+            let sl = _mm256_cvtss_f32(d);
+            let sr = _mm_cvtss_f32(_mm256_extractf128_ps::<1>(d));
+            *l = top * vl + sl;
+            *r = top * vr + sr;
+        }
+        // SAFETY: as the loads.
+        let st = |a: &mut [f32; LANES], half: usize, v| unsafe {
+            _mm256_storeu_ps(a[half..].as_mut_ptr(), v)
+        };
+        st(&mut eq.ic1, 0, p1l);
+        st(&mut eq.ic1, STAGES, p1r);
+        st(&mut eq.ic2, 0, p2l);
+        st(&mut eq.ic2, STAGES, p2r);
     }
 }
 
@@ -577,9 +687,18 @@ mod tests {
     #[test]
     fn lanes_match_the_reference() {
         // Different signals per channel, gains changing every period, short and
-        // full periods: every output sample bit-identical to the per-channel loop.
+        // full periods: every output sample bit-identical to the per-channel loop,
+        // for the portable loop and for the AVX2 one where the CPU runs it.
+        lanes_match_the_reference_with(false);
+        if avx2_available() {
+            lanes_match_the_reference_with(true);
+        }
+    }
+
+    fn lanes_match_the_reference_with(avx2: bool) {
         let rate = 48_000.0;
         let mut eq = BandEq::new(rate);
+        eq.avx2 = avx2;
         let mut states = [[[0.0f32; STAGES]; 2]; 2];
         let mut x = 0x9E37_79B9_7F4A_7C15u64;
         let mut noise = || {
@@ -599,7 +718,11 @@ mod tests {
             eq.process(&g, &mut fl, &mut fr);
             reference(&mut states, rate, &g, &mut rl, &mut rr);
             for (a, b) in fl.iter().chain(&fr).zip(rl.iter().chain(&rr)) {
-                assert_eq!(a.to_bits(), b.to_bits(), "period {period}: {a} vs {b}");
+                assert_eq!(
+                    a.to_bits(),
+                    b.to_bits(),
+                    "avx2 {avx2}, period {period}: {a} vs {b}"
+                );
             }
         }
     }

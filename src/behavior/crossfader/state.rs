@@ -166,7 +166,7 @@ impl CrossfaderState {
         let mut last_db: Option<(f64, f64)> = None;
         let mut pending = Pending {
             count: 0,
-            layers: [(0, 0.0); 2],
+            layers: [(0, 0.0, None); 2],
         };
         let rate_hz = prog.sample_rate as f32;
         for (si, g) in self.eq_gains.iter().enumerate() {
@@ -214,7 +214,13 @@ impl CrossfaderState {
             } else {
                 [g * (1.0 - lp.pan).min(1.0), g * (1.0 + lp.pan).min(1.0)]
             };
-            let rate = clamped * (semis / 12.0).exp2() * lp.rate_scale;
+            // No pitch route (the usual case): 2^0 is exactly 1, without the call.
+            let shift = if semis == 0.0 {
+                1.0
+            } else {
+                (semis / 12.0).exp2()
+            };
+            let rate = clamped * shift * lp.rate_scale;
             let silent = g == 0.0 && state.reader.gain() == [0.0; 2];
             if silent {
                 state.audible = false;
@@ -241,40 +247,42 @@ impl CrossfaderState {
                 step = step_for(rate + correction);
             }
             state.audible = true;
-            if self.eq_gains[lp.set].is_some() {
-                // A crossfading set's layers mix into the set's buffer, equalised
-                // below; earlier filtered layers reach the outputs first.
-                pending.flush(&mut self.layers, &mut self.scratch, out_l, out_r, rate_hz);
-                let (ml, mr) = self.set_mix[lp.set * 2 * CONTROL_FRAMES..][..2 * CONTROL_FRAMES]
-                    .split_at_mut(CONTROL_FRAMES);
-                let (ml, mr) = (&mut ml[..frames], &mut mr[..frames]);
-                let state = &mut self.layers[i];
-                match &mut state.filter {
-                    None => state.reader.render(interp, step, gains, ml, mr),
-                    Some(filters) => {
-                        let (sl, sr) =
-                            self.scratch[..2 * CONTROL_FRAMES].split_at_mut(CONTROL_FRAMES);
-                        let (sl, sr) = (&mut sl[..frames], &mut sr[..frames]);
-                        sl.fill(0.0);
-                        sr.fill(0.0);
-                        state.reader.render(interp, step, gains, sl, sr);
-                        for f in filters.iter_mut() {
-                            f.set_cutoff(cutoff.min(1e6) as f32, rate_hz);
-                        }
-                        LowPass::process_pair(filters, sl, sr);
-                        ml.iter_mut().zip(sl.iter()).for_each(|(o, s)| *o += s);
-                        mr.iter_mut().zip(sr.iter()).for_each(|(o, s)| *o += s);
+            // Where the layer goes: a crossfading set's layers into the set's
+            // buffer (equalised below), the others into the outputs.
+            let target = self.eq_gains[lp.set].is_some().then_some(lp.set);
+            if self.layers[i].filter.is_none() {
+                // Earlier filtered layers reach their buffers first, as they always
+                // have.
+                pending.flush(
+                    &mut self.layers,
+                    &mut self.scratch,
+                    &mut self.set_mix,
+                    out_l,
+                    out_r,
+                    rate_hz,
+                );
+                let (ol, or) = match target {
+                    Some(set) => {
+                        let (ml, mr) = self.set_mix[set * 2 * CONTROL_FRAMES..]
+                            [..2 * CONTROL_FRAMES]
+                            .split_at_mut(CONTROL_FRAMES);
+                        (&mut ml[..frames], &mut mr[..frames])
                     }
-                }
-            } else if state.filter.is_none() {
-                // Earlier filtered layers reach the outputs first, as they always have.
-                pending.flush(&mut self.layers, &mut self.scratch, out_l, out_r, rate_hz);
-                self.layers[i]
-                    .reader
-                    .render(interp, step, gains, out_l, out_r);
+                    None => (&mut *out_l, &mut *out_r),
+                };
+                self.layers[i].reader.render(interp, step, gains, ol, or);
             } else {
+                // Filtered: rendered now, filtered two at a time (two recursions
+                // share each sample's wait) when flushed, then added in layer order.
                 if pending.count == 2 {
-                    pending.flush(&mut self.layers, &mut self.scratch, out_l, out_r, rate_hz);
+                    pending.flush(
+                        &mut self.layers,
+                        &mut self.scratch,
+                        &mut self.set_mix,
+                        out_l,
+                        out_r,
+                        rate_hz,
+                    );
                 }
                 let slot =
                     &mut self.scratch[2 * pending.count * CONTROL_FRAMES..][..2 * CONTROL_FRAMES];
@@ -283,11 +291,18 @@ impl CrossfaderState {
                 sl.fill(0.0);
                 sr.fill(0.0);
                 self.layers[i].reader.render(interp, step, gains, sl, sr);
-                pending.layers[pending.count] = (i, cutoff);
+                pending.layers[pending.count] = (i, cutoff, target);
                 pending.count += 1;
             }
         }
-        pending.flush(&mut self.layers, &mut self.scratch, out_l, out_r, rate_hz);
+        pending.flush(
+            &mut self.layers,
+            &mut self.scratch,
+            &mut self.set_mix,
+            out_l,
+            out_r,
+            rate_hz,
+        );
         for (si, g) in self.eq_gains.iter().enumerate() {
             if let Some(g) = g {
                 let (l, r) = self.set_mix[si * 2 * CONTROL_FRAMES..][..2 * CONTROL_FRAMES]
@@ -302,12 +317,14 @@ impl CrossfaderState {
 }
 
 /// Filtered layers of a period rendered into the scratch slots but not yet filtered:
-/// two are filtered together ([`LowPass::process_two_pairs`]), then added to the
-/// outputs in layer order, so the sum is the one layer-by-layer rendering gives.
+/// two are filtered together ([`LowPass::process_two_pairs`]), then each is added
+/// to its buffer (the outputs, or its crossfading set's mix) in layer order, so
+/// every sum is the one layer-by-layer rendering gives.
 struct Pending {
     count: usize,
-    /// (layer, cutoff in Hz) per scratch slot.
-    layers: [(usize, f64); 2],
+    /// (layer, cutoff in Hz, crossfading set or `None` for the outputs) per
+    /// scratch slot.
+    layers: [(usize, f64, Option<usize>); 2],
 }
 
 impl Pending {
@@ -315,13 +332,14 @@ impl Pending {
         &mut self,
         layers: &mut [LayerState],
         scratch: &mut [f32],
+        set_mix: &mut [f32],
         out_l: &mut [f32],
         out_r: &mut [f32],
         rate_hz: f32,
     ) {
         let frames = out_l.len();
         let count = std::mem::take(&mut self.count);
-        let [(a, cut_a), (b, cut_b)] = self.layers;
+        let [(a, cut_a, _), (b, cut_b, _)] = self.layers;
         let (s0, s1) = scratch.split_at_mut(2 * CONTROL_FRAMES);
         let (l0, r0) = s0.split_at_mut(CONTROL_FRAMES);
         let (l1, r1) = s1[..2 * CONTROL_FRAMES].split_at_mut(CONTROL_FRAMES);
@@ -357,9 +375,17 @@ impl Pending {
             _ => return,
         }
         let slots: [(&[f32], &[f32]); 2] = [(l0, r0), (l1, r1)];
-        for (sl, sr) in &slots[..count] {
-            out_l.iter_mut().zip(sl.iter()).for_each(|(o, s)| *o += s);
-            out_r.iter_mut().zip(sr.iter()).for_each(|(o, s)| *o += s);
+        for ((sl, sr), &(_, _, target)) in slots[..count].iter().zip(&self.layers) {
+            let (ol, or) = match target {
+                Some(set) => {
+                    let (ml, mr) = set_mix[set * 2 * CONTROL_FRAMES..][..2 * CONTROL_FRAMES]
+                        .split_at_mut(CONTROL_FRAMES);
+                    (&mut ml[..frames], &mut mr[..frames])
+                }
+                None => (&mut *out_l, &mut *out_r),
+            };
+            ol.iter_mut().zip(sl.iter()).for_each(|(o, s)| *o += s);
+            or.iter_mut().zip(sr.iter()).for_each(|(o, s)| *o += s);
         }
     }
 }

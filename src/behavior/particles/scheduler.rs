@@ -27,6 +27,16 @@ fn pick_cdf(cdf: &[f64], u: f64) -> usize {
         .unwrap_or(cdf.len().saturating_sub(1))
 }
 
+/// Zero every sample of `x` below 1e-30 in magnitude. A select rather than a
+/// branch, over one slice at a time (not a chained iterator), so the loop
+/// vectorises: as a branchy scalar loop over both channels it was half of a
+/// particle period's cost at a thousand instances.
+fn flush_tiny(x: &mut [f32]) {
+    for v in x {
+        *v = if v.abs() < 1e-30 { 0.0 } else { *v };
+    }
+}
+
 /// Running state of one pool: what it played last and its bag.
 #[derive(Debug, Clone)]
 pub(crate) struct PoolState {
@@ -573,11 +583,8 @@ impl Scheduler {
         // A very quiet particle (a late one in a burst's tapered tail) fading or
         // ringing out in its filter can leave subnormal samples: flush them, as
         // the filters flush their state.
-        for x in out_l.iter_mut().chain(out_r.iter_mut()) {
-            if x.abs() < 1e-30 {
-                *x = 0.0;
-            }
-        }
+        flush_tiny(out_l);
+        flush_tiny(out_r);
     }
 
     /// Render a fading or filtered particle: up to two segments (steady until the
