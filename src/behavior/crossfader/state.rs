@@ -35,6 +35,14 @@ pub(crate) struct CrossfaderState {
     /// Each route's curve output this period: evaluated once, read by every layer it
     /// applies to (a route's value does not depend on the layer).
     route_values: Vec<f64>,
+    /// Per route, the bits of the parameter value its curve was last evaluated
+    /// at (`None` before the first period): an unmoved parameter reuses it.
+    route_inputs: Vec<Option<u64>>,
+    /// The bits of the drive and axis values `weights` and `eq_gains` were computed
+    /// for: while neither moves (a settled engine) they stand.
+    weights_for: Option<(u64, u64)>,
+    /// The last `db_to_gain` computed, as (dB, gain), kept from period to period.
+    last_db: Option<(f64, f64)>,
     scratch: Vec<f32>,
     /// Per set: the per-band equaliser of its pair's mix (`auto` law), the band
     /// gains this period (`None`: the set is not crossfading, no band work), and a
@@ -67,6 +75,9 @@ impl CrossfaderState {
         let mut s = Self {
             weights: vec![0.0; prog.layers.len()],
             route_values: vec![0.0; prog.routes.len()],
+            route_inputs: vec![None; prog.routes.len()],
+            weights_for: None,
+            last_db: None,
             scratch: vec![0.0; 4 * CONTROL_FRAMES],
             eqs: vec![BandEq::new(prog.sample_rate); prog.sets.len()],
             eq_gains: vec![None; prog.sets.len()],
@@ -151,19 +162,34 @@ impl CrossfaderState {
         let frames = out_l.len();
         let v = params[self.prog.drive];
         let a = self.prog.axis.as_ref().map_or(0.0, |(p, _)| params[*p]);
-        self.compute_weights(v, a);
+        // Weights, curves and gains are functions of the parameter values alone, so
+        // values that did not move since the last period give the same results.
+        let key = (v.to_bits(), a.to_bits());
+        if self.weights_for != Some(key) {
+            self.compute_weights(v, a);
+            self.weights_for = Some(key);
+        }
         let tau_start = self.tau;
         // The shared clock runs at the drive value with pitch-follow (so that every
         // layer's phase is `tau / key`), else at one per frame.
         let speed = if self.prog.pitch_follow { v } else { 1.0 };
         self.tau += speed * frames as f64;
         let prog = Arc::clone(&self.prog);
-        for (y, r) in self.route_values.iter_mut().zip(&prog.routes) {
-            *y = r.curve.eval(params[r.param]);
+        for ((y, at), r) in self
+            .route_values
+            .iter_mut()
+            .zip(&mut self.route_inputs)
+            .zip(&prog.routes)
+        {
+            let x = params[r.param];
+            if *at != Some(x.to_bits()) {
+                *y = r.curve.eval(x);
+                *at = Some(x.to_bits());
+            }
         }
         // `db_to_gain` of the last layer's dB: layers sharing their gain routes (the
         // usual case) share one `powf`, with the same result.
-        let mut last_db: Option<(f64, f64)> = None;
+        let mut last_db = self.last_db;
         let mut pending = Pending {
             count: 0,
             layers: [(0, 0.0, None); 2],
@@ -295,6 +321,7 @@ impl CrossfaderState {
                 pending.count += 1;
             }
         }
+        self.last_db = last_db;
         pending.flush(
             &mut self.layers,
             &mut self.scratch,
