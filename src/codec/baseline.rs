@@ -1,8 +1,18 @@
 //! Baselines the search encoders are measured against (benchmarks and tests
-//! only): the per-frame heuristic of the common open-source PS-ADPCM encoder.
+//! only): the per-frame heuristic of the common open-source PS-ADPCM encoder, and
+//! the IMA trellis at any of its window widths.
 
 use super::ps_adpcm::{self, FILTERS, FRAME_BYTES, FRAME_SAMPLES};
 use super::{Codec, CodecExtra, Encoded, Rounding};
+
+/// The IMA trellis's window widths (step indices kept per sample; 96 is all).
+pub const IMA_WINDOWS: [usize; 5] = super::ima::WINDOWS;
+
+/// Mono IMA ADPCM (hardware rounding) by the trellis kept to `window` step
+/// indices (one of [`IMA_WINDOWS`]), reaching `below` indices under the best one.
+pub fn ima_windowed(x: &[i16], rate: u32, window: usize, below: usize) -> Encoded {
+    super::ima::encode_window(x, rate, window, below)
+}
 
 type Best = (u64, usize, i32, [u8; FRAME_SAMPLES], (i32, i32));
 

@@ -258,6 +258,11 @@ struct Model<'a> {
 impl frame_search::FrameModel for Model<'_> {
     const SAMPLES: usize = FRAME_SAMPLES;
     const TRY_FILTERS: usize = DSP_TRY_PAIRS;
+    // The best header only, on frames from the mean error on: DSP's greedy
+    // search alone is near 200× real time, so the trellis is kept to where the
+    // noise is (`bench_codecs`).
+    const RECODE: usize = 1;
+    const GATE: u64 = 4;
     fn filters(&self) -> u8 {
         8
     }

@@ -24,6 +24,11 @@ pub(crate) trait FrameModel {
     fn filters(&self) -> u8;
     /// How many filters to code, those whose open-loop residual is least.
     const TRY_FILTERS: usize;
+    /// At lookahead 1: how many of the best greedy headers the trellis re-codes,
+    const RECODE: usize;
+    /// and from what frame error on, in quarters of the mean chosen frame error
+    /// so far.
+    const GATE: u64;
     /// The header of `filter` whose nibble step is `1 << q`, if the format has it.
     fn header(&self, filter: u8, q: i32) -> Option<u8>;
     /// The prediction from the history under `header`.
@@ -61,6 +66,14 @@ pub(crate) fn search<M: FrameModel>(m: &M, x: &[i16], lookahead: usize) -> Vec<C
     }];
     let mut pool: Vec<(u8, Coded)> = Vec::new();
     let mut next: Vec<Path> = Vec::with_capacity(width + 1);
+    // How many of the greedy results the trellis re-codes: the best at lookahead
+    // 1, the best two above.
+    let recode = if lookahead >= 2 { 2 } else { M::RECODE };
+    // Sum of the chosen frames' error so far: at lookahead 1 the trellis re-codes
+    // only frames whose greedy error reaches GATE × the mean so far, where the
+    // noise is (the SNR is total signal over total error, so quiet frames add
+    // little either way).
+    let mut chosen_err = 0u64;
     for f in 0..n_frames {
         let mut t = [0i32; MAX_SAMPLES];
         for (j, v) in t[..M::SAMPLES].iter_mut().enumerate() {
@@ -80,7 +93,7 @@ pub(crate) fn search<M: FrameModel>(m: &M, x: &[i16], lookahead: usize) -> Vec<C
                     u64::MAX
                 };
                 let limit = limit
-                    .min(top[1].0.saturating_add(path.err))
+                    .min(top[recode - 1].0.saturating_add(path.err))
                     .saturating_sub(path.err);
                 let Some((e, hist, nib)) = greedy(m, t, path.hist, h, limit) else {
                     continue;
@@ -103,8 +116,13 @@ pub(crate) fn search<M: FrameModel>(m: &M, x: &[i16], lookahead: usize) -> Vec<C
                     (p as u8, (h, nib)),
                 );
             }
-            if lookahead > 0 {
-                for &(e, h) in &top {
+            // The gate: `M::GATE` quarters of the mean chosen frame error so far
+            // (0 re-codes every frame that greedy did not code exactly).
+            let worth = lookahead >= 2
+                || (top[0].0 > 0
+                    && top[0].0.saturating_mul(4 * f as u64) >= chosen_err.saturating_mul(M::GATE));
+            if lookahead > 0 && worth {
+                for &(e, h) in &top[..recode] {
                     if e == u64::MAX {
                         continue;
                     }
@@ -124,6 +142,7 @@ pub(crate) fn search<M: FrameModel>(m: &M, x: &[i16], lookahead: usize) -> Vec<C
                 }
             }
         }
+        chosen_err += next[0].err - beam[usize::from(pool[next[0].slot as usize].0)].err;
         // Keep only the survivors' coded frames (the row padded to `width`).
         for (i, q) in next.iter_mut().enumerate() {
             let kept = pool[q.slot as usize];
@@ -346,6 +365,8 @@ mod tests {
     impl FrameModel for Toy {
         const SAMPLES: usize = 28;
         const TRY_FILTERS: usize = 1;
+        const RECODE: usize = 1;
+        const GATE: u64 = 0;
         fn filters(&self) -> u8 {
             1
         }

@@ -24,8 +24,11 @@
 //! ## Contract changes
 //! Only additions so far: [`EncodeOptions::rounding`], [`EncodeOptions::thorough`], [`Decoder::with_rounding`],
 //! [`DspChannel`], [`MAX_CHANNELS`], [`Encoded::bytes_per_channel`].
-//! One change of output: [`EncodeOptions::default`] is lookahead 1 (it was the
-//! greedy 0), so exports encode with less noise and different bytes.
+//! Changes of output: [`EncodeOptions::default`] is lookahead 1 (it was the
+//! greedy 0), so exports encode with less noise and different bytes; and
+//! lookahead 1 now keeps IMA/Xbox's trellis to a window of 32 step indices and
+//! PS/DSP's nibble trellis to their noisiest frames (for 200× real time), so the
+//! default's bytes changed again and lookahead 2 is where IMA's full trellis is.
 //!
 //! ```
 //! use animaudio::codec::{self, Codec, EncodeOptions};
@@ -153,10 +156,12 @@ pub enum Rounding {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct EncodeOptions {
     /// How hard the search looks ahead; 0 is greedy (each sample or frame the
-    /// least error now). IMA and Xbox: any value ≥ 1 runs the full trellis over
-    /// step indices (there is nothing between). PS-ADPCM and DSP: ≥ 1 re-codes
-    /// the two best headers of each frame by a trellis over nibbles of
-    /// `2 + lookahead` paths, and keeps `lookahead` candidate histories per frame
+    /// least error now). IMA and Xbox: 1 runs the trellis over the 32 step
+    /// indices around the best one, ≥ 2 over all 89 (the exact trellis over
+    /// indices, about half as fast). PS-ADPCM and DSP: 1 re-codes the best
+    /// headers (PS two, DSP one) of the noisiest frames by a trellis over
+    /// nibbles of 3 paths; ≥ 2 re-codes the two best headers of every frame with
+    /// `2 + lookahead` paths and keeps `lookahead` candidate histories per frame
     /// (a beam: a frame may be chosen worse now for a better next one).
     pub lookahead: usize,
     /// The decoder the encoder's closed loop decodes like.
@@ -164,11 +169,12 @@ pub struct EncodeOptions {
 }
 
 impl Default for EncodeOptions {
-    /// Lookahead 1: IMA's full trellis (2–19 dB less noise than ffmpeg's and
-    /// sox's IMA encoders on the compared clips) and PS/DSP's nibble trellis. It
-    /// is slower than the issue's 200× real time per core: `bench_codecs --quick`
-    /// measures IMA and Xbox at about 25×, PS-ADPCM 145×, DSP 120× (greedy,
-    /// lookahead 0: 410×, 550×, 220×).
+    /// Lookahead 1: IMA's trellis over a window of 32 step indices (1.3–19.5 dB
+    /// less noise than ffmpeg's and sox's IMA encoders on the compared clips;
+    /// 4 dB more noise than the full trellis over the demo banks) and PS/DSP's
+    /// nibble trellis on their noisiest frames. `bench_codecs --quick` (thread
+    /// CPU time) measures IMA about 205×, Xbox 190–210×, PS-ADPCM 310×, DSP 205×
+    /// real time per core (greedy, lookahead 0: 435×, 380×, 580×, 220×).
     fn default() -> Self {
         EncodeOptions {
             lookahead: 1,
@@ -178,10 +184,12 @@ impl Default for EncodeOptions {
 }
 
 impl EncodeOptions {
-    /// Lookahead 2: for PS-ADPCM and DSP a wider nibble trellis and a beam of two
-    /// histories (0.2–0.3 dB less noise than [`Default`](EncodeOptions::default) at
-    /// half its speed); IMA and Xbox as the default. For offline exports where
-    /// time matters less than noise.
+    /// Lookahead 2: for PS-ADPCM and DSP a wider nibble trellis on every frame and
+    /// a beam of two histories (0.2–0.4 dB less noise than
+    /// [`Default`](EncodeOptions::default) at a quarter of its speed); for IMA and
+    /// Xbox the full trellis over every step index (4 dB less noise over the demo
+    /// banks at half the speed, about 90×). For offline exports where time
+    /// matters less than noise.
     pub fn thorough() -> Self {
         EncodeOptions {
             lookahead: 2,

@@ -202,6 +202,10 @@ impl frame_search::FrameModel for Model {
     const SAMPLES: usize = FRAME_SAMPLES;
     // All five: PS frames are twice as long as DSP's, so coding them is cheap.
     const TRY_FILTERS: usize = 5;
+    // Both best headers, on frames from half the mean error on: most of the
+    // trellis's gain at about half its cost (`bench_codecs`).
+    const RECODE: usize = 2;
+    const GATE: u64 = 2;
     fn filters(&self) -> u8 {
         FILTERS.len() as u8
     }

@@ -40,13 +40,15 @@ fn ours(codec: Codec, x: &[i16], lookahead: usize) -> f64 {
 
 /// Less noise than either tool's IMA encoder on every clip, each file decoded as
 /// sox decodes it (the reference arithmetic), with the default settings (the
-/// trellis over step indices). `bench_codecs --quick` (ffmpeg 5.1 / sox 14.4,
-/// fixtures of the current banks): ffmpeg 20.72 / 34.92 / 17.22 / 38.37 dB, sox
-/// 21.10 / 35.89 / 17.67 / 39.27, ours 40.56 / 41.36 / 27.79 / 40.62 on
-/// engine_on_3000, debris_01, gravel_01, break_01 — margins +19.5, +5.5, +10.1,
-/// +1.35 dB. The 2 dB holds on three clips; the glass break falls short
-/// (the trellis keeps one predictor per step index; two per index reach only
-/// +1.6 dB there at twice the cost). So: 1.25 dB on every clip, 2 dB on three.
+/// trellis over a window of 32 step indices). `bench_codecs --quick` (ffmpeg 5.1
+/// / sox 14.4, fixtures of the current banks): ffmpeg 20.72 / 34.92 / 17.22 /
+/// 38.37 dB, sox 21.10 / 35.89 / 17.67 / 39.27, ours 40.62 / 41.25 / 21.56 /
+/// 40.56 on engine_on_3000, debris_01, gravel_01, break_01 — margins +19.5,
+/// +5.4, +3.9, +1.28 dB (thorough, every step index: +19.5, +5.5, +10.1, +1.35).
+/// The 2 dB holds on three clips; the glass break falls short even with
+/// every index (the trellis keeps one predictor per step index; two per index
+/// reach only +1.6 dB there at twice the cost). So: 1.25 dB on every clip, 2 dB
+/// on three.
 #[test]
 fn ima_beats_ffmpeg_and_sox() {
     let mut past_target = 0;
@@ -81,8 +83,10 @@ fn ima_beats_ffmpeg_and_sox() {
 /// the trellis over nibbles and the beam over frames. Thorough (lookahead 2):
 /// heuristic 46.20 / 54.08 / 32.65 / 50.25 dB, ours 47.01 / 54.82 / 33.41 / 50.82
 /// (+0.81, +0.74, +0.76, +0.57 dB) on engine_on_3000, debris_01, gravel_01,
-/// break_01; default (lookahead 1) 46.78 / 54.31 / 33.22 / 50.67 (+0.58, +0.23,
-/// +0.57, +0.42 dB). So: thorough 0.5 dB, default [`DEFAULT_PS_MARGIN`].
+/// break_01. The default (lookahead 1) runs the nibble trellis only on frames
+/// whose greedy error reaches half the mean so far (for 200× real time): 46.82 /
+/// 54.22 on engine_on_3000 and debris_01 (+0.62, +0.14 dB; before the gate,
+/// +0.58 / +0.23). So: thorough 0.5 dB, default [`DEFAULT_PS_MARGIN`].
 #[test]
 fn ps_adpcm_search_beats_the_heuristic() {
     for (stem, x) in compare_clips() {
@@ -106,8 +110,8 @@ fn ps_adpcm_search_beats_the_heuristic() {
 }
 
 /// What the default search gains over the heuristic on every compare clip (the
-/// least measured is +0.23 dB, on debris_01).
-const DEFAULT_PS_MARGIN: f64 = 0.2;
+/// least measured is +0.14 dB, on debris_01).
+const DEFAULT_PS_MARGIN: f64 = 0.1;
 
 /// Lookahead all but never loses to greedy (greedy's frames stay candidates, but a
 /// beam of two histories can drop the ancestors of greedy's path: DSP on

@@ -244,6 +244,83 @@ fn main() {
         d[3] - d[0]
     );
 
+    // IMA trellis window: quality against speed.
+    let runs = if quick { 1 } else { 3 };
+    println!("## IMA trellis window: step indices kept per sample (96 = every index, the exact trellis over indices), reach below the best index; SNR margin over the better of ffmpeg/sox (least over the compare clips), SNR of every clip pooled, encode speed (× real time, one core, median of {runs} over {seconds:.1} s)\n");
+    println!("| window | below | least margin over ffmpeg/sox (dB) | break_01 margin | all clips SNR (dB) | encode speed |");
+    println!("|---|---|---|---|---|---|");
+    let compare: Vec<(String, Vec<i16>, f64)> = list
+        .lines()
+        .map(|line| {
+            let (path, frames) = line.split_once(' ').unwrap();
+            let frames: usize = frames.parse().unwrap();
+            let x = quantise(&load_wav(&root.join(path)).unwrap().channels[0][..frames]);
+            let stem = Path::new(path)
+                .file_stem()
+                .unwrap()
+                .to_string_lossy()
+                .into_owned();
+            let tool = |t: &str| {
+                let bytes = std::fs::read(fixtures.join(format!("{stem}.{t}.wav"))).unwrap();
+                let (_, y) = container::decode_ima_wav(&bytes, Rounding::Hardware).unwrap();
+                codec::snr_db(&x, &y[0][..frames])
+            };
+            let best_tool = tool("ffmpeg").max(tool("sox"));
+            (stem, x, best_tool)
+        })
+        .collect();
+    let mut settings: Vec<(usize, usize)> = Vec::new();
+    for w in baseline::IMA_WINDOWS {
+        if w == 96 {
+            settings.push((w, 64));
+        } else {
+            for below in [1, 2, 3, w / 4] {
+                if !settings.contains(&(w, below)) {
+                    settings.push((w, below));
+                }
+            }
+        }
+    }
+    for (w, below) in settings {
+        let (mut least, mut brk) = (f64::INFINITY, f64::NAN);
+        for (stem, x, best_tool) in &compare {
+            let y = codec::decode_all_i16(&baseline::ima_windowed(x, 48_000, w, below));
+            let m = codec::snr_db(x, &y[0]) - best_tool;
+            least = least.min(m);
+            if stem == "break_01" {
+                brk = m;
+            }
+        }
+        let (mut s, mut e) = (0.0, 0.0);
+        for c in &clips {
+            let y = codec::decode_all_i16(&baseline::ima_windowed(&c.x, 48_000, w, below));
+            let (a, b) = energies(&c.x, &y[0]);
+            s += a;
+            e += b;
+        }
+        let speed = median(
+            (0..runs)
+                .map(|_| {
+                    let t = cpu_seconds();
+                    for c in &clips {
+                        std::hint::black_box(baseline::ima_windowed(&c.x, 48_000, w, below));
+                    }
+                    seconds / (cpu_seconds() - t)
+                })
+                .collect(),
+        );
+        println!(
+            "| {w} | {} | {least:+.2} | {brk:+.2} | {:.2} | {speed:.0}× |",
+            if w == 96 {
+                "—".to_string()
+            } else {
+                below.to_string()
+            },
+            db(s, e)
+        );
+    }
+    println!();
+
     // Lookahead sweep: quality on the compare clips against encode speed.
     println!("## Lookahead: SNR (dB, the IMA compare clips pooled) against encode speed (× real time, one core)\n");
     println!("| lookahead | ima SNR | ima speed | ps-adpcm SNR | ps-adpcm speed | dsp-adpcm SNR | dsp-adpcm speed |");
@@ -257,6 +334,21 @@ fn main() {
         })
         .collect();
     let seg_seconds: f64 = segs.iter().map(|s| s.len() as f64 / 48_000.0).sum();
+    {
+        let (mut s, mut e) = (0.0, 0.0);
+        let t = cpu_seconds();
+        let encs: Vec<codec::Encoded> = segs
+            .iter()
+            .map(|f| baseline::ps_adpcm_heuristic(&quantise(f), 48_000))
+            .collect();
+        let speed = seg_seconds / (cpu_seconds() - t);
+        for (f, enc) in segs.iter().zip(&encs) {
+            let (a, b) = energies(&quantise(f), &codec::decode_all_i16(enc)[0]);
+            s += a;
+            e += b;
+        }
+        println!("| PS heuristic | | | {:.2} | {speed:.0}× | | |", db(s, e));
+    }
     for l in [0, 1, 2, 4, 8, 16] {
         print!("| {l} |");
         for codec in [Codec::Ima, Codec::PsAdpcm, Codec::DspAdpcm] {
@@ -276,7 +368,6 @@ fn main() {
     println!();
 
     // 4. Speed.
-    let runs = if quick { 1 } else { 3 };
     println!("## Speed, one core (thread CPU time), × real time (median of {runs} runs over {seconds:.1} s of audio)\n");
     println!("| codec | encode greedy (lookahead 0) | encode default (lookahead {default}) | encode thorough (lookahead {thorough}) | decode (Decoder, 256-frame calls) |");
     println!("|---|---|---|---|---|");

@@ -18,8 +18,8 @@ pub const CLIP_FRAMES: usize = 24_000;
 /// Frames taken from each clip in `--quick` mode.
 pub const QUICK_FRAMES: usize = 4_800;
 /// The encoder settings measured: lookahead 0 is the greedy search, 2 is
-/// `EncodeOptions::thorough()` (the default, 1, is between them; for IMA it is
-/// the same as 2).
+/// `EncodeOptions::thorough()` (the default, 1, is between them: for IMA a
+/// window of 32 step indices where 2 keeps every index).
 pub const LOOKAHEADS: [usize; 3] = [0, 2, 8];
 /// Frames per `Decoder::decode` call when timing decode.
 pub const DECODE_BLOCK: usize = 256;
