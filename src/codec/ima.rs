@@ -590,8 +590,8 @@ impl Trellis {
                 let mut best_d = dd[0][i];
                 let mut best_m = 0;
                 let mut best_gap = (ad - best_d).abs();
-                for m in 1..4 {
-                    let dm = dd[m][i];
+                for (m, row) in dd.iter().enumerate().take(4).skip(1) {
+                    let dm = row[i];
                     let gap = (ad - dm).abs();
                     let better = gap < best_gap;
                     best_gap = if better { gap } else { best_gap };
