@@ -10,10 +10,11 @@
 //! each by the five nibbles that lead to distinct indices, and a block is decided
 //! at its end (the best end state traced back, which also picks the header's step
 //! index). Paths reaching the same index merge, so over every index 0..=88
-//! (`lookahead ≥ 2`) this is exact up to the predictor each index keeps; at
-//! `lookahead = 1` the window is the 32 indices from just below the best one,
-//! moving with it. With `lookahead = 0` it is greedy (the nearest of all sixteen
-//! nibbles per sample).
+//! (`lookahead ≥ 1`, the default) this is exact up to the predictor each index
+//! keeps. A narrower window following the best index (`WINDOWS`, measured by
+//! `bench_codecs`) is faster but loses up to 10 dB on some banks, so no tier uses
+//! it. With `lookahead = 0` it is greedy (the nearest of all sixteen nibbles per
+//! sample).
 
 use super::decoder::{At, ChannelState};
 use super::LoopPoints;
@@ -427,13 +428,13 @@ const DENSE_START: usize = 2;
 /// sample); `N` is every index, the exact trellis.
 pub(crate) const WINDOWS: [usize; 5] = [16, 24, 32, 48, N];
 
-/// The window a lookahead runs: 1 (the default) 32 indices, 2 (thorough) and
-/// more every index (the exact trellis over indices).
-pub(crate) fn window_for(lookahead: usize) -> usize {
-    match lookahead {
-        0 | 1 => 32,
-        _ => N,
-    }
+/// The window a lookahead runs: every index (the exact trellis over indices)
+/// from 1 on. A 32-index window reached 214× real time against the exact
+/// trellis's 95× (`bench_codecs --quick`), but with 4 dB more noise over the demo
+/// banks and 10 dB more on the bridge bank: an export is offline, so the noise
+/// weighs more than the time.
+pub(crate) fn window_for(_lookahead: usize) -> usize {
+    N
 }
 
 /// The trellis over step indices, one sample at a time: each step index in a
@@ -941,7 +942,7 @@ mod tests {
         if is_x86_feature_detected!("avx2") {
             let x = signal();
             for rounding in [Rounding::Hardware, Rounding::Ffmpeg] {
-                for (layout, window) in [(IMA, N), (IMA, window_for(1)), (XBOX, window_for(1))] {
+                for (layout, window) in [(IMA, N), (IMA, 32), (XBOX, 32), (XBOX, window_for(1))] {
                     let a = dense_search(layout, &x, rounding, true, window);
                     let b = dense_search(layout, &x, rounding, false, window);
                     assert!(

@@ -26,9 +26,8 @@
 //! [`DspChannel`], [`MAX_CHANNELS`], [`Encoded::bytes_per_channel`].
 //! Changes of output: [`EncodeOptions::default`] is lookahead 1 (it was the
 //! greedy 0), so exports encode with less noise and different bytes; and
-//! lookahead 1 now keeps IMA/Xbox's trellis to a window of 32 step indices and
-//! PS/DSP's nibble trellis to their noisiest frames (for 200× real time), so the
-//! default's bytes changed again and lookahead 2 is where IMA's full trellis is.
+//! lookahead 1 now keeps PS/DSP's nibble trellis to their noisiest frames (for
+//! 200× real time), so the default's PS/DSP bytes changed again.
 //!
 //! ```
 //! use animaudio::codec::{self, Codec, EncodeOptions};
@@ -169,12 +168,11 @@ pub struct EncodeOptions {
 }
 
 impl Default for EncodeOptions {
-    /// Lookahead 1: IMA's trellis over a window of 32 step indices (1.3–19.5 dB
-    /// less noise than ffmpeg's and sox's IMA encoders on the compared clips;
-    /// 4 dB more noise than the full trellis over the demo banks) and PS/DSP's
-    /// nibble trellis on their noisiest frames. `bench_codecs --quick` (thread
-    /// CPU time) measures IMA about 205×, Xbox 190–210×, PS-ADPCM 310×, DSP 205×
-    /// real time per core (greedy, lookahead 0: 435×, 380×, 580×, 220×).
+    /// Lookahead 1: IMA's and Xbox's trellis over every step index (1.35–19.5 dB
+    /// less noise than ffmpeg's and sox's IMA encoders on the compared clips) and
+    /// PS/DSP's nibble trellis on their noisiest frames. `bench_codecs --quick`
+    /// (thread CPU time) measures IMA and Xbox about 90–100×, PS-ADPCM 310–340×,
+    /// DSP 205× real time per core (greedy, lookahead 0: 435×, 380×, 580×, 220×).
     fn default() -> Self {
         EncodeOptions {
             lookahead: 1,
@@ -187,9 +185,8 @@ impl EncodeOptions {
     /// Lookahead 2: for PS-ADPCM and DSP a wider nibble trellis on every frame and
     /// a beam of two histories (0.2–0.4 dB less noise than
     /// [`Default`](EncodeOptions::default) at a quarter of its speed); for IMA and
-    /// Xbox the full trellis over every step index (4 dB less noise over the demo
-    /// banks at half the speed, about 90×). For offline exports where time
-    /// matters less than noise.
+    /// Xbox the same full trellis over every step index as the default. For
+    /// offline exports where time matters less than noise.
     pub fn thorough() -> Self {
         EncodeOptions {
             lookahead: 2,

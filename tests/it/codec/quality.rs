@@ -40,11 +40,11 @@ fn ours(codec: Codec, x: &[i16], lookahead: usize) -> f64 {
 
 /// Less noise than either tool's IMA encoder on every clip, each file decoded as
 /// sox decodes it (the reference arithmetic), with the default settings (the
-/// trellis over a window of 32 step indices). `bench_codecs --quick` (ffmpeg 5.1
-/// / sox 14.4, fixtures of the current banks): ffmpeg 20.72 / 34.92 / 17.22 /
-/// 38.37 dB, sox 21.10 / 35.89 / 17.67 / 39.27, ours 40.62 / 41.25 / 21.56 /
-/// 40.56 on engine_on_3000, debris_01, gravel_01, break_01 — margins +19.5,
-/// +5.4, +3.9, +1.28 dB (thorough, every step index: +19.5, +5.5, +10.1, +1.35).
+/// trellis over every step index). `bench_codecs --quick` (ffmpeg 5.1 / sox 14.4,
+/// fixtures of the current banks): ffmpeg 20.72 / 34.92 / 17.22 / 38.37 dB, sox
+/// 21.10 / 35.89 / 17.67 / 39.27 on engine_on_3000, debris_01, gravel_01,
+/// break_01 — margins +19.5, +5.5, +10.1, +1.35 dB (a 32-index window, measured
+/// by the bench only: +19.5, +5.4, +3.9, +1.28).
 /// The 2 dB holds on three clips; the glass break falls short even with
 /// every index (the trellis keeps one predictor per step index; two per index
 /// reach only +1.6 dB there at twice the cost). So: 1.25 dB on every clip, 2 dB
