@@ -123,6 +123,7 @@ impl Filter {
 
     /// Fill `weights` (length `2 · reach`) for a position `frac` (in `[0, 1)`) past a
     /// source index: `weights[t]` belongs to source index `index − reach + 1 + t`.
+    #[inline(always)]
     fn weights(&self, frac: f64, weights: &mut [f64]) {
         let taps = weights.len();
         let x = frac * self.phases as f64;
@@ -137,6 +138,7 @@ impl Filter {
 
 /// `Σ a[i]·b[i]` in f64 with four partial sums, so the additions do not wait on
 /// each other.
+#[inline(always)]
 fn dot(samples: &[f32], weights: &[f64]) -> f64 {
     let mut acc = [0.0f64; 4];
     let mut s4 = samples.chunks_exact(4);
@@ -183,7 +185,35 @@ impl Extended {
 ///
 /// The caller built `src` to cover `index − reach + 1 ..= index + reach` for every
 /// position; an index outside it reads as silence rather than panicking.
+///
+/// On an AVX2 CPU the same code is compiled for AVX2 (four f64 lanes where the
+/// baseline has two): the same multiplies and adds in the same order — Rust never
+/// fuses them — so the same bits, about twice as fast.
 fn convolve(filter: &Filter, src: &Extended, positions: &[Position], out: &mut [Vec<f32>]) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::dsp::simd::Isa::detect() >= crate::dsp::simd::Isa::Avx2 {
+        // SAFETY: the CPU runs AVX2 (checked just above).
+        unsafe { convolve_avx2(filter, src, positions, out) };
+        return;
+    }
+    convolve_with(filter, src, positions, out);
+}
+
+/// [`convolve`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn convolve_avx2(
+    filter: &Filter,
+    src: &Extended,
+    positions: &[Position],
+    out: &mut [Vec<f32>],
+) {
+    convolve_with(filter, src, positions, out);
+}
+
+/// [`convolve`]'s body, inlined into each build of it.
+#[inline(always)]
+fn convolve_with(filter: &Filter, src: &Extended, positions: &[Position], out: &mut [Vec<f32>]) {
     let taps = 2 * filter.reach as usize;
     let mut weights = vec![0.0f64; taps];
     for p in positions {
@@ -370,5 +400,57 @@ pub fn resample(clip: &Clip, target_rate: f64) -> Clip {
             start: new_start,
             end: new_start + new_len,
         }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX2 build of the convolution gives the scalar build's bits.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx2_convolution_is_the_scalar_one() {
+        if !crate::dsp::simd::Isa::Avx2.is_supported() {
+            return;
+        }
+        let mut seed = 0x1234_5678_u32;
+        let mut noise = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+        };
+        for ratio in [48_000.0 / 44_100.0, 32_000.0 / 48_000.0, 0.37] {
+            let filter = Filter::new(ratio);
+            let n = 3000i64;
+            let data: Vec<Vec<f32>> = (0..2).map(|_| (0..n).map(|_| noise()).collect()).collect();
+            let pad = filter.reach + 2;
+            let src = Extended::build(2, -pad, n + pad, |c, i| {
+                usize::try_from(i)
+                    .ok()
+                    .and_then(|i| data[c].get(i).copied())
+                    .unwrap_or(0.0)
+            });
+            let positions: Vec<Position> = (0..2000)
+                .map(|j| {
+                    let x = j as f64 / ratio;
+                    Position {
+                        index: x.floor() as i64,
+                        frac: x - x.floor(),
+                    }
+                })
+                .collect();
+            let mut plain = vec![Vec::new(), Vec::new()];
+            let mut fast = vec![Vec::new(), Vec::new()];
+            convolve_with(&filter, &src, &positions, &mut plain);
+            // SAFETY: checked above that the CPU runs AVX2.
+            unsafe { convolve_avx2(&filter, &src, &positions, &mut fast) };
+            for (a, b) in plain.iter().zip(&fast) {
+                assert!(a.iter().any(|&x| x != 0.0));
+                assert!(
+                    a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "ratio {ratio}"
+                );
+            }
+        }
     }
 }
