@@ -22,7 +22,7 @@ use super::{Clip, LoopPoints};
 use crate::codec::{
     ChannelState, Codec, CodecError, CodecExtra, Decoder, DecoderState, Encoded, MAX_CHANNELS,
 };
-use crate::interp::{Interpolator, Span, FRAC_BITS, FRAC_ONE, MAX_RATE, MAX_SPAN, PAD};
+use crate::interp::{Interpolator, Span, FRAC_BITS, FRAC_ONE, MAX_RATE, PAD};
 
 /// Frames between two entries of the seek table: a seek costs one lookup and at
 /// most this many frames of decoding (a few µs), and the table costs 12 bytes per
@@ -409,17 +409,7 @@ impl ClipReader {
         mut out_r: Option<&mut [f32]>,
     ) {
         let frames = out_l.len();
-        let inv = 1.0 / frames as f32;
-        let d = [
-            (gain[0] - self.gain[0]) * inv,
-            (gain[1] - self.gain[1]) * inv,
-        ];
-        let span_total = u64::from(step) * frames as u64;
-        let max_frames = if span_total <= u64::from(MAX_SPAN) << FRAC_BITS {
-            frames
-        } else {
-            ((u64::from(MAX_SPAN) << FRAC_BITS) / u64::from(step)) as usize
-        };
+        let (d, max_frames) = self.call_bounds(step, gain, frames);
         let (before, after) = interp.reach(step);
         // The most any step reads before a position: where the decoder is kept
         // between calls, so that the next call only decodes forward.

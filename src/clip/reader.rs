@@ -139,6 +139,32 @@ impl ClipReader {
         self.region_in(&self.clip)
     }
 
+    /// A render call's set-up, shared by the PCM and streamed paths: the gains'
+    /// step per frame towards `gain` over `frames`, and the most frames one kernel
+    /// call may cover at `step`.
+    pub(super) fn call_bounds(
+        &self,
+        step: u32,
+        gain: [f32; 2],
+        frames: usize,
+    ) -> ([f32; 2], usize) {
+        let inv = 1.0 / frames as f32;
+        let d = [
+            (gain[0] - self.gain[0]) * inv,
+            (gain[1] - self.gain[1]) * inv,
+        ];
+        // The division below bounds a kernel call's span; a period usually does not
+        // need it (the span is far below `MAX_SPAN`), so it is skipped when a
+        // multiplication shows it cannot bind: same bound, less time.
+        let span_total = u64::from(step) * frames as u64;
+        let max_frames = if span_total <= u64::from(MAX_SPAN) << FRAC_BITS {
+            frames
+        } else {
+            ((u64::from(MAX_SPAN) << FRAC_BITS) / u64::from(step)) as usize
+        };
+        (d, max_frames)
+    }
+
     /// Left and right gain ramps from the period's start gain, `done` frames into
     /// it, moving by `d` per frame (the streamed and the PCM paths share them, so
     /// both feed the kernels the same values).
@@ -369,20 +395,7 @@ impl ClipReader {
             self.render_encoded(interp, step, gain, out_l, out_r);
             return;
         }
-        let inv = 1.0 / frames as f32;
-        let d = [
-            (gain[0] - self.gain[0]) * inv,
-            (gain[1] - self.gain[1]) * inv,
-        ];
-        // The two divisions below bound a call; a period usually needs neither (the
-        // span is far below `MAX_SPAN` and the region's end far away), so they are
-        // skipped when a multiplication shows they cannot bind: same `n`, less time.
-        let span_total = u64::from(step) * frames as u64;
-        let max_frames = if span_total <= u64::from(MAX_SPAN) << FRAC_BITS {
-            frames
-        } else {
-            ((u64::from(MAX_SPAN) << FRAC_BITS) / u64::from(step)) as usize
-        };
+        let (d, max_frames) = self.call_bounds(step, gain, frames);
         let mut done = 0;
         while done < frames && !self.finished {
             let region = self.region();

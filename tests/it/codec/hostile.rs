@@ -4,17 +4,7 @@
 use animaudio::codec::{self, container, Decoder};
 
 use super::agreement::fixture;
-
-/// A small deterministic generator (xorshift64*).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-}
+use crate::util::Rng;
 
 const FILES: [&str; 6] = [
     "ps_mono.vag",

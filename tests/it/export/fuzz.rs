@@ -12,24 +12,10 @@ use animaudio::platform::Platform;
 use animaudio::Quality;
 
 use super::super::{fixtures, util};
+use util::Rng;
 
 /// Cases run by the test (the count the export issue asks for).
 const CASES: u64 = 100_000;
-
-/// xorshift64*: a small seeded stream, so a failing case can be replayed.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
 
 /// A small bundle: the fixture crossfader and burst over clips a few hundred frames
 /// long, as PCM16 and as DSP-ADPCM (which carries codec extra data).
@@ -65,7 +51,7 @@ fn small_bundle(dir: &util::TempDir, platform: &str) -> Vec<u8> {
 }
 
 /// A u32 in the bundle's byte order (byte 4: 0 little, 1 big).
-fn word(v: u32, big: bool) -> [u8; 4] {
+pub(super) fn word(v: u32, big: bool) -> [u8; 4] {
     if big {
         v.to_be_bytes()
     } else {
@@ -86,7 +72,7 @@ pub(super) fn reseal(b: &mut [u8], index_len: usize, big: bool) {
 }
 
 /// CRC-32 (IEEE), bit by bit: the test's own, independent of the library's table.
-fn crc32(bytes: &[u8]) -> u32 {
+pub(super) fn crc32(bytes: &[u8]) -> u32 {
     let mut c = !0u32;
     for &x in bytes {
         c ^= u32::from(x);

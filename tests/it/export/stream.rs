@@ -11,7 +11,9 @@ use animaudio::platform::Platform;
 use animaudio::{render_offline, Program, Quality, RenderOptions};
 
 use super::super::{fixtures, util};
+use super::fuzz::{crc32, reseal, word};
 use super::{export_to, fixture_behaviours};
+use util::Rng;
 
 const PLATFORMS: [&str; 5] = ["pc", "ps2", "xbox", "gamecube", "mobile"];
 
@@ -162,60 +164,10 @@ fn a_streamed_program_holds_its_payload_not_pcm() {
     }
 }
 
-/// xorshift64*: a seeded stream, so a failing case can be replayed.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
-
-/// CRC-32 (IEEE), bit by bit, independent of the library's.
-fn crc32(bytes: &[u8]) -> u32 {
-    let mut c = !0u32;
-    for &x in bytes {
-        c ^= u32::from(x);
-        for _ in 0..8 {
-            c = if c & 1 != 0 {
-                (c >> 1) ^ 0xEDB8_8320
-            } else {
-                c >> 1
-            };
-        }
-    }
-    !c
-}
-
-/// The index's and the header's checksums recomputed (layout in `bundle/format.rs`).
-fn reseal(b: &mut [u8], index_len: usize, big: bool) {
-    let word = |v: u32| {
-        if big {
-            v.to_be_bytes()
-        } else {
-            v.to_le_bytes()
-        }
-    };
-    let ic = crc32(&b[64..64 + index_len]);
-    b[56..60].copy_from_slice(&word(ic));
-    let hc = crc32(&b[..60]);
-    b[60..64].copy_from_slice(&word(hc));
-}
-
 /// Where the bundle keeps clip `i`'s CRC in its index: the one place its four
 /// bytes (in the bundle's byte order) occur there.
 fn crc_at(bytes: &[u8], index: std::ops::Range<usize>, crc: u32, big: bool) -> Option<usize> {
-    let want = if big {
-        crc.to_be_bytes()
-    } else {
-        crc.to_le_bytes()
-    };
+    let want = word(crc, big);
     let hits: Vec<usize> = (index.start..index.end - 3)
         .filter(|&i| bytes[i..i + 4] == want)
         .collect();
@@ -262,12 +214,7 @@ fn corrupt_payloads_behind_valid_checksums_stream_without_panic() {
                 };
             }
             let crc = crc32(&b[start..start + len]);
-            let word = if big {
-                crc.to_be_bytes()
-            } else {
-                crc.to_le_bytes()
-            };
-            b[crc_pos..crc_pos + 4].copy_from_slice(&word);
+            b[crc_pos..crc_pos + 4].copy_from_slice(&word(crc, big));
             reseal(&mut b, index_len, big);
             let result = catch_unwind(AssertUnwindSafe(|| {
                 let opened = Bundle::from_bytes(&b, Path::new("fuzz.bundle"))
