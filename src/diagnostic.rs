@@ -38,16 +38,18 @@ impl FieldPath {
     }
 
     /// This path extended by a relative path written as text (`strike.position`,
-    /// `modes[3].ratio`), the form in which models name their fields.
+    /// `modes[3].ratio`), the form in which models name their fields. Space around
+    /// a dot or a bracket is not part of a key, as in TOML (`parameters . rpm`).
     pub fn join(&self, rel: &str) -> Self {
         let mut p = self.clone();
-        for part in rel.split('.').filter(|s| !s.is_empty()) {
+        for part in rel.split('.').map(str::trim).filter(|s| !s.is_empty()) {
             let (key, rest) = part.split_once('[').unwrap_or((part, ""));
+            let key = key.trim();
             if !key.is_empty() {
                 p.0.push(Seg::Key(key.to_owned()));
             }
             for idx in rest.split('[') {
-                if let Ok(i) = idx.trim_end_matches(']').parse() {
+                if let Ok(i) = idx.trim().trim_end_matches(']').trim().parse() {
                     p.0.push(Seg::Index(i));
                 }
             }
@@ -578,5 +580,25 @@ impl<'d> Node<'d> {
                 Node::Table(_) => None,
             },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FieldPath;
+
+    #[test]
+    fn a_joined_path_ignores_space_around_dots_and_brackets() {
+        let p = FieldPath::key("patch");
+        assert_eq!(p.join("modes[3].ratio").to_string(), "patch.modes[3].ratio");
+        assert_eq!(
+            p.join(" modes [ 3 ] . ratio ").to_string(),
+            "patch.modes[3].ratio"
+        );
+        assert_eq!(
+            p.join("parameters . rpm").to_string(),
+            "patch.parameters.rpm"
+        );
+        assert_eq!(p.join("").to_string(), "patch");
     }
 }

@@ -1,7 +1,7 @@
 //! 10⁵ mutated bundles — truncated, bit-flipped, wrong version, wrong checksums,
 //! huge counts and lengths, garbage fields behind valid checksums — are each refused
 //! with an error naming the bundle, or (when the mutation left a valid bundle)
-//! compile and render; none panics.
+//! compile and render, its scene too; none panics.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
@@ -9,7 +9,8 @@ use std::path::Path;
 use animaudio::bundle::Bundle;
 use animaudio::export::{export, ExportOptions};
 use animaudio::platform::Platform;
-use animaudio::Quality;
+use animaudio::scene::CompiledScene;
+use animaudio::{CompileOptions, Quality};
 
 use super::super::{fixtures, util};
 use util::Rng;
@@ -17,8 +18,28 @@ use util::Rng;
 /// Cases run by the test (the count the export issue asks for).
 const CASES: u64 = 100_000;
 
+/// A scene over the two behaviours, so that the bundle carries a scene table.
+const PAIR: &str = r#"
+name = "pair"
+[effects.distance]
+[effects.pan]
+[[emitter]]
+name = "drone"
+behaviour = "../crossfader.toml"
+effects = ["distance", "pan"]
+position = [2.0, 0.0, -3.0]
+[[emitter]]
+name = "hit"
+behaviour = "../burst.toml"
+effects = ["pan"]
+position = [-1.0, 0.0, -1.0]
+[[emitter.trigger]]
+at_s = 0.0
+"#;
+
 /// A small bundle: the fixture crossfader and burst over clips a few hundred frames
-/// long, as PCM16 and as DSP-ADPCM (which carries codec extra data).
+/// long, as PCM16 and as DSP-ADPCM (which carries codec extra data), and a scene
+/// playing both.
 fn small_bundle(dir: &util::TempDir, platform: &str) -> Vec<u8> {
     for (i, name) in ["p0", "p1", "p2", "p3"].iter().enumerate() {
         util::write_mono(
@@ -29,7 +50,7 @@ fn small_bundle(dir: &util::TempDir, platform: &str) -> Vec<u8> {
     }
     util::write_mono(&dir.path("low.wav"), &util::sine_loop(240, 2, 0.3), 48_000);
     util::write_mono(&dir.path("high.wav"), &util::sine_loop(240, 6, 0.2), 48_000);
-    let paths: Vec<_> = fixtures::behaviours()
+    let mut paths: Vec<_> = fixtures::behaviours()
         .into_iter()
         .filter(|(n, _)| *n == "crossfader" || *n == "burst")
         .map(|(n, toml)| {
@@ -38,6 +59,9 @@ fn small_bundle(dir: &util::TempDir, platform: &str) -> Vec<u8> {
             p
         })
         .collect();
+    std::fs::create_dir_all(dir.path("scenes")).unwrap();
+    paths.push(dir.path("scenes/pair.toml"));
+    std::fs::write(&paths[2], PAIR).unwrap();
     let out = dir.path(platform);
     export(
         &paths,
@@ -151,6 +175,10 @@ fn mutated_bundles_are_refused_by_name_and_never_panic() {
     let dir = util::TempDir::new("bundle-fuzz");
     let bases = [small_bundle(&dir, "pc"), small_bundle(&dir, "gamecube")];
     let path = Path::new("fuzz/animaudio.bundle");
+    for base in &bases {
+        let b = Bundle::from_bytes(base, path).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(b.scenes().len(), 1, "the seed bundles carry the scene");
+    }
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
     let (mut refused, mut opened, mut compiled) = (0u64, 0u64, 0u64);
     let mut by_kind = [0u64; 8];
@@ -186,6 +214,25 @@ fn mutated_bundles_are_refused_by_name_and_never_panic() {
                             inst.process(&mut out);
                             assert!(out.iter().all(|s| s.is_finite()), "case {case}");
                             any = true;
+                        }
+                    }
+                    let options = CompileOptions {
+                        sample_rate: f64::from(b.platform().rate),
+                        quality: Quality::Draft,
+                    };
+                    for sc in b.scenes() {
+                        match CompiledScene::from_bundle(&b, &sc.name, &options) {
+                            Ok(compiled) => {
+                                let mut running = compiled.start();
+                                let mut out = vec![0.0f32; 2 * 256];
+                                running.process(&mut out);
+                                assert!(out.iter().all(|s| s.is_finite()), "case {case}");
+                            }
+                            Err(e) => {
+                                for d in e.diagnostics() {
+                                    assert!(!d.file.as_os_str().is_empty(), "case {case}: {d}");
+                                }
+                            }
                         }
                     }
                     (true, any)
