@@ -70,8 +70,10 @@
 
 // The version of the interface described by this header. Compare it with
 // `animaudio_abi_version()` when loading the shared library. Version 2 added
-// bundles (`animaudio_open_bundle_file` and the functions after it).
-#define ANIMAUDIO_ABI_VERSION 2
+// bundles (`animaudio_open_bundle_file` and the functions after it); version 3
+// `animaudio_bundle_close` and `animaudio_load_bundle_behavior_with` (clips
+// decoded up front).
+#define ANIMAUDIO_ABI_VERSION 3
 
 // The control side of an engine (opaque): owned by the control thread.
 typedef struct AnimaudioEngine AnimaudioEngine;
@@ -82,9 +84,10 @@ typedef struct AnimaudioRenderer AnimaudioRenderer;
 // The result of a call: `ANIMAUDIO_OK` or one of the `ANIMAUDIO_ERROR_…` codes.
 typedef int32_t AnimaudioStatus;
 
-// A bundle opened into an engine. Bundles stay open while the engine lives; the
-// generation ties the handle to its engine (a zeroed handle or another engine's
-// is refused).
+// A bundle opened into an engine. Bundles stay open until closed
+// (`animaudio_bundle_close`) or the engine is destroyed; the generation ties the
+// handle to its engine (a zeroed handle, another engine's or a closed bundle's is
+// refused).
 typedef struct AnimaudioBundle {
   // Which bundle of the engine.
   uint32_t index;
@@ -101,6 +104,10 @@ typedef struct AnimaudioProgram {
   // Checked on every use; never 0 for a valid handle.
   uint32_t generation;
 } AnimaudioProgram;
+
+// How a program loaded from a bundle keeps its clips (one of the
+// `ANIMAUDIO_DECODING_…` values).
+typedef uint32_t AnimaudioDecoding;
 
 // An interpolation quality tier (one of the `ANIMAUDIO_QUALITY_…` values).
 typedef uint32_t AnimaudioQuality;
@@ -287,6 +294,15 @@ typedef struct AnimaudioStats {
 // Band-limited windowed sinc: offline renders and reference comparisons.
 #define ANIMAUDIO_QUALITY_REFERENCE 2
 
+// In their codec, as in the bundle (shared, not copied), decoded in the audio
+// path as they play: memory about the bundle's clip bytes.
+#define ANIMAUDIO_DECODING_STREAMING 0
+
+// Decoded to 32-bit float when the program loads: the same output bit for bit,
+// without the decoding on the audio thread (a burst's overlapping particles each
+// decode their own copy when streamed), at four bytes per sample.
+#define ANIMAUDIO_DECODING_UP_FRONT 1
+
 // At once, with a 5 ms declick ramp (`seconds` is ignored).
 #define ANIMAUDIO_STOP_IMMEDIATE 0
 
@@ -319,7 +335,7 @@ extern "C" {
 // Open a bundle file (`path`, `path_len` bytes): read it, check every byte of it
 // (header, index and clip checksums, every field), and write its handle to
 // `*bundle`. The engine holds it (its clips stay encoded, shared by every program
-// loaded from it) until the engine is destroyed. Control thread; reads the file
+// loaded from it) until `animaudio_bundle_close` or the engine is destroyed. Control thread; reads the file
 // and allocates.
 //
 // Returns `ANIMAUDIO_ERROR_IO` if the file cannot be read,
@@ -383,12 +399,16 @@ AnimaudioStatus animaudio_bundle_behavior_name(struct AnimaudioEngine *engine,
 // engine's), its clips kept in their codec and decoded as they play, without
 // allocating. Writes its handle to `*program`; from there it is a program like
 // one from a behaviour file (`animaudio_param_id`, `animaudio_start`, ...).
-// `priority` is the default for its instances. Control thread; allocates.
+// `priority` is the default for its instances. The program keeps what it plays
+// of the bundle: it still plays after `animaudio_bundle_close`. Control thread;
+// allocates. The same as `animaudio_load_bundle_behavior_with` and
+// `ANIMAUDIO_DECODING_STREAMING`.
 //
 // Returns `ANIMAUDIO_ERROR_UNKNOWN_NAME` (the message lists the behaviours the
 // bundle holds), `ANIMAUDIO_ERROR_INVALID_BEHAVIOR` if it does not compile (its
 // problems named by the file it was exported from),
-// `ANIMAUDIO_ERROR_STALE_HANDLE` for a bundle handle that is not this engine's.
+// `ANIMAUDIO_ERROR_STALE_HANDLE` for a bundle handle that is not this engine's
+// or was closed.
 //
 // # Safety
 // `engine` as for every control call; `name` points to `name_len` readable
@@ -399,6 +419,40 @@ AnimaudioStatus animaudio_load_bundle_behavior(struct AnimaudioEngine *engine,
                                                size_t name_len,
                                                uint8_t priority,
                                                struct AnimaudioProgram *program);
+
+// `animaudio_load_bundle_behavior`, choosing how the program keeps its clips:
+// `ANIMAUDIO_DECODING_STREAMING` (in their codec, decoded as they play) or
+// `ANIMAUDIO_DECODING_UP_FRONT` (decoded to float now: the same output bit for
+// bit, cheaper to play, four bytes per sample; for a burst whose many
+// overlapping particles would each decode the same clip). Control thread;
+// allocates (and decodes, for `UP_FRONT`).
+//
+// Returns what `animaudio_load_bundle_behavior` returns, and
+// `ANIMAUDIO_ERROR_INVALID_ARGUMENT` for a `decoding` that is not one of the
+// `ANIMAUDIO_DECODING_` values.
+//
+// # Safety
+// As for `animaudio_load_bundle_behavior`.
+AnimaudioStatus animaudio_load_bundle_behavior_with(struct AnimaudioEngine *engine,
+                                                    struct AnimaudioBundle bundle,
+                                                    const char *name,
+                                                    size_t name_len,
+                                                    uint8_t priority,
+                                                    AnimaudioDecoding decoding,
+                                                    struct AnimaudioProgram *program);
+
+// Close a bundle: the engine lets go of it (its bytes, its index, the names
+// `animaudio_bundle_behavior_name` gave) and its handle becomes stale. Programs
+// loaded from it keep the clips they play and play on; their memory is freed
+// with the engine. Control thread.
+//
+// Returns `ANIMAUDIO_ERROR_STALE_HANDLE` for a handle that is not this engine's
+// or is already closed.
+//
+// # Safety
+// `engine` as for every control call.
+AnimaudioStatus animaudio_bundle_close(struct AnimaudioEngine *engine,
+                                       struct AnimaudioBundle bundle);
 
 // The version of the library, as a NUL-terminated string ("0.1.0"); static.
 // Any thread.

@@ -100,6 +100,8 @@ static AnimaudioProgram load_from_bundle(AnimaudioEngine *engine, const char *pa
     AnimaudioProgram program;
     check(animaudio_load_bundle_behavior(engine, bundle, "car_engine", 10, 10, &program),
           "load car_engine from the bundle");
+    /* The program keeps the clips it plays; the bundle itself is not needed. */
+    check(animaudio_bundle_close(engine, bundle), "close the bundle");
     return program;
 }
 

@@ -188,13 +188,21 @@ class Engine {
         return names;
     }
 
-    // One of a bundle's behaviours as a program (its clips decoded as they play).
+    // One of a bundle's behaviours as a program: its clips decoded as they play
+    // (ANIMAUDIO_DECODING_STREAMING) or decoded now (ANIMAUDIO_DECODING_UP_FRONT:
+    // the same output, cheaper to play, four bytes per sample).
     AnimaudioProgram load_bundle_behavior(AnimaudioBundle bundle, std::string_view name,
-                                          std::uint8_t priority = 0) {
+                                          std::uint8_t priority = 0,
+                                          AnimaudioDecoding decoding = ANIMAUDIO_DECODING_STREAMING) {
         AnimaudioProgram p;
-        detail::check(animaudio_load_bundle_behavior(raw_, bundle, name.data(), name.size(),
-                                                     priority, &p));
+        detail::check(animaudio_load_bundle_behavior_with(raw_, bundle, name.data(), name.size(),
+                                                          priority, decoding, &p));
         return p;
+    }
+
+    // Let go of a bundle; programs loaded from it play on. Its handle is stale after.
+    void close_bundle(AnimaudioBundle bundle) {
+        detail::check(animaudio_bundle_close(raw_, bundle));
     }
 
     AnimaudioParam param(AnimaudioProgram program, std::string_view name) {

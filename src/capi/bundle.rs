@@ -11,7 +11,8 @@ use super::guard::{self, Failure};
 use super::*;
 
 /// A bundle held by an engine, with its behaviours' names as C strings (handed
-/// out by `animaudio_bundle_behavior_name`, so they live as long as the engine).
+/// out by `animaudio_bundle_behavior_name`, so they live until the bundle is
+/// closed).
 pub(super) struct OpenBundle {
     bundle: Bundle,
     names: Vec<CString>,
@@ -20,9 +21,16 @@ pub(super) struct OpenBundle {
 impl AnimaudioEngine {
     fn bundle(&self, b: AnimaudioBundle) -> Result<&OpenBundle, Failure> {
         match self.bundles.get(b.index as usize) {
-            Some(open) if b.generation == self.tag => Ok(open),
+            Some(Some(open)) if b.generation == self.tag => Ok(open),
             _ => Err(Failure::stale("bundle")),
         }
+    }
+
+    /// Let go of an open bundle: its index stays taken, so its handle is stale.
+    fn close_bundle(&mut self, b: AnimaudioBundle) -> Result<(), Failure> {
+        self.bundle(b)?;
+        self.bundles[b.index as usize] = None;
+        Ok(())
     }
 
     /// Keep an opened bundle and write its handle.
@@ -49,7 +57,7 @@ impl AnimaudioEngine {
             index: self.bundles.len() as u32,
             generation: self.tag,
         });
-        self.bundles.push(OpenBundle { bundle, names });
+        self.bundles.push(Some(OpenBundle { bundle, names }));
         Ok(())
     }
 }
@@ -57,7 +65,7 @@ impl AnimaudioEngine {
 /// Open a bundle file (`path`, `path_len` bytes): read it, check every byte of it
 /// (header, index and clip checksums, every field), and write its handle to
 /// `*bundle`. The engine holds it (its clips stay encoded, shared by every program
-/// loaded from it) until the engine is destroyed. Control thread; reads the file
+/// loaded from it) until `animaudio_bundle_close` or the engine is destroyed. Control thread; reads the file
 /// and allocates.
 ///
 /// Returns `ANIMAUDIO_ERROR_IO` if the file cannot be read,
@@ -198,12 +206,16 @@ pub unsafe extern "C" fn animaudio_bundle_behavior_name(
 /// engine's), its clips kept in their codec and decoded as they play, without
 /// allocating. Writes its handle to `*program`; from there it is a program like
 /// one from a behaviour file (`animaudio_param_id`, `animaudio_start`, ...).
-/// `priority` is the default for its instances. Control thread; allocates.
+/// `priority` is the default for its instances. The program keeps what it plays
+/// of the bundle: it still plays after `animaudio_bundle_close`. Control thread;
+/// allocates. The same as `animaudio_load_bundle_behavior_with` and
+/// `ANIMAUDIO_DECODING_STREAMING`.
 ///
 /// Returns `ANIMAUDIO_ERROR_UNKNOWN_NAME` (the message lists the behaviours the
 /// bundle holds), `ANIMAUDIO_ERROR_INVALID_BEHAVIOR` if it does not compile (its
 /// problems named by the file it was exported from),
-/// `ANIMAUDIO_ERROR_STALE_HANDLE` for a bundle handle that is not this engine's.
+/// `ANIMAUDIO_ERROR_STALE_HANDLE` for a bundle handle that is not this engine's
+/// or was closed.
 ///
 /// # Safety
 /// `engine` as for every control call; `name` points to `name_len` readable
@@ -217,7 +229,54 @@ pub unsafe extern "C" fn animaudio_load_bundle_behavior(
     priority: u8,
     program: *mut AnimaudioProgram,
 ) -> AnimaudioStatus {
+    // SAFETY: the caller's promises, as stated above, passed on unchanged.
+    unsafe {
+        animaudio_load_bundle_behavior_with(
+            engine,
+            bundle,
+            name,
+            name_len,
+            priority,
+            ANIMAUDIO_DECODING_STREAMING,
+            program,
+        )
+    }
+}
+
+/// `animaudio_load_bundle_behavior`, choosing how the program keeps its clips:
+/// `ANIMAUDIO_DECODING_STREAMING` (in their codec, decoded as they play) or
+/// `ANIMAUDIO_DECODING_UP_FRONT` (decoded to float now: the same output bit for
+/// bit, cheaper to play, four bytes per sample; for a burst whose many
+/// overlapping particles would each decode the same clip). Control thread;
+/// allocates (and decodes, for `UP_FRONT`).
+///
+/// Returns what `animaudio_load_bundle_behavior` returns, and
+/// `ANIMAUDIO_ERROR_INVALID_ARGUMENT` for a `decoding` that is not one of the
+/// `ANIMAUDIO_DECODING_` values.
+///
+/// # Safety
+/// As for `animaudio_load_bundle_behavior`.
+#[no_mangle]
+pub unsafe extern "C" fn animaudio_load_bundle_behavior_with(
+    engine: *mut AnimaudioEngine,
+    bundle: AnimaudioBundle,
+    name: *const c_char,
+    name_len: usize,
+    priority: u8,
+    decoding: AnimaudioDecoding,
+    program: *mut AnimaudioProgram,
+) -> AnimaudioStatus {
     let body = |e: &mut AnimaudioEngine| {
+        let decoding = match decoding {
+            ANIMAUDIO_DECODING_STREAMING => ClipDecoding::Streaming,
+            ANIMAUDIO_DECODING_UP_FRONT => ClipDecoding::UpFront,
+            _ => {
+                return Err(Failure::new(
+                    ANIMAUDIO_ERROR_INVALID_ARGUMENT,
+                    format!("decoding {decoding} is not one of the ANIMAUDIO_DECODING_ values"),
+                ))
+            }
+        };
         // SAFETY: `name` points to `name_len` readable bytes (the caller's promise).
         let name = unsafe { guard::text(name, name_len, "name") }?;
         // A clone shares the payload (an `Arc`) and copies only the index, so
@@ -226,11 +285,31 @@ pub unsafe extern "C" fn animaudio_load_bundle_behavior(
         // SAFETY: `program` is writable when not null (the caller's promise).
         unsafe {
             e.add_program(priority, program, |o| {
-                Ok(b.program_with(name, o.quality, o.sample_rate, ClipDecoding::Streaming)?)
+                Ok(b.program_with(name, o.quality, o.sample_rate, decoding)?)
             })
         }
     };
     // SAFETY: `engine` is null or live and used by this thread alone (the
     // caller's promise, as stated above).
     unsafe { with_engine(engine, body) }
+}
+
+/// Close a bundle: the engine lets go of it (its bytes, its index, the names
+/// `animaudio_bundle_behavior_name` gave) and its handle becomes stale. Programs
+/// loaded from it keep the clips they play and play on; their memory is freed
+/// with the engine. Control thread.
+///
+/// Returns `ANIMAUDIO_ERROR_STALE_HANDLE` for a handle that is not this engine's
+/// or is already closed.
+///
+/// # Safety
+/// `engine` as for every control call.
+#[no_mangle]
+pub unsafe extern "C" fn animaudio_bundle_close(
+    engine: *mut AnimaudioEngine,
+    bundle: AnimaudioBundle,
+) -> AnimaudioStatus {
+    // SAFETY: `engine` is null or live and used by this thread alone (the
+    // caller's promise, as stated above).
+    unsafe { with_engine(engine, |e| e.close_bundle(bundle)) }
 }

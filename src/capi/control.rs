@@ -30,8 +30,9 @@ pub struct AnimaudioEngine {
     key: u32,
     quality: Quality,
     programs: Vec<ProgramId>,
-    /// Bundles opened, in handle order.
-    pub(super) bundles: Vec<OpenBundle>,
+    /// Bundles opened, in handle order; `None` once closed (an index is never
+    /// reused, so a closed bundle's handle stays stale).
+    pub(super) bundles: Vec<Option<OpenBundle>>,
     /// Events received and not yet polled.
     events: VecDeque<Event>,
     /// A call panicked: every later call is refused.

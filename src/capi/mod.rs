@@ -119,8 +119,10 @@ pub const ANIMAUDIO_ERROR_BUNDLE_VERSION: AnimaudioStatus = 17;
 
 /// The version of the interface described by this header. Compare it with
 /// `animaudio_abi_version()` when loading the shared library. Version 2 added
-/// bundles (`animaudio_open_bundle_file` and the functions after it).
-pub const ANIMAUDIO_ABI_VERSION: u32 = 2;
+/// bundles (`animaudio_open_bundle_file` and the functions after it); version 3
+/// `animaudio_bundle_close` and `animaudio_load_bundle_behavior_with` (clips
+/// decoded up front).
+pub const ANIMAUDIO_ABI_VERSION: u32 = 3;
 
 /// An interpolation quality tier (one of the `ANIMAUDIO_QUALITY_…` values).
 pub type AnimaudioQuality = u32;
@@ -130,6 +132,17 @@ pub const ANIMAUDIO_QUALITY_DRAFT: AnimaudioQuality = 0;
 pub const ANIMAUDIO_QUALITY_GAME: AnimaudioQuality = 1;
 /// Band-limited windowed sinc: offline renders and reference comparisons.
 pub const ANIMAUDIO_QUALITY_REFERENCE: AnimaudioQuality = 2;
+
+/// How a program loaded from a bundle keeps its clips (one of the
+/// `ANIMAUDIO_DECODING_…` values).
+pub type AnimaudioDecoding = u32;
+/// In their codec, as in the bundle (shared, not copied), decoded in the audio
+/// path as they play: memory about the bundle's clip bytes.
+pub const ANIMAUDIO_DECODING_STREAMING: AnimaudioDecoding = 0;
+/// Decoded to 32-bit float when the program loads: the same output bit for bit,
+/// without the decoding on the audio thread (a burst's overlapping particles each
+/// decode their own copy when streamed), at four bytes per sample.
+pub const ANIMAUDIO_DECODING_UP_FRONT: AnimaudioDecoding = 1;
 
 /// How an instance stops (one of the `ANIMAUDIO_STOP_…` values).
 pub type AnimaudioStopMode = u32;
@@ -201,9 +214,10 @@ pub struct AnimaudioInstance {
     pub generation: u32,
 }
 
-/// A bundle opened into an engine. Bundles stay open while the engine lives; the
-/// generation ties the handle to its engine (a zeroed handle or another engine's
-/// is refused).
+/// A bundle opened into an engine. Bundles stay open until closed
+/// (`animaudio_bundle_close`) or the engine is destroyed; the generation ties the
+/// handle to its engine (a zeroed handle, another engine's or a closed bundle's is
+/// refused).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct AnimaudioBundle {

@@ -2,7 +2,8 @@
 //! from bytes it read itself, listed, and played through ordinary program and
 //! instance handles, bit for bit like the Rust engine playing the same bundle; a
 //! damaged, truncated or wrong-version bundle is refused with its own code and a
-//! message naming it and what is wrong; bundle handles are checked like the others.
+//! message naming it and what is wrong; bundle handles are checked like the others;
+//! clips decoded up front play the same; a closed bundle's programs play on.
 
 use animaudio::bundle::Bundle;
 use animaudio::capi::*;
@@ -268,4 +269,66 @@ fn bundle_calls_refuse_bad_handles_names_indices_and_pointers() {
     let p = pair.load_bundle_behavior(b, &names[0]).unwrap();
     assert!(pair.param(p, "x").is_ok());
     assert_eq!(pair.param(p, "nope"), Err(ANIMAUDIO_ERROR_UNKNOWN_NAME));
+}
+
+#[test]
+fn clips_decoded_up_front_play_the_same_and_a_closed_bundles_programs_play_on() {
+    let (_dir, path) = exported("capi-bundle-close", "ps2");
+    let bundle = Bundle::open(&path).unwrap();
+    let names: Vec<String> = bundle.behaviours().iter().map(|b| b.name.clone()).collect();
+    for name in &names {
+        let rust = rust_render(bundle.program_at(name, Quality::Game, 48_000.0).unwrap());
+        // Each on a fresh engine: the script's frames count from 0.
+        for (how, decoding) in [
+            ("streamed", ANIMAUDIO_DECODING_STREAMING),
+            ("decoded up front", ANIMAUDIO_DECODING_UP_FRONT),
+        ] {
+            let pair = Pair::new(&settings());
+            let b = pair.open_bundle_file(&path).unwrap();
+            let program = pair
+                .load_bundle_behavior_with(b, name, decoding)
+                .unwrap_or_else(|_| panic!("{}", last_error()));
+            assert_eq!(pair.close_bundle(b), Ok(()));
+            // Closed: the handle is stale for every bundle call, closing included.
+            assert_eq!(pair.bundle_names(b), Err(ANIMAUDIO_ERROR_STALE_HANDLE));
+            assert_eq!(
+                pair.load_bundle_behavior(b, name),
+                Err(ANIMAUDIO_ERROR_STALE_HANDLE)
+            );
+            assert_eq!(pair.close_bundle(b), Err(ANIMAUDIO_ERROR_STALE_HANDLE));
+            assert!(
+                last_error().contains("bundle handle is stale"),
+                "{}",
+                last_error()
+            );
+            // The program loaded before plays on, as the Rust engine plays it.
+            let c = c_render(&pair, program);
+            assert_eq!(
+                first_difference(&rust, &c),
+                None,
+                "{name} {how}, after the bundle was closed: first differing sample"
+            );
+            // The same file opened again is a new bundle with a handle of its own.
+            let again = pair.open_bundle_file(&path).unwrap();
+            assert_ne!(again, b);
+            assert_eq!(pair.bundle_names(again).unwrap(), names);
+        }
+    }
+    // A decoding that is not one of the values, and a zeroed handle.
+    let pair = Pair::new(&settings());
+    let b = pair.open_bundle_file(&path).unwrap();
+    assert_eq!(
+        pair.load_bundle_behavior_with(b, &names[0], 7),
+        Err(ANIMAUDIO_ERROR_INVALID_ARGUMENT)
+    );
+    assert!(
+        last_error().contains("decoding 7 is not one of the ANIMAUDIO_DECODING_ values"),
+        "{}",
+        last_error()
+    );
+    assert_eq!(
+        pair.close_bundle(AnimaudioBundle::default()),
+        Err(ANIMAUDIO_ERROR_STALE_HANDLE)
+    );
+    assert_eq!(pair.bundle_names(b).unwrap(), names, "b is still open");
 }

@@ -133,6 +133,36 @@ impl Pair {
                 &mut p,
             )
         };
+        Self::loaded(s, p)
+    }
+
+    /// Load a bundle's behaviour choosing how its clips are kept.
+    pub fn load_bundle_behavior_with(
+        &self,
+        b: AnimaudioBundle,
+        name: &str,
+        decoding: AnimaudioDecoding,
+    ) -> Result<AnimaudioProgram, AnimaudioStatus> {
+        let mut p = AnimaudioProgram::default();
+        // SAFETY: a live engine; a (pointer, length) name; a writable handle.
+        let s = unsafe {
+            animaudio_load_bundle_behavior_with(
+                self.engine,
+                b,
+                name.as_ptr().cast(),
+                name.len(),
+                0,
+                decoding,
+                &mut p,
+            )
+        };
+        Self::loaded(s, p)
+    }
+
+    fn loaded(
+        s: AnimaudioStatus,
+        p: AnimaudioProgram,
+    ) -> Result<AnimaudioProgram, AnimaudioStatus> {
         if s == ANIMAUDIO_OK {
             Ok(p)
         } else {
@@ -142,6 +172,15 @@ impl Pair {
                 "nothing is written on failure"
             );
             Err(s)
+        }
+    }
+
+    /// Close a bundle.
+    pub fn close_bundle(&self, b: AnimaudioBundle) -> Result<(), AnimaudioStatus> {
+        // SAFETY: a live engine.
+        match unsafe { animaudio_bundle_close(self.engine, b) } {
+            ANIMAUDIO_OK => Ok(()),
+            s => Err(s),
         }
     }
 
