@@ -216,6 +216,8 @@ fn block_times(
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
+    // Only the virtualisation figures (for profiling them on their own).
+    let only_virtual = std::env::args().any(|a| a == "--virtual");
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let dir = std::env::temp_dir().join(format!("animaudio-bench-engine-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
@@ -244,7 +246,12 @@ fn main() {
         "target"
     );
     let pct = |s: f64| 100.0 * s / period;
-    for n in [1usize, 64, 256, 1024] {
+    let sizes: &[usize] = if only_virtual {
+        &[]
+    } else {
+        &[1, 64, 256, 1024]
+    };
+    for &n in sizes {
         // The same blocks (same seeds, same commands) several times: the per-block
         // minimum keeps the workload's own peaks and drops the machine's noise.
         let mut t: Vec<f64> = Vec::new();
@@ -309,6 +316,9 @@ fn main() {
         );
     }
 
+    if only_virtual {
+        return;
+    }
     // Parameter updates through the ring with the audio thread running in real time.
     let seconds = if quick { 1.0 } else { 3.0 };
     let (mut engine, mut renderer, handles) = mix.engine(16, 16);
