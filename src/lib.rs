@@ -81,6 +81,7 @@ mod dsp;
 pub mod engine;
 pub mod export;
 internal! { mod interp; }
+mod parallel;
 pub mod param;
 pub mod picture;
 pub mod platform;

@@ -12,18 +12,19 @@ use super::layer::LayerProgram;
 use crate::clip::{step_for, ClipReader, CONTROL_FRAMES};
 use crate::interp::{Interpolation, Interpolator, PAD};
 
-/// What the analysis found.
+/// What the search found.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Analysis {
+pub(crate) struct Alignment {
     /// Start offset for the upper layer, in frames of its loop.
     pub(crate) offset: f64,
     /// Normalised correlation at that offset.
     pub(crate) best: f64,
     /// Normalised correlation with no offset.
     pub(crate) at_zero: f64,
-    /// Both layers' spectra and their cross-spectrum as played at the midpoint,
-    /// for the `auto` law's bands: at the best offset when aligned, else at none.
-    pub(crate) spectra: PairSpectra,
+    /// The best lag, output frames.
+    lag: isize,
+    /// The layers' read rates at the midpoint.
+    rates: (f64, f64),
 }
 
 /// Analysis length in output frames.
@@ -84,17 +85,9 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Analyse the pair at the midpoint of their keys, rendered at `sample_rate` (the
-/// output rate); the spectra as played through `interpolation`, with the upper
-/// layer at the best offset if `align`.
-pub(crate) fn analyse(
-    lo: &LayerProgram,
-    hi: &LayerProgram,
-    align: bool,
-    pitch_follow: bool,
-    sample_rate: f64,
-    interpolation: Interpolation,
-) -> Analysis {
+/// Search the pair, played at the midpoint of their keys, for the upper layer's
+/// best start against the lower layer as it starts (its own `offset`).
+pub(crate) fn search(lo: &LayerProgram, hi: &LayerProgram, pitch_follow: bool) -> Alignment {
     let mid = 0.5 * (lo.key + hi.key);
     let (r_lo, r_hi) = if pitch_follow {
         (mid / lo.key * lo.rate_scale, mid / hi.key * hi.rate_scale)
@@ -127,14 +120,26 @@ pub(crate) fn analyse(
     let (ad, bd) = (decimate(&a), decimate(&b));
     let (nd, lag_d) = (ad.len(), (max_lag / D) as isize);
     let ead = dot(&ad, &ad);
-    let mut coarse = (0isize, f64::NEG_INFINITY);
-    for l in -lag_d..=lag_d {
-        let s = (l + lag_d) as usize;
-        let Some(w) = bd.get(s..s + nd) else { continue };
+    // The coarse correlations, lags in chunks on every core (each lag's figure is
+    // the same whichever thread computes it), then the best in lag order.
+    let coarse_at = |s: usize| -> Option<f64> {
+        let w = bd.get(s..s + nd)?;
         let den = (ead * dot(w, w)).sqrt();
-        let c = if den > 0.0 { dot(&ad, w) / den } else { 0.0 };
+        Some(if den > 0.0 { dot(&ad, w) / den } else { 0.0 })
+    };
+    const CHUNK: usize = 128;
+    let lags = 2 * lag_d as usize + 1;
+    let chunks: Vec<usize> = (0..lags).step_by(CHUNK).collect();
+    let coarse_c = crate::parallel::par_map(chunks, |from| {
+        (from..(from + CHUNK).min(lags))
+            .map(coarse_at)
+            .collect::<Vec<_>>()
+    });
+    let mut coarse = (0isize, f64::NEG_INFINITY);
+    for (s, c) in coarse_c.into_iter().flatten().enumerate() {
+        let Some(c) = c else { continue };
         if c > coarse.1 {
-            coarse = (l, c);
+            coarse = (s as isize - lag_d, c);
         }
     }
     let centre = coarse.0 * D as isize;
@@ -149,6 +154,28 @@ pub(crate) fn analyse(
             best = (lag, c);
         }
     }
+    Alignment {
+        offset: (best.0 as f64 * r_hi).rem_euclid(hi.loop_frames),
+        best: best.1,
+        at_zero,
+        lag: best.0,
+        rates: (r_lo, r_hi),
+    }
+}
+
+/// Both layers' spectra and their cross-spectrum as played at the midpoint (the
+/// `auto` law's bands), through `interpolation`, with the upper layer at the best
+/// lag if `align`, else at none. `lo.offset` is what it was for the search.
+pub(crate) fn spectra(
+    lo: &LayerProgram,
+    hi: &LayerProgram,
+    found: &Alignment,
+    align: bool,
+    sample_rate: f64,
+    interpolation: Interpolation,
+) -> PairSpectra {
+    let (r_lo, r_hi) = found.rates;
+    let out_len = |l: &LayerProgram, r: f64| (l.loop_frames / r) as usize;
     // Spectra over a whole turn of the longer loop (at most 4 s), not only the
     // search window: the noisy highs of a recording vary along the loop, and
     // playback goes through all of it.
@@ -160,13 +187,7 @@ pub(crate) fn analyse(
     // linear analysis would see its images as correlated highs.
     let interp = Interpolator::new(interpolation);
     let long_lo = played(&interp, lo, lo.offset, r_lo, turn);
-    let lag = if align { best.0 } else { 0 };
+    let lag = if align { found.lag } else { 0 };
     let long_hi = played(&interp, hi, lag as f64 * r_hi, r_hi, turn);
-    let spectra = pair_spectra(&long_lo, &long_hi, sample_rate);
-    Analysis {
-        offset: (best.0 as f64 * r_hi).rem_euclid(hi.loop_frames),
-        best: best.1,
-        at_zero,
-        spectra,
-    }
+    pair_spectra(&long_lo, &long_hi, sample_rate)
 }

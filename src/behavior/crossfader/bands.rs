@@ -127,22 +127,30 @@ pub(crate) fn pair_spectra(a: &[f64], b: &[f64], sample_rate: f64) -> PairSpectr
     let window: Vec<f64> = (0..FFT)
         .map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / FFT as f64).cos())
         .collect();
+    // Per frame only the transforms and the sums: the plan, the buffers and each
+    // bin's sub-band are made once.
+    let subs: Vec<usize> = (0..FFT / 2)
+        .map(|k| if k == 0 { 0 } else { sub_of(k) })
+        .collect();
+    let plan = crate::dsp::fft::Fft::new(FFT);
+    let (mut ar, mut ai, mut br, mut bi) = (
+        vec![0.0; FFT],
+        vec![0.0; FFT],
+        vec![0.0; FFT],
+        vec![0.0; FFT],
+    );
     let len = a.len().min(b.len());
     let mut start = 0;
     while start + FFT <= len {
-        let frame = |x: &[f64]| {
-            let mut re: Vec<f64> = x[start..start + FFT]
-                .iter()
-                .zip(&window)
-                .map(|(v, w)| v * w)
-                .collect();
-            let mut im = vec![0.0; FFT];
-            crate::dsp::fft::fft(&mut re, &mut im);
-            (re, im)
-        };
-        let ((ar, ai), (br, bi)) = (frame(a), frame(b));
+        for (x, re, im) in [(a, &mut ar, &mut ai), (b, &mut br, &mut bi)] {
+            for ((r, v), w) in re.iter_mut().zip(&x[start..start + FFT]).zip(&window) {
+                *r = v * w;
+            }
+            im.fill(0.0);
+            plan.run(re, im);
+        }
         for k in 1..FFT / 2 {
-            let j = sub_of(k);
+            let j = subs[k];
             sp.lo[j] += ar[k] * ar[k] + ai[k] * ai[k];
             sp.hi[j] += br[k] * br[k] + bi[k] * bi[k];
             sp.cross[j] += ar[k] * br[k] + ai[k] * bi[k];

@@ -240,44 +240,48 @@ impl CrossfaderProgram {
                 .filter(|&i| program.layers[i].set == si)
                 .collect();
             idx.sort_by(|&a, &b| program.layers[a].key.total_cmp(&program.layers[b].key));
-            let mut pairs = Vec::new();
-            let mut bands = Vec::new();
+            // The searches in key order: aligning a pair moves its upper layer,
+            // which the next pair's search starts from.
+            let mut found = Vec::with_capacity(idx.len().saturating_sub(1));
             for w in idx.windows(2) {
                 let (lo, hi) = (w[0], w[1]);
-                let analysis = if s.align || s.law == Law::Auto {
-                    Some(super::align::analyse(
-                        &program.layers[lo],
-                        &program.layers[hi],
-                        s.align,
-                        s.pitch_follow,
-                        sample_rate,
-                        interpolation,
-                    ))
-                } else {
-                    None
-                };
-                if let (true, Some(a)) = (s.align, &analysis) {
-                    program.layers[hi].offset = a.offset;
+                let f = (s.align || s.law == Law::Auto).then(|| {
+                    super::align::search(&program.layers[lo], &program.layers[hi], s.pitch_follow)
+                });
+                if let (true, Some(f)) = (s.align, &f) {
+                    program.layers[hi].offset = f.offset;
                 }
+                found.push(f);
+            }
+            // Then each pair's law: with the offsets settled, the pairs' spectra and
+            // band laws are independent (on every core, with `parallel`).
+            let layers = &program.layers;
+            let pair = |(w, f): (&[usize], &Option<super::align::Alignment>)| {
                 let law = match s.law {
                     Law::EqualPower => PairLaw::EqualPower,
                     Law::EqualGain => PairLaw::EqualGain,
                     Law::Curve => PairLaw::Curve(s.law_curve.clone().expect("validated")),
                     Law::Auto => PairLaw::Correlated(
-                        analysis
-                            .as_ref()
+                        f.as_ref()
                             .map_or(0.0, |a| if s.align { a.best } else { a.at_zero })
                             .clamp(0.0, 1.0),
                     ),
                 };
-                bands.push(match (&law, &analysis) {
+                let band = match (&law, f) {
                     (PairLaw::Correlated(rho), Some(a)) => {
-                        Some(BandLaw::solve(&a.spectra, *rho, sample_rate))
+                        let (lo, hi) = (&layers[w[0]], &layers[w[1]]);
+                        let spectra =
+                            super::align::spectra(lo, hi, a, s.align, sample_rate, interpolation);
+                        Some(BandLaw::solve(&spectra, *rho, sample_rate))
                     }
                     _ => None,
-                });
-                pairs.push(law);
-            }
+                };
+                (law, band)
+            };
+            let (pairs, bands): (Vec<_>, Vec<_>) =
+                crate::parallel::par_map(idx.windows(2).zip(&found).collect(), pair)
+                    .into_iter()
+                    .unzip();
             program.sets.push(SetProgram {
                 name,
                 key,
