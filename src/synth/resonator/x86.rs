@@ -6,6 +6,12 @@
 //! every CPU. Lanes are modes and the loop over samples runs inside: a tile of groups
 //! keeps its poles and states in registers for the whole chunk, with enough
 //! independent chains (4 vectors) to hide the latency of the complex multiply.
+//! With AVX2 a group is two vectors (its lanes `0..W/2` and `W/2..W`), so the last
+//! tile also takes the first halving step of the reduction (the two halves' sum) and
+//! stores one vector per sample; the f32 rows then finish the reduction eight
+//! samples at a time (see [`rows_f32_avx2`]). Same sums, fewer shuffles: on this
+//! kernel's machine (Zen 3, no AVX-512) the shuffles share a port with the
+//! multiplies, which bound the loop (four per mode-update).
 //!
 //! # Safety
 //!
@@ -80,7 +86,7 @@ macro_rules! kernel {
             #[allow(clippy::modulo_one)]
             #[target_feature(enable = $feat)]
             #[inline]
-            unsafe fn tile<const V: usize, const DRIVEN: bool, const FIRST: bool>(
+            unsafe fn tile<const V: usize, const DRIVEN: bool, const FIRST: bool, const LAST: bool>(
                 s: &mut Lanes<'_, $t>,
                 base: usize,
                 x: *const $t,
@@ -127,8 +133,15 @@ macro_rules! kernel {
                     for j in 0..V {
                         sum[j % $vpg] = $add(sum[j % $vpg], im[j]);
                     }
-                    for (h, a) in sum.iter().enumerate() {
-                        $store(acc.add((k * $vpg + h) * $l), *a);
+                    if LAST && $vpg == 2 {
+                        // The last tile also takes the reduction's first halving step
+                        // (lanes `l` and `l + W/2` are the two halves' same lane), so
+                        // one vector per sample goes to memory instead of two.
+                        $store(acc.add(k * $vpg * $l), $add(sum[0], sum[$vpg - 1]));
+                    } else {
+                        for (h, a) in sum.iter().enumerate() {
+                            $store(acc.add((k * $vpg + h) * $l), *a);
+                        }
                     }
                 }
                 for j in 0..V {
@@ -149,12 +162,17 @@ macro_rules! kernel {
                 n: usize,
                 driven: bool,
                 first: bool,
+                last: bool,
             ) {
-                match (driven, first) {
-                    (false, false) => tile::<V, false, false>(s, base, x, acc, n),
-                    (false, true) => tile::<V, false, true>(s, base, x, acc, n),
-                    (true, false) => tile::<V, true, false>(s, base, x, acc, n),
-                    (true, true) => tile::<V, true, true>(s, base, x, acc, n),
+                match (driven, first, last) {
+                    (false, false, false) => tile::<V, false, false, false>(s, base, x, acc, n),
+                    (false, true, false) => tile::<V, false, true, false>(s, base, x, acc, n),
+                    (true, false, false) => tile::<V, true, false, false>(s, base, x, acc, n),
+                    (true, true, false) => tile::<V, true, true, false>(s, base, x, acc, n),
+                    (false, false, true) => tile::<V, false, false, true>(s, base, x, acc, n),
+                    (false, true, true) => tile::<V, false, true, true>(s, base, x, acc, n),
+                    (true, false, true) => tile::<V, true, false, true>(s, base, x, acc, n),
+                    (true, true, true) => tile::<V, true, true, true>(s, base, x, acc, n),
                 }
             }
 
@@ -174,12 +192,12 @@ macro_rules! kernel {
                 // Whole tiles, then the rest as one narrower tile (1 to tile − 1
                 // groups), so that a few groups still run side by side.
                 let take = (groups - group).min($tile);
-                let (driven, first) = (x.is_some(), group == 0);
+                let (driven, first, last) = (x.is_some(), group == 0, group + take == groups);
                 match take {
-                    1 => span::<{ $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first),
-                    2 => span::<{ 2 * $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first),
-                    3 => span::<{ 3 * $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first),
-                    _ => span::<{ 4 * $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first),
+                    1 => span::<{ $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first, last),
+                    2 => span::<{ 2 * $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first, last),
+                    3 => span::<{ 3 * $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first, last),
+                    _ => span::<{ 4 * $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first, last),
                 }
                 group += take;
             }
@@ -188,28 +206,75 @@ macro_rules! kernel {
     };
 }
 
-/// `y[k]` = the halving sum of the 16 f32 lane accumulators of sample `k` (AVX2: two
-/// vectors per sample).
+/// `y[k]` = the halving sum of the 16 f32 lane accumulators of sample `k`, whose first
+/// step (`a[l] = acc[l] + acc[l + 8]`) the last tile took: `acc` holds `a` (8 lanes) at
+/// `16 · k`. Eight samples at a time the remaining three halving steps run across
+/// samples, as in [`rows_f32_avx512`]: two samples' halves side by side, then four
+/// samples' quarters, then eight samples' pairs, so each step is one vector add for
+/// several samples instead of a shuffle and an add per sample (shuffles share a port
+/// with the multiplies, which bound the kernel). Every sum is the reference's
+/// `a[l] + a[l + half]`, so the result is bit-identical; the last step leaves samples
+/// in the order 0, 2, 4, 6, 1, 3, 5, 7, which one permute undoes. Left-over samples
+/// reduce one by one.
 ///
 /// # Safety
 /// AVX2; `acc` holds 16 · `y.len()` values.
 #[target_feature(enable = "avx2")]
 unsafe fn rows_f32_avx2(acc: *const f32, y: &mut [f32]) {
-    for (k, y) in y.iter_mut().enumerate() {
-        let a = acc.add(k * W32);
-        *y = reduce16(_mm256_loadu_ps(a), _mm256_loadu_ps(a.add(8)));
+    let whole = y.len() / 8 * 8;
+    let order = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+    for k0 in (0..whole).step_by(8) {
+        let row = |k: usize| _mm256_loadu_ps(acc.add((k0 + k) * W32));
+        // Half 4: [lanes 0..4 of row k | of row k + 1] + [lanes 4..8 of each].
+        let mut b = [_mm256_setzero_ps(); 4];
+        for (i, b) in b.iter_mut().enumerate() {
+            let (p, q) = (row(2 * i), row(2 * i + 1));
+            *b = _mm256_add_ps(
+                _mm256_permute2f128_ps::<0x20>(p, q),
+                _mm256_permute2f128_ps::<0x31>(p, q),
+            );
+        }
+        // Half 2, within each 128-bit block: block j of c[i] holds rows 4i + j and
+        // 4i + j + 2.
+        let mut c = [_mm256_setzero_ps(); 2];
+        for (i, c) in c.iter_mut().enumerate() {
+            let (p, q) = (b[2 * i], b[2 * i + 1]);
+            *c = _mm256_add_ps(
+                _mm256_shuffle_ps::<0b01_00_01_00>(p, q),
+                _mm256_shuffle_ps::<0b11_10_11_10>(p, q),
+            );
+        }
+        // Half 1: lane i of block j is row j + 2i.
+        let d = _mm256_add_ps(
+            _mm256_shuffle_ps::<0b10_00_10_00>(c[0], c[1]),
+            _mm256_shuffle_ps::<0b11_01_11_01>(c[0], c[1]),
+        );
+        _mm256_storeu_ps(
+            y.as_mut_ptr().add(k0),
+            _mm256_permutevar8x32_ps(d, order),
+        );
+    }
+    for (k, y) in y.iter_mut().enumerate().skip(whole) {
+        let a = _mm256_loadu_ps(acc.add(k * W32));
+        let b = _mm_add_ps(_mm256_castps256_ps128(a), _mm256_extractf128_ps::<1>(a));
+        let c = _mm_add_ps(b, _mm_movehl_ps(b, b));
+        let d = _mm_add_ss(c, _mm_shuffle_ps::<1>(c, c));
+        *y = _mm_cvtss_f32(d);
     }
 }
 
-/// As [`rows_f32_avx2`] for 8 f64 lanes.
+/// As [`rows_f32_avx2`] for 8 f64 lanes, one sample at a time: `acc` holds the first
+/// halving step's 4 lanes at `8 · k`.
 ///
 /// # Safety
 /// AVX2; `acc` holds 8 · `y.len()` values.
 #[target_feature(enable = "avx2")]
 unsafe fn rows_f64_avx2(acc: *const f64, y: &mut [f64]) {
     for (k, y) in y.iter_mut().enumerate() {
-        let a = acc.add(k * W64);
-        *y = reduce8(_mm256_loadu_pd(a), _mm256_loadu_pd(a.add(4)));
+        let a = _mm256_loadu_pd(acc.add(k * W64));
+        let b = _mm_add_pd(_mm256_castpd256_pd128(a), _mm256_extractf128_pd::<1>(a));
+        let d = _mm_add_sd(b, _mm_unpackhi_pd(b, b));
+        *y = _mm_cvtsd_f64(d);
     }
 }
 
