@@ -146,18 +146,16 @@ impl LowPass {
         let (l0, r0, l1, r1) = (&mut l0[..n], &mut r0[..n], &mut l1[..n], &mut r1[..n]);
         let c = [a[0].c, a[1].c, b[0].c, b[1].c];
         let mut st = [a[0].s, a[1].s, b[0].s, b[1].s];
-        for k in 0..n {
-            let mut x = [l0[k], r0[k], l1[k], r1[k]];
-            for ((x, [a1, a2, a3]), [s1, s2]) in x.iter_mut().zip(c).zip(st.iter_mut()) {
-                let v3 = *x - *s2;
-                let v1 = a1 * *s1 + a2 * v3;
-                let v2 = *s2 + a2 * *s1 + a3 * v3;
-                *s1 = 2.0 * v1 - *s1;
-                *s2 = 2.0 * v2 - *s2;
-                *x = v2;
-            }
-            [l0[k], r0[k], l1[k], r1[k]] = x;
+        #[cfg(target_arch = "x86_64")]
+        if crate::dsp::simd::Isa::detect() >= crate::dsp::simd::Isa::Avx2 {
+            // SAFETY: `Isa::Avx2` is detected only where the CPU runs AVX2 and FMA; the
+            // four buffers were cut to one length `n` above.
+            unsafe { x86::two_pairs(&c, &mut st, [l0, r0, l1, r1]) };
+        } else {
+            two_pairs_portable(&c, &mut st, [l0, r0, l1, r1]);
         }
+        #[cfg(not(target_arch = "x86_64"))]
+        two_pairs_portable(&c, &mut st, [l0, r0, l1, r1]);
         for (f, s) in a.iter_mut().chain(b.iter_mut()).zip(st) {
             f.s = s;
             for s in &mut f.s {
@@ -170,6 +168,74 @@ impl LowPass {
 
     pub(crate) fn reset(&mut self) {
         self.s = [0.0; 2];
+    }
+}
+
+/// [`LowPass::process_two_pairs`]' loop: four state-variable recursions, one per
+/// buffer, sample by sample (the reference the x86 form matches bit for bit).
+fn two_pairs_portable(c: &[[f32; 3]; 4], st: &mut [[f32; 2]; 4], bufs: [&mut [f32]; 4]) {
+    let [l0, r0, l1, r1] = bufs;
+    let n = l0.len();
+    let (r0, l1, r1) = (&mut r0[..n], &mut l1[..n], &mut r1[..n]);
+    for k in 0..n {
+        let mut x = [l0[k], r0[k], l1[k], r1[k]];
+        for ((x, [a1, a2, a3]), [s1, s2]) in x.iter_mut().zip(*c).zip(st.iter_mut()) {
+            let v3 = *x - *s2;
+            let v1 = a1 * *s1 + a2 * v3;
+            let v2 = *s2 + a2 * *s1 + a3 * v3;
+            *s1 = 2.0 * v1 - *s1;
+            *s2 = 2.0 * v2 - *s2;
+            *x = v2;
+        }
+        [l0[k], r0[k], l1[k], r1[k]] = x;
+    }
+}
+
+/// The four recursions of [`LowPass::process_two_pairs`] as the four lanes of one
+/// SSE vector. A recursion waits on its own previous output every sample (the car
+/// engine's filtered layers are bound by that wait, not by arithmetic), so what counts
+/// is the chain's length: `2·v − s` is one fused multiply-add here, exact like the
+/// portable multiply-then-subtract (doubling rounds nothing, so the fused form's one
+/// rounding is the subtraction's), which takes two cycles off each sample's chain.
+/// Every other operation is the portable loop's, in its order: bit for bit the same.
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use std::arch::x86_64::*;
+
+    /// # Safety
+    /// The CPU must run AVX2 and FMA; the four buffers have one length.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn two_pairs(
+        c: &[[f32; 3]; 4],
+        st: &mut [[f32; 2]; 4],
+        bufs: [&mut [f32]; 4],
+    ) {
+        let [l0, r0, l1, r1] = bufs;
+        let n = l0.len();
+        let (r0, l1, r1) = (&mut r0[..n], &mut l1[..n], &mut r1[..n]);
+        let lane = |f: &dyn Fn(usize) -> f32| _mm_setr_ps(f(0), f(1), f(2), f(3));
+        let (a1, a2, a3) = (lane(&|i| c[i][0]), lane(&|i| c[i][1]), lane(&|i| c[i][2]));
+        let mut s1 = lane(&|i| st[i][0]);
+        let mut s2 = lane(&|i| st[i][1]);
+        let two = _mm_set1_ps(2.0);
+        for k in 0..n {
+            let x = _mm_setr_ps(l0[k], r0[k], l1[k], r1[k]);
+            let v3 = _mm_sub_ps(x, s2);
+            let v1 = _mm_add_ps(_mm_mul_ps(a1, s1), _mm_mul_ps(a2, v3));
+            let v2 = _mm_add_ps(_mm_add_ps(s2, _mm_mul_ps(a2, s1)), _mm_mul_ps(a3, v3));
+            s1 = _mm_fmsub_ps(two, v1, s1);
+            s2 = _mm_fmsub_ps(two, v2, s2);
+            let mut y = [0.0f32; 4];
+            _mm_storeu_ps(y.as_mut_ptr(), v2);
+            [l0[k], r0[k], l1[k], r1[k]] = y;
+        }
+        let mut a = [0.0f32; 4];
+        let mut b = [0.0f32; 4];
+        _mm_storeu_ps(a.as_mut_ptr(), s1);
+        _mm_storeu_ps(b.as_mut_ptr(), s2);
+        for (i, s) in st.iter_mut().enumerate() {
+            *s = [a[i], b[i]];
+        }
     }
 }
 
@@ -242,6 +308,56 @@ mod tests {
             }
             assert!(l.iter().zip(&x).any(|(a, b)| a != b), "the filter filtered");
         }
+    }
+
+    /// Four different filters over four different signals, in periods: two pairs at
+    /// once (the x86 form with its fused `2·v − s` on CPUs that run it) give each
+    /// filter's own `process` bits, lane by lane, so no lane takes another's
+    /// coefficients, state or input.
+    #[test]
+    fn two_pairs_match_four_single_filters_bit_for_bit() {
+        let cutoffs = [(300.0, 0.6), (1500.0, 0.707), (4200.0, 2.0), (9000.0, 5.0)];
+        let mut single = cutoffs.map(|(fc, q)| {
+            let mut f = LowPass::new(FilterKind::Biquad, q);
+            f.set_cutoff(fc, 48_000.0);
+            f
+        });
+        let mut a = [single[0], single[1]];
+        let mut b = [single[2], single[3]];
+        let signal = |i: usize| -> Vec<f32> {
+            (0..640)
+                .map(|n| (((n * (7919 + 104 * i)) % 211) as f32 / 105.0 - 1.0) * (1.0 + i as f32))
+                .collect()
+        };
+        let mut want: Vec<Vec<f32>> = (0..4).map(signal).collect();
+        let mut got = want.clone();
+        for period in 0..10 {
+            let span = period * 64..(period + 1) * 64;
+            for (f, w) in single.iter_mut().zip(want.iter_mut()) {
+                f.process(&mut w[span.clone()]);
+            }
+            let [g0, g1, g2, g3] = &mut got[..] else {
+                unreachable!()
+            };
+            LowPass::process_two_pairs(
+                &mut a,
+                &mut b,
+                [
+                    &mut g0[span.clone()],
+                    &mut g1[span.clone()],
+                    &mut g2[span.clone()],
+                    &mut g3[span],
+                ],
+            );
+        }
+        let bits = |v: &[f32]| v.iter().map(|s| s.to_bits()).collect::<Vec<_>>();
+        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+            assert_eq!(bits(g), bits(w), "filter {i}");
+        }
+        assert!(
+            want[0] != signal(0) && want[3] != signal(3),
+            "the filters filtered"
+        );
     }
 
     #[test]

@@ -553,8 +553,7 @@ fn avx2_available() -> bool {
 /// a sample), so halving the instructions per sample shows directly.
 ///
 /// Bit for bit the portable loop: the same multiplications and additions in the
-/// same order on every lane (no fused multiply-add: only `avx2` is enabled), and
-/// each channel's sum `((a0 + a4) + (a1 + a5)) + ((a2 + a6) + (a3 + a7))` formed
+/// same order on every lane, and each channel's sum `((a0 + a4) + (a1 + a5)) + ((a2 + a6) + (a3 + a7))` formed
 /// as the vector halves added (`a_k + a_{k+4}`), then two horizontal pair sums.
 #[cfg(target_arch = "x86_64")]
 mod x86 {
@@ -563,8 +562,8 @@ mod x86 {
     use super::{BandEq, LANES, STAGES};
 
     /// # Safety
-    /// The CPU must run AVX2.
-    #[target_feature(enable = "avx2")]
+    /// The CPU must run AVX2 and FMA (`Isa::Avx2` means both).
+    #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn run(
         eq: &mut BandEq,
         w: &[f32; LANES],
@@ -591,8 +590,12 @@ mod x86 {
                     _mm256_add_ps($p2, _mm256_mul_ps($a2, $p1)),
                     _mm256_mul_ps($a3, v3),
                 );
-                $p1 = _mm256_sub_ps(_mm256_mul_ps(two, v1), $p1);
-                $p2 = _mm256_sub_ps(_mm256_mul_ps(two, v2), $p2);
+                // `2·v − p` fused: doubling is exact, so the one rounding of the
+                // fused form is the portable loop's rounding of the difference,
+                // bit for bit, and the state's loop-carried chain is two cycles
+                // shorter (one fused operation instead of a multiply and a subtract).
+                $p1 = _mm256_fmsub_ps(two, v1, $p1);
+                $p2 = _mm256_fmsub_ps(two, v2, $p2);
                 _mm256_mul_ps($w, v2)
             }};
         }
