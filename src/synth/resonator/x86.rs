@@ -160,11 +160,10 @@ macro_rules! kernel {
                 x: *const $t,
                 acc: *mut $t,
                 n: usize,
-                driven: bool,
-                first: bool,
-                last: bool,
+                flags: (bool, bool, bool),
             ) {
-                match (driven, first, last) {
+                // (driven, first tile, last tile)
+                match flags {
                     (false, false, false) => tile::<V, false, false, false>(s, base, x, acc, n),
                     (false, true, false) => tile::<V, false, true, false>(s, base, x, acc, n),
                     (true, false, false) => tile::<V, true, false, false>(s, base, x, acc, n),
@@ -192,12 +191,12 @@ macro_rules! kernel {
                 // Whole tiles, then the rest as one narrower tile (1 to tile − 1
                 // groups), so that a few groups still run side by side.
                 let take = (groups - group).min($tile);
-                let (driven, first, last) = (x.is_some(), group == 0, group + take == groups);
+                let flags = (x.is_some(), group == 0, group + take == groups);
                 match take {
-                    1 => span::<{ $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first, last),
-                    2 => span::<{ 2 * $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first, last),
-                    3 => span::<{ 3 * $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first, last),
-                    _ => span::<{ 4 * $vpg }>(&mut s, base, xp, acc_ptr, n, driven, first, last),
+                    1 => span::<{ $vpg }>(&mut s, base, xp, acc_ptr, n, flags),
+                    2 => span::<{ 2 * $vpg }>(&mut s, base, xp, acc_ptr, n, flags),
+                    3 => span::<{ 3 * $vpg }>(&mut s, base, xp, acc_ptr, n, flags),
+                    _ => span::<{ 4 * $vpg }>(&mut s, base, xp, acc_ptr, n, flags),
                 }
                 group += take;
             }
