@@ -309,6 +309,7 @@ impl ClipReader {
     /// at `step` ramping to `gain`, if it makes exactly one `mix_pan`: a mono clip,
     /// playing and audible, whose period stays inside the current region and inside
     /// `MAX_SPAN`. Its span and slopes are computed as `render_into` computes them.
+    #[inline]
     fn whole_period(&self, step: u32, gain: [f32; 2]) -> Option<PanVoice<'_>> {
         self.period_voice(&self.clip, step, gain)
     }
@@ -317,6 +318,7 @@ impl ClipReader {
     /// must be this reader's clip: the voice then borrows the caller's clip rather
     /// than the reader, so the reader can be advanced ([`advance_period`](Self::advance_period))
     /// while its voice waits in a [`VoiceBatch`].
+    #[inline]
     pub(crate) fn period_voice<'c>(
         &self,
         clip: &'c PlaybackClip,
@@ -368,6 +370,7 @@ impl ClipReader {
     /// What [`render`](Self::render) does to the reader's state over a control period
     /// whose voice [`period_voice`](Self::period_voice) gave: the position moves on
     /// (through a wrap at the region's end) and the gains reach `gain`.
+    #[inline]
     pub(crate) fn advance_period(&mut self, step: u32, gain: [f32; 2]) {
         self.pos += u64::from(step) * CONTROL_FRAMES as u64;
         self.wrap();

@@ -15,7 +15,8 @@
 //! * AVX2, rate ≤ 1: eight positions span at most 8 samples, so each of the tier's `N`
 //!   neighbours is one 8-sample load (shifted by the neighbour's offset) and one
 //!   `permutevar8x32` by the lanes' offsets from the first lane;
-//! * AVX2, rate up to ≈ 1.9: two 8-sample loads, two permutes and a blend per neighbour;
+//! * AVX2, rate up to 15/7 ≈ 2.1: two 8-sample loads (at the neighbour's offset and 8
+//!   after it), two permutes and a blend per neighbour;
 //! * AVX-512, rate up to ≈ 1.9 (cubic) or ≈ 2 (nearest, linear): one two-source
 //!   `permutex2var` per neighbour from a 32-sample window;
 //! * AVX-512, rate up to ≈ 4: two permutes and a blend per neighbour from a 64-sample
@@ -183,8 +184,9 @@ impl Width for Avx2 {
         let rel = max_rel(step, 8);
         if rel < 8 {
             (ONE, taps + 7)
-        } else if rel as usize + taps - 1 < 16 {
-            (TWO, 16)
+        } else if rel < 16 {
+            // Each neighbour reads its own two 8-sample loads (see `window`).
+            (TWO, taps + 15)
         } else {
             (GATHER, 0)
         }
@@ -221,17 +223,15 @@ impl Width for Avx2 {
                 *v = _mm256_permutevar8x32_ps(_mm256_loadu_ps(w.add(t)), rel);
             }
         } else {
-            // Offsets below 16: two loads; the permutes use the low 3 index bits.
-            let lo = _mm256_loadu_ps(w);
-            let hi = _mm256_loadu_ps(w.add(8));
-            let seven = _mm256_set1_epi32(7);
-            let mut r = rel;
-            for v in x.iter_mut() {
-                let from_hi = _mm256_castsi256_ps(_mm256_cmpgt_epi32(r, seven));
-                let a = _mm256_permutevar8x32_ps(lo, r);
-                let b = _mm256_permutevar8x32_ps(hi, r);
+            // Offsets below 16: neighbour `t` from the loads at `w + t` and `w + t + 8`,
+            // so every neighbour permutes by the same `rel` (the permutes use its low 3
+            // bits) and blends by the same lanes (`rel > 7`): loads are cheap, the
+            // shuffle ports are not (one compare in all, no index additions).
+            let from_hi = _mm256_castsi256_ps(_mm256_cmpgt_epi32(rel, _mm256_set1_epi32(7)));
+            for (t, v) in x.iter_mut().enumerate() {
+                let a = _mm256_permutevar8x32_ps(_mm256_loadu_ps(w.add(t)), rel);
+                let b = _mm256_permutevar8x32_ps(_mm256_loadu_ps(w.add(t + 8)), rel);
                 *v = _mm256_blendv_ps(a, b, from_hi);
-                r = _mm256_add_epi32(r, _mm256_set1_epi32(1));
             }
         }
         x
@@ -563,7 +563,7 @@ unsafe fn run_acc<W: Width, T: Tier, const B: usize, const P: u8>(
 #[inline(always)]
 unsafe fn drive_many<W: Width, T: Tier, const B: usize>(
     voices: &[PanVoice<'_>],
-    ok: &dyn Fn(&PanVoice<'_>) -> bool,
+    ok: &impl Fn(&PanVoice<'_>) -> bool,
     out: [*mut f32; 2],
 ) {
     let n = B * W::LANES;
@@ -614,7 +614,7 @@ unsafe fn drive_many<W: Width, T: Tier, const B: usize>(
 #[target_feature(enable = "avx2")]
 unsafe fn drive_many_avx2<T: Tier>(
     voices: &[PanVoice<'_>],
-    ok: &dyn Fn(&PanVoice<'_>) -> bool,
+    ok: &impl Fn(&PanVoice<'_>) -> bool,
     out: [*mut f32; 2],
 ) {
     drive_many::<Avx2, T, 8>(voices, ok, out);
@@ -624,7 +624,7 @@ unsafe fn drive_many_avx2<T: Tier>(
 #[target_feature(enable = "avx512f")]
 unsafe fn drive_many_avx512<T: Tier>(
     voices: &[PanVoice<'_>],
-    ok: &dyn Fn(&PanVoice<'_>) -> bool,
+    ok: &impl Fn(&PanVoice<'_>) -> bool,
     out: [*mut f32; 2],
 ) {
     drive_many::<Avx512, T, 4>(voices, ok, out);
@@ -637,7 +637,8 @@ pub(super) unsafe fn mix_pan_many(
     isa: Isa,
     kind: Interpolation,
     voices: &[PanVoice<'_>],
-    ok: &dyn Fn(&PanVoice<'_>) -> bool,
+    // Generic, not `dyn`: inlined into the kernels, no call (and `vzeroupper`) per voice.
+    ok: &impl Fn(&PanVoice<'_>) -> bool,
     out_l: &mut [f32; MANY_FRAMES],
     out_r: &mut [f32; MANY_FRAMES],
 ) -> bool {

@@ -1,7 +1,7 @@
 //! ClipReader throughput: N plain looped voices (rate ≠ 1, gain smoothing and panning
 //! included, stereo out, 48 kHz) and one car-engine crossfader, per interpolation tier.
 //!
-//! `cargo run --release -p animaudio-tools --bin bench_voices [-- --quick] [--engine]`
+//! `cargo run --release -p animaudio-tools --bin bench_voices [-- --quick] [--engine] [--tier cubic]`
 //!
 //! Prints voice-frames per second and how many such voices one core renders in real
 //! time. Medians of several repetitions; the machine is shared, so compare figures
@@ -92,6 +92,12 @@ fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     // `--engine`: only the car_engine instance (for profiling it).
     let engine_only = std::env::args().any(|a| a == "--engine");
+    // `--tier NAME`: only that interpolation tier's rows (for profiling one kernel).
+    let args: Vec<String> = std::env::args().collect();
+    let only = args
+        .iter()
+        .position(|a| a == "--tier")
+        .and_then(|i| args.get(i + 1).cloned());
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let mut clip =
         load_wav(&root.join("samples/car_engine/engine_on_3000.wav")).expect("demo bank");
@@ -129,6 +135,10 @@ fn main() {
         ]
     };
     for &kind in kinds {
+        let name = format!("{kind:?}").to_lowercase();
+        if only.as_ref().is_some_and(|o| *o != name) {
+            continue;
+        }
         let interp = Interpolator::new(kind);
         for n in [1usize, 64, 256, 1024] {
             let make = || -> Vec<(ClipReader, u32, f32)> {
@@ -193,6 +203,9 @@ fn main() {
         }
     }
 
+    if only.is_some() {
+        return;
+    }
     println!("\none car_engine crossfader instance (14 layers, 2–4 audible), rpm sweeping, load toggling");
     println!(
         "{:<10} {:>14} {:>16} {:>10}",
