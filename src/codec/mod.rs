@@ -155,9 +155,10 @@ pub enum Rounding {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct EncodeOptions {
     /// How hard the search looks ahead; 0 is greedy (each sample or frame the
-    /// least error now). IMA and Xbox: 1 runs the trellis over the 32 step
-    /// indices around the best one, ≥ 2 over all 89 (the exact trellis over
-    /// indices, about half as fast). PS-ADPCM and DSP: 1 re-codes the best
+    /// least error now). IMA and Xbox: ≥ 1 runs the trellis over all 89 step
+    /// indices (exact up to the one predictor each index keeps; keeping more
+    /// per index gains at most 0.65 dB more on the compared clips, at under 1×
+    /// real time: `bench_codecs --bounds`). PS-ADPCM and DSP: 1 re-codes the best
     /// headers (PS two, DSP one) of the noisiest frames by a trellis over
     /// nibbles of 3 paths; ≥ 2 re-codes the two best headers of every frame with
     /// `2 + lookahead` paths and keeps `lookahead` candidate histories per frame

@@ -15,7 +15,14 @@
 //! ```text
 //! cargo run --release -p animaudio-tools --bin bench_codecs [-- --quick]
 //! ```
-//! `--quick` takes every fourth clip and one timing run.
+//! `--quick` takes every fourth clip and one timing run; `--live` prints only the
+//! IMA live-range table, `--bounds` only
+//! the bound tables (5.), `--quick --bounds` the cheaper rows of them.
+//!
+//! 5. Bounds: how far wider searches than the defaults get on the compare clips
+//!    (IMA: a beam of k predictors per step index; PS-ADPCM: a beam over whole
+//!    decoder paths with every header at each frame), against their speed, to
+//!    tell whether a target margin exists at all.
 
 use std::path::{Path, PathBuf};
 
@@ -112,7 +119,22 @@ fn main() {
         .parent()
         .unwrap()
         .to_path_buf();
+    if std::env::args().any(|a| a == "--bounds") {
+        bounds(&root, quick);
+        return;
+    }
+
     let clips = load_banks(&root, quick);
+    if std::env::args().any(|a| a == "--live") {
+        let seconds: f64 = clips.iter().map(|c| c.x.len() as f64 / 48_000.0).sum();
+        live_table(
+            &clips,
+            &compare_clips(&root),
+            if quick { 1 } else { 3 },
+            seconds,
+        );
+        return;
+    }
     let seconds: f64 = clips.iter().map(|c| c.x.len() as f64 / 48_000.0).sum();
     // The comparisons show the default setting and the thorough one.
     let default = EncodeOptions::default().lookahead;
@@ -321,6 +343,8 @@ fn main() {
     }
     println!();
 
+    live_table(&clips, &compare, runs, seconds);
+
     // Lookahead sweep: quality on the compare clips against encode speed.
     println!("## Lookahead: SNR (dB, the IMA compare clips pooled) against encode speed (× real time, one core)\n");
     println!("| lookahead | ima SNR | ima speed | ps-adpcm SNR | ps-adpcm speed | dsp-adpcm SNR | dsp-adpcm speed |");
@@ -367,6 +391,8 @@ fn main() {
     }
     println!();
 
+    bounds(&root, quick);
+
     // 4. Speed.
     println!("## Speed, one core (thread CPU time), × real time (median of {runs} runs over {seconds:.1} s of audio)\n");
     println!("| codec | encode greedy (lookahead 0) | encode default (lookahead {default}) | encode thorough (lookahead {thorough}) | decode (Decoder, 256-frame calls) |");
@@ -411,4 +437,166 @@ fn main() {
             dec
         );
     }
+}
+
+/// The compare clips (first 0.2 s of a few demo clips): name, samples, and the
+/// better of ffmpeg's and sox's IMA SNR on them.
+fn compare_clips(root: &Path) -> Vec<(String, Vec<i16>, f64)> {
+    let fixtures = root.join("tests/fixtures/codec/ima_compare");
+    let list = std::fs::read_to_string(fixtures.join("CLIPS.txt"))
+        .expect("run tools/scripts/codec_fixtures.sh");
+    list.lines()
+        .map(|line| {
+            let (path, frames) = line.split_once(' ').unwrap();
+            let frames: usize = frames.parse().unwrap();
+            let x = quantise(&load_wav(&root.join(path)).unwrap().channels[0][..frames]);
+            let stem = Path::new(path)
+                .file_stem()
+                .unwrap()
+                .to_string_lossy()
+                .into_owned();
+            let tool = |t: &str| {
+                let bytes = std::fs::read(fixtures.join(format!("{stem}.{t}.wav"))).unwrap();
+                let (_, y) = container::decode_ima_wav(&bytes, Rounding::Hardware).unwrap();
+                codec::snr_db(&x, &y[0][..frames])
+            };
+            let best_tool = tool("ffmpeg").max(tool("sox"));
+            (stem, x, best_tool)
+        })
+        .collect()
+}
+
+/// Section 5, the bounds: margin against encode speed for searches far wider
+/// than the defaults, on the compare clips.
+fn bounds(root: &Path, quick: bool) {
+    let compare = compare_clips(root);
+    let seconds: f64 = compare.iter().map(|c| c.1.len() as f64 / 48_000.0).sum();
+    let names: Vec<&str> = compare.iter().map(|c| c.0.as_str()).collect();
+    println!("## Bound, IMA: beam of k predictors per step index (k = 1 is the default's exact trellis over indices); SNR margin over the better of ffmpeg/sox per compare clip, encode speed (× real time, one core, over {seconds:.1} s)\n");
+    print!("| k |");
+    for n in &names {
+        print!(" {n} |");
+    }
+    println!(" least | speed |");
+    println!("|---|{}---|---|", "---|".repeat(names.len()));
+    let ks: &[usize] = if quick {
+        &[1, 2, 4, 8]
+    } else {
+        &[1, 2, 4, 8, 16, 32]
+    };
+    for &k in ks {
+        let t = cpu_seconds();
+        let encs: Vec<codec::Encoded> = compare
+            .iter()
+            .map(|(_, x, _)| baseline::ima_beam(x, 48_000, k))
+            .collect();
+        let speed = seconds / (cpu_seconds() - t);
+        print!("| {k} |");
+        let mut least = f64::INFINITY;
+        for ((_, x, best_tool), enc) in compare.iter().zip(&encs) {
+            let m = codec::snr_db(x, &codec::decode_all_i16(enc)[0]) - best_tool;
+            least = least.min(m);
+            print!(" {m:+.2} |");
+        }
+        println!(" {least:+.2} | {speed:.1}× |");
+    }
+    println!();
+
+    println!("## Bound, PS-ADPCM: beam over whole decoder paths (every header at each frame, the beam's paths per header within a frame and over all at its end, four levels a sample); SNR margin over the per-frame heuristic per compare clip and pooled, encode speed (× real time, one core, over {seconds:.1} s)\n");
+    print!("| search |");
+    for n in &names {
+        print!(" {n} |");
+    }
+    println!(" pooled | speed |");
+    println!("|---|{}---|---|", "---|".repeat(names.len()));
+    let heur: Vec<Vec<i16>> = compare
+        .iter()
+        .map(|(_, x, _)| codec::decode_all_i16(&baseline::ps_adpcm_heuristic(x, 48_000)).remove(0))
+        .collect();
+    let (mut hs, mut he) = (0.0, 0.0);
+    for ((_, x, _), y) in compare.iter().zip(&heur) {
+        let (a, b) = energies(x, y);
+        hs += a;
+        he += b;
+    }
+    let row = |label: String, enc: &dyn Fn(&[i16]) -> codec::Encoded| {
+        let t = cpu_seconds();
+        let encs: Vec<codec::Encoded> = compare.iter().map(|(_, x, _)| enc(x)).collect();
+        let speed = seconds / (cpu_seconds() - t);
+        print!("| {label} |");
+        let (mut s, mut e) = (0.0, 0.0);
+        for (((_, x, _), y), enc) in compare.iter().zip(&heur).zip(&encs) {
+            let d = codec::decode_all_i16(enc).remove(0);
+            let (a, b) = energies(x, &d);
+            s += a;
+            e += b;
+            print!(" {:+.2} |", codec::snr_db(x, &d) - codec::snr_db(x, y));
+        }
+        println!(" {:+.2} | {speed:.1}× |", db(s, e) - db(hs, he));
+    };
+    for l in [1, 2, 16] {
+        row(format!("default search, lookahead {l}"), &|x: &[i16]| {
+            let f: Vec<f32> = x.iter().map(|&v| f32::from(v) / 32768.0).collect();
+            encode(Codec::PsAdpcm, &f, l)
+        });
+    }
+    let beams: &[usize] = if quick { &[2, 8] } else { &[2, 8, 32] };
+    for &b in beams {
+        row(format!("path beam {b}"), &|x: &[i16]| {
+            baseline::ps_adpcm_beam(x, 48_000, b)
+        });
+    }
+    println!();
+}
+
+/// The IMA live-range trellis at several reaches: margins on the compare clips,
+/// SNR of every clip pooled, encode speed.
+fn live_table(clips: &[Clip], compare: &[(String, Vec<i16>, f64)], runs: usize, seconds: f64) {
+    // IMA live range: quality against speed.
+    println!("## IMA live-range trellis: paths within `reach` squared steps (of the best index) of the best path searched, and the `up` indices above the best whatever their error, over the narrowest window holding them (∞ = the exact trellis over indices); same columns as above\n");
+    println!("| reach | up | least margin over ffmpeg/sox (dB) | break_01 margin | all clips SNR (dB) | encode speed |");
+    println!("|---|---|---|---|---|---|");
+    for (reach, up) in [
+        (1.0f32, 0usize),
+        (16.0, 0),
+        (1.0, 16),
+        (4.0, 16),
+        (1.0, 32),
+        (4.0, 88),
+        (16.0, 88),
+        (f32::INFINITY, 0),
+    ] {
+        let (mut least, mut brk) = (f64::INFINITY, f64::NAN);
+        for (stem, x, best_tool) in compare {
+            let y = codec::decode_all_i16(&baseline::ima_live(x, 48_000, reach, up));
+            let m = codec::snr_db(x, &y[0]) - best_tool;
+            least = least.min(m);
+            if stem == "break_01" {
+                brk = m;
+            }
+        }
+        let (mut s, mut e) = (0.0, 0.0);
+        for c in clips {
+            let y = codec::decode_all_i16(&baseline::ima_live(&c.x, 48_000, reach, up));
+            let (a, b) = energies(&c.x, &y[0]);
+            s += a;
+            e += b;
+        }
+        let speed = median(
+            (0..runs)
+                .map(|_| {
+                    let t = cpu_seconds();
+                    for c in clips {
+                        std::hint::black_box(baseline::ima_live(&c.x, 48_000, reach, up));
+                    }
+                    seconds / (cpu_seconds() - t)
+                })
+                .collect(),
+        );
+        println!(
+            "| {reach} | {up} | {least:+.2} | {brk:+.2} | {:.2} | {speed:.0}× |",
+            db(s, e)
+        );
+    }
+    println!();
 }
