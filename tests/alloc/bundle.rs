@@ -1,5 +1,6 @@
 //! Rendering from a bundle never allocates: its programs play through the same
 //! audio path as a bank's, and the engine's renderer mixes them without allocating.
+//! Exporting one holds no more heap than a few copies of its clips and its file.
 
 use crate::alloc_guard::allocations;
 
@@ -61,5 +62,82 @@ fn rendering_from_a_bundle_never_allocates() {
                 b.name
             );
         }
+    }
+}
+
+/// What the bundle export of the fixture behaviours holds at its peak, measured in
+/// a child process of its own ([`child_export_peak`]): the count is process-wide,
+/// and the other tests of this binary run beside this one and allocate too.
+#[test]
+fn exporting_a_bundle_holds_about_its_inputs_and_its_file() {
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "bundle::child_export_peak",
+            "--exact",
+            "--ignored",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .env("ANIMAUDIO_EXPORT_PEAK_CHILD", "1")
+        .output()
+        .expect("run the child");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    println!("{text}");
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("1 passed"), "the child ran nothing: {text}");
+}
+
+/// The export's heap peak is bounded by what it works on. The fixture clips are
+/// 37 200 mono frames at 48 kHz: 149 kB as `f32`, and the bundle of every
+/// behaviour is a few hundred kB at most (asserted). Everything the export holds
+/// at once — the decoded and resampled clips, their encodings, the index and the
+/// file's bytes — is a few copies of that, so 16 MiB is a generous ceiling that a
+/// caller can rely on; a buffer sized from the wrong arithmetic (the bundle's data
+/// offset times its data length, hundreds of MB here) breaks it. PC (4-byte
+/// alignment), PS2 (64) and GameCube (32, big-endian).
+#[test]
+#[ignore = "run by bundle::exporting_a_bundle_holds_about_its_inputs_and_its_file"]
+fn child_export_peak() {
+    assert!(
+        std::env::var_os("ANIMAUDIO_EXPORT_PEAK_CHILD").is_some(),
+        "run by its parent test"
+    );
+    let dir = util::TempDir::new("alloc-export-peak");
+    fixtures::write_clips(&dir);
+    let paths: Vec<_> = fixtures::behaviours()
+        .into_iter()
+        .map(|(n, toml)| {
+            let p = dir.path(&format!("{n}.toml"));
+            std::fs::write(&p, toml).unwrap();
+            p
+        })
+        .collect();
+    for platform in ["pc", "ps2", "gamecube"] {
+        let out = dir.path(platform);
+        let profile = Platform::builtin(platform).unwrap();
+        let (report, peak) = crate::alloc_guard::peak_bytes(|| {
+            export(
+                &paths,
+                &profile,
+                &out,
+                &ExportOptions::default(),
+                &|_, _, _| {},
+            )
+        });
+        let report = report.unwrap_or_else(|e| panic!("{e}"));
+        let file = std::fs::metadata(&report.bundle).unwrap().len();
+        println!("{platform}: bundle {file} bytes, export peak heap {peak} bytes");
+        assert!(
+            file < 1 << 20,
+            "{platform}: the fixture bundle is {file} bytes"
+        );
+        assert!(
+            peak < 16 << 20,
+            "{platform}: exporting a {file}-byte bundle held {peak} bytes of heap at once"
+        );
     }
 }

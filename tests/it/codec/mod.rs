@@ -7,4 +7,5 @@ mod decoder;
 mod hostile;
 mod loops;
 mod quality;
+mod refusals;
 mod roundtrip;

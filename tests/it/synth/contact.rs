@@ -170,3 +170,131 @@ fn the_tiers_agree_on_a_dissipative_hit_on_a_light_body() {
         }
     }
 }
+
+/// The exact duration of an elastic hit on a rigid body, over `x_max / v₀`: energy
+/// conservation gives `ẋ = v₀·√(1 − (x/x_max)^(α+1))`, so the contact lasts
+/// `T = 2·(x_max/v₀)·∫₀¹ du/√(1 − u^(α+1))` (π at α = 1, the half period of the
+/// linear spring; 2.94 at Hertz's α = 1.5). Integrated after `u = 1 − s²`, which
+/// takes the end point's singularity away.
+fn exact_duration_over_xmax_per_v0(alpha: f64) -> f64 {
+    let n = 20_000;
+    let p = alpha + 1.0;
+    let sum: f64 = (0..n)
+        .map(|i| {
+            let s = (i as f64 + 0.5) / n as f64;
+            2.0 * s / (1.0 - (1.0 - s * s).powf(p)).sqrt()
+        })
+        .sum();
+    2.0 * sum / n as f64
+}
+
+#[test]
+fn the_estimated_contact_time_is_the_duration_of_a_hit() {
+    // `contact_time` sizes the sub-steps and the simulated span of every hit: its
+    // `3·x_max/v₀` is within 12 % of the exact duration over the exponents patches
+    // use (−4.5 % at α = 1, +1.9 % at 1.5, +11.6 % at 2.5), and the hit the
+    // integrator makes of it lasts that long too.
+    assert!((exact_duration_over_xmax_per_v0(1.0) - std::f64::consts::PI).abs() < 1e-3);
+    for alpha in [1.0, 1.5, 2.5] {
+        for k in [1e7, 1e9, 1e11] {
+            for v0 in [0.05, 1.0, 20.0] {
+                let hc = HuntCrossley {
+                    stiffness: k,
+                    exponent: alpha,
+                    restitution: 1.0,
+                    hammer_kg: HAMMER_KG,
+                };
+                let x_max =
+                    ((alpha + 1.0) * HAMMER_KG * v0 * v0 / (2.0 * k)).powf(1.0 / (alpha + 1.0));
+                let exact = exact_duration_over_xmax_per_v0(alpha) * x_max / v0;
+                let estimate = hc.contact_time(v0);
+                assert!(
+                    (estimate / exact - 1.0).abs() < 0.12,
+                    "α {alpha} k {k:e} v {v0}: estimated {estimate:e} s, exact {exact:e} s"
+                );
+                // The integrated hit: its impulses span the exact duration, to a sample.
+                let c = hc.collide(v0, RATE, Tier::of(Quality::Game).contact_steps);
+                let lasted = c.impulses.len() as f64 / RATE;
+                assert!(
+                    (lasted - exact).abs() <= 1.0 / RATE + 0.02 * exact,
+                    "α {alpha} k {k:e} v {v0}: the hit lasted {lasted:e} s, exact {exact:e} s"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_hit_is_integrated_in_bounded_time() {
+    // A hit that never finishes hangs the render that asked for it. A watchdog ends
+    // the whole test binary at once rather than leaving the hang to the suite's
+    // timeout: the collisions here take milliseconds even in a debug build.
+    let (done, finished) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let hc = HuntCrossley {
+            stiffness: 1e9,
+            exponent: 1.5,
+            restitution: 0.7,
+            hammer_kg: HAMMER_KG,
+        };
+        let body = [BodyMode {
+            omega: std::f64::consts::TAU * 300.0,
+            sigma: 3.0,
+            receptance: 10.0 / HAMMER_KG,
+        }];
+        let steps: Vec<usize> = TIERS
+            .into_iter()
+            .map(|q| {
+                hc.collide_with(&body, 1.0, RATE, Tier::of(q).contact_steps)
+                    .steps
+            })
+            .collect();
+        let _ = done.send(steps);
+    });
+    match finished.recv_timeout(std::time::Duration::from_secs(30)) {
+        Ok(steps) => assert!(steps.iter().all(|&s| s > 0), "{steps:?}"),
+        Err(_) => {
+            eprintln!("a_hit_is_integrated_in_bounded_time: three collisions took over 30 s");
+            std::process::exit(101);
+        }
+    }
+}
+
+#[test]
+fn a_heavy_hammer_on_a_light_body_is_resolved_at_every_tier() {
+    // Mass ratios of 10³ and 10⁴: the contact's stiffest oscillation is set by the
+    // body's receptance (`ω_c = √(k_lin·(1/m + Σ receptance))`, module documentation
+    // of `synth::modal::contact`), 30 and 100 times faster than the hammer's mass
+    // alone makes it, and the implicit scheme's steps are raised for it. Raised, every
+    // tier leaves the energy (hammer plus body, over the impact's) within 3e-7 of a
+    // run with 64 times the reference tier's steps; sized from the hammer's mass
+    // alone, draft at 10³ and game at 10⁴ are 4.5e-5 off and reference 1.7e-5
+    // (measured with that change made). The bound, 1e-5, lies between.
+    for ratio in [1e3, 1e4] {
+        let body = [BodyMode {
+            omega: std::f64::consts::TAU * 300.0,
+            sigma: 3.0,
+            receptance: ratio / HAMMER_KG,
+        }];
+        let hc = HuntCrossley {
+            stiffness: 1e7,
+            exponent: 1.5,
+            restitution: 0.5,
+            hammer_kg: HAMMER_KG,
+        };
+        let left = |steps: usize| {
+            let c = hc.collide_with(&body, 1.0, RATE, steps);
+            (0.5 * HAMMER_KG * c.end_velocity.powi(2) + c.body_energy) / (0.5 * HAMMER_KG)
+        };
+        let fine = left(64 * Tier::of(Quality::Reference).contact_steps);
+        // Dissipative, and the body took a real share of what the hammer lost.
+        assert!(fine < 1.0 && fine > 0.99, "ratio {ratio:e}: {fine}");
+        for q in TIERS {
+            let got = left(Tier::of(q).contact_steps);
+            assert!(
+                (got - fine).abs() < 1e-5,
+                "ratio {ratio:e} {q:?}: energy left {got:.8}, finely integrated {fine:.8}"
+            );
+        }
+    }
+}

@@ -93,6 +93,38 @@ fn stiff_string_fundamental_still_in_tune() {
     }
 }
 
+/// The stiffest strings the range allows at these pitches: the dispersion allpasses'
+/// phase delay at f0 falls short of their DC delay `(1 + s)/(1 − s)` by 0.8 to 1.6
+/// samples a section here (0.1 at the 0.5 of `stiff_string_fundamental_still_in_tune`),
+/// so the phase must be unwrapped to the branch nearest that nominal, not to one
+/// a whole period away, for the loop to fit in the period and to be one period long.
+#[test]
+fn stiffest_strings_the_range_allows_stay_in_tune() {
+    for q in [Quality::Draft, Quality::Game, Quality::Reference] {
+        for (f, stiffness) in [(440.0, 0.9), (1000.0, 0.8), (2000.0, 0.7)] {
+            let s = Settings {
+                stiffness,
+                ..sustained(f)
+            };
+            let d = LoopDesign::new(&s, RATE, q)
+                .unwrap_or_else(|p| panic!("{q:?} {f} Hz, stiffness {stiffness}: {p:?}"));
+            assert!(
+                (d.loop_delay - RATE / f).abs() < 1e-9,
+                "{q:?} {f} Hz, stiffness {stiffness}: loop delay {} vs {}",
+                d.loop_delay,
+                RATE / f
+            );
+            let x = render(&s, q, 1.6);
+            let c = cents(measure_pitch_hz(&x, RATE, f), f);
+            println!("stiffness {stiffness} {q:?} {f} Hz: {c:+.4} cents");
+            assert!(
+                c.abs() <= TUNING_CENTS,
+                "stiffness {stiffness} {q:?} {f} Hz: {c:+.3} cents"
+            );
+        }
+    }
+}
+
 /// Amplitude of the component at `f` over a Hann window starting at `start`.
 fn amplitude(x: &[f32], f: f64, start: usize, len: usize) -> f64 {
     let w = 2.0 * std::f64::consts::PI * f / RATE;
