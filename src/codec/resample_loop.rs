@@ -114,3 +114,37 @@ mod tests {
         assert!(seam <= max_step * 1.01, "seam {seam} vs steps {max_step}");
     }
 }
+
+// Added by the mutation-testing pass (issue 17): what the stretched clip holds, sample
+// by sample, not only its seam.
+#[cfg(test)]
+mod stretch_tests {
+    use super::*;
+
+    #[test]
+    fn the_stretched_clip_is_the_source_read_at_the_new_positions() {
+        // A sine of 5 periods per 1000 samples looped over 1000 of them, moved to a
+        // 1008-sample loop: every output sample j is the (periodic) source at
+        // t = j·1000/1008. Catmull-Rom's error on a sine of 0.031 rad a sample is
+        // below 1e-6 and f32 rounding 6e-8; reading a sample early or late, or at the
+        // wrong fraction, errs by up to the sine's step, 0.031.
+        let w = std::f64::consts::TAU * 5.0 / 1000.0;
+        let x: Vec<f32> = (0..1300).map(|i| (w * i as f64).sin() as f32).collect();
+        let (out, lp) = to_grid(
+            &[&x],
+            LoopPoints {
+                start: 150,
+                end: 1150,
+            },
+            28,
+            2,
+        );
+        assert_eq!(lp.len(), 1008);
+        let worst = out[0]
+            .iter()
+            .enumerate()
+            .map(|(j, &y)| (f64::from(y) - (w * j as f64 * 1000.0 / 1008.0).sin()).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-4, "worst error {worst}");
+    }
+}

@@ -4,8 +4,10 @@
 
 mod agreement;
 mod decoder;
+mod dsp_design;
 mod hostile;
 mod loops;
 mod quality;
 mod refusals;
 mod roundtrip;
+mod spu_flags;
