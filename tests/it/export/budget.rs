@@ -94,3 +94,37 @@ fn a_bank_override_lowers_one_banks_rate_only_in_that_platform() {
         }
     }
 }
+
+#[test]
+fn the_reported_memory_is_the_bundles_padding_included() {
+    // Sound memory holds each clip padded to the platform's alignment: the export's
+    // report and the bundle agree on it, it is at least the payloads themselves, and
+    // the padding is what a budget is checked against.
+    let dir = TempDir::new("export-memory");
+    let behaviours = fixture_behaviours(&dir);
+    for alignment in [16u32, 2048] {
+        let text = format!(
+            "name = \"pad\"\nrate = 48000\nchannels = 2\none_shot_codec = \"pcm16\"\n\
+             loop_codec = \"pcm16\"\nbudget_bytes = 4000000\nalignment = {alignment}\n"
+        );
+        let p = Platform::parse(&text, Path::new("platforms/pad.toml")).unwrap();
+        let report = export_to(&dir, &behaviours, &p);
+        let bundle = Bundle::open(&report.bundle).unwrap();
+        let a = u64::from(alignment);
+        let padded: u64 = bundle
+            .clips()
+            .iter()
+            .map(|c| c.length.div_ceil(a) * a)
+            .sum();
+        let payloads: u64 = bundle.clips().iter().map(|c| c.length).sum();
+        assert_eq!(
+            report.memory_bytes, padded,
+            "alignment {alignment}: {report:?}"
+        );
+        assert_eq!(bundle.memory_bytes(), padded, "alignment {alignment}");
+        // The fixture's PCM16 clips are whole multiples of 16 bytes; at 2048 they pad.
+        if alignment == 2048 {
+            assert!(padded > payloads, "no clip needed padding");
+        }
+    }
+}
