@@ -10,6 +10,7 @@ mod budget;
 mod cli;
 mod corrupt;
 mod fuzz;
+mod loose;
 mod reexport;
 mod render;
 mod scene;
