@@ -4,7 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use animaudio::codec::{self, container};
+use animaudio::bundle::Bundle;
+use animaudio::codec::{self, container, CodecExtra, Encoded};
 use animaudio::export::{export, ExportOptions};
 use animaudio::platform::Platform;
 
@@ -65,6 +66,29 @@ fn a_stereo_clip_is_two_mono_files_one_per_side() {
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
         };
         let (l, r) = (read(l_path), read(&r_path));
+        // The stereo clip as the bundle holds it, decoded: each loose file is its side.
+        let bundle = Bundle::open(out.join("animaudio.bundle")).unwrap();
+        let clip = bundle.clips().iter().find(|c| c.channels == 2).unwrap();
+        let stereo = Encoded {
+            codec: clip.codec,
+            channels: 2,
+            rate: clip.rate,
+            frames: clip.frames,
+            loop_points: clip.loop_points,
+            data: bundle.payload(clip).to_vec(),
+            extra: CodecExtra::from_bytes(clip.codec, 2, &clip.extra).unwrap(),
+        };
+        let sides = codec::decode_all_i16(&stereo);
+        assert_eq!(
+            codec::decode_all_i16(&l),
+            [sides[0].clone()],
+            "{platform}: L"
+        );
+        assert_eq!(
+            codec::decode_all_i16(&r),
+            [sides[1].clone()],
+            "{platform}: R"
+        );
         let rate = f64::from(p.rate);
         for (side, enc, hz) in [("L", &l, 200.0), ("R", &r, 600.0)] {
             assert_eq!(enc.channels, 1, "{platform} {side}");
