@@ -254,7 +254,12 @@ fn a_hit_is_integrated_in_bounded_time() {
     match finished.recv_timeout(std::time::Duration::from_secs(30)) {
         Ok(steps) => assert!(steps.iter().all(|&s| s > 0), "{steps:?}"),
         Err(_) => {
-            eprintln!("a_hit_is_integrated_in_bounded_time: three collisions took over 30 s");
+            // Written past the harness's capture, which `exit` would discard.
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "a_hit_is_integrated_in_bounded_time: three collisions took over 30 s"
+            );
             std::process::exit(101);
         }
     }
