@@ -2,6 +2,7 @@
 //! emitters, block-size invariance and determinism, the engine's scene commands,
 //! and bad scene files.
 
+mod air;
 mod cli;
 mod distance;
 mod doppler;
