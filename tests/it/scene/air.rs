@@ -14,12 +14,11 @@ fn the_highs_fade_with_distance_as_the_coefficients_say() {
     );
     for d in [1.0f64, 10.0, 100.0, 1000.0] {
         let g = air.gains(d);
-        for b in 0..3 {
-            let want = (-air.coefficients[b] * d).exp();
+        for (b, (&got, c)) in g.iter().zip(air.coefficients).enumerate() {
+            let want = (-c * d).exp();
             assert!(
-                (f64::from(g[b]) - want).abs() <= 1e-6 * want,
-                "{d} m band {b}: {} vs {want}",
-                g[b]
+                (f64::from(got) - want).abs() <= 1e-6 * want,
+                "{d} m band {b}: {got} vs {want}"
             );
         }
     }
