@@ -400,3 +400,26 @@ fn status_names_and_version() {
     assert_eq!(version.to_str().unwrap(), env!("CARGO_PKG_VERSION"));
     assert_eq!(animaudio_abi_version(), ANIMAUDIO_ABI_VERSION);
 }
+
+#[test]
+fn every_status_in_the_header_is_named_by_its_own_name() {
+    // A C caller logs `animaudio_status_name(s)`; each code the header defines must
+    // come back as its own `#define` name, not "unknown status".
+    let header = include_str!("../../../examples/c/animaudio.h");
+    let mut seen = 0;
+    for line in header.lines() {
+        let mut words = line.split_whitespace();
+        if let (Some("#define"), Some(name), Some(value)) =
+            (words.next(), words.next(), words.next())
+        {
+            if name == "ANIMAUDIO_OK" || name.starts_with("ANIMAUDIO_ERROR_") {
+                let code: AnimaudioStatus = value.parse().unwrap();
+                // SAFETY: a static NUL-terminated string.
+                let got = unsafe { CStr::from_ptr(animaudio_status_name(code)) };
+                assert_eq!(got.to_str().unwrap(), name, "status {code}");
+                seen += 1;
+            }
+        }
+    }
+    assert_eq!(seen, 18, "the header's status codes");
+}
