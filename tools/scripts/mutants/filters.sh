@@ -1,0 +1,42 @@
+# Sourced by queue.sh: the cargo-mutants test arguments for each file of src/
+# (docs/mutants.md, "Tests per file").
+IT="--cargo-arg=--test=it"
+BOTH="--cargo-arg=--lib --cargo-arg=--test=it"
+filters() {
+  case "$1" in
+    src/codec/container.rs) echo "$BOTH -- -- codec:: export::cli" ;;
+    src/codec/*) echo "$BOTH -- -- codec::" ;;
+    src/bundle/checksum.rs) echo "$BOTH -- -- bundle::checksum export::corrupt" ;;
+    src/bundle/*) echo "$IT -- -- export::corrupt export::reexport export::stream export::scene capi::bundle" ;;
+    src/export/*) echo "$IT -- -- export::budget export::cli export::reexport export::corrupt export::scene export::render export::loose" ;;
+    src/scene/bands.rs|src/scene/reverb.rs|src/scene/space.rs) echo "$BOTH -- -- scene::" ;;
+    src/scene/*) echo "$IT -- -- scene::" ;;
+    src/capi/control.rs) echo "$BOTH -- -- capi::" ;;
+    src/capi/*) echo "$IT -- -- capi::" ;;
+    src/dsp/limiter.rs) echo "$BOTH -- -- limiter::disabled limiter::under_the limiter::output_does limiter::the_gain limiter::settings limiter::reset dsp::limiter" ;;
+    src/render/*) echo "$IT -- -- sound:: params:: engine::timing cli::render" ;;
+    src/engine/voices.rs) echo "$BOTH -- -- engine::" ;;
+    src/engine/*) echo "$IT -- -- engine::" ;;
+    src/clip/*) echo "$BOTH -- -- clip:: wav:: resample:: export::stream" ;;
+    src/program.rs) echo "$IT -- -- algorithms:: sound::" ;;
+    src/behavior/crossfader/*) echo "$BOTH -- -- crossfader" ;;
+    src/behavior/particles/*) echo "$BOTH -- -- particles" ;;
+    src/behavior/flow/*) echo "$IT -- -- algorithms::flow" ;;
+    src/behavior/burst/*) echo "$IT -- -- algorithms::burst" ;;
+    src/behavior/cycle/*) echo "$IT -- -- algorithms::cycle" ;;
+    src/behavior/*) echo "$IT -- -- algorithms:: hostile:: diagnostics::" ;;
+    src/param/*) echo "$BOTH -- -- param" ;;
+    src/synth/modal/*) echo "$IT -- -- synth::modal synth::contact" ;;
+    src/synth/mass_spring/*) echo "$IT -- -- synth::mass_spring" ;;
+    src/synth/patch.rs|src/synth/mod.rs|src/synth/field.rs|src/synth/filters.rs) echo "$IT -- -- synth::patch synth::settings synth::stability synth::alloc" ;;
+    src/synth/*) f=$(basename "$1" .rs); echo "$IT -- -- synth::$f" ;;
+    src/author/*) echo "$BOTH -- -- author" ;;
+    src/picture/*) echo "$BOTH -- -- picture cli::author" ;;
+    src/cli/play.rs) echo "$IT -- -- cli::play" ;;
+    src/cli/*|src/main.rs) echo "$IT -- -- cli:: export::cli scene::cli" ;;
+    src/quality.rs) echo "$IT -- -- sound:: synth::settings" ;;
+    src/dsp/*) echo "$BOTH -- -- dsp:: sound::" ;;
+    src/sink/*) echo "$IT -- -- cli::render cli::atomic hostile::" ;;
+    *) echo "$IT" ;;
+  esac
+}

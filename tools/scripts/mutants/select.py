@@ -1,0 +1,34 @@
+import os
+MUT = os.environ.get('MUT', '/tmp/mut')
+# Reproducible stratified sample (docs/mutants.md): for each file of `cargo mutants
+# --list` > $MUT/list.txt (in list order), round 1 takes the mutant at 0-based index
+# n//2 (one per file); round 2 the ones at n//4 and 3n//4 of files with >= 60 mutants.
+# Prints file, n, index, name (tab-separated) in risk order, for queue.sh.
+import collections, sys
+lst = [l.rstrip('\n') for l in open(MUT + '/list.txt')]
+by = collections.OrderedDict()
+for l in lst:
+    f = l.split(':', 1)[0]
+    by.setdefault(f, []).append(l)
+done = set("""src/sink/wav.rs src/engine/command.rs src/engine/event.rs src/scene/distance.rs
+src/platform/mod.rs src/scene/doppler.rs src/dsp/loudness.rs src/diagnostic.rs src/bundle/format.rs
+src/synth/string.rs src/synth/modal/contact.rs src/codec/decoder.rs src/scene/pan.rs""".split())
+skip = {"src/playback/mod.rs"}
+prio = ["src/codec/", "src/bundle/", "src/export/", "src/scene/", "src/capi/", "src/dsp/limiter.rs",
+        "src/render/", "src/engine/", "src/clip/", "src/program.rs", "src/behavior/", "src/param/",
+        "src/synth/", "src/author/", "src/picture/", "src/cli/", "src/main.rs", "src/quality.rs",
+        "src/dsp/", "src/sink/"]
+def rank(f):
+    for i, p in enumerate(prio):
+        if f.startswith(p): return i
+    return len(prio)
+files = sorted([f for f in by if f not in done and f not in skip], key=rank)
+rnd = int(sys.argv[1]) if len(sys.argv) > 1 else 1
+for f in files:
+    ms = by[f]; n = len(ms)
+    if rnd == 1:
+        idx = [n // 2]
+    else:
+        idx = [n // 4, 3 * n // 4] if n >= 60 else []
+    for i in idx:
+        print(f"{f}\t{n}\t{i}\t{ms[i]}")
