@@ -898,6 +898,19 @@ fn source(j: usize, nib: u8, back: &[u8; BACK]) -> usize {
     }
 }
 
+/// Follow a block's traceback from step index `j` at its last sample: its nibbles
+/// (written into `nibbles`, the block's; its first sample is the header's) and the
+/// header's step index.
+fn trace_back(back: &[[u8; BACK]], mut j: usize, nibbles: &mut [u8]) -> u8 {
+    for k in (1..nibbles.len()).rev() {
+        let row = &back[k];
+        let nib = row[j];
+        nibbles[k] = nib;
+        j = source(j, nib, row);
+    }
+    j as u8
+}
+
 /// How far below the best index a window starts. Few: the paths that win later
 /// are mostly those that kept a larger step than the best one so far (a smaller
 /// step is one sample away, a larger one overloads less on the next rise), and
@@ -1007,15 +1020,7 @@ fn adaptive(
             }
             best = tr.err.iter().position(|&e| e == 0.0).unwrap_or(0);
         }
-        let mut j = best;
-        let off = b * spb;
-        for k in (1..block.len()).rev() {
-            let row = &back[k];
-            let nib = row[j];
-            nibbles[off + k] = nib;
-            j = source(j, nib, row);
-        }
-        headers[b] = j as u8;
+        headers[b] = trace_back(&back, best, &mut nibbles[b * spb..b * spb + block.len()]);
     }
     (nibbles, headers)
 }
@@ -1076,20 +1081,13 @@ fn windowed<const W: usize>(
                 tr.step::<W, W>(lo_t, t, row, avx2);
             }
         }
-        let mut j = if !windowed_start && (W == N || block.len() <= DENSE_START + 1) {
+        let j = if !windowed_start && (W == N || block.len() <= DENSE_START + 1) {
             tr.best_in(N)
         } else {
             tr.best_in(W)
         };
         last_end = j;
-        let off = b * spb;
-        for k in (1..block.len()).rev() {
-            let row = &back[k];
-            let nib = row[j];
-            nibbles[off + k] = nib;
-            j = source(j, nib, row);
-        }
-        headers[b] = j as u8;
+        headers[b] = trace_back(&back, j, &mut nibbles[b * spb..b * spb + block.len()]);
     }
     (nibbles, headers)
 }

@@ -14,15 +14,7 @@ use crate::{fixtures, util};
 #[test]
 fn rendering_from_a_bundle_never_allocates() {
     let dir = util::TempDir::new("alloc-bundle");
-    fixtures::write_clips(&dir);
-    let paths: Vec<_> = fixtures::behaviours()
-        .into_iter()
-        .map(|(n, toml)| {
-            let p = dir.path(&format!("{n}.toml"));
-            std::fs::write(&p, toml).unwrap();
-            p
-        })
-        .collect();
+    let paths = fixtures::write_behaviours(&dir);
     for platform in ["pc", "ps2", "mobile"] {
         let out = dir.path(platform);
         export(
@@ -107,15 +99,7 @@ fn child_export_peak() {
         "run by its parent test"
     );
     let dir = util::TempDir::new("alloc-export-peak");
-    fixtures::write_clips(&dir);
-    let paths: Vec<_> = fixtures::behaviours()
-        .into_iter()
-        .map(|(n, toml)| {
-            let p = dir.path(&format!("{n}.toml"));
-            std::fs::write(&p, toml).unwrap();
-            p
-        })
-        .collect();
+    let paths = fixtures::write_behaviours(&dir);
     for platform in ["pc", "ps2", "gamecube"] {
         let out = dir.path(platform);
         let profile = Platform::builtin(platform).unwrap();

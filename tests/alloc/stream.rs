@@ -16,15 +16,7 @@ use crate::{fixtures, util};
 #[test]
 fn streaming_from_bundles_never_allocates() {
     let dir = util::TempDir::new("alloc-stream");
-    fixtures::write_clips(&dir);
-    let paths: Vec<_> = fixtures::behaviours()
-        .into_iter()
-        .map(|(n, toml)| {
-            let p = dir.path(&format!("{n}.toml"));
-            std::fs::write(&p, toml).unwrap();
-            p
-        })
-        .collect();
+    let paths = fixtures::write_behaviours(&dir);
     let mut watched = 0;
     for platform in ["pc", "ps2", "xbox", "gamecube", "mobile"] {
         let out = dir.path(platform);

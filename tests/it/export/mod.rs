@@ -27,15 +27,7 @@ use super::util::TempDir;
 /// The fixture behaviours (crossfader, burst, flow, cycle over small clips) written
 /// into `dir`: their paths.
 pub fn fixture_behaviours(dir: &TempDir) -> Vec<PathBuf> {
-    fixtures::write_clips(dir);
-    fixtures::behaviours()
-        .into_iter()
-        .map(|(name, toml)| {
-            let p = dir.path(&format!("{name}.toml"));
-            std::fs::write(&p, toml).unwrap();
-            p
-        })
-        .collect()
+    fixtures::write_behaviours(dir)
 }
 
 /// Export `behaviours` for `platform` into `dir/out`.

@@ -271,26 +271,7 @@ fn main() {
     println!("## IMA trellis window: step indices kept per sample (96 = every index, the exact trellis over indices), reach below the best index; SNR margin over the better of ffmpeg/sox (least over the compare clips), SNR of every clip pooled, encode speed (× real time, one core, median of {runs} over {seconds:.1} s)\n");
     println!("| window | below | least margin over ffmpeg/sox (dB) | break_01 margin | all clips SNR (dB) | encode speed |");
     println!("|---|---|---|---|---|---|");
-    let compare: Vec<(String, Vec<i16>, f64)> = list
-        .lines()
-        .map(|line| {
-            let (path, frames) = line.split_once(' ').unwrap();
-            let frames: usize = frames.parse().unwrap();
-            let x = quantise(&load_wav(&root.join(path)).unwrap().channels[0][..frames]);
-            let stem = Path::new(path)
-                .file_stem()
-                .unwrap()
-                .to_string_lossy()
-                .into_owned();
-            let tool = |t: &str| {
-                let bytes = std::fs::read(fixtures.join(format!("{stem}.{t}.wav"))).unwrap();
-                let (_, y) = container::decode_ima_wav(&bytes, Rounding::Hardware).unwrap();
-                codec::snr_db(&x, &y[0][..frames])
-            };
-            let best_tool = tool("ffmpeg").max(tool("sox"));
-            (stem, x, best_tool)
-        })
-        .collect();
+    let compare = compare_clips(&root);
     let mut settings: Vec<(usize, usize)> = Vec::new();
     for w in baseline::IMA_WINDOWS {
         if w == 96 {
