@@ -86,10 +86,16 @@ fn power_profile(x: &[f32]) -> Vec<f64> {
 /// Lowest and highest power (dB, relative to the start) while `law` sweeps from
 /// layer `a` (key 1000) to layer `b` (key 2000) over 4 s, without pitch-follow.
 fn sweep_range(dir: &TempDir, law: &str) -> (f64, f64) {
-    let settings = format!("law = \"{law}\"\npitch_follow = false");
+    sweep_range_with(dir, law, "")
+}
+
+/// [`sweep_range`] with more crossfader settings (`extra`, TOML lines).
+fn sweep_range_with(dir: &TempDir, law: &str, extra: &str) -> (f64, f64) {
+    let settings = format!("law = \"{law}\"\npitch_follow = false\n{extra}");
     let layers = [("a", 1000.0), ("b", 2000.0)];
     let toml = behaviour((1000.0, 2000.0), &settings, &layers, "");
-    let p = compile(dir, law, &toml, &config(Quality::Game));
+    let name = format!("{law}{}", if extra.is_empty() { "" } else { "-extra" });
+    let p = compile(dir, &name, &toml, &config(Quality::Game));
     let prof = power_profile(&run(&p, 4.0, &["x=1000..2000"]));
     prof.iter()
         .fold((0.0, 0.0), |(l, h), &v| (v.min(l), v.max(h)))
@@ -128,6 +134,13 @@ fn correlated_layers_keep_constant_amplitude_with_equal_gain_and_auto() {
             "{law}: amplitude wanders {lo:.2}..{hi:.2} dB"
         );
     }
+    // `auto` without alignment takes the correlation as the layers start (here 1:
+    // the same tone in phase), not none.
+    let (lo, hi) = sweep_range_with(&dir, "auto", "align = false");
+    assert!(
+        lo > -0.5 && hi < 0.5,
+        "auto, unaligned: amplitude wanders {lo:.2}..{hi:.2} dB"
+    );
     // The equal-power law on identical layers bulges: the measurement can tell.
     let (_, hi) = sweep_range(&dir, "equal-power");
     assert!(
