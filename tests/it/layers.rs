@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 /// Top-level modules from the ground up; a module may use only those before it.
 const LAYERS: &[&[&str]] = &[
-    &["diagnostic", "dsp"],
+    &["diagnostic", "dsp", "parallel"],
     &["param", "interp"],
     &["quality"],
     &["codec"],
