@@ -72,16 +72,7 @@ pub fn ps_adpcm_heuristic(x: &[i16], rate: u32) -> Encoded {
             fr[2 + j] = nib[2 * j] | nib[2 * j + 1] << 4;
         }
     }
-    data[n_frames * FRAME_BYTES + 1] = ps_adpcm::FLAG_LOOP_END;
-    Encoded {
-        codec: Codec::PsAdpcm,
-        channels: 1,
-        rate,
-        frames: x.len(),
-        loop_points: None,
-        data,
-        extra: CodecExtra::default(),
-    }
+    ps_one_shot(data, x.len(), rate)
 }
 
 /// Mono IMA ADPCM (hardware rounding) by a beam keeping `k` predictors per step
@@ -209,12 +200,19 @@ pub fn ps_adpcm_beam(x: &[i16], rate: u32, beam: usize) -> Encoded {
         fr[2 + j / 2] |= nib << (4 * (j % 2));
         slot = parent as usize;
     }
-    data[n_frames * FRAME_BYTES + 1] = ps_adpcm::FLAG_LOOP_END;
+    ps_one_shot(data, x.len(), rate)
+}
+
+/// A mono PS-ADPCM one-shot from its frames (`data` holds them and one more,
+/// the silent end frame, which gets the SPU's end flag).
+fn ps_one_shot(mut data: Vec<u8>, frames: usize, rate: u32) -> Encoded {
+    let end = data.len() - FRAME_BYTES;
+    data[end + 1] = ps_adpcm::FLAG_LOOP_END;
     Encoded {
         codec: Codec::PsAdpcm,
         channels: 1,
         rate,
-        frames: x.len(),
+        frames,
         loop_points: None,
         data,
         extra: CodecExtra::default(),

@@ -67,6 +67,27 @@ fn cubic(t: f64, at: impl Fn(i64) -> f32) -> f32 {
 mod tests {
     use super::*;
 
+    /// A sine of 5 periods per 1000 samples over 1300: a seamless loop of 1000.
+    const W: f64 = std::f64::consts::TAU * 5.0 / 1000.0;
+
+    fn five_periods() -> Vec<f32> {
+        (0..1300).map(|i| (W * i as f64).sin() as f32).collect()
+    }
+
+    /// The 1000-sample loop at 150 moved onto the 28-sample grid.
+    fn on_grid(x: &[f32]) -> (Vec<f32>, LoopPoints) {
+        let (mut out, lp) = to_grid(
+            &[x],
+            LoopPoints {
+                start: 150,
+                end: 1150,
+            },
+            28,
+            2,
+        );
+        (out.remove(0), lp)
+    }
+
     #[test]
     fn an_aligned_loop_is_left_alone() {
         let x: Vec<f32> = (0..200).map(|i| (i as f32 * 0.1).sin()).collect();
@@ -91,59 +112,30 @@ mod tests {
 
     #[test]
     fn a_loop_lands_on_the_grid_and_keeps_its_period() {
-        // 5 periods of a sine over 1000 samples: a seamless loop of 1000.
-        let x: Vec<f32> = (0..1300)
-            .map(|i| (std::f64::consts::TAU * 5.0 * i as f64 / 1000.0).sin() as f32)
-            .collect();
-        let (out, lp) = to_grid(
-            &[&x],
-            LoopPoints {
-                start: 150,
-                end: 1150,
-            },
-            28,
-            2,
-        );
+        let (y, lp) = on_grid(&five_periods());
         assert_eq!(lp.start % 28, 0);
         assert_eq!(lp.len() % 28, 0);
         assert_eq!(lp.len(), 1008);
-        let y = &out[0];
         let step = |a: f32, b: f32| (a - b).abs();
         let max_step = y.windows(2).map(|w| step(w[0], w[1])).fold(0.0, f32::max);
         let seam = step(y[lp.end - 1], y[lp.start]);
         assert!(seam <= max_step * 1.01, "seam {seam} vs steps {max_step}");
     }
-}
 
-// Added by the mutation-testing pass (issue 17): what the stretched clip holds, sample
-// by sample, not only its seam.
-#[cfg(test)]
-mod stretch_tests {
-    use super::*;
-
+    /// What the stretched clip holds, sample by sample, not only its seam (added
+    /// by the mutation-testing pass, issue 17): moved to a 1008-sample loop, every
+    /// output sample j is the (periodic) source at t = j·1000/1008. Catmull-Rom's
+    /// error on a sine of 0.031 rad a sample is below 1e-6 and f32 rounding 6e-8;
+    /// reading a sample early or late, or at the wrong fraction, errs by up to the
+    /// sine's step, 0.031.
     #[test]
     fn the_stretched_clip_is_the_source_read_at_the_new_positions() {
-        // A sine of 5 periods per 1000 samples looped over 1000 of them, moved to a
-        // 1008-sample loop: every output sample j is the (periodic) source at
-        // t = j·1000/1008. Catmull-Rom's error on a sine of 0.031 rad a sample is
-        // below 1e-6 and f32 rounding 6e-8; reading a sample early or late, or at the
-        // wrong fraction, errs by up to the sine's step, 0.031.
-        let w = std::f64::consts::TAU * 5.0 / 1000.0;
-        let x: Vec<f32> = (0..1300).map(|i| (w * i as f64).sin() as f32).collect();
-        let (out, lp) = to_grid(
-            &[&x],
-            LoopPoints {
-                start: 150,
-                end: 1150,
-            },
-            28,
-            2,
-        );
+        let (y, lp) = on_grid(&five_periods());
         assert_eq!(lp.len(), 1008);
-        let worst = out[0]
+        let worst = y
             .iter()
             .enumerate()
-            .map(|(j, &y)| (f64::from(y) - (w * j as f64 * 1000.0 / 1008.0).sin()).abs())
+            .map(|(j, &y)| (f64::from(y) - (W * j as f64 * 1000.0 / 1008.0).sin()).abs())
             .fold(0.0, f64::max);
         assert!(worst < 1e-4, "worst error {worst}");
     }

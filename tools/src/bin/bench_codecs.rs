@@ -191,28 +191,11 @@ fn main() {
     println!("## IMA ADPCM side by side (first 0.2 s of each clip; SNR dB, decoded with the reference arithmetic)\n");
     println!("| clip | ffmpeg adpcm_ima_wav | sox ima-adpcm | ours greedy | ours default (lookahead {default}) | ours thorough (lookahead {thorough}) | margin of default over best tool | margin of thorough |");
     println!("|---|---|---|---|---|---|---|---|");
-    let fixtures = root.join("tests/fixtures/codec/ima_compare");
-    let list = std::fs::read_to_string(fixtures.join("CLIPS.txt"))
-        .expect("run tools/scripts/codec_fixtures.sh");
-    for line in list.lines() {
-        let (path, frames) = line.split_once(' ').unwrap();
-        let frames: usize = frames.parse().unwrap();
-        let clip = load_wav(&root.join(path)).unwrap();
-        let f = &clip.channels[0][..frames];
-        let x = quantise(f);
-        let stem = Path::new(path)
-            .file_stem()
-            .unwrap()
-            .to_string_lossy()
-            .into_owned();
-        let tool = |t: &str| {
-            let bytes = std::fs::read(fixtures.join(format!("{stem}.{t}.wav"))).unwrap();
-            let (_, y) = container::decode_ima_wav(&bytes, Rounding::Hardware).unwrap();
-            codec::snr_db(&x, &y[0][..frames])
-        };
+    for c in &compare_clips(&root) {
+        let (stem, x, f) = (&c.stem, &c.x, &c.f[..]);
         let ours =
-            |l: usize| codec::snr_db(&x, &codec::decode_all_i16(&encode(Codec::Ima, f, l))[0]);
-        let (ff, sx) = (tool("ffmpeg"), tool("sox"));
+            |l: usize| codec::snr_db(x, &codec::decode_all_i16(&encode(Codec::Ima, f, l))[0]);
+        let (ff, sx) = (c.ffmpeg, c.sox);
         let (g, d, th) = (ours(0), ours(default), ours(thorough));
         println!(
             "| {stem} | {ff:.2} | {sx:.2} | {g:.2} | {d:.2} | {th:.2} | {:+.2} | {:+.2} |",
@@ -286,11 +269,11 @@ fn main() {
     }
     for (w, below) in settings {
         let (mut least, mut brk) = (f64::INFINITY, f64::NAN);
-        for (stem, x, best_tool) in &compare {
-            let y = codec::decode_all_i16(&baseline::ima_windowed(x, 48_000, w, below));
-            let m = codec::snr_db(x, &y[0]) - best_tool;
+        for c in &compare {
+            let y = codec::decode_all_i16(&baseline::ima_windowed(&c.x, 48_000, w, below));
+            let m = codec::snr_db(&c.x, &y[0]) - c.best_tool();
             least = least.min(m);
-            if stem == "break_01" {
+            if c.stem == "break_01" {
                 brk = m;
             }
         }
@@ -330,14 +313,7 @@ fn main() {
     println!("## Lookahead: SNR (dB, the IMA compare clips pooled) against encode speed (× real time, one core)\n");
     println!("| lookahead | ima SNR | ima speed | ps-adpcm SNR | ps-adpcm speed | dsp-adpcm SNR | dsp-adpcm speed |");
     println!("|---|---|---|---|---|---|---|");
-    let segs: Vec<Vec<f32>> = list
-        .lines()
-        .map(|line| {
-            let (path, frames) = line.split_once(' ').unwrap();
-            load_wav(&root.join(path)).unwrap().channels[0][..frames.parse::<usize>().unwrap()]
-                .to_vec()
-        })
-        .collect();
+    let segs: Vec<&[f32]> = compare.iter().map(|c| &c.f[..]).collect();
     let seg_seconds: f64 = segs.iter().map(|s| s.len() as f64 / 48_000.0).sum();
     {
         let (mut s, mut e) = (0.0, 0.0);
@@ -420,9 +396,25 @@ fn main() {
     }
 }
 
-/// The compare clips (first 0.2 s of a few demo clips): name, samples, and the
-/// better of ffmpeg's and sox's IMA SNR on them.
-fn compare_clips(root: &Path) -> Vec<(String, Vec<i16>, f64)> {
+/// One of the compare clips (the first 0.2 s of a few demo clips) and what
+/// ffmpeg's and sox's IMA encoders made of it (SNR dB, decoded with the
+/// reference arithmetic).
+struct CompareClip {
+    stem: String,
+    f: Vec<f32>,
+    x: Vec<i16>,
+    ffmpeg: f64,
+    sox: f64,
+}
+
+impl CompareClip {
+    /// The better of the two tools: the margin the issue asks for is over it.
+    fn best_tool(&self) -> f64 {
+        self.ffmpeg.max(self.sox)
+    }
+}
+
+fn compare_clips(root: &Path) -> Vec<CompareClip> {
     let fixtures = root.join("tests/fixtures/codec/ima_compare");
     let list = std::fs::read_to_string(fixtures.join("CLIPS.txt"))
         .expect("run tools/scripts/codec_fixtures.sh");
@@ -430,7 +422,8 @@ fn compare_clips(root: &Path) -> Vec<(String, Vec<i16>, f64)> {
         .map(|line| {
             let (path, frames) = line.split_once(' ').unwrap();
             let frames: usize = frames.parse().unwrap();
-            let x = quantise(&load_wav(&root.join(path)).unwrap().channels[0][..frames]);
+            let f = load_wav(&root.join(path)).unwrap().channels[0][..frames].to_vec();
+            let x = quantise(&f);
             let stem = Path::new(path)
                 .file_stem()
                 .unwrap()
@@ -441,8 +434,14 @@ fn compare_clips(root: &Path) -> Vec<(String, Vec<i16>, f64)> {
                 let (_, y) = container::decode_ima_wav(&bytes, Rounding::Hardware).unwrap();
                 codec::snr_db(&x, &y[0][..frames])
             };
-            let best_tool = tool("ffmpeg").max(tool("sox"));
-            (stem, x, best_tool)
+            let (ffmpeg, sox) = (tool("ffmpeg"), tool("sox"));
+            CompareClip {
+                stem,
+                f,
+                x,
+                ffmpeg,
+                sox,
+            }
         })
         .collect()
 }
@@ -451,8 +450,8 @@ fn compare_clips(root: &Path) -> Vec<(String, Vec<i16>, f64)> {
 /// than the defaults, on the compare clips.
 fn bounds(root: &Path, quick: bool) {
     let compare = compare_clips(root);
-    let seconds: f64 = compare.iter().map(|c| c.1.len() as f64 / 48_000.0).sum();
-    let names: Vec<&str> = compare.iter().map(|c| c.0.as_str()).collect();
+    let seconds: f64 = compare.iter().map(|c| c.x.len() as f64 / 48_000.0).sum();
+    let names: Vec<&str> = compare.iter().map(|c| c.stem.as_str()).collect();
     println!("## Bound, IMA: beam of k predictors per step index (k = 1 is the default's exact trellis over indices); SNR margin over the better of ffmpeg/sox per compare clip, encode speed (× real time, one core, over {seconds:.1} s)\n");
     print!("| k |");
     for n in &names {
@@ -469,13 +468,13 @@ fn bounds(root: &Path, quick: bool) {
         let t = cpu_seconds();
         let encs: Vec<codec::Encoded> = compare
             .iter()
-            .map(|(_, x, _)| baseline::ima_beam(x, 48_000, k))
+            .map(|c| baseline::ima_beam(&c.x, 48_000, k))
             .collect();
         let speed = seconds / (cpu_seconds() - t);
         print!("| {k} |");
         let mut least = f64::INFINITY;
-        for ((_, x, best_tool), enc) in compare.iter().zip(&encs) {
-            let m = codec::snr_db(x, &codec::decode_all_i16(enc)[0]) - best_tool;
+        for (c, enc) in compare.iter().zip(&encs) {
+            let m = codec::snr_db(&c.x, &codec::decode_all_i16(enc)[0]) - c.best_tool();
             least = least.min(m);
             print!(" {m:+.2} |");
         }
@@ -492,26 +491,29 @@ fn bounds(root: &Path, quick: bool) {
     println!("|---|{}---|---|", "---|".repeat(names.len()));
     let heur: Vec<Vec<i16>> = compare
         .iter()
-        .map(|(_, x, _)| codec::decode_all_i16(&baseline::ps_adpcm_heuristic(x, 48_000)).remove(0))
+        .map(|c| codec::decode_all_i16(&baseline::ps_adpcm_heuristic(&c.x, 48_000)).remove(0))
         .collect();
     let (mut hs, mut he) = (0.0, 0.0);
-    for ((_, x, _), y) in compare.iter().zip(&heur) {
-        let (a, b) = energies(x, y);
+    for (c, y) in compare.iter().zip(&heur) {
+        let (a, b) = energies(&c.x, y);
         hs += a;
         he += b;
     }
     let row = |label: String, enc: &dyn Fn(&[i16]) -> codec::Encoded| {
         let t = cpu_seconds();
-        let encs: Vec<codec::Encoded> = compare.iter().map(|(_, x, _)| enc(x)).collect();
+        let encs: Vec<codec::Encoded> = compare.iter().map(|c| enc(&c.x)).collect();
         let speed = seconds / (cpu_seconds() - t);
         print!("| {label} |");
         let (mut s, mut e) = (0.0, 0.0);
-        for (((_, x, _), y), enc) in compare.iter().zip(&heur).zip(&encs) {
+        for ((c, y), enc) in compare.iter().zip(&heur).zip(&encs) {
             let d = codec::decode_all_i16(enc).remove(0);
-            let (a, b) = energies(x, &d);
+            let (a, b) = energies(&c.x, &d);
             s += a;
             e += b;
-            print!(" {:+.2} |", codec::snr_db(x, &d) - codec::snr_db(x, y));
+            print!(
+                " {:+.2} |",
+                codec::snr_db(&c.x, &d) - codec::snr_db(&c.x, y)
+            );
         }
         println!(" {:+.2} | {speed:.1}× |", db(s, e) - db(hs, he));
     };
@@ -532,7 +534,7 @@ fn bounds(root: &Path, quick: bool) {
 
 /// The IMA live-range trellis at several reaches: margins on the compare clips,
 /// SNR of every clip pooled, encode speed.
-fn live_table(clips: &[Clip], compare: &[(String, Vec<i16>, f64)], runs: usize, seconds: f64) {
+fn live_table(clips: &[Clip], compare: &[CompareClip], runs: usize, seconds: f64) {
     // IMA live range: quality against speed.
     println!("## IMA live-range trellis: paths within `reach` squared steps (of the best index) of the best path searched, and the `up` indices above the best whatever their error, over the narrowest window holding them (∞ = the exact trellis over indices); same columns as above\n");
     println!("| reach | up | least margin over ffmpeg/sox (dB) | break_01 margin | all clips SNR (dB) | encode speed |");
@@ -548,11 +550,11 @@ fn live_table(clips: &[Clip], compare: &[(String, Vec<i16>, f64)], runs: usize, 
         (f32::INFINITY, 0),
     ] {
         let (mut least, mut brk) = (f64::INFINITY, f64::NAN);
-        for (stem, x, best_tool) in compare {
-            let y = codec::decode_all_i16(&baseline::ima_live(x, 48_000, reach, up));
-            let m = codec::snr_db(x, &y[0]) - best_tool;
+        for c in compare {
+            let y = codec::decode_all_i16(&baseline::ima_live(&c.x, 48_000, reach, up));
+            let m = codec::snr_db(&c.x, &y[0]) - c.best_tool();
             least = least.min(m);
-            if stem == "break_01" {
+            if c.stem == "break_01" {
                 brk = m;
             }
         }
