@@ -3,7 +3,7 @@
 //! rate of parameter updates through the command ring with the audio side running,
 //! and what 1000 virtual instances cost next to 10 real ones.
 //!
-//! `cargo run --release -p animaudio-tools --bin bench_engine [-- --quick]`
+//! `cargo run --release -p animaudio-tools --bin bench_engine [-- --quick] [--virtual | --instances N]`
 //!
 //! Times are one core's, on a shared machine: compare figures within one run.
 
@@ -246,12 +246,18 @@ fn main() {
         "target"
     );
     let pct = |s: f64| 100.0 * s / period;
-    let sizes: &[usize] = if only_virtual {
-        &[]
-    } else {
-        &[1, 64, 256, 1024]
+    // `--instances N`: that one size alone, and no virtualisation figures (for
+    // profiling one case).
+    let one: Option<usize> = std::env::args()
+        .skip_while(|a| a != "--instances")
+        .nth(1)
+        .map(|n| n.parse().expect("--instances takes a count"));
+    let sizes: Vec<usize> = match one {
+        _ if only_virtual => vec![],
+        Some(n) => vec![n],
+        None => vec![1, 64, 256, 1024],
     };
-    for &n in sizes {
+    for &n in &sizes {
         // The same blocks (same seeds, same commands) several times: the per-block
         // minimum keeps the workload's own peaks and drops the machine's noise.
         let mut t: Vec<f64> = Vec::new();
@@ -285,6 +291,10 @@ fn main() {
     // Virtual instances: 1000 over a cap of 0, against 10 real ones. Virtual
     // instances are skipped forward at each choice (every 8 blocks, or sooner), so
     // the mean is the fair figure; the median and the 99.9th are shown beside it.
+    if one.is_some() {
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
+    }
     println!("\nvoice virtualisation (CPU time per block: mean, median, 99.9th percentile)");
     let stats = |n: usize, cap: usize, commands: bool| {
         let (mut e, mut r, h) = mix.engine(n, cap);

@@ -19,7 +19,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use animaudio::codec::Codec;
+use animaudio::codec::{Codec, EncodeOptions};
 use animaudio::synth::Patch;
 use animaudio_tools::measure::synth::{
     log_spectral_distance_db, metric_for, patch_paths, sample_error_db, samples, Metric,
@@ -287,6 +287,7 @@ fn codec_tier(c: Codec, lookahead: usize) -> String {
     match (c, lookahead) {
         (Codec::Pcm16, _) => "no search".to_owned(),
         (_, 0) => "greedy".to_owned(),
+        (_, l) if l == EncodeOptions::default().lookahead => format!("lookahead {l} (default)"),
         (_, l) => format!("lookahead {l}"),
     }
 }
@@ -613,8 +614,9 @@ fn markdown(rows: &[Row], m: &Method, problems: &[String]) -> String {
         s,
         "- **codecs** (`measure::codec`, as `bench_codecs`): pcm16, ima, xbox-adpcm, \
          ps-adpcm and dsp-adpcm, each point one encoder setting (`EncodeOptions::lookahead` \
-         {:?}: 0 is the greedy closed-loop search, `Default`; 2 is `thorough()`; PCM16 has \
-         no search and is one point). Clips: the first WAV by name of every demo bank, \
+         {:?}: 0 is the greedy closed-loop search; {} is `EncodeOptions::default()`, what \
+         `animaudio export` encodes with; {} is `thorough()`; PCM16 has no search and is \
+         one point). Clips: the first WAV by name of every demo bank, \
          channel 0, first frames (count in brackets): {}. Error: noise-to-signal (−SNR), \
          the decoded clips' total error energy over their total signal energy against \
          the 16-bit source, dB. PCM16 is lossless on 16-bit sources: it is the codecs' \
@@ -623,6 +625,8 @@ fn markdown(rows: &[Row], m: &Method, problems: &[String]) -> String {
          the clips. Decode cost does not depend on the encoder setting and is given \
          separately below.\n",
         codec::LOOKAHEADS,
+        EncodeOptions::default().lookahead,
+        EncodeOptions::thorough().lookahead,
         clip_list.join(", "),
         m.codecs.runs
     );

@@ -17,10 +17,10 @@ use super::thread_cpu;
 pub const CLIP_FRAMES: usize = 24_000;
 /// Frames taken from each clip in `--quick` mode.
 pub const QUICK_FRAMES: usize = 4_800;
-/// The encoder settings measured: lookahead 0 is the greedy search, 2 is
-/// `EncodeOptions::thorough()` (the default, 1, is between them: for IMA a
-/// window of 32 step indices where 2 keeps every index).
-pub const LOOKAHEADS: [usize; 3] = [0, 2, 8];
+/// The encoder settings measured: lookahead 0 is the greedy search, 1
+/// `EncodeOptions::default()` (what `animaudio export` encodes with), 2
+/// `EncodeOptions::thorough()`, 8 a wide search for the curve's far end.
+pub const LOOKAHEADS: [usize; 4] = [0, 1, 2, 8];
 /// Frames per `Decoder::decode` call when timing decode.
 pub const DECODE_BLOCK: usize = 256;
 
