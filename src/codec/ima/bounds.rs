@@ -4,17 +4,14 @@
 //! no tier exports with them (the measured tables are in the stop notes and the
 //! benchmark's output).
 
-use super::trellis::{dense_search_at, trace_back, Trellis, BACK, N};
+use super::trellis::{avx2, dense_search_at, trace_back, Trellis, BACK, N};
 use super::{expand, lay_out, Layout, IMA, STEPS};
 use crate::codec::{Codec, Encoded, Rounding};
 
 /// Mono IMA with the trellis at a given window and reach below the best index
 /// (the benchmark's quality-against-speed table).
 pub(crate) fn encode_window(x: &[i16], rate: u32, window: usize, below: usize) -> Encoded {
-    #[cfg(target_arch = "x86_64")]
-    let avx2 = is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    let avx2 = false;
+    let avx2 = avx2();
     lay_out(IMA, Codec::Ima, &[x], rate, None, |x| {
         dense_search_at(IMA, x, Rounding::Hardware, avx2, window, below)
     })
@@ -211,10 +208,7 @@ fn adaptive(
 /// Mono IMA (hardware rounding) by the live-range trellis at `reach`
 /// (the benchmark's quality-against-speed table).
 pub(crate) fn encode_adaptive(x: &[i16], rate: u32, reach: f32, up: usize) -> Encoded {
-    #[cfg(target_arch = "x86_64")]
-    let avx2 = is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    let avx2 = false;
+    let avx2 = avx2();
     lay_out(IMA, Codec::Ima, &[x], rate, None, |x| {
         adaptive(IMA, x, Rounding::Hardware, avx2, reach, up)
     })

@@ -24,7 +24,7 @@ mod bounds;
 mod trellis;
 
 pub(crate) use bounds::{encode_adaptive, encode_beam, encode_window};
-use trellis::dense_search;
+use trellis::{avx2, dense_search};
 pub(crate) use trellis::{window_for, WINDOWS};
 
 /// Bytes per block per channel.
@@ -253,10 +253,7 @@ struct Reach {
 /// end. Returns a nibble per frame (0 at block headers) and each header's index.
 fn search(layout: Layout, x: &[i16], opts: &EncodeOptions) -> (Vec<u8>, Vec<u8>) {
     if opts.lookahead > 0 {
-        #[cfg(target_arch = "x86_64")]
-        let avx2 = is_x86_feature_detected!("avx2");
-        #[cfg(not(target_arch = "x86_64"))]
-        let avx2 = false;
+        let avx2 = avx2();
         return dense_search(layout, x, opts.rounding, avx2, window_for(opts.lookahead));
     }
     let keep = states_for(opts.lookahead);

@@ -5,6 +5,14 @@
 
 use super::{diff, Layout, Rounding, STEPS};
 
+/// Whether this CPU runs the trellis's AVX2 build (the same bits as the portable one).
+pub(super) fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
 /// Step indices padded to a multiple of the vector width.
 pub(super) const N: usize = 96;
 /// Padding either side of the candidate arrays. A window of targets reads its
