@@ -13,7 +13,9 @@ use std::path::Path;
 
 use animaudio::clip::{load_wav, LoopPoints, PlaybackClip};
 use animaudio::clip::{step_for, ClipReader};
-use animaudio::interp::{Interpolation, Interpolator};
+use animaudio::interp::{
+    Interpolation, Interpolator, PanVoice, Slope, Span, FRAC_BITS, FRAC_ONE, PAD,
+};
 use animaudio::{Behavior, CompileOptions, Program, Quality, CONTROL_FRAMES};
 
 const RATE: f64 = 48_000.0;
@@ -79,6 +81,99 @@ fn time_voices_fixed_pan(
     thread_cpu() - start
 }
 
+/// The kernels alone, for comparison with `render_many`: the same voices (position,
+/// step, pan, gain ramp per period) as ready-made `PanVoice`s in batches of 16 straight
+/// to `Interpolator::mix_pan_many`, positions advanced by the bench itself. What
+/// `render_many` costs beyond this is its per-voice set-up (the reader's checks, wrap
+/// and state), which is what issue 14 item 3 asks to cut.
+fn time_kernel_only(
+    interp: &Interpolator,
+    src: &[f32],
+    frames: usize,
+    voices: &mut [(u64, u32, [f32; 2], [f32; 2])],
+    periods: usize,
+) -> f64 {
+    let mut l = [0.0f32; CONTROL_FRAMES];
+    let mut r = [0.0f32; CONTROL_FRAMES];
+    let end = (frames as u64) << FRAC_BITS;
+    let start = thread_cpu();
+    for p in 0..periods {
+        l.fill(0.0);
+        r.fill(0.0);
+        let g = 0.5 + 0.25 * ((p % 64) as f32 / 64.0);
+        for chunk in voices.chunks_mut(16) {
+            let mut batch = [PanVoice::SILENT; 16];
+            for (b, (pos, step, pan, gain)) in batch.iter_mut().zip(chunk.iter_mut()) {
+                let span_end = *pos + u64::from(*step) * CONTROL_FRAMES as u64;
+                if span_end > end {
+                    *pos = 0;
+                }
+                let to = [g * pan[0], g * pan[1]];
+                let inv = 1.0 / CONTROL_FRAMES as f32;
+                *b = PanVoice {
+                    src,
+                    span: Span {
+                        start: PAD + (*pos >> FRAC_BITS) as usize,
+                        frac: (*pos & u64::from(FRAC_ONE - 1)) as u32,
+                        step: *step,
+                    },
+                    gains: [0, 1].map(|c| Slope {
+                        start: gain[c],
+                        step: (to[c] - gain[c]) * inv,
+                    }),
+                };
+                *pos += u64::from(*step) * CONTROL_FRAMES as u64;
+                *gain = to;
+            }
+            interp.mix_pan_many(&batch[..chunk.len()], &mut l, &mut r);
+        }
+        black_box((&l, &r));
+    }
+    thread_cpu() - start
+}
+
+/// One `Interpolator::mix_pan` per voice per call of `span` frames (no reader, no
+/// batching): if the cost were in each call's set-up, longer calls would be much faster
+/// per frame. Returns voice-frames per second over `budget` voice-frames.
+fn time_span(
+    interp: &Interpolator,
+    src: &[f32],
+    frames: usize,
+    voices: &[(u64, u32, [f32; 2], [f32; 2])],
+    span: usize,
+    budget: f64,
+) -> f64 {
+    let mut l = vec![0.0f32; span];
+    let mut r = vec![0.0f32; span];
+    let mut pos: Vec<u64> = voices.iter().map(|v| v.0).collect();
+    let calls = ((budget / (voices.len() * span) as f64).ceil() as usize).max(4);
+    let end = (frames as u64) << FRAC_BITS;
+    let start = thread_cpu();
+    for c in 0..calls {
+        let g = 0.5 + 0.25 * ((c % 64) as f32 / 64.0);
+        for ((_, step, pan, _), p) in voices.iter().zip(pos.iter_mut()) {
+            let advance = u64::from(*step) * span as u64;
+            if *p + advance > end {
+                *p = 0;
+            }
+            let d = 0.25 / 64.0 / span as f32;
+            let slope = |c: usize| Slope {
+                start: g * pan[c],
+                step: d * pan[c],
+            };
+            let at = Span {
+                start: PAD + (*p >> FRAC_BITS) as usize,
+                frac: (*p & u64::from(FRAC_ONE - 1)) as u32,
+                step: *step,
+            };
+            interp.mix_pan(src, at, slope(0), slope(1), &mut l, &mut r);
+            *p += advance;
+        }
+        black_box((&l, &r));
+    }
+    (calls * voices.len() * span) as f64 / (thread_cpu() - start)
+}
+
 /// The issue-14 target for a tier's voice throughput, in M voice-frames/s, if any.
 fn target(kind: Interpolation, voices: usize) -> Option<f64> {
     match kind {
@@ -117,12 +212,19 @@ fn main() {
     println!(
         "fixed pan: pan computed once per voice; render_many: the same in batched kernel calls"
     );
+    println!("(outputs held in registers across voices); kernel: mix_pan_many alone on ready-made");
+    println!("voices (no reader set-up). All M voice-frames/s; one run, same voices.\n");
     println!(
-        "(outputs held in registers across voices). All M voice-frames/s; one run, same voices.\n"
-    );
-    println!(
-        "{:<8} {:>7} {:>10} {:>10} {:>12} {:>8} {:>10} {:>9}",
-        "tier", "voices", "per voice", "fixed pan", "render_many", "ratio", "target", "voices RT"
+        "{:<8} {:>7} {:>10} {:>10} {:>12} {:>8} {:>10} {:>9} {:>8}",
+        "tier",
+        "voices",
+        "per voice",
+        "fixed pan",
+        "render_many",
+        "ratio",
+        "target",
+        "voices RT",
+        "kernel"
     );
     let kinds: &[Interpolation] = if engine_only {
         &[]
@@ -134,6 +236,8 @@ fn main() {
             Interpolation::Sinc,
         ]
     };
+    // Per tier: mix_pan voice-frames/s at 64, 256 and 512 frames per call.
+    let mut span_rows: Vec<(Interpolation, Vec<f64>)> = Vec::new();
     for &kind in kinds {
         let name = format!("{kind:?}").to_lowercase();
         if only.as_ref().is_some_and(|o| *o != name) {
@@ -165,12 +269,23 @@ fn main() {
                 })
                 .collect();
             let mut readers: Vec<ClipReader> = make().into_iter().map(|v| v.0).collect();
+            let looped = pc.looped.as_ref().expect("a looped clip");
+            let src = looped.channels[0].samples();
+            let mut bare: Vec<(u64, u32, [f32; 2], [f32; 2])> = readers
+                .iter()
+                .zip(&fixed)
+                .map(|(r, &(step, pan))| {
+                    let pos = (r.position() * f64::from(FRAC_ONE)).round() as u64;
+                    (pos, step, pan, [0.0; 2])
+                })
+                .collect();
             let periods = ((budget / (n * CONTROL_FRAMES) as f64).ceil() as usize).max(50);
             let frames = (n * periods * CONTROL_FRAMES) as f64;
             // Warm up each, then alternate the three so the machine's load hits all alike.
             time_voices(&interp, &mut voices, periods / 10 + 1);
             time_voices_fixed_pan(&interp, &mut readers, &fixed, periods / 10 + 1, true);
-            let (mut a, mut b, mut c) = (Vec::new(), Vec::new(), Vec::new());
+            time_kernel_only(&interp, src, looped.frames(), &mut bare, periods / 10 + 1);
+            let (mut a, mut b, mut c, mut d) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
             for _ in 0..reps {
                 a.push(time_voices(&interp, &mut voices, periods));
                 b.push(time_voices_fixed_pan(
@@ -187,10 +302,30 @@ fn main() {
                     periods,
                     true,
                 ));
+                d.push(time_kernel_only(
+                    &interp,
+                    src,
+                    looped.frames(),
+                    &mut bare,
+                    periods,
+                ));
             }
             let (a, b, c) = (frames / median(a), frames / median(b), frames / median(c));
+            let d = frames / median(d);
+            if n == 1024 {
+                // Alternated, medians, as above: 64 / 256 / 512 frames per call (512 at
+                // rate 1.41 reads 722 samples; 1,024 would pass `MAX_SPAN` and be skipped).
+                let spans = [64usize, 256, 512];
+                let mut t: Vec<Vec<f64>> = vec![Vec::new(); spans.len()];
+                for _ in 0..reps {
+                    for (ts, &len) in t.iter_mut().zip(&spans) {
+                        ts.push(time_span(&interp, src, looped.frames(), &bare, len, budget));
+                    }
+                }
+                span_rows.push((kind, t.into_iter().map(median).collect::<Vec<_>>()));
+            }
             println!(
-                "{:<8} {:>7} {:>10.1} {:>10.1} {:>12.1} {:>7.2}x {:>10} {:>9.0}",
+                "{:<8} {:>7} {:>10.1} {:>10.1} {:>12.1} {:>7.2}x {:>10} {:>9.0} {:>8.1}",
                 format!("{kind:?}").to_lowercase(),
                 n,
                 a / 1e6,
@@ -198,11 +333,28 @@ fn main() {
                 c / 1e6,
                 c / a,
                 target(kind, n).map_or("-".to_string(), |t| format!(">= {t:.0}")),
-                c / RATE
+                c / RATE,
+                d / 1e6
             );
         }
     }
 
+    if !span_rows.is_empty() {
+        println!("\none mix_pan per voice per call, 1024 voices (no reader, no batching), M voice-frames/s");
+        println!(
+            "{:<8} {:>10} {:>10} {:>10}",
+            "tier", "64 fr", "256 fr", "512 fr"
+        );
+        for (kind, v) in &span_rows {
+            println!(
+                "{:<8} {:>10.1} {:>10.1} {:>10.1}",
+                format!("{kind:?}").to_lowercase(),
+                v[0] / 1e6,
+                v[1] / 1e6,
+                v[2] / 1e6
+            );
+        }
+    }
     if only.is_some() {
         return;
     }
