@@ -352,7 +352,14 @@ trait Tier {
     /// Of which before the position's integer part.
     const BEFORE: usize;
     /// The interpolated samples at positions `p` (first lane `p0`), fetched by path `P`.
-    unsafe fn sample<W: Width, const P: u8>(base: *const f32, p: W::I, p0: u32) -> W::F;
+    #[inline(always)]
+    unsafe fn sample<W: Width, const P: u8>(base: *const f32, p: W::I, p0: u32) -> W::F {
+        Self::combine::<W>(Self::fetch::<W, P>(base, p, p0), p)
+    }
+    /// The neighbours [`sample`](Self::sample) reads (the first `TAPS`; the rest zero).
+    unsafe fn fetch<W: Width, const P: u8>(base: *const f32, p: W::I, p0: u32) -> [W::F; 4];
+    /// [`sample`](Self::sample)'s arithmetic on the neighbours `x` at positions `p`.
+    unsafe fn combine<W: Width>(x: [W::F; 4], p: W::I) -> W::F;
 }
 
 enum Nearest {}
@@ -364,9 +371,13 @@ impl Tier for Nearest {
     const TAPS: usize = 1;
     const BEFORE: usize = 0;
     #[inline(always)]
-    unsafe fn sample<W: Width, const P: u8>(base: *const f32, p: W::I, p0: u32) -> W::F {
+    unsafe fn fetch<W: Width, const P: u8>(base: *const f32, p: W::I, p0: u32) -> [W::F; 4] {
         let [x0] = taps::<W, 1, P>(base, 0, p, p0);
-        x0
+        [x0, x0, x0, x0]
+    }
+    #[inline(always)]
+    unsafe fn combine<W: Width>(x: [W::F; 4], _p: W::I) -> W::F {
+        x[0]
     }
 }
 
@@ -374,8 +385,13 @@ impl Tier for Linear {
     const TAPS: usize = 2;
     const BEFORE: usize = 0;
     #[inline(always)]
-    unsafe fn sample<W: Width, const P: u8>(base: *const f32, p: W::I, p0: u32) -> W::F {
+    unsafe fn fetch<W: Width, const P: u8>(base: *const f32, p: W::I, p0: u32) -> [W::F; 4] {
         let [x0, x1] = taps::<W, 2, P>(base, 0, p, p0);
+        [x0, x1, x0, x1]
+    }
+    #[inline(always)]
+    unsafe fn combine<W: Width>(x: [W::F; 4], p: W::I) -> W::F {
+        let [x0, x1, ..] = x;
         W::add(x0, W::mul(W::sub(x1, x0), frac::<W>(p)))
     }
 }
@@ -384,8 +400,12 @@ impl Tier for Cubic {
     const TAPS: usize = 4;
     const BEFORE: usize = 1;
     #[inline(always)]
-    unsafe fn sample<W: Width, const P: u8>(base: *const f32, p: W::I, p0: u32) -> W::F {
-        let [xm1, x0, x1, x2] = taps::<W, 4, P>(base, 1, p, p0);
+    unsafe fn fetch<W: Width, const P: u8>(base: *const f32, p: W::I, p0: u32) -> [W::F; 4] {
+        taps::<W, 4, P>(base, 1, p, p0)
+    }
+    #[inline(always)]
+    unsafe fn combine<W: Width>(x: [W::F; 4], p: W::I) -> W::F {
+        let [xm1, x0, x1, x2] = x;
         let f = frac::<W>(p);
         let half = W::splat(0.5);
         let c1 = W::mul(half, W::sub(x1, xm1));
@@ -545,13 +565,26 @@ unsafe fn run_acc<W: Width, T: Tier, const B: usize, const P: u8>(
 ) {
     let g0 = gains.map(|g| W::splat(g.start));
     let gd = gains.map(|g| W::splat(g.step));
-    for a in acc.iter_mut() {
-        let s = T::sample::<W, P>(base, at.p, at.p0);
+    // Software-pipelined: the neighbours of vector `b + 1` are fetched before vector
+    // `b`'s arithmetic, so the loads and permutes (the chain's first ~10 cycles) are done
+    // by the time the arithmetic that needs them is issued, and fewer waiting
+    // operations fill the out-of-order window. Same operations on the same values.
+    let mut x = T::fetch::<W, P>(base, at.p, at.p0);
+    for (b, a) in acc.iter_mut().enumerate() {
+        let (p, kf) = (at.p, at.kf);
+        at.advance(step);
+        // The last vector fetches nothing more: the window check covered `B` vectors.
+        let next = if b + 1 < B {
+            T::fetch::<W, P>(base, at.p, at.p0)
+        } else {
+            x
+        };
+        let s = T::combine::<W>(x, p);
         for ((v, &g0), &gd) in a.iter_mut().zip(&g0).zip(&gd) {
-            let g = W::add(g0, W::mul(at.kf, gd));
+            let g = W::add(g0, W::mul(kf, gd));
             *v = W::add(*v, W::mul(s, g));
         }
-        at.advance(step);
+        x = next;
     }
 }
 
