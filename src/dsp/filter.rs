@@ -55,6 +55,31 @@ impl LowPass {
         }
     }
 
+    /// Set both filters of a stereo pair to one cutoff. Where the two are alike
+    /// (kind and resonance: a layer's pair always is) the coefficients are computed
+    /// once and copied, the same bits as [`set_cutoff`](Self::set_cutoff) on each
+    /// (one function of the same inputs) for half the `tan` calls.
+    pub(crate) fn tune_pair(pair: &mut [LowPass; 2], cutoff_hz: f32, sample_rate: f32) {
+        let [a, b] = pair;
+        a.set_cutoff(cutoff_hz, sample_rate);
+        if a.kind == b.kind && a.q.to_bits() == b.q.to_bits() {
+            b.c = a.c;
+        } else {
+            b.set_cutoff(cutoff_hz, sample_rate);
+        }
+    }
+
+    /// Tune `self` to `other`'s coefficients where the two filters are alike (the
+    /// same kind and resonance, so `set_cutoff` would give the same bits), else
+    /// `false` and nothing changes.
+    pub(crate) fn copy_tuning(&mut self, other: &LowPass) -> bool {
+        let alike = self.kind == other.kind && self.q.to_bits() == other.q.to_bits();
+        if alike {
+            self.c = other.c;
+        }
+        alike
+    }
+
     /// Filter `buf` in place. Real-time safe.
     pub(crate) fn process(&mut self, buf: &mut [f32]) {
         match self.kind {

@@ -366,7 +366,7 @@ impl Pending {
     ) {
         let frames = out_l.len();
         let count = std::mem::take(&mut self.count);
-        let [(a, cut_a, _), (b, cut_b, _)] = self.layers;
+        let [(a, _, _), (b, _, _)] = self.layers;
         let (s0, s1) = scratch.split_at_mut(2 * CONTROL_FRAMES);
         let (l0, r0) = s0.split_at_mut(CONTROL_FRAMES);
         let (l1, r1) = s1[..2 * CONTROL_FRAMES].split_at_mut(CONTROL_FRAMES);
@@ -376,17 +376,12 @@ impl Pending {
             &mut l1[..frames],
             &mut r1[..frames],
         );
-        let tune = |f: &mut [LowPass; 2], cutoff: f64| {
-            for f in f.iter_mut() {
-                f.set_cutoff(cutoff.min(1e6) as f32, rate_hz);
-            }
-        };
+        tune(&self.layers[..count], layers, rate_hz);
         match count {
             1 => {
                 let Some(fa) = layers[a].filter.as_mut() else {
                     return;
                 };
-                tune(fa, cut_a);
                 LowPass::process_pair(fa, l0, r0);
             }
             2 => {
@@ -395,8 +390,6 @@ impl Pending {
                 let (Some(fa), Some(fb)) = (lo[a].filter.as_mut(), hi[0].filter.as_mut()) else {
                     return;
                 };
-                tune(fa, cut_a);
-                tune(fb, cut_b);
                 LowPass::process_two_pairs(fa, fb, [&mut *l0, &mut *r0, &mut *l1, &mut *r1]);
             }
             _ => return,
@@ -417,9 +410,38 @@ impl Pending {
     }
 }
 
-/// `x` wrapped into `(−len/2, len/2]`.
+/// Tune the filters of the waiting layers `slots` (layer, cutoff in Hz, target)
+/// to their cutoffs this period. A layer's two filters are tuned once
+/// ([`LowPass::tune_pair`]), and a layer at the previous one's cutoff (a cutoff
+/// route over a set gives all its layers one) copies its coefficients: the same
+/// bits as `set_cutoff` on each filter (one function of the same inputs), with one
+/// `tan` where there were four.
+fn tune(slots: &[(usize, f64, Option<usize>)], layers: &mut [LayerState], rate_hz: f32) {
+    let mut previous: Option<(f32, [LowPass; 2])> = None;
+    for &(i, cutoff, _) in slots {
+        let Some(f) = layers[i].filter.as_mut() else {
+            continue;
+        };
+        let fc = cutoff.min(1e6) as f32;
+        let copied = previous.is_some_and(|(p, tuned)| {
+            p.to_bits() == fc.to_bits()
+                && f[0].copy_tuning(&tuned[0])
+                && f[1].copy_tuning(&tuned[1])
+        });
+        if !copied {
+            LowPass::tune_pair(f, fc, rate_hz);
+        }
+        previous = Some((fc, *f));
+    }
+}
+
+/// `x` wrapped into `(−len/2, len/2]` (`len` > 0).
 fn wrap_half(x: f64, len: f64) -> f64 {
-    let y = x.rem_euclid(len);
+    // `x.rem_euclid(len)`, without the `fmod` call where `|x| < len` (the usual
+    // case: a period's phase error is a few frames): there `fmod` returns `x`
+    // itself, so the result is `rem_euclid`'s bit for bit.
+    let r = if x.abs() < len { x } else { x % len };
+    let y = if r < 0.0 { r + len } else { r };
     if y > len / 2.0 {
         y - len
     } else {
@@ -447,6 +469,92 @@ impl CrossfaderState {
                 };
                 let rate = follow.clamp(lp.rate_limits[0], lp.rate_limits[1]) * lp.rate_scale;
                 state.reader.skip(step_for(rate), frames as usize);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dsp::filter::FilterKind;
+
+    /// `wrap_half` against its definition with `rem_euclid`, bit for bit, where the
+    /// shortcut applies (`|x| < len`) and where it does not, at the edges.
+    #[test]
+    fn wrap_half_is_the_rem_euclid_form() {
+        let reference = |x: f64, len: f64| {
+            let y = x.rem_euclid(len);
+            if y > len / 2.0 {
+                y - len
+            } else {
+                y
+            }
+        };
+        let len: f64 = 48_001.25;
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            1e-300,
+            -1e-300,
+            len,
+            -len,
+            2.0 * len,
+            len / 2.0,
+            -len / 2.0,
+        ];
+        xs.extend([
+            len.next_down(),
+            (-len).next_up(),
+            f64::NAN,
+            1e12 + 0.3,
+            -7.5e9,
+        ]);
+        xs.extend((0..2000).map(|i| (f64::from(i) - 1000.0) * 97.123_456_789));
+        for x in xs {
+            let (got, want) = (wrap_half(x, len), reference(x, len));
+            assert_eq!(got.to_bits(), want.to_bits(), "x = {x}: {got} vs {want}");
+        }
+    }
+
+    /// Tuning the waiting layers once per cutoff gives every filter the
+    /// coefficients `set_cutoff` gives it, whether the second layer shares the
+    /// first one's cutoff (copied) or not (tuned), and a differently damped filter
+    /// is never given another's coefficients.
+    #[test]
+    fn tuning_once_per_cutoff_is_set_cutoff_on_each_filter() {
+        let clip = crate::clip::PlaybackClip::new(
+            &crate::clip::Clip {
+                name: "silence".into(),
+                sample_rate: 48_000.0,
+                channels: vec![vec![0.0; 256]],
+                loop_points: None,
+            },
+            0,
+        );
+        let layer = |q: f32| LayerState {
+            reader: ClipReader::new(clip.clone()),
+            filter: Some([LowPass::new(FilterKind::Biquad, q); 2]),
+            pan: [1.0, 0.0],
+            audible: true,
+        };
+        for (cuts, qs) in [
+            ([1234.5, 1234.5], [0.707, 0.707]),
+            ([1234.5, 4321.0], [0.707, 0.707]),
+            ([1234.5, 1234.5], [0.707, 2.0]),
+        ] {
+            let mut layers = vec![layer(qs[0]), layer(qs[1])];
+            let slots = [
+                (0, f64::from(cuts[0]), None),
+                (1, f64::from(cuts[1]), Some(0)),
+            ];
+            tune(&slots, &mut layers, 48_000.0);
+            for (l, (&cut, &q)) in layers.iter().zip(cuts.iter().zip(&qs)) {
+                let mut want = LowPass::new(FilterKind::Biquad, q);
+                want.set_cutoff(cut, 48_000.0);
+                let f = l.filter.expect("filtered");
+                assert_eq!(f, [want; 2], "cutoffs {cuts:?}, q {qs:?}");
+                assert_ne!(f[0], LowPass::new(FilterKind::Biquad, q), "tuned at all");
             }
         }
     }
