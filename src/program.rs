@@ -78,6 +78,28 @@ impl Program {
         options: &CompileOptions,
         source: Arc<dyn ClipStore>,
     ) -> Result<Self, BehaviorError> {
+        Self::compile_inner(behavior, options, source, true)
+    }
+
+    /// Check that `behavior` compiles for `options` with its clips from `source`,
+    /// which sees every clip it loads (an export's recording bank), without the
+    /// compile-time analysis that only playing the program needs: the same clips
+    /// are asked for in the same way and the same problems reported as by
+    /// [`Program::compile_from`], at a fraction of the cost for a crossfader.
+    pub(crate) fn check_from(
+        behavior: &Behavior,
+        options: &CompileOptions,
+        source: Arc<dyn ClipStore>,
+    ) -> Result<(), BehaviorError> {
+        Self::compile_inner(behavior, options, source, false).map(drop)
+    }
+
+    fn compile_inner(
+        behavior: &Behavior,
+        options: &CompileOptions,
+        source: Arc<dyn ClipStore>,
+        analyse: bool,
+    ) -> Result<Self, BehaviorError> {
         let mut report = behavior.report();
         if !(8_000.0..=384_000.0).contains(&options.sample_rate) {
             report.error(
@@ -100,6 +122,7 @@ impl Program {
             sample_rate: options.sample_rate,
         };
         cx.loader.interpolation = options.quality.interpolation();
+        cx.loader.analyse = analyse;
         let algorithm = match settings.compile(&mut cx) {
             Some(a) if cx.ok() => a,
             _ => return Err(BehaviorError::Invalid(cx.report.diagnostics)),

@@ -63,6 +63,10 @@ pub(crate) struct ClipLoader {
     /// The interpolation the program plays its clips with (the crossfader's `auto`
     /// law measures its layers as they will be heard). Sinc unless set.
     pub(crate) interpolation: crate::interp::Interpolation,
+    /// Whether algorithms run their compile-time analysis (the crossfader's
+    /// alignment and `auto` law). An export compiles a behaviour only to check it
+    /// and find its clips, and drops the program, so it turns this off.
+    pub(crate) analyse: bool,
 }
 
 /// Samples (frames × channels, at the output rate) one behaviour's clips may hold
@@ -83,6 +87,7 @@ impl ClipLoader {
             converted: 0,
             clip_bytes: 0,
             interpolation: crate::interp::Interpolation::Sinc,
+            analyse: true,
         }
     }
 

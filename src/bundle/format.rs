@@ -113,6 +113,8 @@ impl Writer {
 
 /// The bytes of a bundle holding `contents`, whose clip payloads are `payloads`
 /// (in clip order; offsets are assigned here, aligned to the platform's alignment).
+/// Each clip's `crc` must already be its payload's [`crc32`]: the exporter takes
+/// them as each clip is encoded, on every core, rather than here one after another.
 pub(crate) fn write(contents: &mut Contents, payloads: &[&[u8]]) -> Vec<u8> {
     let big = contents.platform.byte_order == ByteOrder::Big;
     let align = u64::from(contents.platform.alignment.max(1));
@@ -120,7 +122,7 @@ pub(crate) fn write(contents: &mut Contents, payloads: &[&[u8]]) -> Vec<u8> {
     for (clip, p) in contents.clips.iter_mut().zip(payloads) {
         clip.offset = offset;
         clip.length = p.len() as u64;
-        clip.crc = crc32(p);
+        debug_assert_eq!(clip.crc, crc32(p), "{}: the payload's CRC", clip.key);
         offset = (offset + clip.length).div_ceil(align) * align;
     }
     let data_len = offset;

@@ -29,7 +29,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-pub(crate) use checksum::ContentHash;
+pub(crate) use checksum::{crc32, ContentHash};
 pub(crate) use format::{read_input_hash, write};
 pub use format::{
     FORMAT_VERSION, MAGIC, MAX_BEHAVIOURS, MAX_BUNDLE_BYTES, MAX_CLIPS, MAX_EXTRA, MAX_SCENES,

@@ -2,15 +2,20 @@
 //!
 //! For each platform, [`export`] compiles every behaviour for the platform's rate
 //! (which validates it and finds the clips it uses, and how: one-shot or looped at
-//! which points), resamples each clip to the rate it ships at (the profile's, or an
-//! override's), mixes it to mono where the profile says so, encodes it with the
-//! profile's codec for one-shots or loops — clips in parallel (rayon, feature
-//! `parallel`) — checks the memory budget (degrading as the profile allows, or
-//! failing with the largest clips and what would fit), and writes the bundle
-//! atomically. The inputs are hashed first: when the bundle on disk was exported
-//! from the same inputs, nothing is encoded or written. With `loose`, every clip is
+//! which points; without the compile-time analysis, such as a crossfader's
+//! alignment, that only playing the program needs — the bundle keeps the source,
+//! and whoever plays it compiles it again), checks the memory budget (degrading as
+//! the profile allows, or failing with the largest clips and what would fit),
+//! resamples each clip to the rate it ships at (the profile's, or an override's),
+//! mixes it to mono where the profile says so, encodes it with the profile's codec
+//! for one-shots or loops — behaviours and clips in parallel (rayon, feature
+//! `parallel`), the longest clips first — and writes the bundle atomically. The
+//! inputs are hashed beside the encoding: when the bundle on disk was exported from
+//! the same inputs, the clips not yet started are skipped and nothing is written
+//! (on one thread the hash comes first, so nothing is encoded). The bytes do not
+//! depend on the thread count. With `loose`, every clip is
 //! also written in its platform's own file format (`codec::container`), each file
-//! only when its bytes change.
+//! only when its bytes change. A [`Tracer`] sees each stage begin and end.
 //!
 //! A scene file among the inputs brings its emitters' behaviours (each file once,
 //! however many emitters or scenes play it, and once if it is also given itself)
@@ -20,11 +25,14 @@
 mod budget;
 mod loose;
 mod record;
+mod trace;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 pub use budget::BudgetError;
+pub use trace::{Stage, Tracer};
 
 use crate::behavior::compile::ClipUse;
 use crate::behavior::{Behavior, BehaviorError};
@@ -34,11 +42,13 @@ use crate::bundle::{
 };
 use crate::clip::{resample, Bank, Clip, LoopPoints};
 use crate::codec::{self, Codec, CodecError, EncodeOptions, Encoded};
+use crate::parallel;
 use crate::platform::{ClipTarget, Platform};
 use crate::program::{CompileOptions, Program};
 use crate::scene::{Scene, SceneError};
 use crate::Quality;
 use record::Recording;
+use trace::Span;
 
 /// How to export.
 #[derive(Debug, Clone, Default)]
@@ -50,6 +60,9 @@ pub struct ExportOptions {
     pub threads: usize,
     /// Encoder settings.
     pub encode: EncodeOptions,
+    /// Told as each stage begins and ends (for a timeline; the output does not
+    /// depend on it).
+    pub trace: Option<Tracer>,
 }
 
 /// What one platform's export did.
@@ -155,6 +168,17 @@ impl Item {
         ((self.source.frames() as f64 * ratio).round() as usize).max(1)
     }
 
+    /// What encoding it costs, roughly: samples as shipped (frames × channels at
+    /// its target).
+    fn encode_cost(&self) -> u64 {
+        let channels = self
+            .source
+            .channels
+            .len()
+            .min(usize::from(self.target.channels));
+        (self.frames_at(self.target.rate) * channels) as u64
+    }
+
     /// Payload bytes it would take with `target`.
     pub(crate) fn estimate(&self, target: ClipTarget) -> u64 {
         let channels = self.source.channels.len().min(usize::from(target.channels));
@@ -236,9 +260,14 @@ pub fn export(
         return Err(ExportError::Empty);
     }
     let pool = pool(opts.threads);
-    let loaded = par_map(&pool, &behaviours, |p| compile_one(p, platform))
-        .into_iter()
-        .collect::<Result<Vec<_>, _>>()?;
+    let tracer = opts.trace.as_ref();
+    let loaded = in_pool(&pool, || {
+        parallel::par_map(behaviours.iter().collect(), |p| {
+            compile_one(p, platform, tracer)
+        })
+    })
+    .into_iter()
+    .collect::<Result<Vec<_>, _>>()?;
     let mut names: BTreeMap<&str, &Path> = BTreeMap::new();
     for (b, _) in &loaded {
         if let Some(first) = names.insert(&b.name, &b.path) {
@@ -258,6 +287,7 @@ pub fn export(
             behaviours: uses,
         })
         .collect();
+    let plan = Span::begin(tracer, Stage::Plan, &platform.name);
     // One item per (bank, key, target); behaviours list the items they use.
     let mut items: Vec<Item> = Vec::new();
     let mut uses: Vec<Vec<u32>> = Vec::new();
@@ -295,7 +325,7 @@ pub fn export(
         uses.push(mine);
     }
     let degraded = budget::fit(platform, &mut items).map_err(ExportError::OverBudget)?;
-    let hash = input_hash(platform, &loaded, &scenes, &items, opts);
+    drop(plan);
     let path = dir.join(BUNDLE_FILE);
     let write_err = |path: &Path| {
         let path = path.to_owned();
@@ -303,44 +333,68 @@ pub fn export(
     };
     std::fs::create_dir_all(dir).map_err(write_err(dir))?;
     let usable_bytes = platform.usable_bytes();
-    if bundle::Bundle::is_up_to_date(&path, hash) {
-        if let Ok(b) = bundle::Bundle::open(&path) {
-            let loose_written = if opts.loose {
-                loose::from_bundle(&b, &items, dir).map_err(|(p, e)| write_err(&p)(e))?
-            } else {
-                0
-            };
-            return Ok(ExportReport {
-                platform: platform.name.clone(),
-                bundle: path,
-                written: false,
-                clips: b.clips().len(),
-                memory_bytes: b.memory_bytes(),
-                usable_bytes,
-                degraded,
-                loose_written,
-            });
-        }
-    }
     let total = items.len();
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    progress(&platform.name, 0, total);
-    let encoded = par_map(&pool, &items, |it| {
-        let r = encode_item(it, platform.rate, &opts.encode);
-        let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-        progress(&platform.name, n, total);
-        r.map_err(|source| ExportError::Codec {
+    let done = AtomicUsize::new(0);
+    // Hashing every input is one long serial job, so it runs beside the encoding
+    // rather than before it. When it finds the bundle up to date, the clips not yet
+    // started are skipped (on one thread it comes first, so none are encoded).
+    let up_to_date = AtomicBool::new(false);
+    let ((hash, current), encoded) = in_pool(&pool, || {
+        parallel::join(
+            || {
+                let _span = Span::begin(tracer, Stage::Hash, &platform.name);
+                let hash = input_hash(platform, &loaded, &scenes, &items, opts);
+                let current = bundle::Bundle::is_up_to_date(&path, hash)
+                    .then(|| bundle::Bundle::open(&path).ok())
+                    .flatten();
+                up_to_date.store(current.is_some(), Ordering::Relaxed);
+                (hash, current)
+            },
+            || {
+                progress(&platform.name, 0, total);
+                parallel::par_map_costliest_first(&items, Item::encode_cost, |it| {
+                    if up_to_date.load(Ordering::Relaxed) {
+                        return None;
+                    }
+                    let span = Span::begin(tracer, Stage::Encode, &it.key);
+                    let r = encode_item(it, platform.rate, &opts.encode);
+                    drop(span);
+                    let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                    progress(&platform.name, n, total);
+                    Some(r.map_err(|source| ExportError::Codec {
+                        platform: platform.name.clone(),
+                        clip: it.key.clone(),
+                        bank: it.bank.clone(),
+                        source,
+                    }))
+                })
+            },
+        )
+    });
+    if let Some(b) = current {
+        let loose_written = if opts.loose {
+            loose::from_bundle(&b, &items, dir).map_err(|(p, e)| write_err(&p)(e))?
+        } else {
+            0
+        };
+        return Ok(ExportReport {
             platform: platform.name.clone(),
-            clip: it.key.clone(),
-            bank: it.bank.clone(),
-            source,
-        })
-    })
-    .into_iter()
-    .collect::<Result<Vec<_>, _>>()?;
+            bundle: path,
+            written: false,
+            clips: b.clips().len(),
+            memory_bytes: b.memory_bytes(),
+            usable_bytes,
+            degraded,
+            loose_written,
+        });
+    }
+    let encoded = encoded
+        .into_iter()
+        .map(|r| r.expect("every clip is encoded unless the bundle is up to date"))
+        .collect::<Result<Vec<_>, _>>()?;
     let memory: u64 = encoded
         .iter()
-        .map(|(e, _)| {
+        .map(|(e, _, _)| {
             (e.data.len() as u64).div_ceil(u64::from(platform.alignment))
                 * u64::from(platform.alignment)
         })
@@ -348,7 +402,10 @@ pub fn export(
     if memory > usable_bytes {
         // The estimate said it fits and the encoders disagree (a codec rounding up
         // to frames and blocks): report as an overflow, with the exact sizes.
-        let exact: Vec<u64> = encoded.iter().map(|(e, _)| e.data.len() as u64).collect();
+        let exact: Vec<u64> = encoded
+            .iter()
+            .map(|(e, _, _)| e.data.len() as u64)
+            .collect();
         return Err(ExportError::OverBudget(Box::new(budget::overflow(
             platform, &items, &exact,
         ))));
@@ -375,7 +432,7 @@ pub fn export(
         clips: items
             .iter()
             .zip(&encoded)
-            .map(|(it, (e, exact_rate))| BundledClip {
+            .map(|(it, (e, exact_rate, crc))| BundledClip {
                 key: it.key.clone(),
                 codec: e.codec,
                 channels: e.channels,
@@ -385,7 +442,7 @@ pub fn export(
                 offset: 0,
                 length: 0,
                 extra: e.extra.to_bytes(),
-                crc: 0,
+                crc: *crc,
                 source_rate: it.source.sample_rate.round() as u32,
                 exact_rate: *exact_rate,
             })
@@ -393,11 +450,16 @@ pub fn export(
         scenes,
         input_hash: hash,
     };
-    let payloads: Vec<&[u8]> = encoded.iter().map(|(e, _)| e.data.as_slice()).collect();
+    let payloads: Vec<&[u8]> = encoded.iter().map(|(e, _, _)| e.data.as_slice()).collect();
+    let assemble = Span::begin(tracer, Stage::Assemble, &platform.name);
     let bytes = bundle::write(&mut contents, &payloads);
+    drop(assemble);
+    let write = Span::begin(tracer, Stage::Write, &platform.name);
     bundle::write_atomic(&path, &bytes).map_err(write_err(&path))?;
+    drop(write);
     let loose_written = if opts.loose {
-        let enc: Vec<&Encoded> = encoded.iter().map(|(e, _)| e).collect();
+        let _span = Span::begin(tracer, Stage::Loose, &platform.name);
+        let enc: Vec<&Encoded> = encoded.iter().map(|(e, _, _)| e).collect();
         loose::write_all(&items, &enc, dir).map_err(|(p, e)| write_err(&p)(e))?
     } else {
         0
@@ -418,29 +480,35 @@ pub fn export(
 fn compile_one(
     path: &Path,
     platform: &Platform,
+    tracer: Option<&Tracer>,
 ) -> Result<(Behavior, std::sync::Arc<Recording>), ExportError> {
+    let what = path.display().to_string();
+    let _span = Span::begin(tracer, Stage::Compile, &what);
     let b = Behavior::load(path).map_err(ExportError::Behaviour)?;
     let bank = if b.file.clips_outside_bank {
         Bank::unconfined(b.bank_dir())
     } else {
         Bank::new(b.bank_dir())
     };
-    let rec = Recording::new(bank);
+    let rec = Recording::new(bank, tracer.cloned());
     let options = CompileOptions {
         sample_rate: f64::from(platform.rate),
         quality: Quality::Draft,
     };
-    Program::compile_from(&b, &options, rec.clone()).map_err(ExportError::Behaviour)?;
+    // Only to check it and find its clips: the bundle holds the source, which
+    // whoever plays it compiles again, so the analysis would be thrown away.
+    Program::check_from(&b, &options, rec.clone()).map_err(ExportError::Behaviour)?;
     Ok((b, rec))
 }
 
 /// Resample (unless the compile already did), mix down, encode. Returns the
-/// encoding and the exact rate of its content.
+/// encoding, the exact rate of its content and the payload's CRC-32 (which the
+/// bundle stores).
 fn encode_item(
     it: &Item,
     platform_rate: u32,
     opts: &EncodeOptions,
-) -> Result<(Encoded, f64), CodecError> {
+) -> Result<(Encoded, f64, u32), CodecError> {
     let t = it.target;
     let clip = if t.rate == platform_rate {
         it.converted.as_ref().clone()
@@ -463,7 +531,8 @@ fn encode_item(
     if let (Some(a), Some(b)) = (clip.loop_points, enc.loop_points) {
         exact *= b.len() as f64 / a.len() as f64;
     }
-    Ok((enc, exact))
+    let crc = bundle::crc32(&enc.data);
+    Ok((enc, exact, crc))
 }
 
 /// The hash of everything an export's bytes depend on.
@@ -530,16 +599,15 @@ fn pool(threads: usize) -> Pool {
 #[cfg(not(feature = "parallel"))]
 fn pool(_threads: usize) -> Pool {}
 
-/// `f` over `items`, in order; on the pool's threads with `parallel`.
+/// `f` on the pool's threads (rayon's global pool when it could not be built).
 #[cfg(feature = "parallel")]
-fn par_map<T: Sync, R: Send>(pool: &Pool, items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
-    use rayon::prelude::*;
+fn in_pool<R: Send>(pool: &Pool, f: impl FnOnce() -> R + Send) -> R {
     match pool {
-        Some(p) => p.install(|| items.par_iter().map(&f).collect()),
-        None => items.par_iter().map(&f).collect(),
+        Some(p) => p.install(f),
+        None => f(),
     }
 }
 #[cfg(not(feature = "parallel"))]
-fn par_map<T: Sync, R: Send>(_pool: &Pool, items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
-    items.iter().map(f).collect()
+fn in_pool<R: Send>(_pool: &Pool, f: impl FnOnce() -> R + Send) -> R {
+    f()
 }

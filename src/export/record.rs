@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
+use super::trace::{Span, Stage, Tracer};
 use crate::behavior::compile::{load_from_bank, ClipLoadError, ClipStore, ClipUse};
 use crate::clip::{resample, Bank, Clip};
 
@@ -22,13 +23,15 @@ pub(crate) struct Asked {
 pub(crate) struct Recording {
     pub(crate) bank: Bank,
     pub(crate) asked: Mutex<BTreeMap<String, Asked>>,
+    tracer: Option<Tracer>,
 }
 
 impl Recording {
-    pub(crate) fn new(bank: Bank) -> Arc<Self> {
+    pub(crate) fn new(bank: Bank, tracer: Option<Tracer>) -> Arc<Self> {
         Arc::new(Self {
             bank,
             asked: Mutex::new(BTreeMap::new()),
+            tracer,
         })
     }
 
@@ -45,6 +48,7 @@ impl Recording {
 
 impl ClipStore for Recording {
     fn load(&self, name: &str, how: ClipUse, rate: f64) -> Result<(Clip, bool), ClipLoadError> {
+        let _span = Span::begin(self.tracer.as_ref(), Stage::Resample, name);
         let clip = load_from_bank(&self.bank, name, how)?;
         let converted = Arc::new(resample(&clip, rate));
         self.asked

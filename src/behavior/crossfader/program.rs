@@ -150,13 +150,17 @@ pub(crate) struct ResolvedLayer {
 
 impl CrossfaderProgram {
     /// Build from validated settings and the clips each layer resolved to
-    /// (`clips[i]` for `settings.layer[i]`), at `sample_rate`.
+    /// (`clips[i]` for `settings.layer[i]`), at `sample_rate`. Without `analyse`,
+    /// the layers are neither aligned nor measured (every pair's `auto` law
+    /// uncorrelated, no bands): a program only an export's check builds, which
+    /// drops it.
     pub(crate) fn build(
         s: &CrossfaderSettings,
         param_index: &dyn Fn(&str) -> usize,
         clips: Vec<ResolvedLayer>,
         sample_rate: f64,
         interpolation: Interpolation,
+        analyse: bool,
     ) -> Self {
         let set_names: Vec<(String, f64)> = match &s.second_axis {
             Some(a) => {
@@ -245,7 +249,7 @@ impl CrossfaderProgram {
             let mut found = Vec::with_capacity(idx.len().saturating_sub(1));
             for w in idx.windows(2) {
                 let (lo, hi) = (w[0], w[1]);
-                let f = (s.align || s.law == Law::Auto).then(|| {
+                let f = (analyse && (s.align || s.law == Law::Auto)).then(|| {
                     super::align::search(&program.layers[lo], &program.layers[hi], s.pitch_follow)
                 });
                 if let (true, Some(f)) = (s.align, &f) {
@@ -342,5 +346,6 @@ pub(crate) fn compile(
         layers,
         loader.sample_rate,
         loader.interpolation,
+        loader.analyse,
     ))
 }

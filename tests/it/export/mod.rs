@@ -15,6 +15,7 @@ mod reexport;
 mod render;
 mod scene;
 mod stream;
+mod threads;
 
 use std::path::PathBuf;
 

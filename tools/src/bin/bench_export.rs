@@ -16,7 +16,7 @@ use std::time::Instant;
 use animaudio::bundle::{Bundle, ClipDecoding, BUNDLE_FILE};
 use animaudio::clip::{ClipReader, EncodedClip, LoopPoints, PlaybackClip, CONTROL_FRAMES};
 use animaudio::codec::{encode, Codec, EncodeOptions};
-use animaudio::export::{export, ExportOptions};
+use animaudio::export::{export, ExportOptions, Stage, Tracer};
 use animaudio::interp::Interpolator;
 use animaudio::platform::Platform;
 use animaudio::{
@@ -27,10 +27,13 @@ use animaudio_tools::measure::thread_cpu;
 const HELP: &str =
     "bench_export: export, bundle compile and render costs, streamed against decoded up front
 
-usage: cargo run --release -p animaudio-tools --bin bench_export -- [--quick] [--platform NAME]
+usage: cargo run --release -p animaudio-tools --bin bench_export -- [--quick] [--platform NAME] [--trace [N]]
 
   --quick          one repetition, 5 s renders (default: 3 repetitions, 20 s renders)
   --platform NAME  the built-in platform to export for (default: ps2)
+  --trace [N]      only the export: N alternated 1- and 2-thread exports (default 5), each
+                   traced stage by stage and thread by thread (wall and thread CPU), the
+                   stages the threads wait in, the longest chain and the ideal speed-up
   --help           this text";
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -61,6 +64,12 @@ fn main() {
     let platform = Platform::builtin(platform_name).expect("a built-in platform");
     let reps = if quick { 1 } else { 3 };
     let out = std::env::temp_dir().join(format!("animaudio-bench-export-{}", std::process::id()));
+    if let Some(i) = args.iter().position(|a| a == "--trace") {
+        let n = args.get(i + 1).and_then(|a| a.parse().ok()).unwrap_or(5);
+        trace::run(&behaviours, &platform, &out, n);
+        let _ = std::fs::remove_dir_all(&out);
+        return;
+    }
     let time_export = |threads: usize| {
         let opts = ExportOptions {
             threads,
@@ -104,6 +113,23 @@ fn main() {
     println!("| 1 | {one:.2} | 1.00× |");
     println!("| 2 | {two:.2} | {:.2}× |", one / two);
     println!("re-export of unchanged inputs (nothing written): {again:.2} s");
+    {
+        // What limits the speed-up, from one traced 1-thread export (thread CPU,
+        // so the machine's load does not move it much); `--trace` for the timeline.
+        let (wall, spans) = trace::traced(&behaviours, &platform, &out, 1);
+        let f = trace::figures(wall, &spans);
+        println!(
+            "limit (traced 1-thread export, CPU): {:.3} s in all, longest job {:.3} s ({}), longest chain {:.3} s, \
+             serial {:.3} s → ideal on 2 threads {:.2}×, with the phases' barriers {:.2}×",
+            f.cpu,
+            f.longest.0,
+            f.longest.1,
+            f.chain,
+            f.serial,
+            f.cpu / (f.cpu / 2.0).max(f.chain),
+            f.cpu / f.barrier_bound
+        );
+    }
 
     let open_reps = if quick { 3 } else { 11 };
     let open = median(
@@ -298,6 +324,281 @@ fn decode_cost(quality: Quality, seconds_each: usize, reps: usize) {
                     b - a
                 );
             }
+        }
+    }
+}
+
+/// `--trace`: the export's timeline, stage by stage and thread by thread.
+mod trace {
+    use super::*;
+    use std::collections::BTreeMap;
+    use std::sync::Mutex;
+
+    /// One stage on one thread: wall seconds from the export's start, thread CPU
+    /// seconds it took, and the wall time the thread spent in stages nested in it.
+    #[derive(Debug, Clone)]
+    pub struct Span {
+        pub stage: Stage,
+        pub what: String,
+        pub thread: usize,
+        pub start: f64,
+        pub end: f64,
+        pub cpu: f64,
+        pub depth: usize,
+    }
+
+    struct Open {
+        stage: Stage,
+        what: String,
+        start: f64,
+        cpu: f64,
+    }
+
+    #[derive(Default)]
+    struct Log {
+        threads: std::collections::HashMap<std::thread::ThreadId, usize>,
+        open: BTreeMap<usize, Vec<Open>>,
+        done: Vec<Span>,
+    }
+
+    /// Export once on `threads`, traced: its wall seconds and its spans.
+    pub fn traced(
+        behaviours: &[PathBuf],
+        platform: &Platform,
+        out: &Path,
+        threads: usize,
+    ) -> (f64, Vec<Span>) {
+        let log = Arc::new(Mutex::new(Log::default()));
+        let t0 = Instant::now();
+        let l = log.clone();
+        let tracer = Tracer(Arc::new(move |stage: Stage, what: &str, begins: bool| {
+            let (wall, cpu) = (t0.elapsed().as_secs_f64(), thread_cpu());
+            let mut g = l.lock().unwrap();
+            let next = g.threads.len();
+            let thread = *g.threads.entry(std::thread::current().id()).or_insert(next);
+            let stack = g.open.entry(thread).or_default();
+            if begins {
+                stack.push(Open {
+                    stage,
+                    what: what.to_owned(),
+                    start: wall,
+                    cpu,
+                });
+            } else {
+                let o = stack.pop().expect("a stage ends after it begins");
+                assert_eq!(o.stage, stage, "stages nest");
+                let depth = stack.len();
+                g.done.push(Span {
+                    stage,
+                    what: o.what,
+                    thread,
+                    start: o.start,
+                    end: wall,
+                    cpu: cpu - o.cpu,
+                    depth,
+                });
+            }
+        }));
+        let opts = ExportOptions {
+            threads,
+            trace: Some(tracer),
+            ..ExportOptions::default()
+        };
+        let _ = std::fs::remove_dir_all(out);
+        let start = Instant::now();
+        let r = export(behaviours, platform, out, &opts, &|_, _, _| {}).expect("export");
+        let wall = start.elapsed().as_secs_f64();
+        assert!(r.written);
+        let spans = std::mem::take(&mut log.lock().unwrap().done);
+        (wall, spans)
+    }
+
+    /// The figures of one traced export.
+    pub struct Figures {
+        pub wall: f64,
+        /// CPU of the top-level spans.
+        pub cpu: f64,
+        /// Per stage: (count, CPU sum, longest CPU, wall from first begin to last end).
+        pub stages: BTreeMap<Stage, (usize, f64, f64, f64)>,
+        /// Per thread: (wall busy in top-level spans, CPU).
+        pub threads: Vec<(f64, f64)>,
+        /// The longest single top-level span's CPU and what it was.
+        pub longest: (f64, String),
+        /// The longest chain: serial stages plus the longest job of each parallel
+        /// phase (CPU).
+        pub chain: f64,
+        /// The bound on 2 threads with the phases' barriers: per parallel phase
+        /// max(sum / 2, longest job), plus the serial stages (CPU).
+        pub barrier_bound: f64,
+        /// CPU of the serial stages (plan, assemble, write).
+        pub serial: f64,
+    }
+
+    pub fn figures(wall: f64, spans: &[Span]) -> Figures {
+        let top: Vec<&Span> = spans.iter().filter(|s| s.depth == 0).collect();
+        let mut stages: BTreeMap<Stage, (usize, f64, f64, f64)> = BTreeMap::new();
+        let mut window: BTreeMap<Stage, (f64, f64)> = BTreeMap::new();
+        for s in spans {
+            let e = stages.entry(s.stage).or_default();
+            e.0 += 1;
+            e.1 += s.cpu;
+            e.2 = e.2.max(s.cpu);
+            let w = window
+                .entry(s.stage)
+                .or_insert((f64::INFINITY, f64::NEG_INFINITY));
+            w.0 = w.0.min(s.start);
+            w.1 = w.1.max(s.end);
+        }
+        for (st, (a, b)) in window {
+            stages.get_mut(&st).unwrap().3 = b - a;
+        }
+        let n = top.iter().map(|s| s.thread + 1).max().unwrap_or(1);
+        let mut threads = vec![(0.0, 0.0); n];
+        for s in &top {
+            threads[s.thread].0 += s.end - s.start;
+            threads[s.thread].1 += s.cpu;
+        }
+        let longest = top
+            .iter()
+            .max_by(|a, b| a.cpu.total_cmp(&b.cpu))
+            .map_or((0.0, String::new()), |s| {
+                (s.cpu, format!("{:?} {}", s.stage, short(&s.what)))
+            });
+        // The phases the export waits between: the compiles (their clips' resampling
+        // inside them), the hash beside the encodes, then the serial rest.
+        let phase = |st: Stage| match st {
+            Stage::Compile | Stage::Resample => 0,
+            Stage::Hash | Stage::Encode => 1,
+            _ => 2,
+        };
+        let (mut sums, mut maxes) = ([0.0f64; 3], [0.0f64; 3]);
+        for s in &top {
+            let p = phase(s.stage);
+            sums[p] += s.cpu;
+            maxes[p] = maxes[p].max(s.cpu);
+        }
+        let chain = maxes[0] + maxes[1] + sums[2];
+        let barrier_bound = (sums[0] / 2.0).max(maxes[0]) + (sums[1] / 2.0).max(maxes[1]) + sums[2];
+        Figures {
+            wall,
+            cpu: top.iter().map(|s| s.cpu).sum(),
+            stages,
+            threads,
+            longest,
+            chain,
+            barrier_bound,
+            serial: sums[2],
+        }
+    }
+
+    fn short(what: &str) -> String {
+        Path::new(what)
+            .file_stem()
+            .map_or_else(|| what.to_owned(), |s| s.to_string_lossy().into_owned())
+    }
+
+    pub fn run(behaviours: &[PathBuf], platform: &Platform, out: &Path, n: usize) {
+        let mut one = Vec::new();
+        let mut two = Vec::new();
+        // Alternated, so that the machine's swings fall on both.
+        for _ in 0..n {
+            let (w, s) = traced(behaviours, platform, out, 1);
+            one.push(figures(w, &s));
+            let (w, s) = traced(behaviours, platform, out, 2);
+            two.push(figures(w, &s));
+        }
+        let med = |v: &[Figures], f: &dyn Fn(&Figures) -> f64| median(v.iter().map(f).collect());
+        let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+        println!(
+            "traced export of {} behaviours for {} ({n} alternated pairs, medians; load {})",
+            behaviours.len(),
+            platform.name,
+            load.split_whitespace()
+                .take(3)
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+        let ratios: Vec<f64> = one.iter().zip(&two).map(|(a, b)| a.wall / b.wall).collect();
+        println!(
+            "wall: 1 thread {:.3} s, 2 threads {:.3} s; speed-up per pair {} → median {:.2}×",
+            med(&one, &|f| f.wall),
+            med(&two, &|f| f.wall),
+            ratios
+                .iter()
+                .map(|r| format!("{r:.2}"))
+                .collect::<Vec<_>>()
+                .join(" "),
+            median(ratios.clone())
+        );
+        println!(
+            "CPU: 1 thread {:.3} s, 2 threads {:.3} s (sum over threads)",
+            med(&one, &|f| f.cpu),
+            med(&two, &|f| f.cpu)
+        );
+        println!("\n| stage | jobs | CPU s, 1 thread | longest job | wall window, 1 thread | wall window, 2 threads |");
+        println!("|---|---|---|---|---|---|");
+        let stages: Vec<Stage> = one[0].stages.keys().copied().collect();
+        for st in stages {
+            let g = |v: &[Figures], i: usize| {
+                med(v, &|f| {
+                    f.stages.get(&st).map_or(0.0, |e| match i {
+                        1 => e.1,
+                        2 => e.2,
+                        _ => e.3,
+                    })
+                })
+            };
+            println!(
+                "| {st:?} | {} | {:.3} | {:.3} | {:.3} | {:.3} |",
+                one[0].stages[&st].0,
+                g(&one, 1),
+                g(&one, 2),
+                g(&one, 3),
+                g(&two, 3)
+            );
+        }
+        let t = &two[two.len() / 2];
+        println!(
+            "\n2-thread export, thread by thread (one run: {:.3} s wall)",
+            t.wall
+        );
+        println!("| thread | busy wall s | CPU s | idle wall s |");
+        println!("|---|---|---|---|");
+        for (i, (busy, cpu)) in t.threads.iter().enumerate() {
+            println!("| {i} | {busy:.3} | {cpu:.3} | {:.3} |", t.wall - busy);
+        }
+        let sum = med(&one, &|f| f.cpu);
+        let chain = med(&one, &|f| f.chain);
+        let bound = med(&one, &|f| f.barrier_bound);
+        println!(
+            "\nlongest job {:.3} s ({}); longest chain (each parallel phase's longest job + the serial stages) {chain:.3} s",
+            one[one.len() / 2].longest.0,
+            one[one.len() / 2].longest.1
+        );
+        println!(
+            "ideal speed-up on 2 threads: sum of CPU / max(sum / 2, longest chain) = {:.2}×; \
+             with the phases' barriers (compiles | hash beside encodes | serial: each max(sum / 2, its longest job), serial whole) {:.2}×",
+            sum / (sum / 2.0).max(chain),
+            sum / bound
+        );
+        println!("\n2-thread timeline of that run (top-level stages, wall ms)");
+        let (w, spans) = traced(behaviours, platform, out, 2);
+        let _ = w;
+        let mut top: Vec<&Span> = spans.iter().filter(|s| s.depth == 0).collect();
+        top.sort_by(|a, b| a.start.total_cmp(&b.start));
+        for s in top
+            .iter()
+            .filter(|s| s.stage != Stage::Encode || s.end - s.start > 0.01)
+        {
+            println!(
+                "  thread {} {:>7.1} – {:>7.1}  {:?} {} (CPU {:.1} ms)",
+                s.thread,
+                s.start * 1e3,
+                s.end * 1e3,
+                s.stage,
+                short(&s.what),
+                s.cpu * 1e3
+            );
         }
     }
 }
