@@ -32,7 +32,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 pub use budget::BudgetError;
-pub use trace::{Stage, Tracer};
+pub use trace::{Stage, TraceFn, Tracer};
 
 use crate::behavior::compile::ClipUse;
 use crate::behavior::{Behavior, BehaviorError};

@@ -32,11 +32,14 @@ pub enum Stage {
     Loose,
 }
 
+/// What a [`Tracer`] calls: `(stage, what, begins)`.
+pub type TraceFn = dyn Fn(Stage, &str, bool) + Send + Sync;
+
 /// Receives `(stage, what, begins)`: `begins` is true as the stage begins on the
 /// calling thread, false as it ends there; `what` names the behaviour or clip (or
 /// the platform for the serial stages).
 #[derive(Clone)]
-pub struct Tracer(pub Arc<dyn Fn(Stage, &str, bool) + Send + Sync>);
+pub struct Tracer(pub Arc<TraceFn>);
 
 impl fmt::Debug for Tracer {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
