@@ -229,3 +229,39 @@ pub(super) unsafe fn path(ptr: *const c_char, len: usize, what: &str) -> Result<
         Ok(PathBuf::from(unsafe { text(ptr, len, what) }?))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::ffi::CStr;
+
+    use super::*;
+
+    fn last() -> String {
+        // SAFETY: `last_error` points to this thread's NUL-terminated message.
+        unsafe { CStr::from_ptr(last_error()) }
+            .to_string_lossy()
+            .into_owned()
+    }
+
+    /// A C caller that gets `ANIMAUDIO_ERROR_PANIC` reads what went wrong from
+    /// `animaudio_last_error`: the panic's own message, whether it was a literal
+    /// (`&str`) or formatted (`String`), and a placeholder for any other payload.
+    #[test]
+    fn a_caught_panic_leaves_its_message_for_the_caller() {
+        let prefix = "internal error in animaudio (a bug; please report it): ";
+        let literal = guard(|| panic!("the literal reason"));
+        assert_eq!(literal, ANIMAUDIO_ERROR_PANIC);
+        assert_eq!(last(), format!("{prefix}the literal reason"));
+        let n = 7;
+        let formatted = guard(|| panic!("formatted reason {n}"));
+        assert_eq!(formatted, ANIMAUDIO_ERROR_PANIC);
+        assert_eq!(last(), format!("{prefix}formatted reason 7"));
+        let other = guard(|| std::panic::panic_any(42u8));
+        assert_eq!(other, ANIMAUDIO_ERROR_PANIC);
+        assert_eq!(last(), format!("{prefix}(no message)"));
+        // A failure that is not a panic keeps its own message.
+        let failed = guard(|| Err(Failure::null("out")));
+        assert_eq!(failed, ANIMAUDIO_ERROR_NULL_POINTER);
+        assert_eq!(last(), "out is a null pointer");
+    }
+}

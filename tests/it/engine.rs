@@ -429,5 +429,6 @@ fn particles_move_on_while_their_instance_is_virtual() {
 
 mod mix;
 mod ramp;
+mod rank;
 mod resume;
 mod timing;

@@ -11,10 +11,10 @@ filters() {
     src/export/*) echo "$IT -- -- export::budget export::cli export::reexport export::corrupt export::scene export::render export::loose" ;;
     src/scene/bands.rs|src/scene/reverb.rs|src/scene/space.rs) echo "$BOTH -- -- scene::" ;;
     src/scene/*) echo "$IT -- -- scene::" ;;
-    src/capi/control.rs) echo "$BOTH -- -- capi::" ;;
+    src/capi/control.rs|src/capi/guard.rs) echo "$BOTH -- -- capi::" ;;
     src/capi/*) echo "$IT -- -- capi::" ;;
     src/dsp/limiter.rs) echo "$BOTH -- -- limiter::disabled limiter::under_the limiter::output_does limiter::the_gain limiter::settings limiter::reset dsp::limiter" ;;
-    src/render/*) echo "$IT -- -- sound:: params:: engine::timing cli::render" ;;
+    src/render/*) echo "$IT -- -- sound:: params:: engine::timing engine::rank cli::render" ;;
     src/engine/voices.rs) echo "$BOTH -- -- engine::" ;;
     src/engine/*) echo "$IT -- -- engine::" ;;
     src/clip/*) echo "$BOTH -- -- clip:: wav:: resample:: export::stream" ;;
@@ -36,6 +36,7 @@ filters() {
     src/cli/*|src/main.rs) echo "$IT -- -- cli:: export::cli scene::cli" ;;
     src/quality.rs) echo "$IT -- -- sound:: synth::settings" ;;
     src/dsp/*) echo "$BOTH -- -- dsp:: sound::" ;;
+    src/parallel.rs) echo "$BOTH -- -- crossfader" ;;
     src/sink/*) echo "$IT -- -- cli::render cli::atomic hostile::" ;;
     *) echo "$IT" ;;
   esac

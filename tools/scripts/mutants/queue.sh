@@ -1,17 +1,24 @@
 #!/usr/bin/env bash
-# MUT: the scratch directory holding tree/ (git archive + target/debug), list.txt, out/.
+# MUT: the scratch directory holding tree/ (git archive + target/debug), list.txt, out/;
+# TREE: another such tree (default $MUT/tree), to run a second queue beside the first.
 MUT=${MUT:-/tmp/mut}
 # Run each sampled mutant (sample TSV: file, n, index, name) in the scratch tree.
+# NEXTEST=1: the tests under cargo-nextest, stopping at the first failure (a caught
+# mutant costs one failing test, not the whole filter); the filters are the same.
 source "$(dirname "$0")/filters.sh"
+TIMEOUT=${TIMEOUT:-150}
 tsv=$1; tag=$2
-cd ${MUT}/tree
+cd ${TREE:-${MUT}/tree}
 while IFS=$'\t' read -r f n i name; do
   [ -e ${MUT}/STOP ] && break
   re=$(printf '%s' "$name" | sed -e 's/[][\\.^$*+?(){}|]/\\&/g')
   slug=$(echo "$f" | tr '/.' '__')-$i
   args=$(filters "$f")
+  if [ -n "$NEXTEST" ]; then
+    args="--test-tool=nextest ${args/ -- -- / -- --max-fail=1:immediate -- }"
+  fi
   echo "$(date +%T) start $name" >> ${MUT}/queue_$tag.log
-  eval cargo mutants --in-place --baseline=skip --timeout 150 --build-timeout 600 -f "'$f'" --re "'^$re\$'" -o ${MUT}/out/$tag-$slug $args > ${MUT}/out/$tag-$slug.log 2>&1
+  eval cargo mutants --in-place --baseline=skip --timeout $TIMEOUT --build-timeout 600 -f "'$f'" --re "'^$re\$'" -o ${MUT}/out/$tag-$slug $args > ${MUT}/out/$tag-$slug.log 2>&1
   grep -E '^(MISSED|CAUGHT|TIMEOUT|UNVIABLE|ok)|mutants? tested|Found' ${MUT}/out/$tag-$slug.log | tr '\n' ' ' >> ${MUT}/queue_$tag.log
   echo >> ${MUT}/queue_$tag.log
 done < "$tsv"

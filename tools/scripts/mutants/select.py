@@ -13,6 +13,14 @@ for l in lst:
 done = set("""src/sink/wav.rs src/engine/command.rs src/engine/event.rs src/scene/distance.rs
 src/platform/mod.rs src/scene/doppler.rs src/dsp/loudness.rs src/diagnostic.rs src/bundle/format.rs
 src/synth/string.rs src/synth/modal/contact.rs src/codec/decoder.rs src/scene/pan.rs""".split())
+# Round 1 of stop 23 (docs/mutants.md, "This run"): not sampled again by stop 24.
+done |= set("""src/bundle/checksum.rs src/bundle/mod.rs src/bundle/store.rs src/capi/bundle.rs
+src/capi/control.rs src/capi/guard.rs src/capi/renderer.rs src/codec/container.rs src/codec/dsp_adpcm.rs
+src/codec/frame_search.rs src/codec/ima.rs src/codec/loop_points.rs src/codec/mod.rs src/codec/pcm16.rs
+src/codec/ps_adpcm.rs src/codec/resample_loop.rs src/codec/xbox.rs src/dsp/limiter.rs src/export/budget.rs
+src/export/loose.rs src/export/mod.rs src/export/record.rs src/render/instance.rs src/scene/air.rs
+src/scene/bands.rs src/scene/compile.rs src/scene/file.rs src/scene/mod.rs src/scene/occlusion.rs
+src/scene/offline.rs src/scene/reverb.rs src/scene/running.rs src/scene/space.rs""".split())
 skip = {"src/playback/mod.rs"}
 prio = ["src/codec/", "src/bundle/", "src/export/", "src/scene/", "src/capi/", "src/dsp/limiter.rs",
         "src/render/", "src/engine/", "src/clip/", "src/program.rs", "src/behavior/", "src/param/",
