@@ -717,3 +717,25 @@ fn no_input_panics_truncations_and_byte_flips() {
         }
     }
 }
+
+/// `Clip::interleaved` is what a caller hands to a WAV writer or a sound card: frame
+/// by frame, the channels in order (`L R L R …`), every sample once. Distinct
+/// values per channel and frame, so a sample out of place or lost shows.
+#[test]
+fn a_clip_interleaves_frame_by_frame_channels_in_order() {
+    for channels in 1..=3usize {
+        let frames = 5usize;
+        let clip = Clip {
+            name: "c".to_owned(),
+            sample_rate: 48_000.0,
+            channels: (0..channels)
+                .map(|c| (0..frames).map(|i| (10 * i + c) as f32).collect())
+                .collect(),
+            loop_points: None,
+        };
+        let want: Vec<f32> = (0..frames)
+            .flat_map(|i| (0..channels).map(move |c| (10 * i + c) as f32))
+            .collect();
+        assert_eq!(clip.interleaved(), want, "{channels} channel(s)");
+    }
+}

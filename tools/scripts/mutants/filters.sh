@@ -14,7 +14,7 @@ filters() {
     src/capi/control.rs|src/capi/guard.rs) echo "$BOTH -- -- capi::" ;;
     src/capi/*) echo "$IT -- -- capi::" ;;
     src/dsp/limiter.rs) echo "$BOTH -- -- limiter::disabled limiter::under_the limiter::output_does limiter::the_gain limiter::settings limiter::reset dsp::limiter" ;;
-    src/render/*) echo "$IT -- -- sound:: params:: engine::timing engine::rank cli::render" ;;
+    src/render/*) echo "$IT -- -- sound:: params:: engine::timing engine::rank engine::the_engine_is_bit_identical_to_the_offline_render" ;;
     src/engine/voices.rs) echo "$BOTH -- -- engine::" ;;
     src/engine/*) echo "$IT -- -- engine::" ;;
     src/clip/*) echo "$BOTH -- -- clip:: wav:: resample:: export::stream" ;;

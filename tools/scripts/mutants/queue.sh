@@ -13,6 +13,11 @@ while IFS=$'\t' read -r f n i name; do
   [ -e ${MUT}/STOP ] && break
   re=$(printf '%s' "$name" | sed -e 's/[][\\.^$*+?(){}|]/\\&/g')
   slug=$(echo "$f" | tr '/.' '__')-$i
+  # CLAIM=1: two queues (two trees) may take one list from either end; each
+  # mutant goes to whichever reaches it first.
+  if [ -n "$CLAIM" ]; then
+    mkdir -p ${MUT}/claim; mkdir ${MUT}/claim/$slug 2>/dev/null || continue
+  fi
   args=$(filters "$f")
   if [ -n "$NEXTEST" ]; then
     args="--test-tool=nextest ${args/ -- -- / -- --max-fail=1:immediate -- }"

@@ -1,6 +1,7 @@
 import os
 MUT = os.environ.get('MUT', '/tmp/mut')
-# Per-file table from the sample runs (s1, s2: before) and the after runs (a).
+# Per-file table from the sample runs (s1, s2, s3: before; a later tag replaces an
+# earlier one for the same mutant) and the after runs (a).
 import json, glob, os, collections
 lst = [l.rstrip('\n') for l in open(MUT + '/list.txt')]
 count = collections.Counter(l.split(':', 1)[0] for l in lst)
@@ -14,7 +15,7 @@ def outcomes(prefix):
             res[sc['Mutant']['name']] = short.get(o['summary'], o['summary'])
     return res
 before = {}
-for p in ['s1', 's2']: before.update(outcomes(p))
+for p in ['s1', 's2', 's3']: before.update(outcomes(p))
 after = outcomes('a')
 files = collections.OrderedDict()
 for name, r in before.items():
