@@ -181,3 +181,27 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod limit_tests {
+    use std::io::Cursor;
+
+    use super::*;
+
+    /// A WAV's sizes are 32-bit: a render that would pass what the file can hold is
+    /// refused with a clear error, counted in bytes of the chosen format (4 a float
+    /// sample, 2 a 16-bit one), never written on into a header that wraps round. The
+    /// room left is set low here to stand for a file already near 4 GiB.
+    #[test]
+    fn samples_past_the_room_a_wav_has_left_are_refused_to_the_byte() {
+        for (format, width) in [(SampleFormat::Float32, 4), (SampleFormat::Pcm16, 2)] {
+            let mut cursor = Cursor::new(Vec::new());
+            let mut w = WavEncoder::new(&mut cursor, 1, 48_000, format).unwrap();
+            w.room = 100;
+            let fits = vec![0.25f32; 100 / width];
+            w.write(&fits).unwrap();
+            let err = w.write(&[0.25]).unwrap_err().to_string();
+            assert!(err.contains("too long for a WAV file"), "{format:?}: {err}");
+        }
+    }
+}

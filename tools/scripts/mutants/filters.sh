@@ -17,7 +17,10 @@ filters() {
     src/render/*) echo "$IT -- -- sound:: params:: engine::timing engine::rank engine::the_engine_is_bit_identical_to_the_offline_render" ;;
     src/engine/voices.rs) echo "$BOTH -- -- engine::" ;;
     src/engine/*) echo "$IT -- -- engine::" ;;
-    src/clip/*) echo "$BOTH -- -- clip:: wav:: resample:: export::stream" ;;
+    src/clip/encoded.rs|src/clip/reader.rs) echo "$BOTH -- -- clip:: wav:: resample:: export::stream" ;;
+    # The two long streaming tests (corrupt payloads, long loops with random seeks)
+    # take 60-300 s at load 10-14: kept for the streamed clip's files only.
+    src/clip/*) echo "$BOTH -- -- clip:: wav:: resample:: export::stream --skip export::stream::corrupt_payloads --skip export::stream::long_loops" ;;
     src/program.rs) echo "$IT -- -- algorithms:: sound::" ;;
     src/behavior/crossfader/*) echo "$BOTH -- -- crossfader" ;;
     src/behavior/particles/*) echo "$BOTH -- -- particles" ;;
