@@ -739,3 +739,46 @@ fn a_clip_interleaves_frame_by_frame_channels_in_order() {
         assert_eq!(clip.interleaved(), want, "{channels} channel(s)");
     }
 }
+
+/// A clip whose WAV carries a loop (`smpl`) but that a behaviour plays as a
+/// one-shot (a burst's particle) plays once and ends: the loop is dropped, not
+/// followed, so the hit does not ring on as a drone.
+#[test]
+fn a_looped_wav_played_as_a_one_shot_plays_once() {
+    let dir = crate::util::TempDir::new("wav-one-shot-loop");
+    let frames = 4800u32;
+    let data: Vec<u8> = (0..frames)
+        .flat_map(|i| (((i as f32 * 0.05).sin() * 12_000.0) as i16).to_le_bytes())
+        .collect();
+    let file = riff(&[
+        chunk(b"fmt ", &fmt(PCM, 1, 48_000, 16)),
+        chunk(b"data", &data),
+        chunk(b"smpl", &smpl(0, frames - 1)),
+    ]);
+    std::fs::write(dir.path("looped.wav"), file).unwrap();
+    let toml = "algorithm = \"burst\"\nbank = \".\"\n[burst]\n\
+                count = { to = [1.0, 1.0] }\nduration_ms = { to = [0.0, 0.0] }\n\
+                [burst.pool]\nclips = [\"looped\"]\n";
+    let config = animaudio::CompileOptions {
+        sample_rate: 48_000.0,
+        quality: animaudio::Quality::Game,
+    };
+    let program = crate::util::compile(&dir, "one", toml, &config);
+    let hit = program.trigger_id("hit").unwrap();
+    let mut inst = program.instance(1);
+    inst.trigger_at(hit, 0, 1.0).unwrap();
+    let out = crate::util::render_blocks(&mut inst, 4 * 4800, 256);
+    assert!(
+        crate::util::rms(&out[..2 * 4800]) > 0.05,
+        "the hit is heard"
+    );
+    // Once through (0.1 s), and silent well before a second time round would end
+    // (slack for where the particle starts and for its smoothing).
+    let tail = &out[2 * 2 * 4800..];
+    let last = tail.iter().rposition(|&s| s != 0.0);
+    assert!(
+        last.is_none(),
+        "sound at frame {}, two clip lengths on",
+        last.unwrap_or(0) / 2 + 2 * 4800
+    );
+}

@@ -27,6 +27,7 @@ filters() {
     src/behavior/flow/*) echo "$IT -- -- algorithms::flow" ;;
     src/behavior/burst/*) echo "$IT -- -- algorithms::burst" ;;
     src/behavior/cycle/*) echo "$IT -- -- algorithms::cycle" ;;
+    src/behavior/compile.rs) echo "$IT -- -- algorithms:: hostile:: diagnostics:: wav::a_looped_wav" ;;
     src/behavior/*) echo "$IT -- -- algorithms:: hostile:: diagnostics::" ;;
     src/param/*) echo "$BOTH -- -- param" ;;
     src/synth/modal/*) echo "$IT -- -- synth::modal synth::contact" ;;
