@@ -231,6 +231,8 @@ fn auto_with_align_takes_the_correlation_where_the_layers_are_aligned() {
         &config(Quality::Game),
     );
     let gains: Vec<f64> = p.layer_gains(1500.0).iter().map(|g| g.gain).collect();
+    // One gain per layer: an empty list would pass the check below vacuously.
+    assert_eq!(gains.len(), 2, "one gain per layer: {gains:?}");
     assert!(
         gains.iter().all(|g| (g - 0.5).abs() < 0.02),
         "midpoint gains {gains:?}, want 0.5 each (aligned ρ = 1)"

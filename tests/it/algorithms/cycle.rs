@@ -247,3 +247,14 @@ fn the_cli_takes_switch_names_and_refuses_unknown_ones() {
     let (ok, err) = run(&["--trigger", "step@0.5", "--trigger", "step@1"]);
     assert!(ok, "{err}");
 }
+
+/// What `inspect` prints of a cycle names how it is driven: its rate and the
+/// parameter behind it, and the switch that chooses the set.
+#[test]
+fn inspect_says_what_drives_a_cycle() {
+    let dir = TempDir::new("cycle-describe");
+    let text = footsteps(&dir).describe();
+    assert!(text.contains("algorithm: cycle, rate"), "{text}");
+    assert!(text.contains("speed"), "{text}");
+    assert!(text.contains("switch: surface chooses the set"), "{text}");
+}

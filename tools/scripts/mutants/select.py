@@ -21,6 +21,13 @@ src/codec/ps_adpcm.rs src/codec/resample_loop.rs src/codec/xbox.rs src/dsp/limit
 src/export/loose.rs src/export/mod.rs src/export/record.rs src/render/instance.rs src/scene/air.rs
 src/scene/bands.rs src/scene/compile.rs src/scene/file.rs src/scene/mod.rs src/scene/occlusion.rs
 src/scene/offline.rs src/scene/reverb.rs src/scene/running.rs src/scene/space.rs""".split())
+# Round 1 of stop 24: not sampled again by the next run.
+done |= set("""src/behavior/algorithm.rs src/behavior/burst/mod.rs src/behavior/compile.rs
+src/behavior/crossfader/mod.rs src/behavior/cycle/mod.rs src/behavior/mod.rs src/clip/bank.rs
+src/clip/encoded.rs src/clip/mod.rs src/clip/playback.rs src/clip/reader.rs src/clip/resample.rs
+src/clip/wav.rs src/clip/wav_encode.rs src/dsp/filter.rs src/dsp/random.rs src/dsp/simd.rs
+src/dsp/window.rs src/engine/control.rs src/engine/renderer.rs src/engine/voices.rs src/parallel.rs
+src/program.rs src/render/offline.rs src/render/scenario.rs src/render/sink.rs""".split())
 skip = {"src/playback/mod.rs"}
 prio = ["src/codec/", "src/bundle/", "src/export/", "src/scene/", "src/capi/", "src/dsp/limiter.rs",
         "src/render/", "src/engine/", "src/clip/", "src/program.rs", "src/behavior/", "src/param/",
