@@ -11,19 +11,23 @@ filters() {
     src/export/*) echo "$IT -- -- export::budget export::cli export::reexport export::corrupt export::scene export::render export::loose" ;;
     src/scene/bands.rs|src/scene/reverb.rs|src/scene/space.rs) echo "$BOTH -- -- scene::" ;;
     src/scene/*) echo "$IT -- -- scene::" ;;
-    src/capi/control.rs) echo "$BOTH -- -- capi::" ;;
+    src/capi/control.rs|src/capi/guard.rs) echo "$BOTH -- -- capi::" ;;
     src/capi/*) echo "$IT -- -- capi::" ;;
     src/dsp/limiter.rs) echo "$BOTH -- -- limiter::disabled limiter::under_the limiter::output_does limiter::the_gain limiter::settings limiter::reset dsp::limiter" ;;
-    src/render/*) echo "$IT -- -- sound:: params:: engine::timing cli::render" ;;
+    src/render/*) echo "$IT -- -- sound:: params:: engine::timing engine::rank engine::the_engine_is_bit_identical_to_the_offline_render" ;;
     src/engine/voices.rs) echo "$BOTH -- -- engine::" ;;
     src/engine/*) echo "$IT -- -- engine::" ;;
-    src/clip/*) echo "$BOTH -- -- clip:: wav:: resample:: export::stream" ;;
+    src/clip/encoded.rs|src/clip/reader.rs) echo "$BOTH -- -- clip:: wav:: resample:: export::stream" ;;
+    # The two long streaming tests (corrupt payloads, long loops with random seeks)
+    # take 60-300 s at load 10-14: kept for the streamed clip's files only.
+    src/clip/*) echo "$BOTH -- -- clip:: wav:: resample:: export::stream --skip export::stream::corrupt_payloads --skip export::stream::long_loops" ;;
     src/program.rs) echo "$IT -- -- algorithms:: sound::" ;;
     src/behavior/crossfader/*) echo "$BOTH -- -- crossfader" ;;
     src/behavior/particles/*) echo "$BOTH -- -- particles" ;;
     src/behavior/flow/*) echo "$IT -- -- algorithms::flow" ;;
     src/behavior/burst/*) echo "$IT -- -- algorithms::burst" ;;
     src/behavior/cycle/*) echo "$IT -- -- algorithms::cycle" ;;
+    src/behavior/compile.rs) echo "$IT -- -- algorithms:: hostile:: diagnostics:: wav::a_looped_wav" ;;
     src/behavior/*) echo "$IT -- -- algorithms:: hostile:: diagnostics::" ;;
     src/param/*) echo "$BOTH -- -- param" ;;
     src/synth/modal/*) echo "$IT -- -- synth::modal synth::contact" ;;
@@ -36,6 +40,7 @@ filters() {
     src/cli/*|src/main.rs) echo "$IT -- -- cli:: export::cli scene::cli" ;;
     src/quality.rs) echo "$IT -- -- sound:: synth::settings" ;;
     src/dsp/*) echo "$BOTH -- -- dsp:: sound::" ;;
+    src/parallel.rs) echo "$BOTH -- -- crossfader" ;;
     src/sink/*) echo "$IT -- -- cli::render cli::atomic hostile::" ;;
     *) echo "$IT" ;;
   esac
