@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::lattice::{Grid, Lattice, Place};
 use super::Problem;
 use crate::Quality;
 
@@ -127,21 +128,30 @@ pub struct NetworkSpec {
     /// The splintering force burst a break applies (unit amplitude, scaled by the
     /// spring's force at the break); empty for none.
     pub snap_noise: Vec<f64>,
+    /// The masses' grid, if they lie on one: the explicit integrators then step the
+    /// neighbour springs as arrays ([`Grid`]); `None` for any network.
+    pub grid: Option<Grid>,
 }
 
 #[derive(Debug, Clone, Copy)]
 struct Spring {
     spec: SpringSpec,
+    /// Its ends' slots (see [`Network`]'s `u`).
+    a: usize,
+    b: usize,
+    /// Whether the lattice or the per-spring pass computes its force.
+    place: Place,
     /// Elongation at which it breaks (strain limit × length, m).
     break_at: f64,
     broken: bool,
 }
 
-/// The unbroken springs as structure-of-arrays, in build order (the order each mass
-/// sums their forces in): what the per-step loops read, without the spec's options
-/// and branches. The ground is mass `n`, whose displacement and velocity stay
-/// exactly 0.0, so a grounded spring computes `u[a] − 0.0` as the spec's form does
-/// and needs no branch. A break removes its spring in place.
+/// The unbroken springs of the per-spring pass (all of them without a lattice) as
+/// structure-of-arrays, in build order (the order each mass sums their forces in):
+/// what the per-step loops read, without the spec's options and branches. Ends are
+/// slots; the ground is a slot whose displacement and velocity stay exactly 0.0, so
+/// a grounded spring computes `u[a] − 0.0` as the spec's form does and needs no
+/// branch. A break removes its spring in place.
 #[derive(Debug, Clone, Default)]
 struct Lines {
     a: Vec<usize>,
@@ -157,7 +167,7 @@ struct Lines {
     static_n: Vec<f64>,
     /// The spring each entry is.
     id: Vec<usize>,
-    /// Each spring's entry, or [`BROKEN`].
+    /// Each spring's entry, or [`BROKEN`] (also for a spring in the lattice).
     slot: Vec<usize>,
 }
 
@@ -237,6 +247,10 @@ struct Snap {
 const MAX_SNAPS: usize = 4;
 
 /// A running network. Built once (allocates); [`Network::step`] does not allocate.
+///
+/// Per-mass state lives in slots: `base` ground slots, the `n` masses in order, then
+/// more ground slots (one without a lattice, `base = 0`, the ground at slot `n`;
+/// the lattice's `ny` on each side, see [`Lattice`]).
 #[derive(Debug, Clone)]
 pub struct Network {
     integrator: Integrator,
@@ -245,17 +259,22 @@ pub struct Network {
     substeps: u32,
     omega_max: f64,
     mass: Vec<f64>,
+    /// Slot of mass 0.
+    base: usize,
+    /// Per slot (0 on ground slots).
     inv_mass: Vec<f64>,
     air: f64,
-    /// `air · mass`, per mass (the damping force is `(α·m)·v`).
+    /// `air · mass`, per slot (the damping force is `(α·m)·v`).
     air_mass: Vec<f64>,
     springs: Vec<Spring>,
+    /// The neighbour springs of a grid, for the explicit integrators.
+    lattice: Option<Lattice>,
     lines: Lines,
     /// Springs that can break or slip (the others need no check after a step).
     watched: Vec<Watch>,
     alarm: Alarm,
-    /// Displacements, velocities and accelerations of the `n` masses and the ground
-    /// (index `n`: `u` and `v` stay 0.0; `acc[n]` and `rhs[n]` are scratch).
+    /// Displacements, velocities, external forces and accelerations per slot (on
+    /// ground slots `u`, `v` and `force` stay 0.0; `acc` and `rhs[n]` are scratch).
     u: Vec<f64>,
     v: Vec<f64>,
     force: Vec<f64>,
@@ -374,6 +393,29 @@ impl Network {
             }
         };
         let h = dt_s / f64::from(substeps);
+        let lattice = match spec.grid {
+            None => None,
+            Some(g) => match Lattice::new(g, &spec.springs, n) {
+                // The implicit solve has its own spring pass.
+                Some(l) if integrator != Integrator::Trapezoidal => Some(l),
+                Some(_) => None,
+                None => {
+                    return Err(Problem::new(
+                        "grid",
+                        format!("a {} × {} grid does not hold {n} masses", g.nx, g.ny),
+                    ))
+                }
+            },
+        };
+        let (lattice, places) = match lattice {
+            Some((l, p)) => (Some(l), p),
+            None => (None, vec![Place::Line; spec.springs.len()]),
+        };
+        let (base, slots, ground) = match &lattice {
+            Some(l) => (l.base(), l.len(), 0),
+            None => (0, n + 1, n),
+        };
+        let slot = |i: usize| i + base;
         let bw = spec
             .springs
             .iter()
@@ -383,29 +425,47 @@ impl Network {
         let springs: Vec<Spring> = spec
             .springs
             .iter()
-            .map(|&spec| Spring {
+            .zip(&places)
+            .map(|(&spec, &place)| Spring {
                 spec,
+                a: slot(spec.a),
+                b: spec.b.map_or(ground, slot),
+                place,
                 break_at: spec.strain_limit * spec.length_m,
                 broken: false,
             })
             .collect();
-        let other = |s: &SpringSpec| s.b.unwrap_or(n);
+        let listed: Vec<&Spring> = springs.iter().filter(|s| s.place == Place::Line).collect();
+        let mut entry = vec![BROKEN; springs.len()];
+        for (e, (id, _)) in springs
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.place == Place::Line)
+            .enumerate()
+        {
+            entry[id] = e;
+        }
         let lines = Lines {
-            a: spec.springs.iter().map(|s| s.a).collect(),
-            b: spec.springs.iter().map(other).collect(),
-            k: spec.springs.iter().map(|s| s.k).collect(),
-            c: spec.springs.iter().map(|s| s.c).collect(),
-            offset: vec![0.0; spec.springs.len()],
-            break_at: springs.iter().map(|s| s.break_at).collect(),
-            static_n: springs
+            a: listed.iter().map(|s| s.a).collect(),
+            b: listed.iter().map(|s| s.b).collect(),
+            k: listed.iter().map(|s| s.spec.k).collect(),
+            c: listed.iter().map(|s| s.spec.c).collect(),
+            offset: vec![0.0; listed.len()],
+            break_at: listed.iter().map(|s| s.break_at).collect(),
+            static_n: listed
                 .iter()
                 .map(|s| match s.spec.friction {
                     Some(f) if s.spec.k > 0.0 => f.static_n,
                     _ => f64::INFINITY,
                 })
                 .collect(),
-            id: (0..spec.springs.len()).collect(),
-            slot: (0..spec.springs.len()).collect(),
+            id: springs
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.place == Place::Line)
+                .map(|(i, _)| i)
+                .collect(),
+            slot: entry,
         };
         let watched: Vec<Watch> = springs
             .iter()
@@ -413,8 +473,8 @@ impl Network {
             .filter(|(_, s)| s.spec.strain_limit.is_finite() || s.spec.friction.is_some())
             .map(|(i, s)| Watch {
                 spring: i,
-                a: s.spec.a,
-                b: other(&s.spec),
+                a: s.a,
+                b: s.b,
                 k: s.spec.k,
                 break_at: s.break_at,
                 friction: s.spec.friction.map(|f| (f.static_n, f.kinetic_n)),
@@ -433,23 +493,32 @@ impl Network {
                 })
                 .collect(),
         };
+        let per_slot = |f: &dyn Fn(f64) -> f64| {
+            let mut x = vec![0.0; slots];
+            for (x, &m) in x[base..].iter_mut().zip(&spec.masses) {
+                *x = f(m);
+            }
+            x
+        };
         let mut net = Self {
             integrator,
             h,
             substeps,
             omega_max,
             mass: spec.masses.clone(),
-            inv_mass: spec.masses.iter().map(|m| 1.0 / m).collect(),
+            base,
+            inv_mass: per_slot(&|m| 1.0 / m),
             air: spec.air_damping,
-            air_mass: spec.masses.iter().map(|m| spec.air_damping * m).collect(),
+            air_mass: per_slot(&|m| spec.air_damping * m),
             springs,
+            lattice,
             lines,
             watched,
             alarm,
-            u: vec![0.0; n + 1],
-            v: vec![0.0; n + 1],
-            force: vec![0.0; n],
-            acc: vec![0.0; n + 1],
+            u: vec![0.0; slots],
+            v: vec![0.0; slots],
+            force: vec![0.0; slots],
+            acc: vec![0.0; slots],
             acc_stale: true,
             alarm_seen: false,
             bw,
@@ -492,19 +561,19 @@ impl Network {
 
     /// Displacements in m.
     pub fn positions(&self) -> &[f64] {
-        &self.u[..self.mass.len()]
+        &self.u[self.base..self.base + self.mass.len()]
     }
 
     /// Velocities in m/s.
     pub fn velocities(&self) -> &[f64] {
-        &self.v[..self.mass.len()]
+        &self.v[self.base..self.base + self.mass.len()]
     }
 
     /// Scale every velocity by `keep` (as [`Network::set_state`] with each mass's own
     /// displacement and `keep` times its velocity would).
     pub fn scale_velocities(&mut self, keep: f64) {
-        let n = self.mass.len();
-        for v in &mut self.v[..n] {
+        let (b0, n) = (self.base, self.mass.len());
+        for v in &mut self.v[b0..b0 + n] {
             *v *= keep;
         }
         self.acc_stale = true;
@@ -513,12 +582,12 @@ impl Network {
     /// Set the external force on every mass (N; `f` holds one per mass), held until
     /// changed: [`Network::set_force`] for each, in one pass.
     pub fn set_forces(&mut self, f: &[f64]) {
-        let n = self.mass.len();
+        let (b0, n) = (self.base, self.mass.len());
         for (((f, force), acc), inv) in f[..n]
             .iter()
-            .zip(&mut self.force[..n])
-            .zip(&mut self.acc[..n])
-            .zip(&self.inv_mass)
+            .zip(&mut self.force[b0..b0 + n])
+            .zip(&mut self.acc[b0..b0 + n])
+            .zip(&self.inv_mass[b0..])
         {
             let df = f - *force;
             *force += df;
@@ -528,22 +597,24 @@ impl Network {
 
     /// Set the initial displacement and velocity of mass `i`.
     pub fn set_state(&mut self, i: usize, u: f64, v: f64) {
-        let n = self.mass.len();
-        self.u[..n][i] = u;
-        self.v[..n][i] = v;
+        let (b0, n) = (self.base, self.mass.len());
+        self.u[b0..b0 + n][i] = u;
+        self.v[b0..b0 + n][i] = v;
         self.acc_stale = true;
     }
 
     /// Set the external force on mass `i` (N), held until changed.
     pub fn set_force(&mut self, i: usize, f: f64) {
-        self.add_force(i, f - self.force[i]);
+        let (b0, n) = (self.base, self.mass.len());
+        self.add_force(i, f - self.force[b0..b0 + n][i]);
     }
 
     /// Add `df` N to the external force on mass `i`. The stored acceleration is
     /// linear in the force, so it is updated in place rather than recomputed.
     fn add_force(&mut self, i: usize, df: f64) {
-        self.force[i] += df;
-        self.acc[i] += df * self.inv_mass[i];
+        let (b0, n) = (self.base, self.mass.len());
+        self.force[b0..b0 + n][i] += df;
+        self.acc[b0..b0 + n][i] += df * self.inv_mass[b0 + i];
     }
 
     /// Joint slips so far.
@@ -572,7 +643,7 @@ impl Network {
         let kinetic: f64 = self
             .mass
             .iter()
-            .zip(&self.v)
+            .zip(&self.v[self.base..])
             .map(|(m, v)| 0.5 * m * v * v)
             .sum();
         let elastic: f64 = self
@@ -590,9 +661,28 @@ impl Network {
 
     /// Elongation of unbroken spring `i` about its slid rest offset.
     fn elongation(&self, i: usize) -> f64 {
+        let s = &self.springs[i];
+        self.u[s.a] - self.u[s.b] - self.offset(i)
+    }
+
+    /// Rest offset of spring `i` from sliding (0 for a spring in the lattice, which
+    /// has no friction, and for a broken one).
+    fn offset(&self, i: usize) -> f64 {
         let l = &self.lines;
-        let s = l.slot[i];
-        self.u[l.a[s]] - self.u[l.b[s]] - l.offset[s]
+        l.offset.get(l.slot[i]).copied().unwrap_or(0.0)
+    }
+
+    /// With a lattice: one acceleration pass at the current state, and each mass's
+    /// acceleration and external force (for the lattice's tests).
+    #[cfg(test)]
+    pub(super) fn lattice_pass(&mut self) -> Option<(Vec<f64>, Vec<f64>)> {
+        self.lattice.as_ref()?;
+        self.accelerations();
+        let (b0, n) = (self.base, self.mass.len());
+        Some((
+            self.acc[b0..b0 + n].to_vec(),
+            self.force[b0..b0 + n].to_vec(),
+        ))
     }
 
     /// Advance by one output sample. Real-time safe: no allocation.
@@ -610,9 +700,9 @@ impl Network {
             }
             self.joints();
         }
-        let n = self.mass.len();
+        let (b0, n) = (self.base, self.mass.len());
         // Velocities of a network at rest decay towards denormals: zero them first.
-        for v in &mut self.v[..n] {
+        for v in &mut self.v[b0..b0 + n] {
             if v.abs() < TINY_SPEED {
                 *v = 0.0;
             }
@@ -623,29 +713,35 @@ impl Network {
             x.iter()
                 .fold(false, |o, x| o | !x.is_finite() | (x.abs() >= DIVERGED))
         };
-        if out(&self.u[..n]) | out(&self.v[..n]) {
+        if out(&self.u[b0..b0 + n]) | out(&self.v[b0..b0 + n]) {
             self.u.fill(0.0);
             self.v.fill(0.0);
             self.diverged = true;
         }
     }
 
-    /// Accelerations at (u, v) into `acc`. Each mass sums its spring forces in
-    /// build order, as the springs' own loop does.
+    /// Accelerations at (u, v) into `acc`. Without a lattice each mass sums its
+    /// spring forces in build order, as the springs' own loop does; with one, the
+    /// lattice's sums first, then the per-spring pass's in build order.
     fn accelerations(&mut self) {
-        let n = self.mass.len();
-        for (((a, f), am), vi) in self.acc[..n]
-            .iter_mut()
-            .zip(&self.force)
-            .zip(&self.air_mass)
-            .zip(&self.v[..n])
-        {
-            *a = f - am * vi;
+        let (b0, n, len) = (self.base, self.mass.len(), self.u.len());
+        let mut any = false;
+        if let Some(lattice) = &mut self.lattice {
+            any =
+                lattice.accelerations(&self.u, &self.v, &self.force, &self.air_mass, &mut self.acc);
+        } else {
+            for (((a, f), am), vi) in self.acc[..n]
+                .iter_mut()
+                .zip(&self.force)
+                .zip(&self.air_mass)
+                .zip(&self.v[..n])
+            {
+                *a = f - am * vi;
+            }
         }
-        let (u, v, acc) = (&self.u[..=n], &self.v[..=n], &mut self.acc[..=n]);
+        let (u, v, acc) = (&self.u[..len], &self.v[..len], &mut self.acc[..len]);
         let l = &self.lines;
         let limits = l.break_at.iter().zip(&l.static_n);
-        let mut any = false;
         for (((((&a, &b), k), c), offset), (break_at, static_n)) in
             l.a.iter()
                 .zip(&l.b)
@@ -654,8 +750,8 @@ impl Network {
                 .zip(&l.offset)
                 .zip(limits)
         {
-            assert!(a < n && b <= n);
-            // SAFETY: just checked: `u`, `v` and `acc` hold n + 1 entries. (The check
+            assert!(a < len && b < len);
+            // SAFETY: just checked: `u`, `v` and `acc` hold `len` entries. (The check
             // is one compare per spring where indexing would make six, in the
             // network's hottest loop; `new` refuses springs naming a mass that does
             // not exist, so it never fails.)
@@ -671,13 +767,13 @@ impl Network {
             // The alarm's test, on the elongation it would compute itself.
             any |= (e.abs() > *break_at) | ((k * e).abs() > *static_n);
             let f = k * e + c * (va - vb);
-            // SAFETY: as above. The ground's entry (b = n) is scratch.
+            // SAFETY: as above. The ground's entry is scratch.
             unsafe {
                 *acc.get_unchecked_mut(a) -= f;
                 *acc.get_unchecked_mut(b) += f;
             }
         }
-        for (a, im) in self.acc[..n].iter_mut().zip(&self.inv_mass) {
+        for (a, im) in self.acc[b0..b0 + n].iter_mut().zip(&self.inv_mass[b0..]) {
             *a *= im;
         }
         self.alarm_seen = any;
@@ -685,8 +781,13 @@ impl Network {
 
     fn explicit_euler(&mut self) {
         self.accelerations();
-        let (h, n) = (self.h, self.mass.len());
-        for ((u, v), a) in self.u[..n].iter_mut().zip(&mut self.v[..n]).zip(&self.acc) {
+        let (h, b0, n) = (self.h, self.base, self.mass.len());
+        let acc = &self.acc[b0..b0 + n];
+        for ((u, v), a) in self.u[b0..b0 + n]
+            .iter_mut()
+            .zip(&mut self.v[b0..b0 + n])
+            .zip(acc)
+        {
             *u += h * *v;
             *v += h * a;
         }
@@ -694,8 +795,13 @@ impl Network {
 
     fn symplectic_euler(&mut self) {
         self.accelerations();
-        let (h, n) = (self.h, self.mass.len());
-        for ((u, v), a) in self.u[..n].iter_mut().zip(&mut self.v[..n]).zip(&self.acc) {
+        let (h, b0, n) = (self.h, self.base, self.mass.len());
+        let acc = &self.acc[b0..b0 + n];
+        for ((u, v), a) in self.u[b0..b0 + n]
+            .iter_mut()
+            .zip(&mut self.v[b0..b0 + n])
+            .zip(acc)
+        {
             *v += h * a;
             *u += h * *v;
         }
@@ -706,16 +812,21 @@ impl Network {
             self.accelerations();
             self.acc_stale = false;
         }
-        let (h, n) = (self.h, self.mass.len());
+        let (h, b0, n) = (self.h, self.base, self.mass.len());
         // `0.5 * h * a` rounds as (0.5·h)·a.
         let half = 0.5 * h;
-        for ((u, v), a) in self.u[..n].iter_mut().zip(&mut self.v[..n]).zip(&self.acc) {
+        let acc = &self.acc[b0..b0 + n];
+        for ((u, v), a) in self.u[b0..b0 + n]
+            .iter_mut()
+            .zip(&mut self.v[b0..b0 + n])
+            .zip(acc)
+        {
             *v += half * a;
             *u += h * *v;
         }
         // Damping sees the half-step velocity (the scheme stays explicit).
         self.accelerations();
-        for (v, a) in self.v[..n].iter_mut().zip(&self.acc) {
+        for (v, a) in self.v[b0..b0 + n].iter_mut().zip(&self.acc[b0..b0 + n]) {
             *v += half * a;
         }
     }
@@ -814,7 +925,8 @@ impl Network {
         let limits = al.k.iter().zip(&al.break_at).zip(&al.static_n);
         let mut any = false;
         for (((&a, &b), j), ((&k, &break_at), &static_n)) in ends.zip(limits) {
-            // A broken spring's thresholds are infinite: any offset does.
+            // A broken spring's thresholds are infinite: any offset does (and one in
+            // the lattice has none).
             let offset = l.offset.get(l.slot[j.spring]).copied().unwrap_or(0.0);
             let e = u[a] - u[b] - offset;
             any |= (e.abs() > break_at) | ((k * e).abs() > static_n);
@@ -841,9 +953,12 @@ impl Network {
             if self.springs[j.spring].broken {
                 continue;
             }
-            let e = self.u[j.a] - self.u[j.b] - self.lines.offset[self.lines.slot[j.spring]];
+            let e = self.u[j.a] - self.u[j.b] - self.offset(j.spring);
             if e.abs() > j.break_at {
                 self.springs[j.spring].broken = true;
+                if let Some(lattice) = &mut self.lattice {
+                    lattice.cut(self.springs[j.spring].place);
+                }
                 self.alarm.break_at[w] = f64::INFINITY;
                 self.alarm.static_n[w] = f64::INFINITY;
                 self.breaks += 1;
@@ -872,8 +987,8 @@ impl Network {
                     // Sliding the rest offset by ds changes the spring force by k·ds.
                     let df = j.k * ds;
                     self.acc[j.a] += df * self.inv_mass[j.a];
-                    if let Some(b) = self.springs[j.spring].spec.b {
-                        self.acc[b] -= df * self.inv_mass[b];
+                    if self.springs[j.spring].spec.b.is_some() {
+                        self.acc[j.b] -= df * self.inv_mass[j.b];
                     }
                 }
             }

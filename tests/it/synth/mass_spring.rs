@@ -5,7 +5,7 @@ use crate::alloc_guard::allocations;
 use crate::util::{peak, rms};
 
 use animaudio::synth::mass_spring::{
-    Integrator, Network, NetworkSpec, Settings, SpringSpec, Stepping,
+    Grid, Integrator, Network, NetworkSpec, Settings, SpringSpec, Stepping,
 };
 use animaudio::synth::{Model, SynthRng};
 use animaudio::Quality;
@@ -259,6 +259,74 @@ fn undamped_energy_is_conserved() {
 }
 
 #[test]
+fn lattice_steps_the_grid_as_the_per_spring_pass_does() {
+    // The same damped 8 × 3 grid with and without its grid hint: the lattice sums
+    // each mass's forces in another order, so the bits differ, but only by rounding.
+    // Over 0.5 s of free ringing (about 20 periods of the lowest mode, 24 000 steps)
+    // the two stay within 1e-9 of the motion's size; a spring misplaced in the
+    // arrays (wrong neighbour, wrong sign, a dropped damper) is off by tens of
+    // percent within a period.
+    let mut spec = grid(2.0e6);
+    for (i, s) in spec.springs.iter_mut().enumerate() {
+        s.c = 2.0 + (i % 5) as f64;
+        s.k *= 1.0 + 0.1 * (i % 3) as f64;
+    }
+    spec.air_damping = 4.0;
+    let on_grid = NetworkSpec {
+        grid: Some(Grid { nx: 8, ny: 3 }),
+        ..spec.clone()
+    };
+    for integrator in [Integrator::SymplecticEuler, Integrator::Verlet] {
+        let stepping = Stepping::Auto {
+            omega_dt: 1.8,
+            min: 1,
+        };
+        let mut a = Network::new(&spec, integrator, DT, stepping).unwrap();
+        let mut b = Network::new(&on_grid, integrator, DT, stepping).unwrap();
+        let mut rng = SynthRng::seed_from_u64(9);
+        for i in 0..a.len() {
+            let (u, v) = (
+                1e-3 * (rng.random::<f64>() - 0.5),
+                rng.random::<f64>() - 0.5,
+            );
+            a.set_state(i, u, v);
+            b.set_state(i, u, v);
+        }
+        a.set_force(4, -3.0);
+        b.set_force(4, -3.0);
+        let (mut worst, mut size) = (0.0f64, 0.0f64);
+        for _ in 0..24_000 {
+            a.step();
+            b.step();
+            for (x, y) in a.positions().iter().zip(b.positions()) {
+                worst = worst.max((x - y).abs());
+                size = size.max(x.abs());
+            }
+        }
+        println!(
+            "{}: lattice within {:.2e} of the per-spring pass (motion up to {size:.2e} m)",
+            integrator.name(),
+            worst / size
+        );
+        assert!(size > 1e-5, "{integrator:?}: the grid should ring");
+        assert!(
+            worst < 1e-9 * size,
+            "{integrator:?}: lattice off by {worst:e} m"
+        );
+    }
+}
+
+#[test]
+fn a_grid_that_does_not_hold_the_masses_is_refused() {
+    let spec = NetworkSpec {
+        grid: Some(Grid { nx: 7, ny: 3 }),
+        ..grid(1e6)
+    };
+    let p = Network::new(&spec, Integrator::Verlet, DT, Stepping::Fixed(1)).unwrap_err();
+    assert_eq!(p.field, "grid");
+}
+
+#[test]
 fn overstrained_spring_breaks_with_a_transient() {
     // A chain of 10 masses between ground springs, pulled down harder and harder at
     // its middle; the spring beside the pull has a low strain limit.
@@ -271,21 +339,30 @@ fn overstrained_spring_breaks_with_a_transient() {
         s.strain_limit = if x == 5 { 0.01 } else { f64::INFINITY };
         springs.push(s);
     }
-    let spec = NetworkSpec {
+    let chain = NetworkSpec {
         masses: vec![0.2; n],
         springs,
         air_damping: 1.0,
         snap_noise: (0..1200)
             .map(|i| ((i * 7919) % 200) as f64 / 100.0 - 1.0)
             .collect(),
+        grid: None,
     };
-    for integrator in [
-        Integrator::SymplecticEuler,
-        Integrator::Verlet,
-        Integrator::Trapezoidal,
+    // Each scheme, and the explicit ones also on the lattice (the chain is a 10 × 1
+    // grid), where the break cuts a spring out of the arrays.
+    let lattice = NetworkSpec {
+        grid: Some(Grid { nx: n, ny: 1 }),
+        ..chain.clone()
+    };
+    for (spec, integrator) in [
+        (&chain, Integrator::SymplecticEuler),
+        (&chain, Integrator::Verlet),
+        (&chain, Integrator::Trapezoidal),
+        (&lattice, Integrator::SymplecticEuler),
+        (&lattice, Integrator::Verlet),
     ] {
         let mut net = Network::new(
-            &spec,
+            spec,
             integrator,
             DT,
             Stepping::Auto {
@@ -475,10 +552,12 @@ fn plank_snaps_audibly_and_rings_on() {
 fn stepping_a_network_never_allocates_even_as_joints_slip_and_springs_break() {
     // A chain whose middle spring breaks and whose grounded end joint slips while it
     // is timed: the rare paths (the break's refactor, the splinter burst) included.
-    for integrator in [
-        Integrator::SymplecticEuler,
-        Integrator::Verlet,
-        Integrator::Trapezoidal,
+    for (integrator, on_grid) in [
+        (Integrator::SymplecticEuler, false),
+        (Integrator::Verlet, false),
+        (Integrator::Trapezoidal, false),
+        (Integrator::SymplecticEuler, true),
+        (Integrator::Verlet, true),
     ] {
         let n = 8;
         let mut springs = vec![spring(0, None, 4e4), spring(n - 1, None, 4e4)];
@@ -498,6 +577,7 @@ fn stepping_a_network_never_allocates_even_as_joints_slip_and_springs_break() {
             snap_noise: (0..64)
                 .map(|i| ((i * 37 % 11) as f64 - 5.0) / 5.0)
                 .collect(),
+            grid: on_grid.then_some(Grid { nx: n, ny: 1 }),
         };
         let mut net = Network::new(
             &spec,
@@ -524,6 +604,9 @@ fn stepping_a_network_never_allocates_even_as_joints_slip_and_springs_break() {
             net.breaks(),
             net.slips()
         );
-        assert_eq!(allocated, 0, "{integrator:?}: stepping allocated");
+        assert_eq!(
+            allocated, 0,
+            "{integrator:?} (lattice: {on_grid}): stepping allocated"
+        );
     }
 }
