@@ -76,6 +76,7 @@ impl Links {
     /// Forces of the springs joining slots q and q + d into `f`, and whether any of
     /// them is past its breaking elongation. The loop is element-wise (no
     /// reduction but the flag), so vectorising it keeps every bit.
+    #[inline(always)]
     fn forces(&mut self, u: &[f64], v: &[f64], d: usize) -> bool {
         let m = self.f.len();
         let (ua, ub) = (&u[..m], &u[d..d + m]);
@@ -97,6 +98,7 @@ impl Links {
 
     /// Add each mass slot's net force from these springs: the one from below
     /// (q − d) pulls it, the one above (q) pushes it.
+    #[inline(always)]
     fn gather(&self, acc: &mut [f64], lo: usize, hi: usize, d: usize) {
         let f = &self.f;
         for ((a, below), above) in acc[lo..hi]
@@ -198,6 +200,7 @@ impl Lattice {
     /// the first term only, 0); whether a spring is past its breaking elongation.
     /// Each mass sums in this order: its external and air force, then (the force of
     /// the spring before it − the one after it) along, then the same across.
+    #[inline(always)]
     pub(super) fn accelerations(
         &mut self,
         u: &[f64],
@@ -383,6 +386,58 @@ mod tests {
         // The joint, the diagonal, the second spring at a place, the column-boundary link.
         assert_eq!(lines, vec![n - 4, n - 3, n - 2, n - 1]);
         assert!(Lattice::new(Grid { nx: 4, ny: 3 }, &s.springs, 15).is_none());
+    }
+
+    /// The AVX2 build of the step and the baseline build agree bit for bit over a
+    /// second of a plank creaking and breaking (on a CPU without AVX2 both are the
+    /// baseline and the test says so).
+    #[test]
+    fn avx2_step_agrees_with_the_baseline_bit_for_bit() {
+        let grid = Grid { nx: 5, ny: 3 };
+        let mut s = spec(Some(grid));
+        // A joint that slips and a spring that breaks, on the rare paths too.
+        let last = s.springs.len() - 4;
+        s.springs[last].friction = Some(Friction {
+            static_n: 0.05,
+            kinetic_n: 0.02,
+        });
+        // Spring 9 joins mass 4 and the loaded mass 7 along row 1.
+        s.springs[9].strain_limit = 1e-6 / s.springs[9].length_m;
+        s.snap_noise = (0..100)
+            .map(|i| ((i * 13 % 7) as f64 - 3.0) / 3.0)
+            .collect();
+        let mut wide = false;
+        let mut nets: Vec<Network> = [false, true]
+            .iter()
+            .map(|&on| {
+                let mut net =
+                    Network::new(&s, Integrator::Verlet, 1.0 / 48_000.0, Stepping::Fixed(1))
+                        .unwrap();
+                wide |= net.use_avx2(on);
+                net
+            })
+            .collect();
+        if !wide {
+            println!("no AVX2 on this CPU: the baseline build only");
+        }
+        for i in 0..48_000 {
+            let f = -30.0 * (i as f64 / 4000.0).min(1.0);
+            for net in &mut nets {
+                net.set_force(7, f);
+                net.step();
+            }
+            let (a, b) = (nets[0].positions(), nets[1].positions());
+            assert!(
+                a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "step {i}: the builds differ"
+            );
+        }
+        assert!(
+            nets[0].slips() > 0 && nets[0].breaks() > 0,
+            "slipped {} broke {}",
+            nets[0].slips(),
+            nets[0].breaks()
+        );
     }
 
     #[test]

@@ -243,6 +243,20 @@ struct Snap {
     at: usize,
 }
 
+/// Whether a network steps with the AVX2 build: with a lattice (whose loops it
+/// widens; the per-spring pass gains nothing), where the CPU runs it.
+fn lattice_avx2(lattice: bool) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        lattice && crate::dsp::simd::Isa::Avx2.is_supported()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = lattice;
+        false
+    }
+}
+
 /// Up to this many splinter bursts sound at once.
 const MAX_SNAPS: usize = 4;
 
@@ -269,6 +283,9 @@ pub struct Network {
     springs: Vec<Spring>,
     /// The neighbour springs of a grid, for the explicit integrators.
     lattice: Option<Lattice>,
+    /// Step with the AVX2 build ([`Network::step_avx2`]): a lattice, on a CPU that
+    /// runs it.
+    avx2: bool,
     lines: Lines,
     /// Springs that can break or slip (the others need no check after a step).
     watched: Vec<Watch>,
@@ -511,6 +528,7 @@ impl Network {
             air: spec.air_damping,
             air_mass: per_slot(&|m| spec.air_damping * m),
             springs,
+            avx2: lattice_avx2(lattice.is_some()),
             lattice,
             lines,
             watched,
@@ -569,14 +587,15 @@ impl Network {
         &self.v[self.base..self.base + self.mass.len()]
     }
 
-    /// Scale every velocity by `keep` (as [`Network::set_state`] with each mass's own
-    /// displacement and `keep` times its velocity would).
+    /// Scale every velocity by `keep`. The stored acceleration stays: Verlet's is
+    /// that of the last half-step velocity, which this does not touch (recomputing
+    /// it would cost a second spring pass per sample while a patch settles), and the
+    /// other schemes compute theirs afresh each step.
     pub fn scale_velocities(&mut self, keep: f64) {
         let (b0, n) = (self.base, self.mass.len());
         for v in &mut self.v[b0..b0 + n] {
             *v *= keep;
         }
-        self.acc_stale = true;
     }
 
     /// Set the external force on every mass (N; `f` holds one per mass), held until
@@ -687,6 +706,34 @@ impl Network {
 
     /// Advance by one output sample. Real-time safe: no allocation.
     pub fn step(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only when the CPU runs AVX2.
+            unsafe { self.step_avx2() };
+            return;
+        }
+        self.step_body();
+    }
+
+    /// [`Network::step`] compiled for AVX2: the lattice's loops over slots run four
+    /// lanes wide. No FMA, and the loops are element-wise, so every bit is the
+    /// baseline build's (a test steps both and compares).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn step_avx2(&mut self) {
+        self.step_body();
+    }
+
+    /// Turn the AVX2 build of the step off (or on, where the CPU runs it); whether
+    /// it is on.
+    #[cfg(test)]
+    pub(super) fn use_avx2(&mut self, on: bool) -> bool {
+        self.avx2 = on && lattice_avx2(self.lattice.is_some());
+        self.avx2
+    }
+
+    #[inline(always)]
+    fn step_body(&mut self) {
         if self.diverged {
             return;
         }
@@ -701,19 +748,18 @@ impl Network {
             self.joints();
         }
         let (b0, n) = (self.base, self.mass.len());
-        // Velocities of a network at rest decay towards denormals: zero them first.
-        for v in &mut self.v[b0..b0 + n] {
+        // Velocities of a network at rest decay towards denormals: zero them first,
+        // then check both displacement and velocity, in one pass. Folded without an
+        // early exit (and `|`, not `||`) so that the loop vectorises.
+        let bad = |x: f64| !x.is_finite() | (x.abs() >= DIVERGED);
+        let mut out = false;
+        for (u, v) in self.u[b0..b0 + n].iter().zip(&mut self.v[b0..b0 + n]) {
             if v.abs() < TINY_SPEED {
                 *v = 0.0;
             }
+            out |= bad(*u) | bad(*v);
         }
-        // Folded without an early exit (and `|`, not `||`) so that the loop
-        // vectorises.
-        let out = |x: &[f64]| {
-            x.iter()
-                .fold(false, |o, x| o | !x.is_finite() | (x.abs() >= DIVERGED))
-        };
-        if out(&self.u[b0..b0 + n]) | out(&self.v[b0..b0 + n]) {
+        if out {
             self.u.fill(0.0);
             self.v.fill(0.0);
             self.diverged = true;
@@ -723,6 +769,7 @@ impl Network {
     /// Accelerations at (u, v) into `acc`. Without a lattice each mass sums its
     /// spring forces in build order, as the springs' own loop does; with one, the
     /// lattice's sums first, then the per-spring pass's in build order.
+    #[inline(always)]
     fn accelerations(&mut self) {
         let (b0, n, len) = (self.base, self.mass.len(), self.u.len());
         let mut any = false;
@@ -779,6 +826,7 @@ impl Network {
         self.alarm_seen = any;
     }
 
+    #[inline(always)]
     fn explicit_euler(&mut self) {
         self.accelerations();
         let (h, b0, n) = (self.h, self.base, self.mass.len());
@@ -793,6 +841,7 @@ impl Network {
         }
     }
 
+    #[inline(always)]
     fn symplectic_euler(&mut self) {
         self.accelerations();
         let (h, b0, n) = (self.h, self.base, self.mass.len());
@@ -807,6 +856,7 @@ impl Network {
         }
     }
 
+    #[inline(always)]
     fn verlet(&mut self) {
         if self.acc_stale {
             self.accelerations();
