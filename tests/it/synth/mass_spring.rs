@@ -263,9 +263,9 @@ fn lattice_steps_the_grid_as_the_per_spring_pass_does() {
     // The same damped 8 × 3 grid with and without its grid hint: the lattice sums
     // each mass's forces in another order, so the bits differ, but only by rounding.
     // Over 0.5 s of free ringing (about 20 periods of the lowest mode, 24 000 steps)
-    // the two stay within 1e-9 of the motion's size; a spring misplaced in the
-    // arrays (wrong neighbour, wrong sign, a dropped damper) is off by tens of
-    // percent within a period.
+    // the two stay within 1e-12 of the motion's size (measured 2.2e-15); a spring
+    // misplaced in the arrays (wrong neighbour, wrong sign, a dropped damper) is off
+    // by tens of percent within a period.
     let mut spec = grid(2.0e6);
     for (i, s) in spec.springs.iter_mut().enumerate() {
         s.c = 2.0 + (i % 5) as f64;
@@ -310,7 +310,7 @@ fn lattice_steps_the_grid_as_the_per_spring_pass_does() {
         );
         assert!(size > 1e-5, "{integrator:?}: the grid should ring");
         assert!(
-            worst < 1e-9 * size,
+            worst < 1e-12 * size,
             "{integrator:?}: lattice off by {worst:e} m"
         );
     }
