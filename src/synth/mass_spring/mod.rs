@@ -518,8 +518,9 @@ impl Model for Settings {
         let pickup: Vec<f64> = (0..net.len()).map(|_| 0.5 + rng.random::<f64>()).collect();
         let mut state = State {
             prev_v: vec![0.0; net.len()],
+            forces: vec![0.0; net.len()],
+            columns: vec![0.0; st.nx],
             rows: vec![0.0; st.ny],
-            window: (0, 0),
             arrived: 0.5 - 0.5 * std::f64::consts::PI.cos(),
             net,
             nx: st.nx,
@@ -564,10 +565,11 @@ struct State {
     prev_v: Vec<f64>,
     dc_x: f64,
     dc_y: f64,
-    /// Scratch of `load`: the footprint's share of each row.
+    /// Scratch of `load`: the force on each mass, the footprint's share of each
+    /// column and row.
+    forces: Vec<f64>,
+    columns: Vec<f64>,
     rows: Vec<f64>,
-    /// The columns the footprint covered at the last sample (`lo..hi`).
-    window: (usize, usize),
     /// The arrival ramp once the walker is on (`0.5 − 0.5·cos π`, computed once).
     arrived: f64,
 }
@@ -576,10 +578,11 @@ impl State {
     /// Apply the walker's weight at time `t` (s): spread along the length over the
     /// nearest columns and split between the nearest rows.
     ///
-    /// Every mass's force is `−weight · column share · row share`; the shares are
-    /// zero outside the footprint, so only the columns under it now or a sample ago
-    /// are set (the others' forces stay 0, as setting them to 0 again would leave
-    /// them).
+    /// Every mass's force is `−weight · column share · row share`, set in one pass
+    /// ([`Network::set_forces`]); the shares are zero outside the footprint. (All of
+    /// them, every sample, not only the footprint's: that also takes back the
+    /// splinter burst's force of the last sample, which the network adds as a
+    /// change on the forces it holds, wherever the break is.)
     fn load(&mut self, t: f64) {
         let w = &self.walker;
         let pos = (w.start * self.length_m + w.speed_m_s * t).clamp(0.0, self.length_m);
@@ -637,28 +640,20 @@ impl State {
             (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0,
             t * t * t / 6.0,
         ];
-        // Spline weight j falls on column x0 − 1 + j; `first` is that of j = 0.
-        let (nx, ny) = (self.nx as f64, self.ny);
-        let first = x0 - 1.0;
-        let lo = first.clamp(0.0, nx) as usize;
-        let hi = (first + 4.0).clamp(0.0, nx) as usize;
-        let (plo, phi) = self.window;
-        let (from, to) = if plo < phi {
-            (lo.min(plo), hi.max(phi))
-        } else {
-            (lo, hi)
-        };
-        for x in from..to {
-            let share = if (lo..hi).contains(&x) {
-                spline[(x as f64 - first) as usize]
-            } else {
-                0.0
-            };
-            for (y, r) in self.rows.iter().enumerate() {
-                self.net.set_force(x * ny + y, -weight * share * r);
+        self.columns.fill(0.0);
+        for (j, s) in spline.iter().enumerate() {
+            let x = x0 - 1.0 + j as f64;
+            if x >= 0.0 && x < self.nx as f64 {
+                self.columns[x as usize] = *s;
             }
         }
-        self.window = (lo, hi);
+        let ny = self.ny;
+        for (f, share) in self.forces.chunks_exact_mut(ny).zip(&self.columns) {
+            for (f, r) in f.iter_mut().zip(&self.rows) {
+                *f = -weight * share * r;
+            }
+        }
+        self.net.set_forces(&self.forces);
     }
 
     /// Let the structure settle under the walker on its way in: the 0.1 s before the
