@@ -38,8 +38,10 @@ use super::{Field, Model, Problem, SynthContext, SynthRng, Take};
 use crate::clip::Clip;
 use crate::Quality;
 
+mod lattice;
 mod network;
 
+pub use lattice::Grid;
 pub use network::{
     Friction, Integrator, Network, NetworkSpec, SpringSpec, Stepping, SAFE_OMEGA_DT,
 };
@@ -305,6 +307,7 @@ impl Settings {
                 springs,
                 air_damping: alpha,
                 snap_noise,
+                grid: Some(Grid { nx, ny }),
             },
             nx,
             ny,
@@ -576,7 +579,10 @@ impl State {
     /// nearest columns and split between the nearest rows.
     ///
     /// Every mass's force is `−weight · column share · row share`, set in one pass
-    /// ([`Network::set_forces`]); the shares are zero outside the footprint.
+    /// ([`Network::set_forces`]); the shares are zero outside the footprint. (All of
+    /// them, every sample, not only the footprint's: that also takes back the
+    /// splinter burst's force of the last sample, which the network adds as a
+    /// change on the forces it holds, wherever the break is.)
     fn load(&mut self, t: f64) {
         let w = &self.walker;
         let pos = (w.start * self.length_m + w.speed_m_s * t).clamp(0.0, self.length_m);
