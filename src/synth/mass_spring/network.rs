@@ -264,7 +264,7 @@ const MAX_SNAPS: usize = 4;
 ///
 /// Per-mass state lives in slots: `base` ground slots, the `n` masses in order, then
 /// more ground slots (one without a lattice, `base = 0`, the ground at slot `n`;
-/// the lattice's `ny` on each side, see [`Lattice`]).
+/// the lattice's `ny` on each side, see `lattice::Lattice`).
 #[derive(Debug, Clone)]
 pub struct Network {
     integrator: Integrator,
