@@ -268,33 +268,9 @@ fn main() {
         }
     }
     for (w, below) in settings {
-        let (mut least, mut brk) = (f64::INFINITY, f64::NAN);
-        for c in &compare {
-            let y = codec::decode_all_i16(&baseline::ima_windowed(&c.x, 48_000, w, below));
-            let m = codec::snr_db(&c.x, &y[0]) - c.best_tool();
-            least = least.min(m);
-            if c.stem == "break_01" {
-                brk = m;
-            }
-        }
-        let (mut s, mut e) = (0.0, 0.0);
-        for c in &clips {
-            let y = codec::decode_all_i16(&baseline::ima_windowed(&c.x, 48_000, w, below));
-            let (a, b) = energies(&c.x, &y[0]);
-            s += a;
-            e += b;
-        }
-        let speed = median(
-            (0..runs)
-                .map(|_| {
-                    let t = cpu_seconds();
-                    for c in &clips {
-                        std::hint::black_box(baseline::ima_windowed(&c.x, 48_000, w, below));
-                    }
-                    seconds / (cpu_seconds() - t)
-                })
-                .collect(),
-        );
+        let (least, brk, pooled, speed) = ima_row(&clips, &compare, runs, seconds, |x| {
+            baseline::ima_windowed(x, 48_000, w, below)
+        });
         println!(
             "| {w} | {} | {least:+.2} | {brk:+.2} | {:.2} | {speed:.0}× |",
             if w == 96 {
@@ -302,7 +278,7 @@ fn main() {
             } else {
                 below.to_string()
             },
-            db(s, e)
+            pooled
         );
     }
     println!();
@@ -532,6 +508,46 @@ fn bounds(root: &Path, quick: bool) {
     println!();
 }
 
+/// One row of the IMA quality-against-speed tables for an encoder: its least
+/// margin over the better tool on the compare clips, its break_01 margin, the SNR
+/// of every bank clip pooled, and its encode speed (× real time, median of `runs`).
+fn ima_row(
+    clips: &[Clip],
+    compare: &[CompareClip],
+    runs: usize,
+    seconds: f64,
+    enc: impl Fn(&[i16]) -> codec::Encoded,
+) -> (f64, f64, f64, f64) {
+    let (mut least, mut brk) = (f64::INFINITY, f64::NAN);
+    for c in compare {
+        let y = codec::decode_all_i16(&enc(&c.x));
+        let m = codec::snr_db(&c.x, &y[0]) - c.best_tool();
+        least = least.min(m);
+        if c.stem == "break_01" {
+            brk = m;
+        }
+    }
+    let (mut s, mut e) = (0.0, 0.0);
+    for c in clips {
+        let y = codec::decode_all_i16(&enc(&c.x));
+        let (a, b) = energies(&c.x, &y[0]);
+        s += a;
+        e += b;
+    }
+    let speed = median(
+        (0..runs)
+            .map(|_| {
+                let t = cpu_seconds();
+                for c in clips {
+                    std::hint::black_box(enc(&c.x));
+                }
+                seconds / (cpu_seconds() - t)
+            })
+            .collect(),
+    );
+    (least, brk, db(s, e), speed)
+}
+
 /// The IMA live-range trellis at several reaches: margins on the compare clips,
 /// SNR of every clip pooled, encode speed.
 fn live_table(clips: &[Clip], compare: &[CompareClip], runs: usize, seconds: f64) {
@@ -549,37 +565,10 @@ fn live_table(clips: &[Clip], compare: &[CompareClip], runs: usize, seconds: f64
         (16.0, 88),
         (f32::INFINITY, 0),
     ] {
-        let (mut least, mut brk) = (f64::INFINITY, f64::NAN);
-        for c in compare {
-            let y = codec::decode_all_i16(&baseline::ima_live(&c.x, 48_000, reach, up));
-            let m = codec::snr_db(&c.x, &y[0]) - c.best_tool();
-            least = least.min(m);
-            if c.stem == "break_01" {
-                brk = m;
-            }
-        }
-        let (mut s, mut e) = (0.0, 0.0);
-        for c in clips {
-            let y = codec::decode_all_i16(&baseline::ima_live(&c.x, 48_000, reach, up));
-            let (a, b) = energies(&c.x, &y[0]);
-            s += a;
-            e += b;
-        }
-        let speed = median(
-            (0..runs)
-                .map(|_| {
-                    let t = cpu_seconds();
-                    for c in clips {
-                        std::hint::black_box(baseline::ima_live(&c.x, 48_000, reach, up));
-                    }
-                    seconds / (cpu_seconds() - t)
-                })
-                .collect(),
-        );
-        println!(
-            "| {reach} | {up} | {least:+.2} | {brk:+.2} | {:.2} | {speed:.0}× |",
-            db(s, e)
-        );
+        let (least, brk, pooled, speed) = ima_row(clips, compare, runs, seconds, |x| {
+            baseline::ima_live(x, 48_000, reach, up)
+        });
+        println!("| {reach} | {up} | {least:+.2} | {brk:+.2} | {pooled:.2} | {speed:.0}× |");
     }
     println!();
 }
