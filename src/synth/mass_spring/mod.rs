@@ -579,10 +579,8 @@ impl State {
     /// nearest columns and split between the nearest rows.
     ///
     /// Every mass's force is `−weight · column share · row share`, set in one pass
-    /// ([`Network::set_forces`]); the shares are zero outside the footprint. (All of
-    /// them, every sample, not only the footprint's: that also takes back the
-    /// splinter burst's force of the last sample, which the network adds as a
-    /// change on the forces it holds, wherever the break is.)
+    /// ([`Network::set_forces`]); the shares are zero outside the footprint. A
+    /// splinter burst the network is applying stays on top of these forces.
     fn load(&mut self, t: f64) {
         let w = &self.walker;
         let pos = (w.start * self.length_m + w.speed_m_s * t).clamp(0.0, self.length_m);

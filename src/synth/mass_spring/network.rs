@@ -235,12 +235,20 @@ struct Alarm {
     static_n: Vec<f64>,
 }
 
+/// A splinter burst under way: the broken spring's ends, the spring's force at the
+/// break, how far the burst has run, and the force it adds to the ends now.
 #[derive(Debug, Clone, Copy, Default)]
 struct Snap {
+    /// Whether the slot holds a burst (its force may still be on the ends).
+    live: bool,
     a: usize,
     b: Option<usize>,
     amp: f64,
     at: usize,
+    /// The burst's force in `force` now: +held on `a`, −held on `b`. Kept so that
+    /// each sample replaces it (and setting the external forces keeps it), so that
+    /// the ends feel the burst itself rather than its change from the last sample.
+    held: f64,
 }
 
 /// Whether a network steps with the AVX2 build: with a lattice (whose loops it
@@ -587,6 +595,12 @@ impl Network {
         &self.v[self.base..self.base + self.mass.len()]
     }
 
+    /// The force acting on each mass now, in N: the external force as set, plus any
+    /// splinter burst of a recent break on the broken spring's ends.
+    pub fn forces(&self) -> &[f64] {
+        &self.force[self.base..self.base + self.mass.len()]
+    }
+
     /// Scale every velocity by `keep`. The stored acceleration stays: Verlet's is
     /// that of the last half-step velocity, which this does not touch (recomputing
     /// it would cost a second spring pass per sample while a patch settles), and the
@@ -599,18 +613,45 @@ impl Network {
     }
 
     /// Set the external force on every mass (N; `f` holds one per mass), held until
-    /// changed: [`Network::set_force`] for each, in one pass.
+    /// changed: [`Network::set_force`] for each, in one pass. A splinter burst under
+    /// way keeps acting on top.
     pub fn set_forces(&mut self, f: &[f64]) {
+        let n = self.mass.len();
+        self.set_forces_from(0, &f[..n]);
+    }
+
+    /// Set the external force on masses `first..first + f.len()` (N), held until
+    /// changed; the others keep theirs. A splinter burst under way keeps acting on
+    /// top.
+    ///
+    /// # Panics
+    /// If the masses named do not exist.
+    pub fn set_forces_from(&mut self, first: usize, f: &[f64]) {
         let (b0, n) = (self.base, self.mass.len());
-        for (((f, force), acc), inv) in f[..n]
+        assert!(first + f.len() <= n, "set_forces_from past the last mass");
+        let (lo, hi) = (b0 + first, b0 + first + f.len());
+        for (((f, force), acc), inv) in f
             .iter()
-            .zip(&mut self.force[b0..b0 + n])
-            .zip(&mut self.acc[b0..b0 + n])
-            .zip(&self.inv_mass[b0..])
+            .zip(&mut self.force[lo..hi])
+            .zip(&mut self.acc[lo..hi])
+            .zip(&self.inv_mass[lo..hi])
         {
             let df = f - *force;
             *force += df;
             *acc += df * inv;
+        }
+        // Put back the burst force the loop has just taken off its ends.
+        for k in 0..MAX_SNAPS {
+            let s = self.snaps[k];
+            if !s.live || s.held == 0.0 {
+                continue;
+            }
+            if (first..first + f.len()).contains(&s.a) {
+                self.add_force(s.a, s.held);
+            }
+            if let Some(b) = s.b.filter(|b| (first..first + f.len()).contains(b)) {
+                self.add_force(b, -s.held);
+            }
         }
     }
 
@@ -622,10 +663,11 @@ impl Network {
         self.acc_stale = true;
     }
 
-    /// Set the external force on mass `i` (N), held until changed.
+    /// Set the external force on mass `i` (N), held until changed. A splinter burst
+    /// under way keeps acting on top.
     pub fn set_force(&mut self, i: usize, f: f64) {
         let (b0, n) = (self.base, self.mass.len());
-        self.add_force(i, f - self.force[b0..b0 + n][i]);
+        self.add_force(i, f + self.burst_on(i) - self.force[b0..b0 + n][i]);
     }
 
     /// Add `df` N to the external force on mass `i`. The stored acceleration is
@@ -1017,13 +1059,15 @@ impl Network {
                 if let Some(slot) = self
                     .snaps
                     .iter_mut()
-                    .find(|x| x.at >= self.snap_noise.len())
+                    .find(|x| !x.live && !self.snap_noise.is_empty())
                 {
                     *slot = Snap {
+                        live: true,
                         a: spec.a,
                         b: spec.b,
                         amp: spec.k * e.abs(),
                         at: 0,
+                        held: 0.0,
                     };
                 }
                 continue;
@@ -1051,30 +1095,45 @@ impl Network {
     }
 
     /// The splinter bursts of recent breaks, as forces on the broken spring's ends
-    /// (on top of the external forces, for this output sample).
+    /// (on top of the external forces, for this output sample): each sample's burst
+    /// force replaces the last one's, and the sample after a burst ends takes its
+    /// force off.
     fn apply_snaps(&mut self) {
         let len = self.snap_noise.len();
         for k in 0..MAX_SNAPS {
             let s = self.snaps[k];
-            if s.at >= len {
+            if !s.live {
                 continue;
             }
-            // Remove last sample's burst force, add this one's (decaying quadratically).
-            let env = |at: usize| {
-                let t = 1.0 - at as f64 / len as f64;
-                t * t
-            };
-            let prev = if s.at > 0 {
-                s.amp * env(s.at - 1) * self.snap_noise[s.at - 1]
+            // Decaying quadratically to 0 at the end of the noise.
+            let now = if s.at < len {
+                let t = 1.0 - s.at as f64 / len as f64;
+                s.amp * (t * t) * self.snap_noise[s.at]
             } else {
                 0.0
             };
-            let now = s.amp * env(s.at) * self.snap_noise[s.at];
-            self.add_force(s.a, now - prev);
+            self.add_force(s.a, now - s.held);
             if let Some(b) = s.b {
-                self.add_force(b, prev - now);
+                self.add_force(b, s.held - now);
             }
-            self.snaps[k].at += 1;
+            let slot = &mut self.snaps[k];
+            slot.held = now;
+            slot.at += 1;
+            slot.live = s.at < len;
         }
+    }
+
+    /// The splinter bursts' force on mass `i` now (N).
+    fn burst_on(&self, i: usize) -> f64 {
+        let mut f = 0.0;
+        for s in self.snaps.iter().filter(|s| s.live) {
+            if s.a == i {
+                f += s.held;
+            }
+            if s.b == Some(i) {
+                f -= s.held;
+            }
+        }
+        f
     }
 }

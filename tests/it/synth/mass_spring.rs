@@ -377,14 +377,18 @@ fn overstrained_spring_breaks_with_a_transient() {
         for i in 0..24_000 {
             net.set_force(5, -(i as f64) * 0.5);
             net.step();
+            // Heard as the model hears it, through unequal pick-up weights: with equal
+            // ones the burst's equal and opposite forces on the two (equal) ends
+            // would cancel in the sum.
             let acc: f64 = net
                 .velocities()
                 .iter()
                 .zip(&mut prev)
-                .map(|(v, p)| {
+                .enumerate()
+                .map(|(m, (v, p))| {
                     let a = (v - *p) * RATE;
                     *p = *v;
-                    a
+                    (0.5 + m as f64 / n as f64) * a
                 })
                 .sum();
             assert!(acc.is_finite());
@@ -608,5 +612,119 @@ fn stepping_a_network_never_allocates_even_as_joints_slip_and_springs_break() {
             allocated, 0,
             "{integrator:?} (lattice: {on_grid}): stepping allocated"
         );
+    }
+}
+
+/// The splinter burst acts on the broken spring's ends as the burst itself
+/// (`amp · (1 − s/len)² · noise[s]` at its sample s), whether the caller sets every
+/// mass's force afresh each sample (as the walker does) or holds them, and leaves
+/// no force behind when it ends. (It used to act through its sample-to-sample
+/// difference when every force was set afresh: that reset took back the last
+/// sample's burst force.)
+#[test]
+fn splinter_burst_acts_as_designed_however_the_forces_are_set() {
+    let n = 10;
+    let len = 600;
+    let noise: Vec<f64> = (0..len)
+        .map(|i| ((i * 7919) % 200) as f64 / 100.0 - 1.0)
+        .collect();
+    let mut springs = vec![spring(0, None, 1e6), spring(n - 1, None, 1e6)];
+    for x in 1..n {
+        let mut s = spring(x - 1, Some(x), 1e6);
+        s.c = 2.0;
+        s.length_m = 0.1;
+        // The spring joining masses 4 and 5 (5 is pulled) breaks.
+        s.strain_limit = if x == 5 { 0.01 } else { f64::INFINITY };
+        springs.push(s);
+    }
+    let chain = NetworkSpec {
+        masses: vec![0.2; n],
+        springs,
+        air_damping: 1.0,
+        snap_noise: noise.clone(),
+        grid: None,
+    };
+    let lattice = NetworkSpec {
+        grid: Some(Grid { nx: n, ny: 1 }),
+        ..chain.clone()
+    };
+    for (spec, integrator) in [
+        (&chain, Integrator::Trapezoidal),
+        (&chain, Integrator::SymplecticEuler),
+        (&lattice, Integrator::Verlet),
+    ] {
+        for every_sample in [true, false] {
+            let mut net = Network::new(spec, integrator, DT, Stepping::Fixed(4)).unwrap();
+            let pull = |i: usize| -(i as f64) * 0.5;
+            let mut load = vec![0.0; n];
+            let mut broke = None;
+            // What each end receives beyond the load, per sample of the burst and a
+            // little after it.
+            let (mut on_a, mut on_b) = (Vec::new(), Vec::new());
+            for i in 0..40_000 {
+                load[5] = pull(i);
+                if every_sample {
+                    net.set_forces(&load);
+                } else {
+                    net.set_force(5, pull(i));
+                }
+                net.step();
+                if let Some(at) = broke {
+                    if i - at <= len + 10 {
+                        on_a.push(net.forces()[4]);
+                        on_b.push(net.forces()[5] - pull(i));
+                    }
+                } else if net.breaks() > 0 {
+                    broke = Some(i);
+                }
+            }
+            let label = format!(
+                "{integrator:?}, forces set {}",
+                if every_sample {
+                    "every sample"
+                } else {
+                    "once (held)"
+                }
+            );
+            assert!(
+                broke.is_some() && on_a.len() == len + 10,
+                "{label}: no break ({broke:?}, {} samples)",
+                on_a.len()
+            );
+            // The burst's first sample gives its amplitude (the spring's force at the
+            // break, signed by the noise); every later one must follow the design.
+            let amp = on_a[0] / noise[0];
+            assert!(amp.abs() > 1.0, "{label}: burst amplitude {amp}");
+            let designed: Vec<f64> = (0..len + 10)
+                .map(|s| {
+                    if s < len {
+                        let e = 1.0 - s as f64 / len as f64;
+                        amp * e * e * noise[s]
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let energy = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>();
+            let err_a: Vec<f64> = on_a.iter().zip(&designed).map(|(g, d)| g - d).collect();
+            let err_b: Vec<f64> = on_b.iter().zip(&designed).map(|(g, d)| g + d).collect();
+            let db = |e: &[f64]| 10.0 * (energy(e) / energy(&designed)).log10();
+            println!(
+                "{label}: burst rms {:.3} N designed, {:.3} / {:.3} N received on the ends; error {:.1} / {:.1} dB",
+                (energy(&designed) / len as f64).sqrt(),
+                (energy(&on_a) / len as f64).sqrt(),
+                (energy(&on_b) / len as f64).sqrt(),
+                db(&err_a),
+                db(&err_b),
+            );
+            let worst = err_a
+                .iter()
+                .chain(&err_b)
+                .fold(0.0f64, |m, e| m.max(e.abs()));
+            assert!(
+                worst < 1e-9 * amp.abs(),
+                "{label}: the ends receive {worst:.3e} N off the designed burst (amplitude {amp:.3})"
+            );
+        }
     }
 }
