@@ -95,20 +95,6 @@ impl Links {
         }
         any
     }
-
-    /// Add each mass slot's net force from these springs: the one from below
-    /// (q − d) pulls it, the one above (q) pushes it.
-    #[inline(always)]
-    fn gather(&self, acc: &mut [f64], lo: usize, hi: usize, d: usize) {
-        let f = &self.f;
-        for ((a, below), above) in acc[lo..hi]
-            .iter_mut()
-            .zip(&f[lo - d..hi - d])
-            .zip(&f[lo..hi])
-        {
-            *a += below - above;
-        }
-    }
 }
 
 /// The grid's springs as arrays over slots.
@@ -211,14 +197,39 @@ impl Lattice {
     ) -> bool {
         let (len, ny) = (self.len, self.ny);
         let (u, v) = (&u[..len], &v[..len]);
-        for (((a, f), am), vi) in acc[..len].iter_mut().zip(force).zip(air_mass).zip(v) {
-            *a = f - am * vi;
-        }
         let mut any = self.along.forces(u, v, ny);
-        self.along.gather(acc, ny, len - ny, ny);
         if self.any_across {
             any |= self.across.forces(u, v, 1);
-            self.across.gather(acc, ny, len - ny, 1);
+        }
+        // One pass over the slots for the sums (the same additions in the same
+        // order as a pass per term, so the same bits): the ground slots take the
+        // first term only (0).
+        let (acc, force, air_mass, v) = (&mut acc[..len], &force[..len], &air_mass[..len], v);
+        for q in (0..ny).chain(len - ny..len) {
+            acc[q] = force[q] - air_mass[q] * v[q];
+        }
+        let (lo, hi) = (ny, len - ny);
+        let terms = acc[lo..hi]
+            .iter_mut()
+            .zip(&force[lo..hi])
+            .zip(&air_mass[lo..hi])
+            .zip(&v[lo..hi]);
+        // Along: the spring before slot q (q − ny) pulls it, the one after (q) pushes.
+        let fa = &self.along.f;
+        let along = fa[lo - ny..hi - ny].iter().zip(&fa[lo..hi]);
+        if self.any_across {
+            let fc = &self.across.f;
+            let across = fc[lo - 1..hi - 1].iter().zip(&fc[lo..hi]);
+            for ((((a, f), am), vi), ((ab, aa), (cb, ca))) in terms.zip(along.zip(across)) {
+                let x = f - am * vi;
+                let x = x + (ab - aa);
+                *a = x + (cb - ca);
+            }
+        } else {
+            for ((((a, f), am), vi), (ab, aa)) in terms.zip(along) {
+                let x = f - am * vi;
+                *a = x + (ab - aa);
+            }
         }
         any
     }

@@ -29,7 +29,11 @@
 //! Tiers of the model: draft = symplectic Euler at the fewest safe sub-steps, game =
 //! velocity Verlet at the fewest safe sub-steps, reference = trapezoidal with
 //! ω_max·h ≤ 0.5 (at least 4 sub-steps). All in f64; every tier draws the same
-//! random numbers.
+//! random numbers. Draft and game also take the walker's sines from phasors and
+//! sum the pick-up in lanes (a few ulps from the reference's `sin` and serial sum).
+//!
+//! A break's splinter burst acts on the broken spring's two ends as the burst
+//! itself, on top of whatever external forces are set (the walker's, every sample).
 
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
@@ -332,6 +336,43 @@ impl Settings {
         }
     }
 
+    /// The running state of a render: the network, its splinter burst and pick-up
+    /// gains drawn from `rng` (the same draws at every tier).
+    fn state(&self, ctx: &SynthContext, rng: &mut SynthRng) -> Result<State, Problem> {
+        let rate = ctx.sample_rate;
+        // The splinter burst, then the pickup gains.
+        let snap: Vec<f64> = (0..(SNAP_S * rate) as usize)
+            .map(|_| 2.0 * rng.random::<f64>() - 1.0)
+            .collect();
+        let (net, st) = self.network(ctx, snap)?;
+        let pickup: Vec<f64> = (0..net.len()).map(|_| 0.5 + rng.random::<f64>()).collect();
+        let fast = ctx.quality != Quality::Reference;
+        let w = &self.walker;
+        Ok(State {
+            fast,
+            avx2: cfg!(target_arch = "x86_64") && crate::dsp::simd::Isa::Avx2.is_supported(),
+            // θ = π·step_hz·t: the sway is sin θ, the bob sin 2θ.
+            stride: Phasor::new(std::f64::consts::PI * w.step_hz / rate),
+            arrival: Phasor::new(std::f64::consts::PI / (w.arrive_s.max(1e-9) * rate)),
+            window: (0, st.nx),
+            prev_v: vec![0.0; net.len()],
+            forces: vec![0.0; net.len()],
+            columns: vec![0.0; st.nx],
+            rows: vec![0.0; st.ny],
+            arrived: 0.5 - 0.5 * std::f64::consts::PI.cos(),
+            net,
+            nx: st.nx,
+            ny: st.ny,
+            walker: self.walker.clone(),
+            length_m: self.length_m,
+            rate,
+            frame: 0,
+            pickup,
+            dc_x: 0.0,
+            dc_y: 0.0,
+        })
+    }
+
     fn network(
         &self,
         ctx: &SynthContext,
@@ -509,32 +550,10 @@ impl Model for Settings {
     }
 
     fn render(&self, ctx: &SynthContext, rng: &mut SynthRng) -> Result<Vec<Take>, Problem> {
-        let rate = ctx.sample_rate;
-        // Same draws at every tier: the splinter burst, then the pickup gains.
-        let snap: Vec<f64> = (0..(SNAP_S * rate) as usize)
-            .map(|_| 2.0 * rng.random::<f64>() - 1.0)
-            .collect();
-        let (net, st) = self.network(ctx, snap)?;
-        let pickup: Vec<f64> = (0..net.len()).map(|_| 0.5 + rng.random::<f64>()).collect();
-        let mut state = State {
-            prev_v: vec![0.0; net.len()],
-            forces: vec![0.0; net.len()],
-            columns: vec![0.0; st.nx],
-            rows: vec![0.0; st.ny],
-            arrived: 0.5 - 0.5 * std::f64::consts::PI.cos(),
-            net,
-            nx: st.nx,
-            ny: st.ny,
-            walker: self.walker.clone(),
-            length_m: self.length_m,
-            rate,
-            frame: 0,
-            pickup,
-            dc_x: 0.0,
-            dc_y: 0.0,
-        };
+        let mut state = self.state(ctx, rng)?;
         // Settle under the walker's weight first, so the render starts with the load on.
         state.settle();
+        let rate = ctx.sample_rate;
         let mut out = vec![0.0f32; ctx.frames()];
         for block in out.chunks_mut(BLOCK) {
             state.process(block);
@@ -551,9 +570,104 @@ impl Model for Settings {
     }
 }
 
+/// Samples between exact anchors of a [`Phasor`].
+const ANCHOR: i64 = 256;
+
+/// sin and cos of `step·n` for consecutive samples n, by rotating the last pair by
+/// `step` (four products instead of a libm call), re-anchored on the exact values
+/// every [`ANCHOR`] samples and whenever n does not follow the last one, so that
+/// the rounding a rotation adds (a few ulps per sample) never accumulates past
+/// ~`ANCHOR` ulps (about 1e-13 relative).
+#[derive(Debug, Clone, Copy)]
+struct Phasor {
+    /// The last sample given, and its sin and cos.
+    n: i64,
+    sin: f64,
+    cos: f64,
+    step_sin: f64,
+    step_cos: f64,
+}
+
+impl Phasor {
+    fn new(step: f64) -> Self {
+        let (step_sin, step_cos) = step.sin_cos();
+        Self {
+            n: i64::MIN,
+            sin: 0.0,
+            cos: 1.0,
+            step_sin,
+            step_cos,
+        }
+    }
+
+    /// sin and cos at sample `n`; `angle` gives `step·n` (as the exact form computes
+    /// it) when the phasor anchors.
+    #[inline(always)]
+    fn at(&mut self, n: i64, angle: impl FnOnce() -> f64) -> (f64, f64) {
+        if n != self.n.wrapping_add(1) || n.rem_euclid(ANCHOR) == 0 {
+            (self.sin, self.cos) = angle().sin_cos();
+        } else {
+            let (s, c) = (self.sin, self.cos);
+            self.sin = s * self.step_cos + c * self.step_sin;
+            self.cos = c * self.step_cos - s * self.step_sin;
+        }
+        self.n = n;
+        (self.sin, self.cos)
+    }
+}
+
+/// The pick-up sum `Σ p·(v − pv)` in four lanes (mass i in lane i mod 4), the lanes
+/// added pairwise at the end, and `pv ← v`: four independent add chains instead of
+/// one, and a loop the compiler vectorises. Rounds differently from the serial sum
+/// (the reference tier's); [`pickup_lanes_scalar`] is its plain form.
+#[inline(always)]
+fn pickup_lanes(v: &[f64], pv: &mut [f64], p: &[f64]) -> f64 {
+    let mut lane = [0.0f64; 4];
+    let (v4, vr) = v.as_chunks::<4>();
+    let (pv4, pvr) = pv.as_chunks_mut::<4>();
+    let (p4, pr) = p.as_chunks::<4>();
+    for ((v, pv), p) in v4.iter().zip(pv4.iter_mut()).zip(p4) {
+        for j in 0..4 {
+            lane[j] += p[j] * (v[j] - pv[j]);
+        }
+        *pv = *v;
+    }
+    for (j, ((v, pv), p)) in vr.iter().zip(pvr.iter_mut()).zip(pr).enumerate() {
+        lane[j] += p * (v - *pv);
+        *pv = *v;
+    }
+    (lane[0] + lane[1]) + (lane[2] + lane[3])
+}
+
+/// [`pickup_lanes`] written out mass by mass (its test's reference).
+#[cfg(test)]
+fn pickup_lanes_scalar(v: &[f64], pv: &mut [f64], p: &[f64]) -> f64 {
+    let mut lane = [0.0f64; 4];
+    for i in 0..v.len() {
+        lane[i % 4] += p[i] * (v[i] - pv[i]);
+    }
+    pv.copy_from_slice(v);
+    (lane[0] + lane[1]) + (lane[2] + lane[3])
+}
+
 /// A network under a walker, heard as the pickup-weighted acceleration of its masses
 /// (a small radiator's pressure follows its volume acceleration).
+///
+/// The draft and game tiers (`fast`) take the walker's sines from phasors and the
+/// pick-up sum in lanes; the reference tier calls `sin`/`cos` and sums serially.
+/// Both set the walker's forces on the columns its footprint covers now or covered
+/// at the last sample only (the others' force is 0 and stays so), which gives the
+/// same forces as setting every mass.
 struct State {
+    fast: bool,
+    /// Whether `settle` and `process` run their AVX2 builds (where the CPU has it).
+    avx2: bool,
+    /// The walker's stride (θ = π·step_hz·t) and arrival (π·t/arrive_s) at the fast
+    /// tiers.
+    stride: Phasor,
+    arrival: Phasor,
+    /// Columns `lo..hi` the footprint covered at the last `load`.
+    window: (usize, usize),
     net: Network,
     nx: usize,
     ny: usize,
@@ -581,7 +695,9 @@ impl State {
     /// Every mass's force is `−weight · column share · row share`, set in one pass
     /// ([`Network::set_forces`]); the shares are zero outside the footprint. A
     /// splinter burst the network is applying stays on top of these forces.
-    fn load(&mut self, t: f64) {
+    #[inline(always)]
+    fn load(&mut self, n: i64) {
+        let t = n as f64 / self.rate;
         let w = &self.walker;
         let pos = (w.start * self.length_m + w.speed_m_s * t).clamp(0.0, self.length_m);
         // With no arrival time the weight is on all along (during the settle too).
@@ -594,13 +710,26 @@ impl State {
                 self.arrived
             } else if u == 0.0 {
                 0.0
+            } else if self.fast {
+                let arrive_s = w.arrive_s;
+                let (_, c) = self.arrival.at(n, || std::f64::consts::PI * (t / arrive_s));
+                0.5 - 0.5 * c
             } else {
                 0.5 - 0.5 * (std::f64::consts::PI * u).cos()
             }
         };
-        let weight = arrival
-            * w.weight_n
-            * (1.0 + w.bob * (2.0 * std::f64::consts::PI * w.step_hz * t).sin());
+        // sin θ and sin 2θ = 2·sin θ·cos θ, θ = π·step_hz·t.
+        let (sin_half, sin_step) = if self.fast {
+            let step_hz = w.step_hz;
+            let (s, c) = self.stride.at(n, || std::f64::consts::PI * step_hz * t);
+            (s, 2.0 * s * c)
+        } else {
+            (
+                (std::f64::consts::PI * w.step_hz * t).sin(),
+                (2.0 * std::f64::consts::PI * w.step_hz * t).sin(),
+            )
+        };
+        let weight = arrival * w.weight_n * (1.0 + w.bob * sin_step);
         // Column coordinate: masses sit at (x + 1)·spacing.
         let col = pos / self.length_m * (self.nx + 1) as f64 - 1.0;
         let x0 = col.floor();
@@ -609,7 +738,7 @@ impl State {
         // two footfalls; split between the two nearest rows. (One row: row 0 takes
         // it all, and the sway is not computed: `side · 0` is 0 for any side.)
         let row = if self.ny > 1 {
-            let side = 0.5 + w.sway * (std::f64::consts::PI * w.step_hz * t).sin();
+            let side = 0.5 + w.sway * sin_half;
             side * (self.ny - 1) as f64
         } else {
             0.0
@@ -638,20 +767,29 @@ impl State {
             (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0,
             t * t * t / 6.0,
         ];
-        self.columns.fill(0.0);
+        // The columns it covers now, and those it covered at the last sample (whose
+        // force goes back to 0).
+        let nx = self.nx;
+        let lo = ((x0 - 1.0).max(0.0) as usize).min(nx);
+        let hi = ((x0 + 3.0).max(0.0) as usize).min(nx);
+        let (lo_was, hi_was) = self.window;
+        let (from, to) = (lo.min(lo_was), hi.max(hi_was));
+        self.window = (lo, hi);
+        self.columns[from..to].fill(0.0);
         for (j, s) in spline.iter().enumerate() {
             let x = x0 - 1.0 + j as f64;
-            if x >= 0.0 && x < self.nx as f64 {
+            if x >= 0.0 && x < nx as f64 {
                 self.columns[x as usize] = *s;
             }
         }
         let ny = self.ny;
-        for (f, share) in self.forces.chunks_exact_mut(ny).zip(&self.columns) {
+        let forces = &mut self.forces[from * ny..to * ny];
+        for (f, share) in forces.chunks_exact_mut(ny).zip(&self.columns[from..to]) {
             for (f, r) in f.iter_mut().zip(&self.rows) {
                 *f = -weight * share * r;
             }
         }
-        self.net.set_forces(&self.forces);
+        self.net.set_forces_from(from * ny, forces);
     }
 
     /// Let the structure settle under the walker on its way in: the 0.1 s before the
@@ -660,9 +798,27 @@ impl State {
     /// nothing. The load is already moving and bobbing when the clip starts, so the
     /// start is not a step in its rate.
     fn settle(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only where the CPU runs AVX2.
+            unsafe { self.settle_avx2() };
+            return;
+        }
+        self.settle_body();
+    }
+
+    /// [`State::settle`] compiled for AVX2 (see [`State::process_avx2`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn settle_avx2(&mut self) {
+        self.settle_body();
+    }
+
+    #[inline(always)]
+    fn settle_body(&mut self) {
         let frames = (SETTLE_S * self.rate) as usize;
         for i in 0..frames {
-            self.load((i as f64 - frames as f64) / self.rate);
+            self.load(i as i64 - frames as i64);
             self.net.step();
             let keep = 1.0 - 0.01 * (1.0 - i as f64 / frames as f64).powi(2);
             self.net.scale_velocities(keep);
@@ -671,30 +827,224 @@ impl State {
     }
 
     fn process(&mut self, out: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only where the CPU runs AVX2.
+            unsafe { self.process_avx2(out) };
+            return;
+        }
+        self.process_body(out);
+    }
+
+    /// [`State::process`] compiled for AVX2: `floor` is one instruction instead of a
+    /// libm call, and the walker's and pick-up's loops run wider. No FMA and no
+    /// reassociation, so the bits are the baseline build's (a test compares them).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn process_avx2(&mut self, out: &mut [f32]) {
+        self.process_body(out);
+    }
+
+    #[inline(always)]
+    fn process_body(&mut self, out: &mut [f32]) {
         let k = self.rate;
         // DC blocker pole (≈ 10 Hz at 48 kHz).
         let r = 1.0 - 2.0 * std::f64::consts::PI * 10.0 / k;
         for o in out.iter_mut() {
-            self.load(self.frame as f64 / k);
+            self.load(self.frame as i64);
             self.net.step();
             self.frame += 1;
-            let mut acc = 0.0;
-            for ((&v, pv), p) in self
-                .net
-                .velocities()
-                .iter()
-                .zip(self.prev_v.iter_mut())
-                .zip(&self.pickup)
-            {
-                acc += p * (v - *pv) * k;
-                *pv = v;
-            }
+            let acc = if self.fast {
+                pickup_lanes(self.net.velocities(), &mut self.prev_v, &self.pickup) * k
+            } else {
+                let mut acc = 0.0;
+                for ((&v, pv), p) in self
+                    .net
+                    .velocities()
+                    .iter()
+                    .zip(self.prev_v.iter_mut())
+                    .zip(&self.pickup)
+                {
+                    acc += p * (v - *pv) * k;
+                    *pv = v;
+                }
+                acc
+            };
             let y = acc - self.dc_x + r * self.dc_y;
             self.dc_x = acc;
             self.dc_y = if y.abs() < 1e-30 { 0.0 } else { y };
             // The clip joins a creak already under way: fade in over 5 ms.
             let fade = (self.frame as f64 / (FADE_IN_S * k)).min(1.0);
             *o = (y * 1e-3 * fade) as f32;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// A deterministic sequence in (−0.5, 0.5) (a logistic map).
+    fn wobble(seed: f64) -> impl FnMut() -> f64 {
+        let mut r = seed;
+        move || {
+            r = (r * 3.97 * (1.0 - r)).clamp(0.01, 0.99);
+            r - 0.5
+        }
+    }
+
+    #[test]
+    fn lane_pickup_agrees_with_its_scalar_form_bit_for_bit_and_the_serial_sum_closely() {
+        let mut next = wobble(0.31);
+        for n in 1..=64 {
+            let v: Vec<f64> = (0..n).map(|_| 0.3 * next()).collect();
+            let pv: Vec<f64> = (0..n).map(|_| 0.3 * next()).collect();
+            let p: Vec<f64> = (0..n).map(|_| 1.0 + next()).collect();
+            let (mut a, mut b) = (pv.clone(), pv.clone());
+            let lanes = pickup_lanes(&v, &mut a, &p);
+            let scalar = pickup_lanes_scalar(&v, &mut b, &p);
+            assert_eq!(lanes.to_bits(), scalar.to_bits(), "{n} masses");
+            assert!(a == v && b == v, "{n} masses: the velocities are kept");
+            // Against the reference tier's serial sum: only the order of the additions
+            // differs, so within a few ulps of the terms' magnitude.
+            let terms: Vec<f64> = (0..n).map(|i| p[i] * (v[i] - pv[i])).collect();
+            let serial = terms.iter().fold(0.0, |s, t| s + t);
+            let scale: f64 = terms.iter().map(|t| t.abs()).sum();
+            assert!(
+                (lanes - serial).abs() <= 1e-15 * scale * n as f64,
+                "{n} masses: {lanes} vs {serial}"
+            );
+        }
+    }
+
+    #[test]
+    fn phasor_tracks_the_exact_sines_and_anchors_on_them() {
+        let rate = 48_000.0;
+        let step = std::f64::consts::PI * 1.8 / rate;
+        let mut ph = Phasor::new(step);
+        let mut worst = 0.0f64;
+        // From the settling (negative samples) through a minute.
+        for n in -4800..(60 * 48_000) {
+            let t = n as f64 / rate;
+            let exact = (std::f64::consts::PI * 1.8 * t).sin_cos();
+            let (s, c) = ph.at(n, || std::f64::consts::PI * 1.8 * t);
+            worst = worst.max((s - exact.0).abs()).max((c - exact.1).abs());
+            if n.rem_euclid(ANCHOR) == 0 {
+                assert_eq!((s, c), exact, "sample {n} is an anchor");
+            }
+        }
+        println!("largest error of the rotation: {worst:.2e}");
+        // Measured 9.2e-14 (a minute at 1.8 Hz).
+        assert!(worst < 2e-13, "the phasor strays {worst:.2e} from sin/cos");
+        // A sample that does not follow the last one anchors.
+        let (s, _) = ph.at(7, || 7.0 * step);
+        assert_eq!(s, (7.0 * step).sin());
+    }
+
+    /// The AVX2 build of the walker, pick-up and output loop gives the baseline
+    /// build's bits (a creaking 24 × 2 plank and a breaking one, at the game and
+    /// reference tiers).
+    #[test]
+    fn avx2_render_agrees_with_the_baseline_bit_for_bit() {
+        let creak = Settings {
+            rows: 2,
+            ..Settings::default()
+        };
+        let snap = Settings {
+            strain_limit: 0.004,
+            weak_strength: 0.175,
+            ..Settings::default()
+        };
+        let mut wide = false;
+        for (s, q) in [
+            (&creak, Quality::Game),
+            (&snap, Quality::Game),
+            (&snap, Quality::Reference),
+        ] {
+            let ctx = SynthContext {
+                sample_rate: 48_000.0,
+                quality: q,
+                seconds: 0.6,
+            };
+            let outs: Vec<Vec<f32>> = [false, true]
+                .iter()
+                .map(|&on| {
+                    let mut rng = SynthRng::seed_from_u64(9);
+                    let mut st = s.state(&ctx, &mut rng).unwrap();
+                    st.avx2 &= on;
+                    wide |= st.avx2;
+                    st.settle();
+                    let mut out = vec![0.0f32; ctx.frames()];
+                    for block in out.chunks_mut(BLOCK) {
+                        st.process(block);
+                    }
+                    out
+                })
+                .collect();
+            assert!(
+                outs[0]
+                    .iter()
+                    .zip(&outs[1])
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{q:?}: the builds differ"
+            );
+            assert!(outs[0].iter().any(|&x| x != 0.0), "{q:?}: silent");
+        }
+        if !wide {
+            println!("no AVX2 on this CPU: the baseline build only");
+        }
+    }
+
+    /// Setting the walker's force only on the columns its footprint covers now or
+    /// covered last sample gives the same forces, and the same network, bit for bit,
+    /// as setting every mass each sample (the window forced open).
+    #[test]
+    fn windowed_walker_forces_equal_setting_every_mass() {
+        for (preset, rows, q) in [
+            (Preset::Plank, 2, Quality::Game),
+            (Preset::Plank, 1, Quality::Reference),
+            (Preset::RopeBridge, 3, Quality::Draft),
+        ] {
+            let s = Settings {
+                preset,
+                rows,
+                // Fast enough to cross the plank in the test.
+                walker: Walker {
+                    start: 0.0,
+                    speed_m_s: 5.0,
+                    ..Walker::default()
+                },
+                ..Settings::default()
+            };
+            let ctx = SynthContext {
+                sample_rate: 48_000.0,
+                quality: q,
+                seconds: 0.5,
+            };
+            let mut rng = SynthRng::seed_from_u64(3);
+            let mut windowed = s.state(&ctx, &mut rng).unwrap();
+            let mut rng = SynthRng::seed_from_u64(3);
+            let mut full = s.state(&ctx, &mut rng).unwrap();
+            let nx = full.nx;
+            for n in -4800..24_000 {
+                windowed.load(n);
+                full.window = (0, nx);
+                full.load(n);
+                let (a, b) = (windowed.net.forces(), full.net.forces());
+                assert!(
+                    a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{preset:?} {q:?}, sample {n}: forces differ"
+                );
+                windowed.net.step();
+                full.net.step();
+                let (a, b) = (windowed.net.positions(), full.net.positions());
+                assert!(
+                    a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{preset:?} {q:?}, sample {n}: positions differ"
+                );
+            }
+            assert!(windowed.window.0 > nx / 2, "the walker crossed the plank");
         }
     }
 }
