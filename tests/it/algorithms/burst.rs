@@ -214,3 +214,101 @@ fn the_cli_fires_triggers_byte_identically_under_a_seed() {
         "{err}"
     );
 }
+
+/// A burst of one-sample clicks at 8 kHz (`Draft`: a click stays one sample), with
+/// `[burst]` lines `extra`; the trigger fires at frame 0.
+fn clicks(dir: &TempDir, name: &str, extra: &str) -> Program {
+    write_click(&dir.path("c.wav"), 0.5, 8_000);
+    let toml = format!(
+        "algorithm = \"burst\"\nbank = \".\"\n[burst]\n{extra}\nmax_particles = 64\n\
+         [burst.pool]\nclips = [\"c\"]\n"
+    );
+    let config = CompileOptions {
+        sample_rate: 8_000.0,
+        quality: Quality::Draft,
+    };
+    compile(dir, name, &toml, &config)
+}
+
+#[test]
+fn the_attack_spreads_a_bursts_onsets_over_attack_ms() {
+    // With no duration (uniform, 0 ms) every particle lands in the attack's
+    // rise: evenly over 0..attack_ms after the trigger. 40 particles over 400 ms
+    // (3200 frames): the earliest well before 100 ms, the latest well after
+    // 300 ms, none past 400 ms (the chance that 40 uniform draws all miss the
+    // last quarter is 0.75⁴⁰ ≈ 1e-5).
+    let dir = TempDir::new("burst-attack");
+    let p = clicks(
+        &dir,
+        "attack",
+        "count = { from = [0.0, 1.0], to = [40.0, 40.0] }\n\
+         duration_ms = { from = [0.0, 1.0], to = [0.0, 0.0] }\nenvelope = \"uniform\"\nattack_ms = 400.0",
+    );
+    for seed in 0..4 {
+        let mut inst = p.instance(seed);
+        inst.trigger_at(p.trigger_id("hit").unwrap(), 0, 1.0)
+            .unwrap();
+        let out = render_blocks(&mut inst, 8_000, 256);
+        let on = onsets(&channel(&out, 0));
+        println!(
+            "seed {seed}: {} onsets, {:?}..{:?} frames",
+            on.len(),
+            on.first(),
+            on.last()
+        );
+        // Two particles on one frame sound as one onset.
+        assert!(on.len() >= 30, "seed {seed}: {} onsets of 40", on.len());
+        assert!(on[0] < 800, "seed {seed}: first onset at frame {}", on[0]);
+        let last = *on.last().unwrap();
+        assert!(
+            (2400..=3200).contains(&last),
+            "seed {seed}: last onset at frame {last}, want 300..=400 ms (2400..=3200)"
+        );
+    }
+}
+
+#[test]
+fn count_and_duration_curves_are_refused_past_either_end_of_their_range() {
+    // One curve past the top of its range, the other below the bottom: each is
+    // named on its own (a curve need not leave both ends to be wrong).
+    let dir = TempDir::new("burst-ranges");
+    write_click(&dir.path("c.wav"), 0.5, 8_000);
+    let behaviour = |count: &str, duration: &str| {
+        format!(
+            "algorithm = \"burst\"\nbank = \".\"\n[burst]\ncount = {count}\nduration_ms = {duration}\n\
+             [burst.pool]\nclips = [\"c\"]\n"
+        )
+    };
+    let ok = "{ from = [0.0, 1.0], to = [1.0, 10.0] }";
+    let cases = [
+        (
+            "high",
+            behaviour("{ from = [0.0, 1.0], to = [1.0, 2000.0] }", ok),
+            "burst.count: must stay within 0..=1000",
+        ),
+        (
+            "low",
+            behaviour(ok, "{ from = [0.0, 1.0], to = [-10.0, 100.0] }"),
+            "burst.duration_ms: must stay within 0..=60000",
+        ),
+    ];
+    for (name, toml, want) in cases {
+        let path = dir.path(&format!("{name}.toml"));
+        std::fs::write(&path, toml).unwrap();
+        let errs: Vec<String> = match animaudio::Behavior::load(&path) {
+            Err(e) => e.diagnostics(),
+            Ok(b) => match Program::compile(&b, &config()) {
+                Err(e) => e.diagnostics(),
+                Ok(_) => Vec::new(),
+            },
+        }
+        .iter()
+        .map(ToString::to_string)
+        .collect();
+        assert!(
+            errs.iter()
+                .any(|e| e.contains(want) && e.contains(&format!("{name}.toml:"))),
+            "{name}: want {want:?} in {errs:#?}"
+        );
+    }
+}

@@ -372,3 +372,42 @@ fn the_demo_behaviours_validate_and_compile_once_their_banks_exist() {
         }
     }
 }
+
+#[test]
+fn weights_are_relative_at_any_scale() {
+    // Weights only say how often each clip plays relative to the others; any
+    // finite weights ≥ 0 with a positive sum are accepted, so a pool weighted
+    // 1e200 : 1e200 (or 1e-200 : 1e-200) must still start on either clip about
+    // half the time. The first clip of an instance is drawn from the weights
+    // alone (no last clip yet): 200 instances, each clip first in 60..=140 of
+    // them (a fair coin's 200 tosses stay within 5.6 σ of 100).
+    let amps = [0.2f32, 0.4];
+    for scale in ["1e200", "1e-200"] {
+        let dir = TempDir::new("weight-scale");
+        for (i, &a) in amps.iter().enumerate() {
+            write_click(&dir.path(&format!("c{i}.wav")), a, RATE);
+        }
+        let toml = format!(
+            "algorithm = \"burst\"\nbank = \".\"\n[burst]\n\
+             count = {{ from = [0.0, 1.0], to = [1.0, 1.0] }}\n\
+             duration_ms = {{ from = [0.0, 1.0], to = [0.0, 0.0] }}\nattack_ms = 0.0\n\
+             [burst.pool]\nclips = [{{ clip = \"c0\", weight = {scale} }}, {{ clip = \"c1\", weight = {scale} }}]\n"
+        );
+        let p = compile(&dir, "scaled", &toml, &config());
+        let hit = p.trigger_id("hit").unwrap();
+        let mut firsts = [0usize; 2];
+        for seed in 0..200 {
+            let mut inst = p.instance(seed);
+            inst.trigger_at(hit, 0, 1.0).unwrap();
+            let left = channel(&render_blocks(&mut inst, 64, 64), 0);
+            let on = onsets(&left);
+            assert_eq!(on.len(), 1, "weights {scale}, seed {seed}: one particle");
+            firsts[clip_of(left[on[0]], &amps)] += 1;
+        }
+        println!("weights {scale} : {scale}: first clips {firsts:?} of 200");
+        assert!(
+            firsts.iter().all(|&n| (60..=140).contains(&n)),
+            "weights {scale} : {scale}: first clips {firsts:?} of 200, want each about 100"
+        );
+    }
+}

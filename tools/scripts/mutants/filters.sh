@@ -8,6 +8,8 @@ filters() {
     src/codec/*) echo "$BOTH -- -- codec::" ;;
     src/bundle/checksum.rs) echo "$BOTH -- -- bundle::checksum export::corrupt" ;;
     src/bundle/*) echo "$IT -- -- export::corrupt export::reexport export::stream export::scene capi::bundle" ;;
+    # The tracer's only caller is the threaded export's timeline test.
+    src/export/trace.rs) echo "$IT -- -- export::threads" ;;
     src/export/*) echo "$IT -- -- export::budget export::cli export::reexport export::corrupt export::scene export::render export::loose" ;;
     src/scene/bands.rs|src/scene/reverb.rs|src/scene/space.rs) echo "$BOTH -- -- scene::" ;;
     src/scene/*) echo "$IT -- -- scene::" ;;
@@ -30,6 +32,10 @@ filters() {
     src/behavior/compile.rs) echo "$IT -- -- algorithms:: hostile:: diagnostics:: wav::a_looped_wav" ;;
     src/behavior/*) echo "$IT -- -- algorithms:: hostile:: diagnostics::" ;;
     src/param/*) echo "$BOTH -- -- param" ;;
+    # The modules behind `internal! { mod … }` (stop 25: invisible to cargo-mutants
+    # unless expand_internal.py writes the macro out in the scratch tree).
+    src/synth/resonator/*) echo "$IT -- -- synth::modal synth::friction synth::stochastic synth::blast synth::stability" ;;
+    src/synth/waveguide.rs) echo "$IT -- -- synth::combustion synth::blast" ;;
     src/synth/modal/*) echo "$IT -- -- synth::modal synth::contact" ;;
     src/synth/mass_spring/*) echo "$IT -- -- synth::mass_spring" ;;
     src/synth/patch.rs|src/synth/mod.rs|src/synth/field.rs|src/synth/filters.rs) echo "$IT -- -- synth::patch synth::settings synth::stability synth::alloc" ;;
@@ -39,6 +45,7 @@ filters() {
     src/cli/play.rs) echo "$IT -- -- cli::play" ;;
     src/cli/*|src/main.rs) echo "$IT -- -- cli:: export::cli scene::cli" ;;
     src/quality.rs) echo "$IT -- -- sound:: synth::settings" ;;
+    src/interp/*) echo "$BOTH -- -- interp resample:: sound::" ;;
     src/dsp/*) echo "$BOTH -- -- dsp:: sound::" ;;
     src/parallel.rs) echo "$BOTH -- -- crossfader" ;;
     src/sink/*) echo "$IT -- -- cli::render cli::atomic hostile::" ;;
