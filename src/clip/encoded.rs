@@ -550,3 +550,41 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod cursor_tests {
+    use super::*;
+    use crate::codec::{encode, EncodeOptions};
+
+    /// Each window leaves the decoder at the frame the next window starts from
+    /// (`keep`), so playing a streamed clip decodes every frame about once. Left
+    /// anywhere past it, the next window cannot run the decoder backwards and
+    /// starts again from the seek table's entry before it: up to `SEEK_EVERY`
+    /// (1024) frames decoded again for every 64-frame control period, several
+    /// times the work of each streamed voice on the audio thread, for the same
+    /// samples.
+    #[test]
+    fn a_window_leaves_the_decoder_where_the_next_one_starts() {
+        let x: Vec<f32> = (0..6000).map(|i| (i as f32 * 0.013).sin() * 0.5).collect();
+        for codec in Codec::ALL {
+            let e = encode(codec, &[&x[..]], 48_000, None, &EncodeOptions::default()).unwrap();
+            let enc = EncodedClip::from_encoded(&e).unwrap();
+            let mut win = [[0.0f32; WINDOW]; MAX_CHANNELS];
+            let mut cursor = DecoderState::default();
+            // Windows of 200 frames, each keeping the decoder 100 frames in,
+            // across two seek-table entries (1024, 2048).
+            for a in (900..2300).step_by(100) {
+                enc.fill(&mut cursor, false, a, 200, a + 100, &mut win);
+                assert_eq!(
+                    cursor.position(),
+                    a as usize + 100,
+                    "{codec}: window at {a} kept the decoder at {}",
+                    cursor.position()
+                );
+            }
+            // And the samples are the clip's, read on from there.
+            let all = enc.decode_all();
+            assert_eq!(&win[0][..200], &all[0][2200..2400], "{codec}");
+        }
+    }
+}

@@ -154,3 +154,122 @@ fn block_size_does_not_change_a_flow() {
         inst.jump_param(id, 0.7).unwrap();
     });
 }
+
+/// A flow of one-sample clicks at `rate` per second with `[flow]` lines `extra`,
+/// and no bed unless `bed` gives one.
+fn clicks(dir: &TempDir, rate: f64, extra: &str, bed: &str) -> Program {
+    write_click(&dir.path("click.wav"), 0.5, RATE);
+    let toml = format!(
+        "algorithm = \"flow\"\nbank = \".\"\n[parameters.intensity]\nmin = 0.0\nmax = 1.0\n\
+         default = 0.0\n[flow]\nrate = {rate:?}\n{extra}\n[flow.pool]\nclips = [\"click\"]\n{bed}"
+    );
+    compile(dir, "clicks", &toml, &config())
+}
+
+#[test]
+fn a_cluster_is_spread_over_cluster_spread_ms() {
+    // Every arrival brings four more particles within 300 ms: five onsets an
+    // arrival, apart (two on one frame are one onset). 2 arrivals a second for
+    // 20 s is 40 ± 6 arrivals, so about 200 onsets; a cluster squeezed onto its
+    // arrival's frame would leave one onset an arrival (about 40).
+    let dir = TempDir::new("flow-cluster");
+    let p = clicks(
+        &dir,
+        2.0,
+        "cluster_probability = 1.0\ncluster_size = [4, 4]\ncluster_spread_ms = 300.0",
+        "",
+    );
+    let out = run(&p, 20.0, "intensity=0");
+    let on = onsets(&channel(&out, 0));
+    let gaps: Vec<usize> = on.windows(2).map(|w| w[1] - w[0]).collect();
+    let close = gaps.iter().filter(|&&g| g <= 2400).count();
+    println!(
+        "{} onsets in 20 s, {close} within 300 ms of the one before",
+        on.len()
+    );
+    assert!(
+        (120..=300).contains(&on.len()),
+        "{} onsets in 20 s, want about 200 (five a cluster)",
+        on.len()
+    );
+    assert!(
+        close * 10 >= on.len() * 7,
+        "{close} of {} onsets follow the one before within 300 ms",
+        on.len()
+    );
+}
+
+#[test]
+fn a_cluster_size_range_is_refused_when_min_exceeds_max_and_taken_when_equal() {
+    let dir = TempDir::new("flow-cluster-size");
+    let load = |name: &str, size: &str| -> Vec<String> {
+        write_click(&dir.path("click.wav"), 0.5, RATE);
+        let path = dir.path(&format!("{name}.toml"));
+        std::fs::write(
+            &path,
+            format!(
+                "algorithm = \"flow\"\nbank = \".\"\n[flow]\nrate = 5.0\ncluster_probability = 0.5\n\
+                 cluster_size = {size}\n[flow.pool]\nclips = [\"click\"]\n"
+            ),
+        )
+        .unwrap();
+        match animaudio::Behavior::load(&path) {
+            Err(e) => e.diagnostics(),
+            Ok(b) => match Program::compile(&b, &config()) {
+                Err(e) => e.diagnostics(),
+                Ok(_) => Vec::new(),
+            },
+        }
+        .iter()
+        .map(ToString::to_string)
+        .collect()
+    };
+    let errs = load("reversed", "[3, 2]");
+    assert!(
+        errs.iter().any(|e| e.contains("reversed.toml:")
+            && e.contains("flow.cluster_size: must satisfy min ≤ max ≤ 64")),
+        "{errs:#?}"
+    );
+    let errs = load("equal", "[2, 2]");
+    assert!(errs.is_empty(), "a fixed cluster size of 2: {errs:#?}");
+}
+
+#[test]
+fn the_bed_hands_over_without_a_click() {
+    // A bed of a slow sine (20 Hz at 8 kHz: at most 0.016 of its amplitude from
+    // one sample to the next) and no particles. The handover between its two
+    // plays (every 1.2–2.8 s, 0.5 s long) is an equal-power fade that ends with
+    // the incoming play at full gain and the outgoing at none: no step anywhere.
+    // One that stopped short would drop the outgoing play at once, a step of up
+    // to the sine's amplitude.
+    let dir = TempDir::new("flow-handover");
+    write_mono(&dir.path("lo.wav"), &sine_loop(8000, 20, 0.4), RATE);
+    write_mono(&dir.path("hi.wav"), &sine_loop(8000, 20, 0.4), RATE);
+    let p = clicks(
+        &dir,
+        0.0,
+        "",
+        "[flow.bed]\ndrive = \"intensity\"\npitch_follow = false\nalign = false\n\
+         law = \"equal-power\"\n[[flow.bed.layer]]\nclip = \"lo\"\nkey = 0.0\n\
+         [[flow.bed.layer]]\nclip = \"hi\"\nkey = 1.0\n",
+    );
+    for seed in 0..4 {
+        let opts = RenderOptions {
+            seconds: 8.0,
+            seed,
+            automation: vec![Automation::parse("intensity=0").unwrap()],
+            triggers: Vec::new(),
+        };
+        let left = channel(&render_offline(&p, &opts, &mut |_, _| {}).unwrap(), 0);
+        let jump = left
+            .windows(2)
+            .skip(64)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0f32, f32::max);
+        println!("seed {seed}: rms {:.3}, largest step {jump:.4}", rms(&left));
+        assert!(rms(&left) > 0.1, "seed {seed}: the bed plays");
+        // The sine's own slope (0.4 · 0.707 · 2π/400 = 0.0044), twice that
+        // where the two plays sum mid-handover, with room for interpolation.
+        assert!(jump < 0.02, "seed {seed}: a step of {jump} in the bed");
+    }
+}
