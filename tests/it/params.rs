@@ -138,3 +138,39 @@ fn the_engine_lands_a_change_on_its_frame() {
     }
     assert!(!identical(&engine_render(640, 64), &want));
 }
+
+#[test]
+fn a_switch_value_is_named_by_its_own_name() {
+    // `--param surface=metal` (and `surface=0:grass,2:metal`) must play metal's
+    // set, the second value: a name stands for its own position, and a name the
+    // switch does not have is refused with the ones it has.
+    let dir = util::TempDir::new("switch-names");
+    util::write_click(&dir.path("a.wav"), 0.5, 8_000);
+    util::write_click(&dir.path("b.wav"), 0.5, 8_000);
+    let toml = "algorithm = \"cycle\"\nbank = \".\"\n[parameters.surface]\nmin = 0.0\nmax = 2.0\n\
+                default = 0.0\nvalues = [\"grass\", \"metal\", \"snow\"]\n[cycle]\nswitch = \"surface\"\n\
+                [[cycle.set]]\nvalue = \"grass\"\n[[cycle.set.side]]\nclips = [\"a\"]\n\
+                [[cycle.set]]\nvalue = \"metal\"\n[[cycle.set.side]]\nclips = [\"b\"]\n\
+                [[cycle.set]]\nvalue = \"snow\"\n[[cycle.set.side]]\nclips = [\"a\"]\n";
+    let config = animaudio::CompileOptions {
+        sample_rate: 8_000.0,
+        quality: Quality::Draft,
+    };
+    let p = util::compile(&dir, "steps", toml, &config);
+    for (text, t, want) in [
+        ("surface=metal", 0.0, 1.0),
+        ("surface=snow", 5.0, 2.0),
+        ("surface=0:grass,2:metal", 1.0, 0.0),
+        ("surface=0:grass,2:metal", 3.0, 1.0),
+        ("surface=0:snow,2:grass", 1.0, 2.0),
+    ] {
+        let (name, a) = p.parse_automation(text).unwrap();
+        assert_eq!(name, "surface");
+        assert_eq!(a.value_at(t, 10.0), want, "{text} at {t} s");
+    }
+    let e = p.parse_automation("surface=lava").unwrap_err().to_string();
+    assert_eq!(
+        e, "parameter surface: no value \"lava\" (values: grass, metal, snow)",
+        "{e}"
+    );
+}

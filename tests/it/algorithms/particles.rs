@@ -411,3 +411,30 @@ fn weights_are_relative_at_any_scale() {
         );
     }
 }
+
+#[test]
+fn a_pools_delay_and_start_jitter_add_up() {
+    // A burst of one click at frame 0: its pool's `delay_ms` and
+    // `start_jitter_ms` (here a fixed [j, j]) both push the onset later, by
+    // their sum (8 frames a ms at 8 kHz).
+    let dir = TempDir::new("delay-jitter");
+    write_click(&dir.path("c.wav"), 0.5, RATE);
+    for (delay, jitter, want) in [(100.0, 0.0, 800), (0.0, 50.0, 400), (100.0, 50.0, 1200)] {
+        let toml = format!(
+            "algorithm = \"burst\"\nbank = \".\"\n[burst]\n\
+             count = {{ from = [0.0, 1.0], to = [1.0, 1.0] }}\n\
+             duration_ms = {{ from = [0.0, 1.0], to = [0.0, 0.0] }}\nattack_ms = 0.0\n\
+             [burst.pool]\nclips = [\"c\"]\ndelay_ms = {delay:?}\nstart_jitter_ms = [{jitter:?}, {jitter:?}]\n"
+        );
+        let p = compile(&dir, "delayed", &toml, &config());
+        let mut inst = p.instance(1);
+        inst.trigger_at(p.trigger_id("hit").unwrap(), 0, 1.0)
+            .unwrap();
+        let on = onsets(&channel(&render_blocks(&mut inst, 2000, 64), 0));
+        assert_eq!(
+            on,
+            vec![want],
+            "delay {delay} ms, jitter {jitter} ms: onsets {on:?}, want frame {want}"
+        );
+    }
+}
