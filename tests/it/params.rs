@@ -174,3 +174,50 @@ fn a_switch_value_is_named_by_its_own_name() {
         "{e}"
     );
 }
+
+#[test]
+fn optional_ranges_are_read_whole_or_refused() {
+    // `lowpass_hz = [low, high]` is optional: given, it filters every particle
+    // (a one-sample click through a 200 Hz low-pass at 8 kHz keeps under a sixth
+    // of its peak); with three numbers it is refused by name, not cut to two.
+    let dir = util::TempDir::new("optional-range");
+    util::write_click(&dir.path("c.wav"), 0.5, 8_000);
+    let toml = |lowpass: &str| {
+        format!(
+            "algorithm = \"burst\"\nbank = \".\"\n[burst]\n\
+             count = {{ from = [0.0, 1.0], to = [1.0, 1.0] }}\n\
+             duration_ms = {{ from = [0.0, 1.0], to = [0.0, 0.0] }}\nattack_ms = 0.0\n\
+             [burst.pool]\nclips = [\"c\"]\n{lowpass}\n"
+        )
+    };
+    let config = animaudio::CompileOptions {
+        sample_rate: 8_000.0,
+        quality: Quality::Draft,
+    };
+    let peak = |p: &Program| {
+        let mut inst = p.instance(1);
+        inst.trigger_at(p.trigger_id("hit").unwrap(), 0, 1.0).unwrap();
+        util::channel(&util::render_blocks(&mut inst, 256, 64), 0)
+            .iter()
+            .fold(0.0f32, |m, s| m.max(s.abs()))
+    };
+    let dry = peak(&util::compile(&dir, "dry", &toml(""), &config));
+    let wet = peak(&util::compile(
+        &dir,
+        "wet",
+        &toml("lowpass_hz = [200.0, 200.0]"),
+        &config,
+    ));
+    println!("click peak: dry {dry:.4}, through 200 Hz {wet:.4}");
+    assert!(dry > 0.3, "the click plays: {dry}");
+    assert!(wet < dry / 6.0, "filtered peak {wet} of {dry}");
+    let path = dir.path("three.toml");
+    std::fs::write(&path, toml("lowpass_hz = [200.0, 300.0, 400.0]")).unwrap();
+    let e = animaudio::Behavior::load(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("three.toml")
+            && e.contains("lowpass_hz")
+            && e.contains("an array of exactly two elements [low, high]"),
+        "{e}"
+    );
+}
