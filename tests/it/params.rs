@@ -196,7 +196,8 @@ fn optional_ranges_are_read_whole_or_refused() {
     };
     let peak = |p: &Program| {
         let mut inst = p.instance(1);
-        inst.trigger_at(p.trigger_id("hit").unwrap(), 0, 1.0).unwrap();
+        inst.trigger_at(p.trigger_id("hit").unwrap(), 0, 1.0)
+            .unwrap();
         util::channel(&util::render_blocks(&mut inst, 256, 64), 0)
             .iter()
             .fold(0.0f32, |m, s| m.max(s.abs()))

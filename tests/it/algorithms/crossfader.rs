@@ -402,3 +402,49 @@ fn output_does_not_depend_on_block_size_and_reset_repeats_it() {
         "reset reproduces the first render"
     );
 }
+
+#[test]
+fn a_curve_law_on_the_second_axis_without_a_law_curve_is_refused() {
+    // `law = "curve"` crossfades by the crossfader's `law_curve`: on the second
+    // axis without one there is nothing to crossfade the sets by, and the author
+    // is told where, at load time (not a silent equal-power, not a panic).
+    let dir = TempDir::new("xfade-axis-curve");
+    for name in ["a", "b", "c", "d"] {
+        write_mono(
+            &dir.path(&format!("{name}.wav")),
+            &sine_loop(4800, 10, 0.3),
+            RATE,
+        );
+    }
+    let path = dir.path("axis.toml");
+    std::fs::write(
+        &path,
+        "algorithm = \"crossfader\"\nbank = \".\"\n\
+         [parameters.x]\nmin = 0.0\nmax = 1.0\ndefault = 0.0\n\
+         [parameters.load]\nmin = 0.0\nmax = 1.0\ndefault = 0.0\n\
+         [crossfader]\ndrive = \"x\"\n\
+         [crossfader.second_axis]\nparameter = \"load\"\nsets = { off = 0.0, on = 1.0 }\nlaw = \"curve\"\n\
+         [[crossfader.layer]]\nclip = \"a\"\nkey = 0.0\nset = \"off\"\n\
+         [[crossfader.layer]]\nclip = \"b\"\nkey = 1.0\nset = \"off\"\n\
+         [[crossfader.layer]]\nclip = \"c\"\nkey = 0.0\nset = \"on\"\n\
+         [[crossfader.layer]]\nclip = \"d\"\nkey = 1.0\nset = \"on\"\n",
+    )
+    .unwrap();
+    let errs: Vec<String> = match animaudio::Behavior::load(&path) {
+        Err(e) => e.diagnostics(),
+        Ok(b) => match Program::compile(&b, &config(Quality::Draft)) {
+            Err(e) => e.diagnostics(),
+            Ok(_) => Vec::new(),
+        },
+    }
+    .iter()
+    .map(ToString::to_string)
+    .collect();
+    assert!(
+        errs.iter().any(|e| e.contains("axis.toml:")
+            && e.contains(
+                "crossfader.second_axis.law: law = \"curve\" needs the crossfader's law_curve"
+            )),
+        "{errs:#?}"
+    );
+}
