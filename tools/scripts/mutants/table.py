@@ -3,7 +3,9 @@ MUT = os.environ.get('MUT', '/tmp/mut')
 # Per-file table from the sample runs (s1, s2, s3: before; a later tag replaces an
 # earlier one for the same mutant) and the after runs (a).
 import json, glob, os, collections
-lst = [l.rstrip('\n') for l in open(MUT + '/list.txt')]
+# LIST: the --list output the sample was drawn from (stop 25: list_full.txt, taken
+# in a tree where expand_internal.py had shown cargo-mutants the internal! modules).
+lst = [l.rstrip('\n') for l in open(os.environ.get('LIST', MUT + '/list.txt'))]
 count = collections.Counter(l.split(':', 1)[0] for l in lst)
 short = {'CaughtMutant': 'c', 'MissedMutant': 'm', 'Unviable': 'u', 'Timeout': 't'}
 def outcomes(prefix):
@@ -15,7 +17,7 @@ def outcomes(prefix):
             res[sc['Mutant']['name']] = short.get(o['summary'], o['summary'])
     return res
 before = {}
-for p in ['s1', 's2', 's3']: before.update(outcomes(p))
+for p in os.environ.get('BEFORE', 's1 s2 s3').split(): before.update(outcomes(p))
 after = outcomes('a')
 files = collections.OrderedDict()
 for name, r in before.items():
