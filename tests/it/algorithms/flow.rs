@@ -200,7 +200,7 @@ fn a_cluster_is_spread_over_cluster_spread_ms() {
 }
 
 #[test]
-fn a_cluster_size_range_is_refused_when_min_exceeds_max_and_taken_when_equal() {
+fn a_cluster_size_range_is_refused_past_its_ends_and_taken_up_to_them() {
     let dir = TempDir::new("flow-cluster-size");
     let load = |name: &str, size: &str| -> Vec<String> {
         write_click(&dir.path("click.wav"), 0.5, RATE);
@@ -232,6 +232,15 @@ fn a_cluster_size_range_is_refused_when_min_exceeds_max_and_taken_when_equal() {
     );
     let errs = load("equal", "[2, 2]");
     assert!(errs.is_empty(), "a fixed cluster size of 2: {errs:#?}");
+    // The top of the range is 64 extra particles: 64 is taken, 65 is not.
+    let errs = load("top", "[1, 64]");
+    assert!(errs.is_empty(), "up to 64 extra particles: {errs:#?}");
+    let errs = load("past", "[1, 65]");
+    assert!(
+        errs.iter().any(|e| e.contains("past.toml:")
+            && e.contains("flow.cluster_size: must satisfy min ≤ max ≤ 64")),
+        "{errs:#?}"
+    );
 }
 
 #[test]
