@@ -312,3 +312,21 @@ fn count_and_duration_curves_are_refused_past_either_end_of_their_range() {
         );
     }
 }
+
+#[test]
+fn inspect_says_what_a_burst_does() {
+    // `animaudio inspect` prints the burst's algorithm line: its trigger, the
+    // particle count and duration across intensity, the envelope and attack.
+    let dir = TempDir::new("burst-describe");
+    let p = clicks(
+        &dir,
+        "describe",
+        "count = { from = [0.0, 1.0], to = [3.0, 40.0] }\nattack_ms = 20.0",
+    );
+    let desc = p.describe();
+    assert!(
+        desc.contains("algorithm: burst on trigger \"hit\": 3..40 particles")
+            && desc.contains("attack 20 ms"),
+        "{desc}"
+    );
+}

@@ -122,3 +122,56 @@ fn the_timeline_shows_every_clip_encoded_once_and_none_when_up_to_date() {
     assert_eq!(count(&seen, Stage::Encode), 0, "{seen:?}");
     assert_eq!(count(&seen, Stage::Write), 0, "{seen:?}");
 }
+
+#[test]
+fn every_stage_that_begins_ends_on_its_thread() {
+    // The timeline (`bench_export --trace`) draws each stage from its beginning to
+    // its end: every beginning has its end, on the same thread, and the stages of
+    // a thread nest (a clip's resample inside its behaviour's compile), or the
+    // drawing has stages that never end and waits that are not there.
+    let dir = TempDir::new("export-trace-ends");
+    let behaviours = fixture_behaviours(&dir);
+    let out = dir.path("out");
+    type Event = (std::thread::ThreadId, Stage, String, bool);
+    let events: Arc<Mutex<Vec<Event>>> = Arc::new(Mutex::new(Vec::new()));
+    let e = events.clone();
+    let opts = ExportOptions {
+        threads: 2,
+        trace: Some(Tracer(Arc::new(move |stage, what: &str, begins| {
+            e.lock()
+                .unwrap()
+                .push((std::thread::current().id(), stage, what.to_owned(), begins));
+        }))),
+        ..ExportOptions::default()
+    };
+    let platform = Platform::builtin("mobile").unwrap();
+    export(&behaviours, &platform, &out, &opts, &|_, _, _| {}).unwrap();
+    let events = events.lock().unwrap().clone();
+    let mut open: std::collections::HashMap<_, Vec<(Stage, String)>> = Default::default();
+    for (thread, stage, what, begins) in &events {
+        let stack = open.entry(*thread).or_default();
+        if *begins {
+            stack.push((*stage, what.clone()));
+        } else {
+            assert_eq!(
+                stack.pop(),
+                Some((*stage, what.clone())),
+                "{stage:?} {what} ends on {thread:?} without being the stage open there"
+            );
+        }
+    }
+    let begun = events.iter().filter(|e| e.3).count();
+    assert!(
+        begun > behaviours.len(),
+        "{begun} stages for {} behaviours",
+        behaviours.len()
+    );
+    assert_eq!(
+        events.len(),
+        2 * begun,
+        "each of the {begun} stages ends once"
+    );
+    for (thread, stack) in open {
+        assert!(stack.is_empty(), "{thread:?}: never ended {stack:?}");
+    }
+}
