@@ -47,7 +47,9 @@ filters() {
     src/quality.rs) echo "$IT -- -- sound:: synth::settings" ;;
     src/interp/*) echo "$BOTH -- -- interp resample:: sound::" ;;
     src/dsp/*) echo "$BOTH -- -- dsp:: sound::" ;;
-    src/parallel.rs) echo "$BOTH -- -- crossfader" ;;
+    # Its callers: the crossfader (alignment, `auto` law) and, since stop 24, the
+    # export's encoder (`par_map_costliest_first`), which the crossfader filter missed.
+    src/parallel.rs) echo "$BOTH -- -- crossfader export::threads" ;;
     src/sink/*) echo "$IT -- -- cli::render cli::atomic hostile::" ;;
     *) echo "$IT" ;;
   esac

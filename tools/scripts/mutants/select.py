@@ -28,6 +28,18 @@ src/clip/encoded.rs src/clip/mod.rs src/clip/playback.rs src/clip/reader.rs src/
 src/clip/wav.rs src/clip/wav_encode.rs src/dsp/filter.rs src/dsp/random.rs src/dsp/simd.rs
 src/dsp/window.rs src/engine/control.rs src/engine/renderer.rs src/engine/voices.rs src/parallel.rs
 src/program.rs src/render/offline.rs src/render/scenario.rs src/render/sink.rs""".split())
+# Stop 25 (round 1's rest, and the ten internal! files it found): not sampled again.
+done |= set("""src/interp/mod.rs src/interp/scalar.rs src/interp/sinc.rs src/interp/x86.rs
+src/codec/baseline.rs src/synth/resonator/mod.rs src/synth/resonator/scalar.rs src/synth/resonator/x86.rs
+src/synth/waveguide.rs src/picture/spectrum.rs src/export/trace.rs src/behavior/flow/mod.rs
+src/behavior/crossfader/program.rs src/codec/ima/mod.rs src/codec/ima/bounds.rs src/codec/ima/trellis.rs
+src/behavior/particles/mod.rs src/behavior/validate.rs src/behavior/burst/program.rs
+src/behavior/burst/settings.rs src/behavior/burst/state.rs src/behavior/crossfader/align.rs
+src/behavior/crossfader/bands.rs src/behavior/crossfader/settings.rs src/behavior/crossfader/state.rs
+src/behavior/cycle/program.rs src/behavior/cycle/settings.rs src/behavior/cycle/state.rs
+src/behavior/flow/bed.rs src/behavior/flow/program.rs src/behavior/flow/settings.rs
+src/behavior/flow/state.rs src/behavior/particles/scheduler.rs src/param/mod.rs src/param/automation.rs
+src/param/curve.rs src/param/exact.rs""".split())
 skip = {"src/playback/mod.rs"}
 prio = ["src/codec/", "src/bundle/", "src/export/", "src/scene/", "src/capi/", "src/dsp/limiter.rs",
         "src/render/", "src/engine/", "src/clip/", "src/program.rs", "src/behavior/", "src/param/",
