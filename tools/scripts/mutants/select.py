@@ -28,9 +28,10 @@ src/clip/encoded.rs src/clip/mod.rs src/clip/playback.rs src/clip/reader.rs src/
 src/clip/wav.rs src/clip/wav_encode.rs src/dsp/filter.rs src/dsp/random.rs src/dsp/simd.rs
 src/dsp/window.rs src/engine/control.rs src/engine/renderer.rs src/engine/voices.rs src/parallel.rs
 src/program.rs src/render/offline.rs src/render/scenario.rs src/render/sink.rs""".split())
-# Stop 25 (round 1's rest, and the ten internal! files it found): not sampled again.
-done |= set("""src/interp/mod.rs src/interp/scalar.rs src/interp/sinc.rs src/interp/x86.rs
-src/codec/baseline.rs src/synth/resonator/mod.rs src/synth/resonator/scalar.rs src/synth/resonator/x86.rs
+# Stop 25 (round 1's rest, and the internal! files it found): not sampled again;
+# interp/mod.rs and codec/baseline.rs are not in it: their picks did not compile.
+done |= set("""src/interp/scalar.rs src/interp/sinc.rs src/interp/x86.rs
+src/synth/resonator/mod.rs src/synth/resonator/scalar.rs src/synth/resonator/x86.rs
 src/synth/waveguide.rs src/picture/spectrum.rs src/export/trace.rs src/behavior/flow/mod.rs
 src/behavior/crossfader/program.rs src/codec/ima/mod.rs src/codec/ima/bounds.rs src/codec/ima/trellis.rs
 src/behavior/particles/mod.rs src/behavior/validate.rs src/behavior/burst/program.rs
