@@ -138,3 +138,87 @@ fn the_engine_lands_a_change_on_its_frame() {
     }
     assert!(!identical(&engine_render(640, 64), &want));
 }
+
+#[test]
+fn a_switch_value_is_named_by_its_own_name() {
+    // `--param surface=metal` (and `surface=0:grass,2:metal`) must play metal's
+    // set, the second value: a name stands for its own position, and a name the
+    // switch does not have is refused with the ones it has.
+    let dir = util::TempDir::new("switch-names");
+    util::write_click(&dir.path("a.wav"), 0.5, 8_000);
+    util::write_click(&dir.path("b.wav"), 0.5, 8_000);
+    let toml = "algorithm = \"cycle\"\nbank = \".\"\n[parameters.surface]\nmin = 0.0\nmax = 2.0\n\
+                default = 0.0\nvalues = [\"grass\", \"metal\", \"snow\"]\n[cycle]\nswitch = \"surface\"\n\
+                [[cycle.set]]\nvalue = \"grass\"\n[[cycle.set.side]]\nclips = [\"a\"]\n\
+                [[cycle.set]]\nvalue = \"metal\"\n[[cycle.set.side]]\nclips = [\"b\"]\n\
+                [[cycle.set]]\nvalue = \"snow\"\n[[cycle.set.side]]\nclips = [\"a\"]\n";
+    let config = animaudio::CompileOptions {
+        sample_rate: 8_000.0,
+        quality: Quality::Draft,
+    };
+    let p = util::compile(&dir, "steps", toml, &config);
+    for (text, t, want) in [
+        ("surface=metal", 0.0, 1.0),
+        ("surface=snow", 5.0, 2.0),
+        ("surface=0:grass,2:metal", 1.0, 0.0),
+        ("surface=0:grass,2:metal", 3.0, 1.0),
+        ("surface=0:snow,2:grass", 1.0, 2.0),
+    ] {
+        let (name, a) = p.parse_automation(text).unwrap();
+        assert_eq!(name, "surface");
+        assert_eq!(a.value_at(t, 10.0), want, "{text} at {t} s");
+    }
+    let e = p.parse_automation("surface=lava").unwrap_err().to_string();
+    assert_eq!(
+        e, "parameter surface: no value \"lava\" (values: grass, metal, snow)",
+        "{e}"
+    );
+}
+
+#[test]
+fn optional_ranges_are_read_whole_or_refused() {
+    // `lowpass_hz = [low, high]` is optional: given, it filters every particle
+    // (a one-sample click through a 200 Hz low-pass at 8 kHz keeps under a sixth
+    // of its peak); with three numbers it is refused by name, not cut to two.
+    let dir = util::TempDir::new("optional-range");
+    util::write_click(&dir.path("c.wav"), 0.5, 8_000);
+    let toml = |lowpass: &str| {
+        format!(
+            "algorithm = \"burst\"\nbank = \".\"\n[burst]\n\
+             count = {{ from = [0.0, 1.0], to = [1.0, 1.0] }}\n\
+             duration_ms = {{ from = [0.0, 1.0], to = [0.0, 0.0] }}\nattack_ms = 0.0\n\
+             [burst.pool]\nclips = [\"c\"]\n{lowpass}\n"
+        )
+    };
+    let config = animaudio::CompileOptions {
+        sample_rate: 8_000.0,
+        quality: Quality::Draft,
+    };
+    let peak = |p: &Program| {
+        let mut inst = p.instance(1);
+        inst.trigger_at(p.trigger_id("hit").unwrap(), 0, 1.0)
+            .unwrap();
+        util::channel(&util::render_blocks(&mut inst, 256, 64), 0)
+            .iter()
+            .fold(0.0f32, |m, s| m.max(s.abs()))
+    };
+    let dry = peak(&util::compile(&dir, "dry", &toml(""), &config));
+    let wet = peak(&util::compile(
+        &dir,
+        "wet",
+        &toml("lowpass_hz = [200.0, 200.0]"),
+        &config,
+    ));
+    println!("click peak: dry {dry:.4}, through 200 Hz {wet:.4}");
+    assert!(dry > 0.3, "the click plays: {dry}");
+    assert!(wet < dry / 6.0, "filtered peak {wet} of {dry}");
+    let path = dir.path("three.toml");
+    std::fs::write(&path, toml("lowpass_hz = [200.0, 300.0, 400.0]")).unwrap();
+    let e = animaudio::Behavior::load(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("three.toml")
+            && e.contains("lowpass_hz")
+            && e.contains("an array of exactly two elements [low, high]"),
+        "{e}"
+    );
+}
