@@ -16,7 +16,13 @@ const _: () = assert!(MANY_FRAMES == CONTROL_FRAMES);
 
 /// The fixed-point step for a playback rate, clamped to `0 ..= MAX_RATE`.
 pub fn step_for(rate: f64) -> u32 {
-    (rate.clamp(0.0, MAX_RATE) * f64::from(FRAC_ONE)).round() as u32
+    let x = rate.clamp(0.0, MAX_RATE) * f64::from(FRAC_ONE);
+    // `x.round() as u32` without the `round` call the baseline x86-64 target makes
+    // (no SSE4.1): for 0 ≤ x ≤ 2^25 the integer part `i` is exact, so is `x − i`, and
+    // rounding half away from zero is `i + (x − i ≥ ½)`, bit for bit (a NaN rate
+    // gives 0 either way). Every crossfader layer and voice asks for it each period.
+    let i = x as u32;
+    i + u32::from(x - f64::from(i) >= 0.5)
 }
 
 /// Whole-period mono voices waiting for one batched kernel call, for a caller that
@@ -451,6 +457,23 @@ mod tests {
             },
             0,
         )
+    }
+
+    /// `step_for` is the rounded fixed-point rate it always was (`round`, half away
+    /// from zero), at halves, near halves, the clamps and a sweep of rates.
+    #[test]
+    fn step_for_rounds_as_round_does() {
+        let want = |rate: f64| (rate.clamp(0.0, MAX_RATE) * f64::from(FRAC_ONE)).round() as u32;
+        let one = f64::from(FRAC_ONE);
+        let mut rates = vec![0.0, -0.0, -1.0, 8.0, 9.0, f64::NAN, f64::INFINITY, 1.0];
+        for k in [1u32, 2, 3, 1000, 4_194_303, 33_554_431] {
+            let half = (f64::from(k) + 0.5) / one;
+            rates.extend([half, half.next_up(), half.next_down()]);
+        }
+        rates.extend((0..100_000).map(|i| f64::from(i) * 8.1e-5 + 1e-9 * f64::from(i % 7)));
+        for r in rates {
+            assert_eq!(step_for(r), want(r), "rate {r}");
+        }
     }
 
     #[test]

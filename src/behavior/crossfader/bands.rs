@@ -490,11 +490,7 @@ impl BandEq {
         }
         // y = g_top·x + Σ (g_k − g_{k+1})·LP_k(x)
         let top = g[STAGES];
-        let mut w = [0.0f32; LANES];
-        for (j, wj) in w.iter_mut().enumerate() {
-            let k = j % STAGES;
-            *wj = g[k] - g[k + 1];
-        }
+        let w = weights(g);
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
             // SAFETY: `avx2` is set only where the CPU runs AVX2 (`avx2_available`).
@@ -504,6 +500,87 @@ impl BandEq {
         }
         self.run_portable(&w, top, left, right);
         self.flush();
+    }
+
+    /// Equalise two sets' mixes at once, each with its own gains, and add them to
+    /// the outputs: `out += eq_a(mix_a)`, then `out += eq_b(mix_b)`, as
+    /// [`process`](Self::process) on each and the two adds would, bit for bit, in
+    /// about half the time: each equaliser's recursion waits on itself sample after
+    /// sample, and the other's four chains fill that wait. The mixes are left as
+    /// scratch (their contents are unspecified afterwards). Real-time safe.
+    pub(crate) fn process_two_into(
+        eqs: [&mut BandEq; 2],
+        gains: [&[f32; BANDS]; 2],
+        mixes: [(&mut [f32], &mut [f32]); 2],
+        out_l: &mut [f32],
+        out_r: &mut [f32],
+    ) {
+        let [a, b] = eqs;
+        let [(al, ar), (bl, br)] = mixes;
+        let frames = out_l.len();
+        debug_assert!(frames <= CONTROL_FRAMES);
+        debug_assert!([al.len(), ar.len(), bl.len(), br.len(), out_r.len()]
+            .iter()
+            .all(|&n| n == frames));
+        #[cfg(target_arch = "x86_64")]
+        if a.avx2 && b.avx2 && a.shares_coefficients(b) {
+            for eq in [&mut *a, &mut *b] {
+                if !eq.running {
+                    eq.ic1 = [0.0; LANES];
+                    eq.ic2 = [0.0; LANES];
+                    eq.running = true;
+                }
+            }
+            // Both mixes the same in both channels, and both equalisers' channels in
+            // the same state (centred mono layers, the usual crossfader): each
+            // channel's lanes would compute the left's, bit for bit (same
+            // coefficients, inputs and states), so only the left's are computed.
+            let mono =
+                same_bits(al, ar) && same_bits(bl, br) && a.channels_alike() && b.channels_alike();
+            // SAFETY: `avx2` is set only where the CPU runs AVX2 (`avx2_available`);
+            // every buffer is `frames` long (asserted by slicing inside).
+            unsafe {
+                if mono {
+                    x86::run_two_mono(a, b, gains, [al, bl], out_l, out_r);
+                } else {
+                    x86::run(a, &weights(gains[0]), gains[0][STAGES], al, ar);
+                    x86::run(b, &weights(gains[1]), gains[1][STAGES], bl, br);
+                    for (l, r) in [(&*al, &*ar), (&*bl, &*br)] {
+                        out_l.iter_mut().zip(l.iter()).for_each(|(o, s)| *o += s);
+                        out_r.iter_mut().zip(r.iter()).for_each(|(o, s)| *o += s);
+                    }
+                }
+            }
+            a.flush();
+            b.flush();
+            return;
+        }
+        for (eq, g, (l, r)) in [(a, gains[0], (al, ar)), (b, gains[1], (bl, br))] {
+            eq.process(g, l, r);
+            out_l.iter_mut().zip(l.iter()).for_each(|(o, s)| *o += s);
+            out_r.iter_mut().zip(r.iter()).for_each(|(o, s)| *o += s);
+        }
+    }
+
+    /// Whether the right channel's states are the left's, bit for bit.
+    fn channels_alike(&self) -> bool {
+        let bits = |a: &[f32]| -> [u32; STAGES] { std::array::from_fn(|k| a[k].to_bits()) };
+        bits(&self.ic1[..STAGES]) == bits(&self.ic1[STAGES..])
+            && bits(&self.ic2[..STAGES]) == bits(&self.ic2[STAGES..])
+    }
+
+    /// Whether every lane of `self` and of `other` has one set of coefficients per
+    /// stage (both channels alike, both equalisers alike): then one vector of each
+    /// serves all four chains of [`process_two_into`](Self::process_two_into).
+    /// True of any two made at one sample rate; checked, not assumed.
+    fn shares_coefficients(&self, other: &BandEq) -> bool {
+        let halves = |a: &[f32; LANES]| a[..STAGES] == a[STAGES..];
+        self.a1 == other.a1
+            && self.a2 == other.a2
+            && self.a3 == other.a3
+            && halves(&self.a1)
+            && halves(&self.a2)
+            && halves(&self.a3)
     }
 
     /// The loop the lanes were written for: each lane's recursion, then the
@@ -536,12 +613,35 @@ impl BandEq {
 
     /// Flush states that decayed below [`FLUSH`] (after each period).
     fn flush(&mut self) {
-        for s in self.ic1.iter_mut().chain(self.ic2.iter_mut()) {
-            if s.abs() < FLUSH {
-                *s = 0.0;
+        // One loop per array, not one over both chained: a chain is walked one
+        // element at a time, these two loops are vectorised.
+        for states in [&mut self.ic1, &mut self.ic2] {
+            for s in states.iter_mut() {
+                if s.abs() < FLUSH {
+                    *s = 0.0;
+                }
             }
         }
     }
+}
+
+/// Whether `a` and `b` hold the same values bit for bit (`==` would take 0 for −0).
+fn same_bits(a: &[f32], b: &[f32]) -> bool {
+    // Differences or-ed over the whole slice rather than a search for the first
+    // one: no early exit, so the loop is vectorised (the slices are one period).
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .fold(0, |d, (x, y)| d | (x.to_bits() ^ y.to_bits()))
+            == 0
+}
+
+/// Each lane's weight `g_k − g_{k+1}` (stage `k` = lane mod [`STAGES`]).
+fn weights(g: &[f32; BANDS]) -> [f32; LANES] {
+    std::array::from_fn(|j| {
+        let k = j % STAGES;
+        g[k] - g[k + 1]
+    })
 }
 
 /// Whether this CPU runs the AVX2 form of [`BandEq`]'s loop.
@@ -631,6 +731,91 @@ mod x86 {
         st(&mut eq.ic1, STAGES, p1r);
         st(&mut eq.ic2, 0, p2l);
         st(&mut eq.ic2, STAGES, p2r);
+    }
+
+    /// [`BandEq::process_two_into`]'s loop where both mixes are the same in both
+    /// channels and both equalisers' channels are in the same state: `run`'s left
+    /// lanes of both equalisers side by side (two 8-lane chains, each waiting on
+    /// itself sample after sample while the other runs), the result added to both
+    /// outputs, the first equaliser's before the second's, and the right lanes'
+    /// states set to the left's — what `run` twice and the adds give, bit for bit
+    /// (the right lanes would compute the same operations on the same values). The
+    /// caller checked that one vector of coefficients per quantity serves every
+    /// lane (`shares_coefficients`); a set's weights are the same for both
+    /// channels (`weights`). 3 coefficient, 2 weight and 4 state vectors: no spills.
+    ///
+    /// # Safety
+    /// The CPU must run AVX2 and FMA; both mixes must be as long as `out_l` and
+    /// `out_r`.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn run_two_mono(
+        a: &mut BandEq,
+        b: &mut BandEq,
+        gains: [&[f32; super::BANDS]; 2],
+        mixes: [&mut [f32]; 2],
+        out_l: &mut [f32],
+        out_r: &mut [f32],
+    ) {
+        let n = out_l.len();
+        let [ma, mb] = mixes;
+        let (ma, mb, out_r) = (&ma[..n], &mb[..n], &mut out_r[..n]);
+        // SAFETY: every load and store is of a `[f32; 16]` at offset 0 or
+        // `STAGES` = 8: 8 floats each, in bounds; unaligned forms throughout.
+        let ld = |x: &[f32; LANES], half: usize| unsafe { _mm256_loadu_ps(x[half..].as_ptr()) };
+        let (a1, a2, a3) = (ld(&a.a1, 0), ld(&a.a2, 0), ld(&a.a3, 0));
+        let (wa, wb) = (
+            ld(&super::weights(gains[0]), 0),
+            ld(&super::weights(gains[1]), 0),
+        );
+        let top = _mm_setr_ps(gains[0][STAGES], gains[1][STAGES], 0.0, 0.0);
+        let (mut pa1, mut pa2) = (ld(&a.ic1, 0), ld(&a.ic2, 0));
+        let (mut pb1, mut pb2) = (ld(&b.ic1, 0), ld(&b.ic2, 0));
+        let two = _mm256_set1_ps(2.0);
+        // `run`'s per-channel body.
+        macro_rules! stage {
+            ($v:expr, $p1:ident, $p2:ident, $w:ident) => {{
+                let v3 = _mm256_sub_ps($v, $p2);
+                let v1 = _mm256_add_ps(_mm256_mul_ps(a1, $p1), _mm256_mul_ps(a2, v3));
+                let v2 = _mm256_add_ps(
+                    _mm256_add_ps($p2, _mm256_mul_ps(a2, $p1)),
+                    _mm256_mul_ps(a3, v3),
+                );
+                $p1 = _mm256_fmsub_ps(two, v1, $p1);
+                $p2 = _mm256_fmsub_ps(two, v2, $p2);
+                _mm256_mul_ps($w, v2)
+            }};
+        }
+        for k in 0..n {
+            let (va, vb) = (ma[k], mb[k]);
+            let acc_a = stage!(_mm256_set1_ps(va), pa1, pa2, wa);
+            let acc_b = stage!(_mm256_set1_ps(vb), pb1, pb2, wb);
+            // As in `run`, the two equalisers' left channels in the places of its
+            // left and right: [a0+a4, a1+a5, a2+a6, a3+a7 | b0+b4, …], then
+            // (·0+·1) + (·2+·3) per half.
+            let s = _mm256_add_ps(
+                _mm256_permute2f128_ps::<0x20>(acc_a, acc_b),
+                _mm256_permute2f128_ps::<0x31>(acc_a, acc_b),
+            );
+            let c = _mm256_hadd_ps(s, s);
+            let d = _mm256_hadd_ps(c, c);
+            // [a sum, b sum, ·, ·]
+            let sums = _mm_unpacklo_ps(_mm256_castps256_ps128(d), _mm256_extractf128_ps::<1>(d));
+            // `top · v + sum`, unfused as in `run`.
+            let e = _mm_add_ps(_mm_mul_ps(top, _mm_setr_ps(va, vb, 0.0, 0.0)), sums);
+            let (ea, eb) = (_mm_cvtss_f32(e), _mm_cvtss_f32(_mm_movehdup_ps(e)));
+            out_l[k] = (out_l[k] + ea) + eb;
+            out_r[k] = (out_r[k] + ea) + eb;
+        }
+        // SAFETY: as the loads.
+        let st = |x: &mut [f32; LANES], half: usize, v| unsafe {
+            _mm256_storeu_ps(x[half..].as_mut_ptr(), v)
+        };
+        for half in [0, STAGES] {
+            st(&mut a.ic1, half, pa1);
+            st(&mut a.ic2, half, pa2);
+            st(&mut b.ic1, half, pb1);
+            st(&mut b.ic2, half, pb2);
+        }
     }
 }
 
@@ -733,6 +918,91 @@ mod tests {
                     a.to_bits(),
                     b.to_bits(),
                     "avx2 {avx2}, period {period}: {a} vs {b}"
+                );
+            }
+        }
+    }
+
+    /// Two equalisers run together add to the outputs exactly what each run
+    /// alone and added after the other gives: different mixes and gains per
+    /// equaliser, mono and stereo mixes, a short period, one equaliser restarting
+    /// (its states silenced on entry), on the AVX2 paths where the CPU has them and
+    /// the portable one.
+    #[test]
+    fn two_side_by_side_are_each_alone_then_added() {
+        let rate = 48_000.0;
+        let mut x = 0x0123_4567_89AB_CDEFu64;
+        let mut noise = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+        };
+        for avx2 in [false, avx2_available()] {
+            let mut fused = [BandEq::new(rate), BandEq::new(rate)];
+            fused.iter_mut().for_each(|e| e.avx2 = avx2);
+            let mut alone = fused.clone();
+            for period in 0..30 {
+                let frames = if period % 4 == 3 { 29 } else { CONTROL_FRAMES };
+                let g: [[f32; BANDS]; 2] =
+                    [0, 1].map(|_| std::array::from_fn(|_| 0.6 + 0.8 * noise().abs()));
+                let mut mixes: Vec<Vec<f32>> = (0..4)
+                    .map(|c| (0..frames).map(|_| (0.2 + c as f32) * noise()).collect())
+                    .collect();
+                // Mostly centred mono mixes (the equalisers' one-channel path), now and
+                // then a stereo period (after which the channels' states differ, so
+                // mono mixes take the stereo path until a restart).
+                if period % 7 != 5 {
+                    mixes[1] = mixes[0].clone();
+                    mixes[3] = mixes[2].clone();
+                }
+                let out: Vec<f32> = (0..frames).map(|_| noise()).collect();
+                // The second equaliser sits out the first periods.
+                let both = period >= 3;
+                let (mut want_l, mut want_r) =
+                    (out.clone(), out.iter().map(|v| -v).collect::<Vec<_>>());
+                let (mut got_l, mut got_r) = (want_l.clone(), want_r.clone());
+                let mut m = mixes.clone();
+                let [m0, m1, m2, m3] = &mut m[..] else {
+                    unreachable!()
+                };
+                let [ea, eb] = &mut alone;
+                for (eq, g, l, r) in [(ea, &g[0], m0, m1), (eb, &g[1], m2, m3)] {
+                    eq.process(g, l, r);
+                    want_l.iter_mut().zip(l.iter()).for_each(|(o, s)| *o += s);
+                    want_r.iter_mut().zip(r.iter()).for_each(|(o, s)| *o += s);
+                }
+                let mut m = mixes.clone();
+                let [m0, m1, m2, m3] = &mut m[..] else {
+                    unreachable!()
+                };
+                let [fa, fb] = &mut fused;
+                BandEq::process_two_into(
+                    [fa, fb],
+                    [&g[0], &g[1]],
+                    [(&mut m0[..], &mut m1[..]), (&mut m2[..], &mut m3[..])],
+                    &mut got_l,
+                    &mut got_r,
+                );
+                if !both || period == 20 {
+                    // Restart the second equaliser in both forms.
+                    alone[1].stop();
+                    fused[1].stop();
+                }
+                let bits = |v: &[f32]| v.iter().map(|s| s.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(&got_l),
+                    bits(&want_l),
+                    "avx2 {avx2}, period {period} left"
+                );
+                assert_eq!(
+                    bits(&got_r),
+                    bits(&want_r),
+                    "avx2 {avx2}, period {period} right"
+                );
+                assert!(
+                    got_l.iter().zip(&out).any(|(a, b)| a != b),
+                    "the equalisers add"
                 );
             }
         }

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use super::bands::{BandEq, BANDS};
 use super::program::{db_to_gain, neighbours, CrossfaderProgram};
 use super::settings::RouteTarget;
-use crate::clip::{step_for, ClipReader, CONTROL_FRAMES};
+use crate::clip::{step_for, ClipReader, VoiceBatch, CONTROL_FRAMES};
 use crate::dsp::filter::LowPass;
 use crate::dsp::random::unit;
 use crate::interp::Interpolator;
@@ -195,6 +195,11 @@ impl CrossfaderState {
             layers: [(0, 0.0, None); 2],
         };
         let rate_hz = prog.sample_rate as f32;
+        // Unfiltered layers waiting for one kernel call, and the buffer they go to
+        // (`Some(None)`: the outputs; `Some(Some(set))`: that set's mix).
+        let mut batch = VoiceBatch::new();
+        let mut batch_target: Option<Option<usize>> = None;
+        let whole = frames == CONTROL_FRAMES;
         for (si, g) in self.eq_gains.iter().enumerate() {
             if g.is_some() {
                 self.set_mix[si * 2 * CONTROL_FRAMES..][..2 * CONTROL_FRAMES].fill(0.0);
@@ -278,29 +283,53 @@ impl CrossfaderState {
             let target = self.eq_gains[lp.set].is_some().then_some(lp.set);
             if self.layers[i].filter.is_none() {
                 // Earlier filtered layers reach their buffers first, as they always
-                // have.
-                pending.flush(
-                    &mut self.layers,
-                    &mut self.scratch,
-                    &mut self.set_mix,
-                    out_l,
-                    out_r,
-                    rate_hz,
-                );
-                let (ol, or) = match target {
-                    Some(set) => {
-                        let (ml, mr) = self.set_mix[set * 2 * CONTROL_FRAMES..]
-                            [..2 * CONTROL_FRAMES]
-                            .split_at_mut(CONTROL_FRAMES);
-                        (&mut ml[..frames], &mut mr[..frames])
+                // have (after the batch's, which came before them).
+                if pending.count > 0 {
+                    if let Some(t) = batch_target {
+                        let (ol, or) = buffers(&mut self.set_mix, out_l, out_r, t, frames);
+                        batch.flush(interp, ol, or);
                     }
-                    None => (&mut *out_l, &mut *out_r),
-                };
-                self.layers[i].reader.render(interp, step, gains, ol, or);
+                    pending.flush(
+                        &mut self.layers,
+                        &mut self.scratch,
+                        &mut self.set_mix,
+                        out_l,
+                        out_r,
+                        rate_hz,
+                    );
+                }
+                // The batch holds one buffer's voices: another buffer empties it.
+                if let Some(t) = batch_target.filter(|&t| t != target) {
+                    let (ol, or) = buffers(&mut self.set_mix, out_l, out_r, t, frames);
+                    batch.flush(interp, ol, or);
+                }
+                batch_target = Some(target);
+                let (ol, or) = buffers(&mut self.set_mix, out_l, out_r, target, frames);
+                let reader = &mut self.layers[i].reader;
+                match whole
+                    .then(|| reader.period_voice(&lp.clip, step, gains))
+                    .flatten()
+                {
+                    // A mono layer playing the whole period inside its loop (nearly
+                    // always): it waits for one kernel call with the buffer's other
+                    // such layers, which adds them in order ([`VoiceBatch`]).
+                    Some(voice) => {
+                        batch.push(voice, interp, ol, or);
+                        reader.advance_period(step, gains);
+                    }
+                    None => {
+                        batch.flush(interp, ol, or);
+                        reader.render(interp, step, gains, ol, or);
+                    }
+                }
             } else {
                 // Filtered: rendered now, filtered two at a time (two recursions
                 // share each sample's wait) when flushed, then added in layer order.
                 if pending.count == 2 {
+                    if let Some(t) = batch_target {
+                        let (ol, or) = buffers(&mut self.set_mix, out_l, out_r, t, frames);
+                        batch.flush(interp, ol, or);
+                    }
                     pending.flush(
                         &mut self.layers,
                         &mut self.scratch,
@@ -322,6 +351,10 @@ impl CrossfaderState {
             }
         }
         self.last_db = last_db;
+        if let Some(t) = batch_target {
+            let (ol, or) = buffers(&mut self.set_mix, out_l, out_r, t, frames);
+            batch.flush(interp, ol, or);
+        }
         pending.flush(
             &mut self.layers,
             &mut self.scratch,
@@ -330,6 +363,35 @@ impl CrossfaderState {
             out_r,
             rate_hz,
         );
+        // Both sets of the second axis crossfading (the usual case between two
+        // sets): their equalisers run side by side, the same sums in the same order.
+        let mut crossfading = self
+            .eq_gains
+            .iter()
+            .enumerate()
+            .filter_map(|(si, g)| g.as_ref().map(|g| (si, g)));
+        if let (Some((sa, ga)), Some((sb, gb)), None) =
+            (crossfading.next(), crossfading.next(), crossfading.next())
+        {
+            // `sa < sb`: the sets in order, as the loop below adds them.
+            let (eqs_a, eqs_b) = self.eqs.split_at_mut(sb);
+            let (mix_a, mix_b) = self.set_mix.split_at_mut(sb * 2 * CONTROL_FRAMES);
+            fn half(m: &mut [f32], frames: usize) -> (&mut [f32], &mut [f32]) {
+                let (l, r) = m[..2 * CONTROL_FRAMES].split_at_mut(CONTROL_FRAMES);
+                (&mut l[..frames], &mut r[..frames])
+            }
+            BandEq::process_two_into(
+                [&mut eqs_a[sa], &mut eqs_b[0]],
+                [ga, gb],
+                [
+                    half(&mut mix_a[sa * 2 * CONTROL_FRAMES..], frames),
+                    half(mix_b, frames),
+                ],
+                out_l,
+                out_r,
+            );
+            return;
+        }
         for (si, g) in self.eq_gains.iter().enumerate() {
             if let Some(g) = g {
                 let (l, r) = self.set_mix[si * 2 * CONTROL_FRAMES..][..2 * CONTROL_FRAMES]
@@ -340,6 +402,25 @@ impl CrossfaderState {
                 out_r.iter_mut().zip(r.iter()).for_each(|(o, s)| *o += s);
             }
         }
+    }
+}
+
+/// The buffers a layer goes to: a crossfading set's mix (`Some(set)`), or the
+/// outputs (`None`), `frames` long.
+fn buffers<'a>(
+    set_mix: &'a mut [f32],
+    out_l: &'a mut [f32],
+    out_r: &'a mut [f32],
+    target: Option<usize>,
+    frames: usize,
+) -> (&'a mut [f32], &'a mut [f32]) {
+    match target {
+        Some(set) => {
+            let (ml, mr) = set_mix[set * 2 * CONTROL_FRAMES..][..2 * CONTROL_FRAMES]
+                .split_at_mut(CONTROL_FRAMES);
+            (&mut ml[..frames], &mut mr[..frames])
+        }
+        None => (out_l, out_r),
     }
 }
 

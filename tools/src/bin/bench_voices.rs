@@ -1,7 +1,7 @@
 //! ClipReader throughput: N plain looped voices (rate ≠ 1, gain smoothing and panning
 //! included, stereo out, 48 kHz) and one car-engine crossfader, per interpolation tier.
 //!
-//! `cargo run --release -p animaudio-tools --bin bench_voices [-- --quick] [--engine] [--tier cubic]`
+//! `cargo run --release -p animaudio-tools --bin bench_voices [-- --quick] [--engine] [--tier cubic] [--quality game]`
 //!
 //! Prints voice-frames per second and how many such voices one core renders in real
 //! time. Medians of several repetitions; the machine is shared, so compare figures
@@ -193,6 +193,11 @@ fn main() {
         .iter()
         .position(|a| a == "--tier")
         .and_then(|i| args.get(i + 1).cloned());
+    // `--quality NAME`: only that tier's car_engine row (for profiling one tier).
+    let only_quality = args
+        .iter()
+        .position(|a| a == "--quality")
+        .and_then(|i| args.get(i + 1).cloned());
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let mut clip =
         load_wav(&root.join("samples/car_engine/engine_on_3000.wav")).expect("demo bank");
@@ -365,6 +370,12 @@ fn main() {
     );
     let behavior = Behavior::load(root.join("behaviors/car_engine.toml")).expect("car_engine");
     for quality in [Quality::Draft, Quality::Game, Quality::Reference] {
+        if only_quality
+            .as_deref()
+            .is_some_and(|q| q != format!("{quality:?}").to_lowercase())
+        {
+            continue;
+        }
         let program = Program::compile(
             &behavior,
             &CompileOptions {
