@@ -130,6 +130,22 @@ pub(crate) trait RunningAlgorithm: Debug + Send {
         None
     }
 
+    /// Whether output samples below 1e-30 in magnitude are to be zeroed: the
+    /// particle algorithms' very quiet particles (a burst's tapered tail, fading
+    /// or ringing out in a filter) can leave subnormals. The instance does it as
+    /// it hands each period out, in the same pass as the copy.
+    fn flushes_tiny(&self) -> bool {
+        false
+    }
+
+    /// Where the state's per-period data lives on the heap beyond the state
+    /// itself, as (address, bytes) (unused entries have 0 bytes): the engine asks
+    /// the CPU to fetch it an instance ahead (a hint: what is computed does not
+    /// depend on it).
+    fn hot_data(&self) -> [(*const u8, usize); 3] {
+        [(std::ptr::null(), 0); 3]
+    }
+
     /// A copy of this state (instances are `Clone`).
     fn clone_box(&self) -> Box<dyn RunningAlgorithm>;
 }

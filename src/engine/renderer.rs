@@ -488,22 +488,26 @@ impl Renderer {
         // after its segment, so what each voice writes is a prefix of `out`.
         let mut covered = 0u64;
         for j in 0..self.real.len() {
-            // Fetch ahead: the voice after next, and what the next one points to
-            // (its slot was fetched a voice ago). Each voice takes microseconds, so
-            // the memory is there when it is reached.
-            if let Some(Some(p)) = self
-                .real
-                .get(j + 2)
-                .map(|&k| self.slots[k as usize].as_deref())
-            {
+            // Fetch ahead, one link of each voice's chain of pointers per voice:
+            // the slot three voices on, what the one after next points to (its
+            // slot was fetched a voice ago), and what the next one's algorithm
+            // state points to (the state was fetched a voice ago). Each voice takes
+            // microseconds, so the memory is there when it is reached.
+            let ahead = |d: usize| {
+                self.real
+                    .get(j + d)
+                    .and_then(|&k| self.slots[k as usize].as_deref())
+            };
+            if let Some(p) = ahead(3) {
                 prefetch(std::ptr::from_ref(p).cast(), std::mem::size_of::<Playing>());
             }
-            if let Some(Some(p)) = self
-                .real
-                .get(j + 1)
-                .map(|&k| self.slots[k as usize].as_deref())
-            {
+            if let Some(p) = ahead(2) {
                 for (at, bytes) in p.instance.hot_data() {
+                    prefetch(at, bytes.min(1024));
+                }
+            }
+            if let Some(p) = ahead(1) {
+                for (at, bytes) in p.instance.algorithm_hot_data() {
                     prefetch(at, bytes.min(1024));
                 }
             }
@@ -548,7 +552,7 @@ impl Renderer {
             // frame by frame as `mix_into` would.
             let mut dry = [0.0f32; 2 * CONTROL_FRAMES];
             let dry = &mut dry[..out.len()];
-            let peak = p.instance.mix_into(dry, 1.0, 1.0, true, measure);
+            let peak = p.instance.mix_into(dry, 1.0, true, measure);
             let frames = out.chunks_exact_mut(2).zip(dry.chunks_exact(2));
             for (k, (o, d)) in (1..).zip(frames) {
                 let g = p.gain.ahead(k) * p.env.ahead(k);
@@ -565,7 +569,7 @@ impl Renderer {
             peak
         } else {
             let g = p.gain.value * p.env.value;
-            p.instance.mix_into(out, g, g, assign, measure)
+            p.instance.mix_into(out, g, assign, measure)
         };
         if measure {
             // Held peak, decaying by about 60 dB a second.

@@ -27,16 +27,6 @@ fn pick_cdf(cdf: &[f64], u: f64) -> usize {
         .unwrap_or(cdf.len().saturating_sub(1))
 }
 
-/// Zero every sample of `x` below 1e-30 in magnitude. A select rather than a
-/// branch, over one slice at a time (not a chained iterator), so the loop
-/// vectorises: as a branchy scalar loop over both channels it was half of a
-/// particle period's cost at a thousand instances.
-fn flush_tiny(x: &mut [f32]) {
-    for v in x {
-        *v = if v.abs() < 1e-30 { 0.0 } else { *v };
-    }
-}
-
 /// Running state of one pool: what it played last and its bag.
 #[derive(Debug, Clone)]
 pub(crate) struct PoolState {
@@ -298,6 +288,27 @@ impl Scheduler {
     /// Particles sounding, fading ones included.
     pub(crate) fn sounding(&self) -> usize {
         self.order.len()
+    }
+
+    /// What a period reads first, as (address, bytes): the queue, the render
+    /// order, and the slots (the lowest first: free slots are taken lowest first,
+    /// so the sounding ones gather there), for `RunningAlgorithm::hot_data`.
+    pub(crate) fn hot_data(&self) -> [(*const u8, usize); 3] {
+        let slots = (self.order.len() + 1).min(self.slots.len());
+        [
+            (
+                self.queue.as_ptr().cast(),
+                std::mem::size_of_val(&self.queue[..]).min(128),
+            ),
+            (
+                self.order.as_ptr().cast(),
+                std::mem::size_of_val(&self.order[..]),
+            ),
+            (
+                self.slots.as_ptr().cast(),
+                std::mem::size_of::<Slot>() * slots,
+            ),
+        ]
     }
 
     /// Draw a particle from `pool` for an event at absolute frame `at` and queue it.
@@ -581,10 +592,9 @@ impl Scheduler {
         }
         batch.flush(interp, out_l, out_r);
         // A very quiet particle (a late one in a burst's tapered tail) fading or
-        // ringing out in its filter can leave subnormal samples: flush them, as
-        // the filters flush their state.
-        flush_tiny(out_l);
-        flush_tiny(out_r);
+        // ringing out in its filter can leave subnormal samples: the instance
+        // zeroes them as it hands the period out (`RunningAlgorithm::flushes_tiny`),
+        // as the filters flush their state.
     }
 
     /// Render a fading or filtered particle: up to two segments (steady until the
