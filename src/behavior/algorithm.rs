@@ -130,14 +130,6 @@ pub(crate) trait RunningAlgorithm: Debug + Send {
         None
     }
 
-    /// Whether output samples below 1e-30 in magnitude are to be zeroed: the
-    /// particle algorithms' very quiet particles (a burst's tapered tail, fading
-    /// or ringing out in a filter) can leave subnormals. The instance does it as
-    /// it hands each period out, in the same pass as the copy.
-    fn flushes_tiny(&self) -> bool {
-        false
-    }
-
     /// Where the state's per-period data lives on the heap beyond the state
     /// itself, as (address, bytes) (unused entries have 0 bytes): the engine asks
     /// the CPU to fetch it an instance ahead (a hint: what is computed does not

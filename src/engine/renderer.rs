@@ -552,7 +552,7 @@ impl Renderer {
             // frame by frame as `mix_into` would.
             let mut dry = [0.0f32; 2 * CONTROL_FRAMES];
             let dry = &mut dry[..out.len()];
-            let peak = p.instance.mix_into(dry, 1.0, true, measure);
+            let peak = p.instance.mix_into(dry, 1.0, 1.0, true, measure);
             let frames = out.chunks_exact_mut(2).zip(dry.chunks_exact(2));
             for (k, (o, d)) in (1..).zip(frames) {
                 let g = p.gain.ahead(k) * p.env.ahead(k);
@@ -569,7 +569,7 @@ impl Renderer {
             peak
         } else {
             let g = p.gain.value * p.env.value;
-            p.instance.mix_into(out, g, assign, measure)
+            p.instance.mix_into(out, g, g, assign, measure)
         };
         if measure {
             // Held peak, decaying by about 60 dB a second.

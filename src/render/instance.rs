@@ -83,11 +83,6 @@ pub struct Instance {
     split: Vec<u32>,
     /// The instance has nothing left to play (a finished burst): periods are skipped.
     idle: bool,
-    /// The algorithm's output has its samples below 1e-30 in magnitude zeroed as
-    /// periods are handed out ([`RunningAlgorithm::flushes_tiny`]).
-    flush: bool,
-    /// The CPU runs AVX2: periods are handed out 8 frames per vector.
-    avx2: bool,
 }
 
 impl Program {
@@ -123,7 +118,6 @@ impl Instance {
         let count = params.len();
         let mut rng = Rng::seed_from_u64(seed);
         let state = std::sync::Arc::clone(&program.algorithm).start(&mut rng);
-        let flush = state.flushes_tiny();
         Self {
             values: params.iter().map(|p| p.spec.default).collect(),
             params,
@@ -139,8 +133,6 @@ impl Instance {
             changes: Vec::with_capacity(PARAM_QUEUE),
             split: vec![0; count],
             idle: false,
-            flush,
-            avx2: avx2(),
         }
     }
 
@@ -411,8 +403,8 @@ impl Instance {
             let l = &self.period[self.served..self.served + n];
             let r = &self.period[CONTROL_FRAMES + self.served..CONTROL_FRAMES + self.served + n];
             for ((frame, &a), &b) in now.chunks_exact_mut(2).zip(l).zip(r) {
-                frame[0] = flushed(a, self.flush);
-                frame[1] = flushed(b, self.flush);
+                frame[0] = a;
+                frame[1] = b;
             }
             self.served += n;
             self.clock += n as u64;
@@ -423,137 +415,24 @@ impl Instance {
 
 // ───────────── engine support (src/engine): mixing without a copy ─────────────
 
-/// `v`, or 0 if `flush` and `v` is below 1e-30 in magnitude: the particle
-/// algorithms' flush of subnormal-bound samples ([`RunningAlgorithm::flushes_tiny`]).
-/// A select rather than a branch, so the loops that use it vectorise.
-#[inline(always)]
-fn flushed(v: f32, flush: bool) -> f32 {
-    if flush && v.abs() < 1e-30 {
-        0.0
-    } else {
-        v
-    }
-}
-
-/// Whether this CPU runs AVX2 (probed once per process).
-fn avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        crate::dsp::simd::Isa::detect() >= crate::dsp::simd::Isa::Avx2
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    false
-}
-
-/// Hand out planar `l` / `r` into interleaved stereo `out` (`2 * l.len()` samples),
-/// each sample flushed (`FLUSH`, as [`flushed`]) then times `g`, written (`ASSIGN`)
-/// or added. Returns the largest magnitude among the flushed, unscaled samples if
-/// `PEAK`, else 0. One pass where there were three (the flush over the period, the
-/// peak over it, then the copy). Eight frames at a time with eight peak lanes
-/// (compare-and-select, which the compiler vectorises where `f32::max`'s NaN rule
-/// keeps it scalar; a peak only ranks voices, so NaN needs no care): the same
-/// operations on each sample whatever the width, so the same bits.
-#[inline(always)]
-fn serve_body<const ASSIGN: bool, const FLUSH: bool, const PEAK: bool>(
-    l: &[f32],
-    r: &[f32],
-    out: &mut [f32],
-    g: f32,
-) -> f32 {
-    let n = l.len().min(r.len()).min(out.len() / 2);
-    let (l, r, out) = (&l[..n], &r[..n], &mut out[..2 * n]);
+/// The largest magnitude in `x` (0 for none). Eight independent lanes with a
+/// compare-and-select the compiler vectorises: `f32::max`'s NaN rule keeps the loop
+/// scalar, and a peak only ranks voices, so NaN needs no care here.
+fn peak_of(x: &[f32]) -> f32 {
     let mut acc = [0.0f32; 8];
-    let frame = |o: &mut [f32], a: f32, b: f32, lane: &mut f32| {
-        let (a, b) = (flushed(a, FLUSH), flushed(b, FLUSH));
-        if PEAK {
-            let (x, y) = (a.abs(), b.abs());
-            let m = if x > *lane { x } else { *lane };
-            *lane = if y > m { y } else { m };
-        }
-        if ASSIGN {
-            o[0] = a * g;
-            o[1] = b * g;
-        } else {
-            o[0] += a * g;
-            o[1] += b * g;
-        }
-    };
-    let whole = n / 8 * 8;
-    for ((o, a), b) in out[..2 * whole]
-        .chunks_exact_mut(16)
-        .zip(l[..whole].chunks_exact(8))
-        .zip(r[..whole].chunks_exact(8))
-    {
-        for (k, lane) in acc.iter_mut().enumerate() {
-            frame(&mut o[2 * k..2 * k + 2], a[k], b[k], lane);
+    let chunks = x.chunks_exact(8);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for (a, &v) in acc.iter_mut().zip(c) {
+            let v = v.abs();
+            *a = if v > *a { v } else { *a };
         }
     }
-    for (k, ((o, &a), &b)) in out[2 * whole..]
-        .chunks_exact_mut(2)
-        .zip(&l[whole..])
-        .zip(&r[whole..])
-        .enumerate()
-    {
-        frame(o, a, b, &mut acc[k]);
+    for (a, &v) in acc.iter_mut().zip(tail) {
+        let v = v.abs();
+        *a = if v > *a { v } else { *a };
     }
     acc.iter().fold(0.0, |m, &v| if v > m { v } else { m })
-}
-
-/// [`serve_body`] compiled for AVX2.
-///
-/// # Safety
-/// The CPU must run AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn serve_avx2<const ASSIGN: bool, const FLUSH: bool, const PEAK: bool>(
-    l: &[f32],
-    r: &[f32],
-    out: &mut [f32],
-    g: f32,
-) -> f32 {
-    serve_body::<ASSIGN, FLUSH, PEAK>(l, r, out, g)
-}
-
-/// [`serve_body`] on AVX2 if `avx2` (which [`avx2()`] answered), else as compiled.
-#[inline(always)]
-fn serve_on<const ASSIGN: bool, const FLUSH: bool, const PEAK: bool>(
-    avx2: bool,
-    l: &[f32],
-    r: &[f32],
-    out: &mut [f32],
-    g: f32,
-) -> f32 {
-    #[cfg(target_arch = "x86_64")]
-    if avx2 {
-        // SAFETY: `avx2` is `avx2()`'s answer: this CPU runs AVX2.
-        return unsafe { serve_avx2::<ASSIGN, FLUSH, PEAK>(l, r, out, g) };
-    }
-    let _ = avx2;
-    serve_body::<ASSIGN, FLUSH, PEAK>(l, r, out, g)
-}
-
-/// [`serve_body`] with its switches given at run time.
-#[allow(clippy::too_many_arguments)] // the body's inputs and its three switches
-fn serve(
-    avx2: bool,
-    assign: bool,
-    flush: bool,
-    peak: bool,
-    l: &[f32],
-    r: &[f32],
-    out: &mut [f32],
-    g: f32,
-) -> f32 {
-    match (assign, flush, peak) {
-        (false, false, false) => serve_on::<false, false, false>(avx2, l, r, out, g),
-        (false, false, true) => serve_on::<false, false, true>(avx2, l, r, out, g),
-        (false, true, false) => serve_on::<false, true, false>(avx2, l, r, out, g),
-        (false, true, true) => serve_on::<false, true, true>(avx2, l, r, out, g),
-        (true, false, false) => serve_on::<true, false, false>(avx2, l, r, out, g),
-        (true, false, true) => serve_on::<true, false, true>(avx2, l, r, out, g),
-        (true, true, false) => serve_on::<true, true, false>(avx2, l, r, out, g),
-        (true, true, true) => serve_on::<true, true, true>(avx2, l, r, out, g),
-    }
 }
 
 impl Instance {
@@ -591,17 +470,24 @@ impl Instance {
     }
 
     /// Render `out.len() / 2` frames and mix them into interleaved stereo `out`,
-    /// scaled by `g`; `assign` overwrites instead of adding. Returns the peak of the
-    /// unscaled frames if `want_peak`, else 0. Real-time safe. With `g == 1` and
-    /// `assign`, the output is bit for bit that of [`process`](Self::process).
+    /// scaled by a gain moving linearly from `g0` (before the first frame) to `g1`
+    /// (at the last); `assign` overwrites instead of adding. Returns the peak of the
+    /// unscaled frames if `want_peak`, else 0. Real-time safe. With `g0 == g1 == 1`
+    /// and `assign`, the output is bit for bit that of [`process`](Self::process).
     pub(crate) fn mix_into(
         &mut self,
         out: &mut [f32],
-        g: f32,
+        g0: f32,
+        g1: f32,
         assign: bool,
         want_peak: bool,
     ) -> f32 {
         let frames = out.len() / 2;
+        let dg = if g0 == g1 {
+            0.0
+        } else {
+            (g1 - g0) / frames as f32
+        };
         let mut peak = 0.0f32;
         let mut done = 0;
         while done < frames {
@@ -615,8 +501,33 @@ impl Instance {
                 &r[self.served..self.served + n],
             );
             let o = &mut out[2 * done..2 * (done + n)];
-            let p = serve(self.avx2, assign, self.flush, want_peak, l, r, o, g);
-            peak = peak.max(p);
+            if want_peak {
+                peak = peak.max(peak_of(l)).max(peak_of(r));
+            }
+            if dg == 0.0 {
+                if assign {
+                    for ((o, &a), &b) in o.chunks_exact_mut(2).zip(l).zip(r) {
+                        o[0] = a * g0;
+                        o[1] = b * g0;
+                    }
+                } else {
+                    for ((o, &a), &b) in o.chunks_exact_mut(2).zip(l).zip(r) {
+                        o[0] += a * g0;
+                        o[1] += b * g0;
+                    }
+                }
+            } else {
+                for (k, ((o, &a), &b)) in o.chunks_exact_mut(2).zip(l).zip(r).enumerate() {
+                    let g = g0 + dg * (done + k + 1) as f32;
+                    if assign {
+                        o[0] = a * g;
+                        o[1] = b * g;
+                    } else {
+                        o[0] += a * g;
+                        o[1] += b * g;
+                    }
+                }
+            }
             self.served += n;
             self.clock += n as u64;
             done += n;

@@ -132,10 +132,6 @@ impl RunningAlgorithm for BurstState {
         Some(&self.scheduler)
     }
 
-    fn flushes_tiny(&self) -> bool {
-        true
-    }
-
     fn hot_data(&self) -> [(*const u8, usize); 3] {
         self.scheduler.hot_data()
     }

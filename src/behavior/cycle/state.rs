@@ -231,10 +231,6 @@ impl RunningAlgorithm for CycleState {
         Some(&self.scheduler)
     }
 
-    fn flushes_tiny(&self) -> bool {
-        true
-    }
-
     fn hot_data(&self) -> [(*const u8, usize); 3] {
         self.scheduler.hot_data()
     }

@@ -27,6 +27,16 @@ fn pick_cdf(cdf: &[f64], u: f64) -> usize {
         .unwrap_or(cdf.len().saturating_sub(1))
 }
 
+/// Zero every sample of `x` below 1e-30 in magnitude. A select rather than a
+/// branch, over one slice at a time (not a chained iterator), so the loop
+/// vectorises: as a branchy scalar loop over both channels it was half of a
+/// particle period's cost at a thousand instances.
+fn flush_tiny(x: &mut [f32]) {
+    for v in x {
+        *v = if v.abs() < 1e-30 { 0.0 } else { *v };
+    }
+}
+
 /// Running state of one pool: what it played last and its bag.
 #[derive(Debug, Clone)]
 pub(crate) struct PoolState {
@@ -592,9 +602,10 @@ impl Scheduler {
         }
         batch.flush(interp, out_l, out_r);
         // A very quiet particle (a late one in a burst's tapered tail) fading or
-        // ringing out in its filter can leave subnormal samples: the instance
-        // zeroes them as it hands the period out (`RunningAlgorithm::flushes_tiny`),
-        // as the filters flush their state.
+        // ringing out in its filter can leave subnormal samples: flush them, as
+        // the filters flush their state.
+        flush_tiny(out_l);
+        flush_tiny(out_r);
     }
 
     /// Render a fading or filtered particle: up to two segments (steady until the
