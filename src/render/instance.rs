@@ -455,6 +455,14 @@ impl Instance {
         ]
     }
 
+    /// Where the running algorithm's own per-period data lives (a particle
+    /// scheduler's queue, order and slots): read from the state, so the engine
+    /// asks for it one instance after [`hot_data`](Self::hot_data) fetched the
+    /// state.
+    pub(crate) fn algorithm_hot_data(&self) -> [(*const u8, usize); 3] {
+        self.state.hot_data()
+    }
+
     /// Whether the last period rendered has been handed out to its end: an instance
     /// that finishes mid-period may still have sound in the rest of it.
     pub(crate) fn between_periods(&self) -> bool {

@@ -300,6 +300,27 @@ impl Scheduler {
         self.order.len()
     }
 
+    /// What a period reads first, as (address, bytes): the queue, the render
+    /// order, and the slots (the lowest first: free slots are taken lowest first,
+    /// so the sounding ones gather there), for `RunningAlgorithm::hot_data`.
+    pub(crate) fn hot_data(&self) -> [(*const u8, usize); 3] {
+        let slots = (self.order.len() + 1).min(self.slots.len());
+        [
+            (
+                self.queue.as_ptr().cast(),
+                std::mem::size_of_val(&self.queue[..]).min(128),
+            ),
+            (
+                self.order.as_ptr().cast(),
+                std::mem::size_of_val(&self.order[..]),
+            ),
+            (
+                self.slots.as_ptr().cast(),
+                std::mem::size_of::<Slot>() * slots,
+            ),
+        ]
+    }
+
     /// Draw a particle from `pool` for an event at absolute frame `at` and queue it.
     /// `params` are the current parameter values; `gain_db` is added to the
     /// particle's own. Real-time safe: a full queue drops the particle (counted).
