@@ -101,6 +101,21 @@ pub fn compile(dir: &TempDir, name: &str, toml: &str, config: &CompileOptions) -
     Program::compile(&b, config).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// What loading and compiling the behaviour at `path` refuses: every diagnostic of
+/// the first step that fails, as the author reads it (none when it compiles).
+pub fn refusals(path: &Path, config: &CompileOptions) -> Vec<String> {
+    match Behavior::load(path) {
+        Err(e) => e.diagnostics(),
+        Ok(b) => match Program::compile(&b, config) {
+            Err(e) => e.diagnostics(),
+            Ok(_) => Vec::new(),
+        },
+    }
+    .iter()
+    .map(ToString::to_string)
+    .collect()
+}
+
 /// One channel of interleaved stereo.
 pub fn channel(x: &[f32], ch: usize) -> Vec<f32> {
     x.iter().skip(ch).step_by(2).copied().collect()

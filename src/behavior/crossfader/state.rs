@@ -281,23 +281,25 @@ impl CrossfaderState {
             // Where the layer goes: a crossfading set's layers into the set's
             // buffer (equalised below), the others into the outputs.
             let target = self.eq_gains[lp.set].is_some().then_some(lp.set);
-            if self.layers[i].filter.is_none() {
-                // Earlier filtered layers reach their buffers first, as they always
-                // have (after the batch's, which came before them).
-                if pending.count > 0 {
-                    if let Some(t) = batch_target {
-                        let (ol, or) = buffers(&mut self.set_mix, out_l, out_r, t, frames);
-                        batch.flush(interp, ol, or);
-                    }
-                    pending.flush(
-                        &mut self.layers,
-                        &mut self.scratch,
-                        &mut self.set_mix,
-                        out_l,
-                        out_r,
-                        rate_hz,
-                    );
+            let filtered = self.layers[i].filter.is_some();
+            // Earlier filtered layers reach their buffers before an unfiltered layer,
+            // as they always have (after the batch's, which came before them), and
+            // before a filtered one when both of their places are taken.
+            if pending.count == 2 || (!filtered && pending.count > 0) {
+                if let Some(t) = batch_target {
+                    let (ol, or) = buffers(&mut self.set_mix, out_l, out_r, t, frames);
+                    batch.flush(interp, ol, or);
                 }
+                pending.flush(
+                    &mut self.layers,
+                    &mut self.scratch,
+                    &mut self.set_mix,
+                    out_l,
+                    out_r,
+                    rate_hz,
+                );
+            }
+            if !filtered {
                 // The batch holds one buffer's voices: another buffer empties it.
                 if let Some(t) = batch_target.filter(|&t| t != target) {
                     let (ol, or) = buffers(&mut self.set_mix, out_l, out_r, t, frames);
@@ -325,20 +327,6 @@ impl CrossfaderState {
             } else {
                 // Filtered: rendered now, filtered two at a time (two recursions
                 // share each sample's wait) when flushed, then added in layer order.
-                if pending.count == 2 {
-                    if let Some(t) = batch_target {
-                        let (ol, or) = buffers(&mut self.set_mix, out_l, out_r, t, frames);
-                        batch.flush(interp, ol, or);
-                    }
-                    pending.flush(
-                        &mut self.layers,
-                        &mut self.scratch,
-                        &mut self.set_mix,
-                        out_l,
-                        out_r,
-                        rate_hz,
-                    );
-                }
                 let slot =
                     &mut self.scratch[2 * pending.count * CONTROL_FRAMES..][..2 * CONTROL_FRAMES];
                 let (sl, sr) = slot.split_at_mut(CONTROL_FRAMES);

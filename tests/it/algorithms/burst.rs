@@ -295,16 +295,7 @@ fn count_and_duration_curves_are_refused_past_either_end_of_their_range() {
     for (name, toml, want) in cases {
         let path = dir.path(&format!("{name}.toml"));
         std::fs::write(&path, toml).unwrap();
-        let errs: Vec<String> = match animaudio::Behavior::load(&path) {
-            Err(e) => e.diagnostics(),
-            Ok(b) => match Program::compile(&b, &config()) {
-                Err(e) => e.diagnostics(),
-                Ok(_) => Vec::new(),
-            },
-        }
-        .iter()
-        .map(ToString::to_string)
-        .collect();
+        let errs = refusals(&path, &config());
         assert!(
             errs.iter()
                 .any(|e| e.contains(want) && e.contains(&format!("{name}.toml:"))),

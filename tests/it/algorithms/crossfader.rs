@@ -430,16 +430,7 @@ fn a_curve_law_on_the_second_axis_without_a_law_curve_is_refused() {
          [[crossfader.layer]]\nclip = \"d\"\nkey = 1.0\nset = \"on\"\n",
     )
     .unwrap();
-    let errs: Vec<String> = match animaudio::Behavior::load(&path) {
-        Err(e) => e.diagnostics(),
-        Ok(b) => match Program::compile(&b, &config(Quality::Draft)) {
-            Err(e) => e.diagnostics(),
-            Ok(_) => Vec::new(),
-        },
-    }
-    .iter()
-    .map(ToString::to_string)
-    .collect();
+    let errs = refusals(&path, &config(Quality::Draft));
     assert!(
         errs.iter().any(|e| e.contains("axis.toml:")
             && e.contains(

@@ -213,16 +213,7 @@ fn a_cluster_size_range_is_refused_past_its_ends_and_taken_up_to_them() {
             ),
         )
         .unwrap();
-        match animaudio::Behavior::load(&path) {
-            Err(e) => e.diagnostics(),
-            Ok(b) => match Program::compile(&b, &config()) {
-                Err(e) => e.diagnostics(),
-                Ok(_) => Vec::new(),
-            },
-        }
-        .iter()
-        .map(ToString::to_string)
-        .collect()
+        refusals(&path, &config())
     };
     let errs = load("reversed", "[3, 2]");
     assert!(

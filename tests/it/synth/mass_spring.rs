@@ -326,11 +326,10 @@ fn a_grid_that_does_not_hold_the_masses_is_refused() {
     assert_eq!(p.field, "grid");
 }
 
-#[test]
-fn overstrained_spring_breaks_with_a_transient() {
-    // A chain of 10 masses between ground springs, pulled down harder and harder at
-    // its middle; the spring beside the pull has a low strain limit.
-    let n = 10;
+/// A chain of `n` masses between ground springs whose spring joining masses 4 and 5
+/// has a low strain limit (it breaks when mass 5 is pulled hard), with `snap_noise`
+/// as its splinter burst.
+fn breaking_chain(n: usize, snap_noise: Vec<f64>) -> NetworkSpec {
     let mut springs = vec![spring(0, None, 1e6), spring(n - 1, None, 1e6)];
     for x in 1..n {
         let mut s = spring(x - 1, Some(x), 1e6);
@@ -339,15 +338,28 @@ fn overstrained_spring_breaks_with_a_transient() {
         s.strain_limit = if x == 5 { 0.01 } else { f64::INFINITY };
         springs.push(s);
     }
-    let chain = NetworkSpec {
+    NetworkSpec {
         masses: vec![0.2; n],
         springs,
         air_damping: 1.0,
-        snap_noise: (0..1200)
-            .map(|i| ((i * 7919) % 200) as f64 / 100.0 - 1.0)
-            .collect(),
+        snap_noise,
         grid: None,
-    };
+    }
+}
+
+/// A deterministic splinter burst of `len` samples in [−1, 1).
+fn splinter_noise(len: usize) -> Vec<f64> {
+    (0..len)
+        .map(|i| ((i * 7919) % 200) as f64 / 100.0 - 1.0)
+        .collect()
+}
+
+#[test]
+fn overstrained_spring_breaks_with_a_transient() {
+    // A chain of 10 masses between ground springs, pulled down harder and harder at
+    // its middle; the spring beside the pull has a low strain limit.
+    let n = 10;
+    let chain = breaking_chain(n, splinter_noise(1200));
     // Each scheme, and the explicit ones also on the lattice (the chain is a 10 × 1
     // grid), where the break cuts a spring out of the arrays.
     let lattice = NetworkSpec {
@@ -625,25 +637,8 @@ fn stepping_a_network_never_allocates_even_as_joints_slip_and_springs_break() {
 fn splinter_burst_acts_as_designed_however_the_forces_are_set() {
     let n = 10;
     let len = 600;
-    let noise: Vec<f64> = (0..len)
-        .map(|i| ((i * 7919) % 200) as f64 / 100.0 - 1.0)
-        .collect();
-    let mut springs = vec![spring(0, None, 1e6), spring(n - 1, None, 1e6)];
-    for x in 1..n {
-        let mut s = spring(x - 1, Some(x), 1e6);
-        s.c = 2.0;
-        s.length_m = 0.1;
-        // The spring joining masses 4 and 5 (5 is pulled) breaks.
-        s.strain_limit = if x == 5 { 0.01 } else { f64::INFINITY };
-        springs.push(s);
-    }
-    let chain = NetworkSpec {
-        masses: vec![0.2; n],
-        springs,
-        air_damping: 1.0,
-        snap_noise: noise.clone(),
-        grid: None,
-    };
+    let noise = splinter_noise(len);
+    let chain = breaking_chain(n, noise.clone());
     let lattice = NetworkSpec {
         grid: Some(Grid { nx: n, ny: 1 }),
         ..chain.clone()
