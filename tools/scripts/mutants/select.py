@@ -41,6 +41,12 @@ src/behavior/cycle/program.rs src/behavior/cycle/settings.rs src/behavior/cycle/
 src/behavior/flow/bed.rs src/behavior/flow/program.rs src/behavior/flow/settings.rs
 src/behavior/flow/state.rs src/behavior/particles/scheduler.rs src/param/mod.rs src/param/automation.rs
 src/param/curve.rs src/param/exact.rs""".split())
+# Stop 25 after the merge (the lead): not sampled again; stochastic.rs and
+# cli/schema.rs were interrupted, codec/baseline.rs and synth/mod.rs unviable.
+done |= set("""src/param/smoother.rs src/synth/field.rs src/synth/filters.rs src/synth/patch.rs
+src/synth/bird.rs src/synth/blast.rs src/synth/combustion.rs src/synth/friction.rs
+src/synth/mass_spring/mod.rs src/synth/modal/mod.rs src/interp/mod.rs src/dsp/fft.rs src/main.rs
+src/cli/validate.rs src/cli/synth.rs src/quality.rs""".split())
 skip = {"src/playback/mod.rs"}
 prio = ["src/codec/", "src/bundle/", "src/export/", "src/scene/", "src/capi/", "src/dsp/limiter.rs",
         "src/render/", "src/engine/", "src/clip/", "src/program.rs", "src/behavior/", "src/param/",
