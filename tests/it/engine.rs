@@ -373,6 +373,35 @@ fn tails_end_in_exact_silence_without_denormals() {
     }
 }
 
+/// Only a cycle has a trigger that is held: a burst stopped with a tail releases
+/// nothing, so it fires no second burst. The burst has ended (1 s of silence after
+/// one trigger) when it is stopped; everything after the stop is exact silence and
+/// the instance finishes.
+#[test]
+fn a_burst_stopped_with_a_tail_fires_nothing_more() {
+    let dir = util::TempDir::new("engine-burst-tail");
+    let programs = fixtures::programs(&dir, Quality::Game);
+    let program = &programs.iter().find(|(n, _)| *n == "burst").unwrap().1;
+    let (mut engine, mut renderer) = Engine::new(settings());
+    let id = engine.load(program.clone(), 0).unwrap();
+    let h = engine.start(id, StartOptions::default()).unwrap();
+    let t = program.triggers()[0].clone();
+    engine
+        .trigger(h, program.trigger_id(&t).unwrap(), 1.0)
+        .unwrap();
+    let burst = render(&mut renderer, 96_000, 256);
+    let heard = burst.iter().rposition(|&s| s != 0.0).unwrap_or(0) / 2;
+    assert!(
+        heard > 0 && heard < 48_000,
+        "the burst sounds, then ends: {heard}"
+    );
+    engine.stop(h, StopMode::Tail { max_s: 2.0 }).unwrap();
+    let tail = render(&mut renderer, 96_000, 256);
+    let loud = tail.iter().filter(|&&s| s != 0.0).count();
+    assert_eq!(loud, 0, "{loud} samples sound after the stop");
+    assert!(engine.update().any(|e| e == Event::Finished(h)));
+}
+
 /// A particle sounding when its instance goes virtual moves on through its clip
 /// meanwhile: on resuming, it plays what it would have played had it been heard
 /// all along, not where it was when it went quiet.

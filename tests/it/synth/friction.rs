@@ -259,3 +259,35 @@ fn output_is_block_size_invariant_and_process_never_allocates() {
         }
     }
 }
+
+/// Above the Stribeck speed a sliding contact rubs with kinetic friction, not static:
+/// on a smooth surface (no lift, so the normal force is the load) the energy the
+/// contact dissipates over the take is `μ_kinetic · N` times the distance the hand
+/// moved. This is what makes stick–slip: friction that falls once the probe slips.
+/// Two-sided: a contact stuck at `μ_static` (no Stribeck drop) dissipates 0.6/0.35
+/// of it, one with no friction none.
+#[test]
+fn sliding_friction_falls_to_kinetic_above_the_stribeck_speed() {
+    let s = Settings {
+        roughness_mm: 0.0,
+        speed_mps: 0.3,
+        fade_s: 0.02,
+        ..Settings::default()
+    };
+    let seconds = 0.5;
+    let (voice, _) = run(&s, Quality::Reference, seconds);
+    let p = voice.passivity();
+    // The hand's path: full speed between two smoothstep ramps of `fade_s`, each of
+    // which covers half of what full speed would.
+    let distance = s.speed_mps * (seconds - s.fade_s);
+    let mu = p.dissipated_j / (s.normal_force_n * distance);
+    println!(
+        "dissipated {:.4} J over {distance:.3} m at {} N: effective μ {mu:.3} (kinetic {}, static {})",
+        p.dissipated_j, s.normal_force_n, s.mu_kinetic, s.mu_static
+    );
+    assert!(
+        (mu - s.mu_kinetic).abs() < 0.05 * s.mu_kinetic,
+        "sliding friction μ {mu:.3}, expected the kinetic {}",
+        s.mu_kinetic
+    );
+}

@@ -737,3 +737,30 @@ fn a_harder_contact_sounds_brighter() {
     println!("brightness (rms of the difference / rms): Hunt-Crossley k 1e5/1e7/1e9 {hc:.3?}, pulse 4/1/0.1 ms {pulse:.3?}");
     assert!(hc.windows(2).all(|w| w[1] > w[0]) && pulse.windows(2).all(|w| w[1] > w[0]));
 }
+
+/// A custom mode's `gain` may be left out: it is then 1, as documented ("gain
+/// relative to the others"), so a patch that leaves it out sounds exactly like one
+/// that writes `gain = 1.0` — not a silent mode.
+#[test]
+fn a_custom_mode_without_a_gain_rings_at_gain_one() {
+    let patch = |gain: &str| -> Settings {
+        toml::from_str(&format!(
+            "fundamental_hz = 440.0\nmodes = [{{ ratio = 1.0, decay_s = 0.5{gain} }}, \
+             {{ ratio = 2.7, gain = 0.5, decay_s = 0.5 }}]\n"
+        ))
+        .unwrap()
+    };
+    let (left_out, written) = (patch(""), patch(", gain = 1.0"));
+    assert_eq!(left_out.modes[0].gain, 1.0);
+    let (a, b) = (
+        render(&left_out, Quality::Game, 0.2, 1),
+        render(&written, Quality::Game, 0.2, 1),
+    );
+    assert!(identical(&a, &b), "a left-out gain renders as gain 1");
+    let (first, second) = (dft(&a, 440.0), dft(&a, 2.7 * 440.0));
+    println!("the mode left without a gain {first:.3e}, the one at gain 0.5 {second:.3e}");
+    assert!(
+        first > second,
+        "the mode without a gain sounds, louder than the one at 0.5"
+    );
+}

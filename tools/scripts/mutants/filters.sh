@@ -30,6 +30,8 @@ filters() {
     src/behavior/burst/*) echo "$IT -- -- algorithms::burst" ;;
     src/behavior/cycle/*) echo "$IT -- -- algorithms::cycle" ;;
     src/behavior/compile.rs) echo "$IT -- -- algorithms:: hostile:: diagnostics:: wav::a_looped_wav" ;;
+    # The algorithm trait's defaults (hold_trigger) act in the engine's stop path.
+    src/behavior/algorithm.rs) echo "$IT -- -- algorithms:: hostile:: diagnostics:: engine::" ;;
     src/behavior/*) echo "$IT -- -- algorithms:: hostile:: diagnostics::" ;;
     src/param/*) echo "$BOTH -- -- param" ;;
     # The modules behind `internal! { mod … }` (stop 25: invisible to cargo-mutants
@@ -43,6 +45,8 @@ filters() {
     src/author/*) echo "$BOTH -- -- author" ;;
     src/picture/*) echo "$BOTH -- -- picture cli::author" ;;
     src/cli/play.rs) echo "$IT -- -- cli::play" ;;
+    # Its clipping warning is asserted by hostile::a_roll_without_peak_db_warns_of_clipping.
+    src/cli/synth.rs) echo "$IT -- -- cli:: hostile::" ;;
     src/cli/*|src/main.rs) echo "$IT -- -- cli:: export::cli scene::cli" ;;
     src/quality.rs) echo "$IT -- -- sound:: synth::settings" ;;
     src/interp/*) echo "$BOTH -- -- interp resample:: sound::" ;;
