@@ -80,4 +80,13 @@ mod tests {
         assert!(d.contains(" b\n") && d.contains(" d\n"), "{d}");
         assert!(unified_diff("x\n", "x\n", "f").is_empty());
     }
+
+    /// Two edits with an unchanged line between them: the line between is context
+    /// (kept, once), not removed and added again.
+    #[test]
+    fn a_line_between_two_changes_stays_context() {
+        let d = unified_diff("a\nb\nc\n", "A\nb\nC\n", "f");
+        assert!(d.ends_with("@@ -1,3 +1,3 @@\n-a\n+A\n b\n-c\n+C\n"), "{d}");
+        assert!(!d.contains("-b") && !d.contains("+b"), "{d}");
+    }
 }
