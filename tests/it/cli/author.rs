@@ -129,6 +129,32 @@ fn new_crossfader_reads_keys_sets_and_loops_from_the_clips() {
     assert!(!ok && err.contains("already exists"), "{err}");
 }
 
+/// `new` reads one level of subfolders too (as its documentation says), and one keyed
+/// clip gives the driving parameter an octave either side of its key (a range of
+/// one value would leave nothing to drive).
+#[test]
+fn new_crossfader_reads_a_subfolder_and_spans_a_single_key() {
+    let dir = TempDir::new("author-new-sub");
+    let clips = dir.path("clips");
+    std::fs::create_dir_all(clips.join("on")).unwrap();
+    write_looped(&clips.join("on").join("hum_3000.wav"), 4800, 100, 4700);
+    let out = dir.path("behaviors");
+    let (ok, _, err) = run(&[
+        "new",
+        "crossfader",
+        "hum",
+        "--clips",
+        clips.to_str().unwrap(),
+        "--dir",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let t = std::fs::read_to_string(out.join("hum.toml")).unwrap();
+    assert_eq!(t.matches("[[crossfader.layer]]").count(), 1, "{t}");
+    assert!(t.contains("key = 3000.0"), "{t}");
+    assert!(t.contains("min = 1500.0\nmax = 6000.0\n"), "{t}");
+}
+
 #[test]
 fn new_particle_behaviours_from_the_footsteps_validate_and_render() {
     let dir = TempDir::new("author-new-particles");
@@ -282,6 +308,30 @@ fn edit_add_remove_and_param_add() {
         "{}",
         &t[at..at + 80]
     );
+}
+
+/// The temporary file goes beside the target, not into the working directory, so
+/// the rename that replaces the target stays on one filesystem (atomic) wherever
+/// `edit` is run from: here from a working directory that no longer exists, where
+/// nothing can be created.
+#[test]
+fn edit_writes_beside_the_target_whatever_the_working_directory() {
+    let dir = TempDir::new("author-edit-cwd");
+    let (file, before) = engine_copy(&dir);
+    let gone = dir.path("gone");
+    std::fs::create_dir_all(&gone).unwrap();
+    let o = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(r#"cd "$1" && rmdir "$1" && exec "$2" edit "$3" set parameters.rpm.max 7500"#)
+        .arg("sh")
+        .arg(&gone)
+        .arg(env!("CARGO_BIN_EXE_animaudio"))
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let after = std::fs::read_to_string(&file).unwrap();
+    assert_eq!(after, before.replacen("max = 7000.0", "max = 7500.0", 1));
 }
 
 #[test]
