@@ -134,3 +134,28 @@ fn the_platform_schema_knows_every_field_the_profiles_use() {
     let codecs = props["loop_codec"]["enum"].as_array().unwrap();
     assert!(codecs.iter().any(|c| c == "ps-adpcm"));
 }
+
+/// `--loose` on the command line reaches the exporter: every clip also as its
+/// platform's standalone file (PS2: `.vag`) under `loose/`; without it, none.
+#[test]
+fn loose_flag_writes_standalone_clips() {
+    let dir = TempDir::new("export-cli-loose");
+    let behaviours = fixture_behaviours(&dir);
+    for (flag, out) in [(true, dir.path("with")), (false, dir.path("without"))] {
+        let mut args = vec!["export".to_owned()];
+        args.extend(behaviours.iter().map(|p| p.display().to_string()));
+        args.extend(["--platform", "ps2", "-o"].map(str::to_owned));
+        args.push(out.display().to_string());
+        if flag {
+            args.push("--loose".to_owned());
+        }
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = animaudio(&args);
+        assert!(o.status.success(), "{}", text(&o));
+        let mut vags = Vec::new();
+        if out.join("loose").exists() {
+            super::loose::files_ending(&out.join("loose"), ".vag", &mut vags);
+        }
+        assert_eq!(!vags.is_empty(), flag, "--loose {flag}: {vags:?}");
+    }
+}

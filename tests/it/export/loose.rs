@@ -12,7 +12,7 @@ use animaudio::platform::Platform;
 use super::fixture_behaviours;
 use crate::util::{self, TempDir};
 
-fn files_ending(dir: &Path, end: &str, found: &mut Vec<PathBuf>) {
+pub(super) fn files_ending(dir: &Path, end: &str, found: &mut Vec<PathBuf>) {
     for e in std::fs::read_dir(dir).unwrap() {
         let p = e.unwrap().path();
         if p.is_dir() {
