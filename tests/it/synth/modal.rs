@@ -764,3 +764,39 @@ fn a_custom_mode_without_a_gain_rings_at_gain_one() {
         "the mode without a gain sounds, louder than the one at 0.5"
     );
 }
+
+/// Each fragment's first hit is drawn at 0.75 ± 0.25 of the strike's strength, and
+/// ± 20 % more: between 0.4 and 1.2 of what the same strike sounds like alone (the
+/// single pattern, at exactly the strike's strength). Fragments vary, none is
+/// silent, none is much louder than the strike.
+#[test]
+fn fragment_hits_vary_within_their_drawn_strengths() {
+    let mut s = Settings {
+        pattern: Pattern::Fragments,
+        ..Settings::default()
+    };
+    s.fragments.bounces = 1;
+    s.fragments.size_spread = 1.0;
+    s.strike.jitter = 0.0;
+    let single = peak(&render(
+        &Settings {
+            pattern: Pattern::Single,
+            ..s.clone()
+        },
+        Quality::Game,
+        0.05,
+        0,
+    ));
+    let peaks: Vec<f32> = (0..24)
+        .map(|seed| peak(&render(&s, Quality::Game, 0.05, seed)) / single)
+        .collect();
+    let (lo, hi) = peaks.iter().fold((f32::INFINITY, 0.0f32), |(lo, hi), &p| {
+        (lo.min(p), hi.max(p))
+    });
+    println!("first-hit peaks over 24 takes: {lo:.3} … {hi:.3} of the strike alone");
+    assert!(
+        lo >= 0.4 * 0.95 && hi <= 1.2 * 1.05,
+        "first hits {lo} … {hi}"
+    );
+    assert!(hi / lo > 1.2, "they vary: {lo} … {hi}");
+}
