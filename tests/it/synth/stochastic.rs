@@ -315,3 +315,43 @@ fn output_is_block_size_invariant_and_process_never_allocates() {
         assert_eq!(n, 0, "blocks of {block}: process allocated");
     }
 }
+
+/// The shaker preset (Cook's maraca): four equal shakes a quarter second apart, each
+/// a burst of bead collisions that dies away before the next, through one gourd
+/// resonance near 3.2 kHz. (The other presets are pinned byte for byte by the banks
+/// they make, `banks::committed_banks_match_their_patches`; no bank uses this one.)
+#[test]
+fn the_shaker_shakes_four_times_through_its_gourd() {
+    let p = Params::preset(Preset::Shaker);
+    let mut rng = SynthRng::seed_from_u64(3);
+    let mut sys = Particles::new(&p, &ctx(Quality::Game, 1.25), &mut rng);
+    let mut y = vec![0.0f32; (1.25 * RATE) as usize];
+    for block in y.chunks_mut(256) {
+        sys.process(block);
+    }
+    let quarter = (0.25 * RATE) as usize;
+    let energy = |x: &[f32]| x.iter().map(|&s| f64::from(s).powi(2)).sum::<f64>();
+    let shakes: Vec<f64> = y.chunks(quarter).map(energy).collect();
+    let db: Vec<f64> = shakes
+        .iter()
+        .map(|e| 10.0 * (e / shakes[0]).log10())
+        .collect();
+    // Within a shake: its first 50 ms against its last 50 ms (it dies away).
+    let within: Vec<f64> = y
+        .chunks(quarter)
+        .take(4)
+        .map(|c| 10.0 * (energy(&c[..2400]) / energy(&c[c.len() - 2400..])).log10())
+        .collect();
+    let centre = rms_frequency(&y[..4 * quarter], RATE);
+    println!("shakes (dB re the first) {db:.1?}, first vs last 50 ms of each {within:.0?} dB, RMS frequency {centre:.0} Hz");
+    assert!(
+        db[1..4].iter().all(|d| d.abs() < 3.0),
+        "four equal shakes: {db:?}"
+    );
+    assert!(db[4] < -40.0, "then silence: {db:?}");
+    assert!(
+        within.iter().all(|&w| w > 20.0),
+        "each shake dies away: {within:?}"
+    );
+    assert!((2500.0..4000.0).contains(&centre), "the gourd: {centre} Hz");
+}
