@@ -203,10 +203,11 @@ impl Lattice {
         }
         // One pass over the slots for the sums (the same additions in the same
         // order as a pass per term, so the same bits): the ground slots take the
-        // first term only (0).
+        // first term only, their force (a ground slot never moves: v = 0, so its
+        // air term `air · v` is 0 and `force − 0` is `force`, bit for bit).
         let (acc, force, air_mass, v) = (&mut acc[..len], &force[..len], &air_mass[..len], v);
         for q in (0..ny).chain(len - ny..len) {
-            acc[q] = force[q] - air_mass[q] * v[q];
+            acc[q] = force[q];
         }
         let (lo, hi) = (ny, len - ny);
         let terms = acc[lo..hi]

@@ -41,10 +41,17 @@ filters() {
     src/synth/modal/*) echo "$IT -- -- synth::modal synth::contact" ;;
     src/synth/mass_spring/*) echo "$IT -- -- synth::mass_spring" ;;
     src/synth/patch.rs|src/synth/mod.rs|src/synth/field.rs|src/synth/filters.rs) echo "$IT -- -- synth::patch synth::settings synth::stability synth::alloc" ;;
+    # A preset's fields are pinned byte for byte by the banks made from it.
+    src/synth/stochastic.rs) echo "$IT -- -- synth::stochastic banks::committed" ;;
     src/synth/*) f=$(basename "$1" .rs); echo "$IT -- -- synth::$f" ;;
     src/author/*) echo "$BOTH -- -- author" ;;
     src/picture/*) echo "$BOTH -- -- picture cli::author" ;;
-    src/cli/play.rs) echo "$IT -- -- cli::play" ;;
+    # The live output (`play`'s `live` module, `reload.rs`) is built only with the
+    # `playback` feature; its tests are the playback binary's (cpal into ALSA's file
+    # plugin), as in CI.
+    src/cli/play.rs|src/cli/reload.rs) echo "--cargo-arg=--features=playback --cargo-arg=--test=playback $IT -- -- cli::play cli::author devices:: live::" ;;
+    # `inspect BEHAVIOUR`'s loudness line is asserted by sound::inspect_prints_loudness.
+    src/cli/inspect.rs) echo "$IT -- -- cli:: export::cli scene::cli sound::inspect" ;;
     # Its clipping warning is asserted by hostile::a_roll_without_peak_db_warns_of_clipping.
     src/cli/synth.rs) echo "$IT -- -- cli:: hostile::" ;;
     src/cli/*|src/main.rs) echo "$IT -- -- cli:: export::cli scene::cli" ;;
