@@ -272,8 +272,10 @@ impl Interpolator {
 
     /// Mix several panned mono voices into one period of stereo output: the same
     /// result, bit for bit, as [`mix_pan`](Self::mix_pan) on each voice in order, in
-    /// less time — the SIMD kernels keep the outputs in registers from voice to voice,
-    /// so a voice costs its interpolation only, not a pass over the outputs and a call.
+    /// less time — the SIMD kernels carry the outputs from voice to voice in their own
+    /// accumulators (a stack array on AVX2, which has too few registers for a whole
+    /// period), so a voice costs its interpolation only, not a call and a pass over the
+    /// caller's outputs.
     /// Real-time safe; a voice whose span reads outside its source is skipped (and
     /// debug builds panic), as in `mix_pan`.
     pub fn mix_pan_many(

@@ -549,7 +549,7 @@ unsafe fn drive_on<T: Tier, const C: usize>(
 }
 
 // ---------------------------------------------------------------------------------------
-// Several panned voices per call, the outputs held in registers
+// Several panned voices per call, the outputs kept out of the voices' memory traffic
 // ---------------------------------------------------------------------------------------
 
 /// `B` whole vectors (the whole call) of one voice by fetch path `P`, added into the
@@ -589,10 +589,23 @@ unsafe fn run_acc<W: Width, T: Tier, const B: usize, const P: u8>(
 }
 
 /// Mono voices of tier `T` into stereo outputs of exactly `B · LANES` frames, in
-/// order. The outputs stay in registers across voices whose windows fit in their
+/// order. The accumulators `acc` live across voices whose windows fit in their
 /// sources (the usual case); any other voice goes through [`drive`] and the scalar
 /// reference between a store and a reload. Voices that fail `ok` are skipped (as
 /// `mix_pan` skips an out-of-range span).
+///
+/// On AVX2 the sixteen accumulators (8 vectors × 2 channels) are all sixteen `ymm`
+/// registers, so the compiler keeps them in a stack array (one load-add and one store
+/// per vector and channel, forwarded from the store before) and rolls the `B` loop: 60
+/// instructions per 8 frames of cubic at rates ≤ 1, 73 at rates up to 2.1 (2026-12,
+/// objdump). Measured on Zen 3 (AVX2, no AVX-512), `bench_voices` kernel column, and
+/// kept as it is because both were slower: block-outer (every voice into one block's two
+/// accumulators, held in registers, set-up once per call) lost ≈ 10 %, and with one
+/// fetch path per batch of voices (no branch per voice and block) ≈ 20 %: the cost
+/// is in the window permutes, not in the accumulators' memory traffic. Fused
+/// multiply-adds in the Hermite polynomial and the mix bought 1.08–1.12× on the kernel,
+/// below the 1.25× that would justify changing the game tier's bits, so the reference
+/// stays unfused.
 #[inline(always)]
 unsafe fn drive_many<W: Width, T: Tier, const B: usize>(
     voices: &[PanVoice<'_>],

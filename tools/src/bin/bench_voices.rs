@@ -1,7 +1,7 @@
 //! ClipReader throughput: N plain looped voices (rate ≠ 1, gain smoothing and panning
 //! included, stereo out, 48 kHz) and one car-engine crossfader, per interpolation tier.
 //!
-//! `cargo run --release -p animaudio-tools --bin bench_voices [-- --quick] [--engine] [--tier cubic] [--quality game]`
+//! `cargo run --release -p animaudio-tools --bin bench_voices [-- --quick] [--engine] [--tier cubic] [--voices 64] [--quality game]`
 //!
 //! Prints voice-frames per second and how many such voices one core renders in real
 //! time. Medians of several repetitions; the machine is shared, so compare figures
@@ -198,6 +198,11 @@ fn main() {
         .iter()
         .position(|a| a == "--quality")
         .and_then(|i| args.get(i + 1).cloned());
+    // `--voices N`: only the rows for N voices (for profiling one batch size).
+    let only_voices: Option<usize> = args
+        .iter()
+        .position(|a| a == "--voices")
+        .and_then(|i| args.get(i + 1)?.parse().ok());
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let mut clip =
         load_wav(&root.join("samples/car_engine/engine_on_3000.wav")).expect("demo bank");
@@ -249,7 +254,10 @@ fn main() {
             continue;
         }
         let interp = Interpolator::new(kind);
-        for n in [1usize, 64, 256, 1024] {
+        for n in [1usize, 16, 64, 256, 1024] {
+            if only_voices.is_some_and(|v| v != n) {
+                continue;
+            }
             let make = || -> Vec<(ClipReader, u32, f32)> {
                 (0..n)
                     .map(|i| {
