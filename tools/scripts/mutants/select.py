@@ -47,6 +47,14 @@ done |= set("""src/param/smoother.rs src/synth/field.rs src/synth/filters.rs src
 src/synth/bird.rs src/synth/blast.rs src/synth/combustion.rs src/synth/friction.rs
 src/synth/mass_spring/mod.rs src/synth/modal/mod.rs src/interp/mod.rs src/dsp/fft.rs src/main.rs
 src/cli/validate.rs src/cli/synth.rs src/quality.rs""".split())
+# Stop 26 (the lead): round 1 complete — every file with a mutant has a verdict.
+done |= set("""src/codec/baseline.rs src/synth/mod.rs src/synth/stochastic.rs src/synth/wind.rs
+src/synth/mass_spring/lattice.rs src/synth/mass_spring/network.rs src/synth/modal/settings.rs
+src/synth/modal/shapes.rs src/synth/modal/voice.rs src/author/mod.rs src/author/diff.rs
+src/author/edit.rs src/author/names.rs src/author/new.rs src/author/schema.rs src/author/watch.rs
+src/picture/mod.rs src/picture/raster.rs src/cli/mod.rs src/cli/args.rs src/cli/completions.rs
+src/cli/edit.rs src/cli/export.rs src/cli/inspect.rs src/cli/new.rs src/cli/play.rs src/cli/png.rs
+src/cli/reload.rs src/cli/render.rs src/cli/schema.rs""".split())
 skip = {"src/playback/mod.rs"}
 prio = ["src/codec/", "src/bundle/", "src/export/", "src/scene/", "src/capi/", "src/dsp/limiter.rs",
         "src/render/", "src/engine/", "src/clip/", "src/program.rs", "src/behavior/", "src/param/",
@@ -56,8 +64,10 @@ def rank(f):
     for i, p in enumerate(prio):
         if f.startswith(p): return i
     return len(prio)
-files = sorted([f for f in by if f not in done and f not in skip], key=rank)
 rnd = int(sys.argv[1]) if len(sys.argv) > 1 else 1
+# Round 1 is complete (stop 26): `done` is every file that had its pick. Round 2 goes
+# over every file again (the two more picks of each large file).
+files = sorted([f for f in by if (rnd > 1 or f not in done) and f not in skip], key=rank)
 for f in files:
     ms = by[f]; n = len(ms)
     if rnd == 1:
