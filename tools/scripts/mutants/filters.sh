@@ -50,11 +50,11 @@ filters() {
     # `playback` feature; its tests are the playback binary's (cpal into ALSA's file
     # plugin), as in CI.
     src/cli/play.rs|src/cli/reload.rs) echo "--cargo-arg=--features=playback --cargo-arg=--test=playback $IT -- -- cli::play cli::author devices:: live::" ;;
-    # `inspect BEHAVIOUR`'s loudness line is asserted by sound::inspect_prints_loudness.
-    src/cli/inspect.rs) echo "$IT -- -- cli:: export::cli scene::cli sound::inspect" ;;
-    # Its clipping warning is asserted by hostile::a_roll_without_peak_db_warns_of_clipping.
-    src/cli/synth.rs) echo "$IT -- -- cli:: hostile::" ;;
-    src/cli/*|src/main.rs) echo "$IT -- -- cli:: export::cli scene::cli" ;;
+    # The command line's tests live beside what each command does (stop 26: four
+    # mutants missed under `cli::` alone were caught by these): `inspect`'s loudness
+    # line (sound::inspect_prints_loudness), `synth`'s clipping warning (hostile::),
+    # `--ceiling`/`--no-limiter` (limiter::render), a bundle's scene (export::scene).
+    src/cli/*|src/main.rs) echo "$IT -- -- cli:: export::cli export::scene scene::cli sound::inspect limiter::render hostile::" ;;
     src/quality.rs) echo "$IT -- -- sound:: synth::settings" ;;
     src/interp/*) echo "$BOTH -- -- interp resample:: sound::" ;;
     src/dsp/*) echo "$BOTH -- -- dsp:: sound::" ;;
