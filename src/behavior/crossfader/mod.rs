@@ -15,6 +15,7 @@
 //!   crossfades).
 
 mod align;
+mod band_eq;
 mod bands;
 mod layer;
 mod program;

@@ -3,7 +3,8 @@
 
 use std::sync::Arc;
 
-use super::bands::{BandEq, BANDS};
+use super::band_eq::BandEq;
+use super::bands::BANDS;
 use super::program::{db_to_gain, neighbours, CrossfaderProgram};
 use super::settings::RouteTarget;
 use crate::clip::{step_for, ClipReader, VoiceBatch, CONTROL_FRAMES};
