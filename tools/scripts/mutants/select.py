@@ -41,6 +41,8 @@ src/behavior/cycle/program.rs src/behavior/cycle/settings.rs src/behavior/cycle/
 src/behavior/flow/bed.rs src/behavior/flow/program.rs src/behavior/flow/settings.rs
 src/behavior/flow/state.rs src/behavior/particles/scheduler.rs src/param/mod.rs src/param/automation.rs
 src/param/curve.rs src/param/exact.rs""".split())
+# band_eq.rs was the run-time half of bands.rs when stop 25 sampled it (split in stop 26).
+done.add("src/behavior/crossfader/band_eq.rs")
 # Stop 25 after the merge (the lead): not sampled again; stochastic.rs and
 # cli/schema.rs were interrupted, codec/baseline.rs and synth/mod.rs unviable.
 done |= set("""src/param/smoother.rs src/synth/field.rs src/synth/filters.rs src/synth/patch.rs
