@@ -21,6 +21,10 @@ struct LayerState {
     pan: [f32; 2],
     /// Whether the layer sounded in the previous period (else it re-syncs on entry).
     audible: bool,
+    /// The last quiet advance's rate (its bits) and `step_for` of it: a rate-clamped
+    /// layer holds its limit's rate period after period, so one `step_for` serves.
+    /// Starts as (NaN, 0), which is what `step_for` gives NaN.
+    quiet_step: (u64, u32),
 }
 
 /// A playing crossfader.
@@ -71,6 +75,7 @@ impl CrossfaderState {
                     [angle.cos(), angle.sin()]
                 },
                 audible: false,
+                quiet_step: (f64::NAN.to_bits(), 0),
             })
             .collect();
         let mut s = Self {
@@ -208,7 +213,62 @@ impl CrossfaderState {
                 self.eqs[si].stop();
             }
         }
+        // Whether every layer's gain routes sum below 6000 dB this period (so
+        // `db_to_gain` of any layer's sum is finite, and a zero crossfade weight
+        // makes its gain exactly 0): a layer's sum adds a subset of the gain routes'
+        // values in route order, and rounded addition is monotone, so it is at most
+        // the sum of their positive parts in that order. A NaN value fails the test.
+        let db_bounded = {
+            let mut bound = 0.0f64;
+            let mut finite = true;
+            for (r, &y) in prog.routes.iter().zip(&self.route_values) {
+                if r.target == RouteTarget::Gain {
+                    finite &= !y.is_nan();
+                    if y > 0.0 {
+                        bound += y;
+                    }
+                }
+            }
+            finite && bound < 6000.0
+        };
         for (i, lp) in prog.layers.iter().enumerate() {
+            // A layer out of the crossfade and already at zero gain (most of them,
+            // most periods: 2–4 of the car engine's 14 sound) is silent this period
+            // whatever its routes say, so it skips the route sums, the gain and the
+            // pan: a phase-locked one only forgets it sounded (it re-syncs on entry),
+            // a free-running or rate-clamped one advances at its rate. The same
+            // decisions and reader positions as the full path below, which these
+            // layers would reach with `g == 0` (`quiet_layers_take_the_full_paths_bits`).
+            if db_bounded
+                && !full_path_only()
+                && self.weights[i] == 0.0
+                && self.layers[i].reader.gain() == [0.0; 2]
+                && 0.0f32 * lp.gain * prog.gain == 0.0
+            {
+                let state = &mut self.layers[i];
+                state.audible = false;
+                let follow = if prog.pitch_follow { v / lp.key } else { 1.0 };
+                let clamped = follow.clamp(lp.rate_limits[0], lp.rate_limits[1]);
+                if lp.free_running || clamped != follow {
+                    let semis = prog
+                        .routes
+                        .iter()
+                        .zip(&self.route_values)
+                        .filter(|(r, _)| r.layers[i] && r.target == RouteTarget::Pitch)
+                        .fold(0.0, |s, (_, &y)| s + y);
+                    let shift = if semis == 0.0 {
+                        1.0
+                    } else {
+                        (semis / 12.0).exp2()
+                    };
+                    let rate = clamped * shift * lp.rate_scale;
+                    if state.quiet_step.0 != rate.to_bits() {
+                        state.quiet_step = (rate.to_bits(), step_for(rate));
+                    }
+                    state.reader.skip(state.quiet_step.1, frames);
+                }
+                continue;
+            }
             let (mut db, mut semis, mut cutoff) = (0.0, 0.0, f64::INFINITY);
             for (r, &y) in prog.routes.iter().zip(&self.route_values) {
                 if !r.layers[i] {
@@ -261,7 +321,8 @@ impl CrossfaderState {
                 }
                 continue;
             }
-            let mut step = step_for(rate);
+            // A locked layer's step is steered below; only the others play at `rate`.
+            let mut step = if locked { 0 } else { step_for(rate) };
             if locked {
                 let per_key = if prog.pitch_follow { lp.key } else { 1.0 };
                 let phase = |tau: f64| lp.offset + tau / per_key * lp.rate_scale;
@@ -505,6 +566,24 @@ fn tune(slots: &[(usize, f64, Option<usize>)], layers: &mut [LayerState], rate_h
     }
 }
 
+/// Whether quiet layers take the full path too (tests compare the two; always
+/// false outside them).
+#[cfg(not(test))]
+#[inline(always)]
+fn full_path_only() -> bool {
+    false
+}
+
+#[cfg(test)]
+thread_local! {
+    static FULL_PATH_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+#[cfg(test)]
+fn full_path_only() -> bool {
+    FULL_PATH_ONLY.with(std::cell::Cell::get)
+}
+
 /// `x` wrapped into `(−len/2, len/2]` (`len` > 0).
 fn wrap_half(x: f64, len: f64) -> f64 {
     // `x.rem_euclid(len)`, without the `fmod` call where `|x| < len` (the usual
@@ -548,6 +627,70 @@ impl CrossfaderState {
 mod tests {
     use super::*;
     use crate::dsp::filter::FilterKind;
+
+    /// The car engine, and the car engine with a pitch route on its `on` set (so
+    /// those layers run free), rendered with quiet layers skipping the full path and
+    /// without: bit for bit the same. The automation holds the rpm low for a second
+    /// (the upper layers out of the crossfade for ~750 periods, those keyed above
+    /// 1600 rpm rate-clamped, so they advance while quiet), then sweeps it to the top
+    /// and back (every layer enters, some after hundreds of quiet periods) while the
+    /// load toggles (whole sets go quiet and come back).
+    #[test]
+    fn quiet_layers_take_the_full_paths_bits() {
+        use crate::{Behavior, CompileOptions, Program, Quality};
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let path = root.join("behaviors/car_engine.toml");
+        let text = std::fs::read_to_string(&path).expect("car_engine");
+        let pitched = format!(
+            "{text}\n[[crossfader.route]]\nparameter = \"load\"\ntarget = \"pitch\"\nset = \"on\"\n\
+             curve = {{ shape = \"linear\", from = [0.0, 1.0], to = [0.0, 0.7] }}\n"
+        );
+        for (name, source) in [
+            ("car_engine", text.as_str()),
+            ("with a pitch route", &pitched),
+        ] {
+            let behavior = Behavior::parse(source, &path).expect("parses");
+            let program = Program::compile(
+                &behavior,
+                &CompileOptions {
+                    sample_rate: 48_000.0,
+                    quality: Quality::Game,
+                },
+            )
+            .expect("compiles");
+            let (rpm, load) = (
+                program.param_id("rpm").unwrap(),
+                program.param_id("load").unwrap(),
+            );
+            let render = |full: bool| {
+                FULL_PATH_ONLY.with(|f| f.set(full));
+                let mut inst = program.instance(7);
+                let mut out = Vec::new();
+                let mut block = vec![0.0f32; 2 * 256];
+                for b in 0..1000usize {
+                    let r = match b {
+                        0..=187 => 800.0,
+                        188..=500 => 800.0 + (b - 188) as f64 * 20.0,
+                        _ => 7000.0 - (b - 500) as f64 * 12.0,
+                    };
+                    inst.set_param(rpm, r).unwrap();
+                    inst.set_param(load, if (b / 90) % 2 == 0 { 1.0 } else { 0.0 })
+                        .unwrap();
+                    inst.process(&mut block);
+                    out.extend(block.iter().map(|s| s.to_bits()));
+                }
+                FULL_PATH_ONLY.with(|f| f.set(false));
+                out
+            };
+            let (fast, full) = (render(false), render(true));
+            assert!(
+                full.iter().any(|&s| f32::from_bits(s).abs() > 1e-3),
+                "{name}: sounds"
+            );
+            let first = fast.iter().zip(&full).position(|(a, b)| a != b);
+            assert_eq!(first, None, "{name}: first differing sample");
+        }
+    }
 
     /// `wrap_half` against its definition with `rem_euclid`, bit for bit, where the
     /// shortcut applies (`|x| < len`) and where it does not, at the edges.
@@ -607,6 +750,7 @@ mod tests {
             filter: Some([LowPass::new(FilterKind::Biquad, q); 2]),
             pan: [1.0, 0.0],
             audible: true,
+            quiet_step: (f64::NAN.to_bits(), 0),
         };
         for (cuts, qs) in [
             ([1234.5, 1234.5], [0.707, 0.707]),
