@@ -540,6 +540,16 @@ impl Scheduler {
             let offset = p.at.saturating_sub(now) as usize;
             self.start(p, offset);
         }
+        if self.order.is_empty() {
+            // Nothing sounds (a cycle between steps, a burst between triggers: a
+            // large share of periods at a thousand instances). Skip setting up the
+            // batch (a copy of its sixteen empty voices) but keep the flush, which
+            // also reads what the caller put in the outputs (a flow's bed), so the
+            // bits are those of the full path with no particle.
+            flush_tiny(out_l);
+            flush_tiny(out_r);
+            return;
+        }
         let Self {
             prog,
             slots,
