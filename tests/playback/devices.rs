@@ -163,6 +163,100 @@ fn animaudio_play_ends_with_a_message_and_an_error_when_the_device_fails() {
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
 
+/// `animaudio play` plays what `animaudio render` writes for the same behaviour,
+/// seed, parameter value and limiter ceiling, and for the same scene and ceiling:
+/// the capture holds the render, bit for bit, from where the output limiter's
+/// lookahead (which `render` drops) ends. Rain at intensity 0.9 (the drops are the
+/// seed's) and the street scene, both under a ceiling of −12 dBTP (the limiter
+/// acts), so a seed, a parameter or a limiter setting that `play` failed to pass on
+/// would give other samples.
+#[test]
+fn animaudio_play_plays_what_render_writes() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let rain = format!("{root}/behaviors/rain.toml");
+    let street = format!("{root}/scenes/street.toml");
+    let cases: [(&str, &[&str]); 2] = [
+        (
+            &rain,
+            &[
+                "--seed",
+                "3",
+                "--param",
+                "intensity=0.9",
+                "--ceiling",
+                "-12",
+            ],
+        ),
+        (&street, &["--ceiling", "-12"]),
+    ];
+    for (file, same) in cases {
+        let dir = util::TempDir::new("device-play-render");
+        std::fs::create_dir_all(dir.path("alsa")).unwrap();
+        std::fs::write(dir.path("alsa/asoundrc"), default_device("stereo")).unwrap();
+        let wav = dir.path("render.wav");
+        let mut args = vec![
+            "render",
+            file,
+            "-o",
+            wav.to_str().unwrap(),
+            "--seconds",
+            "1",
+        ];
+        args.extend(["--format", "float32"]);
+        args.extend(same);
+        let o = util::animaudio(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let rendered: Vec<f32> = hound::WavReader::open(&wav)
+            .unwrap()
+            .into_samples::<f32>()
+            .map(Result::unwrap)
+            .collect();
+        let capture = dir.path("capture.raw");
+        // stdin stays open: `--seconds` ends it.
+        let mut child = Command::new(env!("CARGO_BIN_EXE_animaudio"))
+            .args(["play", file, "--seconds", "0.5"])
+            .args(same)
+            .env("XDG_CONFIG_HOME", &dir.0)
+            .env("CPAL_CAPTURE", &capture)
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("run animaudio play");
+        let until = Instant::now() + Duration::from_secs(60);
+        while child.try_wait().unwrap().is_none() {
+            if Instant::now() > until {
+                let _ = child.kill();
+                panic!("{file}: play did not end after --seconds");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let out = child.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let played: Vec<f32> = std::fs::read(&capture)
+            .unwrap()
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        // A quarter of a second compared (how much the capture holds depends on how
+        // fast the sink takes samples), within the first 4096 frames of lag.
+        let n = 2 * 12_000;
+        assert!(
+            played.len() >= n + 2 * 4096,
+            "{file}: captured {} samples",
+            played.len()
+        );
+        assert!(rendered[..n].iter().any(|&s| s != 0.0), "{file}: silent");
+        let lag = (0..4096).find(|&l| played[2 * l..2 * l + n] == rendered[..n]);
+        println!("{file}: render and play agree from frame {lag:?} of the capture");
+        assert!(lag.is_some(), "{file}: play did not play what render wrote");
+    }
+}
+
 /// The children: one device each, run by the tests above in their own process.
 mod child {
     use super::*;
