@@ -49,7 +49,7 @@ filters() {
     # The live output (`play`'s `live` module, `reload.rs`) is built only with the
     # `playback` feature; its tests are the playback binary's (cpal into ALSA's file
     # plugin), as in CI.
-    src/cli/play.rs|src/cli/reload.rs) echo "--cargo-arg=--features=playback --cargo-arg=--test=playback $IT -- -- cli::play cli::author devices:: live::" ;;
+    src/cli/play.rs|src/cli/reload.rs|src/playback/*) echo "--cargo-arg=--features=playback --cargo-arg=--test=playback $IT -- -- cli::play cli::author devices:: live::" ;;
     # The command line's tests live beside what each command does (stop 26: four
     # mutants missed under `cli::` alone were caught by these): `inspect`'s loudness
     # line (sound::inspect_prints_loudness), `synth`'s clipping warning (hostile::),

@@ -57,7 +57,9 @@ src/author/edit.rs src/author/names.rs src/author/new.rs src/author/schema.rs sr
 src/picture/mod.rs src/picture/raster.rs src/cli/mod.rs src/cli/args.rs src/cli/completions.rs
 src/cli/edit.rs src/cli/export.rs src/cli/inspect.rs src/cli/new.rs src/cli/play.rs src/cli/png.rs
 src/cli/reload.rs src/cli/render.rs src/cli/schema.rs""".split())
-skip = {"src/playback/mod.rs"}
+# playback/mod.rs: sampled by stop 26 with the playback feature (filters.sh).
+done |= {"src/playback/mod.rs"}
+skip = set()
 prio = ["src/codec/", "src/bundle/", "src/export/", "src/scene/", "src/capi/", "src/dsp/limiter.rs",
         "src/render/", "src/engine/", "src/clip/", "src/program.rs", "src/behavior/", "src/param/",
         "src/synth/", "src/author/", "src/picture/", "src/cli/", "src/main.rs", "src/quality.rs",
