@@ -124,13 +124,8 @@ fn animaudio_play_ends_with_a_message_and_an_error_when_the_device_fails() {
     std::fs::write(dir.path("alsa/asoundrc"), default_device("full")).unwrap();
     let root = env!("CARGO_MANIFEST_DIR");
     // stdin stays open and silent: only the fault can end it.
-    let mut child = Command::new(env!("CARGO_BIN_EXE_animaudio"))
-        .args(["play", &format!("{root}/behaviors/car_engine.toml")])
-        .env("XDG_CONFIG_HOME", &dir.0)
-        .env("CPAL_CAPTURE", "/dev/full")
-        .stdin(std::process::Stdio::piped())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
+    let car = format!("{root}/behaviors/car_engine.toml");
+    let mut child = super::animaudio_command(&["play", &car], &dir.0, "/dev/full")
         .spawn()
         .expect("run animaudio play");
     let until = Instant::now() + Duration::from_secs(30);
@@ -213,16 +208,11 @@ fn animaudio_play_plays_what_render_writes() {
             .collect();
         let capture = dir.path("capture.raw");
         // stdin stays open: `--seconds` ends it.
-        let mut child = Command::new(env!("CARGO_BIN_EXE_animaudio"))
-            .args(["play", file, "--seconds", "0.5"])
-            .args(same)
-            .env("XDG_CONFIG_HOME", &dir.0)
-            .env("CPAL_CAPTURE", &capture)
-            .stdin(std::process::Stdio::piped())
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .expect("run animaudio play");
+        let mut child =
+            super::animaudio_command(&["play", file, "--seconds", "0.5"], &dir.0, &capture)
+                .args(same)
+                .spawn()
+                .expect("run animaudio play");
         let until = Instant::now() + Duration::from_secs(60);
         while child.try_wait().unwrap().is_none() {
             if Instant::now() > until {

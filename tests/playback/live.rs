@@ -145,20 +145,11 @@ fn animaudio_play_takes_typed_commands_and_plays_them() {
     std::fs::write(dir.path("alsa/asoundrc"), ASOUNDRC).unwrap();
     let capture = dir.path("play.raw");
     let root = env!("CARGO_MANIFEST_DIR");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_animaudio"))
-        .args([
-            "play",
-            &format!("{root}/behaviors/car_engine.toml"),
-            "--param",
-            "rpm=1500",
-        ])
-        .env("XDG_CONFIG_HOME", &dir.0)
-        .env("CPAL_CAPTURE", &capture)
-        .stdin(std::process::Stdio::piped())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("run animaudio play");
+    let car = format!("{root}/behaviors/car_engine.toml");
+    let mut child =
+        super::animaudio_command(&["play", &car, "--param", "rpm=1500"], &dir.0, &capture)
+            .spawn()
+            .expect("run animaudio play");
     {
         use std::io::Write;
         let stdin = child.stdin.as_mut().unwrap();
@@ -203,13 +194,9 @@ fn animaudio_play_reloads_the_behaviour_when_it_changes() {
         )
     };
     std::fs::write(&behaviour, text("0.0")).unwrap();
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_animaudio"))
-        .args(["play", behaviour.to_str().unwrap(), "--buffer", "4096"])
-        .env("XDG_CONFIG_HOME", &dir.0)
-        .env("CPAL_CAPTURE", dir.path("play.raw"))
-        .stdin(std::process::Stdio::piped())
+    let args = ["play", behaviour.to_str().unwrap(), "--buffer", "4096"];
+    let mut child = super::animaudio_command(&args, &dir.0, dir.path("play.raw"))
         .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("run animaudio play");
     let (tx, rx) = std::sync::mpsc::channel::<String>();

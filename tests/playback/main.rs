@@ -22,6 +22,25 @@ mod live;
 #[path = "../it/util.rs"]
 mod util;
 
+/// `animaudio ARGS` with ALSA's configuration under `config_home` (its
+/// `alsa/asoundrc`) and the file plugin's capture going to `capture`; standard input,
+/// output and error piped (input left open: `play` reads commands from it).
+#[cfg(feature = "playback")]
+fn animaudio_command(
+    args: &[&str],
+    config_home: &std::path::Path,
+    capture: impl AsRef<std::ffi::OsStr>,
+) -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_animaudio"));
+    c.args(args)
+        .env("XDG_CONFIG_HOME", config_home)
+        .env("CPAL_CAPTURE", capture)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped());
+    c
+}
+
 /// Without the feature the live tests are not built: say so as an ignored test
 /// rather than a binary that reports "0 passed".
 #[cfg(not(feature = "playback"))]

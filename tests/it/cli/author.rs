@@ -31,6 +31,19 @@ fn engine_copy(dir: &TempDir) -> (PathBuf, String) {
     (path, src)
 }
 
+/// `animaudio new crossfader hum --clips CLIPS --dir OUT`.
+fn new_hum(clips: &Path, out: &Path) -> (bool, String, String) {
+    run(&[
+        "new",
+        "crossfader",
+        "hum",
+        "--clips",
+        clips.to_str().unwrap(),
+        "--dir",
+        out.to_str().unwrap(),
+    ])
+}
+
 /// A mono WAV with a `smpl` chunk looping frames `start..end`.
 fn write_looped(path: &Path, frames: usize, start: u32, end: u32) {
     write_mono(path, &sine_loop(frames, 40, 0.5), 48_000);
@@ -77,15 +90,7 @@ fn new_crossfader_reads_keys_sets_and_loops_from_the_clips() {
         write_looped(&clips.join(format!("{name}.wav")), 4800, 100 + k, 4700);
     }
     let out = dir.path("behaviors");
-    let (ok, _, err) = run(&[
-        "new",
-        "crossfader",
-        "hum",
-        "--clips",
-        clips.to_str().unwrap(),
-        "--dir",
-        out.to_str().unwrap(),
-    ]);
+    let (ok, _, err) = new_hum(&clips, &out);
     assert!(ok, "{err}");
     let file = out.join("hum.toml");
     let t = std::fs::read_to_string(&file).unwrap();
@@ -117,15 +122,7 @@ fn new_crossfader_reads_keys_sets_and_loops_from_the_clips() {
     ]);
     assert!(ok, "{err}");
     // A second `new` refuses to overwrite.
-    let (ok, _, err) = run(&[
-        "new",
-        "crossfader",
-        "hum",
-        "--clips",
-        clips.to_str().unwrap(),
-        "--dir",
-        out.to_str().unwrap(),
-    ]);
+    let (ok, _, err) = new_hum(&clips, &out);
     assert!(!ok && err.contains("already exists"), "{err}");
 }
 
@@ -139,15 +136,7 @@ fn new_crossfader_reads_a_subfolder_and_spans_a_single_key() {
     std::fs::create_dir_all(clips.join("on")).unwrap();
     write_looped(&clips.join("on").join("hum_3000.wav"), 4800, 100, 4700);
     let out = dir.path("behaviors");
-    let (ok, _, err) = run(&[
-        "new",
-        "crossfader",
-        "hum",
-        "--clips",
-        clips.to_str().unwrap(),
-        "--dir",
-        out.to_str().unwrap(),
-    ]);
+    let (ok, _, err) = new_hum(&clips, &out);
     assert!(ok, "{err}");
     let t = std::fs::read_to_string(out.join("hum.toml")).unwrap();
     assert_eq!(t.matches("[[crossfader.layer]]").count(), 1, "{t}");
