@@ -182,8 +182,9 @@ impl Lattice {
         }
     }
 
-    /// `acc = force − air·v + along + across` on every mass slot (ground slots get
-    /// the first term only, 0); whether a spring is past its breaking elongation.
+    /// `acc = force − air·v + along + across` on every mass slot (the ground slots'
+    /// are left as they are: nothing reads them); whether a spring is past its
+    /// breaking elongation.
     /// Each mass sums in this order: its external and air force, then (the force of
     /// the spring before it − the one after it) along, then the same across.
     #[inline(always)]
@@ -201,14 +202,11 @@ impl Lattice {
         if self.any_across {
             any |= self.across.forces(u, v, 1);
         }
-        // One pass over the slots for the sums (the same additions in the same
-        // order as a pass per term, so the same bits): the ground slots take the
-        // first term only, their force (a ground slot never moves: v = 0, so its
-        // air term `air · v` is 0 and `force − 0` is `force`, bit for bit).
+        // One pass over the mass slots for the sums (the same additions in the
+        // same order as a pass per term, so the same bits). The ground slots'
+        // accelerations are not written: nothing reads them (the integrators step
+        // the masses only, `Network`'s `base..base + n`).
         let (acc, force, air_mass, v) = (&mut acc[..len], &force[..len], &air_mass[..len], v);
-        for q in (0..ny).chain(len - ny..len) {
-            acc[q] = force[q];
-        }
         let (lo, hi) = (ny, len - ny);
         let terms = acc[lo..hi]
             .iter_mut()
