@@ -166,6 +166,9 @@ pub const MAX_LAYERS: usize = 256;
 pub const MAX_SETS: usize = 64;
 /// Routes a crossfader may hold.
 pub const MAX_ROUTES: usize = 256;
+/// Most that all gain routes together may raise a layer, dB (their highest values
+/// summed): the bound `gain_db` has.
+pub const MAX_ROUTE_BOOST_DB: f64 = 24.0;
 
 fn yes() -> bool {
     true
@@ -354,6 +357,12 @@ impl CrossfaderSettings {
                 }
             }
         }
+        // The gain routes' boosts add up on a layer: past the bound their sum's
+        // gain overflows (10^(dB/20) is infinite from ~6,200 dB in f64), and a
+        // silent layer's weight 0 times an infinite gain is NaN in the mix. The
+        // bound is the one `gain_db` has, for all gain routes together (their
+        // highest values, counted whichever layers they drive).
+        let mut boost_db = 0.0;
         for (i, route) in self.route.iter().enumerate() {
             let ra = at.k("route").i(i);
             check_param(params, &route.parameter, &ra.k("parameter"), r);
@@ -361,6 +370,18 @@ impl CrossfaderSettings {
                 r.error(&ra.k("curve"), e.to_string());
             } else if route.target == RouteTarget::Cutoff && route_range(&route.curve).0 <= 0.0 {
                 r.error(&ra.k("curve"), "cutoff curves must stay above 0 Hz");
+            } else if route.target == RouteTarget::Gain {
+                let before = boost_db;
+                boost_db += route_range(&route.curve).1.max(0.0);
+                if before <= MAX_ROUTE_BOOST_DB && boost_db > MAX_ROUTE_BOOST_DB {
+                    r.error(
+                        &ra.k("curve"),
+                        format!(
+                            "the gain routes boost by up to {boost_db} dB together here: \
+                             at most +{MAX_ROUTE_BOOST_DB} dB"
+                        ),
+                    );
+                }
             }
             if let Some(s) = &route.set {
                 if !sets.is_some_and(|sets| sets.contains_key(s)) {

@@ -439,3 +439,63 @@ fn a_curve_law_on_the_second_axis_without_a_law_curve_is_refused() {
         "{errs:#?}"
     );
 }
+
+/// Gain routes add their boosts on a layer; past +24 dB together (the bound a
+/// layer's `gain_db` has) they are refused at load, naming the route that crossed
+/// it. Before, a route to +7000 dB compiled, and its layer's gain overflowed to
+/// infinity: out of the crossfade (weight 0) that made NaN, and the render failed
+/// with "a non-finite sample reached the WAV writer: a bug".
+#[test]
+fn gain_routes_boosting_past_24_db_together_are_refused() {
+    let dir = TempDir::new("xfade-route-boost");
+    for name in ["a", "b"] {
+        write_mono(
+            &dir.path(&format!("{name}.wav")),
+            &sine_loop(4800, 10, 0.3),
+            RATE,
+        );
+    }
+    let behaviour = |tops: &[f64]| {
+        let routes: String = tops
+            .iter()
+            .map(|t| {
+                format!(
+                    "[[crossfader.route]]\nparameter = \"x\"\ntarget = \"gain\"\ncurve = {{ to = [-6.0, {t:?}] }}\n"
+                )
+            })
+            .collect();
+        let path = dir.path("boost.toml");
+        std::fs::write(
+            &path,
+            format!(
+                "algorithm = \"crossfader\"\nbank = \".\"\n\
+                 [parameters.x]\nmin = 1.0\nmax = 2.0\ndefault = 1.0\n\
+                 [crossfader]\ndrive = \"x\"\n\
+                 [[crossfader.layer]]\nclip = \"a\"\nkey = 1.0\n\
+                 [[crossfader.layer]]\nclip = \"b\"\nkey = 2.0\n{routes}"
+            ),
+        )
+        .unwrap();
+        refusals(&path, &config(Quality::Game))
+    };
+    assert_eq!(
+        behaviour(&[12.0, 12.0]),
+        Vec::<String>::new(),
+        "+24 dB together is allowed"
+    );
+    let errs = behaviour(&[12.0, 13.0]);
+    assert!(
+        errs.len() == 1
+            && errs[0].contains("boost.toml:")
+            && errs[0].contains(
+                "crossfader.route[1].curve: the gain routes boost by up to 25 dB together"
+            ),
+        "{errs:#?}"
+    );
+    let errs = behaviour(&[7000.0]);
+    assert!(
+        errs.iter()
+            .any(|e| e.contains("crossfader.route[0].curve") && e.contains("at most +24 dB")),
+        "{errs:#?}"
+    );
+}
