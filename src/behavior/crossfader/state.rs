@@ -213,37 +213,20 @@ impl CrossfaderState {
                 self.eqs[si].stop();
             }
         }
-        // Whether every layer's gain routes sum below 6000 dB this period (so
-        // `db_to_gain` of any layer's sum is finite, and a zero crossfade weight
-        // makes its gain exactly 0): a layer's sum adds a subset of the gain routes'
-        // values in route order, and rounded addition is monotone, so it is at most
-        // the sum of their positive parts in that order. A NaN value fails the test.
-        let db_bounded = {
-            let mut bound = 0.0f64;
-            let mut finite = true;
-            for (r, &y) in prog.routes.iter().zip(&self.route_values) {
-                if r.target == RouteTarget::Gain {
-                    finite &= !y.is_nan();
-                    if y > 0.0 {
-                        bound += y;
-                    }
-                }
-            }
-            finite && bound < 6000.0
-        };
         for (i, lp) in prog.layers.iter().enumerate() {
             // A layer out of the crossfade and already at zero gain (most of them,
             // most periods: 2–4 of the car engine's 14 sound) is silent this period
-            // whatever its routes say, so it skips the route sums, the gain and the
-            // pan: a phase-locked one only forgets it sounded (it re-syncs on entry),
-            // a free-running or rate-clamped one advances at its rate. The same
-            // decisions and reader positions as the full path below, which these
-            // layers would reach with `g == 0` (`quiet_layers_take_the_full_paths_bits`).
-            if db_bounded
-                && !full_path_only()
+            // whatever its routes say: validation keeps every gain finite (the gain
+            // routes boost by at most +24 dB together, `gain_db` within −120..=24),
+            // so its weight 0 makes its gain exactly 0. It skips the route sums, the
+            // gain and the pan: a phase-locked one only forgets it sounded (it
+            // re-syncs on entry), a free-running or rate-clamped one advances at its
+            // rate. The same decisions and reader positions as the full path below,
+            // which these layers would reach with `g == 0`
+            // (`quiet_layers_take_the_full_paths_bits`).
+            if !full_path_only()
                 && self.weights[i] == 0.0
                 && self.layers[i].reader.gain() == [0.0; 2]
-                && 0.0f32 * lp.gain * prog.gain == 0.0
             {
                 let state = &mut self.layers[i];
                 state.audible = false;
@@ -256,12 +239,7 @@ impl CrossfaderState {
                         .zip(&self.route_values)
                         .filter(|(r, _)| r.layers[i] && r.target == RouteTarget::Pitch)
                         .fold(0.0, |s, (_, &y)| s + y);
-                    let shift = if semis == 0.0 {
-                        1.0
-                    } else {
-                        (semis / 12.0).exp2()
-                    };
-                    let rate = clamped * shift * lp.rate_scale;
+                    let rate = pitched(clamped, semis, lp.rate_scale);
                     if state.quiet_step.0 != rate.to_bits() {
                         state.quiet_step = (rate.to_bits(), step_for(rate));
                     }
@@ -284,13 +262,6 @@ impl CrossfaderState {
             let follow = if prog.pitch_follow { v / lp.key } else { 1.0 };
             let clamped = follow.clamp(lp.rate_limits[0], lp.rate_limits[1]);
             let locked = !lp.free_running && clamped == follow;
-            // A layer out of the crossfade, already at zero, that will re-sync on
-            // entry: nothing to compute (the gain below would be 0 · finite = 0)
-            // (`db` below 6000 keeps `db_to_gain` finite, so the product is exactly 0.)
-            if self.weights[i] == 0.0 && db < 6000.0 && state.reader.gain() == [0.0; 2] && locked {
-                state.audible = false;
-                continue;
-            }
             let gain_of_db = match last_db {
                 Some((d, g)) if d.to_bits() == db.to_bits() => g,
                 _ => {
@@ -306,13 +277,7 @@ impl CrossfaderState {
             } else {
                 [g * (1.0 - lp.pan).min(1.0), g * (1.0 + lp.pan).min(1.0)]
             };
-            // No pitch route (the usual case): 2^0 is exactly 1, without the call.
-            let shift = if semis == 0.0 {
-                1.0
-            } else {
-                (semis / 12.0).exp2()
-            };
-            let rate = clamped * shift * lp.rate_scale;
+            let rate = pitched(clamped, semis, lp.rate_scale);
             let silent = g == 0.0 && state.reader.gain() == [0.0; 2];
             if silent {
                 state.audible = false;
@@ -564,6 +529,19 @@ fn tune(slots: &[(usize, f64, Option<usize>)], layers: &mut [LayerState], rate_h
         }
         previous = Some((fc, *f));
     }
+}
+
+/// A layer's playback rate: its clamped pitch-follow rate, shifted by its pitch
+/// routes' `semis` and scaled to the output rate.
+#[inline(always)]
+fn pitched(clamped: f64, semis: f64, rate_scale: f64) -> f64 {
+    // No pitch route (the usual case): 2^0 is exactly 1, without the call.
+    let shift = if semis == 0.0 {
+        1.0
+    } else {
+        (semis / 12.0).exp2()
+    };
+    clamped * shift * rate_scale
 }
 
 /// Whether quiet layers take the full path too (tests compare the two; always
