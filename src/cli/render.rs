@@ -54,6 +54,15 @@ pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
         anyhow::bail!("--emitter: only a scene has emitters");
     }
     let triggers = a.scenario.parse_triggers()?;
+    let untriggered = triggers.is_empty();
+    for (t, text) in triggers.iter().zip(&a.scenario.triggers) {
+        if t.seconds >= a.seconds {
+            eprintln!(
+                "warning: --trigger {text}: at or after the end of the render ({} s): it never fires",
+                a.seconds
+            );
+        }
+    }
     let limiter = a.scenario.limiter()?;
     let program = a.scenario.compile(a.rate)?;
     let opts = a.scenario.options(&program, a.seconds, triggers)?;
@@ -63,7 +72,11 @@ pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
         FormatArg::Pcm16 => SampleFormat::Pcm16,
         FormatArg::Float32 => SampleFormat::Float32,
     };
-    let mut sink = WavFile::create(&a.output, 2, a.rate, format)?;
+    let mut file = WavFile::create(&a.output, 2, a.rate, format)?;
+    let mut sink = Peak {
+        inner: &mut file,
+        peak: 0.0,
+    };
     // A bar only where someone watches, and only for renders long enough to wait on.
     let bar = (std::io::stderr().is_terminal() && a.seconds >= 30.0).then(|| {
         let b = indicatif::ProgressBar::new((a.seconds * f64::from(a.rate)) as u64);
@@ -98,6 +111,9 @@ pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
         b.finish_and_clear();
     }
     let summary = result?;
+    if sink.peak < SILENCE {
+        eprintln!("{}", silence_warning(a, &program, untriggered));
+    }
     if !limiter.enabled {
         // Off, nothing keeps the mix under full scale: say what a 16-bit file clipped.
         println!(
@@ -109,6 +125,41 @@ pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
         super::png::write(path, &p.image())?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Below −100 dBFS: what a 16-bit file stores as (nearly) all zeros.
+const SILENCE: f32 = 1e-5;
+
+/// The warning for a render that came out silent, with the likeliest reason: a
+/// behaviour with triggers rendered without `--trigger` (a burst sounds only when
+/// triggered; a cycle also runs from its rate parameter, so this is a hint).
+fn silence_warning(a: &RenderArgs, program: &animaudio::Program, untriggered: bool) -> String {
+    let file = a.scenario.behaviour.display();
+    match program.triggers().first() {
+        Some(first) if untriggered => format!(
+            "warning: {file}: the render is silent, and no --trigger was given (its \
+             triggers: {}; for example --trigger {first}@0.1)",
+            program.triggers().join(", ")
+        ),
+        _ => format!("warning: {file}: the render is silent (peak below -100 dBFS)"),
+    }
+}
+
+/// A sink that passes everything on and keeps the peak magnitude written.
+struct Peak<'a> {
+    inner: &'a mut dyn animaudio::Sink,
+    peak: f32,
+}
+
+impl animaudio::Sink for Peak<'_> {
+    fn write(&mut self, interleaved: &[f32]) -> Result<(), animaudio::SinkError> {
+        self.peak = interleaved.iter().fold(self.peak, |m, s| m.max(s.abs()));
+        self.inner.write(interleaved)
+    }
+
+    fn finish(&mut self) -> Result<(), animaudio::SinkError> {
+        self.inner.finish()
+    }
 }
 
 // ───────────── SCENE: `render scenes/street.toml -o out.wav` ─────────────

@@ -98,6 +98,59 @@ fn render_float_at_another_rate_and_quality() {
 }
 
 #[test]
+fn render_warns_when_what_it_wrote_is_silent() {
+    let dir = TempDir::new("cli-silent");
+    let out = dir.path("boom.wav");
+    let boom = |extra: &[&str]| {
+        let mut v = vec![
+            "render",
+            "behaviors/explosion.toml",
+            "-o",
+            out.to_str().unwrap(),
+            "--seconds",
+            "1",
+        ];
+        v.extend_from_slice(extra);
+        let o = animaudio(&v);
+        assert!(
+            o.status.success(),
+            "a warning, not a failure: {}",
+            text(&o.stderr)
+        );
+        let peak = hound::WavReader::open(&out)
+            .unwrap()
+            .samples::<i16>()
+            .map(|s| s.unwrap().unsigned_abs())
+            .max()
+            .unwrap();
+        (text(&o.stderr), peak)
+    };
+    // A burst sounds only when triggered: without --trigger the file is silent, and
+    // the warning says why and how to fire one.
+    let (err, peak) = boom(&[]);
+    assert_eq!(peak, 0);
+    assert!(
+        err.contains("behaviors/explosion.toml: the render is silent")
+            && err.contains(
+                "no --trigger was given (its triggers: hit; for example --trigger hit@0.1)"
+            ),
+        "{err}"
+    );
+    // A trigger past the end never fires: said for that trigger, and the silence.
+    let (err, peak) = boom(&["--trigger", "1.5"]);
+    assert_eq!(peak, 0);
+    assert!(
+        err.contains("--trigger 1.5: at or after the end of the render (1 s)")
+            && err.contains("the render is silent (peak below -100 dBFS)"),
+        "{err}"
+    );
+    // Triggered inside the render: it sounds, and nothing is said.
+    let (err, peak) = boom(&["--trigger", "0.1"]);
+    assert!(peak > 1000, "peak {peak}");
+    assert!(err.is_empty(), "{err}");
+}
+
+#[test]
 fn render_refuses_bad_arguments_with_a_clear_message() {
     let dir = TempDir::new("cli-bad");
     let out = dir.path("x.wav");
