@@ -174,6 +174,10 @@ pub(crate) struct Report<'a> {
     file: &'a Path,
     source: &'a str,
     doc: Option<toml_edit::Document<&'a str>>,
+    /// Byte offsets of the source's newlines, so that a line number is a binary
+    /// search: a file with thousands of problems (2,000 duplicated emitters in a
+    /// 500 KB scene) took seconds to report when each line was counted from the top.
+    newlines: Vec<usize>,
     pub(crate) diagnostics: Vec<Diagnostic>,
 }
 
@@ -183,6 +187,7 @@ impl<'a> Report<'a> {
             file,
             source,
             doc: toml_edit::Document::parse(source).ok(),
+            newlines: source.match_indices('\n').map(|(i, _)| i).collect(),
             diagnostics: Vec::new(),
         }
     }
@@ -211,10 +216,7 @@ impl<'a> Report<'a> {
 
     /// Line of a byte offset in the source.
     pub(crate) fn line_of(&self, offset: usize) -> usize {
-        self.source[..offset.min(self.source.len())]
-            .matches('\n')
-            .count()
-            + 1
+        self.newlines.partition_point(|&n| n < offset) + 1
     }
 
     /// Where `path` is written: its value's span when the whole path is found and
@@ -585,7 +587,19 @@ impl<'d> Node<'d> {
 
 #[cfg(test)]
 mod tests {
-    use super::FieldPath;
+    use super::{FieldPath, Report};
+
+    #[test]
+    fn a_line_number_counts_the_newlines_before_its_offset() {
+        let source = "a = 1\n\n[b]\r\nc = \"é\"\n\nlast";
+        let report = Report::new(std::path::Path::new("t.toml"), source);
+        for offset in
+            (0..=source.len() + 3).filter(|&o| o > source.len() || source.is_char_boundary(o))
+        {
+            let counted = source[..offset.min(source.len())].matches('\n').count() + 1;
+            assert_eq!(report.line_of(offset), counted, "offset {offset}");
+        }
+    }
 
     #[test]
     fn a_joined_path_ignores_space_around_dots_and_brackets() {
