@@ -373,27 +373,52 @@ fn burst(s: &mut String, found: &[Found]) {
         s,
         "max_particles = 32\nsteal = \"quietest\"\nsteal_fade_ms = 5.0"
     );
-    let (first, rest) = g.split_first().expect("scan finds at least one clip");
+    // A group named for a role takes it (`body_01.wav`, `glass_tail_02.wav`); the
+    // largest other group is the particle pool, the next ones fill the roles left.
+    fn named<'f>(
+        g: &mut Vec<(String, Vec<&'f Found>)>,
+        role: &str,
+    ) -> Option<(String, Vec<&'f Found>)> {
+        let at = g.iter().position(|(n, _)| {
+            n.split(['_', '-', ' '])
+                .any(|w| w.eq_ignore_ascii_case(role))
+        })?;
+        // Never the only group: the pool needs clips.
+        (g.len() > 1).then(|| g.remove(at))
+    }
+    let mut body = named(&mut g, "body");
+    let mut tail = named(&mut g, "tail");
+    let particles = g.remove(0);
+    let mut rest = g.into_iter();
+    body = body.or_else(|| rest.next());
+    tail = tail.or_else(|| rest.next());
     pool(
         s,
         "burst.pool",
-        &first.1,
-        &format!("The particles: the {} clips.", first.0),
+        &particles.1,
+        &format!("The particles: the {:?} clips.", particles.0),
     );
-    for ((name, clips), (table, what)) in rest.iter().zip([
-        (
+    if let Some((name, clips)) = &body {
+        let what = "One particle at the start of each burst (the body)";
+        pool(
+            s,
             "burst.body",
-            "One particle at the start of each burst (the body)",
-        ),
-        ("burst.tail", "One particle per burst, delayed (the tail)"),
-    ]) {
-        pool(s, table, clips, &format!("{what}: the {name} clips."));
-        if table == "burst.tail" {
-            let _ = writeln!(s, "delay_ms = 100.0");
-        }
+            clips,
+            &format!("{what}: the {name:?} clips."),
+        );
     }
-    if rest.len() > 2 {
-        let unused: Vec<&str> = rest[2..].iter().map(|(n, _)| n.as_str()).collect();
+    if let Some((name, clips)) = &tail {
+        let what = "One particle per burst, delayed (the tail)";
+        pool(
+            s,
+            "burst.tail",
+            clips,
+            &format!("{what}: the {name:?} clips."),
+        );
+        let _ = writeln!(s, "delay_ms = 100.0");
+    }
+    let unused: Vec<String> = rest.map(|(n, _)| n).collect();
+    if !unused.is_empty() {
         let _ = writeln!(s, "\n# Groups not used: {}", unused.join(", "));
     }
 }

@@ -15,7 +15,8 @@ pub(crate) struct Common {
     name: String,
     /// A folder of WAV clips to build it from. The names say what they are:
     /// engine_on_3000.wav is a layer keyed 3000 in set `on`, gravel_03.wav a clip
-    /// of group `gravel` (a pool, or a switch value); loops come from smpl chunks.
+    /// of group `gravel` (a pool, or a switch value; a burst's groups named `body`
+    /// and `tail` take those roles); loops come from smpl chunks.
     /// Without it, a commented skeleton to fill in.
     #[arg(long, value_name = "DIR")]
     clips: Option<PathBuf>,
@@ -37,7 +38,9 @@ Examples:
   animaudio new burst glass            (a commented skeleton)
   animaudio new patch modal bell       (samples/synth/bell.toml)
 
-Scenes do not exist yet, so there is no `new scene`.";
+A scene is written by hand (scenes/street.toml is one; `animaudio schema scene`
+gives its fields for an editor);
+`animaudio validate` and `animaudio inspect` check it.";
 
 #[derive(Subcommand)]
 pub(crate) enum NewCommand {

@@ -187,6 +187,62 @@ fn new_particle_behaviours_from_the_footsteps_validate_and_render() {
     }
 }
 
+/// A burst from clips named for their roles: `body_*` is the body and `tail_*` the
+/// tail even when the body group is the largest (the largest group used to become
+/// the particle pool, whatever its name), and the rest are the particles.
+#[test]
+fn new_burst_gives_clips_named_body_and_tail_those_roles() {
+    let dir = TempDir::new("author-new-roles");
+    let clips = dir.path("clips");
+    std::fs::create_dir_all(&clips).unwrap();
+    for (group, n) in [("body", 6), ("debris", 4), ("tail", 3)] {
+        for i in 1..=n {
+            let hit: Vec<f32> = (0..2400)
+                .map(|k| (k as f32 * 0.05 * i as f32).sin() * (-(k as f32) / 400.0).exp() * 0.5)
+                .collect();
+            write_mono(&clips.join(format!("{group}_{i:02}.wav")), &hit, 48_000);
+        }
+    }
+    let out = dir.path("behaviors");
+    let (ok, _, err) = run(&[
+        "new",
+        "burst",
+        "boom",
+        "--clips",
+        clips.to_str().unwrap(),
+        "--dir",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let file = out.join("boom.toml");
+    let t = std::fs::read_to_string(&file).unwrap();
+    // The clip list of `[name]`.
+    let table = |name: &str| {
+        let head = format!("[{name}]\nclips = [");
+        let start = t.find(&head).unwrap_or_else(|| panic!("no {name}: {t}")) + head.len();
+        t[start..start + t[start..].find(']').unwrap()].to_owned()
+    };
+    assert!(
+        table("burst.pool").contains("\"debris_01\"") && !table("burst.pool").contains("body"),
+        "{t}"
+    );
+    assert!(table("burst.body").contains("\"body_06\""), "{t}");
+    assert!(table("burst.tail").contains("\"tail_03\""), "{t}");
+    assert!(!t.contains("Groups not used"), "{t}");
+    let wav = dir.path("boom.wav");
+    let (ok, _, err) = run(&[
+        "render",
+        file.to_str().unwrap(),
+        "-o",
+        wav.to_str().unwrap(),
+        "--seconds",
+        "1",
+        "--trigger",
+        "0.1",
+    ]);
+    assert!(ok && err.is_empty(), "{err}\n{t}");
+}
+
 #[test]
 fn new_without_clips_writes_a_skeleton_and_new_patch_a_checked_patch() {
     let dir = TempDir::new("author-new-skeleton");
