@@ -281,3 +281,36 @@ fn inspect_describes_wavs_and_behaviours() {
 mod atomic;
 mod author;
 mod play;
+
+/// Output piped into a reader that stops early (`animaudio schema scene | head`):
+/// the process ends as a Unix filter does, killed by SIGPIPE or done, with nothing on
+/// stderr. It used to panic ("failed printing to stdout: Broken pipe", exit 101).
+#[cfg(unix)]
+#[test]
+fn output_into_a_closed_pipe_ends_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::{Command, Stdio};
+    for args in [
+        &["schema", "scene"][..],
+        &["inspect", "behaviors/car_engine.toml"],
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_animaudio"))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // The reader is gone before the first byte is written.
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        let err = text(&o.stderr);
+        assert!(err.is_empty(), "{args:?}: {err}");
+        assert!(
+            // 13: SIGPIPE on Linux and the BSDs.
+            o.status.signal() == Some(13) || o.status.success(),
+            "{args:?}: {:?}",
+            o.status
+        );
+    }
+}
