@@ -41,3 +41,49 @@ pub(crate) fn is_patch(file: &Path) -> bool {
         .and_then(|s| s.parse::<toml::Table>().ok())
         .is_some_and(|t| t.contains_key("model") && !t.contains_key("algorithm"))
 }
+
+/// Refuse to write a WAV to `output` when that would destroy the user's work: the
+/// `input` file itself (`render rain.toml -o rain.toml` replaced the behaviour with
+/// audio), or another of animaudio's inputs — a TOML file (behaviour, patch, scene,
+/// platform profile) or a bundle. Any other existing file is replaced, atomically,
+/// as asked.
+pub(crate) fn refuse_to_overwrite(output: &Path, input: &Path) -> anyhow::Result<()> {
+    if same_file(output, input) {
+        anyhow::bail!(
+            "{}: the output is the input file itself, which writing would destroy: \
+             choose another -o",
+            output.display()
+        );
+    }
+    let toml = output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    if std::fs::metadata(output).is_ok_and(|m| m.is_file()) && (toml || is_bundle(output)) {
+        let what = if toml { "a TOML file" } else { "a bundle" };
+        anyhow::bail!(
+            "{}: exists and is {what}, not audio: not overwritten (choose another -o)",
+            output.display()
+        );
+    }
+    Ok(())
+}
+
+/// Whether two paths name one file (through links, `..` and hard links).
+fn same_file(a: &Path, b: &Path) -> bool {
+    let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) else {
+        return false;
+    };
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt as _;
+        ma.dev() == mb.dev() && ma.ino() == mb.ino()
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = (ma, mb);
+        matches!(
+            (std::fs::canonicalize(a), std::fs::canonicalize(b)),
+            (Ok(x), Ok(y)) if x == y
+        )
+    }
+}

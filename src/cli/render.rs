@@ -72,6 +72,7 @@ pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
         FormatArg::Pcm16 => SampleFormat::Pcm16,
         FormatArg::Float32 => SampleFormat::Float32,
     };
+    super::refuse_to_overwrite(&a.output, &a.scenario.behaviour)?;
     let mut file = WavFile::create(&a.output, 2, a.rate, format)?;
     let mut sink = Peak {
         inner: &mut file,
@@ -213,6 +214,7 @@ fn render_scene(a: &RenderArgs) -> Result<ExitCode> {
         FormatArg::Pcm16 => SampleFormat::Pcm16,
         FormatArg::Float32 => SampleFormat::Float32,
     };
+    super::refuse_to_overwrite(&a.output, &a.scenario.behaviour)?;
     let mut sink = WavFile::create(&a.output, 2, a.rate, format)?;
     let summary = animaudio::scene::render(&scene, &opts, &mut sink, &mut |_, _| {})?;
     if summary.clipped_samples > 0 {

@@ -53,6 +53,7 @@ pub(crate) fn run(a: &SynthArgs) -> Result<ExitCode> {
             let tail = t.stem.strip_prefix(&patch.name).unwrap_or(&t.stem);
             a.output.with_file_name(format!("{stem}{tail}.wav"))
         };
+        super::refuse_to_overwrite(&name, &a.patch)?;
         write_clip(&name, &t.clip)?;
         let peak = t.clip.peak();
         println!(

@@ -248,3 +248,65 @@ fn write_wav_replaces_the_target_with_exactly_the_samples_given() {
     assert_eq!(back, samples, "float samples come back bit for bit");
     assert_eq!(names(&dir.0), ["keep.wav"]);
 }
+
+/// `-o` naming the input itself, or another of animaudio's inputs (a TOML file, a
+/// bundle), is refused before anything is written: `render rain.toml -o rain.toml`
+/// replaced the behaviour with audio. The same command into a WAV path works.
+#[test]
+fn an_output_over_the_input_or_another_toml_is_refused() {
+    let dir = TempDir::new("cli-atomic-input");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let src = std::fs::read_to_string(root.join(ENGINE)).unwrap().replace(
+        "bank = \"../samples/car_engine\"",
+        &format!(
+            "bank = {:?}",
+            root.join("samples/car_engine").to_str().unwrap()
+        ),
+    );
+    let engine = dir.path("engine.toml");
+    std::fs::write(&engine, &src).unwrap();
+    let other = dir.path("other.toml");
+    std::fs::write(&other, PRECIOUS).unwrap();
+    std::fs::create_dir(dir.path("sub")).unwrap();
+    let render = |out: &Path| {
+        crate::util::animaudio(&[
+            "render",
+            engine.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--seconds",
+            "0.05",
+        ])
+    };
+    // The input by another spelling of its path, and another TOML file.
+    let roundabout = dir.path("sub/../engine.toml");
+    for (out, says) in [
+        (&roundabout, "the output is the input file itself"),
+        (
+            &other,
+            "exists and is a TOML file, not audio: not overwritten",
+        ),
+    ] {
+        let r = render(out);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(1), "{err}");
+        assert!(err.contains(says), "{err}");
+    }
+    assert_eq!(std::fs::read_to_string(&engine).unwrap(), src);
+    assert_eq!(std::fs::read(&other).unwrap(), PRECIOUS);
+    // A patch rendered over itself by `synth`.
+    let patch = dir.path("wood.toml");
+    std::fs::copy(root.join("samples/synth/step_wood.toml"), &patch).unwrap();
+    let before = std::fs::read(&patch).unwrap();
+    let p = patch.to_str().unwrap();
+    let r = crate::util::animaudio(&["synth", p, "--variations", "1", "-o", p]);
+    assert_eq!(r.status.code(), Some(1));
+    assert_eq!(std::fs::read(&patch).unwrap(), before);
+    // The negative control: a WAV path renders.
+    let wav = dir.path("engine.wav");
+    let r = render(&wav);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(hound::WavReader::open(&wav).is_ok());
+    // And replaces the WAV that is there.
+    assert!(render(&wav).status.success());
+}
