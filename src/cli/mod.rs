@@ -69,7 +69,7 @@ pub(crate) fn refuse_to_overwrite(output: &Path, input: &Path) -> anyhow::Result
 }
 
 /// Whether two paths name one file (through links, `..` and hard links).
-fn same_file(a: &Path, b: &Path) -> bool {
+pub(crate) fn same_file(a: &Path, b: &Path) -> bool {
     let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) else {
         return false;
     };

@@ -6,6 +6,36 @@ use anyhow::{Context, Result};
 
 use animaudio::picture::Image;
 
+/// Refuse `--png PATH` when the picture would replace something it must not: one of
+/// the files in `keep` (the input, the render's `-o`: `render -o x.wav --png x.wav`
+/// wrote the WAV, then the PNG over it), or an existing file that is not a PNG.
+pub(crate) fn check_target(path: &Path, keep: &[&Path]) -> Result<()> {
+    let absolute = |p: &Path| std::path::absolute(p).ok();
+    if let Some(k) = keep
+        .iter()
+        .find(|k| super::same_file(path, k) || absolute(path) == absolute(k))
+    {
+        anyhow::bail!(
+            "--png {}: the same file as {}, which the picture would replace",
+            path.display(),
+            k.display()
+        );
+    }
+    let mut magic = [0u8; 8];
+    let head = std::fs::File::open(path).and_then(|mut f| {
+        use std::io::Read as _;
+        f.read(&mut magic)
+    });
+    let regular = std::fs::metadata(path).is_ok_and(|m| m.is_file());
+    if regular && head.is_ok_and(|n| n > 0) && &magic != b"\x89PNG\r\n\x1a\n" {
+        anyhow::bail!(
+            "--png {}: exists and is not a PNG: not overwritten",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
 /// Write `img` to `path` as an 8-bit RGB PNG, atomically (a temporary file beside
 /// it, renamed into place).
 pub(crate) fn write(path: &Path, img: &Image) -> Result<()> {
@@ -32,6 +62,7 @@ pub(crate) fn write(path: &Path, img: &Image) -> Result<()> {
 /// crossfade gains of every layer over the driving parameter.
 pub(crate) fn inspect(file: &Path, out: &Path) -> Result<()> {
     use animaudio::{Behavior, CompileOptions, Program};
+    check_target(out, &[file])?;
     let is_wav = file
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("wav"));

@@ -73,6 +73,9 @@ pub(crate) fn run(a: &RenderArgs) -> Result<ExitCode> {
         FormatArg::Float32 => SampleFormat::Float32,
     };
     super::refuse_to_overwrite(&a.output, &a.scenario.behaviour)?;
+    if let Some(png) = &a.png {
+        super::png::check_target(png, &[&a.output, &a.scenario.behaviour])?;
+    }
     let mut file = WavFile::create(&a.output, 2, a.rate, format)?;
     let mut sink = Peak {
         inner: &mut file,

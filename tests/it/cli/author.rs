@@ -687,6 +687,52 @@ fn inspect_png_draws_a_clip_spectrogram_and_crossfade_gains() {
     assert!(!ok && err.contains("only a crossfader"), "{err}");
 }
 
+/// `--png` over the file being inspected, over the render's own `-o`, or over an
+/// existing file that is not a PNG is refused, and the file is left as it was:
+/// `inspect x.wav --png x.wav` replaced the WAV with its picture.
+#[test]
+fn a_picture_never_replaces_the_audio_or_another_file() {
+    let dir = TempDir::new("author-png-target");
+    let wav = dir.path("hum.wav");
+    std::fs::copy(root().join("samples/car_engine/engine_on_3000.wav"), &wav).unwrap();
+    let before = std::fs::read(&wav).unwrap();
+    let w = wav.to_str().unwrap();
+    let (ok, _, err) = run(&["inspect", w, "--png", w]);
+    assert!(!ok && err.contains("the same file as"), "{err}");
+    assert_eq!(std::fs::read(&wav).unwrap(), before);
+    // A render's picture under its own -o: refused before either is written.
+    let out = dir.path("car.wav");
+    let o = out.to_str().unwrap();
+    let (ok, _, err) = run(&[
+        "render",
+        "behaviors/car_engine.toml",
+        "-o",
+        o,
+        "--png",
+        o,
+        "--seconds",
+        "0.1",
+    ]);
+    assert!(
+        !ok && err.contains("which the picture would replace"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    // An existing file that is not a PNG (here a behaviour).
+    let keep = dir.path("notes.toml");
+    std::fs::write(&keep, "name = \"mine\"\n").unwrap();
+    let (ok, _, err) = run(&["inspect", w, "--png", keep.to_str().unwrap()]);
+    assert!(!ok && err.contains("exists and is not a PNG"), "{err}");
+    assert_eq!(std::fs::read_to_string(&keep).unwrap(), "name = \"mine\"\n");
+    // The control: a PNG is replaced by a new one.
+    let pic = dir.path("hum.png");
+    for _ in 0..2 {
+        let (ok, _, err) = run(&["inspect", w, "--png", pic.to_str().unwrap()]);
+        assert!(ok, "{err}");
+    }
+    assert_eq!(decode_png(&pic).0, 1200);
+}
+
 #[test]
 fn layer_gains_cross_between_neighbouring_keys() {
     let b = animaudio::Behavior::load(root().join("behaviors/car_engine.toml")).unwrap();
