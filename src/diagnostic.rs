@@ -4,6 +4,43 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+/// The largest text input read (behaviour, patch, scene, platform profile): far
+/// above any real one (the demo scene is 5 KB), far below what would exhaust memory.
+pub const MAX_SOURCE_BYTES: u64 = 16 << 20;
+
+/// Read a text input file: a regular file of at most [`MAX_SOURCE_BYTES`]. A device
+/// or a FIFO is refused before it is read (`behaviour = "/dev/zero"` in a scene was
+/// read until memory ran out; a FIFO blocks forever); a directory is left for the
+/// read to refuse, with the system's message.
+///
+/// # Errors
+/// The I/O error; `InvalidInput` for a path that is not a regular file or
+/// directory, `InvalidData` for a file over the limit.
+pub fn read_source(path: &Path) -> std::io::Result<String> {
+    use std::io::{Error, ErrorKind, Read as _};
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() && !meta.is_dir() {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            "not a regular file (a device, FIFO or socket)",
+        ));
+    }
+    let file = std::fs::File::open(path)?;
+    let mut text = String::new();
+    // `take`: a file that grows while it is read still stops at the limit.
+    file.take(MAX_SOURCE_BYTES + 1).read_to_string(&mut text)?;
+    if text.len() as u64 > MAX_SOURCE_BYTES {
+        return Err(Error::new(
+            ErrorKind::InvalidData,
+            format!(
+                "larger than the {} MiB a text input may be",
+                MAX_SOURCE_BYTES >> 20
+            ),
+        ));
+    }
+    Ok(text)
+}
+
 /// One step of a path to a field: a table key or an array index.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Seg {

@@ -96,7 +96,7 @@ pub mod synth;
 
 pub use behavior::{Behavior, BehaviorError};
 pub use clip::{Bank, Clip, CONTROL_FRAMES};
-pub use diagnostic::Diagnostic;
+pub use diagnostic::{read_source, Diagnostic, MAX_SOURCE_BYTES};
 pub use dsp::filter::FilterKind;
 pub use dsp::limiter::{Limiter, LimiterSettings, LimiterSettingsError};
 pub use dsp::loudness::LoudnessMeter;

@@ -116,10 +116,11 @@ impl Behavior {
     /// with every problem found otherwise.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, BehaviorError> {
         let path = path.as_ref();
-        let source = std::fs::read_to_string(path).map_err(|source| BehaviorError::Read {
-            path: path.to_owned(),
-            source,
-        })?;
+        let source =
+            crate::diagnostic::read_source(path).map_err(|source| BehaviorError::Read {
+                path: path.to_owned(),
+                source,
+            })?;
         Self::parse(&source, path)
     }
 

@@ -249,9 +249,15 @@ impl Bundle {
             path: path.to_owned(),
             error,
         };
-        let len = std::fs::metadata(path)
-            .map_err(|e| err(BundleError::Io(e)))?
-            .len();
+        let meta = std::fs::metadata(path).map_err(|e| err(BundleError::Io(e)))?;
+        // A device reports length 0 and reads forever; a FIFO blocks.
+        if !meta.is_file() && !meta.is_dir() {
+            return Err(err(BundleError::Io(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "not a regular file (a device, FIFO or socket)",
+            ))));
+        }
+        let len = meta.len();
         if len > MAX_BUNDLE_BYTES {
             return Err(err(BundleError::TooLarge(len)));
         }

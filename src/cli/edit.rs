@@ -55,7 +55,7 @@ pub(crate) fn run(a: &EditArgs) -> Result<ExitCode> {
         })
         .collect();
     let edit = Edit::parse(&words)?;
-    let source = std::fs::read_to_string(&a.file)
+    let source = animaudio::read_source(&a.file)
         .with_context(|| format!("{}: cannot read", a.file.display()))?;
     let kind = FileKind::of(&source);
     let text = match edit_source(&source, &a.file, kind, &[edit]) {

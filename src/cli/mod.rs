@@ -25,18 +25,20 @@ pub(crate) fn behavior_error(e: BehaviorError) -> anyhow::Error {
     anyhow::anyhow!("{e}")
 }
 
-/// Whether a file is a bundle (it starts with the bundle magic).
+/// Whether a file is a bundle (it starts with the bundle magic). Only a regular
+/// file is opened: opening a FIFO blocks until something writes to it.
 pub(crate) fn is_bundle(file: &Path) -> bool {
     use std::io::Read as _;
     let mut magic = [0u8; 4];
-    std::fs::File::open(file)
-        .and_then(|mut f| f.read_exact(&mut magic))
-        .is_ok_and(|()| magic == animaudio::bundle::MAGIC)
+    std::fs::metadata(file).is_ok_and(|m| m.is_file())
+        && std::fs::File::open(file)
+            .and_then(|mut f| f.read_exact(&mut magic))
+            .is_ok_and(|()| magic == animaudio::bundle::MAGIC)
 }
 
 /// Whether a TOML file is a patch (it names a `model`) rather than a behaviour.
 pub(crate) fn is_patch(file: &Path) -> bool {
-    std::fs::read_to_string(file)
+    animaudio::read_source(file)
         .ok()
         .and_then(|s| s.parse::<toml::Table>().ok())
         .is_some_and(|t| t.contains_key("model") && !t.contains_key("algorithm"))

@@ -21,13 +21,21 @@ pub(crate) fn check_target(path: &Path, keep: &[&Path]) -> Result<()> {
             k.display()
         );
     }
+    match std::fs::metadata(path) {
+        Err(_) => return Ok(()),
+        // Not opened (opening a FIFO blocks), nor replaced by the rename.
+        Ok(m) if !m.is_file() => anyhow::bail!(
+            "--png {}: exists and is not a regular file: not replaced",
+            path.display()
+        ),
+        Ok(_) => {}
+    }
     let mut magic = [0u8; 8];
     let head = std::fs::File::open(path).and_then(|mut f| {
         use std::io::Read as _;
         f.read(&mut magic)
     });
-    let regular = std::fs::metadata(path).is_ok_and(|m| m.is_file());
-    if regular && head.is_ok_and(|n| n > 0) && &magic != b"\x89PNG\r\n\x1a\n" {
+    if head.is_ok_and(|n| n > 0) && &magic != b"\x89PNG\r\n\x1a\n" {
         anyhow::bail!(
             "--png {}: exists and is not a PNG: not overwritten",
             path.display()

@@ -223,7 +223,7 @@ impl Platform {
     /// # Errors
     /// [`PlatformError::Read`] or [`PlatformError::Invalid`].
     pub fn load(path: &Path) -> Result<Self, PlatformError> {
-        let text = std::fs::read_to_string(path).map_err(|source| PlatformError::Read {
+        let text = crate::diagnostic::read_source(path).map_err(|source| PlatformError::Read {
             path: path.to_owned(),
             source,
         })?;

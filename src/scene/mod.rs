@@ -131,7 +131,7 @@ impl Scene {
     /// every problem found otherwise.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, SceneError> {
         let path = path.as_ref();
-        let source = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
+        let source = crate::diagnostic::read_source(path).map_err(|source| SceneError::Read {
             path: path.to_owned(),
             source,
         })?;
@@ -162,7 +162,7 @@ impl Scene {
     /// Whether `file` looks like a scene (a TOML file with `[[emitter]]`,
     /// `[listener]` or `[effects]` and no `algorithm`).
     pub fn is_scene_file(file: &Path) -> bool {
-        std::fs::read_to_string(file)
+        crate::diagnostic::read_source(file)
             .ok()
             .and_then(|s| s.parse::<toml::Table>().ok())
             .is_some_and(|t| {

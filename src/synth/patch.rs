@@ -284,7 +284,7 @@ impl Patch {
     /// every problem found otherwise.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, PatchError> {
         let path = path.as_ref();
-        let source = std::fs::read_to_string(path).map_err(|source| PatchError::Read {
+        let source = crate::diagnostic::read_source(path).map_err(|source| PatchError::Read {
             path: path.to_owned(),
             source,
         })?;

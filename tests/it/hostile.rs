@@ -267,6 +267,82 @@ fn clips_that_are_devices_or_fifos_are_refused() {
     }
 }
 
+/// What `f` returns, or a failure if it has not returned in 30 s (a read that
+/// blocks on a FIFO would otherwise hang the whole test run).
+fn within_30_s<T: Send + 'static>(what: &str, f: impl FnOnce() -> T + Send + 'static) -> T {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || tx.send(f()));
+    rx.recv_timeout(std::time::Duration::from_secs(30))
+        .unwrap_or_else(|_| panic!("{what}: still reading after 30 s"))
+}
+
+/// Every text input (behaviour, patch, scene, platform profile) and a bundle, given
+/// as a device or a FIFO, is refused at once, naming the file: a scene's
+/// `behaviour = "/dev/zero"` was read until memory ran out, a FIFO blocked forever.
+/// A text file past the 16 MiB limit is refused too.
+#[cfg(unix)]
+#[test]
+fn inputs_that_are_devices_or_fifos_or_huge_are_refused_at_once() {
+    use animaudio::bundle::Bundle;
+    use animaudio::platform::Platform;
+    use animaudio::scene::Scene;
+    let dir = TempDir::new("hostile-inputs");
+    let fifo = dir.path("fifo.toml");
+    assert!(std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let huge = dir.path("huge.toml");
+    std::fs::write(&huge, "# padding\n".repeat(1_700_000)).unwrap();
+    let scene = dir.path("scene.toml");
+    std::fs::write(
+        &scene,
+        "[[emitter]]\nname = \"z\"\nbehaviour = \"/dev/zero\"\nposition = [0.0, 0.0, 0.0]\n",
+    )
+    .unwrap();
+    for path in [Path::new("/dev/zero"), &fifo, &huge] {
+        let shown = path.display().to_string();
+        let says = if path == huge {
+            "larger than the 16 MiB"
+        } else {
+            "not a regular file"
+        };
+        let p = path.to_owned();
+        let errors: Vec<String> = within_30_s(&shown, move || {
+            vec![
+                Behavior::load(&p).unwrap_err().to_string(),
+                Patch::load(&p).unwrap_err().to_string(),
+                Scene::load(&p).unwrap_err().to_string(),
+                Platform::load(&p).unwrap_err().to_string(),
+                Bundle::open(&p).map(drop).unwrap_err().to_string(),
+            ]
+        });
+        for (kind, e) in ["behaviour", "patch", "scene", "platform", "bundle"]
+            .iter()
+            .zip(&errors)
+        {
+            assert!(e.contains(&shown), "{kind} {shown}: names the file: {e}");
+            // A bundle over 16 MiB is fine in itself: this one is not a bundle.
+            if !(path == huge && *kind == "bundle") {
+                assert!(e.contains(says), "{kind} {shown}: {e}");
+            }
+        }
+    }
+    // The scene itself is fine; the behaviour it names is the device.
+    let e = within_30_s("scene", move || {
+        let s = Scene::load(&scene).unwrap();
+        s.compile(&CompileOptions::default())
+            .map(drop)
+            .unwrap_err()
+            .to_string()
+    });
+    assert!(
+        e.contains("/dev/zero") && e.contains("not a regular file"),
+        "{e}"
+    );
+}
+
 #[test]
 fn synth_variations_are_range_checked() {
     let out = TempDir::new("hostile-var");
