@@ -758,17 +758,12 @@ pub(super) unsafe fn mix_pan(
 // Sinc
 // ---------------------------------------------------------------------------------------
 
-/// The eight partial sums of one sinc sample at a rate ≤ 1, from the polyphase table (as
-/// `sinc::sample_poly` before its reduction): contiguous loads, no gathers.
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn poly_acc(table: &SincTable, base: *const f32, p: u32) -> __m256 {
-    let i = (p >> FRAC_BITS) as usize;
-    let (ph, t) = phase(p);
-    let tv = _mm256_set1_ps(t);
-    let a = table.poly.as_ptr().add(ph * TAPS);
-    let d = table.dpoly.as_ptr().add(ph * TAPS);
-    let x = base.offset(i as isize + 1 - HALF_TAPS as isize);
+/// The eight partial sums of a rate ≤ 1 sinc sample from its polyphase rows `a` (the
+/// weights) and `d` (their differences to the next phase), `x` the first of its 32
+/// source samples and `tv` its weight `t` towards the next phase in every lane (as
+/// `sinc::sample_poly` before its reduction). Contiguous loads, no gathers.
+#[inline(always)]
+unsafe fn poly_dot(a: *const f32, d: *const f32, x: *const f32, tv: __m256) -> __m256 {
     let mut acc = _mm256_setzero_ps();
     for g in 0..TAPS / 8 {
         let w = _mm256_add_ps(
@@ -780,19 +775,27 @@ unsafe fn poly_acc(table: &SincTable, base: *const f32, p: u32) -> __m256 {
     acc
 }
 
-/// One sinc sample at a rate > 1 from its band's table `rows` (as `sinc::sample_band`
-/// before its reduction), AVX2 + FMA: the partial sums `n mod 16` in two registers
-/// (taps `16g .. 16g+8` and `16g+8 .. 16g+16`), folded to eight (`a_l + a_(l+8)`).
-#[target_feature(enable = "avx2,fma")]
+/// The eight partial sums of one sinc sample at a rate ≤ 1 (one frame: the calls' last
+/// frames, after the blocks of eight).
+#[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn band_acc(rows: *const f32, sp: &SincParams, base: *const f32, p: u32) -> __m256 {
-    let i = (p >> FRAC_BITS) as isize;
-    let (ph, t) = sp.band_phase(p);
-    let taps = sp.taps();
-    let a = rows.add(ph * taps);
+unsafe fn poly_acc(table: &SincTable, base: *const f32, p: u32) -> __m256 {
+    let i = (p >> FRAC_BITS) as usize;
+    let (ph, t) = phase(p);
+    let a = table.poly.as_ptr().add(ph * TAPS);
+    let d = table.dpoly.as_ptr().add(ph * TAPS);
+    let x = base.offset(i as isize + 1 - HALF_TAPS as isize);
+    poly_dot(a, d, x, _mm256_set1_ps(t))
+}
+
+/// One sinc sample at a rate > 1 from its band's rows `a` (phase `ph`) and `a + taps`
+/// (phase `ph + 1`), `x` its first source sample, `tv` its `t` in every lane (as
+/// `sinc::sample_band` before its reduction), AVX2 + FMA: the partial sums `n mod 16` in
+/// two registers (taps `16g .. 16g+8` and `16g+8 .. 16g+16`), folded to eight
+/// (`a_l + a_(l+8)`). Inlined where `taps` is a constant, the loop unrolls completely.
+#[inline(always)]
+unsafe fn band_dot(a: *const f32, x: *const f32, tv: __m256, taps: usize) -> __m256 {
     let b = a.add(taps);
-    let x = base.offset(i + 1 - sp.half as isize);
-    let tv = _mm256_set1_ps(t);
     let (mut lo, mut hi) = (_mm256_setzero_ps(), _mm256_setzero_ps());
     for g in 0..taps / 16 {
         let o = 16 * g;
@@ -811,6 +814,18 @@ unsafe fn band_acc(rows: *const f32, sp: &SincParams, base: *const f32, p: u32) 
         lo = _mm256_fmadd_ps(w0, _mm256_loadu_ps(x.add(o)), lo);
     }
     _mm256_add_ps(lo, hi)
+}
+
+/// One sinc sample at a rate > 1 from its band's table `rows` (one frame: the calls' last
+/// frames, after the blocks of eight).
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn band_acc(rows: *const f32, sp: &SincParams, base: *const f32, p: u32) -> __m256 {
+    let i = (p >> FRAC_BITS) as isize;
+    let (ph, t) = sp.band_phase(p);
+    let taps = sp.taps();
+    let x = base.offset(i + 1 - sp.half as isize);
+    band_dot(rows.add(ph * taps), x, _mm256_set1_ps(t), taps)
 }
 
 /// `((a0+a4) + (a2+a6)) + ((a1+a5) + (a3+a7))`, as `sinc::combine8`.
@@ -868,30 +883,87 @@ fn reduce8(a: &[__m256; 8]) -> __m256 {
 const POLY: u8 = 0;
 const BAND: u8 = 1;
 
-/// The partial sums of one frame by kernel `K`.
-#[inline(always)]
-unsafe fn sinc_acc<const K: u8>(
-    table: &SincTable,
-    rows: *const f32,
-    sp: &SincParams,
-    base: *const f32,
-    p: u32,
-) -> __m256 {
-    if K == POLY {
-        poly_acc(table, base, p)
-    } else {
-        band_acc(rows, sp, base, p)
+/// Where eight consecutive frames read, worked out in vectors (the scalar set-up per
+/// frame — phase, weight, two pointers — cost about as many instructions as a 48-tap
+/// frame's multiply-adds): per frame, its row's offset in the table, its first source
+/// sample's offset from `base` and its weight `t` towards the next row.
+struct Reads8 {
+    row: [i32; 8],
+    x: [i32; 8],
+    t: [f32; 8],
+}
+
+/// The fixed set-up of a call's [`Reads8`]: each lane's position offset `f · step`, the
+/// phase shift (bits below the phase), `2^-shift`, the floats per row and the first
+/// tap's offset from a position's integer part.
+#[derive(Clone, Copy)]
+struct ReadPlan {
+    lane_steps: __m256i,
+    shift: __m128i,
+    low_mask: __m256i,
+    inv: __m256,
+    row_len: __m256i,
+    first_tap: __m256i,
+}
+
+impl ReadPlan {
+    /// For `step` with `shift` fraction bits below the phase, rows of `row_len` floats
+    /// and `half` taps either side (reads `i - (half - 1) ..= i + half`).
+    #[inline(always)]
+    unsafe fn new(step: u32, shift: u32, row_len: usize, half: u32) -> Self {
+        let s = step as i32;
+        // Exact in i32 arithmetic: `in_range` bounds frac + (frames - 1)·step by u32::MAX,
+        // and wrapping adds of the bit patterns are the u32 sums.
+        let lane_steps = _mm256_mullo_epi32(
+            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+            _mm256_set1_epi32(s),
+        );
+        Self {
+            lane_steps,
+            shift: _mm_cvtsi32_si128(shift as i32),
+            low_mask: _mm256_set1_epi32((1i32 << shift) - 1),
+            inv: _mm256_set1_ps(f32::from_bits((127 - shift) << 23)),
+            row_len: _mm256_set1_epi32(row_len as i32),
+            first_tap: _mm256_set1_epi32(1 - half as i32),
+        }
+    }
+
+    /// The reads of frames at `p0 + f · step`, `f = 0 .. 8`: as `SincParams::band_phase`
+    /// and `sinc::phase` per lane (the same integer operations; `t` is exact, a
+    /// 14-bit-or-less integer times a power of two, so every path gets the same value).
+    #[inline(always)]
+    unsafe fn reads(&self, p0: u32) -> Reads8 {
+        let p = _mm256_add_epi32(_mm256_set1_epi32(p0 as i32), self.lane_steps);
+        let m = _mm256_and_si256(p, _mm256_set1_epi32(FRAC_MASK));
+        let ph = _mm256_srl_epi32(m, self.shift);
+        let low = _mm256_and_si256(m, self.low_mask);
+        let t = _mm256_mul_ps(_mm256_cvtepi32_ps(low), self.inv);
+        let i = _mm256_srli_epi32::<FRAC_BITS_I>(p);
+        let mut r = Reads8 {
+            row: [0; 8],
+            x: [0; 8],
+            t: [0.0; 8],
+        };
+        _mm256_storeu_si256(
+            r.row.as_mut_ptr().cast(),
+            _mm256_mullo_epi32(ph, self.row_len),
+        );
+        _mm256_storeu_si256(r.x.as_mut_ptr().cast(), _mm256_add_epi32(i, self.first_tap));
+        _mm256_storeu_ps(r.t.as_mut_ptr(), t);
+        r
     }
 }
 
 /// Every frame of a sinc call into `C` outputs with their own gain ramps, as the scalar
 /// `mix_with` / `mix_pan_with` (output `c` gets `+= sample · gain_c(k)`): eight frames at
-/// a time, reduced together ([`reduce8`]) with the gains applied in vectors, then the last
-/// frames one by one. Inlined into the `#[target_feature]` entry point, so that the
-/// sample kernels inline into it.
+/// a time, their reads worked out together ([`ReadPlan`]), reduced together
+/// ([`reduce8`]) with the gains applied in vectors, then the last frames one by one.
+/// `TAPS` is the band's row length when the caller knows it at compile time (the band
+/// loop then unrolls), 0 when not (read from `sp`). Inlined into the `#[target_feature]`
+/// entry point, so that the sample kernels inline into it.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)] // the kernel's inputs, outputs and frame count
-unsafe fn sinc_frames<const C: usize, const K: u8>(
+unsafe fn sinc_frames<const C: usize, const K: u8, const TAPS: usize>(
     table: &SincTable,
     sp: &SincParams,
     base: *const f32,
@@ -900,20 +972,32 @@ unsafe fn sinc_frames<const C: usize, const K: u8>(
     out: [*mut f32; C],
     frames: usize,
 ) {
+    let taps = if TAPS == 0 { sp.taps() } else { TAPS };
     let rows = if K == POLY {
         std::ptr::null()
     } else {
         table.bands()[sp.band].rows.as_ptr()
     };
+    // Rates ≤ 1: `sp` has the polyphase table's shift, 16 taps either side, rows of 32.
+    let plan = ReadPlan::new(span.step, sp.shift, taps, sp.half);
+    let (poly, dpoly) = (table.poly.as_ptr(), table.dpoly.as_ptr());
     let pos = |k: usize| span.frac.wrapping_add((k as u32).wrapping_mul(span.step));
     let g0 = gains.map(|g| _mm256_set1_ps(g.start));
     let gd = gains.map(|g| _mm256_set1_ps(g.step));
     let mut kf = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
     let whole = frames / 8 * 8;
     for k in (0..whole).step_by(8) {
+        let r = plan.reads(pos(k));
         let mut sums = [_mm256_setzero_ps(); 8];
         for (f, s) in sums.iter_mut().enumerate() {
-            *s = sinc_acc::<K>(table, rows, sp, base, pos(k + f));
+            let tv = _mm256_set1_ps(r.t[f]);
+            let x = base.offset(r.x[f] as isize);
+            let row = r.row[f] as usize;
+            *s = if K == POLY {
+                poly_dot(poly.add(row), dpoly.add(row), x, tv)
+            } else {
+                band_dot(rows.add(row), x, tv, taps)
+            };
         }
         let v = reduce8(&sums);
         for c in 0..C {
@@ -924,7 +1008,12 @@ unsafe fn sinc_frames<const C: usize, const K: u8>(
         kf = _mm256_add_ps(kf, _mm256_set1_ps(8.0));
     }
     for k in whole..frames {
-        let v = hsum8(sinc_acc::<K>(table, rows, sp, base, pos(k)));
+        let acc = if K == POLY {
+            poly_acc(table, base, pos(k))
+        } else {
+            band_acc(rows, sp, base, pos(k))
+        };
+        let v = hsum8(acc);
         for (o, &g) in out.iter().zip(gains) {
             *o.add(k) += v * gain_at(g, k);
         }
@@ -933,7 +1022,8 @@ unsafe fn sinc_frames<const C: usize, const K: u8>(
 
 /// Sinc on AVX2 + FMA, every frame (no scalar tail needed). AVX-512 CPUs run it too:
 /// this machine has no AVX-512, so a 16-lane version could not be checked against the
-/// reference here and is not included.
+/// reference here and is not included. The first octave's bands (40 to 64 taps: the
+/// usual pitch-ups) get loops compiled for their row length.
 #[target_feature(enable = "avx2,fma")]
 unsafe fn sinc_avx2<const C: usize>(
     table: &SincTable,
@@ -945,9 +1035,15 @@ unsafe fn sinc_avx2<const C: usize>(
 ) -> usize {
     let sp = SincParams::new(span.step);
     if sp.poly {
-        sinc_frames::<C, POLY>(table, &sp, base, span, gains, out, frames);
+        sinc_frames::<C, POLY, 0>(table, &sp, base, span, gains, out, frames);
     } else {
-        sinc_frames::<C, BAND>(table, &sp, base, span, gains, out, frames);
+        match sp.taps() {
+            40 => sinc_frames::<C, BAND, 40>(table, &sp, base, span, gains, out, frames),
+            48 => sinc_frames::<C, BAND, 48>(table, &sp, base, span, gains, out, frames),
+            56 => sinc_frames::<C, BAND, 56>(table, &sp, base, span, gains, out, frames),
+            64 => sinc_frames::<C, BAND, 64>(table, &sp, base, span, gains, out, frames),
+            _ => sinc_frames::<C, BAND, 0>(table, &sp, base, span, gains, out, frames),
+        }
     }
     frames
 }

@@ -1,7 +1,7 @@
 //! ClipReader throughput: N plain looped voices (rate ≠ 1, gain smoothing and panning
 //! included, stereo out, 48 kHz) and one car-engine crossfader, per interpolation tier.
 //!
-//! `cargo run --release -p animaudio-tools --bin bench_voices [-- --quick] [--engine] [--tier cubic] [--voices 64] [--quality game]`
+//! `cargo run --release -p animaudio-tools --bin bench_voices [-- --quick] [--engine] [--tier cubic] [--voices 64] [--quality game] [--rates 1.2..1.4]`
 //!
 //! Prints voice-frames per second and how many such voices one core renders in real
 //! time. Medians of several repetitions; the machine is shared, so compare figures
@@ -203,6 +203,21 @@ fn main() {
         .iter()
         .position(|a| a == "--voices")
         .and_then(|i| args.get(i + 1)?.parse().ok());
+    // `--rates LO..HI` (or one rate `R`): spread the voices' rates over LO..HI instead of
+    // 0.71..1.41 — e.g. all above 1 in one sinc band, or all below 1 — to see what the
+    // spread costs (how many kernel tables the voices touch at once).
+    let (rate_lo, rate_hi) = args
+        .iter()
+        .position(|a| a == "--rates")
+        .and_then(|i| args.get(i + 1))
+        .map(|r| {
+            let parse = |x: &str| x.parse::<f64>().expect("--rates LO..HI or --rates R");
+            match r.split_once("..") {
+                Some((lo, hi)) => (parse(lo), parse(hi)),
+                None => (parse(r), parse(r)),
+            }
+        })
+        .unwrap_or((0.71, 1.41));
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let mut clip =
         load_wav(&root.join("samples/car_engine/engine_on_3000.wav")).expect("demo bank");
@@ -215,7 +230,7 @@ fn main() {
     let budget = if quick { 2e6 } else { 2e7 }; // voice-frames per repetition
 
     println!("animaudio voice throughput — 48 kHz, stereo out, {CONTROL_FRAMES}-frame periods, mono looped 0.96 s clip");
-    println!("rates spread over 0.71..1.41 (never 1), per-period gain ramps, equal-power pan; median of {reps} runs of this thread's CPU time, one core\n");
+    println!("rates spread over {rate_lo}..{rate_hi} (never 1), per-period gain ramps, equal-power pan; median of {reps} runs of this thread's CPU time, one core\n");
     println!(
         "per voice: one render() per voice, pan cos/sin every period (the loop as first written);"
     );
@@ -263,7 +278,7 @@ fn main() {
                     .map(|i| {
                         let mut v = ClipReader::new(pc.clone());
                         v.seek_loop(i as f64 * 997.0);
-                        let rate = 0.71 + 0.7 * ((i * 37) % 101) as f64 / 101.0;
+                        let rate = rate_lo + (rate_hi - rate_lo) * ((i * 37) % 101) as f64 / 101.0;
                         let rate = if (rate - 1.0).abs() < 1e-3 {
                             1.013
                         } else {
