@@ -491,3 +491,54 @@ fn batched_voices_match_the_reference_voice_by_voice() {
     }
     assert!(compared >= 400);
 }
+
+/// Sinc at the edges of every rate band (its lowest and highest step) and of the rate ≤ 1
+/// table: every family equals the reference bit for bit, in calls of whole blocks of
+/// eight frames, with a tail, and shorter than a block — each band's row length has its
+/// own compiled loop on AVX2, which the random rates of the test above may miss.
+#[test]
+fn sinc_every_band_matches_the_reference() {
+    let fams = families();
+    let mut rng = Rng(0xb4d5);
+    let src_len = 2 * PAD + 80 * MAX_RATE as usize + 16;
+    let src: Vec<f32> = (0..src_len).map(|_| rng.signed()).collect();
+    let mut steps = vec![FRAC_ONE / 3, FRAC_ONE - 1, FRAC_ONE];
+    for (b, &s) in sinc::BAND_STEPS.iter().enumerate() {
+        let lowest = if b == 0 {
+            FRAC_ONE + 1
+        } else {
+            sinc::BAND_STEPS[b - 1] + 1
+        };
+        steps.extend([lowest, s]);
+    }
+    let reference = with_isa(Interpolation::Sinc, Isa::Scalar);
+    let mut compared = 0;
+    for &step in &steps {
+        for frames in [5usize, 64, 67] {
+            let span = Span {
+                start: PAD + rng.below(8) as usize,
+                frac: rng.below(u64::from(FRAC_ONE)) as u32,
+                step,
+            };
+            let gains = [0, 1].map(|_| Slope {
+                start: rng.signed(),
+                step: rng.signed() * 0.01,
+            });
+            let init: Vec<f32> = (0..frames).map(|_| rng.signed()).collect();
+            let (mut want_l, mut want_r) = (init.clone(), init.clone());
+            reference.mix_pan(&src, span, gains[0], gains[1], &mut want_l, &mut want_r);
+            for &isa in &fams[1..] {
+                let it = with_isa(Interpolation::Sinc, isa);
+                let (mut l, mut r) = (init.clone(), init.clone());
+                it.mix_pan(&src, span, gains[0], gains[1], &mut l, &mut r);
+                let ctx = format!("{isa:?} step {step} frames {frames}");
+                assert_eq!(bits(&l), bits(&want_l), "left: {ctx}");
+                assert_eq!(bits(&r), bits(&want_r), "right: {ctx}");
+                compared += 1;
+            }
+        }
+    }
+    if fams.len() > 1 {
+        assert_eq!(compared, 3 * steps.len() * (fams.len() - 1));
+    }
+}

@@ -36,6 +36,11 @@
 //! [`drive_avx512`]), so each instance compiles to straight-line code for its
 //! instruction set, as if written out by hand. Sinc has an AVX2 (+ FMA) kernel only,
 //! vectorised across taps and reducing eight frames at a time; AVX-512 CPUs run it too.
+//! Per block of eight frames it works out the frames' rows, source offsets and weights
+//! in vectors ([`ReadPlan`]) and prefetches the next block's table rows: a frame reads
+//! 256–384 bytes of table at an unpredictable phase, and the tables a spread of rates
+//! touches (≈ 1 MB for rates 0.7–1.4) outgrow the L2 cache, so that traffic, not the
+//! arithmetic, sets the speed.
 //!
 //! # Safety
 //!
@@ -954,6 +959,17 @@ impl ReadPlan {
     }
 }
 
+/// Asks for the cache lines of `bytes` bytes from `p` (any address: a prefetch never
+/// faults).
+#[inline(always)]
+unsafe fn prefetch(p: *const f32, bytes: usize) {
+    let p = p.cast::<i8>();
+    // Every line the span touches, wherever it starts in its first line.
+    for o in (0..bytes + 63).step_by(64) {
+        _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(o));
+    }
+}
+
 /// Every frame of a sinc call into `C` outputs with their own gain ramps, as the scalar
 /// `mix_with` / `mix_pan_with` (output `c` gets `+= sample · gain_c(k)`): eight frames at
 /// a time, their reads worked out together ([`ReadPlan`]), reduced together
@@ -986,8 +1002,25 @@ unsafe fn sinc_frames<const C: usize, const K: u8, const TAPS: usize>(
     let gd = gains.map(|g| _mm256_set1_ps(g.step));
     let mut kf = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
     let whole = frames / 8 * 8;
+    // Bytes of table one frame reads: two band rows, or a polyphase row and its
+    // differences (two arrays).
+    let row_bytes = if K == POLY { 4 * TAPS } else { 8 * taps };
+    let mut r = plan.reads(pos(0));
     for k in (0..whole).step_by(8) {
-        let r = plan.reads(pos(k));
+        // The next block's rows, fetched while this one computes: the voices' tables
+        // together outgrow the L2 cache and each frame's rows are at an unpredictable
+        // phase, so without this the loads wait on L3. (After the last block this
+        // fetches rows no frame reads: in the tables, harmless, cheaper than a branch.)
+        let next = plan.reads(pos(k + 8));
+        for &row in &next.row {
+            let row = row as usize;
+            if K == POLY {
+                prefetch(poly.wrapping_add(row), row_bytes);
+                prefetch(dpoly.wrapping_add(row), row_bytes);
+            } else {
+                prefetch(rows.wrapping_add(row), row_bytes);
+            }
+        }
         let mut sums = [_mm256_setzero_ps(); 8];
         for (f, s) in sums.iter_mut().enumerate() {
             let tv = _mm256_set1_ps(r.t[f]);
@@ -1006,6 +1039,7 @@ unsafe fn sinc_frames<const C: usize, const K: u8, const TAPS: usize>(
             _mm256_storeu_ps(o, _mm256_add_ps(_mm256_loadu_ps(o), _mm256_mul_ps(v, g)));
         }
         kf = _mm256_add_ps(kf, _mm256_set1_ps(8.0));
+        r = next;
     }
     for k in whole..frames {
         let acc = if K == POLY {
