@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use super::band_eq::BandEq;
+use super::band_eq::{same_bits, BandEq, Filtered};
 use super::bands::BANDS;
 use super::program::{db_to_gain, neighbours, CrossfaderProgram};
 use super::settings::RouteTarget;
@@ -296,7 +296,7 @@ impl CrossfaderState {
                 }
                 // Steer the step so the reader lands on the locked phase at the end of
                 // the period: no drift, ever, and no jumps (at most ±0.5 % pitch).
-                let target = phase(self.tau).rem_euclid(lp.loop_frames);
+                let target = rem_euclid(phase(self.tau), lp.loop_frames);
                 let err = wrap_half(
                     target - state.reader.position() - rate * frames as f64,
                     lp.loop_frames,
@@ -370,6 +370,9 @@ impl CrossfaderState {
             let (ol, or) = buffers(&mut self.set_mix, out_l, out_r, t, frames);
             batch.flush(interp, ol, or);
         }
+        if !unfused_only() && self.filter_into_eqs(&mut pending, out_l, out_r, rate_hz) {
+            return;
+        }
         pending.flush(
             &mut self.layers,
             &mut self.scratch,
@@ -418,6 +421,115 @@ impl CrossfaderState {
             }
         }
     }
+}
+
+impl CrossfaderState {
+    /// The period's last waiting filtered layers, filtered inside the equalisers'
+    /// loop rather than in a pass of their own, where that gives the same bits: two
+    /// sets crossfading (the car engine between loads, nearly always), the waiting
+    /// layers all bound for one of their mixes, every mix and layer the same in both
+    /// channels and each layer's two low-passes alike (centred mono layers), and the
+    /// equalisers able to take their one-channel loop. `true` when it ran (the
+    /// period is then done: the outputs hold both sets' equalised mixes); `false`,
+    /// with nothing changed but the layers' filter tuning (which `Pending::flush`
+    /// repeats, to the same bits), where the separate passes must run.
+    fn filter_into_eqs(
+        &mut self,
+        pending: &mut Pending,
+        out_l: &mut [f32],
+        out_r: &mut [f32],
+        rate_hz: f32,
+    ) -> bool {
+        let frames = out_l.len();
+        let count = pending.count;
+        if !(1..=2).contains(&count) {
+            return false;
+        }
+        let mut crossfading = self
+            .eq_gains
+            .iter()
+            .enumerate()
+            .filter_map(|(si, g)| g.as_ref().map(|g| (si, g)));
+        let (Some((sa, ga)), Some((sb, gb)), None) =
+            (crossfading.next(), crossfading.next(), crossfading.next())
+        else {
+            return false;
+        };
+        let target = pending.layers[0].2;
+        let into = match target {
+            Some(s) if s == sa => 0,
+            Some(s) if s == sb => 1,
+            _ => return false,
+        };
+        if pending.layers[..count].iter().any(|l| l.2 != target) {
+            return false;
+        }
+        fn half(m: &[f32], si: usize, frames: usize) -> (&[f32], &[f32]) {
+            let (l, r) =
+                m[si * 2 * CONTROL_FRAMES..][..2 * CONTROL_FRAMES].split_at(CONTROL_FRAMES);
+            (&l[..frames], &r[..frames])
+        }
+        let mono = |(l, r): (&[f32], &[f32])| same_bits(l, r);
+        if !mono(half(&self.set_mix, sa, frames)) || !mono(half(&self.set_mix, sb, frames)) {
+            return false;
+        }
+        for slot in 0..count {
+            let (l, r) = half(&self.scratch, slot, frames);
+            if !same_bits(l, r) {
+                return false;
+            }
+        }
+        tune(&pending.layers[..count], &mut self.layers, rate_hz);
+        let mut svf = [([0.0f32; 3], [0.0f32; 2]); 2];
+        for (slot, &(i, _, _)) in pending.layers[..count].iter().enumerate() {
+            let Some([fl, fr]) = &self.layers[i].filter else {
+                return false;
+            };
+            match (fl.svf(), fr.svf()) {
+                (Some(l), Some(r)) if svf_bits(l) == svf_bits(r) => svf[slot] = l,
+                _ => return false,
+            }
+        }
+        let (ga, gb) = (*ga, *gb);
+        let (eqs_a, eqs_b) = self.eqs.split_at_mut(sb);
+        let mut filtered = Filtered {
+            into,
+            count,
+            inputs: [
+                half(&self.scratch, 0, frames).0,
+                half(&self.scratch, 1, frames).0,
+            ],
+            svf,
+        };
+        if !BandEq::process_two_mono_filtered_into(
+            [&mut eqs_a[sa], &mut eqs_b[0]],
+            [&ga, &gb],
+            [
+                half(&self.set_mix, sa, frames).0,
+                half(&self.set_mix, sb, frames).0,
+            ],
+            &mut filtered,
+            out_l,
+            out_r,
+        ) {
+            return false;
+        }
+        for (slot, &(i, _, _)) in pending.layers[..count].iter().enumerate() {
+            if let Some(pair) = &mut self.layers[i].filter {
+                pair.iter_mut()
+                    .for_each(|f| f.set_svf_state(filtered.svf[slot].1));
+            }
+        }
+        pending.count = 0;
+        #[cfg(test)]
+        FUSED_PERIODS.with(|n| n.set(n.get() + 1));
+        true
+    }
+}
+
+/// A low-pass's coefficients and states as bits (`==` would take 0 for −0).
+fn svf_bits((c, s): ([f32; 3], [f32; 2])) -> [u32; 5] {
+    [c[0], c[1], c[2], s[0], s[1]].map(f32::to_bits)
 }
 
 /// The buffers a layer goes to: a crossfading set's mix (`Some(set)`), or the
@@ -562,6 +674,64 @@ fn full_path_only() -> bool {
     FULL_PATH_ONLY.with(std::cell::Cell::get)
 }
 
+/// Whether a period's last filtered layers always take their own pass
+/// (`Pending::flush`) rather than the equalisers' loop (tests compare the two;
+/// always false outside them).
+#[cfg(not(test))]
+#[inline(always)]
+fn unfused_only() -> bool {
+    false
+}
+
+#[cfg(test)]
+thread_local! {
+    static UNFUSED_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    /// Periods whose filtered layers went through the equalisers' loop.
+    static FUSED_PERIODS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+#[cfg(test)]
+fn unfused_only() -> bool {
+    UNFUSED_ONLY.with(std::cell::Cell::get)
+}
+
+/// `x.rem_euclid(len)` bit for bit (`len` > 0), without the `fmod` call where
+/// `x` > 0 and the CPU has FMA (a locked layer's phase, every period). `fmod` here
+/// is a software loop whose time grows with `x / len`, so with the shared clock,
+/// which only grows. `n = ⌊x / len⌋` may come out one off through the division's
+/// rounding, so the candidate `x − n·len`, formed exactly by one fused
+/// multiply-add when `n` is right (the remainder is then `fmod`'s, which is always
+/// representable), is kept only inside `[0, len)`; a wrong `n` puts the exact value
+/// at least `len` away from there, which no rounding brings back, and those take
+/// `fmod`. (Hardware FMA, not `f64::mul_add`: on the baseline target that is a
+/// call into a software fused multiply-add.)
+#[inline]
+fn rem_euclid(x: f64, len: f64) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if x > 0.0 && crate::dsp::simd::Isa::detect() >= crate::dsp::simd::Isa::Avx2 {
+        // Truncation is the floor for `x / len` ≥ 0; past `u64` it saturates, a
+        // wrong `n` the range check below refuses.
+        let n = (x / len) as u64 as f64;
+        // SAFETY: `Isa::Avx2` is detected only where the CPU runs AVX2 and FMA.
+        let r = unsafe { minus_product_plus(n, len, x) };
+        if (0.0..len).contains(&r) {
+            return r;
+        }
+    }
+    x.rem_euclid(len)
+}
+
+/// `c − a·b` rounded once.
+///
+/// # Safety
+/// The CPU must run FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+unsafe fn minus_product_plus(a: f64, b: f64, c: f64) -> f64 {
+    use std::arch::x86_64::*;
+    _mm_cvtsd_f64(_mm_fnmadd_sd(_mm_set_sd(a), _mm_set_sd(b), _mm_set_sd(c)))
+}
+
 /// `x` wrapped into `(−len/2, len/2]` (`len` > 0).
 fn wrap_half(x: f64, len: f64) -> f64 {
     // `x.rem_euclid(len)`, without the `fmod` call where `|x| < len` (the usual
@@ -667,6 +837,106 @@ mod tests {
             );
             let first = fast.iter().zip(&full).position(|(a, b)| a != b);
             assert_eq!(first, None, "{name}: first differing sample");
+        }
+    }
+
+    /// The car engine with its off-throttle layers filtered inside the equalisers'
+    /// loop and with them filtered in their own pass first: bit for bit the same,
+    /// while the rpm sweeps up and down (pairs crossfading, layers entering and
+    /// leaving) and the load toggles (both sets crossfading for most of the render,
+    /// now mostly off, now mostly on), from a restart and after one. The fused loop
+    /// must have run for most periods, or the comparison says nothing.
+    #[test]
+    fn filtered_layers_in_the_equalisers_loop_give_their_own_passes_bits() {
+        use crate::{Behavior, CompileOptions, Program, Quality};
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let path = root.join("behaviors/car_engine.toml");
+        let behavior = Behavior::load(&path).expect("car_engine");
+        let program = Program::compile(
+            &behavior,
+            &CompileOptions {
+                sample_rate: 48_000.0,
+                quality: Quality::Game,
+            },
+        )
+        .expect("compiles");
+        let (rpm, load) = (
+            program.param_id("rpm").unwrap(),
+            program.param_id("load").unwrap(),
+        );
+        let render = |unfused: bool| {
+            UNFUSED_ONLY.with(|f| f.set(unfused));
+            FUSED_PERIODS.with(|n| n.set(0));
+            let mut out = Vec::new();
+            for seed in [3, 11] {
+                let mut inst = program.instance(seed);
+                let mut block = vec![0.0f32; 2 * 256];
+                for b in 0..600usize {
+                    let r = if b < 300 {
+                        800.0 + b as f64 * 20.0
+                    } else {
+                        6800.0 - (b - 300) as f64 * 19.0
+                    };
+                    inst.set_param(rpm, r).unwrap();
+                    inst.set_param(load, if (b / 70) % 2 == 0 { 0.0 } else { 1.0 })
+                        .unwrap();
+                    inst.process(&mut block);
+                    out.extend(block.iter().map(|s| s.to_bits()));
+                }
+            }
+            UNFUSED_ONLY.with(|f| f.set(false));
+            (out, FUSED_PERIODS.with(std::cell::Cell::get))
+        };
+        let ((fused, n_fused), (apart, n_apart)) = (render(false), render(true));
+        assert_eq!(n_apart, 0, "the switch keeps the separate passes");
+        // 2 × 600 blocks of 4 periods; the first blocks hold load at its default 1
+        // (the off set silent), so not all.
+        assert!(n_fused > 2400, "fused periods: {n_fused} of 4800");
+        assert!(
+            apart.iter().any(|&s| f32::from_bits(s).abs() > 1e-3),
+            "sounds"
+        );
+        let first = fused.iter().zip(&apart).position(|(a, b)| a != b);
+        assert_eq!(first, None, "first differing sample");
+    }
+
+    /// `rem_euclid` against `f64::rem_euclid`, bit for bit: phases from small to
+    /// hours of clock, exact multiples of the loop and their neighbours (where the
+    /// division rounds `n` one off), zeros, negatives, NaN and infinities.
+    #[test]
+    fn rem_euclid_is_fmods() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MIN_POSITIVE,
+            5e-324,
+            1e300,
+            -3.5,
+        ];
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        for len in [48_001.25f64, 1.0, 0.3, 96_000.0, 12_345.678_9] {
+            for k in [1.0f64, 2.0, 3.0, 1e3, 1e6, 1e9, 1e12, 4503599627370496.0] {
+                let x = k * len;
+                xs.extend([x, x.next_up(), x.next_down(), x + 0.5, x - 0.5]);
+            }
+            for _ in 0..20_000 {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                let m = (seed >> 11) as f64 / (1u64 << 53) as f64;
+                xs.push(m * len * 10f64.powi((seed % 14) as i32));
+            }
+            for &x in &xs {
+                let (got, want) = (rem_euclid(x, len), x.rem_euclid(len));
+                assert_eq!(
+                    got.to_bits(),
+                    want.to_bits(),
+                    "{x} mod {len}: {got} vs {want}"
+                );
+            }
         }
     }
 
