@@ -191,20 +191,6 @@ impl LowPass {
         }
     }
 
-    /// A state-variable filter's coefficients `[a1, a2, a3]` and states, for a
-    /// caller that steps it inside its own loop (the crossfader's filter-into-
-    /// equaliser loop) with exactly [`process`](Self::process)'s operations; `None`
-    /// for a one-pole.
-    pub(crate) fn svf(&self) -> Option<([f32; 3], [f32; 2])> {
-        (self.kind == FilterKind::Biquad).then_some((self.c, self.s))
-    }
-
-    /// Set the states a caller's loop ended with (see [`svf`](Self::svf)), flushed
-    /// as [`process`](Self::process) flushes them after a buffer.
-    pub(crate) fn set_svf_state(&mut self, s: [f32; 2]) {
-        self.s = s.map(|s| if s.abs() < FLUSH { 0.0 } else { s });
-    }
-
     pub(crate) fn reset(&mut self) {
         self.s = [0.0; 2];
     }

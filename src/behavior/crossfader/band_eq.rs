@@ -40,6 +40,9 @@ pub(crate) struct BandEq {
     /// Run the AVX2 form of the loop (the CPU has it): the same operations on the
     /// same lanes, so the same bits (`avx2_matches_the_portable_loop`).
     avx2: bool,
+    /// The sample rate's bits, where both channels' coefficients came out alike
+    /// (always, in practice): see [`shares_coefficients`](Self::shares_coefficients).
+    uniform_at: Option<u64>,
 }
 
 /// States under this are flushed, so a silent tail never reaches denormals.
@@ -55,6 +58,7 @@ impl BandEq {
             ic2: [0.0; LANES],
             running: false,
             avx2: avx2_available(),
+            uniform_at: None,
         };
         for (k, &f) in CROSSOVERS_HZ.iter().enumerate() {
             let [a1, a2, a3] = coefficients(f, sample_rate);
@@ -64,6 +68,9 @@ impl BandEq {
                 eq.a3[c * STAGES + k] = a3 as f32;
             }
         }
+        eq.uniform_at = eq
+            .channels_share_coefficients()
+            .then_some(sample_rate.to_bits());
         eq
     }
 
@@ -156,66 +163,6 @@ impl BandEq {
         }
     }
 
-    /// [`process_two_into`](Self::process_two_into) where one of the two mixes is
-    /// still to receive a set's filtered layers: each layer's low-pass is stepped
-    /// inside the equalisers' loop, sample by sample, its output added to that mix
-    /// and the mix equalised at once. Each recursion (the low-pass's and the
-    /// equalisers') waits on its own last sample, and none waits on another's, so
-    /// the low-pass, which took a loop of its own as long as the equalisers', runs
-    /// in their shadow.
-    ///
-    /// Only for the one-channel case (`run_two_mono`): the caller has checked that
-    /// both mixes, and each layer's input, are the same in both channels and that
-    /// each layer's two filters are alike (coefficients and states), so one lane per
-    /// layer computes what both channels' filters would. Returns `false`, having
-    /// changed nothing the result depends on, where the equalisers cannot take their
-    /// one-channel AVX2 loop; the caller then takes the separate passes. Bit for bit
-    /// `LowPass::process` on each layer, its output added to the mix in layer order,
-    /// then `process_two_into` (`filtered_into_is_filter_add_then_equalise`).
-    /// Real-time safe.
-    pub(crate) fn process_two_mono_filtered_into(
-        eqs: [&mut BandEq; 2],
-        gains: [&[f32; BANDS]; 2],
-        mixes: [&[f32]; 2],
-        filtered: &mut Filtered<'_>,
-        out_l: &mut [f32],
-        out_r: &mut [f32],
-    ) -> bool {
-        let [a, b] = eqs;
-        let frames = out_l.len();
-        debug_assert!(frames <= CONTROL_FRAMES);
-        debug_assert!(filtered.into < 2 && (1..=2).contains(&filtered.count));
-        #[cfg(target_arch = "x86_64")]
-        if a.avx2 && b.avx2 && a.shares_coefficients(b) {
-            for eq in [&mut *a, &mut *b] {
-                // What `process_two_into` does first, either way: a stopped
-                // equaliser starts from silence.
-                if !eq.running {
-                    eq.ic1 = [0.0; LANES];
-                    eq.ic2 = [0.0; LANES];
-                    eq.running = true;
-                }
-            }
-            if a.channels_alike() && b.channels_alike() {
-                let inputs_fit = filtered.inputs[..filtered.count]
-                    .iter()
-                    .chain(&mixes)
-                    .all(|x| x.len() >= frames);
-                if !inputs_fit {
-                    return false;
-                }
-                // SAFETY: `avx2` is set only where the CPU runs AVX2 and FMA
-                // (`avx2_available`); every slice was checked to hold `frames`.
-                unsafe { x86::run_two_mono_filtered(a, b, gains, mixes, filtered, out_l, out_r) };
-                a.flush();
-                b.flush();
-                return true;
-            }
-        }
-        let _ = (a, b, gains, mixes, filtered, out_r);
-        false
-    }
-
     /// Whether the right channel's states are the left's, bit for bit.
     fn channels_alike(&self) -> bool {
         let bits = |a: &[f32]| -> [u32; STAGES] { std::array::from_fn(|k| a[k].to_bits()) };
@@ -226,15 +173,18 @@ impl BandEq {
     /// Whether every lane of `self` and of `other` has one set of coefficients per
     /// stage (both channels alike, both equalisers alike): then one vector of each
     /// serves all four chains of [`process_two_into`](Self::process_two_into).
-    /// True of any two made at one sample rate; checked, not assumed.
+    /// True of any two made at one sample rate. Asked every period, so answered
+    /// from what [`new`](Self::new) found: the coefficients are set there only, a
+    /// function of the rate alone, so two equalisers made at one rate hold the same
+    /// bits (`coefficients_shared_where_made_at_one_rate`).
     fn shares_coefficients(&self, other: &BandEq) -> bool {
+        matches!((self.uniform_at, other.uniform_at), (Some(x), Some(y)) if x == y)
+    }
+
+    /// The comparison [`new`](Self::new) makes once: both channels' lanes alike.
+    fn channels_share_coefficients(&self) -> bool {
         let halves = |a: &[f32; LANES]| a[..STAGES] == a[STAGES..];
-        self.a1 == other.a1
-            && self.a2 == other.a2
-            && self.a3 == other.a3
-            && halves(&self.a1)
-            && halves(&self.a2)
-            && halves(&self.a3)
+        halves(&self.a1) && halves(&self.a2) && halves(&self.a3)
     }
 
     /// The loop the lanes were written for: each lane's recursion, then the
@@ -280,7 +230,7 @@ impl BandEq {
 }
 
 /// Whether `a` and `b` hold the same values bit for bit (`==` would take 0 for −0).
-pub(super) fn same_bits(a: &[f32], b: &[f32]) -> bool {
+fn same_bits(a: &[f32], b: &[f32]) -> bool {
     // Differences or-ed over the whole slice rather than a search for the first
     // one: no early exit, so the loop is vectorised (the slices are one period).
     a.len() == b.len()
@@ -288,19 +238,6 @@ pub(super) fn same_bits(a: &[f32], b: &[f32]) -> bool {
             .zip(b)
             .fold(0, |d, (x, y)| d | (x.to_bits() ^ y.to_bits()))
             == 0
-}
-
-/// One set's filtered layers (one or two, in layer order) for
-/// [`BandEq::process_two_mono_filtered_into`]: each layer's one-channel input and
-/// its low-pass (`LowPass::svf`: coefficients and states, the states updated by the
-/// call), and which of the two equalisers' mixes they are added to.
-pub(crate) struct Filtered<'a> {
-    /// 0: the first equaliser's mix; 1: the second's.
-    pub(crate) into: usize,
-    /// How many of `inputs` and `svf` are layers (1 or 2).
-    pub(crate) count: usize,
-    pub(crate) inputs: [&'a [f32]; 2],
-    pub(crate) svf: [([f32; 3], [f32; 2]); 2],
 }
 
 /// Each lane's weight `g_k − g_{k+1}` (stage `k` = lane mod [`STAGES`]).
@@ -482,118 +419,6 @@ mod x86 {
             st(&mut a.ic2, half, pa2);
             st(&mut b.ic1, half, pb1);
             st(&mut b.ic2, half, pb2);
-        }
-    }
-
-    /// [`BandEq::process_two_mono_filtered_into`]'s loop: `run_two_mono` with the
-    /// filtered set's mix made as it goes. Per sample, the layers' low-passes step
-    /// as two lanes of one vector (`LowPass::process`'s operations in its order,
-    /// `2·v − s` fused as in `dsp::filter`'s AVX2 loop: doubling is exact, so the one
-    /// rounding is the subtraction's), their outputs are added to the mix's sample
-    /// in layer order, and the equalisers step on the two mixes as in
-    /// `run_two_mono`, whose body this repeats operation for operation.
-    ///
-    /// # Safety
-    /// The CPU must run AVX2 and FMA; both mixes and the first `count` inputs must
-    /// hold at least `out_l.len()` samples, `out_r` as many.
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn run_two_mono_filtered(
-        a: &mut BandEq,
-        b: &mut BandEq,
-        gains: [&[f32; super::BANDS]; 2],
-        mixes: [&[f32]; 2],
-        f: &mut super::Filtered<'_>,
-        out_l: &mut [f32],
-        out_r: &mut [f32],
-    ) {
-        let n = out_l.len();
-        let [ma, mb] = mixes;
-        let (ma, mb, out_r) = (&ma[..n], &mb[..n], &mut out_r[..n]);
-        let two_layers = f.count == 2;
-        // One layer: the second lane repeats the first (its result is dropped).
-        let (x0, x1) = (&f.inputs[0][..n], &f.inputs[usize::from(two_layers)][..n]);
-        let second = usize::from(two_layers);
-        let lanes = |q: &dyn Fn(usize) -> f32| _mm_setr_ps(q(0), q(second), 0.0, 0.0);
-        let (fa1, fa2, fa3) = (
-            lanes(&|i| f.svf[i].0[0]),
-            lanes(&|i| f.svf[i].0[1]),
-            lanes(&|i| f.svf[i].0[2]),
-        );
-        let (mut fs1, mut fs2) = (lanes(&|i| f.svf[i].1[0]), lanes(&|i| f.svf[i].1[1]));
-        let two4 = _mm_set1_ps(2.0);
-        let into_a = f.into == 0;
-        // SAFETY: every load and store is of a `[f32; 16]` at offset 0 or
-        // `STAGES` = 8: 8 floats each, in bounds; unaligned forms throughout.
-        let ld = |x: &[f32; LANES], half: usize| unsafe { _mm256_loadu_ps(x[half..].as_ptr()) };
-        let (a1, a2, a3) = (ld(&a.a1, 0), ld(&a.a2, 0), ld(&a.a3, 0));
-        let (wa, wb) = (
-            ld(&super::weights(gains[0]), 0),
-            ld(&super::weights(gains[1]), 0),
-        );
-        let top = _mm_setr_ps(gains[0][STAGES], gains[1][STAGES], 0.0, 0.0);
-        let (mut pa1, mut pa2) = (ld(&a.ic1, 0), ld(&a.ic2, 0));
-        let (mut pb1, mut pb2) = (ld(&b.ic1, 0), ld(&b.ic2, 0));
-        let two = _mm256_set1_ps(2.0);
-        macro_rules! stage {
-            ($v:expr, $p1:ident, $p2:ident, $w:ident) => {{
-                let v3 = _mm256_sub_ps($v, $p2);
-                let v1 = _mm256_add_ps(_mm256_mul_ps(a1, $p1), _mm256_mul_ps(a2, v3));
-                let v2 = _mm256_add_ps(
-                    _mm256_add_ps($p2, _mm256_mul_ps(a2, $p1)),
-                    _mm256_mul_ps(a3, v3),
-                );
-                $p1 = _mm256_fmsub_ps(two, v1, $p1);
-                $p2 = _mm256_fmsub_ps(two, v2, $p2);
-                _mm256_mul_ps($w, v2)
-            }};
-        }
-        for k in 0..n {
-            // The layers' low-passes (`LowPass::process`, one lane each).
-            let x = _mm_setr_ps(x0[k], x1[k], 0.0, 0.0);
-            let v3 = _mm_sub_ps(x, fs2);
-            let v1 = _mm_add_ps(_mm_mul_ps(fa1, fs1), _mm_mul_ps(fa2, v3));
-            let v2 = _mm_add_ps(_mm_add_ps(fs2, _mm_mul_ps(fa2, fs1)), _mm_mul_ps(fa3, v3));
-            fs1 = _mm_fmsub_ps(two4, v1, fs1);
-            fs2 = _mm_fmsub_ps(two4, v2, fs2);
-            // Added to the mix in layer order, as `Pending::flush` adds them.
-            let mut m = (if into_a { ma[k] } else { mb[k] }) + _mm_cvtss_f32(v2);
-            if two_layers {
-                m += _mm_cvtss_f32(_mm_movehdup_ps(v2));
-            }
-            let (va, vb) = if into_a { (m, mb[k]) } else { (ma[k], m) };
-            // From here `run_two_mono`'s body.
-            let acc_a = stage!(_mm256_set1_ps(va), pa1, pa2, wa);
-            let acc_b = stage!(_mm256_set1_ps(vb), pb1, pb2, wb);
-            let s = _mm256_add_ps(
-                _mm256_permute2f128_ps::<0x20>(acc_a, acc_b),
-                _mm256_permute2f128_ps::<0x31>(acc_a, acc_b),
-            );
-            let c = _mm256_hadd_ps(s, s);
-            let d = _mm256_hadd_ps(c, c);
-            let sums = _mm_unpacklo_ps(_mm256_castps256_ps128(d), _mm256_extractf128_ps::<1>(d));
-            let e = _mm_add_ps(_mm_mul_ps(top, _mm_setr_ps(va, vb, 0.0, 0.0)), sums);
-            let (ea, eb) = (_mm_cvtss_f32(e), _mm_cvtss_f32(_mm_movehdup_ps(e)));
-            out_l[k] = (out_l[k] + ea) + eb;
-            out_r[k] = (out_r[k] + ea) + eb;
-        }
-        // SAFETY: as the loads.
-        let st = |x: &mut [f32; LANES], half: usize, v| unsafe {
-            _mm256_storeu_ps(x[half..].as_mut_ptr(), v)
-        };
-        for half in [0, STAGES] {
-            st(&mut a.ic1, half, pa1);
-            st(&mut a.ic2, half, pa2);
-            st(&mut b.ic1, half, pb1);
-            st(&mut b.ic2, half, pb2);
-        }
-        let (mut s1, mut s2) = ([0.0f32; 4], [0.0f32; 4]);
-        // SAFETY: four floats into four-float arrays.
-        unsafe {
-            _mm_storeu_ps(s1.as_mut_ptr(), fs1);
-            _mm_storeu_ps(s2.as_mut_ptr(), fs2);
-        }
-        for (i, svf) in f.svf[..f.count].iter_mut().enumerate() {
-            svf.1 = [s1[i], s2[i]];
         }
     }
 }
@@ -787,101 +612,19 @@ mod tests {
         }
     }
 
-    /// The layers' low-passes stepped inside the equalisers' loop give what
-    /// `LowPass::process` on each layer's channel, the outputs added to the mix in
-    /// layer order, then `process_two_into` give, bit for bit: one and two layers,
-    /// bound for the first equaliser's mix and for the second's, over a mix that
-    /// already holds something, across periods (states carried), one short period,
-    /// and an equaliser restarting. Only where the CPU runs the AVX2 loop (elsewhere
-    /// the fused loop declines and the separate passes run).
+    /// What `shares_coefficients` answers from the sample rate is what comparing
+    /// the coefficients says: equalisers made at one rate hold the same bits in
+    /// every lane, and at two rates they differ.
     #[test]
-    fn filtered_into_is_filter_add_then_equalise() {
-        use crate::dsp::filter::{FilterKind, LowPass};
-        if !avx2_available() {
-            return;
-        }
-        let rate = 48_000.0;
-        let mut x = 0x5DEE_CE66_D1CE_4E5Bu64;
-        let mut noise = move || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 40) as f32 / (1u64 << 23) as f32 - 1.0
-        };
-        for (count, into) in [(2, 0), (2, 1), (1, 0), (1, 1)] {
-            let mut fused_eqs = [BandEq::new(rate), BandEq::new(rate)];
-            let mut apart_eqs = fused_eqs.clone();
-            let mut filters: Vec<LowPass> = [(700.0, 0.707), (2500.0, 1.3)]
-                .iter()
-                .map(|&(fc, q)| {
-                    let mut f = LowPass::new(FilterKind::Biquad, q);
-                    f.set_cutoff(fc, rate as f32);
-                    f
-                })
-                .collect();
-            let mut apart_filters = filters.clone();
-            for period in 0..12 {
-                let frames = if period == 7 { 23 } else { CONTROL_FRAMES };
-                let g: [[f32; BANDS]; 2] =
-                    [0, 1].map(|_| std::array::from_fn(|_| 0.6 + 0.8 * noise().abs()));
-                let mixes: Vec<Vec<f32>> = (0..2)
-                    .map(|m| (0..frames).map(|_| (0.3 + m as f32) * noise()).collect())
-                    .collect();
-                let inputs: Vec<Vec<f32>> = (0..2)
-                    .map(|_| (0..frames).map(|_| 2.0 * noise()).collect())
-                    .collect();
-                let out: Vec<f32> = (0..frames).map(|_| noise()).collect();
-                // The separate passes: filter, add in layer order, equalise (mono mixes).
-                let mut m = mixes.clone();
-                for (f, input) in apart_filters.iter_mut().zip(&inputs).take(count) {
-                    let mut y = input.clone();
-                    f.process(&mut y);
-                    m[into].iter_mut().zip(&y).for_each(|(o, s)| *o += s);
-                }
-                let (mut ml, mut mr) = (m.clone(), m.clone());
-                let (mut want_l, mut want_r) = (out.clone(), out.clone());
-                let [ea, eb] = &mut apart_eqs;
-                let ([l0, l1], [r0, r1]) = (&mut ml[..], &mut mr[..]) else {
-                    unreachable!()
-                };
-                BandEq::process_two_into(
-                    [ea, eb],
-                    [&g[0], &g[1]],
-                    [(&mut l0[..], &mut r0[..]), (&mut l1[..], &mut r1[..])],
-                    &mut want_l,
-                    &mut want_r,
-                );
-                // The fused loop.
-                let (mut got_l, mut got_r) = (out.clone(), out.clone());
-                let mut filtered = Filtered {
-                    into,
-                    count,
-                    inputs: [&inputs[0], &inputs[1]],
-                    svf: [filters[0].svf().unwrap(), filters[1].svf().unwrap()],
-                };
-                let [fa, fb] = &mut fused_eqs;
-                assert!(BandEq::process_two_mono_filtered_into(
-                    [fa, fb],
-                    [&g[0], &g[1]],
-                    [&mixes[0], &mixes[1]],
-                    &mut filtered,
-                    &mut got_l,
-                    &mut got_r,
-                ));
-                for (f, svf) in filters.iter_mut().zip(filtered.svf).take(count) {
-                    f.set_svf_state(svf.1);
-                }
-                let bits = |v: &[f32]| v.iter().map(|s| s.to_bits()).collect::<Vec<_>>();
-                let at = format!("{count} layer(s) into {into}, period {period}");
-                assert_eq!(bits(&got_l), bits(&want_l), "{at}: left");
-                assert_eq!(bits(&got_r), bits(&want_r), "{at}: right");
-                assert_eq!(filters, apart_filters, "{at}: filter states");
-                assert!(got_l.iter().zip(&out).any(|(a, b)| a != b), "{at}: adds");
-                if period == 4 {
-                    fused_eqs[1].stop();
-                    apart_eqs[1].stop();
-                }
-            }
+    fn coefficients_shared_where_made_at_one_rate() {
+        for rate in [22_050.0, 44_100.0, 48_000.0, 96_000.0] {
+            let (a, b) = (BandEq::new(rate), BandEq::new(rate));
+            assert!(a.channels_share_coefficients(), "{rate}");
+            assert_eq!((a.a1, a.a2, a.a3), (b.a1, b.a2, b.a3), "{rate}");
+            assert!(a.shares_coefficients(&b), "{rate}");
+            let c = BandEq::new(rate * 1.5);
+            assert_ne!(a.a1, c.a1, "{rate}");
+            assert!(!a.shares_coefficients(&c), "{rate}");
         }
     }
 }

@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use super::band_eq::{same_bits, BandEq, Filtered};
+use super::band_eq::BandEq;
 use super::bands::BANDS;
 use super::program::{db_to_gain, neighbours, CrossfaderProgram};
 use super::settings::RouteTarget;
@@ -370,9 +370,6 @@ impl CrossfaderState {
             let (ol, or) = buffers(&mut self.set_mix, out_l, out_r, t, frames);
             batch.flush(interp, ol, or);
         }
-        if !unfused_only() && self.filter_into_eqs(&mut pending, out_l, out_r, rate_hz) {
-            return;
-        }
         pending.flush(
             &mut self.layers,
             &mut self.scratch,
@@ -421,115 +418,6 @@ impl CrossfaderState {
             }
         }
     }
-}
-
-impl CrossfaderState {
-    /// The period's last waiting filtered layers, filtered inside the equalisers'
-    /// loop rather than in a pass of their own, where that gives the same bits: two
-    /// sets crossfading (the car engine between loads, nearly always), the waiting
-    /// layers all bound for one of their mixes, every mix and layer the same in both
-    /// channels and each layer's two low-passes alike (centred mono layers), and the
-    /// equalisers able to take their one-channel loop. `true` when it ran (the
-    /// period is then done: the outputs hold both sets' equalised mixes); `false`,
-    /// with nothing changed but the layers' filter tuning (which `Pending::flush`
-    /// repeats, to the same bits), where the separate passes must run.
-    fn filter_into_eqs(
-        &mut self,
-        pending: &mut Pending,
-        out_l: &mut [f32],
-        out_r: &mut [f32],
-        rate_hz: f32,
-    ) -> bool {
-        let frames = out_l.len();
-        let count = pending.count;
-        if !(1..=2).contains(&count) {
-            return false;
-        }
-        let mut crossfading = self
-            .eq_gains
-            .iter()
-            .enumerate()
-            .filter_map(|(si, g)| g.as_ref().map(|g| (si, g)));
-        let (Some((sa, ga)), Some((sb, gb)), None) =
-            (crossfading.next(), crossfading.next(), crossfading.next())
-        else {
-            return false;
-        };
-        let target = pending.layers[0].2;
-        let into = match target {
-            Some(s) if s == sa => 0,
-            Some(s) if s == sb => 1,
-            _ => return false,
-        };
-        if pending.layers[..count].iter().any(|l| l.2 != target) {
-            return false;
-        }
-        fn half(m: &[f32], si: usize, frames: usize) -> (&[f32], &[f32]) {
-            let (l, r) =
-                m[si * 2 * CONTROL_FRAMES..][..2 * CONTROL_FRAMES].split_at(CONTROL_FRAMES);
-            (&l[..frames], &r[..frames])
-        }
-        let mono = |(l, r): (&[f32], &[f32])| same_bits(l, r);
-        if !mono(half(&self.set_mix, sa, frames)) || !mono(half(&self.set_mix, sb, frames)) {
-            return false;
-        }
-        for slot in 0..count {
-            let (l, r) = half(&self.scratch, slot, frames);
-            if !same_bits(l, r) {
-                return false;
-            }
-        }
-        tune(&pending.layers[..count], &mut self.layers, rate_hz);
-        let mut svf = [([0.0f32; 3], [0.0f32; 2]); 2];
-        for (slot, &(i, _, _)) in pending.layers[..count].iter().enumerate() {
-            let Some([fl, fr]) = &self.layers[i].filter else {
-                return false;
-            };
-            match (fl.svf(), fr.svf()) {
-                (Some(l), Some(r)) if svf_bits(l) == svf_bits(r) => svf[slot] = l,
-                _ => return false,
-            }
-        }
-        let (ga, gb) = (*ga, *gb);
-        let (eqs_a, eqs_b) = self.eqs.split_at_mut(sb);
-        let mut filtered = Filtered {
-            into,
-            count,
-            inputs: [
-                half(&self.scratch, 0, frames).0,
-                half(&self.scratch, 1, frames).0,
-            ],
-            svf,
-        };
-        if !BandEq::process_two_mono_filtered_into(
-            [&mut eqs_a[sa], &mut eqs_b[0]],
-            [&ga, &gb],
-            [
-                half(&self.set_mix, sa, frames).0,
-                half(&self.set_mix, sb, frames).0,
-            ],
-            &mut filtered,
-            out_l,
-            out_r,
-        ) {
-            return false;
-        }
-        for (slot, &(i, _, _)) in pending.layers[..count].iter().enumerate() {
-            if let Some(pair) = &mut self.layers[i].filter {
-                pair.iter_mut()
-                    .for_each(|f| f.set_svf_state(filtered.svf[slot].1));
-            }
-        }
-        pending.count = 0;
-        #[cfg(test)]
-        FUSED_PERIODS.with(|n| n.set(n.get() + 1));
-        true
-    }
-}
-
-/// A low-pass's coefficients and states as bits (`==` would take 0 for −0).
-fn svf_bits((c, s): ([f32; 3], [f32; 2])) -> [u32; 5] {
-    [c[0], c[1], c[2], s[0], s[1]].map(f32::to_bits)
 }
 
 /// The buffers a layer goes to: a crossfading set's mix (`Some(set)`), or the
@@ -672,27 +560,6 @@ thread_local! {
 #[cfg(test)]
 fn full_path_only() -> bool {
     FULL_PATH_ONLY.with(std::cell::Cell::get)
-}
-
-/// Whether a period's last filtered layers always take their own pass
-/// (`Pending::flush`) rather than the equalisers' loop (tests compare the two;
-/// always false outside them).
-#[cfg(not(test))]
-#[inline(always)]
-fn unfused_only() -> bool {
-    false
-}
-
-#[cfg(test)]
-thread_local! {
-    static UNFUSED_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-    /// Periods whose filtered layers went through the equalisers' loop.
-    static FUSED_PERIODS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
-}
-
-#[cfg(test)]
-fn unfused_only() -> bool {
-    UNFUSED_ONLY.with(std::cell::Cell::get)
 }
 
 /// `x.rem_euclid(len)` bit for bit (`len` > 0), without the `fmod` call where
@@ -838,66 +705,6 @@ mod tests {
             let first = fast.iter().zip(&full).position(|(a, b)| a != b);
             assert_eq!(first, None, "{name}: first differing sample");
         }
-    }
-
-    /// The car engine with its off-throttle layers filtered inside the equalisers'
-    /// loop and with them filtered in their own pass first: bit for bit the same,
-    /// while the rpm sweeps up and down (pairs crossfading, layers entering and
-    /// leaving) and the load toggles (both sets crossfading for most of the render,
-    /// now mostly off, now mostly on), from a restart and after one. The fused loop
-    /// must have run for most periods, or the comparison says nothing.
-    #[test]
-    fn filtered_layers_in_the_equalisers_loop_give_their_own_passes_bits() {
-        use crate::{Behavior, CompileOptions, Program, Quality};
-        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-        let path = root.join("behaviors/car_engine.toml");
-        let behavior = Behavior::load(&path).expect("car_engine");
-        let program = Program::compile(
-            &behavior,
-            &CompileOptions {
-                sample_rate: 48_000.0,
-                quality: Quality::Game,
-            },
-        )
-        .expect("compiles");
-        let (rpm, load) = (
-            program.param_id("rpm").unwrap(),
-            program.param_id("load").unwrap(),
-        );
-        let render = |unfused: bool| {
-            UNFUSED_ONLY.with(|f| f.set(unfused));
-            FUSED_PERIODS.with(|n| n.set(0));
-            let mut out = Vec::new();
-            for seed in [3, 11] {
-                let mut inst = program.instance(seed);
-                let mut block = vec![0.0f32; 2 * 256];
-                for b in 0..600usize {
-                    let r = if b < 300 {
-                        800.0 + b as f64 * 20.0
-                    } else {
-                        6800.0 - (b - 300) as f64 * 19.0
-                    };
-                    inst.set_param(rpm, r).unwrap();
-                    inst.set_param(load, if (b / 70) % 2 == 0 { 0.0 } else { 1.0 })
-                        .unwrap();
-                    inst.process(&mut block);
-                    out.extend(block.iter().map(|s| s.to_bits()));
-                }
-            }
-            UNFUSED_ONLY.with(|f| f.set(false));
-            (out, FUSED_PERIODS.with(std::cell::Cell::get))
-        };
-        let ((fused, n_fused), (apart, n_apart)) = (render(false), render(true));
-        assert_eq!(n_apart, 0, "the switch keeps the separate passes");
-        // 2 × 600 blocks of 4 periods; the first blocks hold load at its default 1
-        // (the off set silent), so not all.
-        assert!(n_fused > 2400, "fused periods: {n_fused} of 4800");
-        assert!(
-            apart.iter().any(|&s| f32::from_bits(s).abs() > 1e-3),
-            "sounds"
-        );
-        let first = fused.iter().zip(&apart).position(|(a, b)| a != b);
-        assert_eq!(first, None, "first differing sample");
     }
 
     /// `rem_euclid` against `f64::rem_euclid`, bit for bit: phases from small to
