@@ -40,6 +40,9 @@ pub(crate) struct BandEq {
     /// Run the AVX2 form of the loop (the CPU has it): the same operations on the
     /// same lanes, so the same bits (`avx2_matches_the_portable_loop`).
     avx2: bool,
+    /// The sample rate's bits, where both channels' coefficients came out alike
+    /// (always, in practice): see [`shares_coefficients`](Self::shares_coefficients).
+    uniform_at: Option<u64>,
 }
 
 /// States under this are flushed, so a silent tail never reaches denormals.
@@ -55,6 +58,7 @@ impl BandEq {
             ic2: [0.0; LANES],
             running: false,
             avx2: avx2_available(),
+            uniform_at: None,
         };
         for (k, &f) in CROSSOVERS_HZ.iter().enumerate() {
             let [a1, a2, a3] = coefficients(f, sample_rate);
@@ -64,6 +68,9 @@ impl BandEq {
                 eq.a3[c * STAGES + k] = a3 as f32;
             }
         }
+        eq.uniform_at = eq
+            .channels_share_coefficients()
+            .then_some(sample_rate.to_bits());
         eq
     }
 
@@ -166,15 +173,18 @@ impl BandEq {
     /// Whether every lane of `self` and of `other` has one set of coefficients per
     /// stage (both channels alike, both equalisers alike): then one vector of each
     /// serves all four chains of [`process_two_into`](Self::process_two_into).
-    /// True of any two made at one sample rate; checked, not assumed.
+    /// True of any two made at one sample rate. Asked every period, so answered
+    /// from what [`new`](Self::new) found: the coefficients are set there only, a
+    /// function of the rate alone, so two equalisers made at one rate hold the same
+    /// bits (`coefficients_shared_where_made_at_one_rate`).
     fn shares_coefficients(&self, other: &BandEq) -> bool {
+        matches!((self.uniform_at, other.uniform_at), (Some(x), Some(y)) if x == y)
+    }
+
+    /// The comparison [`new`](Self::new) makes once: both channels' lanes alike.
+    fn channels_share_coefficients(&self) -> bool {
         let halves = |a: &[f32; LANES]| a[..STAGES] == a[STAGES..];
-        self.a1 == other.a1
-            && self.a2 == other.a2
-            && self.a3 == other.a3
-            && halves(&self.a1)
-            && halves(&self.a2)
-            && halves(&self.a3)
+        halves(&self.a1) && halves(&self.a2) && halves(&self.a3)
     }
 
     /// The loop the lanes were written for: each lane's recursion, then the
@@ -599,6 +609,22 @@ mod tests {
                     "the equalisers add"
                 );
             }
+        }
+    }
+
+    /// What `shares_coefficients` answers from the sample rate is what comparing
+    /// the coefficients says: equalisers made at one rate hold the same bits in
+    /// every lane, and at two rates they differ.
+    #[test]
+    fn coefficients_shared_where_made_at_one_rate() {
+        for rate in [22_050.0, 44_100.0, 48_000.0, 96_000.0] {
+            let (a, b) = (BandEq::new(rate), BandEq::new(rate));
+            assert!(a.channels_share_coefficients(), "{rate}");
+            assert_eq!((a.a1, a.a2, a.a3), (b.a1, b.a2, b.a3), "{rate}");
+            assert!(a.shares_coefficients(&b), "{rate}");
+            let c = BandEq::new(rate * 1.5);
+            assert_ne!(a.a1, c.a1, "{rate}");
+            assert!(!a.shares_coefficients(&c), "{rate}");
         }
     }
 }

@@ -296,7 +296,7 @@ impl CrossfaderState {
                 }
                 // Steer the step so the reader lands on the locked phase at the end of
                 // the period: no drift, ever, and no jumps (at most ±0.5 % pitch).
-                let target = phase(self.tau).rem_euclid(lp.loop_frames);
+                let target = rem_euclid(phase(self.tau), lp.loop_frames);
                 let err = wrap_half(
                     target - state.reader.position() - rate * frames as f64,
                     lp.loop_frames,
@@ -562,6 +562,43 @@ fn full_path_only() -> bool {
     FULL_PATH_ONLY.with(std::cell::Cell::get)
 }
 
+/// `x.rem_euclid(len)` bit for bit (`len` > 0), without the `fmod` call where
+/// `x` > 0 and the CPU has FMA (a locked layer's phase, every period). `fmod` here
+/// is a software loop whose time grows with `x / len`, so with the shared clock,
+/// which only grows. `n = ⌊x / len⌋` may come out one off through the division's
+/// rounding, so the candidate `x − n·len`, formed exactly by one fused
+/// multiply-add when `n` is right (the remainder is then `fmod`'s, which is always
+/// representable), is kept only inside `[0, len)`; a wrong `n` puts the exact value
+/// at least `len` away from there, which no rounding brings back, and those take
+/// `fmod`. (Hardware FMA, not `f64::mul_add`: on the baseline target that is a
+/// call into a software fused multiply-add.)
+#[inline]
+fn rem_euclid(x: f64, len: f64) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if x > 0.0 && crate::dsp::simd::Isa::detect() >= crate::dsp::simd::Isa::Avx2 {
+        // Truncation is the floor for `x / len` ≥ 0; past `u64` it saturates, a
+        // wrong `n` the range check below refuses.
+        let n = (x / len) as u64 as f64;
+        // SAFETY: `Isa::Avx2` is detected only where the CPU runs AVX2 and FMA.
+        let r = unsafe { minus_product_plus(n, len, x) };
+        if (0.0..len).contains(&r) {
+            return r;
+        }
+    }
+    x.rem_euclid(len)
+}
+
+/// `c − a·b` rounded once.
+///
+/// # Safety
+/// The CPU must run FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+unsafe fn minus_product_plus(a: f64, b: f64, c: f64) -> f64 {
+    use std::arch::x86_64::*;
+    _mm_cvtsd_f64(_mm_fnmadd_sd(_mm_set_sd(a), _mm_set_sd(b), _mm_set_sd(c)))
+}
+
 /// `x` wrapped into `(−len/2, len/2]` (`len` > 0).
 fn wrap_half(x: f64, len: f64) -> f64 {
     // `x.rem_euclid(len)`, without the `fmod` call where `|x| < len` (the usual
@@ -667,6 +704,46 @@ mod tests {
             );
             let first = fast.iter().zip(&full).position(|(a, b)| a != b);
             assert_eq!(first, None, "{name}: first differing sample");
+        }
+    }
+
+    /// `rem_euclid` against `f64::rem_euclid`, bit for bit: phases from small to
+    /// hours of clock, exact multiples of the loop and their neighbours (where the
+    /// division rounds `n` one off), zeros, negatives, NaN and infinities.
+    #[test]
+    fn rem_euclid_is_fmods() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MIN_POSITIVE,
+            5e-324,
+            1e300,
+            -3.5,
+        ];
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        for len in [48_001.25f64, 1.0, 0.3, 96_000.0, 12_345.678_9] {
+            for k in [1.0f64, 2.0, 3.0, 1e3, 1e6, 1e9, 1e12, 4503599627370496.0] {
+                let x = k * len;
+                xs.extend([x, x.next_up(), x.next_down(), x + 0.5, x - 0.5]);
+            }
+            for _ in 0..20_000 {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                let m = (seed >> 11) as f64 / (1u64 << 53) as f64;
+                xs.push(m * len * 10f64.powi((seed % 14) as i32));
+            }
+            for &x in &xs {
+                let (got, want) = (rem_euclid(x, len), x.rem_euclid(len));
+                assert_eq!(
+                    got.to_bits(),
+                    want.to_bits(),
+                    "{x} mod {len}: {got} vs {want}"
+                );
+            }
         }
     }
 
