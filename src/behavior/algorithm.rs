@@ -16,6 +16,7 @@ use std::sync::Arc;
 
 use super::compile::Compiler;
 use super::particles::Scheduler;
+use crate::clip::CONTROL_FRAMES;
 use crate::diagnostic::{FieldPath, Report};
 use crate::interp::Interpolator;
 use crate::param::ParamSpec;
@@ -116,6 +117,39 @@ pub(crate) trait RunningAlgorithm: Debug + Send {
         left: &mut [f32],
         right: &mut [f32],
     );
+
+    /// [`render_period`](Self::render_period) for period `p` of a block of whole
+    /// periods, `left[p·64 .. (p+1)·64]` (the block starts `p` periods before
+    /// `now`; zeroed by the caller): what is added there may wait until
+    /// [`end_block`](Self::end_block), which follows the block's last period, so a
+    /// particle playing steadily through the block is mixed in one kernel call.
+    /// The result is the same, bit for bit, as `render_period` period by period.
+    #[allow(clippy::too_many_arguments)]
+    fn render_block_period(
+        &mut self,
+        now: u64,
+        params: &[f64],
+        interp: &Interpolator,
+        rng: &mut Rng,
+        left: &mut [f32],
+        right: &mut [f32],
+        p: usize,
+    ) {
+        let lo = p * CONTROL_FRAMES;
+        let hi = lo + CONTROL_FRAMES;
+        self.render_period(
+            now,
+            params,
+            interp,
+            rng,
+            &mut left[lo..hi],
+            &mut right[lo..hi],
+        );
+    }
+
+    /// The end of a block rendered by [`render_block_period`](Self::render_block_period):
+    /// whatever waited is added into the block.
+    fn end_block(&mut self, _interp: &Interpolator, _left: &mut [f32], _right: &mut [f32]) {}
 
     /// Let `frames` (whole periods) pass unheard from `now` on, cheaply: a virtual
     /// instance. Clocks move on so that it resumes in place; particles in flight

@@ -440,6 +440,36 @@ impl ClipReader {
     }
 }
 
+impl ClipReader {
+    /// How many whole control periods from now, at most `max`, one [`render`](Self::render)
+    /// call at `step` can cover with the reader's gains held where they are (`gain` is
+    /// its current gain): a mono clip in memory, audible, whose span stays strictly
+    /// inside the current region (no loop wrap, no end: nothing about the voice
+    /// changes) and inside `MAX_SPAN`. Such a call gives the same bits as one
+    /// `render` per period: positions are exact fixed point and the gains' slope is 0.
+    /// 0 when the voice cannot be held steady for even one period.
+    pub(crate) fn steady_periods(&self, step: u32, gain: [f32; 2], max: usize) -> usize {
+        if self.finished || gain != self.gain || gain == [0.0; 2] || self.clip.encoded.is_some() {
+            return 0;
+        }
+        let region = self.region();
+        if region.channels.len() != 1 {
+            return 0;
+        }
+        let end = (region.frames() as u64) << FRAC_BITS;
+        let per_period = u64::from(step) * CONTROL_FRAMES as u64;
+        if per_period == 0 {
+            // A voice at rate 0 reads one position for ever; rare: not held.
+            return 0;
+        }
+        // Periods `n` with `pos + n·per_period < end`, and a span within `MAX_SPAN`.
+        let left = end.saturating_sub(self.pos + 1);
+        let by_end = left / per_period;
+        let by_span = (u64::from(MAX_SPAN) << FRAC_BITS) / per_period;
+        by_end.min(by_span).min(max as u64) as usize
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -8,6 +8,7 @@ use rtrb::{Consumer, Producer};
 
 use crate::clip::CONTROL_FRAMES;
 use crate::dsp::limiter::{Limiter, LimiterSettings};
+use crate::render::peak_of;
 use crate::scene::RunningScene;
 
 use super::command::{Command, CommandKind, Garbage, StopMode};
@@ -47,7 +48,16 @@ pub struct Renderer {
     retired_scene: Option<Box<RunningScene>>,
     /// The output limiter: the last stage of every block.
     limiter: Limiter,
+    /// Planar stereo for one instance's periods of a block (`render_block`):
+    /// left in `[..BLOCK_FRAMES]`, right after. One buffer for every instance, so
+    /// it stays in cache.
+    block: Vec<f32>,
 }
+
+/// Periods an instance renders in one go in `render_block` (a longer block goes
+/// in pieces of this many).
+const BLOCK_PERIODS: usize = 8;
+const BLOCK_FRAMES: usize = BLOCK_PERIODS * CONTROL_FRAMES;
 
 /// Blocks between two choices of the real instances (about 43 ms at 256 frames and
 /// 48 kHz). Starts, stops, triggers and gain changes bring the next choice forward
@@ -114,6 +124,7 @@ impl Renderer {
             scene: None,
             retired_scene: None,
             limiter: Limiter::new(sample_rate, 2, limiter),
+            block: vec![0.0; 2 * BLOCK_FRAMES],
         }
     }
 
@@ -517,6 +528,16 @@ impl Renderer {
             if p.dead || p.is_virtual {
                 continue;
             }
+            if p.stopping.is_none()
+                && now.is_multiple_of(period)
+                && frames.is_multiple_of(period)
+                && p.instance.between_periods()
+            {
+                // Whole periods and nothing that can end the voice inside them.
+                Self::render_block(p, now, out, covered, measure, &mut self.block);
+                covered = frames;
+                continue;
+            }
             let mut done = 0u64;
             while done < frames {
                 let at = now + done;
@@ -532,6 +553,96 @@ impl Renderer {
                 }
             }
             covered = covered.max(done);
+        }
+    }
+
+    /// One voice over `out` (whole periods from renderer frame `now`, which is on
+    /// the period grid) for a voice that is not stopping, so nothing ends it
+    /// inside: the instance renders up to `BLOCK_PERIODS` periods into `block`
+    /// (its parameter ramps applied at each period's start, as `mix_voice` would),
+    /// then they are mixed period by period as `mix_voice` mixes them. Bit for bit
+    /// what `mix_voice` gives per period, in fewer kernel calls: a particle playing
+    /// steadily is mixed over all the periods at once (`Instance::render_block_period`).
+    /// Frames before `covered` are added to, the rest written.
+    fn render_block(
+        p: &mut Playing,
+        now: u64,
+        out: &mut [f32],
+        covered: u64,
+        measure: bool,
+        block: &mut [f32],
+    ) {
+        let period = CONTROL_FRAMES as u64;
+        let frames = (out.len() / 2) as u64;
+        let mut done = 0u64;
+        while done < frames {
+            let n = (frames - done).min(BLOCK_FRAMES as u64);
+            let periods = (n / period) as usize;
+            let (bl, br) = block.split_at_mut(BLOCK_FRAMES);
+            let (bl, br) = (&mut bl[..n as usize], &mut br[..n as usize]);
+            bl.fill(0.0);
+            br.fill(0.0);
+            for k in 0..periods {
+                p.apply_ramps(now + done + k as u64 * period);
+                p.instance.render_block_period(bl, br, k);
+            }
+            p.instance.end_block(bl, br);
+            for k in 0..periods {
+                let at = done + k as u64 * period;
+                let c = k * CONTROL_FRAMES;
+                let seg = &mut out[2 * at as usize..2 * (at + period) as usize];
+                let (l, r) = (&bl[c..c + CONTROL_FRAMES], &br[c..c + CONTROL_FRAMES]);
+                Self::mix_period(p, l, r, seg, at >= covered, measure && at == 0);
+            }
+            done += n;
+        }
+    }
+
+    /// Mix one rendered period (planar `l` / `r`) into interleaved `out`, scaled by
+    /// the voice's gain and fade: `mix_voice`'s mixing, the same operations.
+    fn mix_period(
+        p: &mut Playing,
+        l: &[f32],
+        r: &[f32],
+        out: &mut [f32],
+        assign: bool,
+        measure: bool,
+    ) {
+        let n = l.len() as u64;
+        let frames = out.chunks_exact_mut(2).zip(l).zip(r);
+        if p.gain.is_moving() || p.env.is_moving() {
+            for (k, ((o, &a), &b)) in (1..).zip(frames) {
+                let g = p.gain.ahead(k) * p.env.ahead(k);
+                if assign {
+                    o[0] = a * g;
+                    o[1] = b * g;
+                } else {
+                    o[0] += a * g;
+                    o[1] += b * g;
+                }
+            }
+            p.gain.advance(n);
+            p.env.advance(n);
+        } else {
+            let g = p.gain.value * p.env.value;
+            if assign {
+                for ((o, &a), &b) in frames {
+                    o[0] = a * g;
+                    o[1] = b * g;
+                }
+            } else {
+                for ((o, &a), &b) in frames {
+                    o[0] += a * g;
+                    o[1] += b * g;
+                }
+            }
+        }
+        if measure {
+            let peak = peak_of(l).max(peak_of(r));
+            // Held peak, decaying by about 60 dB a second.
+            let decay = (1.0 - 0.0014 * n as f32).max(0.0);
+            p.level = peak.max(p.level * decay);
+            p.woke = false;
         }
     }
 

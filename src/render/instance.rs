@@ -352,6 +352,36 @@ impl Instance {
     }
 
     fn render_period(&mut self) {
+        self.served = 0;
+        self.period.fill(0.0);
+        // The buffer leaves `self` for the call (a move of its pointer, no copy).
+        let mut period = std::mem::take(&mut self.period);
+        let (l, r) = period.split_at_mut(CONTROL_FRAMES);
+        self.render_into(l, r, None);
+        self.period = period;
+    }
+
+    /// Period `p` of a block of whole periods rendered into the caller's planar
+    /// buffers `left` / `right` (zeroed by the caller), from a period boundary (see
+    /// [`between_periods`](Self::between_periods)); the caller takes the frames
+    /// from the block, so the clock moves past the period at once.
+    /// [`end_block`](Self::end_block) follows the block's last period. Bit for bit
+    /// the periods [`process`](Self::process) gives. Real-time safe.
+    pub(crate) fn render_block_period(&mut self, left: &mut [f32], right: &mut [f32], p: usize) {
+        debug_assert!(self.between_periods());
+        self.render_into(left, right, Some(p));
+        self.clock += CONTROL_FRAMES as u64;
+    }
+
+    /// The end of a block rendered by [`render_block_period`](Self::render_block_period):
+    /// what the algorithm held back is added into it.
+    pub(crate) fn end_block(&mut self, left: &mut [f32], right: &mut [f32]) {
+        self.state.end_block(&self.interp, left, right);
+    }
+
+    /// One period from `self.clock`: into `left` / `right` (zeroed) themselves, or
+    /// into period `p` of them as a block.
+    fn render_into(&mut self, left: &mut [f32], right: &mut [f32], block: Option<usize>) {
         let now = self.clock;
         if self.changes.is_empty() {
             for (p, v) in self.params.iter_mut().zip(&mut self.values) {
@@ -360,9 +390,7 @@ impl Instance {
         } else {
             self.tick_params_split(now);
         }
-        self.served = 0;
         let end = now + CONTROL_FRAMES as u64;
-        self.period.fill(0.0);
         if self.idle {
             // Finished (a burst whose particles have all played): nothing to do but
             // keep the clock, until a trigger or a parameter change wakes it.
@@ -383,9 +411,25 @@ impl Instance {
             self.state
                 .trigger(t.id, at, now, t.intensity, &self.values, &mut self.rng);
         }
-        let (l, r) = self.period.split_at_mut(CONTROL_FRAMES);
-        self.state
-            .render_period(now, &self.values, &self.interp, &mut self.rng, l, r);
+        match block {
+            None => self.state.render_period(
+                now,
+                &self.values,
+                &self.interp,
+                &mut self.rng,
+                left,
+                right,
+            ),
+            Some(p) => self.state.render_block_period(
+                now,
+                &self.values,
+                &self.interp,
+                &mut self.rng,
+                left,
+                right,
+                p,
+            ),
+        }
         self.idle = self.is_finished() && self.params.iter().all(|p| p.smoother.is_settled());
     }
 
@@ -418,7 +462,7 @@ impl Instance {
 /// The largest magnitude in `x` (0 for none). Eight independent lanes with a
 /// compare-and-select the compiler vectorises: `f32::max`'s NaN rule keeps the loop
 /// scalar, and a peak only ranks voices, so NaN needs no care here.
-fn peak_of(x: &[f32]) -> f32 {
+pub(crate) fn peak_of(x: &[f32]) -> f32 {
     let mut acc = [0.0f32; 8];
     let chunks = x.chunks_exact(8);
     let tail = chunks.remainder();

@@ -6,7 +6,10 @@ mod instance;
 mod offline;
 mod scenario;
 mod sink;
+#[cfg(test)]
+mod tests;
 
+pub(crate) use instance::peak_of;
 pub use instance::{Instance, TriggerError, PARAM_QUEUE, TRIGGER_QUEUE};
 pub(crate) use offline::limited;
 pub use offline::{

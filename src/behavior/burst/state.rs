@@ -120,6 +120,24 @@ impl RunningAlgorithm for BurstState {
         self.scheduler.render_period(now, interp, left, right);
     }
 
+    fn render_block_period(
+        &mut self,
+        now: u64,
+        _params: &[f64],
+        interp: &Interpolator,
+        _rng: &mut Rng,
+        left: &mut [f32],
+        right: &mut [f32],
+        p: usize,
+    ) {
+        self.scheduler
+            .render_block_period(now, interp, left, right, p);
+    }
+
+    fn end_block(&mut self, interp: &Interpolator, left: &mut [f32], right: &mut [f32]) {
+        self.scheduler.end_block(interp, left, right);
+    }
+
     fn skip(&mut self, now: u64, _params: &[f64], frames: u64) {
         self.scheduler.skip(now, frames);
     }

@@ -5,6 +5,7 @@ use std::sync::Arc;
 use super::program::CycleProgram;
 use crate::behavior::algorithm::{Rng, RunningAlgorithm};
 use crate::behavior::particles::{PoolState, Scheduler};
+use crate::clip::CONTROL_FRAMES;
 use crate::interp::Interpolator;
 
 /// Events one control period can hold at most (a bound that valid rates never reach).
@@ -217,6 +218,25 @@ impl RunningAlgorithm for CycleState {
     ) {
         self.walk(now, out_l.len() as f64, params, rng);
         self.scheduler.render_period(now, interp, out_l, out_r);
+    }
+
+    fn render_block_period(
+        &mut self,
+        now: u64,
+        params: &[f64],
+        interp: &Interpolator,
+        rng: &mut Rng,
+        left: &mut [f32],
+        right: &mut [f32],
+        p: usize,
+    ) {
+        self.walk(now, CONTROL_FRAMES as f64, params, rng);
+        self.scheduler
+            .render_block_period(now, interp, left, right, p);
+    }
+
+    fn end_block(&mut self, interp: &Interpolator, left: &mut [f32], right: &mut [f32]) {
+        self.scheduler.end_block(interp, left, right);
     }
 
     fn skip(&mut self, now: u64, _params: &[f64], frames: u64) {

@@ -6,6 +6,7 @@ use super::bed::Bed;
 use super::program::FlowProgram;
 use crate::behavior::algorithm::{Rng, RunningAlgorithm};
 use crate::behavior::particles::{PoolState, Scheduler};
+use crate::clip::CONTROL_FRAMES;
 use crate::dsp::random::unit;
 use crate::interp::Interpolator;
 
@@ -67,8 +68,23 @@ impl RunningAlgorithm for FlowState {
         out_l: &mut [f32],
         out_r: &mut [f32],
     ) {
+        self.render_block_period(now, params, interp, rng, out_l, out_r, 0);
+    }
+
+    fn render_block_period(
+        &mut self,
+        now: u64,
+        params: &[f64],
+        interp: &Interpolator,
+        rng: &mut Rng,
+        block_l: &mut [f32],
+        block_r: &mut [f32],
+        period: usize,
+    ) {
+        let lo = period * CONTROL_FRAMES;
+        let hi = (lo + CONTROL_FRAMES).min(block_l.len());
         let p = Arc::clone(&self.prog);
-        let frames = out_l.len() as f64;
+        let frames = (hi - lo) as f64;
         let per_frame = p.rate.eval(params) / p.particles.sample_rate;
         let mut t = 0.0;
         // Validation bounds the rate (≤ 10,000 per second, at an output rate of at
@@ -84,7 +100,7 @@ impl RunningAlgorithm for FlowState {
             }
             t += self.need / per_frame;
             self.need = exp1(rng);
-            let at = now + (t.floor() as u64).min(out_l.len() as u64 - 1);
+            let at = now + (t.floor() as u64).min((hi - lo) as u64 - 1);
             self.scheduler
                 .schedule(&p.pool, &mut self.pool, at, p.gain_db, params, rng);
             if p.cluster_probability > 0.0 && unit(rng) < p.cluster_probability {
@@ -104,9 +120,20 @@ impl RunningAlgorithm for FlowState {
             }
         }
         if let Some(b) = &mut self.bed {
-            b.render(params, interp, rng, out_l, out_r);
+            b.render(
+                params,
+                interp,
+                rng,
+                &mut block_l[lo..hi],
+                &mut block_r[lo..hi],
+            );
         }
-        self.scheduler.render_period(now, interp, out_l, out_r);
+        self.scheduler
+            .render_block_period(now, interp, block_l, block_r, period);
+    }
+
+    fn end_block(&mut self, interp: &Interpolator, left: &mut [f32], right: &mut [f32]) {
+        self.scheduler.end_block(interp, left, right);
     }
 
     fn skip(&mut self, now: u64, params: &[f64], frames: u64) {

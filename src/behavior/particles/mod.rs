@@ -818,4 +818,6 @@ mod scheduler;
 #[cfg(test)]
 mod tests;
 
+#[cfg(test)]
+pub(crate) use scheduler::HELD_VOICE_PERIODS;
 pub(crate) use scheduler::{PoolState, Scheduler};

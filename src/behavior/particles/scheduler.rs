@@ -11,6 +11,13 @@ use crate::clip::{step_for, ClipReader};
 use crate::dsp::filter::{FilterKind, LowPass};
 use crate::dsp::random::unit;
 use crate::interp::Interpolator;
+#[cfg(test)]
+thread_local! {
+    /// Voice-periods mixed as part of a held run (`Scheduler::flush_deferred`), for
+    /// the tests that prove block-wise rendering holds voices at all.
+    pub(crate) static HELD_VOICE_PERIODS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
 fn between(rng: &mut impl rand::Rng, r: [f64; 2]) -> f64 {
     if r[0] == r[1] {
         // Still draw, so that changing a range never shifts the rest of the stream.
@@ -213,6 +220,16 @@ impl ParticleFilter {
     }
 }
 
+/// Periods `from..until` of a block (counted in periods from the block's start) in
+/// which every sounding particle plays steadily: nothing starts, ends, fades or
+/// wraps, so the render order is fixed and each voice can be mixed over all of them
+/// in one kernel call when the run ends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Deferred {
+    from: usize,
+    until: usize,
+}
+
 /// Per-instance particle state: the particle slots and the queue of scheduled particles.
 #[derive(Debug, Clone)]
 pub(crate) struct Scheduler {
@@ -226,6 +243,9 @@ pub(crate) struct Scheduler {
     live: usize,
     born: u64,
     scratch: Vec<f32>,
+    /// Periods of the current block whose steady voices wait to be mixed in one
+    /// call each (`render_block_period`).
+    deferred: Option<Deferred>,
     /// Particles dropped because the queue was full.
     pub(crate) dropped: u64,
     /// Particles started so far.
@@ -263,6 +283,7 @@ impl Scheduler {
             slots,
             live: 0,
             born: 0,
+            deferred: None,
             dropped: 0,
             started: 0,
             stolen: 0,
@@ -278,6 +299,7 @@ impl Scheduler {
         self.free.clear();
         self.free.extend((0..self.slots.len() as u16).rev());
         self.queue.clear();
+        self.deferred = None;
         self.live = 0;
         self.born = 0;
         self.dropped = 0;
@@ -524,8 +546,42 @@ impl Scheduler {
         out_l: &mut [f32],
         out_r: &mut [f32],
     ) {
-        let frames = out_l.len();
+        self.render_block_period(now, interp, out_l, out_r, 0);
+    }
+
+    /// Whether a queued particle is due before frame `end`.
+    fn any_due(&self, end: u64) -> bool {
+        self.queue.iter().any(|p| p.at < end)
+    }
+
+    /// [`render_period`](Self::render_period) for period `p` of a block of whole
+    /// periods (`block_l[p·64 ..]`, the block starting `p` periods before `now`),
+    /// added into the block's planar buffers; [`end_block`](Self::end_block) must
+    /// follow the block's last period. While every sounding particle plays steadily
+    /// (no start, end, fade, filter or wrap), its periods are not mixed one by one:
+    /// each voice is mixed over the whole run in one kernel call when the run ends
+    /// (a particle due, the first voice about to wrap or end, or the block's end).
+    /// The render order does not change inside such a run, so every frame sums the
+    /// same voices in the same order as period by period: the same bits (positions
+    /// are exact fixed point, the held gains' slope is 0). Real-time safe.
+    pub(crate) fn render_block_period(
+        &mut self,
+        now: u64,
+        interp: &Interpolator,
+        block_l: &mut [f32],
+        block_r: &mut [f32],
+        p: usize,
+    ) {
+        let lo = p * CONTROL_FRAMES;
+        let hi = (lo + CONTROL_FRAMES).min(block_l.len());
+        let frames = hi - lo;
         let end = now + frames as u64;
+        if let Some(d) = self.deferred {
+            if p < d.until && !self.any_due(end) {
+                return;
+            }
+            self.flush_deferred(interp, block_l, block_r, p);
+        }
         // Start due particles in time order (then queue order), so stealing is
         // decided as it would be sample by sample.
         loop {
@@ -540,6 +596,31 @@ impl Scheduler {
             let offset = p.at.saturating_sub(now) as usize;
             self.start(p, offset);
         }
+        let periods = block_l.len() / CONTROL_FRAMES;
+        if frames == CONTROL_FRAMES
+            && block_l.len() % CONTROL_FRAMES == 0
+            && p + 2 <= periods
+            && !self.order.is_empty()
+        {
+            // Hold the steady voices for as many periods as all of them allow.
+            let slots = &self.slots;
+            let held = self.order.iter().fold(periods - p, |n, &i| {
+                let s = &slots[i as usize];
+                if n == 0 || s.start != 0 || s.fade_step != [0.0; 2] || s.filter.is_some() {
+                    0
+                } else {
+                    n.min(s.reader.steady_periods(s.step, s.gains, n))
+                }
+            });
+            if held >= 2 {
+                self.deferred = Some(Deferred {
+                    from: p,
+                    until: p + held,
+                });
+                return;
+            }
+        }
+        let (out_l, out_r) = (&mut block_l[lo..hi], &mut block_r[lo..hi]);
         if self.order.is_empty() {
             // Nothing sounds (a cycle between steps, a burst between triggers: a
             // large share of periods at a thousand instances). Skip setting up the
@@ -614,6 +695,49 @@ impl Scheduler {
         // A very quiet particle (a late one in a burst's tapered tail) fading or
         // ringing out in its filter can leave subnormal samples: flush them, as
         // the filters flush their state.
+        flush_tiny(out_l);
+        flush_tiny(out_r);
+    }
+
+    /// The end of a block (after its last [`render_block_period`](Self::render_block_period)):
+    /// voices still held are mixed. Real-time safe.
+    pub(crate) fn end_block(
+        &mut self,
+        interp: &Interpolator,
+        block_l: &mut [f32],
+        block_r: &mut [f32],
+    ) {
+        if let Some(d) = self.deferred {
+            self.flush_deferred(interp, block_l, block_r, d.until);
+        }
+    }
+
+    /// Mix the held voices over the block's periods from the run's first to `to`
+    /// (exclusive), each in one call and in render order, then flush tiny samples
+    /// there as each period would have. No voice ends or wraps in a run, so the
+    /// order stays as it is.
+    fn flush_deferred(
+        &mut self,
+        interp: &Interpolator,
+        block_l: &mut [f32],
+        block_r: &mut [f32],
+        to: usize,
+    ) {
+        let Some(d) = self.deferred.take() else {
+            return;
+        };
+        let (lo, hi) = (d.from * CONTROL_FRAMES, to * CONTROL_FRAMES);
+        if hi <= lo {
+            return;
+        }
+        #[cfg(test)]
+        HELD_VOICE_PERIODS.with(|c| c.set(c.get() + ((to - d.from) * self.order.len()) as u64));
+        let (out_l, out_r) = (&mut block_l[lo..hi], &mut block_r[lo..hi]);
+        for &i in &self.order {
+            let s = &mut self.slots[i as usize];
+            debug_assert!(s.reader.steady_periods(s.step, s.gains, to - d.from) == to - d.from);
+            s.reader.render(interp, s.step, s.gains, out_l, out_r);
+        }
         flush_tiny(out_l);
         flush_tiny(out_r);
     }
