@@ -16,7 +16,7 @@ fn unfiltered_capped(text: &str) -> String {
 }
 
 /// A demo behaviour, its text through `edit` first.
-fn program(name: &str, edit: fn(&str) -> String, quality: Quality) -> Program {
+fn program(name: &str, edit: Edit, quality: Quality) -> Program {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let path = root.join("behaviors").join(format!("{name}.toml"));
     let text = std::fs::read_to_string(&path).expect("a demo behaviour");
@@ -30,6 +30,9 @@ fn program(name: &str, edit: fn(&str) -> String, quality: Quality) -> Program {
     )
     .expect("compiles")
 }
+
+/// A change made to a demo's text before it is compiled.
+type Edit = fn(&str) -> String;
 
 /// Rain's drops without their low-pass: a dense flow (up to 300 drops a second
 /// over a bed, 48 at most at once, the quietest stolen) whose particles can be held.
@@ -97,7 +100,7 @@ fn render(program: &Program, blocks: usize, blockwise: bool) -> Vec<f32> {
 #[test]
 fn blockwise_rendering_is_periodwise_bit_for_bit() {
     let same = |t: &str| t.to_string();
-    let demos: [(&str, fn(&str) -> String, bool); 7] = [
+    let demos: [(&str, Edit, bool); 7] = [
         ("rain", same, false),
         ("rain", unfiltered, true),
         ("forest", same, false),
@@ -134,7 +137,7 @@ fn blockwise_rendering_is_periodwise_bit_for_bit() {
 fn blockwise_rendering_survives_stealing_and_endings() {
     let same = |t: &str| t.to_string();
     for (name, edit, param) in [
-        ("rain", unfiltered_capped as fn(&str) -> String, "intensity"),
+        ("rain", unfiltered_capped as Edit, "intensity"),
         ("glass_shatter", same, ""),
     ] {
         let program = program(name, edit, Quality::Game);

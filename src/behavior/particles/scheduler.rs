@@ -598,7 +598,7 @@ impl Scheduler {
         }
         let periods = block_l.len() / CONTROL_FRAMES;
         if frames == CONTROL_FRAMES
-            && block_l.len() % CONTROL_FRAMES == 0
+            && block_l.len().is_multiple_of(CONTROL_FRAMES)
             && p + 2 <= periods
             && !self.order.is_empty()
         {
