@@ -197,3 +197,72 @@ fn blockwise_rendering_survives_stealing_and_endings() {
         assert_eq!(first, None, "{name}: first differing sample");
     }
 }
+
+/// Particles at rate 1 that end exactly on a period boundary: the period a voice
+/// ends in reorders the voices after it (its place goes to the last one), so a
+/// hold must stop before that period, not after it. At rate 1 a particle started
+/// `o` frames into a period ends on a boundary when its length plus `o` is a
+/// multiple of 64: one in 64 of a burst's particles, here some hundreds.
+#[test]
+fn blockwise_rendering_stops_a_hold_before_a_voice_ends() {
+    let dir = std::env::temp_dir().join(format!("animaudio-blockwise-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (i, len) in [1000usize, 1733, 2400, 3111].into_iter().enumerate() {
+        let x: Vec<f32> = (0..len)
+            .map(|n| 0.3 * ((n * (i + 3)) as f32 * 0.05).sin())
+            .collect();
+        let bytes =
+            crate::clip::encode_wav(&x, 1, 48_000, crate::clip::SampleFormat::Float32).unwrap();
+        std::fs::write(dir.join(format!("c{i}.wav")), bytes).unwrap();
+    }
+    let path = dir.join("b.toml");
+    let text = "algorithm = \"burst\"\nbank = \".\"\n[burst]\nmax_particles = 32\n\
+                count = { to = [24.0, 24.0] }\n[burst.pool]\nclips = [\"c0\", \"c1\", \"c2\", \"c3\"]\n\
+                gain_db = [-12.0, 0.0]\npan = [-1.0, 1.0]\n";
+    let behavior = Behavior::parse(text, &path).unwrap();
+    let program = Program::compile(
+        &behavior,
+        &CompileOptions {
+            sample_rate: 48_000.0,
+            quality: Quality::Game,
+        },
+    )
+    .unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let trigger = program.trigger_id(&program.triggers()[0]).unwrap();
+    let run = |blockwise: bool| {
+        let mut inst = program.instance(3);
+        let frames = PERIODS * CONTROL_FRAMES;
+        let (mut l, mut r) = (vec![0.0f32; frames], vec![0.0f32; frames]);
+        let mut block = vec![0.0f32; 2 * frames];
+        let mut out = Vec::new();
+        for b in 0..600u64 {
+            if b % 6 == 0 {
+                inst.trigger_at(trigger, inst.frames_rendered() + b % 64, 1.0)
+                    .unwrap();
+            }
+            if blockwise {
+                l.fill(0.0);
+                r.fill(0.0);
+                for p in 0..PERIODS {
+                    inst.render_block_period(&mut l, &mut r, p);
+                }
+                inst.end_block(&mut l, &mut r);
+                out.extend(l.iter().zip(&r).flat_map(|(a, b)| [*a, *b]));
+            } else {
+                inst.process(&mut block);
+                out.extend_from_slice(&block);
+            }
+        }
+        out
+    };
+    let want = run(false);
+    HELD_VOICE_PERIODS.with(|c| c.set(0));
+    let got = run(true);
+    assert!(HELD_VOICE_PERIODS.with(|c| c.get()) > 1000);
+    let first = want
+        .iter()
+        .zip(&got)
+        .position(|(a, b)| a.to_bits() != b.to_bits());
+    assert_eq!(first, None, "first differing sample");
+}
