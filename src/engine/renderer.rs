@@ -638,11 +638,7 @@ impl Renderer {
             }
         }
         if measure {
-            let peak = peak_of(l).max(peak_of(r));
-            // Held peak, decaying by about 60 dB a second.
-            let decay = (1.0 - 0.0014 * n as f32).max(0.0);
-            p.level = peak.max(p.level * decay);
-            p.woke = false;
+            hold_level(p, peak_of(l).max(peak_of(r)), n);
         }
     }
 
@@ -683,10 +679,7 @@ impl Renderer {
             p.instance.mix_into(out, g, g, assign, measure)
         };
         if measure {
-            // Held peak, decaying by about 60 dB a second.
-            let decay = (1.0 - 0.0014 * n as f32).max(0.0);
-            p.level = peak.max(p.level * decay);
-            p.woke = false;
+            hold_level(p, peak, n);
         }
     }
 
@@ -793,4 +786,12 @@ impl Renderer {
         self.dead = waiting > 0;
         self.stats.garbage_waiting.store(waiting, Ordering::Relaxed);
     }
+}
+
+/// A voice's held level after a segment of `n` frames that peaked at `peak`: the
+/// peak, or the level held before, decaying by about 60 dB a second.
+fn hold_level(p: &mut Playing, peak: f32, n: u64) {
+    let decay = (1.0 - 0.0014 * n as f32).max(0.0);
+    p.level = peak.max(p.level * decay);
+    p.woke = false;
 }
