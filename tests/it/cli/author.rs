@@ -241,6 +241,32 @@ fn new_burst_gives_clips_named_body_and_tail_those_roles() {
         "0.1",
     ]);
     assert!(ok && err.is_empty(), "{err}\n{t}");
+    // A folder holding only body clips: they are the particles (the pool cannot be
+    // empty), and there is no body or tail.
+    let only = dir.path("only");
+    std::fs::create_dir_all(&only).unwrap();
+    for i in 1..=3 {
+        std::fs::copy(
+            clips.join(format!("body_{i:02}.wav")),
+            only.join(format!("body_{i:02}.wav")),
+        )
+        .unwrap();
+    }
+    let (ok, out, err) = run(&[
+        "new",
+        "burst",
+        "lone",
+        "--clips",
+        only.to_str().unwrap(),
+        "--print",
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("[burst.pool]\nclips = [")
+            && out.contains("\"body_03\"")
+            && !out.contains("[burst.body]"),
+        "{out}"
+    );
 }
 
 #[test]
